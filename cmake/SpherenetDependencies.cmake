@@ -1,0 +1,32 @@
+# Finds the third-party packages and bundles the private ones into `spherenet_private_deps`,
+# so that the library's public interface stays Eigen-only.
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(OpenMP REQUIRED COMPONENTS CXX)
+# Debian's PCL config references VTK::mpi; MPI's C component has to be found first.
+find_package(MPI COMPONENTS C QUIET)
+find_package(PCL 1.10 REQUIRED COMPONENTS common io kdtree search features filters sample_consensus registration)
+find_package(flann REQUIRED)
+
+add_library(spherenet_private_deps INTERFACE)
+target_include_directories(spherenet_private_deps SYSTEM INTERFACE ${PCL_INCLUDE_DIRS})
+target_compile_definitions(spherenet_private_deps INTERFACE ${PCL_DEFINITIONS})
+target_link_libraries(spherenet_private_deps INTERFACE ${PCL_LIBRARIES} flann::flann_cpp OpenMP::OpenMP_CXX)
+
+if(SPHERENET_WITH_TORCH)
+  find_package(Torch REQUIRED)
+  target_link_libraries(spherenet_private_deps INTERFACE ${TORCH_LIBRARIES})
+  target_compile_definitions(spherenet_private_deps INTERFACE SPHERENET_WITH_TORCH=1)
+endif()
+
+# Debian's Python with torch, used only by build-time tools (test fixtures) and training.
+find_program(SPHERENET_PYTHON NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
+if(NOT SPHERENET_PYTHON)
+  find_program(SPHERENET_PYTHON NAMES python3)
+endif()
+
+function(spherenet_set_warnings target)
+  target_compile_options(${target} PRIVATE -Wall -Wextra -Wno-unused-parameter)
+  if(SPHERENET_NATIVE)
+    target_compile_options(${target} PRIVATE -march=native)
+  endif()
+endfunction()

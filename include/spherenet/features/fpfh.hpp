@@ -1,0 +1,23 @@
+#pragma once
+#include <spherenet/types.hpp>
+
+namespace spherenet {
+
+/// FPFH (PCL FPFHEstimationOMP, normals by NormalEstimationOMP), the classic baseline.
+/// Defaults are the best classic setting measured on real 3DMatch pairs: the surface is the cloud
+/// downsampled at 5 cm, normal radius 2x and feature radius 5x that voxel.
+struct FpfhConfig {
+  float voxel_size = 0.05f;        ///< the search surface is downsampled to this (<= 0: use the cloud as is)
+  float normal_radius_factor = 2.f;
+  float feature_radius_factor = 5.f;
+  float normal_radius() const { return normal_radius_factor * voxel_size; }
+  float feature_radius() const { return feature_radius_factor * voxel_size; }
+};
+
+/// 33-d FPFH at each keypoint, computed over `surface` (normals oriented towards the sensor origin
+/// are not assumed: PCL's default viewpoint is used). Rows are L2-normalised so that mutual matching
+/// works on the same scale as learned descriptors. Keypoints without enough neighbours get zero rows.
+DescriptorMatrix compute_fpfh(const Points& surface, const Points& keypoints, const FpfhConfig& config,
+                              int num_threads = 0);
+
+}  // namespace spherenet

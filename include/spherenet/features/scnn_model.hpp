@@ -1,0 +1,55 @@
+#pragma once
+// A TorchScript spherical CNN loaded with libtorch (CPU). The model file carries its own voxel
+// configuration as an extra file "spherenet.json" inside the TorchScript archive, e.g.
+//   {"format": 1, "name": "scnn-tiny", "radius": 0.3, "n_r": 15, "n_theta": 20, "n_phi": 40,
+//    "msf": false, "points_per_patch": 2048, "descriptor_dim": 32}
+// Input: float32 [B][C][N_r'][N_theta][N_phi] (see spherical_voxelizer.hpp); output [B][descriptor_dim].
+#include <spherenet/types.hpp>
+#include <spherenet/features/spheroid_generator.hpp>
+
+#include <memory>
+#include <string>
+
+namespace spherenet {
+
+struct ModelInfo {
+  std::string name;
+  SpheroidConfig spheroid;  ///< radius, points per patch, bins, MSF
+  int descriptor_dim = 0;
+};
+
+struct InferenceConfig {
+  int batch_size = 256;
+  int num_threads = 0;   ///< libtorch intra-op threads; <= 0: all cores
+  bool bf16 = false;     ///< run the network in bfloat16 (AMX/AVX-512 BF16 CPUs); output stays float32
+};
+
+class ScnnModel {
+ public:
+  /// Loads and validates; throws InputError naming the file for a missing, corrupt or non-spherenet
+  /// file, missing/invalid metadata, or a model whose output does not match descriptor_dim.
+  explicit ScnnModel(const std::string& path, InferenceConfig config = {});
+  ~ScnnModel();
+  ScnnModel(const ScnnModel&) = delete;
+  ScnnModel& operator=(const ScnnModel&) = delete;
+
+  const ModelInfo& info() const { return info_; }
+  const std::string& path() const { return path_; }
+
+  /// Descriptors for `num_patches` grids laid out back to back (num_patches x grid_size floats), in
+  /// batches of config.batch_size; rows are L2-normalised. Thread-safe (calls are serialised).
+  DescriptorMatrix describe(const float* grids, int num_patches) const;
+
+ private:
+  struct Impl;
+  std::string path_;
+  ModelInfo info_;
+  InferenceConfig config_;
+  std::unique_ptr<Impl> impl_;
+};
+
+/// The bundled default model (models/spherenet_default.pt), looked up next to the executable's install
+/// prefix, then in the source tree; empty string if none is present.
+std::string default_model_path();
+
+}  // namespace spherenet

@@ -1,0 +1,32 @@
+#pragma once
+#include <spherenet/types.hpp>
+
+#include <cstdint>
+#include <vector>
+
+namespace spherenet {
+
+struct RansacConfig {
+  int max_iterations = 50000;
+  float inlier_threshold = 0.05f;  ///< metres; a correspondence is an inlier if |T s - t| <= this
+  double confidence = 0.999;       ///< early stop once this probability of an all-inlier sample is reached
+  std::uint64_t seed = 42;
+  bool refine = true;              ///< least-squares refit on the inliers (repeated while the set grows)
+};
+
+struct RansacResult {
+  bool converged = false;  ///< false: no model was found; T_target_source is then meaningless (identity)
+  Eigen::Matrix4d T_target_source = Eigen::Matrix4d::Identity();
+  std::vector<int> inliers;  ///< indices into the correspondence list
+  int iterations = 0;
+};
+
+/// Correspondence RANSAC (PCL SampleConsensusModelRegistration + RandomSampleConsensus, seeded) over
+/// `correspondences` between source and target keypoints, then a least-squares (Umeyama) refit.
+RansacResult estimate_rigid_ransac(const Points& source, const Points& target,
+                                   const Correspondences& correspondences, const RansacConfig& config = {});
+
+/// Least-squares rigid transform (Umeyama, no scale) mapping src[i] onto dst[i].
+Eigen::Matrix4d fit_rigid(const Points& src, const Points& dst);
+
+}  // namespace spherenet

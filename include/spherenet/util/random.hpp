@@ -1,0 +1,16 @@
+#pragma once
+// Deterministic seeding helpers: every random choice in the library derives from a user seed and a
+// stream id (keypoint index, fragment id, ...), so results do not depend on thread scheduling.
+#include <cstdint>
+
+namespace spherenet {
+
+/// SplitMix64 finaliser: a well-mixed 64-bit value from a seed and a stream id.
+inline std::uint64_t mix_seed(std::uint64_t seed, std::uint64_t stream) {
+  std::uint64_t z = seed + 0x9E3779B97F4A7C15ull * (stream + 1);
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+  return z ^ (z >> 31);
+}
+
+}  // namespace spherenet

@@ -1,0 +1,46 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# Real data lives beside the clone (../shared); tests that need it skip with a message if it is absent.
+get_filename_component(SPHERENET_SHARED_DIR ${PROJECT_SOURCE_DIR}/../shared ABSOLUTE)
+set(SPHERENET_FIXTURE_DIR ${CMAKE_BINARY_DIR}/fixtures)
+
+# Random-weight TorchScript fixtures for the runtime tests (not shipped models), made with Debian's
+# python3-torch by the same export code the training uses.
+set(SPHERENET_FIXTURES ${SPHERENET_FIXTURE_DIR}/tiny_scnn.pt ${SPHERENET_FIXTURE_DIR}/tiny_scnn_msf.pt)
+add_custom_command(OUTPUT ${SPHERENET_FIXTURES}
+  COMMAND ${CMAKE_COMMAND} -E make_directory ${SPHERENET_FIXTURE_DIR}
+  COMMAND ${SPHERENET_PYTHON} ${PROJECT_SOURCE_DIR}/training/make_fixture_models.py --out ${SPHERENET_FIXTURE_DIR}
+  DEPENDS ${PROJECT_SOURCE_DIR}/training/make_fixture_models.py ${PROJECT_SOURCE_DIR}/training/spherenet_models.py
+          ${PROJECT_SOURCE_DIR}/training/export_model.py
+  COMMENT "Generating random-weight TorchScript test fixtures")
+add_custom_target(spherenet_test_fixtures ALL DEPENDS ${SPHERENET_FIXTURES})
+
+file(GLOB SPHERENET_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
+foreach(test_src ${SPHERENET_TEST_SOURCES})
+  get_filename_component(test_name ${test_src} NAME_WE)
+  add_executable(${test_name} ${test_src})
+  target_link_libraries(${test_name} PRIVATE spherenet GTest::gtest_main)
+  target_include_directories(${test_name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/src)
+  target_compile_definitions(${test_name} PRIVATE
+    SPHERENET_SHARED_DIR="${SPHERENET_SHARED_DIR}"
+    SPHERENET_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    SPHERENET_BINARY_DIR="${CMAKE_BINARY_DIR}"
+    SPHERENET_FIXTURE_DIR="${SPHERENET_FIXTURE_DIR}")
+  add_dependencies(${test_name} spherenet_test_fixtures)
+  spherenet_set_warnings(${test_name})
+  gtest_discover_tests(${test_name} DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOUT 60
+    PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=2")
+endforeach()
+
+# CLI-level tests (exit codes, --help, bad input) live in a shell script run by CTest.
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/cli_tests.sh)
+  add_test(NAME cli_tests COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_tests.sh $<TARGET_FILE_DIR:spherenet_register>
+           ${PROJECT_SOURCE_DIR} ${SPHERENET_SHARED_DIR} ${SPHERENET_FIXTURE_DIR})
+endif()
+# Builds a tiny consumer against an installed copy (find_package(spherenet)).
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/consumer/CMakeLists.txt)
+  add_test(NAME install_consumer COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run_consumer_test.sh
+           ${CMAKE_BINARY_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/consumer)
+  set_tests_properties(install_consumer PROPERTIES TIMEOUT 600)
+endif()
