@@ -6,11 +6,12 @@ find_package(OpenMP REQUIRED COMPONENTS CXX)
 find_package(MPI COMPONENTS C QUIET)
 find_package(PCL 1.10 REQUIRED COMPONENTS common io kdtree search features filters sample_consensus registration)
 find_package(flann REQUIRED)
+find_package(ZLIB REQUIRED)
 
 add_library(spherenet_private_deps INTERFACE)
 target_include_directories(spherenet_private_deps SYSTEM INTERFACE ${PCL_INCLUDE_DIRS})
 target_compile_definitions(spherenet_private_deps INTERFACE ${PCL_DEFINITIONS})
-target_link_libraries(spherenet_private_deps INTERFACE ${PCL_LIBRARIES} flann::flann_cpp OpenMP::OpenMP_CXX)
+target_link_libraries(spherenet_private_deps INTERFACE ${PCL_LIBRARIES} flann::flann_cpp ZLIB::ZLIB OpenMP::OpenMP_CXX)
 
 if(SPHERENET_WITH_TORCH)
   find_package(Torch REQUIRED)
