@@ -1,0 +1,272 @@
+"""Spherical CNNs for SphereNet descriptors (PyTorch; exported to TorchScript for the C++ runtime).
+
+Input: float32 [B][C][N_r][N_theta][N_phi] (include/spherenet/features/spherical_voxelizer.hpp):
+azimuth phi is the LAST axis and circular, elevation theta the one before it, radius before that.
+Plain grids: C = 1, N_r = 15; MSF grids: C = 3, N_r = 5. Default 15 x 20 x 40.
+
+Spherical integrity padding, applied before every convolution:
+  * phi   : circular (wrap-around copy), so every convolution is equivariant to azimuth shifts;
+  * theta : zeros (the poles are not neighbours of each other in this flattening);
+  * r     : none, so the radial depth shrinks through the Conv3d layers until it is 1; the tensor is
+            then squeezed to 2D over (theta, phi).
+Strides are only ever applied along r and theta, never along phi, and the network ends in a global max
+pool over (theta, phi): the descriptor is exactly invariant to any whole-bin roll of the input along
+phi, for every variant. The output is L2-normalised inside forward().
+
+Registry (`MODELS`, `build(name)`): a training script does `spherenet_models.build("scnn-c15")`.
+
+  name          input        desc  conv FLOP/patch  params   notes
+  scnn-paper    1 x 15x20x40  64    5.78 G          2.27 M   the paper's layer list (notes), cost reference
+  scnn-paper-msf 3 x 5x20x40  64    2.9 G           ~1.5 M   our reconstruction of the paper's MSF net
+  scnn-c5       1 x 15x20x40  32    see below       ...      compact CPU variants
+  scnn-c15, scnn-c40 (and -msf twins)
+
+Compact variants (design): the paper's nets spend 3.5 GFLOP in Conv3d layers at full 20 x 40 resolution
+with radial depth up to 13. The compact nets (a) collapse the radial axis with radial stride 2
+(15 -> 7 -> 3 -> 1, each layer unpadded along r), (b) halve theta with stride 2 early (20 -> 10 -> 5;
+theta has no symmetry to preserve), keeping all 40 azimuth bins, (c) grow the receptive field in 2D with
+dilation (2, 4) instead of depth, and (d) use BatchNorm (affine) + ReLU after every layer but the last,
+which is linear (no BN, no ReLU) like the paper's head. Exact numbers (count_flops, params, measured
+ms/patch at batch 256 with 2 threads) are printed by bench_models.py; the table measured on the dev
+machine (AMD EPYC, AVX-512 BF16, 2 threads, torch 1.13) is:
+
+MEASURED_TABLE_PLACEHOLDER
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Dict, List, Tuple
+
+import torch
+import torch.nn as nn
+import torch.nn.functional as F
+
+
+# ----------------------------------------------------------------------------------------- layers
+class SphericalConv(nn.Module):
+    """Spherical integrity padding + Conv2d (over theta, phi) or Conv3d (over r, theta, phi).
+
+    Padding along an axis totals dilation * (kernel - 1) so that the size is kept (before stride);
+    for even totals the theta zeros are left to the convolution itself (cheaper), odd totals are split
+    lo = total // 2, hi = total - lo. The phi padding is a wrap-around copy of the other end.
+    """
+
+    def __init__(self, dims: int, cin: int, cout: int, kernel: int, dilation: int = 1,
+                 stride_r: int = 1, stride_theta: int = 1, kernel_r: int = 3,
+                 bn: bool = True, bn_affine: bool = True, relu: bool = True, bias: bool = True):
+        super().__init__()
+        assert dims in (2, 3)
+        total = dilation * (kernel - 1)
+        self.phi_lo = total // 2
+        self.phi_hi = total - self.phi_lo
+        theta_sym = total % 2 == 0
+        self.theta_lo = 0 if theta_sym else total // 2
+        self.theta_hi = 0 if theta_sym else total - total // 2
+        conv_theta_pad = total // 2 if theta_sym else 0
+        if dims == 3:
+            self.conv = nn.Conv3d(cin, cout, (kernel_r, kernel, kernel), stride=(stride_r, stride_theta, 1),
+                                  padding=(0, conv_theta_pad, 0), dilation=(1, dilation, dilation), bias=bias)
+            self.bn = nn.BatchNorm3d(cout, affine=bn_affine) if bn else nn.Identity()
+        else:
+            self.conv = nn.Conv2d(cin, cout, (kernel, kernel), stride=(stride_theta, 1),
+                                  padding=(conv_theta_pad, 0), dilation=(dilation, dilation), bias=bias)
+            self.bn = nn.BatchNorm2d(cout, affine=bn_affine) if bn else nn.Identity()
+        self.relu = nn.ReLU(inplace=True) if relu else nn.Identity()
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        if self.phi_lo + self.phi_hi > 0:
+            n_phi = x.size(-1)
+            parts: List[torch.Tensor] = []
+            if self.phi_lo > 0:
+                parts.append(x.narrow(-1, n_phi - self.phi_lo, self.phi_lo))
+            parts.append(x)
+            if self.phi_hi > 0:
+                parts.append(x.narrow(-1, 0, self.phi_hi))
+            x = torch.cat(parts, dim=-1)
+        if self.theta_lo + self.theta_hi > 0:
+            x = F.pad(x, [0, 0, self.theta_lo, self.theta_hi])
+        return self.relu(self.bn(self.conv(x)))
+
+
+@dataclass
+class L3:
+    """Conv3d layer spec: output channels, kernel (theta/phi), radial kernel/stride, theta stride."""
+    cout: int
+    k: int = 3
+    kr: int = 3
+    sr: int = 1
+    st: int = 1
+    bn: bool = True
+    relu: bool = True
+
+
+@dataclass
+class L2:
+    """Conv2d layer spec: output channels, kernel, dilation, theta stride."""
+    cout: int
+    k: int = 3
+    d: int = 1
+    st: int = 1
+    bn: bool = True
+    relu: bool = True
+
+
+@dataclass
+class ScnnSpec:
+    name: str
+    msf: bool
+    conv3d: List[L3]
+    conv2d: List[L2]
+    bn_affine: bool = True
+    conv_bias: bool = False     # a bias in front of BatchNorm is redundant
+    n_r: int = 15               # radial bins of the 15-bin grid (MSF input has n_r // 3)
+    n_theta: int = 20
+    n_phi: int = 40
+    notes: str = ""
+
+    @property
+    def in_channels(self) -> int:
+        return 3 if self.msf else 1
+
+    @property
+    def in_radial(self) -> int:
+        return self.n_r // 3 if self.msf else self.n_r
+
+    @property
+    def descriptor_dim(self) -> int:
+        return self.conv2d[-1].cout
+
+    def input_shape(self, batch: int = 1) -> Tuple[int, int, int, int, int]:
+        return (batch, self.in_channels, self.in_radial, self.n_theta, self.n_phi)
+
+
+class SphereNetCNN(nn.Module):
+    """Conv3d stack (radial depth -> 1) -> squeeze -> Conv2d stack -> global max pool -> L2 normalise."""
+
+    def __init__(self, spec: ScnnSpec):
+        super().__init__()
+        self.spec_name = spec.name
+        self.channels_last = False  # set by export/bench: run the 2D part in channels-last layout
+        layers3: List[nn.Module] = []
+        cin = spec.in_channels
+        depth = spec.in_radial
+        for l in spec.conv3d:
+            layers3.append(SphericalConv(3, cin, l.cout, l.k, 1, l.sr, l.st, l.kr, l.bn, spec.bn_affine,
+                                         l.relu, spec.conv_bias or not l.bn))
+            depth = (depth - l.kr) // l.sr + 1
+            cin = l.cout
+        if depth != 1:
+            raise ValueError(f"{spec.name}: radial depth after Conv3d layers is {depth}, expected 1")
+        layers2: List[nn.Module] = []
+        for l in spec.conv2d:
+            layers2.append(SphericalConv(2, cin, l.cout, l.k, l.d, 1, l.st, 3, l.bn, spec.bn_affine,
+                                         l.relu, spec.conv_bias or not l.bn))
+            cin = l.cout
+        self.conv3d = nn.Sequential(*layers3)
+        self.conv2d = nn.Sequential(*layers2)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        x = self.conv3d(x).squeeze(2)
+        if self.channels_last:
+            x = x.contiguous(memory_format=torch.channels_last)
+        x = self.conv2d(x)
+        x = torch.amax(x, dim=(2, 3))
+        return F.normalize(x.float(), p=2.0, dim=1)
+
+
+# ----------------------------------------------------------------------------------------- registry
+def _paper() -> ScnnSpec:
+    c3 = [L3(c) for c in (8, 16, 32, 64, 64, 128, 128)]  # depth 15 -> 1 over 7 unpadded layers
+    c2 = [L2(256), L2(256, d=2), L2(128, d=2), L2(128, d=4),
+          L2(64, k=2, d=4, relu=False), L2(64, k=2, d=8, relu=False), L2(64, k=2, d=16, bn=False, relu=False)]
+    return ScnnSpec("scnn-paper", False, c3, c2, bn_affine=False, conv_bias=True,
+                    notes="paper layer list (no-MSF net)")
+
+
+def _paper_msf() -> ScnnSpec:
+    # The notes give only "Conv3d 3->32->64, then ten 2D layers (64..256) and the same head, ~1.45 GMAC";
+    # this channel/dilation list is our reconstruction with that cost.
+    c3 = [L3(32), L3(64)]  # depth 5 -> 3 -> 1
+    c2 = [L2(64), L2(128), L2(128, d=2), L2(256, d=2), L2(256, d=2), L2(128, d=4), L2(128, d=4),
+          L2(128, d=8), L2(64, d=8), L2(64, d=16),
+          L2(64, k=2, d=4, relu=False), L2(64, k=2, d=8, relu=False), L2(64, k=2, d=16, bn=False, relu=False)]
+    return ScnnSpec("scnn-paper-msf", True, c3, c2, bn_affine=False, conv_bias=True,
+                    notes="reconstruction of the paper's MSF net")
+
+
+def _compact(name: str, msf: bool, w: int, desc: int = 32) -> ScnnSpec:
+    """Compact family; width w scales the channels (w=4: ~6, w=8: ~20, w=12: ~42 MFLOP)."""
+    if msf:  # input depth 5: -> 3 -> 1
+        c3 = [L3(2 * w, st=2), L3(4 * w, st=2)]
+    else:    # input depth 15: -> 7 -> 3 -> 1
+        c3 = [L3(w, sr=2, st=2), L3(2 * w, sr=2, st=2), L3(4 * w)]
+    c2 = [L2(4 * w, d=2), L2(4 * w, d=4), L2(desc, k=2, d=8, bn=False, relu=False)]
+    return ScnnSpec(name, msf, c3, c2, notes=f"compact width {w}")
+
+
+_FACTORIES = {
+    "scnn-paper": _paper,
+    "scnn-paper-msf": _paper_msf,
+    "scnn-w4": lambda: _compact("scnn-w4", False, 4),
+    "scnn-w8": lambda: _compact("scnn-w8", False, 8),
+    "scnn-w12": lambda: _compact("scnn-w12", False, 12),
+    "scnn-w4-msf": lambda: _compact("scnn-w4-msf", True, 4),
+    "scnn-w8-msf": lambda: _compact("scnn-w8-msf", True, 8),
+    "scnn-w12-msf": lambda: _compact("scnn-w12-msf", True, 12),
+}
+MODELS: Tuple[str, ...] = tuple(_FACTORIES)
+
+
+def spec(name: str) -> ScnnSpec:
+    if name not in _FACTORIES:
+        raise KeyError(f"unknown model '{name}'; known: {', '.join(MODELS)}")
+    return _FACTORIES[name]()
+
+
+def build(name_or_spec) -> SphereNetCNN:
+    s = name_or_spec if isinstance(name_or_spec, ScnnSpec) else spec(name_or_spec)
+    model = SphereNetCNN(s)
+    model.spec = s  # plain attribute for Python users (not scripted)
+    return model
+
+
+# ----------------------------------------------------------------------------------------- cost
+def count_flops(model: nn.Module, input_shape) -> int:
+    """Convolution/linear FLOPs of one forward pass over `input_shape` (batch included), counting a
+    multiply-add as 2 FLOP: 2 * (C_in / groups) * prod(kernel) * C_out * prod(output spatial) per
+    conv. Exact for conv layers (shapes are taken from a real forward); bias, BatchNorm, ReLU,
+    padding copies, pooling and normalisation are not counted (they are < 1% for these nets)."""
+    total = [0]
+
+    def hook(mod, inp, out):
+        if isinstance(mod, (nn.Conv2d, nn.Conv3d)):
+            k = 1
+            for v in mod.kernel_size:
+                k *= v
+            total[0] += 2 * (mod.in_channels // mod.groups) * k * out.numel()
+        elif isinstance(mod, nn.Linear):
+            total[0] += 2 * mod.in_features * out.numel()
+
+    handles = [m.register_forward_hook(hook) for m in model.modules()
+               if isinstance(m, (nn.Conv2d, nn.Conv3d, nn.Linear))]
+    was_training = model.training
+    model.eval()
+    try:
+        with torch.no_grad():
+            model(torch.zeros(*input_shape))
+    finally:
+        for h in handles:
+            h.remove()
+        model.train(was_training)
+    return total[0]
+
+
+def count_params(model: nn.Module) -> int:
+    return sum(p.numel() for p in model.parameters())
+
+
+if __name__ == "__main__":
+    for n in MODELS:
+        m = build(n)
+        print(f"{n:16s} desc {m.spec.descriptor_dim:3d}  {count_flops(m, m.spec.input_shape(1)) / 1e6:9.2f} MFLOP"
+              f"  {count_params(m) / 1e3:8.1f} k params")
