@@ -14,9 +14,10 @@ struct FpfhConfig {
   float feature_radius() const { return feature_radius_factor * voxel_size; }
 };
 
-/// 33-d FPFH at each keypoint, computed over `surface` (normals oriented towards the sensor origin
-/// are not assumed: PCL's default viewpoint is used). Rows are L2-normalised so that mutual matching
-/// works on the same scale as learned descriptors. Keypoints without enough neighbours get zero rows.
+/// 33-d FPFH at each keypoint over `surface` (already downsampled by the caller). Normals are flipped
+/// towards the origin, PCL's default viewpoint, which is the sensor for fragments stored in their
+/// first camera's frame. Rows are PCL's raw histograms (each of the 3 sub-histograms sums to 100), the
+/// classic baseline as everyone runs it. A keypoint whose feature is undefined gets a zero row.
 DescriptorMatrix compute_fpfh(const Points& surface, const Points& keypoints, const FpfhConfig& config,
                               int num_threads = 0);
 

@@ -1,0 +1,57 @@
+#include <spherenet/features/fpfh.hpp>
+
+#include <pcl/features/fpfh_omp.h>
+#include <pcl/features/normal_3d_omp.h>
+#include <pcl/point_types.h>
+#include <pcl/search/kdtree.h>
+
+#include <omp.h>
+
+#include <cmath>
+
+namespace spherenet {
+namespace {
+
+pcl::PointCloud<pcl::PointXYZ>::Ptr to_pcl_cloud(const Points& points) {
+  pcl::PointCloud<pcl::PointXYZ>::Ptr cloud(new pcl::PointCloud<pcl::PointXYZ>);
+  cloud->resize(points.size());
+  for (std::size_t i = 0; i < points.size(); ++i) (*cloud)[i].getVector3fMap() = points[i];
+  return cloud;
+}
+
+}  // namespace
+
+DescriptorMatrix compute_fpfh(const Points& surface, const Points& keypoints, const FpfhConfig& config,
+                              int num_threads) {
+  if (!(config.voxel_size > 0.f)) throw InputError("FPFH: voxel_size must be positive (it sets the radii)");
+  const unsigned threads = static_cast<unsigned>(num_threads > 0 ? num_threads : omp_get_max_threads());
+  auto surf = to_pcl_cloud(surface);
+  auto keys = to_pcl_cloud(keypoints);
+  pcl::search::KdTree<pcl::PointXYZ>::Ptr tree(new pcl::search::KdTree<pcl::PointXYZ>);
+
+  pcl::PointCloud<pcl::Normal>::Ptr normals(new pcl::PointCloud<pcl::Normal>);
+  pcl::NormalEstimationOMP<pcl::PointXYZ, pcl::Normal> ne(threads);
+  ne.setInputCloud(surf);
+  ne.setSearchMethod(tree);
+  ne.setRadiusSearch(config.normal_radius());
+  ne.compute(*normals);
+
+  pcl::PointCloud<pcl::FPFHSignature33> features;
+  pcl::FPFHEstimationOMP<pcl::PointXYZ, pcl::Normal, pcl::FPFHSignature33> fe(threads);
+  fe.setInputCloud(keys);
+  fe.setSearchSurface(surf);
+  fe.setInputNormals(normals);
+  fe.setSearchMethod(tree);
+  fe.setRadiusSearch(config.feature_radius());
+  fe.compute(features);
+
+  DescriptorMatrix out(static_cast<Eigen::Index>(keypoints.size()), 33);
+  for (std::size_t i = 0; i < keypoints.size(); ++i) {
+    bool finite = true;
+    for (int k = 0; k < 33; ++k) finite = finite && std::isfinite(features[i].histogram[k]);
+    for (int k = 0; k < 33; ++k) out(static_cast<Eigen::Index>(i), k) = finite ? features[i].histogram[k] : 0.f;
+  }
+  return out;
+}
+
+}  // namespace spherenet

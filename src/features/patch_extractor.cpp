@@ -1,0 +1,82 @@
+#include <spherenet/features/patch_extractor.hpp>
+
+#include <flann/flann.hpp>
+
+#include <algorithm>
+#include <random>
+
+namespace spherenet {
+
+struct PatchExtractor::Index {
+  flann::KDTreeSingleIndex<flann::L2_Simple<float>> tree;
+  explicit Index(const Points& cloud)
+      : tree(flann::Matrix<float>(const_cast<float*>(cloud.front().data()), cloud.size(), 3),
+             flann::KDTreeSingleIndexParams(15)) {
+    tree.buildIndex();
+  }
+};
+
+PatchExtractor::PatchExtractor(const Points& cloud, PatchConfig config) : cloud_(cloud), config_(config) {
+  if (cloud.empty()) throw InputError("PatchExtractor: empty cloud");
+  if (config.radius <= 0.f || config.points_per_patch <= 0)
+    throw InputError("PatchExtractor: radius and points_per_patch must be positive");
+  index_ = std::make_unique<Index>(cloud);
+}
+
+PatchExtractor::~PatchExtractor() = default;
+
+void sample_patch_indices(const std::vector<int>& neighbours, int count, int must_keep, std::uint64_t seed,
+                          std::vector<int>& out) {
+  out.clear();
+  const std::size_t n = neighbours.size();
+  if (n == 0 || count <= 0) return;
+  std::mt19937_64 rng(seed);
+  const std::size_t want = static_cast<std::size_t>(count);
+  if (n > want) {
+    // Random subset without replacement; the keypoint's own point is placed first so it is always kept.
+    out.assign(neighbours.begin(), neighbours.end());
+    std::size_t start = 0;
+    if (must_keep >= 0) {
+      const auto it = std::find(out.begin(), out.end(), must_keep);
+      if (it != out.end()) {
+        std::iter_swap(out.begin(), it);
+        start = 1;
+      }
+    }
+    for (std::size_t i = start; i < want; ++i) std::swap(out[i], out[i + rng() % (n - i)]);
+    out.resize(want);
+    return;
+  }
+  // Too few neighbours: every one repeated floor(P/n) times, the remainder drawn without replacement.
+  const std::size_t copies = want / n;
+  const std::size_t rest = want % n;
+  out.reserve(want);
+  for (std::size_t c = 0; c < copies; ++c) out.insert(out.end(), neighbours.begin(), neighbours.end());
+  std::vector<int> pool(neighbours.begin(), neighbours.end());
+  for (std::size_t i = 0; i < rest; ++i) {
+    std::swap(pool[i], pool[i + rng() % (n - i)]);
+    out.push_back(pool[i]);
+  }
+}
+
+void PatchExtractor::extract(const Point& keypoint, std::uint64_t seed, Patch& out) const {
+  flann::Matrix<float> query(const_cast<float*>(keypoint.data()), 1, 3);
+  std::vector<std::vector<int>> indices;
+  std::vector<std::vector<float>> dists;
+  flann::SearchParams params(flann::FLANN_CHECKS_UNLIMITED, 0.f, false);
+  index_->tree.radiusSearch(query, indices, dists, config_.radius * config_.radius, params);
+  out.neighbours.swap(indices[0]);
+  // FLANN's result order depends on the tree walk only; sort so the sample depends on the set alone.
+  int nearest = -1;
+  float best = std::numeric_limits<float>::max();
+  for (std::size_t i = 0; i < out.neighbours.size(); ++i) {
+    if (dists[0][i] < best || (dists[0][i] == best && out.neighbours[i] < nearest)) {
+      best = dists[0][i];
+      nearest = out.neighbours[i];
+    }
+  }
+  std::sort(out.neighbours.begin(), out.neighbours.end());
+  sample_patch_indices(out.neighbours, config_.points_per_patch, nearest, seed, out.sampled);
+}
+
+}  // namespace spherenet

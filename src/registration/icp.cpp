@@ -1,0 +1,67 @@
+#include <spherenet/registration/icp.hpp>
+
+#include <spherenet/points/voxel_grid.hpp>
+
+#include <pcl/features/normal_3d_omp.h>
+#include <pcl/point_types.h>
+#include <pcl/registration/icp_nl.h>
+#include <pcl/registration/icp.h>
+#include <pcl/search/kdtree.h>
+
+namespace spherenet {
+namespace {
+
+using CloudN = pcl::PointCloud<pcl::PointNormal>;
+
+CloudN::Ptr with_normals(const Points& points, float voxel, float normal_radius) {
+  const Points down = voxel_downsample(points, voxel);
+  pcl::PointCloud<pcl::PointXYZ>::Ptr xyz(new pcl::PointCloud<pcl::PointXYZ>);
+  xyz->resize(down.size());
+  for (std::size_t i = 0; i < down.size(); ++i) (*xyz)[i].getVector3fMap() = down[i];
+  pcl::PointCloud<pcl::Normal> normals;
+  pcl::NormalEstimationOMP<pcl::PointXYZ, pcl::Normal> ne;
+  ne.setInputCloud(xyz);
+  ne.setSearchMethod(pcl::search::KdTree<pcl::PointXYZ>::Ptr(new pcl::search::KdTree<pcl::PointXYZ>));
+  ne.setRadiusSearch(normal_radius);
+  ne.compute(normals);
+  CloudN::Ptr out(new CloudN);
+  for (std::size_t i = 0; i < down.size(); ++i) {
+    const auto& n = normals[i];
+    if (!std::isfinite(n.normal_x) || !std::isfinite(n.normal_y) || !std::isfinite(n.normal_z)) continue;
+    pcl::PointNormal p;
+    p.getVector3fMap() = down[i];
+    p.normal_x = n.normal_x;
+    p.normal_y = n.normal_y;
+    p.normal_z = n.normal_z;
+    p.curvature = n.curvature;
+    out->push_back(p);
+  }
+  return out;
+}
+
+}  // namespace
+
+IcpResult refine_icp(const Points& source, const Points& target, const Eigen::Matrix4d& initial,
+                     const IcpConfig& config) {
+  IcpResult result;
+  result.T_target_source = initial;
+  const float normal_radius = 2.5f * config.voxel_size;
+  auto src = with_normals(source, config.voxel_size, normal_radius);
+  auto tgt = with_normals(target, config.voxel_size, normal_radius);
+  if (src->size() < 10 || tgt->size() < 10) return result;
+  pcl::IterativeClosestPointWithNormals<pcl::PointNormal, pcl::PointNormal> icp;  // point-to-plane
+  icp.setInputSource(src);
+  icp.setInputTarget(tgt);
+  icp.setMaxCorrespondenceDistance(config.max_correspondence_distance);
+  icp.setMaximumIterations(config.max_iterations);
+  icp.setTransformationEpsilon(1e-8);
+  CloudN aligned;
+  icp.align(aligned, initial.cast<float>());
+  if (!icp.hasConverged()) return result;
+  result.converged = true;
+  result.T_target_source = icp.getFinalTransformation().cast<double>();
+  result.fitness = icp.getFitnessScore(config.max_correspondence_distance);
+  return result;
+}
+
+}  // namespace spherenet

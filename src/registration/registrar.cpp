@@ -1,0 +1,128 @@
+#include <spherenet/registration/registrar.hpp>
+
+#include <spherenet/features/spheroid_generator.hpp>
+#include <spherenet/points/keypoints.hpp>
+#include <spherenet/points/voxel_grid.hpp>
+#include <spherenet/util/random.hpp>
+#include <spherenet/util/timer.hpp>
+
+namespace spherenet {
+namespace {
+
+// Fewer points than this cannot give 3 non-degenerate correspondences worth a RANSAC.
+constexpr std::size_t kMinCloudPoints = 10;
+
+// Distinct random streams derived from the one user seed.
+enum Stream : std::uint64_t { kKeypoints = 1, kPatches = 2, kRansac = 3 };
+
+}  // namespace
+
+DescriptorKind parse_descriptor_kind(const std::string& name) {
+  if (name == "scnn") return DescriptorKind::Scnn;
+  if (name == "fpfh") return DescriptorKind::Fpfh;
+  throw InputError("unknown descriptor '" + name + "' (expected scnn or fpfh)");
+}
+
+std::string to_string(DescriptorKind kind) { return kind == DescriptorKind::Scnn ? "scnn" : "fpfh"; }
+
+Registrar::Registrar(RegistrarConfig config) : config_(std::move(config)) {
+  if (config_.num_keypoints < 0) throw InputError("num_keypoints must be >= 0");
+  if (!(config_.ransac.inlier_threshold > 0.f)) throw InputError("RANSAC inlier threshold must be positive");
+  if (config_.ransac.max_iterations <= 0) throw InputError("RANSAC iterations must be positive");
+  if (config_.descriptor == DescriptorKind::Scnn) {
+    std::string path = config_.model_path.empty() ? default_model_path() : config_.model_path;
+    if (path.empty())
+      throw InputError("no SCNN model: the default model (models/spherenet_default.pt) is not installed; "
+                       "pass a model file or use the fpfh descriptor");
+    InferenceConfig inference = config_.inference;
+    inference.num_threads = config_.num_threads;
+    model_ = std::make_unique<ScnnModel>(path, inference);
+    config_.model_path = path;
+  }
+}
+
+Registrar::~Registrar() = default;
+
+Features Registrar::describe(const Points& cloud, std::uint64_t stream) const {
+  if (cloud.size() < kMinCloudPoints)
+    throw InputError("cloud has " + std::to_string(cloud.size()) + " points, need at least " +
+                     std::to_string(kMinCloudPoints));
+  Features f;
+  Stopwatch watch;
+  const std::uint64_t seed = mix_seed(config_.seed, stream);
+  if (config_.descriptor == DescriptorKind::Fpfh) {
+    const Points surface = voxel_downsample(cloud, config_.fpfh.voxel_size);
+    f.times.emplace_back("downsample", watch.seconds());
+    watch.reset();
+    f.keypoints = gather(surface, random_keypoint_indices(surface.size(), config_.num_keypoints,
+                                                          mix_seed(seed, kKeypoints)));
+    f.times.emplace_back("keypoints", watch.seconds());
+    watch.reset();
+    f.descriptors = compute_fpfh(surface, f.keypoints, config_.fpfh, config_.num_threads);
+    f.times.emplace_back("fpfh", watch.seconds());
+    return f;
+  }
+  const Points sampled_from = config_.voxel_size > 0.f ? voxel_downsample(cloud, config_.voxel_size) : Points();
+  const Points& base = config_.voxel_size > 0.f ? sampled_from : cloud;
+  f.times.emplace_back("downsample", watch.seconds());
+  watch.reset();
+  f.keypoints = gather(base, random_keypoint_indices(base.size(), config_.num_keypoints, mix_seed(seed, kKeypoints)));
+  f.times.emplace_back("keypoints", watch.seconds());
+  watch.reset();
+  std::vector<float> grids;
+  // Patches always come from the full-resolution cloud: the network was trained on such patches.
+  compute_spheroids(cloud, f.keypoints, model_->info().spheroid, mix_seed(seed, kPatches), grids, config_.num_threads);
+  f.times.emplace_back("spheroids", watch.seconds());
+  watch.reset();
+  f.descriptors = model_->describe(grids.data(), static_cast<int>(f.keypoints.size()));
+  f.times.emplace_back("network", watch.seconds());
+  return f;
+}
+
+RegistrationResult Registrar::align(const Features& source, const Features& target) const {
+  RegistrationResult r;
+  r.num_source_keypoints = static_cast<int>(source.keypoints.size());
+  r.num_target_keypoints = static_cast<int>(target.keypoints.size());
+  Stopwatch watch;
+  r.correspondences = match_descriptors(source.descriptors, target.descriptors, config_.matcher, config_.num_threads);
+  r.num_correspondences = static_cast<int>(r.correspondences.size());
+  r.times.emplace_back("matching", watch.seconds());
+  watch.reset();
+  RansacConfig ransac = config_.ransac;
+  ransac.seed = mix_seed(config_.seed, kRansac);
+  const RansacResult sac = estimate_rigid_ransac(source.keypoints, target.keypoints, r.correspondences, ransac);
+  r.times.emplace_back("ransac", watch.seconds());
+  r.converged = sac.converged;
+  if (sac.converged) {
+    r.T_target_source = sac.T_target_source;
+    r.inliers = sac.inliers;
+    r.num_inliers = static_cast<int>(sac.inliers.size());
+    r.inlier_ratio = r.num_correspondences > 0 ? static_cast<double>(r.num_inliers) / r.num_correspondences : 0.0;
+  }
+  r.trusted = r.converged && r.num_inliers >= config_.trust.min_inliers &&
+              r.inlier_ratio >= config_.trust.min_inlier_ratio;
+  return r;
+}
+
+RegistrationResult Registrar::align(const Points& source, const Points& target) const {
+  Features src = describe(source, 0);
+  Features tgt = describe(target, 1);
+  RegistrationResult r = align(src, tgt);
+  StageTimes times;
+  for (const auto& [name, s] : src.times) times.emplace_back("source_" + name, s);
+  for (const auto& [name, s] : tgt.times) times.emplace_back("target_" + name, s);
+  times.insert(times.end(), r.times.begin(), r.times.end());
+  if (config_.icp && r.converged) {
+    Stopwatch watch;
+    const IcpResult icp = refine_icp(source, target, r.T_target_source, config_.icp_config);
+    if (icp.converged) {
+      r.T_target_source = icp.T_target_source;
+      r.icp_refined = true;
+    }
+    times.emplace_back("icp", watch.seconds());
+  }
+  r.times = std::move(times);
+  return r;
+}
+
+}  // namespace spherenet
