@@ -7,7 +7,9 @@ set(SPHERENET_FIXTURE_DIR ${CMAKE_BINARY_DIR}/fixtures)
 
 # Random-weight TorchScript fixtures for the runtime tests (not shipped models), made with Debian's
 # python3-torch by the same export code the training uses.
-set(SPHERENET_FIXTURES ${SPHERENET_FIXTURE_DIR}/tiny_scnn.pt ${SPHERENET_FIXTURE_DIR}/tiny_scnn_msf.pt)
+set(SPHERENET_FIXTURE_NAMES tiny_scnn.pt tiny_scnn_msf.pt tiny_scnn_parity.bin tiny_scnn_msf_parity.bin
+  tiny_scnn_nometa.pt tiny_scnn_baddim.pt tiny_scnn_badbins.pt tiny_scnn_badjson.pt tiny_scnn_badvalue.pt)
+list(TRANSFORM SPHERENET_FIXTURE_NAMES PREPEND ${SPHERENET_FIXTURE_DIR}/ OUTPUT_VARIABLE SPHERENET_FIXTURES)
 add_custom_command(OUTPUT ${SPHERENET_FIXTURES}
   COMMAND ${CMAKE_COMMAND} -E make_directory ${SPHERENET_FIXTURE_DIR}
   COMMAND ${SPHERENET_PYTHON} ${PROJECT_SOURCE_DIR}/training/make_fixture_models.py --out ${SPHERENET_FIXTURE_DIR}
@@ -21,6 +23,10 @@ foreach(test_src ${SPHERENET_TEST_SOURCES})
   get_filename_component(test_name ${test_src} NAME_WE)
   add_executable(${test_name} ${test_src})
   target_link_libraries(${test_name} PRIVATE spherenet GTest::gtest_main)
+  if(test_name STREQUAL "test_io")
+    # Writes PCD/PLY in every encoding with PCL itself to test our reader against it.
+    target_link_libraries(${test_name} PRIVATE spherenet_private_deps)
+  endif()
   target_include_directories(${test_name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/src)
   target_compile_definitions(${test_name} PRIVATE
     SPHERENET_SHARED_DIR="${SPHERENET_SHARED_DIR}"
