@@ -1,0 +1,41 @@
+#pragma once
+// 3DMatch-noise (paper Sec. IV) and the rotated benchmark. Noise is applied to the WHOLE input cloud
+// before anything else, seeded per fragment, so every method sees exactly the same noisy clouds.
+//   type 1: per-coordinate Gaussian N(0, sigma^2) clipped to +-clip (default sigma = clip = 0.05 m;
+//           in the intensity sweep the clip follows sigma, i.e. the sweep scales the whole distribution)
+//   type 2: per-coordinate uniform U(-a, a), a = 0.05 m
+//   type 3: a random `ratio` (default 5%) of the points is displaced by N(0, 0.5^2) per coordinate
+//           (outliers; the point count stays the same)
+//   type 4: Gaussian N(0, sigma^2), sigma = 0.05 m, along the viewing ray (p - origin)/|p - origin|
+//           (depth noise). 3DMatch fragments are expressed in the frame of their first camera, so the
+//           sensor position is the origin (0, 0, 0) of the fragment.
+#include <spherenet/types.hpp>
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <string>
+
+namespace spherenet::eval {
+
+struct NoiseConfig {
+  int type = 0;              ///< 0 = none, 1..4 as above
+  double intensity = -1.0;   ///< sigma (1, 4), half-width (2), ratio (3); < 0: the paper's default
+  double outlier_sigma = 0.5;  ///< type 3 displacement sigma (metres)
+  /// The effective intensity (the default for the type when intensity < 0).
+  double level() const;
+  /// "none", "noise1(sigma=0.05)", ... for tables and cache keys.
+  std::string label() const;
+};
+
+/// Returns a noisy copy of `cloud`; `seed` should already be mixed with the fragment id.
+/// Throws InputError for an unknown type or a negative/invalid intensity.
+Points apply_noise(const Points& cloud, const NoiseConfig& config, std::uint64_t seed,
+                   const Eigen::Vector3d& origin = Eigen::Vector3d::Zero());
+
+/// A uniform random rotation from `seed` (normalised Gaussian quaternion).
+Eigen::Matrix3d random_rotation(std::uint64_t seed);
+
+/// Applies R (about the origin) to every point.
+Points rotate_points(const Points& cloud, const Eigen::Matrix3d& R);
+
+}  // namespace spherenet::eval
