@@ -1,0 +1,306 @@
+#include <spherenet/eval/datasets.hpp>
+
+#include <Eigen/LU>
+
+#include <algorithm>
+#include <cstdint>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iomanip>
+#include <sstream>
+
+namespace fs = std::filesystem;
+
+namespace spherenet::eval {
+
+int Dataset::fragment_index(const std::string& scene, int id) const {
+  auto it = index_.find({scene, id});
+  return it == index_.end() ? -1 : it->second;
+}
+
+int Dataset::add_fragment(Fragment f) {
+  const auto key = std::make_pair(f.scene, f.id);
+  auto it = index_.find(key);
+  if (it != index_.end()) return it->second;
+  fragments.push_back(std::move(f));
+  index_[key] = int(fragments.size()) - 1;
+  return int(fragments.size()) - 1;
+}
+
+std::vector<const GtPair*> Dataset::missing_pairs() const {
+  std::vector<const GtPair*> out;
+  for (const auto& p : pairs) {
+    const int a = fragment_index(p.scene, p.source), b = fragment_index(p.scene, p.target);
+    if (a < 0 || b < 0 || !fragments[a].exists || !fragments[b].exists) out.push_back(&p);
+  }
+  return out;
+}
+
+std::vector<LogEntry> read_log_file(const std::string& path, int rows) {
+  std::ifstream in(path);
+  if (!in) throw InputError("cannot open " + path);
+  std::vector<LogEntry> out;
+  std::string line;
+  int line_no = 0;
+  auto fail = [&](const std::string& why) {
+    throw InputError(path + ":" + std::to_string(line_no) + ": " + why);
+  };
+  while (std::getline(in, line)) {
+    ++line_no;
+    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
+    LogEntry e;
+    std::istringstream hs(line);
+    if (!(hs >> e.i >> e.j >> e.n)) fail("expected a header 'i j N'");
+    e.matrix.resize(rows, rows);
+    for (int r = 0; r < rows; ++r) {
+      if (!std::getline(in, line)) fail("file ends inside a matrix block");
+      ++line_no;
+      std::istringstream rs(line);
+      for (int c = 0; c < rows; ++c)
+        if (!(rs >> e.matrix(r, c))) fail("expected " + std::to_string(rows) + " numbers");
+    }
+    out.push_back(std::move(e));
+  }
+  return out;
+}
+
+std::map<std::pair<int, int>, double> read_overlap_file(const std::string& path) {
+  std::map<std::pair<int, int>, double> out;
+  std::ifstream in(path);
+  if (!in) return out;
+  std::string line;
+  while (std::getline(in, line)) {
+    std::replace(line.begin(), line.end(), ',', ' ');
+    std::istringstream ss(line);
+    int i, j;
+    double r;
+    if (ss >> i >> j >> r) out[{i, j}] = r;
+  }
+  return out;
+}
+
+Points read_keypts_bin(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError("cannot open " + path);
+  float count_f = 0;
+  in.read(reinterpret_cast<char*>(&count_f), sizeof(float));
+  if (!in || !(count_f >= 0) || count_f > 1e8) throw InputError(path + ": bad keypoint count");
+  const auto n = std::size_t(count_f);
+  std::vector<float> xyz(n * 3);
+  in.read(reinterpret_cast<char*>(xyz.data()), std::streamsize(xyz.size() * sizeof(float)));
+  if (!in) throw InputError(path + ": truncated (expected " + std::to_string(n) + " keypoints)");
+  Points pts(n);
+  for (std::size_t k = 0; k < n; ++k) pts[k] = Point(xyz[3 * k], xyz[3 * k + 1], xyz[3 * k + 2]);
+  return pts;
+}
+
+namespace {
+
+std::vector<std::string> subdirs(const fs::path& dir) {
+  std::vector<std::string> out;
+  for (const auto& e : fs::directory_iterator(dir))
+    if (e.is_directory()) out.push_back(e.path().filename().string());
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+// Reads gt.log (+ gt.info, gt_overlap.log) of one scene folder into pairs; fragment files are named by
+// `fragment_path(id)`.
+template <typename PathFn>
+void read_scene_logs(Dataset& ds, const fs::path& gt_dir, const std::string& benchmark, const std::string& scene,
+                     PathFn fragment_path, const fs::path& keypoint_dir) {
+  const auto log = read_log_file((gt_dir / "gt.log").string(), 4);
+  std::map<std::pair<int, int>, Matrix6d> infos;
+  if (fs::exists(gt_dir / "gt.info")) {
+    for (const auto& e : read_log_file((gt_dir / "gt.info").string(), 6)) infos[{e.i, e.j}] = e.matrix;
+  } else {
+    ds.notes.push_back(scene + ": no gt.info, official RR not defined for its pairs");
+  }
+  const auto overlap = read_overlap_file((gt_dir / "gt_overlap.log").string());
+  for (const auto& e : log) {
+    GtPair p;
+    p.benchmark = benchmark;
+    p.scene = scene;
+    p.target = e.i;
+    p.source = e.j;
+    p.num_fragments = e.n;
+    p.T_gt = e.matrix;
+    auto it = infos.find({e.i, e.j});
+    if (it != infos.end() && it->second(0, 0) > 0) {
+      p.has_info = true;
+      p.info = it->second;
+    } else if (!infos.empty()) {
+      ds.notes.push_back(scene + ": pair " + std::to_string(e.i) + " " + std::to_string(e.j) +
+                         " has no usable gt.info block");
+    }
+    auto ov = overlap.find({e.i, e.j});
+    if (ov != overlap.end()) p.overlap = ov->second;
+    for (int id : {p.target, p.source}) {
+      Fragment f;
+      f.scene = scene;
+      f.id = id;
+      f.path = fragment_path(id);
+      f.exists = fs::exists(f.path);
+      if (!keypoint_dir.empty()) {
+        const fs::path kp = keypoint_dir / ("cloud_bin_" + std::to_string(id) + ".keypts.bin");
+        if (fs::exists(kp)) f.keypoints_path = kp.string();
+      }
+      ds.add_fragment(std::move(f));
+    }
+    ds.pairs.push_back(std::move(p));
+  }
+}
+
+void note_missing(Dataset& ds) {
+  for (const auto& f : ds.fragments)
+    if (!f.exists) ds.notes.push_back("missing fragment: " + f.path);
+}
+
+}  // namespace
+
+Dataset load_3dmatch(const std::string& root, const std::string& benchmark, const std::vector<std::string>& scenes) {
+  if (benchmark != "3DMatch" && benchmark != "3DLoMatch")
+    throw InputError("unknown benchmark '" + benchmark + "' (3DMatch or 3DLoMatch)");
+  const fs::path gt_root = fs::path(root) / "gt_result" / benchmark;
+  if (!fs::is_directory(gt_root))
+    throw InputError(root + ": no gt_result/" + benchmark + " folder (expected the official 3DMatch layout)");
+  Dataset ds;
+  ds.name = benchmark;
+  ds.root = root;
+  const auto names = scenes.empty() ? subdirs(gt_root) : scenes;
+  for (const auto& scene : names) {
+    const fs::path gt_dir = gt_root / scene;
+    if (!fs::exists(gt_dir / "gt.log")) throw InputError(gt_dir.string() + ": no gt.log");
+    const fs::path frag_dir = fs::path(root) / "fragments" / scene;
+    const fs::path kp_dir = fs::path(root) / "keypoints" / scene;
+    read_scene_logs(
+        ds, gt_dir, benchmark, scene,
+        [&](int id) { return (frag_dir / ("cloud_bin_" + std::to_string(id) + ".ply")).string(); },
+        fs::is_directory(kp_dir) ? kp_dir : fs::path());
+  }
+  note_missing(ds);
+  return ds;
+}
+
+Dataset load_eth(const std::string& root, const std::vector<std::string>& scenes) {
+  if (!fs::is_directory(root)) throw InputError(root + ": not a folder");
+  Dataset ds;
+  ds.name = "ETH";
+  ds.root = root;
+  std::vector<std::string> names = scenes;
+  if (names.empty())
+    for (const auto& s : subdirs(root))
+      if (fs::exists(fs::path(root) / s / "gt.log")) names.push_back(s);
+  if (names.empty()) throw InputError(root + ": no <scene>/gt.log found (expected the ETH layout)");
+  for (const auto& scene : names) {
+    const fs::path dir = fs::path(root) / scene;
+    if (!fs::exists(dir / "gt.log")) throw InputError(dir.string() + ": no gt.log");
+    read_scene_logs(
+        ds, dir, "ETH", scene, [&](int id) { return (dir / ("Hokuyo_" + std::to_string(id) + ".ply")).string(); },
+        fs::path());
+  }
+  ds.notes.push_back("ETH: sensor origin assumed at (0,0,0) of each scan (only used by noise type 4)");
+  note_missing(ds);
+  return ds;
+}
+
+namespace {
+
+Eigen::Matrix4d read_kitti_tr(const fs::path& calib) {
+  std::ifstream in(calib);
+  if (!in) throw InputError("cannot open " + calib.string());
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.rfind("Tr:", 0) != 0) continue;
+    std::istringstream ss(line.substr(3));
+    Eigen::Matrix4d T = Eigen::Matrix4d::Identity();
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 4; ++c)
+        if (!(ss >> T(r, c))) throw InputError(calib.string() + ": malformed Tr line");
+    return T;
+  }
+  throw InputError(calib.string() + ": no 'Tr:' line");
+}
+
+std::vector<Eigen::Matrix4d> read_kitti_poses(const fs::path& file) {
+  std::ifstream in(file);
+  if (!in) throw InputError("cannot open " + file.string());
+  std::vector<Eigen::Matrix4d> out;
+  std::string line;
+  int line_no = 0;
+  while (std::getline(in, line)) {
+    ++line_no;
+    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
+    std::istringstream ss(line);
+    Eigen::Matrix4d T = Eigen::Matrix4d::Identity();
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 4; ++c)
+        if (!(ss >> T(r, c)))
+          throw InputError(file.string() + ":" + std::to_string(line_no) + ": expected 12 numbers");
+    out.push_back(T);
+  }
+  return out;
+}
+
+}  // namespace
+
+Dataset load_kitti(const std::string& root, const std::vector<int>& sequences, double min_distance) {
+  Dataset ds;
+  ds.name = "KITTI";
+  ds.root = root;
+  for (int seq : sequences) {
+    std::ostringstream sn;
+    sn << std::setw(2) << std::setfill('0') << seq;
+    const std::string scene = sn.str();
+    const fs::path seq_dir = fs::path(root) / "sequences" / scene;
+    const fs::path pose_file = fs::path(root) / "poses" / (scene + ".txt");
+    if (!fs::exists(pose_file)) throw InputError(pose_file.string() + ": missing (KITTI odometry poses)");
+    const Eigen::Matrix4d Tr = read_kitti_tr(seq_dir / "calib.txt");
+    std::vector<Eigen::Matrix4d> P;  // velodyne-to-world (world = first camera frame)
+    for (const auto& Tc : read_kitti_poses(pose_file)) P.push_back(Tc * Tr);
+    const int n = int(P.size());
+    auto dist = [&](int a, int b) {
+      return (P[a].topRightCorner<3, 1>() - P[b].topRightCorner<3, 1>()).norm();
+    };
+    int a = 0;
+    while (a < n) {
+      int far = -1;
+      for (int k = a; k < std::min(n, a + 100); ++k)
+        if (dist(a, k) > min_distance) {
+          far = k;
+          break;
+        }
+      if (far < 0) {
+        ++a;
+        continue;
+      }
+      const int b = far - 1;
+      if (b > a) {
+        GtPair p;
+        p.benchmark = "KITTI";
+        p.scene = scene;
+        p.target = a;
+        p.source = b;
+        p.num_fragments = n;
+        p.T_gt = P[a].inverse() * P[b];
+        ds.pairs.push_back(p);
+        for (int id : {a, b}) {
+          char name[32];
+          std::snprintf(name, sizeof(name), "%06d.bin", id);
+          Fragment f;
+          f.scene = scene;
+          f.id = id;
+          f.path = (seq_dir / "velodyne" / name).string();
+          f.exists = fs::exists(f.path);
+          ds.add_fragment(std::move(f));
+        }
+      }
+      a = b + 1;
+    }
+  }
+  note_missing(ds);
+  return ds;
+}
+
+}  // namespace spherenet::eval
