@@ -1,7 +1,7 @@
 #pragma once
 // Core value types shared by every module. Deliberately light: Eigen and std only, so that
 // including a spherenet header never pulls PCL or libtorch into a user's translation unit.
-#include <Eigen/Core>
+#include <Eigen/Dense>  // Core + LU/QR/Geometry: inverse() and friends must be defined wherever used
 #include <Eigen/StdVector>
 #include <cstdint>
 #include <stdexcept>

@@ -1,0 +1,86 @@
+#include <spherenet/registration/ransac.hpp>
+
+#include <gtest/gtest.h>
+
+#include "test_helpers.hpp"
+
+#include <Eigen/Geometry>
+#include <random>
+
+using namespace spherenet;
+
+namespace {
+
+struct Synthetic {
+  Points source, target;
+  Correspondences corr;
+  Eigen::Matrix4d T;
+};
+
+// n correspondences, a fraction `inlier_share` consistent with T (plus 5 mm noise), the rest random.
+Synthetic make(int n, double inlier_share, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  Synthetic s;
+  s.T = test::random_rigid(rng, 2.0);
+  std::uniform_real_distribution<float> u(-2.f, 2.f);
+  std::normal_distribution<float> noise(0.f, 0.005f);
+  const Eigen::Matrix3f R = s.T.topLeftCorner<3, 3>().cast<float>();
+  const Eigen::Vector3f t = s.T.topRightCorner<3, 1>().cast<float>();
+  const int inliers = static_cast<int>(n * inlier_share);
+  for (int i = 0; i < n; ++i) {
+    const Point p(u(rng), u(rng), u(rng));
+    s.source.push_back(p);
+    if (i < inliers)
+      s.target.push_back(R * p + t + Point(noise(rng), noise(rng), noise(rng)));
+    else
+      s.target.push_back(Point(u(rng), u(rng), u(rng)) + t);
+    s.corr.push_back({i, i, 0.f});
+  }
+  return s;
+}
+
+double rotation_error_deg(const Eigen::Matrix4d& a, const Eigen::Matrix4d& b) {
+  const Eigen::Matrix3d d = a.topLeftCorner<3, 3>().transpose() * b.topLeftCorner<3, 3>();
+  return Eigen::AngleAxisd(d).angle() * 180.0 / M_PI;
+}
+
+}  // namespace
+
+TEST(Ransac, RecoversAKnownTransformWithNinetyPercentOutliers) {
+  for (std::uint64_t seed : {1u, 2u, 3u}) {
+    const Synthetic s = make(2000, 0.10, seed);
+    RansacConfig cfg;
+    cfg.seed = seed;
+    const RansacResult r = estimate_rigid_ransac(s.source, s.target, s.corr, cfg);
+    ASSERT_TRUE(r.converged);
+    EXPECT_LT(rotation_error_deg(r.T_target_source, s.T), 0.5);
+    EXPECT_LT((r.T_target_source.topRightCorner<3, 1>() - s.T.topRightCorner<3, 1>()).norm(), 0.01);
+    // Nearly all true inliers found, few outliers accepted by chance.
+    EXPECT_GE(r.inliers.size(), 190u);
+    EXPECT_LE(r.inliers.size(), 215u);
+  }
+}
+
+TEST(Ransac, SameSeedSameResult) {
+  const Synthetic s = make(1000, 0.2, 5);
+  RansacConfig cfg;
+  cfg.seed = 77;
+  const auto a = estimate_rigid_ransac(s.source, s.target, s.corr, cfg);
+  const auto b = estimate_rigid_ransac(s.source, s.target, s.corr, cfg);
+  EXPECT_EQ(a.T_target_source, b.T_target_source);
+  EXPECT_EQ(a.inliers, b.inliers);
+}
+
+TEST(Ransac, TooFewCorrespondencesIsNotAResult) {
+  const Synthetic s = make(2, 1.0, 1);
+  const auto r = estimate_rigid_ransac(s.source, s.target, s.corr);
+  EXPECT_FALSE(r.converged);
+}
+
+TEST(Ransac, FitRigidIsExactOnNoiseFreePairs) {
+  std::mt19937_64 rng(9);
+  const Eigen::Matrix4d T = test::random_rigid(rng, 3.0);
+  Points src = {Point(0, 0, 0), Point(1, 0, 0), Point(0, 1, 0), Point(0, 0, 1), Point(1, 2, 3)};
+  const Points dst = test::transform_points(src, T);
+  EXPECT_LT((fit_rigid(src, dst) - T).norm(), 1e-5);
+}
