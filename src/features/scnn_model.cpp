@@ -261,7 +261,15 @@ ScnnModel::ScnnModel(const std::string& path, InferenceConfig config)
   impl_->patch_shape = {v.channels(), v.radial_bins_out(), v.n_theta, v.n_phi};
   impl_->grid_size = v.grid_size();
   impl_->module.eval();
+  // bf16: the module's parameters and buffers and each input batch are converted to bfloat16 (CPU
+  // autocast was no faster in training/bench_models.py, and a converted module freezes to bf16 constants).
   if (impl_->bf16) impl_->module.to(torch::kBFloat16);
+  // Freezing inlines the weights and folds eval-mode BatchNorm into the convolutions (fewer passes over
+  // the activations; results agree to ~1e-7). A module that cannot be frozen runs as it is.
+  try {
+    impl_->module = torch::jit::freeze(impl_->module);
+  } catch (const std::exception&) {
+  }
 
   // Dry run on one all-zero patch: catches bins that do not fit the network and wrong output widths
   // now, with the file name, instead of deep inside a registration run.
