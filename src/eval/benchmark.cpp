@@ -1,0 +1,414 @@
+#include <spherenet/eval/benchmark.hpp>
+#include <spherenet/io/cloud_io.hpp>
+#include <spherenet/registration/icp.hpp>
+#include <spherenet/util/random.hpp>
+#include <spherenet/util/timer.hpp>
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <memory>
+#include <sstream>
+
+namespace fs = std::filesystem;
+
+namespace spherenet::eval {
+
+namespace {
+
+// Stable across runs and platforms (std::hash is not guaranteed to be).
+std::uint64_t fnv1a(const std::string& s) {
+  std::uint64_t h = 1469598103934665603ull;
+  for (unsigned char c : s) h = (h ^ c) * 1099511628211ull;
+  return h;
+}
+
+// Distinct random streams of one fragment.
+enum : std::uint64_t { kStreamDescribe = 1, kStreamNoise = 2, kStreamRotation = 3 };
+
+std::uint64_t fragment_seed(std::uint64_t seed, const std::string& scene, int id, std::uint64_t stream) {
+  return mix_seed(mix_seed(mix_seed(seed, fnv1a(scene)), std::uint64_t(id)), stream);
+}
+
+double stage_time(const StageTimes& times, const std::string& name) {
+  double s = 0;
+  for (const auto& [n, t] : times)
+    if (n == name) s += t;
+  return s;
+}
+
+// ------------------------------------------------------------------ progress bar
+class Progress {
+ public:
+  Progress(int total, bool enabled) : total_(total), enabled_(enabled && total > 0), tty_(::isatty(2)) {}
+  void step(const std::string& what) {
+    ++done_;
+    if (!enabled_) return;
+    // Into a log file: one line per ~5% instead of carriage-return redraws.
+    if (!tty_ && done_ != total_ && done_ * 20 / total_ == (done_ - 1) * 20 / total_) return;
+    const double el = watch_.seconds();
+    const double eta = done_ > 0 ? el / done_ * (total_ - done_) : 0;
+    const int width = 30, fill = total_ ? width * done_ / total_ : width;
+    std::fprintf(stderr, "%s[%s%s] %d/%d pairs  %-32.32s  elapsed %s  ETA %s ", tty_ ? "\r" : "",
+                 std::string(fill, '=').c_str(), std::string(width - fill, ' ').c_str(), done_, total_, what.c_str(),
+                 clock(el).c_str(), clock(eta).c_str());
+    if (done_ == total_ || !tty_) std::fprintf(stderr, "\n");
+    std::fflush(stderr);
+  }
+
+ private:
+  static std::string clock(double s) {
+    char buf[32];
+    const long t = long(s + 0.5);
+    std::snprintf(buf, sizeof(buf), "%ld:%02ld:%02ld", t / 3600, (t / 60) % 60, t % 60);
+    return buf;
+  }
+  int total_, done_ = 0;
+  bool enabled_, tty_;
+  Stopwatch watch_;
+};
+
+// ------------------------------------------------------------------ descriptor cache on disk
+struct CachedFeatures {
+  Features features;
+  double seconds = 0;  ///< describe time when it was computed
+};
+
+constexpr char kCacheMagic[8] = {'S', 'N', 'F', 'E', 'A', 'T', '0', '1'};
+
+bool read_cache(const fs::path& file, const std::string& key, CachedFeatures& out) {
+  std::ifstream in(file, std::ios::binary);
+  if (!in) return false;
+  char magic[8];
+  std::uint64_t klen = 0;
+  in.read(magic, 8);
+  in.read(reinterpret_cast<char*>(&klen), 8);
+  if (!in || std::string(magic, 8) != std::string(kCacheMagic, 8) || klen > 1 << 20) return false;
+  std::string stored(klen, '\0');
+  in.read(stored.data(), std::streamsize(klen));
+  if (stored != key) return false;  // hash collision or stale file: recompute
+  std::int64_t n = 0, dim = 0;
+  in.read(reinterpret_cast<char*>(&n), 8);
+  in.read(reinterpret_cast<char*>(&dim), 8);
+  in.read(reinterpret_cast<char*>(&out.seconds), 8);
+  if (!in || n < 0 || dim < 0 || n > 100000000 || dim > 100000) return false;
+  out.features.keypoints.resize(std::size_t(n));
+  for (auto& p : out.features.keypoints) in.read(reinterpret_cast<char*>(p.data()), 12);
+  out.features.descriptors.resize(n, dim);
+  in.read(reinterpret_cast<char*>(out.features.descriptors.data()), std::streamsize(n * dim * 4));
+  return bool(in);
+}
+
+void write_cache(const fs::path& file, const std::string& key, const CachedFeatures& c) {
+  fs::create_directories(file.parent_path());
+  const fs::path tmp = file.string() + ".tmp" + std::to_string(::getpid());
+  {
+    std::ofstream out(tmp, std::ios::binary);
+    if (!out) throw InputError("cannot write descriptor cache " + tmp.string());
+    const std::uint64_t klen = key.size();
+    const std::int64_t n = std::int64_t(c.features.keypoints.size()), dim = c.features.descriptors.cols();
+    out.write(kCacheMagic, 8);
+    out.write(reinterpret_cast<const char*>(&klen), 8);
+    out.write(key.data(), std::streamsize(klen));
+    out.write(reinterpret_cast<const char*>(&n), 8);
+    out.write(reinterpret_cast<const char*>(&dim), 8);
+    out.write(reinterpret_cast<const char*>(&c.seconds), 8);
+    for (const auto& p : c.features.keypoints) out.write(reinterpret_cast<const char*>(p.data()), 12);
+    out.write(reinterpret_cast<const char*>(c.features.descriptors.data()), std::streamsize(n * dim * 4));
+  }
+  fs::rename(tmp, file);  // atomic: a crashed run never leaves a half-written entry
+}
+
+// ------------------------------------------------------------------ one run setting
+struct Setting {
+  MethodSpec method;
+  int keypoints = 0;
+  NoiseConfig noise;
+};
+
+// Loads, perturbs (noise, then rotation) and describes fragments on demand, with caching.
+class FragmentDescriber {
+ public:
+  FragmentDescriber(const BenchmarkConfig& cfg, const Setting& s, const Registrar& reg, std::string method_key)
+      : cfg_(cfg), s_(s), reg_(reg), method_key_(std::move(method_key)) {}
+
+  const CachedFeatures& get(const Fragment& f, RunResult& stats) {
+    const auto key = std::make_pair(f.scene, f.id);
+    auto it = memory_.find(key);
+    if (it != memory_.end()) return *it->second;
+    auto entry = std::make_unique<CachedFeatures>();
+    const std::string ckey = cache_key(f);
+    fs::path file;
+    bool hit = false;
+    if (!cfg_.cache_dir.empty()) {
+      char hex[17];
+      std::snprintf(hex, sizeof(hex), "%016llx", static_cast<unsigned long long>(fnv1a(ckey)));
+      file = fs::path(cfg_.cache_dir) / (std::string(hex) + ".feat");
+      hit = read_cache(file, ckey, *entry);
+    }
+    if (hit) {
+      ++stats.fragments_from_cache;
+    } else {
+      const Points cloud = load_input(f);
+      Stopwatch w;
+      entry->features = reg_.describe(cloud, fragment_seed(cfg_.seed, f.scene, f.id, kStreamDescribe));
+      entry->seconds = w.seconds();
+      if (!file.empty()) write_cache(file, ckey, *entry);
+    }
+    stats.seconds_describe += entry->seconds;  // cache hits report the time it took when computed
+    ++stats.fragments_described;
+    return *(memory_[key] = std::move(entry));
+  }
+
+  /// The cloud exactly as every method sees it: noise on the whole cloud, then the SO(3) rotation.
+  Points load_input(const Fragment& f) const {
+    Points cloud = load_cloud(f.path, 10).points;
+    if (s_.noise.type != 0)
+      cloud = apply_noise(cloud, s_.noise, fragment_seed(cfg_.seed, f.scene, f.id, kStreamNoise), f.origin);
+    if (cfg_.rotated) cloud = rotate_points(cloud, rotation(f));
+    return cloud;
+  }
+
+  Eigen::Matrix3d rotation(const Fragment& f) const {
+    return cfg_.rotated ? random_rotation(fragment_seed(cfg_.seed, f.scene, f.id, kStreamRotation))
+                        : Eigen::Matrix3d::Identity();
+  }
+
+  void forget_scene(const std::string& scene) {
+    for (auto it = memory_.begin(); it != memory_.end();)
+      it = it->first.first == scene ? memory_.erase(it) : std::next(it);
+  }
+
+ private:
+  std::string cache_key(const Fragment& f) const {
+    std::ostringstream k;
+    k << "v1|" << f.path << "|" << method_key_ << "|kp=" << s_.keypoints << "|seed=" << cfg_.seed
+      << "|" << s_.noise.label() << "|rot=" << cfg_.rotated;
+    return k.str();
+  }
+  const BenchmarkConfig& cfg_;
+  const Setting& s_;
+  const Registrar& reg_;
+  std::string method_key_;
+  std::map<std::pair<std::string, int>, std::unique_ptr<CachedFeatures>> memory_;
+};
+
+// Everything that changes a descriptor goes into the cache key.
+std::string method_key(const MethodSpec& m, const RegistrarConfig& rc) {
+  std::ostringstream k;
+  k << to_string(m.kind);
+  if (m.kind == DescriptorKind::Fpfh) {
+    k << "|v=" << rc.fpfh.voxel_size << "|n=" << rc.fpfh.normal_radius_factor << "|f=" << rc.fpfh.feature_radius_factor;
+  } else {
+    const std::string path = m.model_path.empty() ? default_model_path() : m.model_path;
+    std::error_code ec;
+    k << "|model=" << fs::absolute(path).string() << "|size=" << fs::file_size(path, ec)
+      << "|mtime=" << (ec ? 0 : fs::last_write_time(path, ec).time_since_epoch().count()) << "|vox=" << rc.voxel_size
+      << "|bf16=" << rc.inference.bf16;
+  }
+  return k.str();
+}
+
+std::vector<Dataset> load_datasets(const BenchmarkConfig& cfg) {
+  std::vector<Dataset> out;
+  if (cfg.dataset_type == "3dmatch") {
+    if (cfg.benchmarks.empty()) throw InputError("no benchmark selected");
+    for (const auto& b : cfg.benchmarks) out.push_back(load_3dmatch(cfg.dataset_dir, b, cfg.scenes));
+  } else if (cfg.dataset_type == "eth") {
+    out.push_back(load_eth(cfg.dataset_dir, cfg.scenes));
+  } else if (cfg.dataset_type == "kitti") {
+    out.push_back(load_kitti(cfg.dataset_dir, cfg.kitti_sequences));
+  } else {
+    throw InputError("unknown dataset type '" + cfg.dataset_type + "' (3dmatch, eth, kitti)");
+  }
+  if (cfg.max_pairs > 0)
+    for (auto& d : out)
+      if (int(d.pairs.size()) > cfg.max_pairs) d.pairs.resize(std::size_t(cfg.max_pairs));
+  return out;
+}
+
+// KITTI's pose files are not accurate enough for a 2 m / 5 deg criterion on their own; the protocol
+// refines each GT by ICP on the two scans (here: point-to-plane, 10 cm voxels, 0.5 m gate).
+void refine_kitti_gt(std::vector<Dataset>& datasets) {
+  IcpConfig icp;
+  icp.voxel_size = 0.10f;
+  icp.max_correspondence_distance = 0.5f;
+  icp.max_iterations = 50;
+  for (auto& d : datasets)
+    for (auto& p : d.pairs) {
+      const int a = d.fragment_index(p.scene, p.source), b = d.fragment_index(p.scene, p.target);
+      if (a < 0 || b < 0 || !d.fragments[a].exists || !d.fragments[b].exists) continue;
+      const IcpResult r = refine_icp(load_cloud(d.fragments[a].path).points, load_cloud(d.fragments[b].path).points,
+                                     p.T_gt, icp);
+      if (r.converged) p.T_gt = r.T_target_source;
+    }
+}
+
+std::vector<double> curve(const std::vector<PairMetrics>& pairs, const std::vector<double>& xs, bool over_tau1,
+                          const MetricThresholds& th) {
+  std::vector<const PairMetrics*> ptrs;
+  for (const auto& p : pairs) ptrs.push_back(&p);
+  std::vector<double> out;
+  for (double x : xs)
+    out.push_back(over_tau1 ? fmr_at(ptrs, x, th.inlier_ratio) : fmr_at(ptrs, th.inlier_distance, x));
+  return out;
+}
+
+}  // namespace
+
+MethodSpec parse_method(const std::string& text) {
+  MethodSpec m;
+  const auto colon = text.find(':');
+  const std::string kind = text.substr(0, colon);
+  if (kind == "fpfh" && colon == std::string::npos) {
+    m.kind = DescriptorKind::Fpfh;
+    m.label = "fpfh";
+    return m;
+  }
+  if (kind != "scnn") throw InputError("unknown method '" + text + "' (fpfh, scnn or scnn:<model.pt>)");
+  m.kind = DescriptorKind::Scnn;
+  m.label = "scnn";
+  if (colon != std::string::npos) {
+    m.model_path = text.substr(colon + 1);
+    if (m.model_path.empty() || !fs::exists(m.model_path))
+      throw InputError("model file not found: '" + m.model_path + "'");
+    m.label = "scnn:" + fs::path(m.model_path).stem().string();
+  }
+  return m;
+}
+
+BenchmarkReport run_benchmark(const BenchmarkConfig& cfg) {
+  if (cfg.methods.empty()) throw InputError("no method selected");
+  if (cfg.keypoints.empty()) throw InputError("no keypoint count selected");
+  for (int k : cfg.keypoints)
+    if (k <= 0) throw InputError("keypoint counts must be positive");
+  if (cfg.noise_type < 0 || cfg.noise_type > 4) throw InputError("noise type must be 0 (none) or 1-4");
+
+  Stopwatch total;
+  BenchmarkReport report;
+  std::vector<Dataset> datasets = load_datasets(cfg);
+  report.dataset_name = cfg.dataset_type + ":" + cfg.dataset_dir;
+  for (const auto& d : datasets) {
+    for (const auto& n : d.notes) report.notes.push_back(d.name + ": " + n);
+    for (const GtPair* p : d.missing_pairs())
+      report.missing_pairs.push_back(d.name + " " + p->scene + " " + std::to_string(p->target) + " " +
+                                     std::to_string(p->source) + ": fragment file missing");
+    if (std::any_of(d.fragments.begin(), d.fragments.end(), [](const Fragment& f) { return !f.keypoints_path.empty(); }))
+      report.notes.push_back(d.name + ": official keypoint files found but not used: the Registrar API samples "
+                                      "its own keypoints (random sampling, as SphereNet1)");
+  }
+  if (cfg.max_pairs > 0) report.notes.push_back("--max-pairs " + std::to_string(cfg.max_pairs) +
+                                                ": only the first pairs of each benchmark were run");
+  if (cfg.dataset_type == "kitti" && cfg.kitti_refine_icp) refine_kitti_gt(datasets);
+
+  std::vector<NoiseConfig> noises;
+  if (cfg.noise_type == 0 || cfg.noise_levels.empty()) {
+    noises.push_back(NoiseConfig{cfg.noise_type});
+  } else {
+    for (double l : cfg.noise_levels) noises.push_back(NoiseConfig{cfg.noise_type, l});
+  }
+
+  // Scenes in first-seen order across benchmarks, so each scene's fragments are described once and
+  // then freed (the full 3DMatch at 5000 keypoints would not fit otherwise).
+  std::vector<std::string> scenes;
+  std::size_t pairs_per_setting = 0;
+  for (const auto& d : datasets) {
+    pairs_per_setting += d.pairs.size();
+    for (const auto& p : d.pairs)
+      if (std::find(scenes.begin(), scenes.end(), p.scene) == scenes.end()) scenes.push_back(p.scene);
+  }
+  Progress progress(int(pairs_per_setting * cfg.methods.size() * cfg.keypoints.size() * noises.size()), cfg.progress);
+
+  for (const auto& method : cfg.methods) {
+    for (int kp : cfg.keypoints) {
+      RegistrarConfig rc = cfg.registrar;
+      rc.descriptor = method.kind;
+      rc.model_path = method.model_path;
+      rc.num_keypoints = kp;
+      rc.seed = cfg.seed;
+      rc.num_threads = cfg.threads;
+      const Registrar registrar(rc);
+      for (const auto& noise : noises) {
+        const Setting setting{method, kp, noise};
+        FragmentDescriber describer(cfg, setting, registrar, method_key(method, rc));
+        std::vector<RunResult> runs(datasets.size());
+        for (std::size_t b = 0; b < datasets.size(); ++b) {
+          runs[b].method = method.label;
+          runs[b].keypoints = kp;
+          runs[b].noise = noise;
+          runs[b].rotated = cfg.rotated;
+          runs[b].benchmark = datasets[b].name;
+        }
+        for (const auto& scene : scenes) {
+          for (std::size_t b = 0; b < datasets.size(); ++b) {
+            const Dataset& d = datasets[b];
+            RunResult& run = runs[b];
+            for (const auto& p : d.pairs) {
+              if (p.scene != scene) continue;
+              PairMetrics pm;
+              pm.scene = p.scene;
+              pm.i = p.target;
+              pm.j = p.source;
+              pm.consecutive = p.consecutive();
+              pm.has_info = p.has_info;
+              pm.overlap = p.overlap;
+              const int si = d.fragment_index(p.scene, p.source), ti = d.fragment_index(p.scene, p.target);
+              if (si < 0 || ti < 0 || !d.fragments[si].exists || !d.fragments[ti].exists) {
+                pm.skip_reason = "fragment file missing";
+                run.pairs.push_back(std::move(pm));
+                progress.step(method.label + " " + p.scene);
+                continue;
+              }
+              const Fragment& fs_ = d.fragments[si];
+              const Fragment& ft = d.fragments[ti];
+              const CachedFeatures& src = describer.get(fs_, run);
+              const CachedFeatures& tgt = describer.get(ft, run);
+              Stopwatch w;
+              const RegistrationResult r = registrar.align(src.features, tgt.features);
+              pm.seconds_align = w.seconds();
+              pm.seconds_match = stage_time(r.times, "matching");
+              pm.seconds_ransac = stage_time(r.times, "ransac");
+              // Rotated benchmark: cloud' = R cloud, so T_gt' = R_t T_gt R_s^T; the official error of
+              // E' = R_s E R_s^T is xi' = diag(R_s, R_s) xi, hence Info' = D Info D^T keeps err unchanged.
+              const Eigen::Matrix3d Rs = describer.rotation(fs_), Rt = describer.rotation(ft);
+              Eigen::Matrix4d Ms = Eigen::Matrix4d::Identity(), Mt = Eigen::Matrix4d::Identity();
+              Ms.topLeftCorner<3, 3>() = Rs;
+              Mt.topLeftCorner<3, 3>() = Rt;
+              const Eigen::Matrix4d T_gt = Mt * p.T_gt * Ms.transpose();
+              Matrix6d D = Matrix6d::Zero();
+              D.topLeftCorner<3, 3>() = Rs;
+              D.bottomRightCorner<3, 3>() = Rs;
+              const Matrix6d info = D * p.info * D.transpose();
+              score_pair(pm, src.features.keypoints, tgt.features.keypoints, r.correspondences, r.converged,
+                         r.T_target_source, T_gt, p.has_info ? &info : nullptr, cfg.thresholds);
+              run.pairs.push_back(std::move(pm));
+              progress.step(method.label + " kp" + std::to_string(kp) + " " + p.scene);
+            }
+          }
+          describer.forget_scene(scene);
+        }
+        for (auto& run : runs) {
+          run.summary = summarize_by_scene(run.pairs, cfg.thresholds);
+          run.fmr_vs_tau1 = curve(run.pairs, cfg.tau1_curve, true, cfg.thresholds);
+          run.fmr_vs_tau2 = curve(run.pairs, cfg.tau2_curve, false, cfg.thresholds);
+          int n = 0;
+          for (const auto& p : run.pairs)
+            if (p.evaluated) run.seconds_match += p.seconds_match, run.seconds_ransac += p.seconds_ransac, ++n;
+          if (n) run.seconds_match /= n, run.seconds_ransac /= n;
+          if (run.fragments_described) run.seconds_describe /= run.fragments_described;
+          report.runs.push_back(std::move(run));
+        }
+      }
+    }
+  }
+  report.seconds_total = total.seconds();
+  return report;
+}
+
+}  // namespace spherenet::eval
