@@ -9,7 +9,9 @@ if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release)
 endif()
 
-option(SPHERENET_NATIVE "Compile for the host CPU (-march=native)" ON)
+# No -march=native: Debian's PCL is built for baseline x86-64, and Eigen objects shared with it must
+# keep the same alignment (AVX changes Eigen's alignment and crashes inside PCL). libtorch dispatches
+# to AVX-512/AMX kernels at run time by itself.
 option(SPHERENET_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(SPHERENET_WITH_TORCH "Build the TorchScript descriptor (libtorch)" ON)
 

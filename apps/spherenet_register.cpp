@@ -139,7 +139,7 @@ int run(int argc, char** argv) {
       std::cout << "T_target_source" << (result.icp_refined ? " (ICP refined)" : "") << ":\n"
                 << matrix_text(result.T_target_source);
       std::cout << "trusted: " << (result.trusted ? "yes" : "no") << " (rule: >= " << config.trust.min_inliers
-                << " inliers and ratio >= " << config.trust.min_inlier_ratio << ")\n";
+                << " inliers and ratio >= " << std::setprecision(3) << config.trust.min_inlier_ratio << ")\n";
       if (have_gt) std::cout << std::setprecision(3) << "RRE: " << rre << " deg   RTE: " << rte << " m\n";
     } else {
       std::cout << "no transform found (RANSAC found no consistent model)\n";

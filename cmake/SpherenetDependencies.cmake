@@ -27,7 +27,4 @@ endif()
 
 function(spherenet_set_warnings target)
   target_compile_options(${target} PRIVATE -Wall -Wextra -Wno-unused-parameter)
-  if(SPHERENET_NATIVE)
-    target_compile_options(${target} PRIVATE -march=native)
-  endif()
 endfunction()
