@@ -94,7 +94,11 @@ def main() -> int:
     args = ap.parse_args()
     meta: Dict = {}
     if args.checkpoint:
-        ckpt = torch.load(args.checkpoint, map_location="cpu")
+        try:
+            ckpt = torch.load(args.checkpoint, map_location="cpu")
+        except Exception as e:  # noqa: BLE001 - any unreadable file is the user's input error
+            print(f"error: cannot read checkpoint {args.checkpoint}: {e}", file=sys.stderr)
+            return 2
         if not isinstance(ckpt, dict) or ckpt.get("format") != 1 or "model" not in ckpt:
             print(f"error: {args.checkpoint} is not a format-1 spherenet checkpoint", file=sys.stderr)
             return 2

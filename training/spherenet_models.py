@@ -13,24 +13,35 @@ Strides are only ever applied along r and theta, never along phi, and the networ
 pool over (theta, phi): the descriptor is exactly invariant to any whole-bin roll of the input along
 phi, for every variant. The output is L2-normalised inside forward().
 
-Registry (`MODELS`, `build(name)`): a training script does `spherenet_models.build("scnn-c15")`.
+Registry (`MODELS`, `build(name)`): a training script does `spherenet_models.build("scnn-w8")`.
+Costs from count_flops (conv multiply-add = 2 FLOP) and count_params:
 
-  name          input        desc  conv FLOP/patch  params   notes
-  scnn-paper    1 x 15x20x40  64    5.78 G          2.27 M   the paper's layer list (notes), cost reference
-  scnn-paper-msf 3 x 5x20x40  64    2.9 G           ~1.5 M   our reconstruction of the paper's MSF net
-  scnn-c5       1 x 15x20x40  32    see below       ...      compact CPU variants
-  scnn-c15, scnn-c40 (and -msf twins)
+  name            input         desc  MFLOP/patch  params   notes
+  scnn-paper      1 x 15x20x40   64   5766         2.24 M   the paper's layer list (notes), cost reference
+  scnn-paper-msf  3 x  5x20x40   64   3129         1.95 M   our reconstruction of the paper's MSF net
+  scnn-w4         1 x 15x20x40   32      5.69     11.2 k    compact, width 4
+  scnn-w8         1 x 15x20x40   32     19.9      40.3 k    compact, width 8
+  scnn-w12        1 x 15x20x40   32     42.6      87.2 k    compact, width 12
+  scnn-w4-msf     3 x  5x20x40   32      5.60     10.9 k
+  scnn-w8-msf     3 x  5x20x40   32     17.65     37.9 k
+  scnn-w12-msf    3 x  5x20x40   32     36.15     81.0 k
 
 Compact variants (design): the paper's nets spend 3.5 GFLOP in Conv3d layers at full 20 x 40 resolution
 with radial depth up to 13. The compact nets (a) collapse the radial axis with radial stride 2
-(15 -> 7 -> 3 -> 1, each layer unpadded along r), (b) halve theta with stride 2 early (20 -> 10 -> 5;
-theta has no symmetry to preserve), keeping all 40 azimuth bins, (c) grow the receptive field in 2D with
-dilation (2, 4) instead of depth, and (d) use BatchNorm (affine) + ReLU after every layer but the last,
-which is linear (no BN, no ReLU) like the paper's head. Exact numbers (count_flops, params, measured
-ms/patch at batch 256 with 2 threads) are printed by bench_models.py; the table measured on the dev
-machine (AMD EPYC, AVX-512 BF16, 2 threads, torch 1.13) is:
+(15 -> 7 -> 3 -> 1, each layer unpadded along r; MSF: 5 -> 3 -> 1), (b) halve theta with stride 2 in the
+first two layers (20 -> 10 -> 5; theta has no symmetry to preserve), keeping all 40 azimuth bins, (c)
+grow the receptive field in 2D with dilation (2, 4, 8) instead of depth, and (d) use BatchNorm (affine)
++ ReLU after every layer but the last, which is linear (no BN, no ReLU) like the paper's head.
 
-MEASURED_TABLE_PLACEHOLDER
+Measured ms/patch (training/bench_models.py, batch 256, 2 threads, AMD EPYC with AVX-512 BF16, torch
+1.13; one run on a lightly loaded machine; later runs while other builds loaded the 2 cores were 3-10x
+slower and too noisy to use):
+
+  model        fp32   fp32-cl  bf16 autocast  bf16ac-cl  bf16 weights  bf16w-cl
+  scnn-w4      0.161  0.217    0.074          0.095      0.070         0.061
+  scnn-w8      0.344  0.327    0.117          0.127      0.116         0.113
+  scnn-w12     0.642  0.613    0.243          0.226      0.198         0.213
+  scnn-w8-msf  0.234  0.380    0.092          0.103      0.096         0.096
 """
 from __future__ import annotations
 
