@@ -67,11 +67,16 @@ TEST(Registration, BundledExamplePairAndDeterminism) {
   const RegistrationResult b = reg.align(source, target);
   EXPECT_EQ(a.T_target_source, b.T_target_source);
   EXPECT_EQ(a.num_inliers, b.num_inliers);
-  RegistrarConfig other = cfg;
+  // (the 5 cm surface has fewer than 5000 points, so use fewer keypoints to make the seed matter)
+  RegistrarConfig few = cfg;
+  few.num_keypoints = 1000;
+  RegistrarConfig other = few;
   other.seed = 7;
-  const Features f1 = reg.describe(source, 0);
+  const Features f1 = Registrar(few).describe(source, 0);
   const Features f2 = Registrar(other).describe(source, 0);
+  EXPECT_EQ(f1.keypoints.size(), 1000u);
   EXPECT_NE(f1.keypoints[0], f2.keypoints[0]);
+  EXPECT_EQ(Registrar(few).describe(source, 0).keypoints[500], f1.keypoints[500]);
 }
 
 TEST(Registration, UnrelatedCloudsAreNotTrusted) {
