@@ -1,0 +1,172 @@
+// Regression test of the benchmark runner on the real 3dmatch-mini (7-scenes-redkitchen, 14 3DMatch + 7
+// 3DLoMatch pairs), seed 42, 5000 keypoints. Floors = values measured with this code (see
+// docs/BENCHMARK_TOOL.md, "Regression floors") minus a stated margin, so the test fails when a change
+// makes registration clearly worse, not when one borderline pair flips.
+#include <spherenet/eval/benchmark.hpp>
+#include <spherenet/features/scnn_model.hpp>
+
+#include "test_helpers.hpp"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <unistd.h>
+
+using namespace spherenet;
+using namespace spherenet::eval;
+namespace fs = std::filesystem;
+
+namespace {
+
+BenchmarkConfig mini_config(const std::string& method) {
+  BenchmarkConfig cfg;
+  cfg.dataset_dir = test::mini_dir();
+  cfg.benchmarks = {"3DMatch", "3DLoMatch"};
+  cfg.methods = {parse_method(method)};
+  cfg.keypoints = {5000};
+  cfg.seed = 42;
+  cfg.progress = false;
+  return cfg;
+}
+
+const RunResult& run_of(const BenchmarkReport& r, const std::string& bench) {
+  for (const auto& run : r.runs)
+    if (run.benchmark == bench) return run;
+  throw std::runtime_error("no run for " + bench);
+}
+
+fs::path temp_dir(const std::string& name) {
+  const fs::path d = fs::temp_directory_path() / ("spherenet_test_benchmark_" + name + "_" + std::to_string(::getpid()));
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d;
+}
+
+}  // namespace
+
+// Measured (seed 42): 3DMatch FMR 100%, IR 26.2%, RR 100% (10/10); 3DLoMatch FMR 57.1%, IR 6.7%, RR 57.1% (4/7).
+// Margins: RR/FMR two pairs of the benchmark, IR about a quarter of the measured value.
+TEST(Benchmark, FpfhFloorsOnThreeDMatchMini) {
+  if (!test::exists(test::mini_dir())) GTEST_SKIP() << "3dmatch-mini not found at " << test::mini_dir();
+  BenchmarkConfig cfg = mini_config("fpfh");
+  cfg.out_dir = temp_dir("fpfh").string();
+  const BenchmarkReport rep = run_benchmark(cfg);
+  ASSERT_EQ(rep.runs.size(), 2u);
+  EXPECT_TRUE(rep.missing_pairs.empty());
+  const Summary& m = run_of(rep, "3DMatch").summary.pooled;
+  const Summary& lo = run_of(rep, "3DLoMatch").summary.pooled;
+  EXPECT_EQ(m.num_pairs, 14);
+  EXPECT_EQ(m.num_rr_pairs, 10);
+  EXPECT_EQ(lo.num_pairs, 7);
+  EXPECT_GE(m.rr_official, 0.80);   // measured 1.000 - 2/10
+  EXPECT_GE(m.fmr, 0.85);           // measured 1.000 - 2/14
+  EXPECT_GE(m.inlier_ratio, 0.20);  // measured 0.262
+  EXPECT_GE(lo.rr_official, 0.28);  // measured 0.571 - 2/7
+  EXPECT_GE(lo.fmr, 0.28);          // measured 0.571 - 2/7
+  EXPECT_GE(lo.inlier_ratio, 0.05); // measured 0.067
+  // Registered pairs are accurate (the official criterion is ~0.2 m RMSE).
+  EXPECT_LT(m.rte, 0.10);
+  EXPECT_LT(m.rre_deg, 5.0);
+
+  write_report(rep, cfg);
+  for (const char* f : {"pairs.csv", "summary.md", "summary.json", "fmr_vs_tau1.png", "fmr_vs_tau2.png"})
+    EXPECT_TRUE(fs::exists(fs::path(cfg.out_dir) / f)) << f;
+  std::ifstream csv(fs::path(cfg.out_dir) / "pairs.csv");
+  int lines = 0;
+  for (std::string l; std::getline(csv, l);) ++lines;
+  EXPECT_EQ(lines, 1 + 14 + 7);
+  fs::remove_all(cfg.out_dir);
+}
+
+// The SCNN floors need a trained model; none is shipped yet.
+TEST(Benchmark, DefaultModelFloorsOnThreeDMatchMini) {
+  if (!test::exists(test::mini_dir())) GTEST_SKIP() << "3dmatch-mini not found";
+  const std::string model = test::source_dir() + "/models/spherenet_default.pt";
+  if (!test::exists(model))
+    GTEST_SKIP() << "models/spherenet_default.pt is absent (no trained model yet): SCNN floors not checked";
+  BenchmarkConfig cfg = mini_config("scnn:" + model);
+  const BenchmarkReport rep = run_benchmark(cfg);
+  const Summary& m = run_of(rep, "3DMatch").summary.pooled;
+  const Summary& lo = run_of(rep, "3DLoMatch").summary.pooled;
+  // Provisional floors until a trained model is measured: at least as good as the paper's FPFH-class baseline
+  // on this easy scene minus margin. Re-measure and tighten when the model lands (docs/BENCHMARK_TOOL.md).
+  EXPECT_GE(m.rr_official, 0.70);
+  EXPECT_GE(m.fmr, 0.80);
+  EXPECT_GE(lo.rr_official, 0.28);
+}
+
+// Rotated benchmark: every fragment gets its own random rotation and the GT (and gt.info) is adjusted; for
+// a rotation-invariant descriptor the results must stay (nearly) the same. A wrong GT adjustment would
+// drop RR to ~0.
+TEST(Benchmark, RotatedGtIsConsistent) {
+  if (!test::exists(test::mini_dir())) GTEST_SKIP() << "3dmatch-mini not found";
+  BenchmarkConfig cfg = mini_config("fpfh");
+  cfg.benchmarks = {"3DMatch"};
+  cfg.rotated = true;
+  const BenchmarkReport rep = run_benchmark(cfg);
+  const Summary& m = run_of(rep, "3DMatch").summary.pooled;
+  EXPECT_GE(m.rr_official, 0.80);
+  EXPECT_GE(m.fmr, 0.85);
+}
+
+// Missing fragments are reported and count as failures; the disk cache reproduces the same numbers.
+TEST(Benchmark, MissingPairsAndDiskCache) {
+  if (!test::exists(test::mini_fragment(5))) GTEST_SKIP() << "3dmatch-mini not found";
+  const fs::path root = temp_dir("layout");
+  const std::string scene = "7-scenes-redkitchen";
+  fs::create_directories(root / "fragments" / scene);
+  for (int id : {4, 5}) {  // 5 is a 2.5 cm fragment; 4 full resolution
+    fs::create_symlink(test::mini_fragment(id), root / "fragments" / scene / ("cloud_bin_" + std::to_string(id) + ".ply"));
+  }
+  // Pair 4 5 from the real gt.log plus a pair whose fragment (cloud_bin_99) does not exist.
+  const fs::path gt = root / "gt_result/3DMatch" / scene;
+  fs::create_directories(gt);
+  {
+    std::ofstream out(gt / "gt.log");
+    for (const auto& e : read_log_file(test::mini_dir() + "/gt_result/3DMatch/" + scene + "/gt.log", 4))
+      if (e.i == 4 && e.j == 5) out << "4 5 60\n" << e.matrix.format(Eigen::IOFormat(Eigen::FullPrecision)) << "\n";
+    out << "4 99 60\n1 0 0 0\n0 1 0 0\n0 0 1 0\n0 0 0 1\n";
+  }
+  BenchmarkConfig cfg;
+  cfg.dataset_dir = root.string();
+  cfg.methods = {parse_method("fpfh")};
+  cfg.keypoints = {1000};
+  cfg.progress = false;
+  cfg.cache_dir = (root / "cache").string();
+  const BenchmarkReport a = run_benchmark(cfg);
+  ASSERT_EQ(a.runs.size(), 1u);
+  ASSERT_EQ(a.runs[0].pairs.size(), 2u);
+  ASSERT_EQ(a.missing_pairs.size(), 1u);
+  EXPECT_NE(a.missing_pairs[0].find("4 99"), std::string::npos);
+  EXPECT_FALSE(a.runs[0].pairs[1].evaluated);
+  EXPECT_EQ(a.runs[0].summary.pooled.num_pairs, 2);
+  EXPECT_EQ(a.runs[0].summary.pooled.num_evaluated, 1);
+  EXPECT_LE(a.runs[0].summary.pooled.fmr, 0.5);  // the missing pair is a failure, not dropped
+  EXPECT_EQ(a.runs[0].fragments_from_cache, 0);
+  EXPECT_NE(summary_markdown(a, cfg).find("4 99"), std::string::npos);
+
+  const BenchmarkReport b = run_benchmark(cfg);
+  EXPECT_EQ(b.runs[0].fragments_from_cache, 2);
+  EXPECT_EQ(b.runs[0].pairs[0].num_correspondences, a.runs[0].pairs[0].num_correspondences);
+  EXPECT_DOUBLE_EQ(b.runs[0].pairs[0].inlier_ratio, a.runs[0].pairs[0].inlier_ratio);
+  EXPECT_DOUBLE_EQ(b.runs[0].pairs[0].rr_error, a.runs[0].pairs[0].rr_error);
+
+  cfg.seed = 7;  // another seed is another cache entry
+  const BenchmarkReport c = run_benchmark(cfg);
+  EXPECT_EQ(c.runs[0].fragments_from_cache, 0);
+  fs::remove_all(root);
+}
+
+TEST(Benchmark, BadConfigIsInputError) {
+  EXPECT_THROW(parse_method("spinnet"), InputError);
+  EXPECT_THROW(parse_method("scnn:/nonexistent.pt"), InputError);
+  BenchmarkConfig cfg;
+  cfg.dataset_dir = "/nonexistent";
+  cfg.methods = {parse_method("fpfh")};
+  EXPECT_THROW(run_benchmark(cfg), InputError);
+  cfg.dataset_type = "foo";
+  EXPECT_THROW(run_benchmark(cfg), InputError);
+  cfg.methods.clear();
+  EXPECT_THROW(run_benchmark(cfg), InputError);
+}
