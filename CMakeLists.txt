@@ -42,8 +42,11 @@ set(SPHERENET_APP_TARGETS "")
 foreach(app_src ${SPHERENET_APPS})
   get_filename_component(app ${app_src} NAME_WE)
   add_executable(${app} ${app_src})
-  target_link_libraries(${app} PRIVATE spherenet)
+  target_link_libraries(${app} PRIVATE spherenet OpenMP::OpenMP_CXX)
   target_include_directories(${app} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/apps)
+  # Where the apps look for sample data when the user names none (a source checkout).
+  target_compile_definitions(${app} PRIVATE SPHERENET_SOURCE_DEFAULT="${CMAKE_CURRENT_SOURCE_DIR}"
+    SPHERENET_SHARED_DEFAULT="${CMAKE_CURRENT_SOURCE_DIR}/../shared")
   spherenet_set_warnings(${app})
   list(APPEND SPHERENET_APP_TARGETS ${app})
 endforeach()

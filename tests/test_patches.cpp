@@ -66,10 +66,17 @@ TEST(PatchExtractor, NeighboursAreExactlyThePointsWithinTheRadius) {
     std::vector<int> brute;
     for (std::size_t i = 0; i < cloud.size(); ++i)
       if ((cloud[i] - kp).squaredNorm() <= 0.09f) brute.push_back(static_cast<int>(i));
-    EXPECT_EQ(patch.neighbours, brute);
+    std::vector<int> found = patch.neighbours;
+    std::sort(found.begin(), found.end());
+    EXPECT_EQ(found, brute);
     ASSERT_EQ(patch.sampled.size(), 256u);
     EXPECT_NE(std::find(patch.sampled.begin(), patch.sampled.end(), k * 997), patch.sampled.end());
   }
+  // Same query, same seed: the same patch (reproducible without sorting).
+  Patch again;
+  ex.extract(cloud[5], 99, patch);
+  ex.extract(cloud[5], 99, again);
+  EXPECT_EQ(patch.sampled, again.sampled);
   // A keypoint far from the cloud has no neighbours and an empty sample.
   ex.extract(Point(10.f, 10.f, 10.f), 1, patch);
   EXPECT_TRUE(patch.neighbours.empty());

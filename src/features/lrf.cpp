@@ -8,16 +8,20 @@ namespace spherenet {
 
 Eigen::Vector3f lrf_z_axis(const Points& cloud, const std::vector<int>& support, const Point& keypoint,
                            float radius) {
-  const Eigen::Vector3d p = keypoint.cast<double>();
+  // One pass accumulates the weighted covariance and the weighted first moment; the sign test
+  // sum_j w_j (q_j . z) is then z . (sum_j w_j q_j), no second pass needed.
   Eigen::Matrix3d M = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d moment = Eigen::Vector3d::Zero();
   double weight_sum = 0.0;
   int used = 0;
   for (int idx : support) {
-    const Eigen::Vector3d q = cloud[static_cast<std::size_t>(idx)].cast<double>() - p;
-    const double d = q.norm();
+    const Eigen::Vector3f qf = cloud[static_cast<std::size_t>(idx)] - keypoint;
+    const float d = qf.norm();
     if (d > radius) continue;
+    const Eigen::Vector3d q = qf.cast<double>();
     const double w = radius - d;  // paper eq. 3: nearer points weigh more
     M.noalias() += w * q * q.transpose();
+    moment += w * q;
     weight_sum += w;
     ++used;
   }
@@ -28,21 +32,17 @@ Eigen::Vector3f lrf_z_axis(const Points& cloud, const std::vector<int>& support,
 
   // Sign: the weighted mass of the patch along z decides (continuous in the data, so it is stable
   // when the patch is resampled); a vanishing mass falls back to counting points on each side.
-  double mass = 0.0;
-  int above = 0, below = 0;
-  for (int idx : support) {
-    const Eigen::Vector3d q = cloud[static_cast<std::size_t>(idx)].cast<double>() - p;
-    const double d = q.norm();
-    if (d > radius) continue;
-    const double h = q.dot(z);
-    mass += (radius - d) * h;
-    above += h > 0.0;
-    below += h < 0.0;
-  }
-  const double scale = weight_sum * radius;
-  if (std::abs(mass) > 1e-9 * scale) {
+  const double mass = z.dot(moment);
+  if (std::abs(mass) > 1e-9 * weight_sum * radius) {
     if (mass < 0.0) z = -z;
-  } else if (above != below) {
+  } else {
+    int above = 0, below = 0;
+    for (int idx : support) {
+      const Eigen::Vector3d q = (cloud[static_cast<std::size_t>(idx)] - keypoint).cast<double>();
+      if (q.norm() > radius) continue;
+      above += q.dot(z) > 0.0;
+      below += q.dot(z) < 0.0;
+    }
     if (below > above) z = -z;
   }
   return z.normalized().cast<float>();

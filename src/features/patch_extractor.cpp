@@ -66,7 +66,8 @@ void PatchExtractor::extract(const Point& keypoint, std::uint64_t seed, Patch& o
   flann::SearchParams params(flann::FLANN_CHECKS_UNLIMITED, 0.f, false);
   index_->tree.radiusSearch(query, indices, dists, config_.radius * config_.radius, params);
   out.neighbours.swap(indices[0]);
-  // FLANN's result order depends on the tree walk only; sort so the sample depends on the set alone.
+  // FLANN's result order is fixed by the (deterministically built) tree and the query, so the sample
+  // is reproducible without sorting the neighbours (a sort cost more than the search itself).
   int nearest = -1;
   float best = std::numeric_limits<float>::max();
   for (std::size_t i = 0; i < out.neighbours.size(); ++i) {
@@ -75,7 +76,6 @@ void PatchExtractor::extract(const Point& keypoint, std::uint64_t seed, Patch& o
       nearest = out.neighbours[i];
     }
   }
-  std::sort(out.neighbours.begin(), out.neighbours.end());
   sample_patch_indices(out.neighbours, config_.points_per_patch, nearest, seed, out.sampled);
 }
 
