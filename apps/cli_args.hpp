@@ -66,4 +66,18 @@ class Args {
   std::vector<std::string> positional_;
 };
 
+/// "a,b,,c" -> {"a", "b", "c"}: comma-separated flag values.
+inline std::vector<std::string> split(const std::string& s) {
+  std::vector<std::string> out;
+  std::size_t start = 0;
+  while (start <= s.size()) {
+    const std::size_t end = s.find(',', start);
+    const std::string item = s.substr(start, end == std::string::npos ? std::string::npos : end - start);
+    if (!item.empty()) out.push_back(item);
+    if (end == std::string::npos) break;
+    start = end + 1;
+  }
+  return out;
+}
+
 }  // namespace spherenet::cli

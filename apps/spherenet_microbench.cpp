@@ -37,19 +37,6 @@ LRF + spherical voxelization, the whole spheroid generator, and the network forw
   --seed S          keypoint seed (default 42)
 )";
 
-std::vector<std::string> split(const std::string& s) {
-  std::vector<std::string> out;
-  std::size_t start = 0;
-  while (start <= s.size()) {
-    const std::size_t end = s.find(',', start);
-    const std::string item = s.substr(start, end == std::string::npos ? std::string::npos : end - start);
-    if (!item.empty()) out.push_back(item);
-    if (end == std::string::npos) break;
-    start = end + 1;
-  }
-  return out;
-}
-
 template <typename F>
 double best_of(int repeat, F&& f) {
   double best = 1e30;
@@ -81,7 +68,7 @@ int run(int argc, char** argv) {
   const int threads = static_cast<int>(args.get_int("--threads", 0)) > 0 ? static_cast<int>(args.get_int("--threads", 0))
                                                                           : omp_get_max_threads();
   const int repeat = std::max(1, static_cast<int>(args.get_int("--repeat", 3)));
-  std::vector<std::string> models = split(args.get("--model", ""));
+  std::vector<std::string> models = cli::split(args.get("--model", ""));
   if (models.empty() && !default_model_path().empty()) models.push_back(default_model_path());
 
   const Points cloud = load_cloud(cloud_path, 10).points;

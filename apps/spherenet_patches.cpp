@@ -1,0 +1,214 @@
+// spherenet_patches: training shards of matching patch pairs from a dataset in the 3DMatch layout.
+#include "cli_args.hpp"
+
+#include <spherenet/eval/datasets.hpp>
+#include <spherenet/io/cloud_io.hpp>
+#include <spherenet/training/patch_pairs.hpp>
+#include <spherenet/util/npy.hpp>
+#include <spherenet/util/random.hpp>
+#include <spherenet/util/timer.hpp>
+
+#include <filesystem>
+#include <fstream>
+#include <iomanip>
+#include <iostream>
+#include <map>
+#include <sstream>
+
+using namespace spherenet;
+namespace fs = std::filesystem;
+
+namespace {
+
+const char* kUsage = R"(usage: spherenet_patches --dataset DIR --out DIR [options]
+
+Writes training shards for the spherical CNN: for every ground-truth pair of a dataset in the 3DMatch
+layout (fragments/<scene>/cloud_bin_N.ply + gt_result/<benchmark>/<scene>/gt.log), anchors in the overlap
+and their corresponding points in the other fragment, both voxelised by the library's own spheroid
+generator (the code inference uses). Output, per shard of --shard-size samples:
+  shard_NNNNN_anchor.npy, shard_NNNNN_positive.npy   float16 [N, C, N_r, N_theta, N_phi]
+  shard_NNNNN_points.npy                              float32 [N, 3] anchor positions (target frame)
+  shard_NNNNN_pair.npy                                int32   [N] pair id (samples of a pair are contiguous)
+and index.json with the grid configuration, the shards, and every parameter and the seed.
+
+  --dataset DIR          dataset root (3DMatch layout)
+  --benchmark LIST       gt lists to read: 3DMatch, 3DLoMatch or both (default: 3DMatch,3DLoMatch)
+  --out DIR              output folder (created)
+  --patches-per-pair N   anchors per pair (default 128)
+  --shard-size N         samples per shard (default 4096)
+  --radius R             patch radius in metres (default 0.30)
+  --points N             points per patch (default 2048)
+  --msf                  multiscale-fusion grids (3 x 5 x 20 x 40) instead of 1 x 15 x 20 x 40
+  --augment P            probability of augmenting each fragment (noise, outliers, density; default 0)
+  --max-pairs N          stop after N pairs (default: all)
+  --seed S               seed (default 1)
+  --threads N            threads (default: all cores)
+)";
+
+std::string json_escape(const std::string& s) {
+  std::string o;
+  for (char c : s) {
+    if (c == '"' || c == '\\') o += '\\';
+    o += c;
+  }
+  return o;
+}
+
+struct ShardWriter {
+  fs::path dir;
+  std::size_t shard_size;
+  std::size_t grid_size;
+  std::vector<std::size_t> grid_shape;
+  std::vector<float> anchors, positives, points;
+  std::vector<std::int32_t> pair_ids;
+  std::vector<std::pair<std::string, std::size_t>> shards;
+
+  std::size_t pending() const { return pair_ids.size(); }
+
+  void add(const PatchPairs& p, int pair_id) {
+    anchors.insert(anchors.end(), p.anchors.begin(), p.anchors.end());
+    positives.insert(positives.end(), p.positives.begin(), p.positives.end());
+    for (const auto& a : p.anchor_points) points.insert(points.end(), {a.x(), a.y(), a.z()});
+    pair_ids.insert(pair_ids.end(), static_cast<std::size_t>(p.count), pair_id);
+    if (pending() >= shard_size) flush();
+  }
+
+  void flush() {
+    const std::size_t n = pending();
+    if (n == 0) return;
+    std::ostringstream name;
+    name << "shard_" << std::setw(5) << std::setfill('0') << shards.size();
+    std::vector<std::size_t> shape = {n};
+    shape.insert(shape.end(), grid_shape.begin(), grid_shape.end());
+    const std::string base = (dir / name.str()).string();
+    write_npy(base + "_anchor.npy", anchors, shape, true);
+    write_npy(base + "_positive.npy", positives, shape, true);
+    write_npy(base + "_points.npy", points, {n, 3}, false);
+    write_npy_int32(base + "_pair.npy", pair_ids, {n});
+    shards.emplace_back(name.str(), n);
+    anchors.clear();
+    positives.clear();
+    points.clear();
+    pair_ids.clear();
+  }
+};
+
+int run(int argc, char** argv) {
+  const cli::Args args(argc, argv,
+                       {"--dataset", "--benchmark", "--out", "--patches-per-pair", "--shard-size", "--radius", "--points",
+                        "--augment", "--max-pairs", "--seed", "--threads"},
+                       {"--msf"});
+  if (args.help()) {
+    std::cout << kUsage;
+    return 0;
+  }
+  if (!args.has("--dataset") || !args.has("--out")) throw InputError("--dataset and --out are required (see --help)");
+  const std::string root = args.get("--dataset", "");
+  const fs::path out = args.get("--out", "");
+  PatchPairConfig cfg;
+  cfg.patches_per_pair = static_cast<int>(args.get_int("--patches-per-pair", cfg.patches_per_pair));
+  cfg.spheroid.radius = static_cast<float>(args.get_double("--radius", cfg.spheroid.radius));
+  cfg.spheroid.points_per_patch = static_cast<int>(args.get_int("--points", cfg.spheroid.points_per_patch));
+  cfg.spheroid.voxel.msf = args.has("--msf");
+  cfg.augment.probability = args.get_double("--augment", 0.0);
+  if (cfg.patches_per_pair <= 0 || cfg.spheroid.points_per_patch <= 0 || !(cfg.spheroid.radius > 0.f))
+    throw InputError("--patches-per-pair, --points and --radius must be positive");
+  if (cfg.augment.probability < 0.0 || cfg.augment.probability > 1.0) throw InputError("--augment must be in [0, 1]");
+  VoxelConfig vc = cfg.spheroid.voxel;
+  vc.radius = cfg.spheroid.radius;
+  vc.validate();
+  const long shard_size = args.get_int("--shard-size", 4096);
+  const long max_pairs = args.get_int("--max-pairs", -1);
+  const long seed_arg = args.get_int("--seed", 1);
+  if (shard_size <= 0 || seed_arg < 0) throw InputError("--shard-size must be positive and --seed >= 0");
+  const std::uint64_t seed = static_cast<std::uint64_t>(seed_arg);
+  const int threads = static_cast<int>(args.get_int("--threads", 0));
+
+  std::vector<eval::GtPair> pairs;
+  std::vector<eval::Fragment> fragments;
+  const std::string benchmarks = args.get("--benchmark", "3DMatch,3DLoMatch");
+  for (const std::string& bench : cli::split(benchmarks)) {
+    if (bench != "3DMatch" && bench != "3DLoMatch") throw InputError("--benchmark: unknown '" + bench + "'");
+    if (!fs::exists(fs::path(root) / "gt_result" / bench)) continue;
+    const eval::Dataset d = eval::load_3dmatch(root, bench);
+    for (const auto& p : d.pairs) pairs.push_back(p);
+    for (const auto& f : d.fragments) fragments.push_back(f);
+  }
+  if (pairs.empty()) throw InputError("no gt pairs found under '" + root + "/gt_result' for " + benchmarks);
+  std::map<std::pair<std::string, int>, std::string> fragment_path;
+  for (const auto& f : fragments)
+    if (f.exists) fragment_path[{f.scene, f.id}] = f.path;
+
+  fs::create_directories(out);
+  ShardWriter writer{out, static_cast<std::size_t>(shard_size), static_cast<std::size_t>(vc.grid_size()),
+                     {static_cast<std::size_t>(vc.channels()), static_cast<std::size_t>(vc.radial_bins_out()),
+                      static_cast<std::size_t>(vc.n_theta), static_cast<std::size_t>(vc.n_phi)}, {}, {}, {}, {}, {}};
+  std::map<std::pair<std::string, int>, Points> cache;  // a scene's fragments are reused by many pairs
+  std::string cached_scene;
+  auto cloud_of = [&](const std::string& scene, int id) -> const Points& {
+    if (scene != cached_scene) {
+      cache.clear();
+      cached_scene = scene;
+    }
+    auto it = cache.find({scene, id});
+    if (it == cache.end()) it = cache.emplace(std::make_pair(scene, id), load_cloud(fragment_path.at({scene, id}), 10).points).first;
+    return it->second;
+  };
+
+  Stopwatch watch;
+  std::size_t samples = 0, used_pairs = 0, skipped = 0;
+  const std::size_t total = max_pairs > 0 ? std::min<std::size_t>(pairs.size(), static_cast<std::size_t>(max_pairs)) : pairs.size();
+  for (std::size_t k = 0; k < total; ++k) {
+    const eval::GtPair& p = pairs[k];
+    if (!fragment_path.count({p.scene, p.target}) || !fragment_path.count({p.scene, p.source})) {
+      ++skipped;
+      std::cerr << "  skipping " << p.scene << " " << p.target << "-" << p.source << ": fragment missing\n";
+      continue;
+    }
+    const std::uint64_t pair_seed = mix_seed(seed, k);
+    const Points target = augment_fragment(cloud_of(p.scene, p.target), cfg.augment, mix_seed(pair_seed, 10));
+    const Points source = augment_fragment(cloud_of(p.scene, p.source), cfg.augment, mix_seed(pair_seed, 11));
+    const PatchPairs pp = sample_patch_pairs(target, source, p.T_gt, cfg, pair_seed, threads);
+    writer.add(pp, static_cast<int>(k));
+    samples += static_cast<std::size_t>(pp.count);
+    ++used_pairs;
+    const double el = watch.seconds();
+    std::cerr << "\r[" << k + 1 << "/" << total << "] " << samples << " samples, " << std::fixed << std::setprecision(0)
+              << el << " s elapsed, ETA " << el / (k + 1) * (total - k - 1) << " s   " << std::flush;
+  }
+  writer.flush();
+  std::cerr << "\n";
+
+  std::ofstream idx(out / "index.json");
+  idx << "{\n  \"format\": 1,\n  \"dataset\": \"" << json_escape(root) << "\",\n  \"benchmarks\": \"" << json_escape(benchmarks)
+      << "\",\n  \"seed\": " << seed << ",\n  \"grid\": {\"channels\": " << vc.channels() << ", \"n_r\": " << vc.n_r
+      << ", \"n_theta\": " << vc.n_theta << ", \"n_phi\": " << vc.n_phi << ", \"msf\": " << (vc.msf ? "true" : "false")
+      << ", \"radius\": " << vc.radius << ", \"points_per_patch\": " << cfg.spheroid.points_per_patch << "},\n"
+      << "  \"patches_per_pair\": " << cfg.patches_per_pair << ", \"match_distance\": " << cfg.match_distance
+      << ", \"min_anchor_spacing\": " << cfg.min_anchor_spacing << ",\n  \"augment\": {\"probability\": "
+      << cfg.augment.probability << ", \"gaussian_sigma_max\": " << cfg.augment.gaussian_sigma_max
+      << ", \"depth_sigma_max\": " << cfg.augment.depth_sigma_max << ", \"outlier_ratio_max\": "
+      << cfg.augment.outlier_ratio_max << ", \"density_voxel_max\": " << cfg.augment.density_voxel_max << "},\n"
+      << "  \"pairs_used\": " << used_pairs << ", \"pairs_skipped\": " << skipped << ", \"samples\": " << samples
+      << ",\n  \"shards\": [";
+  for (std::size_t i = 0; i < writer.shards.size(); ++i)
+    idx << (i ? ", " : "") << "{\"name\": \"" << writer.shards[i].first << "\", \"count\": " << writer.shards[i].second << "}";
+  idx << "]\n}\n";
+  std::cout << "wrote " << samples << " samples from " << used_pairs << " pairs in " << writer.shards.size()
+            << " shards to " << out.string() << " (" << std::setprecision(1) << watch.seconds() << " s)\n";
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  try {
+    return run(argc, argv);
+  } catch (const InputError& e) {
+    std::cerr << "spherenet_patches: error: " << e.what() << "\n";
+    return 2;
+  } catch (const std::exception& e) {
+    std::cerr << "spherenet_patches: internal error: " << e.what() << "\n";
+    return 1;
+  }
+}

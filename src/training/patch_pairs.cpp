@@ -1,0 +1,86 @@
+#include <spherenet/training/patch_pairs.hpp>
+
+#include <spherenet/eval/noise.hpp>
+#include <spherenet/points/keypoints.hpp>
+#include <spherenet/points/voxel_grid.hpp>
+#include <spherenet/util/random.hpp>
+
+#include <flann/flann.hpp>
+
+#include <random>
+
+namespace spherenet {
+
+Points augment_fragment(const Points& cloud, const Augmentation& augment, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  if (augment.probability <= 0.0 || u(rng) >= augment.probability) return cloud;
+  eval::NoiseConfig noise;
+  const double kind = u(rng);
+  if (kind < 0.4) {
+    noise.type = 1;
+    noise.intensity = 0.002 + u(rng) * std::max(0.0, augment.gaussian_sigma_max - 0.002);
+  } else if (kind < 0.7) {
+    noise.type = 4;
+    noise.intensity = 0.002 + u(rng) * std::max(0.0, augment.depth_sigma_max - 0.002);
+  } else {
+    noise.type = 3;
+    noise.intensity = u(rng) * augment.outlier_ratio_max;
+  }
+  Points out = noise.intensity > 0.0 ? eval::apply_noise(cloud, noise, rng()) : cloud;
+  const float voxel = static_cast<float>(u(rng)) * augment.density_voxel_max;
+  if (voxel > 0.005f) out = voxel_downsample(out, voxel);
+  return out;
+}
+
+PatchPairs sample_patch_pairs(const Points& target, const Points& source, const Eigen::Matrix4d& T_target_source,
+                              const PatchPairConfig& config, std::uint64_t seed, int num_threads) {
+  PatchPairs out;
+  VoxelConfig voxel = config.spheroid.voxel;
+  voxel.radius = config.spheroid.radius;
+  out.grid_size = voxel.grid_size();
+  if (target.empty() || source.empty() || config.patches_per_pair <= 0) return out;
+
+  // Source in the target frame, indexed for nearest-neighbour queries.
+  const Eigen::Matrix3f R = T_target_source.topLeftCorner<3, 3>().cast<float>();
+  const Eigen::Vector3f t = T_target_source.topRightCorner<3, 1>().cast<float>();
+  Points moved;
+  moved.reserve(source.size());
+  for (const auto& p : source) moved.push_back(R * p + t);
+  flann::KDTreeSingleIndex<flann::L2_Simple<float>> index(
+      flann::Matrix<float>(moved.front().data(), moved.size(), 3), flann::KDTreeSingleIndexParams(15));
+  index.buildIndex();
+
+  // Visit target points in random order; keep those in the overlap and far enough from earlier anchors.
+  const std::vector<int> order = random_keypoint_indices(target.size(), 0, 0);
+  std::vector<int> shuffled = order;
+  std::mt19937_64 rng(mix_seed(seed, 1));
+  std::shuffle(shuffled.begin(), shuffled.end(), rng);
+  Points anchors, positives;
+  const float spacing2 = config.min_anchor_spacing * config.min_anchor_spacing;
+  const float match2 = config.match_distance * config.match_distance;
+  for (int idx : shuffled) {
+    if (static_cast<int>(anchors.size()) >= config.patches_per_pair) break;
+    const Point& a = target[static_cast<std::size_t>(idx)];
+    bool crowded = false;
+    for (const auto& b : anchors) crowded = crowded || (a - b).squaredNorm() < spacing2;
+    if (crowded) continue;
+    int nn = -1;
+    float d2 = 0.f;
+    flann::Matrix<float> q(const_cast<float*>(a.data()), 1, 3);
+    flann::Matrix<int> nn_m(&nn, 1, 1);
+    flann::Matrix<float> d2_m(&d2, 1, 1);
+    index.knnSearch(q, nn_m, d2_m, 1, flann::SearchParams(flann::FLANN_CHECKS_UNLIMITED));
+    if (nn < 0 || d2 > match2) continue;
+    anchors.push_back(a);
+    positives.push_back(source[static_cast<std::size_t>(nn)]);
+  }
+  out.count = static_cast<int>(anchors.size());
+  out.anchor_points = anchors;
+  // Independent patch samples on each side: the two grids never share the exact points.
+  compute_spheroids(target, anchors, config.spheroid, mix_seed(seed, 2), out.anchors, num_threads);
+  compute_spheroids(source, positives, config.spheroid, mix_seed(seed, 3), out.positives, num_threads);
+  return out;
+}
+
+}  // namespace spherenet
