@@ -35,6 +35,9 @@ Usage: spherenet_benchmark --dataset DIR --out DIR [options]
   --cache DIR            keep descriptors on disk (keyed by fragment, method, keypoints, seed, noise)
   --max-pairs N          only the first N pairs of each benchmark (quick runs)
   --ransac-iterations N  RANSAC iterations (default 50000)
+  --ransac-threshold T   RANSAC inlier threshold in metres (default 0.05; KITTI: e.g. 0.6)
+  --fpfh-voxel V         FPFH surface voxel in metres (default 0.05; KITTI: e.g. 0.3)
+  --scnn-voxel V         SCNN: downsample before sampling keypoints (default 0 = off)
   --no-kitti-icp         use the KITTI pose-file GT without ICP refinement
   --no-progress          no progress bar
   --help                 this text
@@ -103,6 +106,9 @@ BenchmarkConfig parse_args(int argc, char** argv, bool& help) {
     else if (a == "--cache") cfg.cache_dir = value();
     else if (a == "--max-pairs") cfg.max_pairs = int(parse_int(a, value()));
     else if (a == "--ransac-iterations") cfg.registrar.ransac.max_iterations = int(parse_int(a, value()));
+    else if (a == "--ransac-threshold") cfg.registrar.ransac.inlier_threshold = float(parse_double(a, value()));
+    else if (a == "--fpfh-voxel") cfg.registrar.fpfh.voxel_size = float(parse_double(a, value()));
+    else if (a == "--scnn-voxel") cfg.registrar.voxel_size = float(parse_double(a, value()));
     else if (a == "--no-kitti-icp") cfg.kitti_refine_icp = false;
     else if (a == "--no-progress") cfg.progress = false;
     else throw InputError("unknown argument '" + a + "' (see --help)");
@@ -117,6 +123,9 @@ BenchmarkConfig parse_args(int argc, char** argv, bool& help) {
   if (cfg.noise_type == 0 && !cfg.noise_levels.empty()) throw InputError("--noise-levels needs --noise 1-4");
   if (cfg.max_pairs < 0) throw InputError("--max-pairs must be >= 0");
   if (cfg.registrar.ransac.max_iterations <= 0) throw InputError("--ransac-iterations must be positive");
+  if (!(cfg.registrar.ransac.inlier_threshold > 0)) throw InputError("--ransac-threshold must be positive");
+  if (!(cfg.registrar.fpfh.voxel_size > 0)) throw InputError("--fpfh-voxel must be positive");
+  if (!(cfg.registrar.voxel_size >= 0)) throw InputError("--scnn-voxel must be >= 0");
   return cfg;
 }
 
@@ -134,8 +143,9 @@ int main(int argc, char** argv) {
     write_report(report, cfg);
     for (const auto& r : report.runs) {
       const Summary& s = r.summary.scene_mean;
+      const std::string noise = r.noise.label() + (r.rotated ? " rotated" : "");
       std::printf("%-10s %-9s kp=%-5d %-22s FMR %5.1f%%  IR %5.1f%%  RR %5.1f%%  (%d/%d pairs)\n", r.method.c_str(),
-                  r.benchmark.c_str(), r.keypoints, r.noise.label().c_str(), 100 * s.fmr, 100 * s.inlier_ratio,
+                  r.benchmark.c_str(), r.keypoints, noise.c_str(), 100 * s.fmr, 100 * s.inlier_ratio,
                   100 * s.rr_official, s.num_evaluated, s.num_pairs);
     }
     if (!report.missing_pairs.empty())

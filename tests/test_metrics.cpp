@@ -176,3 +176,17 @@ TEST(Metrics, FmrCurvesFromResiduals) {
   EXPECT_DOUBLE_EQ(fmr_at(v, 0.02, 0.05), 0.5);
   EXPECT_DOUBLE_EQ(fmr_at(v, 0.001, 0.0), 0.0);
 }
+
+TEST(Metrics, WithoutInfoErrorsAverageOverKittiSuccesses) {
+  // KITTI/ETH pairs have no gt.info: RR is undefined (NaN), RRE/RTE average over the KITTI successes.
+  PairMetrics ok, bad;
+  for (PairMetrics* p : {&ok, &bad}) p->evaluated = true, p->converged = true;
+  ok.rre_deg = 1.0, ok.rte = 0.5, ok.kitti_ok = true;
+  bad.rre_deg = 20.0, bad.rte = 5.0, bad.kitti_ok = false;
+  const Summary s = summarize({&ok, &bad});
+  EXPECT_TRUE(std::isnan(s.rr_official));
+  EXPECT_TRUE(std::isnan(s.rr_all));
+  EXPECT_DOUBLE_EQ(s.kitti_success, 0.5);
+  EXPECT_DOUBLE_EQ(s.rre_deg, 1.0);
+  EXPECT_DOUBLE_EQ(s.rte, 0.5);
+}

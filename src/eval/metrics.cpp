@@ -112,6 +112,10 @@ Summary summarize(const std::vector<const PairMetrics*>& pairs, const MetricThre
     if (p->registered) {
       ++rr_all;
       rr_off += counted_rr;
+    }
+    // RRE/RTE are averaged over the successful pairs: official criterion where gt.info exists, the
+    // KITTI criterion (RTE < 2 m, RRE < 5 deg) elsewhere (KITTI, ETH).
+    if (p->has_info ? p->registered : p->kitti_ok) {
       ++n_reg;
       rre_sum += p->rre_deg;
       rte_sum += p->rte;

@@ -89,7 +89,8 @@ struct Summary {
   double inlier_ratio = 0.0;        ///< mean IR over evaluated pairs
   double rr_official = 0.0;         ///< non-consecutive pairs; missing fragments count as failures
   double rr_all = 0.0;              ///< same criterion over every pair with Info
-  double rre_deg = 0.0, rte = 0.0;  ///< means over the officially registered pairs (all pairs with Info)
+  double rre_deg = 0.0, rte = 0.0;  ///< means over the successful pairs: officially registered where the
+                                    ///< pair has Info, KITTI criterion otherwise
   double kitti_success = 0.0;
   double seconds_align = 0.0;       ///< mean matching + RANSAC seconds per pair
 };
