@@ -9,6 +9,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <unistd.h>
@@ -155,6 +156,37 @@ TEST(Benchmark, MissingPairsAndDiskCache) {
   cfg.seed = 7;  // another seed is another cache entry
   const BenchmarkReport c = run_benchmark(cfg);
   EXPECT_EQ(c.runs[0].fragments_from_cache, 0);
+  fs::remove_all(root);
+}
+
+// ETH layout end to end (two real 3DMatch fragments dressed as Hokuyo scans): no gt.info, so the official
+// RR is undefined; FMR and the KITTI-style success / RRE / RTE are reported.
+TEST(Benchmark, EthLayoutEndToEnd) {
+  if (!test::exists(test::mini_fragment(0))) GTEST_SKIP() << "3dmatch-mini not found";
+  const fs::path root = temp_dir("eth");
+  fs::create_directories(root / "gazebo_summer");
+  fs::create_symlink(test::mini_fragment(0), root / "gazebo_summer/Hokuyo_0.ply");
+  fs::create_symlink(test::mini_fragment(1), root / "gazebo_summer/Hokuyo_1.ply");
+  {
+    std::ofstream out(root / "gazebo_summer/gt.log");
+    const auto log = read_log_file(test::mini_dir() + "/gt_result/3DMatch/7-scenes-redkitchen/gt.log", 4);
+    out << "0 1 2\n" << log.at(0).matrix.format(Eigen::IOFormat(Eigen::FullPrecision)) << "\n";  // pair 0 1
+  }
+  BenchmarkConfig cfg;
+  cfg.dataset_dir = root.string();
+  cfg.dataset_type = "eth";
+  cfg.methods = {parse_method("fpfh")};
+  cfg.keypoints = {2500};
+  cfg.progress = false;
+  const BenchmarkReport rep = run_benchmark(cfg);
+  ASSERT_EQ(rep.runs.size(), 1u);
+  const Summary& s = rep.runs[0].summary.pooled;
+  EXPECT_EQ(rep.runs[0].benchmark, "ETH");
+  EXPECT_EQ(s.num_evaluated, 1);
+  EXPECT_DOUBLE_EQ(s.fmr, 1.0);  // this 80%-overlap pair has IR ~0.4 with FPFH
+  EXPECT_TRUE(std::isnan(s.rr_official));
+  EXPECT_DOUBLE_EQ(s.kitti_success, 1.0);
+  EXPECT_LT(s.rte, 0.2);
   fs::remove_all(root);
 }
 

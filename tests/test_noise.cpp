@@ -1,6 +1,8 @@
 // 3DMatch-noise types and the SO(3) rotation of the rotated benchmark.
 #include <spherenet/eval/noise.hpp>
 
+#include <Eigen/Geometry>
+
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -114,4 +116,45 @@ TEST(Noise, RandomRotationIsSo3AndSeeded) {
   EXPECT_GT((R - R3).norm(), 1e-3);
   Points p{{1, 2, 3}};
   EXPECT_NEAR((rotate_points(p, R)[0].cast<double>() - R * Eigen::Vector3d(1, 2, 3)).norm(), 0.0, 1e-5);
+}
+
+TEST(Noise, RotatedGtKeepsTheOfficialErrorAndTheAlignment) {
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> n(0.0, 1.0);
+  Eigen::Matrix4d T_gt = Eigen::Matrix4d::Identity();
+  T_gt.topLeftCorner<3, 3>() = random_rotation(11);
+  T_gt.topRightCorner<3, 1>() = Eigen::Vector3d(0.4, -0.2, 1.1);
+  // An Info built like gt.info: sum over points p of J^T J with J = [I | -[p]x] (so its translation block
+  // is N * I, as in every gt.info block), with translation-rotation coupling.
+  Matrix6d info = Matrix6d::Zero();
+  for (int k = 0; k < 50; ++k) {
+    const Eigen::Vector3d p(n(rng) + 1.0, n(rng), 0.5 * n(rng));
+    Eigen::Matrix<double, 3, 6> J;
+    J.leftCols<3>() = Eigen::Matrix3d::Identity();
+    J.rightCols<3>() << 0, p.z(), -p.y(), -p.z(), 0, p.x(), p.y(), -p.x(), 0;
+    info += J.transpose() * J;
+  }
+  // An estimate that is off by a small rigid motion E (in the source frame).
+  Eigen::Matrix4d E = Eigen::Matrix4d::Identity();
+  E.topLeftCorner<3, 3>() = Eigen::AngleAxisd(0.05, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+  E.topRightCorner<3, 1>() = Eigen::Vector3d(0.03, -0.05, 0.02);
+  const Eigen::Matrix4d T_est = T_gt * E;
+  const double err = official_rr_error(T_gt, T_est, info);
+
+  const Eigen::Matrix3d Rs = random_rotation(21), Rt = random_rotation(22);
+  Eigen::Matrix4d T_gt2 = T_gt;
+  Matrix6d info2 = info;
+  rotate_gt(Rs, Rt, T_gt2, info2);
+  // The same physical estimate expressed between the rotated clouds.
+  Eigen::Matrix4d Ms = Eigen::Matrix4d::Identity(), Mt = Eigen::Matrix4d::Identity();
+  Ms.topLeftCorner<3, 3>() = Rs;
+  Mt.topLeftCorner<3, 3>() = Rt;
+  const Eigen::Matrix4d T_est2 = Mt * T_est * Ms.transpose();
+  EXPECT_NEAR(official_rr_error(T_gt2, T_est2, info2), err, 1e-9 * std::max(1.0, err));
+  // And the new GT maps the rotated source point onto the rotated target point.
+  const Eigen::Vector3d p(0.3, 0.7, -1.2);
+  const Eigen::Vector3d q = (T_gt * p.homogeneous()).head<3>();
+  EXPECT_NEAR(((T_gt2 * (Rs * p).homogeneous()).head<3>() - Rt * q).norm(), 0.0, 1e-12);
+  // Without adjusting Info the error would generally differ (the test can fail).
+  EXPECT_GT(std::abs(official_rr_error(T_gt2, T_est2, info) - err), 1e-6);
 }

@@ -374,17 +374,10 @@ BenchmarkReport run_benchmark(const BenchmarkConfig& cfg) {
               pm.seconds_align = w.seconds();
               pm.seconds_match = stage_time(r.times, "matching");
               pm.seconds_ransac = stage_time(r.times, "ransac");
-              // Rotated benchmark: cloud' = R cloud, so T_gt' = R_t T_gt R_s^T; the official error of
-              // E' = R_s E R_s^T is xi' = diag(R_s, R_s) xi, hence Info' = D Info D^T keeps err unchanged.
-              const Eigen::Matrix3d Rs = describer.rotation(fs_), Rt = describer.rotation(ft);
-              Eigen::Matrix4d Ms = Eigen::Matrix4d::Identity(), Mt = Eigen::Matrix4d::Identity();
-              Ms.topLeftCorner<3, 3>() = Rs;
-              Mt.topLeftCorner<3, 3>() = Rt;
-              const Eigen::Matrix4d T_gt = Mt * p.T_gt * Ms.transpose();
-              Matrix6d D = Matrix6d::Zero();
-              D.topLeftCorner<3, 3>() = Rs;
-              D.bottomRightCorner<3, 3>() = Rs;
-              const Matrix6d info = D * p.info * D.transpose();
+              // Rotated benchmark: GT and Info follow the per-fragment rotations (identity otherwise).
+              Eigen::Matrix4d T_gt = p.T_gt;
+              Matrix6d info = p.info;
+              if (cfg.rotated) rotate_gt(describer.rotation(fs_), describer.rotation(ft), T_gt, info);
               score_pair(pm, src.features.keypoints, tgt.features.keypoints, r.correspondences, r.converged,
                          r.T_target_source, T_gt, p.has_info ? &info : nullptr, cfg.thresholds);
               run.pairs.push_back(std::move(pm));

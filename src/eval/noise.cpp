@@ -86,3 +86,19 @@ Points rotate_points(const Points& cloud, const Eigen::Matrix3d& R) {
 }
 
 }  // namespace spherenet::eval
+
+namespace spherenet::eval {
+
+void rotate_gt(const Eigen::Matrix3d& R_source, const Eigen::Matrix3d& R_target, Eigen::Matrix4d& T_gt,
+               Matrix6d& info) {
+  Eigen::Matrix4d Ms = Eigen::Matrix4d::Identity(), Mt = Eigen::Matrix4d::Identity();
+  Ms.topLeftCorner<3, 3>() = R_source;
+  Mt.topLeftCorner<3, 3>() = R_target;
+  T_gt = Mt * T_gt * Ms.transpose();
+  Matrix6d D = Matrix6d::Zero();
+  D.topLeftCorner<3, 3>() = R_source;
+  D.bottomRightCorner<3, 3>() = R_source;
+  info = D * info * D.transpose();
+}
+
+}  // namespace spherenet::eval

@@ -9,6 +9,7 @@
 //   type 4: Gaussian N(0, sigma^2), sigma = 0.05 m, along the viewing ray (p - origin)/|p - origin|
 //           (depth noise). 3DMatch fragments are expressed in the frame of their first camera, so the
 //           sensor position is the origin (0, 0, 0) of the fragment.
+#include <spherenet/eval/metrics.hpp>
 #include <spherenet/types.hpp>
 
 #include <Eigen/Core>
@@ -37,5 +38,12 @@ Eigen::Matrix3d random_rotation(std::uint64_t seed);
 
 /// Applies R (about the origin) to every point.
 Points rotate_points(const Points& cloud, const Eigen::Matrix3d& R);
+
+/// GT of a pair after rotating the source cloud by R_source and the target by R_target (rotated benchmark):
+/// T_gt' = R_t T_gt R_s^T. The official error of E' = R_s E R_s^T is xi' = D xi with D = diag(R_s, R_s), so
+/// Info' = D Info D^T gives every estimate the same error as in the unrotated frames. Exact because the
+/// translation block of a gt.info matrix is N * I, so the normaliser Info(0,0) = N is rotation invariant.
+void rotate_gt(const Eigen::Matrix3d& R_source, const Eigen::Matrix3d& R_target, Eigen::Matrix4d& T_gt,
+               Matrix6d& info);
 
 }  // namespace spherenet::eval
