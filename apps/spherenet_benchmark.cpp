@@ -23,6 +23,10 @@ Usage: spherenet_benchmark --dataset DIR --out DIR [options]
   --dataset DIR          dataset root in its official layout (see docs/BENCHMARK_TOOL.md)
   --dataset-type T       3dmatch (default) | eth | kitti
   --benchmark B          3DMatch (default) | 3DLoMatch | both   (3dmatch type)
+  --gt DIR               GT root with <3DMatch|3DLoMatch>/<scene>/gt.log (default: DIR/gt_result),
+                         e.g. ../shared/data/3dmatch_benchmark_gt (has gt_overlap.log)
+  --gt DIR               GT root with <3DMatch|3DLoMatch>/<scene>/gt.log (default: DATASET/gt_result),
+                         e.g. ../shared/data/3dmatch_benchmark_gt (it also has gt_overlap.log)
   --scenes a,b,...       only these scenes (default: all)
   --kitti-sequences L    KITTI sequences (default 8,9,10)
   --methods L            comma list of fpfh, scnn, scnn:<model.pt> (default fpfh)
@@ -86,6 +90,7 @@ BenchmarkConfig parse_args(int argc, char** argv, bool& help) {
       else if (b == "3DMatch" || b == "3DLoMatch") cfg.benchmarks = {b};
       else throw InputError("--benchmark: 3DMatch, 3DLoMatch or both, not '" + b + "'");
     } else if (a == "--scenes") cfg.scenes = split(value());
+    else if (a == "--gt") cfg.gt_dir = value();
     else if (a == "--kitti-sequences") {
       cfg.kitti_sequences.clear();
       for (const auto& s : split(value())) cfg.kitti_sequences.push_back(int(parse_int(a, s)));

@@ -163,3 +163,15 @@ TEST(Datasets, KittiPairsAtLeastTenMetresApart) {
   EXPECT_THROW(load_kitti(root.string(), {9}), InputError);
   fs::remove_all(root);
 }
+
+TEST(Datasets, SeparateGtRootWithOverlap) {
+  // Fragments from 3dmatch-mini, GT of the whole redkitchen scene from the shared GT folder: the pairs
+  // whose fragments are not in mini are listed as missing, the 14 mini pairs are complete.
+  const std::string gt = test::shared_dir() + "/data/3dmatch_benchmark_gt";
+  if (!test::exists(test::mini_dir()) || !test::exists(gt)) GTEST_SKIP() << "3dmatch-mini or shared GT not found";
+  const Dataset ds = load_3dmatch(test::mini_dir(), "3DMatch", {"7-scenes-redkitchen"}, gt);
+  ASSERT_EQ(ds.pairs.size(), 506u);
+  EXPECT_EQ(ds.missing_pairs().size(), 506u - 14u);
+  EXPECT_DOUBLE_EQ(ds.pairs[0].overlap, 0.8017);  // gt_overlap.log "0,1,0.8017"
+  EXPECT_THROW(load_3dmatch(test::mini_dir(), "3DMatch", {"no-such-scene"}, gt), InputError);
+}

@@ -219,7 +219,7 @@ std::vector<Dataset> load_datasets(const BenchmarkConfig& cfg) {
   std::vector<Dataset> out;
   if (cfg.dataset_type == "3dmatch") {
     if (cfg.benchmarks.empty()) throw InputError("no benchmark selected");
-    for (const auto& b : cfg.benchmarks) out.push_back(load_3dmatch(cfg.dataset_dir, b, cfg.scenes));
+    for (const auto& b : cfg.benchmarks) out.push_back(load_3dmatch(cfg.dataset_dir, b, cfg.scenes, cfg.gt_dir));
   } else if (cfg.dataset_type == "eth") {
     out.push_back(load_eth(cfg.dataset_dir, cfg.scenes));
   } else if (cfg.dataset_type == "kitti") {

@@ -159,12 +159,14 @@ void note_missing(Dataset& ds) {
 
 }  // namespace
 
-Dataset load_3dmatch(const std::string& root, const std::string& benchmark, const std::vector<std::string>& scenes) {
+Dataset load_3dmatch(const std::string& root, const std::string& benchmark, const std::vector<std::string>& scenes,
+                     const std::string& gt_dir) {
   if (benchmark != "3DMatch" && benchmark != "3DLoMatch")
     throw InputError("unknown benchmark '" + benchmark + "' (3DMatch or 3DLoMatch)");
-  const fs::path gt_root = fs::path(root) / "gt_result" / benchmark;
+  const fs::path gt_root = (gt_dir.empty() ? fs::path(root) / "gt_result" : fs::path(gt_dir)) / benchmark;
   if (!fs::is_directory(gt_root))
-    throw InputError(root + ": no gt_result/" + benchmark + " folder (expected the official 3DMatch layout)");
+    throw InputError(gt_root.string() + ": not a folder (expected the official 3DMatch layout, gt_result/" +
+                     benchmark + "/<scene>/gt.log)");
   Dataset ds;
   ds.name = benchmark;
   ds.root = root;

@@ -29,6 +29,8 @@ struct BenchmarkConfig {
   std::string dataset_dir;
   std::string dataset_type = "3dmatch";          ///< "3dmatch" | "eth" | "kitti"
   std::vector<std::string> benchmarks = {"3DMatch"};  ///< 3dmatch type: "3DMatch", "3DLoMatch"
+  std::string gt_dir;                            ///< 3dmatch type: GT root (<gt_dir>/<benchmark>/<scene>/);
+                                                 ///< empty: <dataset_dir>/gt_result
   std::vector<std::string> scenes;               ///< empty: all
   std::vector<int> kitti_sequences = {8, 9, 10};
   std::vector<MethodSpec> methods;

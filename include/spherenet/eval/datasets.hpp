@@ -75,8 +75,10 @@ Points read_keypts_bin(const std::string& path);
 
 /// benchmark: "3DMatch" or "3DLoMatch". scenes: empty = every folder under gt_result/<benchmark>.
 /// Throws InputError if the layout is not there. Missing fragments are kept (exists = false) and noted.
+/// gt_root: folder holding <benchmark>/<scene>/gt.log (default: <root>/gt_result), e.g. the shared
+/// 3dmatch_benchmark_gt folder, which also has gt_overlap.log.
 Dataset load_3dmatch(const std::string& root, const std::string& benchmark,
-                     const std::vector<std::string>& scenes = {});
+                     const std::vector<std::string>& scenes = {}, const std::string& gt_root = "");
 
 /// ETH (gazebo_summer, gazebo_winter, wood_summer, wood_autumn by default when scenes is empty: every
 /// sub-folder that has a gt.log). No gt.info: the official RR is not defined there (FMR is the metric).
