@@ -4,12 +4,14 @@
 // makes registration clearly worse, not when one borderline pair flips.
 #include <spherenet/eval/benchmark.hpp>
 #include <spherenet/features/scnn_model.hpp>
+#include <spherenet/io/cloud_io.hpp>
 
 #include "test_helpers.hpp"
 
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <unistd.h>
@@ -187,6 +189,63 @@ TEST(Benchmark, EthLayoutEndToEnd) {
   EXPECT_TRUE(std::isnan(s.rr_official));
   EXPECT_DOUBLE_EQ(s.kitti_success, 1.0);
   EXPECT_LT(s.rte, 0.2);
+  fs::remove_all(root);
+}
+
+// KITTI layout end to end (velodyne .bin, poses, calib, pair selection, ICP-refined GT) on a real indoor pair:
+// frame 0 = cloud_bin_0, frame 10 = cloud_bin_1 with the gt.log pose, frame 11 far away, so the only test pair
+// is (0, 10) and its GT is the 3DMatch GT (then refined by ICP). A too loose ICP gate (0.5 m) moved this GT by
+// 0.2 m / 5 deg and failed this test; the FCGF-like 5 cm / 0.2 m setting keeps it within 4 cm / 1 deg.
+TEST(Benchmark, KittiLayoutEndToEnd) {
+  if (!test::exists(test::mini_fragment(0))) GTEST_SKIP() << "3dmatch-mini not found";
+  const fs::path root = temp_dir("kitti");
+  fs::create_directories(root / "sequences/08/velodyne");
+  fs::create_directories(root / "poses");
+  auto write_bin = [&](int frame, int fragment) {
+    const Points pts = load_cloud(test::mini_fragment(fragment)).points;
+    char name[32];
+    std::snprintf(name, sizeof(name), "%06d.bin", frame);
+    std::ofstream out(root / "sequences/08/velodyne" / name, std::ios::binary);
+    for (const auto& p : pts) {
+      const float v[4] = {p.x(), p.y(), p.z(), 0.f};
+      out.write(reinterpret_cast<const char*>(v), sizeof(v));
+    }
+  };
+  write_bin(0, 0);
+  write_bin(10, 1);
+  const Eigen::Matrix4d T01 =
+      read_log_file(test::mini_dir() + "/gt_result/3DMatch/7-scenes-redkitchen/gt.log", 4).at(0).matrix;
+  {
+    std::ofstream poses(root / "poses/08.txt");
+    poses.precision(17);
+    for (int k = 0; k < 12; ++k) {
+      Eigen::Matrix4d P = Eigen::Matrix4d::Identity();
+      if (k == 10) P = T01;
+      if (k == 11) P(0, 3) = 50.0;
+      for (int r = 0; r < 3; ++r)
+        for (int c = 0; c < 4; ++c) poses << P(r, c) << (r == 2 && c == 3 ? "\n" : " ");
+    }
+    std::ofstream(root / "sequences/08/calib.txt") << "Tr: 1 0 0 0 0 1 0 0 0 0 1 0\n";
+  }
+  BenchmarkConfig cfg;
+  cfg.dataset_dir = root.string();
+  cfg.dataset_type = "kitti";
+  cfg.kitti_sequences = {8};
+  cfg.methods = {parse_method("fpfh")};
+  cfg.keypoints = {2500};
+  cfg.progress = false;
+  const BenchmarkReport rep = run_benchmark(cfg);
+  ASSERT_EQ(rep.runs.size(), 1u);
+  ASSERT_EQ(rep.runs[0].pairs.size(), 1u);
+  const PairMetrics& p = rep.runs[0].pairs[0];
+  EXPECT_EQ(p.i, 0);
+  EXPECT_EQ(p.j, 10);
+  EXPECT_TRUE(p.evaluated);
+  EXPECT_TRUE(p.kitti_ok);
+  EXPECT_LT(p.rte, 0.2);
+  EXPECT_LT(p.rre_deg, 5.0);
+  EXPECT_DOUBLE_EQ(rep.runs[0].summary.pooled.kitti_success, 1.0);
+  EXPECT_NE(summary_markdown(rep, cfg).find("Success (%)"), std::string::npos);
   fs::remove_all(root);
 }
 

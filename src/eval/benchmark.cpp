@@ -234,12 +234,13 @@ std::vector<Dataset> load_datasets(const BenchmarkConfig& cfg) {
 }
 
 // KITTI's pose files are not accurate enough for a 2 m / 5 deg criterion on their own; the protocol
-// refines each GT by ICP on the two scans (here: point-to-plane, 10 cm voxels, 0.5 m gate).
+// refines each GT by ICP on the two scans (as FCGF does: 5 cm voxels, 0.2 m gate; here point-to-plane).
+// The gate is kept small so that the non-overlapping parts of two scans 10 m apart cannot pull the pose.
 void refine_kitti_gt(std::vector<Dataset>& datasets) {
   IcpConfig icp;
-  icp.voxel_size = 0.10f;
-  icp.max_correspondence_distance = 0.5f;
-  icp.max_iterations = 50;
+  icp.voxel_size = 0.05f;
+  icp.max_correspondence_distance = 0.2f;
+  icp.max_iterations = 100;
   for (auto& d : datasets)
     for (auto& p : d.pairs) {
       const int a = d.fragment_index(p.scene, p.source), b = d.fragment_index(p.scene, p.target);
