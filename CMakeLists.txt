@@ -52,8 +52,9 @@ foreach(app_src ${SPHERENET_APPS})
 endforeach()
 
 # ---------------------------------------------------------------- install
-set(CMAKE_INSTALL_RPATH "${CMAKE_INSTALL_FULL_LIBDIR}")
-set_target_properties(spherenet ${SPHERENET_APP_TARGETS} PROPERTIES INSTALL_RPATH "${CMAKE_INSTALL_FULL_LIBDIR}")
+# Relative RPATHs keep an installed tree relocatable (cmake --install --prefix anywhere).
+set_target_properties(${SPHERENET_APP_TARGETS} PROPERTIES INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
+set_target_properties(spherenet PROPERTIES INSTALL_RPATH "$ORIGIN")
 install(TARGETS spherenet EXPORT spherenetTargets
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}

@@ -11,7 +11,7 @@ find_package(ZLIB REQUIRED)
 add_library(spherenet_private_deps INTERFACE)
 target_include_directories(spherenet_private_deps SYSTEM INTERFACE ${PCL_INCLUDE_DIRS})
 target_compile_definitions(spherenet_private_deps INTERFACE ${PCL_DEFINITIONS})
-target_link_libraries(spherenet_private_deps INTERFACE ${PCL_LIBRARIES} flann::flann_cpp ZLIB::ZLIB OpenMP::OpenMP_CXX)
+target_link_libraries(spherenet_private_deps INTERFACE ${PCL_LIBRARIES} flann::flann_cpp ZLIB::ZLIB OpenMP::OpenMP_CXX ${CMAKE_DL_LIBS})
 
 if(SPHERENET_WITH_TORCH)
   find_package(Torch REQUIRED)

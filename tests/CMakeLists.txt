@@ -1,5 +1,4 @@
 find_package(GTest REQUIRED)
-include(GoogleTest)
 
 # Real data lives beside the clone (../shared); tests that need it skip with a message if it is absent.
 get_filename_component(SPHERENET_SHARED_DIR ${PROJECT_SOURCE_DIR}/../shared ABSOLUTE)
@@ -35,8 +34,9 @@ foreach(test_src ${SPHERENET_TEST_SOURCES})
     SPHERENET_FIXTURE_DIR="${SPHERENET_FIXTURE_DIR}")
   add_dependencies(${test_name} spherenet_test_fixtures)
   spherenet_set_warnings(${test_name})
-  gtest_discover_tests(${test_name} DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOUT 60
-    PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=2")
+  # One CTest entry per test program (not per case): loading libtorch + PCL costs seconds per process.
+  add_test(NAME ${test_name} COMMAND ${test_name} --gtest_color=no)
+  set_tests_properties(${test_name} PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=2" TIMEOUT 900)
 endforeach()
 
 # CLI-level tests (exit codes, --help, bad input) live in a shell script run by CTest.

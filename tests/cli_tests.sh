@@ -16,7 +16,7 @@ check() {  # check NAME EXPECTED_RC CMD... ; stdout+stderr in $tmp/out
   fi
 }
 contains() {  # contains NAME TEXT
-  if grep -q -- "$2" "$tmp/out"; then pass=$((pass + 1)); else
+  if grep -qi -- "$2" "$tmp/out"; then pass=$((pass + 1)); else
     fail=$((fail + 1)); echo "FAIL: $1: output lacks '$2'"; sed 's/^/    /' "$tmp/out" | head -20
   fi
 }

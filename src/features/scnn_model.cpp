@@ -2,6 +2,8 @@
 // training/export_model.py for the writer side.
 #include <spherenet/features/scnn_model.hpp>
 
+#include <dlfcn.h>
+
 #include <ATen/Parallel.h>
 #include <torch/script.h>
 
@@ -325,8 +327,15 @@ DescriptorMatrix ScnnModel::describe(const float* grids, int num_patches) const 
 std::string default_model_path() {
   namespace fs = std::filesystem;
   std::error_code ec;
-  for (const char* dir : {SPHERENET_DEFAULT_MODEL_DIR, SPHERENET_SOURCE_MODEL_DIR}) {
-    const fs::path p = fs::path(dir) / "spherenet_default.pt";
+  std::vector<fs::path> dirs;
+  // An installed copy is relocatable: look beside the library itself first (<prefix>/lib -> <prefix>/share).
+  Dl_info info;
+  if (dladdr(reinterpret_cast<void*>(&default_model_path), &info) != 0 && info.dli_fname != nullptr)
+    dirs.push_back(fs::path(info.dli_fname).parent_path().parent_path() / "share" / "spherenet" / "models");
+  dirs.emplace_back(SPHERENET_DEFAULT_MODEL_DIR);
+  dirs.emplace_back(SPHERENET_SOURCE_MODEL_DIR);
+  for (const fs::path& dir : dirs) {
+    const fs::path p = dir / "spherenet_default.pt";
     if (fs::is_regular_file(p, ec)) return p.string();
   }
   return "";
