@@ -27,6 +27,9 @@ Usage: spherenet_benchmark --dataset DIR --out DIR [options]
                          e.g. ../shared/data/3dmatch_benchmark_gt (has gt_overlap.log)
   --gt DIR               GT root with <3DMatch|3DLoMatch>/<scene>/gt.log (default: DATASET/gt_result),
                          e.g. ../shared/data/3dmatch_benchmark_gt (it also has gt_overlap.log)
+  --official-keypoints   describe at the official keypoint files (cloud_bin_N.keypts.bin, or index files
+                         cloud_bin_N_keypoints.txt / cloud_bin_NKeypoints.txt); pairs without them are listed
+  --keypoints-dir DIR    where those files are (DIR or DIR/<scene>; default DATASET/keypoints)
   --scenes a,b,...       only these scenes (default: all)
   --kitti-sequences L    KITTI sequences (default 8,9,10)
   --methods L            comma list of fpfh, scnn, scnn:<model.pt> (default fpfh)
@@ -91,6 +94,8 @@ BenchmarkConfig parse_args(int argc, char** argv, bool& help) {
       else throw InputError("--benchmark: 3DMatch, 3DLoMatch or both, not '" + b + "'");
     } else if (a == "--scenes") cfg.scenes = split(value());
     else if (a == "--gt") cfg.gt_dir = value();
+    else if (a == "--official-keypoints") cfg.official_keypoints = true;
+    else if (a == "--keypoints-dir") cfg.keypoints_dir = value();
     else if (a == "--kitti-sequences") {
       cfg.kitti_sequences.clear();
       for (const auto& s : split(value())) cfg.kitti_sequences.push_back(int(parse_int(a, s)));
@@ -154,7 +159,7 @@ int main(int argc, char** argv) {
                   100 * s.rr_official, s.num_evaluated, s.num_pairs);
     }
     if (!report.missing_pairs.empty())
-      std::printf("%zu pair(s) not evaluated (missing fragments), listed in summary.md\n", report.missing_pairs.size());
+      std::printf("%zu pair(s) not evaluated (missing files), listed in summary.md\n", report.missing_pairs.size());
     std::printf("wrote %s/{pairs.csv,summary.md,summary.json,*.png}\n", cfg.out_dir.c_str());
     return 0;
   } catch (const InputError& e) {

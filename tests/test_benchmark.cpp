@@ -249,6 +249,28 @@ TEST(Benchmark, KittiLayoutEndToEnd) {
   fs::remove_all(root);
 }
 
+// Official keypoints: the 3DSmoothNet/YOHO index files of redkitchen cloud_bin_0/1 (5000 each); only pair
+// 0 1 has both, the others are listed as not evaluated. --keypoints 1000 takes a seeded subset.
+TEST(Benchmark, OfficialKeypointFiles) {
+  const std::string kp_dir = test::shared_dir() + "/data/yoho_demo_keypoints/Keypoints";
+  if (!test::exists(test::mini_dir()) || !test::exists(kp_dir)) GTEST_SKIP() << "mini or YOHO keypoints not found";
+  BenchmarkConfig cfg = mini_config("fpfh");
+  cfg.benchmarks = {"3DMatch"};
+  cfg.official_keypoints = true;
+  cfg.keypoints_dir = kp_dir;
+  cfg.keypoints = {1000};
+  const BenchmarkReport rep = run_benchmark(cfg);
+  ASSERT_EQ(rep.runs.size(), 1u);
+  const auto& pairs = rep.runs[0].pairs;
+  ASSERT_EQ(pairs.size(), 14u);
+  EXPECT_TRUE(pairs[0].evaluated);  // 0 1
+  EXPECT_GT(pairs[0].num_correspondences, 50);
+  EXPECT_LE(pairs[0].num_correspondences, 1000);
+  EXPECT_TRUE(pairs[0].feature_match);
+  for (std::size_t k = 1; k < pairs.size(); ++k) EXPECT_EQ(pairs[k].skip_reason, "no official keypoint file");
+  EXPECT_EQ(rep.missing_pairs.size(), 13u);
+}
+
 TEST(Benchmark, BadConfigIsInputError) {
   EXPECT_THROW(parse_method("spinnet"), InputError);
   EXPECT_THROW(parse_method("scnn:/nonexistent.pt"), InputError);

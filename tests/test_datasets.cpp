@@ -175,3 +175,22 @@ TEST(Datasets, SeparateGtRootWithOverlap) {
   EXPECT_DOUBLE_EQ(ds.pairs[0].overlap, 0.8017);  // gt_overlap.log "0,1,0.8017"
   EXPECT_THROW(load_3dmatch(test::mini_dir(), "3DMatch", {"no-such-scene"}, gt), InputError);
 }
+
+TEST(Datasets, KeypointIndexFilesAndLookup) {
+  const fs::path root = temp_dir("kpidx");
+  write(root / "scene-a/cloud_bin_3_keypoints.txt", "2\n0\n");
+  write(root / "cloud_bin_4Keypoints.txt", "1\n");
+  write(root / "bad.txt", "0\n7\n");
+  const Points cloud{{0, 0, 0}, {1, 0, 0}, {2, 0, 0}};
+  EXPECT_EQ(find_keypoint_file(root.string(), "scene-a", 3), (root / "scene-a/cloud_bin_3_keypoints.txt").string());
+  EXPECT_EQ(find_keypoint_file(root.string(), "scene-a", 4), (root / "cloud_bin_4Keypoints.txt").string());
+  EXPECT_EQ(find_keypoint_file(root.string(), "scene-a", 5), "");
+  const Points kp = read_keypoint_file((root / "scene-a/cloud_bin_3_keypoints.txt").string(), cloud);
+  ASSERT_EQ(kp.size(), 2u);
+  EXPECT_FLOAT_EQ(kp[0].x(), 2.f);
+  EXPECT_FLOAT_EQ(kp[1].x(), 0.f);
+  EXPECT_THROW(read_keypoint_file((root / "bad.txt").string(), cloud), InputError);  // index 7 of 3 points
+  write(root / "junk.txt", "0\nabc\n");
+  EXPECT_THROW(read_keypoint_file((root / "junk.txt").string(), cloud), InputError);
+  fs::remove_all(root);
+}

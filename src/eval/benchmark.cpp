@@ -1,5 +1,9 @@
 #include <spherenet/eval/benchmark.hpp>
+#include <spherenet/features/fpfh.hpp>
+#include <spherenet/features/spheroid_generator.hpp>
 #include <spherenet/io/cloud_io.hpp>
+#include <spherenet/points/keypoints.hpp>
+#include <spherenet/points/voxel_grid.hpp>
 #include <spherenet/registration/icp.hpp>
 #include <spherenet/util/random.hpp>
 #include <spherenet/util/timer.hpp>
@@ -30,7 +34,7 @@ std::uint64_t fnv1a(const std::string& s) {
 }
 
 // Distinct random streams of one fragment.
-enum : std::uint64_t { kStreamDescribe = 1, kStreamNoise = 2, kStreamRotation = 3 };
+enum : std::uint64_t { kStreamDescribe = 1, kStreamNoise = 2, kStreamRotation = 3, kStreamSubset = 4 };
 
 std::uint64_t fragment_seed(std::uint64_t seed, const std::string& scene, int id, std::uint64_t stream) {
   return mix_seed(mix_seed(mix_seed(seed, fnv1a(scene)), std::uint64_t(id)), stream);
@@ -156,9 +160,17 @@ class FragmentDescriber {
       ++stats.fragments_from_cache;
     } else {
       const Points cloud = load_input(f);
-      Stopwatch w;
-      entry->features = reg_.describe(cloud, fragment_seed(cfg_.seed, f.scene, f.id, kStreamDescribe));
-      entry->seconds = w.seconds();
+      const std::uint64_t seed = fragment_seed(cfg_.seed, f.scene, f.id, kStreamDescribe);
+      if (cfg_.official_keypoints) {
+        Points kp = official_keypoints(f);
+        Stopwatch w;
+        entry->features = describe_at(cloud, std::move(kp), seed);
+        entry->seconds = w.seconds();
+      } else {
+        Stopwatch w;
+        entry->features = reg_.describe(cloud, seed);
+        entry->seconds = w.seconds();
+      }
       if (!file.empty()) write_cache(file, ckey, *entry);
     }
     stats.seconds_describe += entry->seconds;  // cache hits report the time it took when computed
@@ -180,6 +192,35 @@ class FragmentDescriber {
                         : Eigen::Matrix3d::Identity();
   }
 
+  /// The fragment's official keypoints, in the frame every method sees (rotated with the cloud), a seeded
+  /// subset when the file has more than the requested count.
+  Points official_keypoints(const Fragment& f) const {
+    if (f.keypoints_path.empty()) throw InputError("no official keypoint file for " + f.path);
+    Points kp = read_keypoint_file(f.keypoints_path, load_cloud(f.path, 10).points);
+    if (int(kp.size()) > s_.keypoints)
+      kp = gather(kp, random_keypoint_indices(kp.size(), s_.keypoints,
+                                              fragment_seed(cfg_.seed, f.scene, f.id, kStreamSubset)));
+    return cfg_.rotated ? rotate_points(kp, rotation(f)) : kp;
+  }
+
+  /// Descriptors at given keypoints with the Registrar's own descriptor settings (the same calls its
+  /// describe() makes after sampling: FPFH over the voxelized surface, SCNN spheroids + network).
+  Features describe_at(const Points& cloud, Points keypoints, std::uint64_t seed) const {
+    const RegistrarConfig& rc = reg_.config();
+    Features f;
+    f.keypoints = std::move(keypoints);
+    if (rc.descriptor == DescriptorKind::Fpfh) {
+      const Points surface = rc.fpfh.voxel_size > 0 ? voxel_downsample(cloud, rc.fpfh.voxel_size) : cloud;
+      f.descriptors = compute_fpfh(surface, f.keypoints, rc.fpfh, rc.num_threads);
+    } else {
+      std::vector<float> grids;
+      compute_spheroids(cloud, f.keypoints, reg_.model()->info().spheroid, mix_seed(seed, 0xC0FFEE), grids,
+                        rc.num_threads);
+      f.descriptors = reg_.model()->describe(grids.data(), int(f.keypoints.size()));
+    }
+    return f;
+  }
+
   void forget_scene(const std::string& scene) {
     for (auto it = memory_.begin(); it != memory_.end();)
       it = it->first.first == scene ? memory_.erase(it) : std::next(it);
@@ -189,7 +230,8 @@ class FragmentDescriber {
   std::string cache_key(const Fragment& f) const {
     std::ostringstream k;
     k << "v1|" << f.path << "|" << method_key_ << "|kp=" << s_.keypoints << "|seed=" << cfg_.seed
-      << "|" << s_.noise.label() << "|rot=" << cfg_.rotated;
+      << "|" << s_.noise.label() << "|rot=" << cfg_.rotated
+      << "|kpfile=" << (cfg_.official_keypoints ? f.keypoints_path : std::string("random"));
     return k.str();
   }
   const BenchmarkConfig& cfg_;
@@ -219,7 +261,7 @@ std::vector<Dataset> load_datasets(const BenchmarkConfig& cfg) {
   std::vector<Dataset> out;
   if (cfg.dataset_type == "3dmatch") {
     if (cfg.benchmarks.empty()) throw InputError("no benchmark selected");
-    for (const auto& b : cfg.benchmarks) out.push_back(load_3dmatch(cfg.dataset_dir, b, cfg.scenes, cfg.gt_dir));
+    for (const auto& b : cfg.benchmarks) out.push_back(load_3dmatch(cfg.dataset_dir, b, cfg.scenes, cfg.gt_dir, cfg.keypoints_dir));
   } else if (cfg.dataset_type == "eth") {
     out.push_back(load_eth(cfg.dataset_dir, cfg.scenes));
   } else if (cfg.dataset_type == "kitti") {
@@ -300,9 +342,22 @@ BenchmarkReport run_benchmark(const BenchmarkConfig& cfg) {
     for (const GtPair* p : d.missing_pairs())
       report.missing_pairs.push_back(d.name + " " + p->scene + " " + std::to_string(p->target) + " " +
                                      std::to_string(p->source) + ": fragment file missing");
-    if (std::any_of(d.fragments.begin(), d.fragments.end(), [](const Fragment& f) { return !f.keypoints_path.empty(); }))
-      report.notes.push_back(d.name + ": official keypoint files found but not used: the Registrar API samples "
-                                      "its own keypoints (random sampling, as SphereNet1)");
+    const bool have_kp = std::any_of(d.fragments.begin(), d.fragments.end(),
+                                     [](const Fragment& f) { return !f.keypoints_path.empty(); });
+    if (have_kp && !cfg.official_keypoints)
+      report.notes.push_back(d.name + ": official keypoint files found but not used (random keypoints as "
+                                      "SphereNet1; pass --official-keypoints to use them)");
+    if (cfg.official_keypoints) {
+      report.notes.push_back(d.name + ": descriptors at the official keypoints (seeded subset if --keypoints is "
+                                      "smaller than a file)");
+      for (const auto& p : d.pairs) {
+        const int a = d.fragment_index(p.scene, p.source), b = d.fragment_index(p.scene, p.target);
+        if (a >= 0 && b >= 0 && d.fragments[a].exists && d.fragments[b].exists &&
+            (d.fragments[a].keypoints_path.empty() || d.fragments[b].keypoints_path.empty()))
+          report.missing_pairs.push_back(d.name + " " + p.scene + " " + std::to_string(p.target) + " " +
+                                         std::to_string(p.source) + ": no official keypoint file");
+      }
+    }
   }
   if (cfg.max_pairs > 0) report.notes.push_back("--max-pairs " + std::to_string(cfg.max_pairs) +
                                                 ": only the first pairs of each benchmark were run");
@@ -360,8 +415,11 @@ BenchmarkReport run_benchmark(const BenchmarkConfig& cfg) {
               pm.has_info = p.has_info;
               pm.overlap = p.overlap;
               const int si = d.fragment_index(p.scene, p.source), ti = d.fragment_index(p.scene, p.target);
-              if (si < 0 || ti < 0 || !d.fragments[si].exists || !d.fragments[ti].exists) {
-                pm.skip_reason = "fragment file missing";
+              const bool no_kp = cfg.official_keypoints && si >= 0 && ti >= 0 &&
+                                 (d.fragments[si].keypoints_path.empty() || d.fragments[ti].keypoints_path.empty());
+              if (si < 0 || ti < 0 || !d.fragments[si].exists || !d.fragments[ti].exists || no_kp) {
+                pm.skip_reason = no_kp && d.fragments[si].exists && d.fragments[ti].exists ? "no official keypoint file"
+                                                                                           : "fragment file missing";
                 run.pairs.push_back(std::move(pm));
                 progress.step(method.label + " " + p.scene);
                 continue;

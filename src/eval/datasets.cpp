@@ -95,6 +95,31 @@ Points read_keypts_bin(const std::string& path) {
   return pts;
 }
 
+Points read_keypoint_file(const std::string& path, const Points& cloud) {
+  if (fs::path(path).extension() == ".bin") return read_keypts_bin(path);
+  std::ifstream in(path);
+  if (!in) throw InputError("cannot open " + path);
+  Points out;
+  long long idx;
+  while (in >> idx) {
+    if (idx < 0 || idx >= static_cast<long long>(cloud.size()))
+      throw InputError(path + ": keypoint index " + std::to_string(idx) + " out of range (cloud has " +
+                       std::to_string(cloud.size()) + " points)");
+    out.push_back(cloud[std::size_t(idx)]);
+  }
+  if (!in.eof()) throw InputError(path + ": expected one integer index per line");
+  return out;
+}
+
+std::string find_keypoint_file(const std::string& dir, const std::string& scene, int id) {
+  if (dir.empty()) return "";
+  const std::string n = "cloud_bin_" + std::to_string(id);
+  for (const fs::path base : {fs::path(dir) / scene, fs::path(dir)})
+    for (const std::string name : {n + ".keypts.bin", n + "_keypoints.txt", n + "Keypoints.txt"})
+      if (fs::exists(base / name)) return (base / name).string();
+  return "";
+}
+
 namespace {
 
 std::vector<std::string> subdirs(const fs::path& dir) {
@@ -142,10 +167,7 @@ void read_scene_logs(Dataset& ds, const fs::path& gt_dir, const std::string& ben
       f.id = id;
       f.path = fragment_path(id);
       f.exists = fs::exists(f.path);
-      if (!keypoint_dir.empty()) {
-        const fs::path kp = keypoint_dir / ("cloud_bin_" + std::to_string(id) + ".keypts.bin");
-        if (fs::exists(kp)) f.keypoints_path = kp.string();
-      }
+      f.keypoints_path = find_keypoint_file(keypoint_dir.string(), scene, id);
       ds.add_fragment(std::move(f));
     }
     ds.pairs.push_back(std::move(p));
@@ -160,10 +182,10 @@ void note_missing(Dataset& ds) {
 }  // namespace
 
 Dataset load_3dmatch(const std::string& root, const std::string& benchmark, const std::vector<std::string>& scenes,
-                     const std::string& gt_dir) {
+                     const std::string& gt_root_dir, const std::string& keypoint_root) {
   if (benchmark != "3DMatch" && benchmark != "3DLoMatch")
     throw InputError("unknown benchmark '" + benchmark + "' (3DMatch or 3DLoMatch)");
-  const fs::path gt_root = (gt_dir.empty() ? fs::path(root) / "gt_result" : fs::path(gt_dir)) / benchmark;
+  const fs::path gt_root = (gt_root_dir.empty() ? fs::path(root) / "gt_result" : fs::path(gt_root_dir)) / benchmark;
   if (!fs::is_directory(gt_root))
     throw InputError(gt_root.string() + ": not a folder (expected the official 3DMatch layout, gt_result/" +
                      benchmark + "/<scene>/gt.log)");
@@ -175,7 +197,7 @@ Dataset load_3dmatch(const std::string& root, const std::string& benchmark, cons
     const fs::path gt_dir = gt_root / scene;
     if (!fs::exists(gt_dir / "gt.log")) throw InputError(gt_dir.string() + ": no gt.log");
     const fs::path frag_dir = fs::path(root) / "fragments" / scene;
-    const fs::path kp_dir = fs::path(root) / "keypoints" / scene;
+    const fs::path kp_dir = keypoint_root.empty() ? fs::path(root) / "keypoints" : fs::path(keypoint_root);
     read_scene_logs(
         ds, gt_dir, benchmark, scene,
         [&](int id) { return (frag_dir / ("cloud_bin_" + std::to_string(id) + ".ply")).string(); },

@@ -251,7 +251,7 @@ std::string summary_markdown(const BenchmarkReport& rep, const BenchmarkConfig& 
      << "^2 (gt.info); RR counts non-consecutive pairs, \"RR all pairs\" every pair with gt.info. "
      << "RRE/RTE: means over the registered pairs. Total time " << num(rep.seconds_total, 1) << " s.\n\n";
   if (!rep.missing_pairs.empty()) {
-    md << "## Pairs not evaluated (missing fragments; counted as failures)\n\n";
+    md << "## Pairs not evaluated (missing fragment or keypoint files; counted as failures)\n\n";
     for (const auto& m : rep.missing_pairs) md << "* " << m << "\n";
     md << "\n";
   }

@@ -31,6 +31,10 @@ struct BenchmarkConfig {
   std::vector<std::string> benchmarks = {"3DMatch"};  ///< 3dmatch type: "3DMatch", "3DLoMatch"
   std::string gt_dir;                            ///< 3dmatch type: GT root (<gt_dir>/<benchmark>/<scene>/);
                                                  ///< empty: <dataset_dir>/gt_result
+  bool official_keypoints = false;               ///< 3dmatch type: describe at the official keypoint files
+                                                 ///< (a seeded subset if --keypoints is smaller); pairs
+                                                 ///< without them are listed and not evaluated
+  std::string keypoints_dir;                     ///< where they are (default <dataset_dir>/keypoints)
   std::vector<std::string> scenes;               ///< empty: all
   std::vector<int> kitti_sequences = {8, 9, 10};
   std::vector<MethodSpec> methods;

@@ -6,7 +6,9 @@
 // Layouts read:
 //   3DMatch / 3DLoMatch:  <root>/fragments/<scene>/cloud_bin_N.ply
 //                         <root>/gt_result/<bench>/<scene>/{gt.log, gt.info[, gt_overlap.log]}
-//                         optional <root>/keypoints/<scene>/cloud_bin_N.keypts.bin (official keypoints)
+//                         optional official keypoints in <root>/keypoints/<scene>/ (or another folder):
+//                         cloud_bin_N.keypts.bin (positions), cloud_bin_N_keypoints.txt or
+//                         cloud_bin_NKeypoints.txt (0-based point indices, one per line; 3DSmoothNet/YOHO)
 //   ETH:                  <root>/<scene>/Hokuyo_N.ply + <root>/<scene>/gt.log (same gt.log format)
 //   KITTI odometry:       <root>/sequences/<SS>/velodyne/NNNNNN.bin, <root>/sequences/<SS>/calib.txt,
 //                         <root>/poses/<SS>.txt; test pairs of sequences 8-10 (see load_kitti).
@@ -73,12 +75,21 @@ std::map<std::pair<int, int>, double> read_overlap_file(const std::string& path)
 /// Official 3DMatch keypoint file (*.keypts.bin): float32 count, then count x (x, y, z) float32.
 Points read_keypts_bin(const std::string& path);
 
+/// Keypoints of a fragment from `path`: a .bin holds positions (read_keypts_bin), a .txt holds 0-based
+/// indices into `cloud`. Throws InputError for a malformed file or an index out of range.
+Points read_keypoint_file(const std::string& path, const Points& cloud);
+
+/// The keypoint file of fragment `id` in `dir` (or dir/<scene>), empty if none.
+std::string find_keypoint_file(const std::string& dir, const std::string& scene, int id);
+
 /// benchmark: "3DMatch" or "3DLoMatch". scenes: empty = every folder under gt_result/<benchmark>.
 /// Throws InputError if the layout is not there. Missing fragments are kept (exists = false) and noted.
 /// gt_root: folder holding <benchmark>/<scene>/gt.log (default: <root>/gt_result), e.g. the shared
-/// 3dmatch_benchmark_gt folder, which also has gt_overlap.log.
+/// 3dmatch_benchmark_gt folder, which also has gt_overlap.log. keypoint_root: where official keypoint
+/// files are looked up (default: <root>/keypoints).
 Dataset load_3dmatch(const std::string& root, const std::string& benchmark,
-                     const std::vector<std::string>& scenes = {}, const std::string& gt_root = "");
+                     const std::vector<std::string>& scenes = {}, const std::string& gt_root = "",
+                     const std::string& keypoint_root = "");
 
 /// ETH (gazebo_summer, gazebo_winter, wood_summer, wood_autumn by default when scenes is empty: every
 /// sub-folder that has a gt.log). No gt.info: the official RR is not defined there (FMR is the metric).
