@@ -1,6 +1,9 @@
 // spherenet_synth: synthetic RGB-D scan datasets with exact ground truth in the official 3DMatch layout.
-// flags -> IndoorDatasetConfig -> generate_indoor_dataset. Exit codes: 0 ok, 2 bad input / arguments, 1 internal error.
+// --mode indoor (default): flags -> IndoorDatasetConfig -> generate_indoor_dataset (3DMatch layout).
+// --mode outdoor: flags -> OutdoorDatasetConfig -> generate_outdoor_dataset (KITTI odometry layout).
+// Exit codes: 0 ok, 2 bad input / arguments, 1 internal error.
 #include <spherenet/synth/dataset.hpp>
+#include <spherenet/synth/kitti_writer.hpp>
 #include <spherenet/synth/mesh.hpp>
 #include <spherenet/types.hpp>
 
@@ -30,7 +33,7 @@ output:  DIR/fragments/<scene>/cloud_bin_N.ply, DIR/gt_result/{3DMatch,3DLoMatch
 
 general:
   --out DIR                 output directory (required)
-  --mode indoor             generator mode (only 'indoor' is implemented)
+  --mode indoor|outdoor     generator mode [indoor]; 'outdoor' = KITTI-like LiDAR (see --mode outdoor --help)
   --scenes N                number of scenes                                  [1]
   --fragments N             fragments per scene                               [50]
   --seed S                  master seed; same seed -> identical files          [0]
@@ -93,9 +96,137 @@ std::string auto_mesh_dir(const char* argv0) {
   return "";
 }
 
+const char* kOutdoorUsage = R"(spherenet_synth --mode outdoor - synthetic LiDAR sequences with exact poses (KITTI odometry layout)
+
+usage: spherenet_synth --mode outdoor --out DIR [options]
+
+output:  DIR/sequences/SS/velodyne/NNNNNN.bin (float32 x y z reflectance, velodyne frame), DIR/sequences/SS/calib.txt
+         (P0..P3, Tr), DIR/sequences/SS/times.txt, DIR/sequences/SS/pairs.txt (10 m test pairs: a b distance),
+         DIR/poses/SS.txt (3x4 camera-0 poses, world = first camera 0), DIR/manifest.json
+         Read it back with: spherenet_benchmark --dataset DIR --dataset-type kitti --kitti-sequences 0
+
+general:
+  --out DIR                 output directory (required)
+  --sequences N             number of sequences (independent scenes)       [1]
+  --first-sequence S        number of the first sequence (SS = %02d)        [0]
+  --scans N                 scans per sequence                              [150]
+  --seed S                  master seed; same seed -> identical files        [0]
+  --threads N               OpenMP threads (output does not depend on it)   [all]
+  --pair-distance D         m, test-pair rule (as spherenet_benchmark's KITTI reader) [10]
+  --preview FILE.png        top-down height map of each sequence with the driven path
+  --quiet                   no progress on stderr
+scene (Manhattan grid of streets on gentle terrain):
+  --block MIN,MAX [70,110] (m, grid pitch)  --road-width [12]  --sidewalk [3]  --curb [0.12]  --slope [0.03]
+  --turn-prob [0.35]  --building-prob [0.8]  --building-height MIN,MAX [5,24]  --car-density [0.55]
+  --tree-spacing [12]  --pole-spacing [30]  --ground-res [2] (m, terrain mesh cell)
+drive:
+  --speed [8] (m/s)  --speed-variation [0.25]  --scan-rate [10] (Hz)  --lane-offset [1.75]  --sensor-height [1.73]
+  --turn-radius [9]
+lidar (HDL-64E-like; default beam table: 32 beams +2.0..-8.33 deg, 32 beams -8.83..-24.8 deg):
+  --beams N (N beams evenly spaced in --fov-up..--fov-down instead of the table)  --fov-up [2]  --fov-down [-24.8]
+  --azimuth-steps [1024] (HDL-64E: ~2000)  --min-range [2]  --max-range [80]  --range-sigma [0.02] (m)
+  --max-incidence [85] (deg)  --reference-range [30]  --signal-min [0.002]  --signal-full [0.02]  --dropout [0.01]
+  --intensity-sigma [0.02]  --no-noise
+)";
+
+int outdoor_main(int argc, char** argv) {
+  OutdoorDatasetConfig c;
+  bool quiet = false;
+  int threads = 0, beams = 0;
+  double fov_up = 2.0, fov_down = -24.8;
+  using Setter = std::function<void(const std::string&)>;
+  std::map<std::string, Setter> opt = {
+      {"--out", [&](const std::string& v) { c.out_dir = v; }},
+      {"--mode", [&](const std::string&) {}},
+      {"--sequences", [&](const std::string& v) { c.sequences = integer("--sequences", v); }},
+      {"--first-sequence", [&](const std::string& v) { c.first_sequence = integer("--first-sequence", v); }},
+      {"--scans", [&](const std::string& v) { c.scans = integer("--scans", v); }},
+      {"--seed", [&](const std::string& v) {
+         char* end = nullptr;
+         c.seed = std::strtoull(v.c_str(), &end, 10);
+         if (v.empty() || *end != '\0' || v[0] == '-') bad("--seed: '" + v + "' is not a non-negative integer");
+       }},
+      {"--threads", [&](const std::string& v) { threads = integer("--threads", v); if (threads < 1) bad("--threads must be >= 1"); }},
+      {"--pair-distance", [&](const std::string& v) { c.pair_distance = num("--pair-distance", v); }},
+      {"--preview", [&](const std::string& v) { c.preview_png = v; }},
+      {"--block", [&](const std::string& v) { auto r = range("--block", v); c.scene.min_block = r.first; c.scene.max_block = r.second; }},
+      {"--road-width", [&](const std::string& v) { c.scene.road_width = num("--road-width", v); }},
+      {"--sidewalk", [&](const std::string& v) { c.scene.sidewalk_width = num("--sidewalk", v); }},
+      {"--curb", [&](const std::string& v) { c.scene.curb_height = num("--curb", v); }},
+      {"--slope", [&](const std::string& v) { c.scene.slope = num("--slope", v); }},
+      {"--turn-prob", [&](const std::string& v) { c.scene.turn_probability = num("--turn-prob", v); }},
+      {"--building-prob", [&](const std::string& v) { c.scene.building_probability = num("--building-prob", v); }},
+      {"--building-height", [&](const std::string& v) { auto r = range("--building-height", v); c.scene.min_building_height = r.first; c.scene.max_building_height = r.second; }},
+      {"--car-density", [&](const std::string& v) { c.scene.car_density = num("--car-density", v); }},
+      {"--tree-spacing", [&](const std::string& v) { c.scene.tree_spacing = num("--tree-spacing", v); }},
+      {"--pole-spacing", [&](const std::string& v) { c.scene.pole_spacing = num("--pole-spacing", v); }},
+      {"--ground-res", [&](const std::string& v) { c.scene.ground_resolution = num("--ground-res", v); }},
+      {"--speed", [&](const std::string& v) { c.drive.speed = num("--speed", v); }},
+      {"--speed-variation", [&](const std::string& v) { c.drive.speed_variation = num("--speed-variation", v); }},
+      {"--scan-rate", [&](const std::string& v) { c.drive.scan_rate = num("--scan-rate", v); }},
+      {"--lane-offset", [&](const std::string& v) { c.drive.lane_offset = num("--lane-offset", v); }},
+      {"--sensor-height", [&](const std::string& v) { c.drive.sensor_height = num("--sensor-height", v); }},
+      {"--turn-radius", [&](const std::string& v) { c.drive.turn_radius = num("--turn-radius", v); }},
+      {"--beams", [&](const std::string& v) { beams = integer("--beams", v); if (beams < 1 || beams > 512) bad("--beams must be in [1, 512]"); }},
+      {"--fov-up", [&](const std::string& v) { fov_up = num("--fov-up", v); }},
+      {"--fov-down", [&](const std::string& v) { fov_down = num("--fov-down", v); }},
+      {"--azimuth-steps", [&](const std::string& v) { c.lidar.azimuth_steps = integer("--azimuth-steps", v); }},
+      {"--min-range", [&](const std::string& v) { c.lidar.min_range = num("--min-range", v); }},
+      {"--max-range", [&](const std::string& v) { c.lidar.max_range = num("--max-range", v); }},
+      {"--range-sigma", [&](const std::string& v) { c.lidar.range_sigma = num("--range-sigma", v); }},
+      {"--max-incidence", [&](const std::string& v) { c.lidar.max_incidence_deg = num("--max-incidence", v); }},
+      {"--reference-range", [&](const std::string& v) { c.lidar.reference_range = num("--reference-range", v); }},
+      {"--signal-min", [&](const std::string& v) { c.lidar.signal_min = num("--signal-min", v); }},
+      {"--signal-full", [&](const std::string& v) { c.lidar.signal_full = num("--signal-full", v); }},
+      {"--dropout", [&](const std::string& v) { c.lidar.random_dropout = num("--dropout", v); }},
+      {"--intensity-sigma", [&](const std::string& v) { c.lidar.intensity_sigma = num("--intensity-sigma", v); }},
+  };
+  bool fov_set = false;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--help" || a == "-h") { std::cout << kOutdoorUsage; return 0; }
+    if (a == "--quiet") { quiet = true; continue; }
+    if (a == "--no-noise") { c.lidar.noise = false; continue; }
+    const auto it = opt.find(a);
+    if (it == opt.end()) bad("unknown option '" + a + "' for --mode outdoor");
+    if (i + 1 >= argc) bad(a + " needs a value");
+    if (a == "--fov-up" || a == "--fov-down") fov_set = true;
+    it->second(argv[++i]);
+  }
+  if (fov_set && beams == 0) bad("--fov-up / --fov-down need --beams N");
+  if (beams > 0) {
+    if (!(fov_up > fov_down)) bad("--fov-up must be above --fov-down");
+    c.lidar.elevations_deg.clear();
+    for (int b = 0; b < beams; ++b) c.lidar.elevations_deg.push_back(beams == 1 ? fov_up : fov_up - b * (fov_up - fov_down) / (beams - 1));
+  }
+  if (c.out_dir.empty()) bad("--out DIR is required");
+#ifdef _OPENMP
+  if (threads > 0) omp_set_num_threads(threads);
+#endif
+  try {
+    OutdoorProgressFn progress;
+    if (!quiet) progress = [](const std::string& s) { std::cerr << s << "\n"; };
+    const auto stats = generate_outdoor_dataset(c, progress);
+    for (const auto& s : stats)
+      std::printf("sequence %s: %d scans, points min/mean/max %zu/%.0f/%zu, range mean %.1f m max %.1f m, %.0f m driven, "
+                  "%d test pairs (mean %.2f m apart), %d shapes, %.1f s\n",
+                  s.name.c_str(), s.scans, s.min_points, s.mean_points, s.max_points, s.mean_range, s.max_range,
+                  s.route_length, s.pairs, s.mean_pair_distance, s.shapes, s.seconds);
+  } catch (const InputError& e) {
+    std::cerr << "spherenet_synth: " << e.what() << "\n";
+    return 2;
+  } catch (const std::exception& e) {
+    std::cerr << "spherenet_synth: internal error: " << e.what() << "\n";
+    return 1;
+  }
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
+  for (int i = 1; i + 1 < argc; ++i)
+    if (std::string(argv[i]) == "--mode" && std::string(argv[i + 1]) == "outdoor") return outdoor_main(argc, argv);
   IndoorDatasetConfig c;
   c.fusion.frame_step = 5;  // default trade-off: 10 of the 50 frames per fragment (see docs/SYNTH.md)
   std::string mode = "indoor", mesh_dir;
@@ -171,8 +302,7 @@ int main(int argc, char** argv) {
     it->second(argv[++i]);
   }
   if (!frame_step_set) c.fusion.frame_step = std::min(c.fusion.frame_step, std::max(1, c.fusion.frames_per_fragment));
-  if (mode == "outdoor") bad("--mode outdoor (KITTI-like LiDAR) is not implemented yet; use --mode indoor");
-  if (mode != "indoor") bad("--mode must be 'indoor', got '" + mode + "'");
+  if (mode != "indoor") bad("--mode must be 'indoor' or 'outdoor', got '" + mode + "'");
   if (c.out_dir.empty()) bad("--out DIR is required");
 #ifdef _OPENMP
   if (threads > 0) omp_set_num_threads(threads);
