@@ -2,6 +2,7 @@
 //   flags -> BenchmarkConfig -> run_benchmark -> pairs.csv, summary.md, summary.json, plots
 #include <spherenet/eval/benchmark.hpp>
 
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <exception>
@@ -154,9 +155,15 @@ int main(int argc, char** argv) {
     for (const auto& r : report.runs) {
       const Summary& s = r.summary.scene_mean;
       const std::string noise = r.noise.label() + (r.rotated ? " rotated" : "");
-      std::printf("%-10s %-9s kp=%-5d %-22s FMR %5.1f%%  IR %5.1f%%  RR %5.1f%%  (%d/%d pairs)\n", r.method.c_str(),
-                  r.benchmark.c_str(), r.keypoints, noise.c_str(), 100 * s.fmr, 100 * s.inlier_ratio,
-                  100 * s.rr_official, s.num_evaluated, s.num_pairs);
+      auto pct = [](double v) {
+        char buf[16];
+        if (std::isfinite(v)) std::snprintf(buf, sizeof(buf), "%5.1f%%", 100 * v);
+        else std::snprintf(buf, sizeof(buf), "    -");
+        return std::string(buf);
+      };
+      std::printf("%-10s %-9s kp=%-5d %-22s FMR %s  IR %s  RR %s  (%d/%d pairs)\n", r.method.c_str(),
+                  r.benchmark.c_str(), r.keypoints, noise.c_str(), pct(s.fmr).c_str(), pct(s.inlier_ratio).c_str(),
+                  pct(s.rr_official).c_str(), s.num_evaluated, s.num_pairs);
     }
     if (!report.missing_pairs.empty())
       std::printf("%zu pair(s) not evaluated (missing files), listed in summary.md\n", report.missing_pairs.size());

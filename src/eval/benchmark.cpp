@@ -162,7 +162,7 @@ class FragmentDescriber {
       const Points cloud = load_input(f);
       const std::uint64_t seed = fragment_seed(cfg_.seed, f.scene, f.id, kStreamDescribe);
       if (cfg_.official_keypoints) {
-        Points kp = official_keypoints(f);
+        Points kp = official_keypoints(f, cloud);
         Stopwatch w;
         entry->features = describe_at(cloud, std::move(kp), seed);
         entry->seconds = w.seconds();
@@ -192,15 +192,18 @@ class FragmentDescriber {
                         : Eigen::Matrix3d::Identity();
   }
 
-  /// The fragment's official keypoints, in the frame every method sees (rotated with the cloud), a seeded
-  /// subset when the file has more than the requested count.
-  Points official_keypoints(const Fragment& f) const {
+  /// The fragment's official keypoints in the cloud every method sees, a seeded subset when the file has
+  /// more than the requested count. Index files pick points of `input` (the noisy, rotated cloud: noise
+  /// comes before anything else); position files (.bin) are rotated with the cloud.
+  Points official_keypoints(const Fragment& f, const Points& input) const {
     if (f.keypoints_path.empty()) throw InputError("no official keypoint file for " + f.path);
-    Points kp = read_keypoint_file(f.keypoints_path, load_cloud(f.path, 10).points);
+    const bool positions = fs::path(f.keypoints_path).extension() == ".bin";
+    Points kp = read_keypoint_file(f.keypoints_path, input);
+    if (positions && cfg_.rotated) kp = rotate_points(kp, rotation(f));
     if (int(kp.size()) > s_.keypoints)
       kp = gather(kp, random_keypoint_indices(kp.size(), s_.keypoints,
                                               fragment_seed(cfg_.seed, f.scene, f.id, kStreamSubset)));
-    return cfg_.rotated ? rotate_points(kp, rotation(f)) : kp;
+    return kp;
   }
 
   /// Descriptors at given keypoints with the Registrar's own descriptor settings (the same calls its
