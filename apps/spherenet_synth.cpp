@@ -109,7 +109,7 @@ general:
   --out DIR                 output directory (required)
   --sequences N             number of sequences (independent scenes)       [1]
   --first-sequence S        number of the first sequence (SS = %02d)        [0]
-  --scans N                 scans per sequence                              [150]
+  --scans N                 scans per sequence                              [200]
   --seed S                  master seed; same seed -> identical files        [0]
   --threads N               OpenMP threads (output does not depend on it)   [all]
   --pair-distance D         m, test-pair rule (as spherenet_benchmark's KITTI reader) [10]
@@ -124,7 +124,7 @@ drive:
   --turn-radius [9]
 lidar (HDL-64E-like; default beam table: 32 beams +2.0..-8.33 deg, 32 beams -8.83..-24.8 deg):
   --beams N (N beams evenly spaced in --fov-up..--fov-down instead of the table)  --fov-up [2]  --fov-down [-24.8]
-  --azimuth-steps [1024] (HDL-64E: ~2000)  --min-range [2]  --max-range [80]  --range-sigma [0.02] (m)
+  --azimuth-steps [2048] (HDL-64E: ~2000)  --min-range [2]  --max-range [80]  --range-sigma [0.02] (m)
   --max-incidence [85] (deg)  --reference-range [30]  --signal-min [0.002]  --signal-full [0.02]  --dropout [0.01]
   --intensity-sigma [0.02]  --no-noise
 )";

@@ -24,7 +24,7 @@ struct OutdoorDatasetConfig {
   std::string out_dir;               ///< required; created if missing
   int sequences = 1;                 ///< number of sequences (independent scenes)
   int first_sequence = 0;            ///< sequence k is named %02d of first_sequence + k
-  int scans = 150;                   ///< scans per sequence
+  int scans = 200;                   ///< scans per sequence
   std::uint64_t seed = 0;            ///< everything derives from it; output independent of the thread count
   double pair_distance = 10.0;       ///< m, test-pair rule of the KITTI protocol (see kitti_test_pairs)
   std::string preview_png;           ///< top-down preview per sequence (<stem>-<SS>.png when sequences > 1)

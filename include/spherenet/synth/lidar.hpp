@@ -18,7 +18,7 @@ std::vector<double> hdl64e_elevations();
 
 struct LidarConfig {
   std::vector<double> elevations_deg = hdl64e_elevations();  ///< one entry per beam
-  int azimuth_steps = 1024;          ///< firings per revolution (HDL-64E at 10 Hz: ~2000)
+  int azimuth_steps = 2048;          ///< firings per revolution (HDL-64E at 10 Hz: ~2000, 0.18 deg)
   double min_range = 2.0;            ///< m, closer returns are discarded (the vehicle itself)
   double max_range = 80.0;           ///< m
   double range_sigma = 0.02;         ///< m, Gaussian range noise (HDL-64E spec: < 2 cm)
