@@ -46,6 +46,8 @@ Usage: spherenet_benchmark --dataset DIR --out DIR [options]
   --ransac-threshold T   RANSAC inlier threshold in metres (default 0.05; KITTI: e.g. 0.6)
   --fpfh-voxel V         FPFH surface voxel in metres (default 0.05; KITTI: e.g. 0.3)
   --scnn-voxel V         SCNN: downsample before sampling keypoints (default 0 = off)
+  --tau1 D               inlier distance of IR/FMR in metres (default 0.10)
+  --tau2 R               inlier-ratio threshold of FMR (default 0.05)
   --no-kitti-icp         use the KITTI pose-file GT without ICP refinement
   --no-progress          no progress bar
   --help                 this text
@@ -120,6 +122,8 @@ BenchmarkConfig parse_args(int argc, char** argv, bool& help) {
     else if (a == "--ransac-threshold") cfg.registrar.ransac.inlier_threshold = float(parse_double(a, value()));
     else if (a == "--fpfh-voxel") cfg.registrar.fpfh.voxel_size = float(parse_double(a, value()));
     else if (a == "--scnn-voxel") cfg.registrar.voxel_size = float(parse_double(a, value()));
+    else if (a == "--tau1") cfg.thresholds.inlier_distance = parse_double(a, value());
+    else if (a == "--tau2") cfg.thresholds.inlier_ratio = parse_double(a, value());
     else if (a == "--no-kitti-icp") cfg.kitti_refine_icp = false;
     else if (a == "--no-progress") cfg.progress = false;
     else throw InputError("unknown argument '" + a + "' (see --help)");
@@ -137,6 +141,8 @@ BenchmarkConfig parse_args(int argc, char** argv, bool& help) {
   if (!(cfg.registrar.ransac.inlier_threshold > 0)) throw InputError("--ransac-threshold must be positive");
   if (!(cfg.registrar.fpfh.voxel_size > 0)) throw InputError("--fpfh-voxel must be positive");
   if (!(cfg.registrar.voxel_size >= 0)) throw InputError("--scnn-voxel must be >= 0");
+  if (!(cfg.thresholds.inlier_distance > 0)) throw InputError("--tau1 must be positive");
+  if (!(cfg.thresholds.inlier_ratio >= 0 && cfg.thresholds.inlier_ratio < 1)) throw InputError("--tau2 must be in [0, 1)");
   return cfg;
 }
 
