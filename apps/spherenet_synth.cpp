@@ -125,7 +125,7 @@ drive:
 lidar (HDL-64E-like; default beam table: 32 beams +2.0..-8.33 deg, 32 beams -8.83..-24.8 deg):
   --beams N (N beams evenly spaced in --fov-up..--fov-down instead of the table)  --fov-up [2]  --fov-down [-24.8]
   --azimuth-steps [2048] (HDL-64E: ~2000)  --min-range [2]  --max-range [80]  --range-sigma [0.02] (m)
-  --max-incidence [85] (deg)  --reference-range [30]  --signal-min [0.002]  --signal-full [0.02]  --dropout [0.01]
+  --max-incidence [88] (deg)  --reference-range [30]  --signal-min [0.001]  --signal-full [0.01]  --dropout [0.01]
   --intensity-sigma [0.02]  --no-noise
 )";
 

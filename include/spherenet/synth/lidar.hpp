@@ -22,12 +22,12 @@ struct LidarConfig {
   double min_range = 2.0;            ///< m, closer returns are discarded (the vehicle itself)
   double max_range = 80.0;           ///< m
   double range_sigma = 0.02;         ///< m, Gaussian range noise (HDL-64E spec: < 2 cm)
-  double max_incidence_deg = 85.0;   ///< no return beyond this angle between ray and surface normal
+  double max_incidence_deg = 88.0;   ///< no return beyond this angle between ray and surface normal
   // Return probability p = clamp((s - s_min) / (s_full - s_min), 0, 1) * (1 - random_dropout) for the signal
   // s = reflectance * cos(incidence) * min(1, (reference_range / range)^2).
   double reference_range = 30.0;     ///< m
-  double signal_min = 0.002;         ///< below: never a return
-  double signal_full = 0.02;         ///< above: always a return (up to random dropout)
+  double signal_min = 0.001;         ///< below: never a return
+  double signal_full = 0.01;         ///< above: always a return (up to random dropout)
   double random_dropout = 0.01;      ///< extra random loss per ray
   double intensity_sigma = 0.02;     ///< noise on the reported reflectance value in [0, 1]
   bool noise = true;                 ///< false: exact ranges and intensities (dropouts still apply)
