@@ -164,7 +164,7 @@ class FragmentDescriber {
       if (cfg_.official_keypoints) {
         Points kp = official_keypoints(f, cloud);
         Stopwatch w;
-        entry->features = describe_at(cloud, std::move(kp), seed);
+        entry->features = reg_.describe_at(cloud, std::move(kp), seed);
         entry->seconds = w.seconds();
       } else {
         Stopwatch w;
@@ -204,24 +204,6 @@ class FragmentDescriber {
       kp = gather(kp, random_keypoint_indices(kp.size(), s_.keypoints,
                                               fragment_seed(cfg_.seed, f.scene, f.id, kStreamSubset)));
     return kp;
-  }
-
-  /// Descriptors at given keypoints with the Registrar's own descriptor settings (the same calls its
-  /// describe() makes after sampling: FPFH over the voxelized surface, SCNN spheroids + network).
-  Features describe_at(const Points& cloud, Points keypoints, std::uint64_t seed) const {
-    const RegistrarConfig& rc = reg_.config();
-    Features f;
-    f.keypoints = std::move(keypoints);
-    if (rc.descriptor == DescriptorKind::Fpfh) {
-      const Points surface = rc.fpfh.voxel_size > 0 ? voxel_downsample(cloud, rc.fpfh.voxel_size) : cloud;
-      f.descriptors = compute_fpfh(surface, f.keypoints, rc.fpfh, rc.num_threads);
-    } else {
-      std::vector<float> grids;
-      compute_spheroids(cloud, f.keypoints, reg_.model()->info().spheroid, mix_seed(seed, 0xC0FFEE), grids,
-                        rc.num_threads);
-      f.descriptors = reg_.model()->describe(grids.data(), int(f.keypoints.size()));
-    }
-    return f;
   }
 
   void forget_scene(const std::string& scene) {

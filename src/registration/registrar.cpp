@@ -50,33 +50,46 @@ Features Registrar::describe(const Points& cloud, std::uint64_t stream) const {
   Features f;
   Stopwatch watch;
   const std::uint64_t seed = mix_seed(config_.seed, stream);
-  if (config_.descriptor == DescriptorKind::Fpfh) {
-    const Points surface = voxel_downsample(cloud, config_.fpfh.voxel_size);
-    f.times.emplace_back("downsample", watch.seconds());
-    watch.reset();
-    f.keypoints = gather(surface, random_keypoint_indices(surface.size(), config_.num_keypoints,
-                                                          mix_seed(seed, kKeypoints)));
-    f.times.emplace_back("keypoints", watch.seconds());
-    watch.reset();
-    f.descriptors = compute_fpfh(surface, f.keypoints, config_.fpfh, config_.num_threads);
-    f.times.emplace_back("fpfh", watch.seconds());
-    return f;
-  }
-  const Points sampled_from = config_.voxel_size > 0.f ? voxel_downsample(cloud, config_.voxel_size) : Points();
-  const Points& base = config_.voxel_size > 0.f ? sampled_from : cloud;
+  // FPFH samples keypoints on (and describes) its 5 cm surface; SCNN samples on the optional
+  // --voxel cloud but always cuts patches from the full-resolution cloud.
+  const bool fpfh = config_.descriptor == DescriptorKind::Fpfh;
+  const float voxel = fpfh ? config_.fpfh.voxel_size : config_.voxel_size;
+  const Points downsampled = voxel > 0.f ? voxel_downsample(cloud, voxel) : Points();
+  const Points& base = voxel > 0.f ? downsampled : cloud;
   f.times.emplace_back("downsample", watch.seconds());
   watch.reset();
   f.keypoints = gather(base, random_keypoint_indices(base.size(), config_.num_keypoints, mix_seed(seed, kKeypoints)));
   f.times.emplace_back("keypoints", watch.seconds());
-  watch.reset();
+  compute_descriptors(cloud, base, seed, f);
+  return f;
+}
+
+Features Registrar::describe_at(const Points& cloud, Points keypoints, std::uint64_t stream) const {
+  if (cloud.size() < kMinCloudPoints)
+    throw InputError("cloud has " + std::to_string(cloud.size()) + " points, need at least " +
+                     std::to_string(kMinCloudPoints));
+  Features f;
+  f.keypoints = std::move(keypoints);
+  const bool fpfh = config_.descriptor == DescriptorKind::Fpfh;
+  const Points surface = fpfh && config_.fpfh.voxel_size > 0.f ? voxel_downsample(cloud, config_.fpfh.voxel_size) : Points();
+  compute_descriptors(cloud, fpfh && config_.fpfh.voxel_size > 0.f ? surface : cloud, mix_seed(config_.seed, stream), f);
+  return f;
+}
+
+void Registrar::compute_descriptors(const Points& cloud, const Points& fpfh_surface, std::uint64_t seed,
+                                    Features& f) const {
+  Stopwatch watch;
+  if (config_.descriptor == DescriptorKind::Fpfh) {
+    f.descriptors = compute_fpfh(fpfh_surface, f.keypoints, config_.fpfh, config_.num_threads);
+    f.times.emplace_back("fpfh", watch.seconds());
+    return;
+  }
   std::vector<float> grids;
-  // Patches always come from the full-resolution cloud: the network was trained on such patches.
   compute_spheroids(cloud, f.keypoints, model_->info().spheroid, mix_seed(seed, kPatches), grids, config_.num_threads);
   f.times.emplace_back("spheroids", watch.seconds());
   watch.reset();
   f.descriptors = model_->describe(grids.data(), static_cast<int>(f.keypoints.size()));
   f.times.emplace_back("network", watch.seconds());
-  return f;
 }
 
 RegistrationResult Registrar::align(const Features& source, const Features& target) const {

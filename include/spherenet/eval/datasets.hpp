@@ -96,7 +96,8 @@ Dataset load_3dmatch(const std::string& root, const std::string& benchmark,
 Dataset load_eth(const std::string& root, const std::vector<std::string>& scenes = {});
 
 /// KITTI odometry test pairs: for each sequence, poses in the velodyne frame (poses.txt are camera-0
-/// poses; T_velo = Tr^-1 * T_cam * Tr from calib.txt), pairs chosen like the common FCGF/D3Feat protocol:
+/// poses; T_world_velo = T_cam * Tr from calib.txt, with the
+/// first camera frame as world), pairs chosen like the common FCGF/D3Feat protocol:
 /// from frame a, b = (first frame in a..a+99 farther than min_distance from a) - 1, then continue from
 /// b + 1. T_gt = inv(P_a) * P_b maps scan b (source) into scan a (target); it is refined by ICP in the
 /// runner (the pose files are too coarse), see BenchmarkConfig::kitti_refine_icp.

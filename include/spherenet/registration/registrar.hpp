@@ -87,6 +87,10 @@ class Registrar {
   /// clouds under one seed (e.g. 0 for source, 1 for target). Throws InputError for too few points.
   Features describe(const Points& cloud, std::uint64_t stream = 0) const;
 
+  /// (a') descriptors at given keypoints (e.g. a benchmark's official keypoint files), with the same
+  /// descriptor settings and seeding as describe().
+  Features describe_at(const Points& cloud, Points keypoints, std::uint64_t stream = 0) const;
+
   /// (b) registration of two precomputed feature sets.
   RegistrationResult align(const Features& source, const Features& target) const;
 
@@ -97,6 +101,9 @@ class Registrar {
   // serialised inside ScnnModel; everything else is stateless).
 
  private:
+  /// Fills f.descriptors for f.keypoints; `fpfh_surface` is the downsampled cloud in FPFH mode.
+  void compute_descriptors(const Points& cloud, const Points& fpfh_surface, std::uint64_t seed, Features& f) const;
+
   RegistrarConfig config_;
   std::unique_ptr<ScnnModel> model_;
 };
