@@ -53,6 +53,12 @@ import spherenet_models as sm  # noqa: E402
 CKPT_FORMAT = 1
 
 
+def fail(msg: str):
+    """User-fixable input error: message on stderr, exit status 2."""
+    print(f"error: {msg}", file=sys.stderr)
+    raise SystemExit(2)
+
+
 # ----------------------------------------------------------------------------------------- model
 class InputNorm(nn.Module):
     """Raw vote sums -> log1p(x * scale) (mode "log1p"), x * scale ("linear") or x ("none"), then `net`."""
@@ -86,7 +92,7 @@ def build_model(name: str, grid: Dict, mode: str) -> InputNorm:
     s = net.spec
     if bool(s.msf) != bool(grid["msf"]) or (s.n_r, s.n_theta, s.n_phi) != (
             int(grid["n_r"]), int(grid["n_theta"]), int(grid["n_phi"])):
-        raise SystemExit(f"error: model {name} (msf={s.msf}, bins {s.n_r}x{s.n_theta}x{s.n_phi}) does not "
+        fail(f"model {name} (msf={s.msf}, bins {s.n_r}x{s.n_theta}x{s.n_phi}) does not "
                          f"match the shards' grid {grid}")
     model = InputNorm(net, norm_scale(grid), mode)
     model.spec = s  # plain attribute (not scripted) so export_model.default_meta works on the wrapper
@@ -107,12 +113,19 @@ def negative_mask(points: torch.Tensor, pair: torch.Tensor, radius: float) -> to
 
 
 def contrastive_loss(a: torch.Tensor, p: torch.Tensor, mask: torch.Tensor, pos_margin: float = 0.1,
-                     neg_margin: float = 1.4, symmetric: bool = True):
-    """Hardest-in-batch margin loss; returns (loss, mean d+, mean hardest d-)."""
+                     neg_margin: float = 1.4, symmetric: bool = True, all_negatives: bool = False):
+    """Hardest-in-batch margin loss; returns (loss, mean d+, mean hardest d-).
+
+    all_negatives: the negative term averages relu(neg_margin - d_ij) over every valid j instead of
+    taking the hardest one (warm-up: from a collapsed start every negative pushes, not just one)."""
     d = pair_distances(a, p)
     d_pos = torch.diagonal(d)
     big = d.masked_fill(mask, 10.0)              # distances are <= 2, so 10 never wins a min
     d_neg = big.min(dim=1).values                # hardest positive for every anchor
+    if all_negatives:
+        valid = (~mask).float()
+        neg_all = (F.relu(neg_margin - d) * valid).sum() / valid.sum().clamp(min=1.0)
+        return F.relu(d_pos - pos_margin).mean() + neg_all, d_pos.mean().detach(), d_neg.mean().detach()
     neg_term = F.relu(neg_margin - d_neg)
     if symmetric:
         d_neg_p = big.min(dim=0).values          # hardest anchor for every positive
@@ -248,12 +261,19 @@ DEFAULTS = {"epochs": 30, "time_budget": 0.0, "ckpt_minutes": 10.0, "log_every":
             "max_steps": 0, "out": None}
 
 
+def open_shards(folder: str) -> shards_mod.ShardSet:
+    try:
+        return shards_mod.ShardSet(folder)
+    except (OSError, ValueError, KeyError) as e:
+        fail(f"cannot read shards {folder}: {e}")
+
+
 def load_data(args):
-    train = shards_mod.ShardSet(args.train)
+    train = open_shards(args.train)
     if args.val:
-        val = shards_mod.ShardSet(args.val)
+        val = open_shards(args.val)
         if val.grid != train.grid:
-            raise SystemExit(f"error: --val grid {val.grid} != --train grid {train.grid}")
+            fail(f"--val grid {val.grid} != --train grid {train.grid}")
     else:
         train, val = train.split_by_pair(args.val_fraction)
     return train, val
@@ -263,8 +283,9 @@ def train(args) -> int:
     torch.set_num_threads(args.threads)
     ckpt = None
     if args.resume:
-        ckpt = torch.load(args.resume, map_location="cpu")
-        saved = dict(ckpt["args"])
+        ckpt = load_checkpoint(args.resume)
+        saved = vars(parser().parse_args([]))  # options added since the checkpoint get their defaults
+        saved.update(ckpt["args"])
         for k in RESUME_OVERRIDES:  # everything else continues as it was
             if getattr(args, k) is not None:
                 saved[k] = getattr(args, k)
@@ -275,13 +296,13 @@ def train(args) -> int:
         if getattr(args, k) is None:
             setattr(args, k, v)
     if not args.out:
-        raise SystemExit("error: --out DIR is required")
+        fail("--out DIR is required")
     os.makedirs(args.out, exist_ok=True)
 
     train_set, val_set = load_data(args)
     grid = train_set.grid
     if len(train_set) < args.batch_size:
-        raise SystemExit(f"error: {len(train_set)} training samples < batch size {args.batch_size}")
+        fail(f"{len(train_set)} training samples < batch size {args.batch_size}")
     torch.manual_seed(args.seed)
     np.random.seed(args.seed)
     random.seed(args.seed)
@@ -318,8 +339,8 @@ def train(args) -> int:
                 "input_norm": {"mode": model.mode, "scale": model.scale},
                 "meta": export_meta(model, grid, trained_on), "grid": grid,
                 "optimizer": opt.state_dict(), "scheduler": sched.state_dict(), "epoch": ep,
-                "batch_in_epoch": b, "batches_per_epoch": per_epoch, "step": step, "rng": rng_states(), "args": vars(args), "best": best,
-                "history": history}
+                "batch_in_epoch": b, "batches_per_epoch": per_epoch, "step": step, "rng": rng_states(),
+                "args": vars(args), "best": best, "history": history}
 
     def log(rec: Dict) -> None:
         history.append(rec)
@@ -361,7 +382,7 @@ def train(args) -> int:
                 d = model(torch.cat([a, p]))
             d = d.float()
             loss, dp, dn = contrastive_loss(d[:len(a)], d[len(a):], mask, args.pos_margin, args.neg_margin,
-                                            args.symmetric)
+                                            args.symmetric, all_negatives=step < args.warmup_steps)
             opt.zero_grad(set_to_none=True)
             loss.backward()
             opt.step()
@@ -418,10 +439,18 @@ def train(args) -> int:
 
 
 # ----------------------------------------------------------------------------------------- export
-def load_checkpoint_model(path: str) -> (InputNorm, Dict):
-    ckpt = torch.load(path, map_location="cpu")
+def load_checkpoint(path: str):
+    try:
+        ckpt = torch.load(path, map_location="cpu")
+    except Exception as e:  # noqa: BLE001 - any unreadable file is the user's input error
+        fail(f"cannot read checkpoint {path}: {e}")
     if not isinstance(ckpt, dict) or ckpt.get("format") != CKPT_FORMAT or "input_norm" not in ckpt:
-        raise SystemExit(f"error: {path} is not a train.py checkpoint")
+        fail(f"{path} is not a train.py checkpoint")
+    return ckpt
+
+
+def load_checkpoint_model(path: str) -> (InputNorm, Dict):
+    ckpt = load_checkpoint(path)
     model = build_model(ckpt["model"], ckpt["grid"], ckpt["input_norm"]["mode"])
     model.load_state_dict(ckpt["state_dict"])
     return model.eval(), ckpt
@@ -445,7 +474,7 @@ def export_checkpoint(path: str, out: str, trained_on: Optional[str] = None) -> 
         ref, got = model(x), scripted(x)
         rolled = scripted(torch.roll(x, shifts=7, dims=-1))
     if not torch.allclose(ref, got, atol=1e-5) or not torch.allclose(got, rolled, atol=1e-4):
-        raise SystemExit(f"error: exported {out} does not reproduce the checkpoint or is not azimuth "
+        fail(f"exported {out} does not reproduce the checkpoint or is not azimuth "
                          f"invariant (max diff {float((ref - got).abs().max()):.2e} / "
                          f"{float((got - rolled).abs().max()):.2e})")
     return export_model.read_meta(out)
@@ -474,6 +503,8 @@ def parser() -> argparse.ArgumentParser:
     ap.add_argument("--symmetric", type=int, default=1, help="1: also hardest anchor per positive")
     ap.add_argument("--mask-radius", type=float, default=0.1, help="same-pair negatives closer than this "
                                                                    "(metres) are masked")
+    ap.add_argument("--warmup-steps", type=int, default=0,
+                    help="first N steps average the negative term over all negatives (not the hardest)")
     ap.add_argument("--augment", type=int, default=1, help="1: random azimuth roll per patch")
     ap.add_argument("--bf16", action="store_true", help="bfloat16 autocast (AVX-512 BF16 CPUs)")
     ap.add_argument("--channels-last", action="store_true")
@@ -495,7 +526,7 @@ def parser() -> argparse.ArgumentParser:
 
 def smoke(args) -> int:
     if not args.train:
-        raise SystemExit("error: --smoke needs --train SHARDS")
+        fail("--smoke needs --train SHARDS")
     with tempfile.TemporaryDirectory() as tmp:
         base = dict(vars(args), out=tmp, batch_size=8, val_samples=64, max_steps=2, log_every=1, epochs=1,
                     smoke=False, val=args.val)
