@@ -257,6 +257,7 @@ def fmt_time(s: float) -> str:
 
 # ----------------------------------------------------------------------------------------- training
 RESUME_OVERRIDES = ("epochs", "time_budget", "ckpt_minutes", "log_every", "val_every", "max_steps", "out")
+SESSION_ONLY = ("time_budget", "max_steps")
 DEFAULTS = {"epochs": 30, "time_budget": 0.0, "ckpt_minutes": 10.0, "log_every": 20, "val_every": 0,
             "max_steps": 0, "out": None}
 
@@ -289,6 +290,8 @@ def train(args) -> int:
         for k in RESUME_OVERRIDES:  # everything else continues as it was
             if getattr(args, k) is not None:
                 saved[k] = getattr(args, k)
+            elif k in SESSION_ONLY:     # limits of one session are not inherited
+                saved[k] = None
         saved["resume"] = args.resume
         saved["threads"] = args.threads
         args = argparse.Namespace(**saved)
@@ -503,7 +506,7 @@ def parser() -> argparse.ArgumentParser:
     ap.add_argument("--symmetric", type=int, default=1, help="1: also hardest anchor per positive")
     ap.add_argument("--mask-radius", type=float, default=0.1, help="same-pair negatives closer than this "
                                                                    "(metres) are masked")
-    ap.add_argument("--warmup-steps", type=int, default=0,
+    ap.add_argument("--warmup-steps", type=int, default=100,
                     help="first N steps average the negative term over all negatives (not the hardest)")
     ap.add_argument("--augment", type=int, default=1, help="1: random azimuth roll per patch")
     ap.add_argument("--bf16", action="store_true", help="bfloat16 autocast (AVX-512 BF16 CPUs)")
