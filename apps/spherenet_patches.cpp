@@ -195,7 +195,7 @@ int run(int argc, char** argv) {
     idx << (i ? ", " : "") << "{\"name\": \"" << writer.shards[i].first << "\", \"count\": " << writer.shards[i].second << "}";
   idx << "]\n}\n";
   std::cout << "wrote " << samples << " samples from " << used_pairs << " pairs in " << writer.shards.size()
-            << " shards to " << out.string() << " (" << std::setprecision(1) << watch.seconds() << " s)\n";
+            << " shards to " << out.string() << " (" << std::fixed << std::setprecision(1) << watch.seconds() << " s)\n";
   return 0;
 }
 

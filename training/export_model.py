@@ -102,6 +102,12 @@ def main() -> int:
         if not isinstance(ckpt, dict) or ckpt.get("format") != 1 or "model" not in ckpt:
             print(f"error: {args.checkpoint} is not a format-1 spherenet checkpoint", file=sys.stderr)
             return 2
+        if "input_norm" in ckpt:
+            # A train.py checkpoint: its weights sit inside the InputNorm wrapper, which the export must
+            # keep (the C++ runtime feeds raw vote sums); train.py owns that path.
+            import train  # noqa: E402 (training/ is on sys.path)
+            print(json.dumps(train.export_checkpoint(args.checkpoint, args.out), sort_keys=True, default=str))
+            return 0
         model = sm.build(ckpt["model"])
         model.load_state_dict(ckpt["state_dict"])
         meta.update(ckpt.get("meta", {}))
