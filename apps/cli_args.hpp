@@ -4,6 +4,8 @@
 #include <spherenet/types.hpp>
 
 #include <cstdlib>
+#include <exception>
+#include <iostream>
 #include <map>
 #include <set>
 #include <string>
@@ -78,6 +80,21 @@ inline std::vector<std::string> split(const std::string& s) {
     start = end + 1;
   }
   return out;
+}
+
+/// Runs an app's body and maps escaping exceptions to exit codes: InputError (the user's to fix)
+/// -> `bad_input`, anything else -> `internal`, each with a one-line message on stderr.
+template <typename Body>
+int guarded_main(const char* app, Body&& body, int bad_input = 2, int internal = 1) {
+  try {
+    return body();
+  } catch (const InputError& e) {
+    std::cerr << app << ": error: " << e.what() << "\n";
+    return bad_input;
+  } catch (const std::exception& e) {
+    std::cerr << app << ": internal error: " << e.what() << "\n";
+    return internal;
+  }
 }
 
 }  // namespace spherenet::cli

@@ -24,8 +24,6 @@ Usage: spherenet_benchmark --dataset DIR --out DIR [options]
   --dataset DIR          dataset root in its official layout (see docs/BENCHMARK_TOOL.md)
   --dataset-type T       3dmatch (default) | eth | kitti
   --benchmark B          3DMatch (default) | 3DLoMatch | both   (3dmatch type)
-  --gt DIR               GT root with <3DMatch|3DLoMatch>/<scene>/gt.log (default: DIR/gt_result),
-                         e.g. ../shared/data/3dmatch_benchmark_gt (has gt_overlap.log)
   --gt DIR               GT root with <3DMatch|3DLoMatch>/<scene>/gt.log (default: DATASET/gt_result),
                          e.g. ../shared/data/3dmatch_benchmark_gt (it also has gt_overlap.log)
   --official-keypoints   describe at the official keypoint files (cloud_bin_N.keypts.bin, or index files

@@ -33,6 +33,8 @@ LRF + spherical voxelization, the whole spheroid generator, and the network forw
   --threads N       threads (default: all cores)
   --batch N         network batch size (default 256)
   --bf16            also time the network in bfloat16
+  --net-patches N   time each network on the first N patches only (default: all); patches/s is
+                    then extrapolated, which keeps the paper-size network (~0.1 s a patch) affordable
   --repeat N        repetitions, best time reported (default 3)
   --seed S          keypoint seed (default 42)
 )";
@@ -53,7 +55,7 @@ void row(const std::string& stage, int n, double seconds) {
 }
 
 int run(int argc, char** argv) {
-  const cli::Args args(argc, argv, {"--cloud", "--keypoints", "--model", "--threads", "--batch", "--repeat", "--seed"},
+  const cli::Args args(argc, argv, {"--cloud", "--keypoints", "--model", "--threads", "--batch", "--repeat", "--seed", "--net-patches"},
                        {"--bf16"});
   if (args.help()) {
     std::cout << kUsage;
@@ -121,9 +123,11 @@ int run(int argc, char** argv) {
       SpheroidConfig msc = model.info().spheroid;
       std::vector<float> mgrids;
       compute_spheroids(cloud, keypoints, msc, 1, mgrids, threads);
-      model.describe(mgrids.data(), std::min(n, ic.batch_size));  // warm-up
-      const double t_net = best_of(repeat, [&] { model.describe(mgrids.data(), n); });
-      row("network " + model.info().name + (bf16 ? " bf16" : " fp32"), n, t_net);
+      const int net_n = std::min(n, static_cast<int>(args.get_int("--net-patches", n)));
+      model.describe(mgrids.data(), std::min(net_n, ic.batch_size));  // warm-up
+      const double t_net = best_of(repeat, [&] { model.describe(mgrids.data(), net_n); }) * n / net_n;
+      row("network " + model.info().name + (bf16 ? " bf16" : " fp32") +
+              (net_n < n ? " (from " + std::to_string(net_n) + " patches)" : ""), n, t_net);
       std::printf("|   -> spheroid generator / network time        | %9.3f |              |\n", t_all / t_net);
     }
   }
@@ -132,14 +136,4 @@ int run(int argc, char** argv) {
 
 }  // namespace
 
-int main(int argc, char** argv) {
-  try {
-    return run(argc, argv);
-  } catch (const InputError& e) {
-    std::cerr << "spherenet_microbench: error: " << e.what() << "\n";
-    return 2;
-  } catch (const std::exception& e) {
-    std::cerr << "spherenet_microbench: internal error: " << e.what() << "\n";
-    return 1;
-  }
-}
+int main(int argc, char** argv) { return cli::guarded_main("spherenet_microbench", [&] { return run(argc, argv); }); }

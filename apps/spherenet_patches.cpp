@@ -4,6 +4,7 @@
 #include <spherenet/eval/datasets.hpp>
 #include <spherenet/io/cloud_io.hpp>
 #include <spherenet/training/patch_pairs.hpp>
+#include <spherenet/util/json.hpp>
 #include <spherenet/util/npy.hpp>
 #include <spherenet/util/random.hpp>
 #include <spherenet/util/timer.hpp>
@@ -45,14 +46,6 @@ and index.json with the grid configuration, the shards, and every parameter and 
   --threads N            threads (default: all cores)
 )";
 
-std::string json_escape(const std::string& s) {
-  std::string o;
-  for (char c : s) {
-    if (c == '"' || c == '\\') o += '\\';
-    o += c;
-  }
-  return o;
-}
 
 struct ShardWriter {
   fs::path dir;
@@ -201,14 +194,4 @@ int run(int argc, char** argv) {
 
 }  // namespace
 
-int main(int argc, char** argv) {
-  try {
-    return run(argc, argv);
-  } catch (const InputError& e) {
-    std::cerr << "spherenet_patches: error: " << e.what() << "\n";
-    return 2;
-  } catch (const std::exception& e) {
-    std::cerr << "spherenet_patches: internal error: " << e.what() << "\n";
-    return 1;
-  }
-}
+int main(int argc, char** argv) { return cli::guarded_main("spherenet_patches", [&] { return run(argc, argv); }); }

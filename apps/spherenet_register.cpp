@@ -169,13 +169,5 @@ int run(int argc, char** argv) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  try {
-    return run(argc, argv);
-  } catch (const InputError& e) {
-    std::cerr << "spherenet_register: error: " << e.what() << "\n";
-    return kBadInput;
-  } catch (const std::exception& e) {
-    std::cerr << "spherenet_register: internal error: " << e.what() << "\n";
-    return kInternal;
-  }
+  return cli::guarded_main("spherenet_register", [&] { return run(argc, argv); }, kBadInput, kInternal);
 }

@@ -1,5 +1,6 @@
 #include <spherenet/io/cloud_io.hpp>
 #include <spherenet/synth/dataset.hpp>
+#include <spherenet/util/json.hpp>
 #include <spherenet/util/random.hpp>
 #include <spherenet/util/timer.hpp>
 
@@ -51,14 +52,6 @@ void write_matrix_rows(std::ofstream& os, const double* data, int rows, int cols
 
 std::string header(int i, int j, int n) { return std::to_string(i) + "\t " + std::to_string(j) + "\t " + std::to_string(n) + "\t\n"; }
 
-std::string json_escape(const std::string& s) {
-  std::string o;
-  for (char c : s) {
-    if (c == '"' || c == '\\') o += '\\';
-    o += c;
-  }
-  return o;
-}
 
 // Mean nearest-neighbour distance over a strided sample (grid search within 5 cm, as a density measure).
 double mean_spacing(const Points& pts) {
