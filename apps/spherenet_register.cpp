@@ -32,7 +32,8 @@ descriptor:
   --voxel V             scnn: downsample to V metres before sampling keypoints (default 0 = off)
   --fpfh-voxel V        fpfh: voxel of the surface (default 0.05); radii are 2x (normals), 5x (FPFH)
   --batch N             network batch size (default 256)
-  --bf16                run the network in bfloat16 (fast on AMX / AVX-512 BF16 CPUs)
+  --bf16 | --fp32       network precision (default: bf16 where the CPU has native bfloat16, AVX-512 BF16
+                        or AMX, about 2x faster; fp32 elsewhere)
 matching and estimation:
   --no-mutual           keep every nearest neighbour, not only mutual ones
   --iterations N        RANSAC iterations cap (default 50000)
@@ -66,7 +67,9 @@ RegistrarConfig config_from(const cli::Args& a) {
   if (!(c.fpfh.voxel_size > 0.f)) throw InputError("--fpfh-voxel must be positive");
   c.inference.batch_size = static_cast<int>(a.get_int("--batch", c.inference.batch_size));
   if (c.inference.batch_size <= 0) throw InputError("--batch must be positive");
-  c.inference.bf16 = a.has("--bf16");
+  if (a.has("--bf16") && a.has("--fp32")) throw InputError("--bf16 and --fp32 exclude each other");
+  if (a.has("--bf16")) c.inference.bf16 = true;
+  if (a.has("--fp32")) c.inference.bf16 = false;
   c.matcher.mutual = !a.has("--no-mutual");
   c.ransac.max_iterations = static_cast<int>(a.get_int("--iterations", c.ransac.max_iterations));
   c.ransac.inlier_threshold = static_cast<float>(a.get_double("--threshold", c.ransac.inlier_threshold));
@@ -96,7 +99,7 @@ int run(int argc, char** argv) {
                        {"--descriptor", "--model", "--keypoints", "--voxel", "--fpfh-voxel", "--batch", "--iterations",
                         "--threshold", "--min-inliers", "--min-inlier-ratio", "--seed", "--threads", "--gt",
                         "--output", "--aligned"},
-                       {"--bf16", "--no-mutual", "--icp", "--strict", "--quiet"});
+                       {"--bf16", "--fp32", "--no-mutual", "--icp", "--strict", "--quiet"});
   if (args.help()) {
     std::cout << kUsage;
     return kOk;

@@ -92,11 +92,15 @@ TEST(Benchmark, DefaultModelFloorsOnThreeDMatchMini) {
   const BenchmarkReport rep = run_benchmark(cfg);
   const Summary& m = run_of(rep, "3DMatch").summary.pooled;
   const Summary& lo = run_of(rep, "3DLoMatch").summary.pooled;
-  // Provisional floors until a trained model is measured: at least as good as the paper's FPFH-class baseline
-  // on this easy scene minus margin. Re-measure and tighten when the model lands (docs/BENCHMARK_TOOL.md).
-  EXPECT_GE(m.rr_official, 0.70);
-  EXPECT_GE(m.fmr, 0.80);
-  EXPECT_GE(lo.rr_official, 0.28);
+  // Floors = the values measured for the shipped model (seed 42, 5000 keypoints; README / models/README.md)
+  // minus two pairs (IR: minus about a quarter). Measured: 3DMatch FMR 1.000, IR 0.382, RR 1.000 (10/10);
+  // 3DLoMatch FMR 0.857, IR 0.111, RR 0.857 (6/7).
+  EXPECT_GE(m.rr_official, 0.80);   // 1.000 - 2/10
+  EXPECT_GE(m.fmr, 0.85);           // 1.000 - 2/14
+  EXPECT_GE(m.inlier_ratio, 0.28);
+  EXPECT_GE(lo.rr_official, 0.57);  // 0.857 - 2/7
+  EXPECT_GE(lo.fmr, 0.57);
+  EXPECT_GE(lo.inlier_ratio, 0.08);
 }
 
 // Rotated benchmark: every fragment gets its own random rotation and the GT (and gt.info) is adjusted; for

@@ -102,6 +102,7 @@ TEST(Registration, ScnnPathRunsWithAFixtureModel) {
   RegistrarConfig cfg;
   cfg.model_path = model;
   cfg.num_keypoints = 300;
+  cfg.inference.bf16 = false;  // the thread-count check below is exact in fp32
   const Registrar reg(cfg);
   ASSERT_NE(reg.model(), nullptr);
   const Features f = reg.describe(source, 0);

@@ -13,6 +13,14 @@
 namespace spherenet {
 namespace {
 
+// Exactness checks compare with PyTorch's fp32: pin fp32 (the default is bf16 on CPUs that have it).
+InferenceConfig fp32() {
+  InferenceConfig c;
+  c.bf16 = false;
+  return c;
+}
+
+
 std::string fixture(const std::string& name) { return test::fixture_dir() + "/" + name; }
 
 int grid_size(const ScnnModel& m) { return m.info().spheroid.voxel.grid_size(); }
@@ -52,7 +60,7 @@ void expect_input_error(const std::string& path, const std::string& needle = "")
 }
 
 TEST(ScnnModel, ReadsMetadata) {
-  const ScnnModel m(fixture("tiny_scnn.pt"));
+  const ScnnModel m(fixture("tiny_scnn.pt"), fp32());
   EXPECT_EQ(m.info().name, "tiny-scnn");
   EXPECT_EQ(m.info().descriptor_dim, 32);
   EXPECT_FLOAT_EQ(m.info().spheroid.radius, 0.3f);
@@ -67,7 +75,7 @@ TEST(ScnnModel, ReadsMetadata) {
 }
 
 TEST(ScnnModel, OutputShapeAndUnitRows) {
-  const ScnnModel m(fixture("tiny_scnn.pt"));
+  const ScnnModel m(fixture("tiny_scnn.pt"), fp32());
   const auto g = random_grids(9, grid_size(m), 1);
   const DescriptorMatrix d = m.describe(g.data(), 9);
   ASSERT_EQ(d.rows(), 9);
@@ -84,7 +92,7 @@ TEST(ScnnModel, BatchSizeDoesNotChangeDescriptors) {
   std::vector<DescriptorMatrix> out;
   std::vector<float> g;
   for (int batch : {1, 7, 256}) {
-    InferenceConfig cfg;
+    InferenceConfig cfg = fp32();
     cfg.batch_size = batch;
     cfg.num_threads = 1;  // many small forwards: spare a loaded CI machine the OpenMP barriers
     const ScnnModel m(fixture("tiny_scnn.pt"), cfg);
@@ -98,7 +106,7 @@ TEST(ScnnModel, BatchSizeDoesNotChangeDescriptors) {
 // Circular padding along azimuth + global max pool: rolling the grid by whole bins along phi must not
 // change the descriptor. Zero padding there, or a pool that is not global, would break this.
 void check_azimuth_invariance(const std::string& path) {
-  const ScnnModel m(fixture(path));
+  const ScnnModel m(fixture(path), fp32());
   const int n_phi = m.info().spheroid.voxel.n_phi;
   const auto g = random_grids(1, grid_size(m), 3);
   const DescriptorMatrix d0 = m.describe(g.data(), 1);
@@ -111,7 +119,7 @@ TEST(ScnnModel, InvariantToAzimuthRoll) { check_azimuth_invariance("tiny_scnn.pt
 TEST(ScnnModel, MsfInvariantToAzimuthRoll) { check_azimuth_invariance("tiny_scnn_msf.pt"); }
 
 TEST(ScnnModel, MsfFixtureTakesThreeChannelsOfFiveBins) {
-  const ScnnModel m(fixture("tiny_scnn_msf.pt"));
+  const ScnnModel m(fixture("tiny_scnn_msf.pt"), fp32());
   EXPECT_TRUE(m.info().spheroid.voxel.msf);
   EXPECT_EQ(m.info().spheroid.voxel.channels(), 3);
   EXPECT_EQ(m.info().spheroid.voxel.radial_bins_out(), 5);
@@ -134,7 +142,7 @@ void check_parity(const std::string& model, const std::string& data) {
   f.read(reinterpret_cast<char*>(grids.data()), grids.size() * sizeof(float));
   f.read(reinterpret_cast<char*>(expected.data()), expected.size() * sizeof(float));
   ASSERT_TRUE(f) << "short parity file";
-  const ScnnModel m(fixture(model));
+  const ScnnModel m(fixture(model), fp32());
   ASSERT_EQ(size, grid_size(m));
   ASSERT_EQ(dim, m.info().descriptor_dim);
   const DescriptorMatrix d = m.describe(grids.data(), n);
@@ -147,10 +155,10 @@ TEST(ScnnModel, MsfMatchesPyTorch) { check_parity("tiny_scnn_msf.pt", "tiny_scnn
 TEST(ScnnModel, Bf16StaysCloseToFp32) {
   InferenceConfig cfg;
   cfg.bf16 = true;
-  const ScnnModel fp32(fixture("tiny_scnn.pt"));
-  const ScnnModel bf16(fixture("tiny_scnn.pt"), cfg);
-  const auto g = random_grids(16, grid_size(fp32), 5);
-  const DescriptorMatrix a = fp32.describe(g.data(), 16), b = bf16.describe(g.data(), 16);
+  const ScnnModel full(fixture("tiny_scnn.pt"), fp32());
+  const ScnnModel half(fixture("tiny_scnn.pt"), cfg);
+  const auto g = random_grids(16, grid_size(full), 5);
+  const DescriptorMatrix a = full.describe(g.data(), 16), b = half.describe(g.data(), 16);
   for (int i = 0; i < 16; ++i) {
     EXPECT_NEAR(b.row(i).norm(), 1.f, 1e-5f);
     EXPECT_GT(a.row(i).dot(b.row(i)), 0.99f) << "row " << i;  // bf16 has ~3 significant digits
@@ -158,7 +166,7 @@ TEST(ScnnModel, Bf16StaysCloseToFp32) {
 }
 
 TEST(ScnnModel, ConcurrentCallsAreSerialisedAndCorrect) {
-  const ScnnModel m(fixture("tiny_scnn.pt"));
+  const ScnnModel m(fixture("tiny_scnn.pt"), fp32());
   const auto g = random_grids(20, grid_size(m), 6);
   const DescriptorMatrix ref = m.describe(g.data(), 20);
   DescriptorMatrix a, b;

@@ -324,6 +324,15 @@ DescriptorMatrix ScnnModel::describe(const float* grids, int num_patches) const 
   return out;
 }
 
+bool cpu_has_fast_bf16() {
+#if defined(__x86_64__) && defined(__GNUC__)
+  static const bool has = __builtin_cpu_supports("avx512bf16") || __builtin_cpu_supports("amx-bf16");
+  return has;
+#else
+  return false;
+#endif
+}
+
 std::string default_model_path() {
   namespace fs = std::filesystem;
   std::error_code ec;

@@ -18,10 +18,15 @@ struct ModelInfo {
   int descriptor_dim = 0;
 };
 
+/// True when the CPU has native bfloat16 arithmetic (AVX-512 BF16 or AMX-BF16); there bf16 inference
+/// is ~2x faster than fp32 with descriptors within cosine 0.99 (measured, README). Elsewhere bf16
+/// would be emulated and slower, so fp32 is the default.
+bool cpu_has_fast_bf16();
+
 struct InferenceConfig {
   int batch_size = 256;
   int num_threads = 0;   ///< libtorch intra-op threads; <= 0: all cores
-  bool bf16 = false;     ///< run the network in bfloat16 (AMX/AVX-512 BF16 CPUs); output stays float32
+  bool bf16 = cpu_has_fast_bf16();  ///< network in bfloat16 (default where the CPU has it); output stays float32
 };
 
 class ScnnModel {
