@@ -40,7 +40,7 @@ matching and estimation:
   --threshold T         RANSAC inlier threshold in metres (default 0.05)
   --icp                 refine with point-to-plane ICP on the full clouds
   --min-inliers N       trust rule: at least N inliers (default 30)
-  --min-inlier-ratio R  trust rule: inliers / correspondences >= R (default 0.03)
+  --min-inlier-ratio R  trust rule: inliers / correspondences >= R (default 0.05)
 general:
   --seed S              seed for keypoints, patches and RANSAC (default 42)
   --threads N           CPU threads (default: all cores)

@@ -21,7 +21,7 @@ file(GLOB SPHERENET_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/t
 foreach(test_src ${SPHERENET_TEST_SOURCES})
   get_filename_component(test_name ${test_src} NAME_WE)
   add_executable(${test_name} ${test_src})
-  target_link_libraries(${test_name} PRIVATE spherenet GTest::gtest_main)
+  target_link_libraries(${test_name} PRIVATE spherenet GTest::gtest_main OpenMP::OpenMP_CXX)
   if(test_name STREQUAL "test_io")
     # Writes PCD/PLY in every encoding with PCL itself to test our reader against it.
     target_link_libraries(${test_name} PRIVATE spherenet_private_deps)

@@ -4,6 +4,7 @@
 #include "test_helpers.hpp"
 
 #include <gtest/gtest.h>
+#include <omp.h>
 
 #include <cstdint>
 #include <fstream>
@@ -57,6 +58,17 @@ void expect_input_error(const std::string& path, const std::string& needle = "")
       EXPECT_NE(what.find(needle), std::string::npos) << what;
     }
   }
+}
+
+// First test of the file on purpose: libtorch starts its thread pool lazily, and that start lowered the
+// caller's OpenMP thread count to 1 (every later OpenMP loop of the pipeline ran single-threaded).
+TEST(ScnnModel, LoadingAndInferenceKeepTheCallersOpenMpThreads) {
+  omp_set_num_threads(3);
+  const ScnnModel m(fixture("tiny_scnn.pt"), fp32());
+  EXPECT_EQ(omp_get_max_threads(), 3);
+  const auto g = random_grids(4, grid_size(m), 1);
+  m.describe(g.data(), 4);
+  EXPECT_EQ(omp_get_max_threads(), 3);
 }
 
 TEST(ScnnModel, ReadsMetadata) {

@@ -424,6 +424,9 @@ BenchmarkReport run_benchmark(const BenchmarkConfig& cfg) {
               if (cfg.rotated) rotate_gt(describer.rotation(fs_), describer.rotation(ft), T_gt, info);
               score_pair(pm, src.features.keypoints, tgt.features.keypoints, r.correspondences, r.converged,
                          r.T_target_source, T_gt, p.has_info ? &info : nullptr, cfg.thresholds);
+              pm.ransac_inliers = r.num_inliers;
+              pm.ransac_inlier_ratio = r.inlier_ratio;
+              pm.trusted = r.trusted;
               run.pairs.push_back(std::move(pm));
               progress.step(method.label + " kp" + std::to_string(kp) + " " + p.scene);
             }

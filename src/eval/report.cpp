@@ -136,7 +136,7 @@ void write_csv(const BenchmarkReport& rep, const fs::path& file) {
   if (!out) throw InputError("cannot write " + file.string());
   out << "method,keypoints,noise,noise_level,rotated,benchmark,scene,i,j,consecutive,has_info,overlap,evaluated,"
          "skip_reason,num_correspondences,num_gt_inliers,inlier_ratio,feature_match,converged,rr_error,registered,"
-         "rre_deg,rte,kitti_success,seconds_match,seconds_ransac,seconds_align\n";
+         "rre_deg,rte,kitti_success,ransac_inliers,ransac_inlier_ratio,trusted,seconds_match,seconds_ransac,seconds_align\n";
   for (const auto& r : rep.runs)
     for (const auto& p : r.pairs) {
       out << r.method << "," << r.keypoints << "," << r.noise.type << "," << r.noise.level() << "," << r.rotated << ","
@@ -144,7 +144,7 @@ void write_csv(const BenchmarkReport& rep, const fs::path& file) {
           << "," << p.overlap << "," << p.evaluated << "," << p.skip_reason << "," << p.num_correspondences << ","
           << p.num_gt_inliers << "," << p.inlier_ratio << "," << p.feature_match << "," << p.converged << ","
           << p.rr_error << "," << p.registered << "," << p.rre_deg << "," << p.rte << "," << p.kitti_ok << ","
-          << p.seconds_match << "," << p.seconds_ransac << "," << p.seconds_align << "\n";
+          << p.ransac_inliers << "," << p.ransac_inlier_ratio << "," << p.trusted << "," << p.seconds_match << "," << p.seconds_ransac << "," << p.seconds_align << "\n";
     }
 }
 

@@ -3,6 +3,7 @@
 #include <spherenet/features/scnn_model.hpp>
 
 #include <dlfcn.h>
+#include <omp.h>
 
 #include <ATen/Parallel.h>
 #include <torch/script.h>
@@ -199,16 +200,21 @@ int resolve_threads(int requested) {
 // Sets libtorch's intra-op thread count for the scope and restores the caller's afterwards. With the
 // OpenMP backend (Debian) this also sets the calling thread's omp nthreads ICV, so restoring keeps the
 // rest of the application's OpenMP loops as they were.
+// libtorch's own count can start below OpenMP's (Debian's starts at 1), so restoring it alone would
+// leave the caller's OpenMP loops single-threaded: the OpenMP setting is restored separately.
 class ThreadScope {
  public:
-  explicit ThreadScope(int n) : previous_(at::get_num_threads()) {
+  // omp first: libtorch's lazy pool start-up inside at::get_num_threads() may lower it.
+  explicit ThreadScope(int n) : previous_omp_(omp_get_max_threads()), previous_(at::get_num_threads()) {
     if (n != previous_) at::set_num_threads(n);
   }
   ~ThreadScope() {
     if (at::get_num_threads() != previous_) at::set_num_threads(previous_);
+    omp_set_num_threads(previous_omp_);
   }
 
  private:
+  int previous_omp_;
   int previous_;
 };
 

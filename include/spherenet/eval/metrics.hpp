@@ -70,6 +70,9 @@ struct PairMetrics {
                                     ///< non-consecutive ones)
   double rre_deg = -1.0, rte = -1.0;
   bool kitti_ok = false;
+  int ransac_inliers = 0;           ///< the estimator's own evidence (what the trust rule sees)
+  double ransac_inlier_ratio = 0.0;
+  bool trusted = false;             ///< the Registrar's TrustRule verdict
   double seconds_match = 0.0, seconds_ransac = 0.0, seconds_align = 0.0;
   std::vector<float> residuals;     ///< kept for the tau1/tau2 curves
 };

@@ -22,11 +22,11 @@ DescriptorKind parse_descriptor_kind(const std::string& name);  ///< "scnn" | "f
 std::string to_string(DescriptorKind kind);
 
 /// The documented "trusted" rule: converged, at least `min_inliers` RANSAC inliers, and at least
-/// `min_inlier_ratio` of the correspondences are inliers. Provisional defaults, to be calibrated on
-/// synthetic benchmark data (see README).
+/// `min_inlier_ratio` of the correspondences are inliers. Calibrated on held-out synthetic pairs
+/// (spherenet_synth seed 999, 80 pairs per method): no wrong result was trusted there (README).
 struct TrustRule {
   int min_inliers = 30;
-  double min_inlier_ratio = 0.03;
+  double min_inlier_ratio = 0.05;
 };
 
 struct RegistrarConfig {
