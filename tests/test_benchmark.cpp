@@ -39,12 +39,7 @@ const RunResult& run_of(const BenchmarkReport& r, const std::string& bench) {
   throw std::runtime_error("no run for " + bench);
 }
 
-fs::path temp_dir(const std::string& name) {
-  const fs::path d = fs::temp_directory_path() / ("spherenet_test_benchmark_" + name + "_" + std::to_string(::getpid()));
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d;
-}
+fs::path temp_dir(const std::string& name) { return test::temp_dir("benchmark", name); }
 
 }  // namespace
 

@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <random>
 #include <string>
+#include <unistd.h>
 
 namespace spherenet::test {
 
@@ -17,6 +18,15 @@ inline std::string mini_fragment(int n) {
   return mini_dir() + "/fragments/7-scenes-redkitchen/cloud_bin_" + std::to_string(n) + ".ply";
 }
 inline bool exists(const std::string& p) { return std::filesystem::exists(p); }
+
+/// A fresh, empty folder under the system temp dir, unique per test program (prefix) and process.
+inline std::filesystem::path temp_dir(const std::string& prefix, const std::string& name) {
+  const std::filesystem::path d =
+      std::filesystem::temp_directory_path() / ("spherenet_test_" + prefix + "_" + name + "_" + std::to_string(::getpid()));
+  std::filesystem::remove_all(d);
+  std::filesystem::create_directories(d);
+  return d;
+}
 
 /// A uniformly random rotation (quaternion from normalised Gaussian 4-vector).
 inline Eigen::Matrix3d random_rotation(std::mt19937_64& rng) {

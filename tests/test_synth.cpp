@@ -25,12 +25,7 @@ namespace fs = std::filesystem;
 
 namespace {
 
-fs::path temp_dir(const std::string& name) {
-  const fs::path p = fs::temp_directory_path() / ("spherenet_test_synth_" + name + "_" + std::to_string(::getpid()));
-  fs::remove_all(p);
-  fs::create_directories(p);
-  return p;
-}
+fs::path temp_dir(const std::string& name) { return test::temp_dir("synth", name); }
 
 Ray ray(const Eigen::Vector3f& o, const Eigen::Vector3f& d) { return Ray{o, d, 1e-4f, 1e30f}; }
 
