@@ -4,6 +4,9 @@
 
 #include <Eigen/Geometry>
 #include <filesystem>
+#include <fstream>
+#include <gtest/gtest.h>
+#include <sstream>
 #include <random>
 #include <string>
 #include <unistd.h>
@@ -26,6 +29,31 @@ inline std::filesystem::path temp_dir(const std::string& prefix, const std::stri
   std::filesystem::remove_all(d);
   std::filesystem::create_directories(d);
   return d;
+}
+
+/// The whole file as bytes (empty if unreadable).
+inline std::string slurp(const std::filesystem::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+/// Expects every regular file under `a` to exist under `b` with identical bytes; returns how many
+/// files were compared (determinism tests: same seed -> same files).
+inline int expect_identical_trees(const std::filesystem::path& a, const std::filesystem::path& b) {
+  int files = 0;
+  for (const auto& e : std::filesystem::recursive_directory_iterator(a)) {
+    if (!e.is_regular_file()) continue;
+    const std::filesystem::path rel = std::filesystem::relative(e.path(), a);
+    if (!std::filesystem::exists(b / rel)) {
+      ADD_FAILURE() << rel << " missing in " << b;
+      continue;
+    }
+    EXPECT_EQ(slurp(e.path()), slurp(b / rel)) << rel;
+    ++files;
+  }
+  return files;
 }
 
 /// A uniformly random rotation (quaternion from normalised Gaussian 4-vector).

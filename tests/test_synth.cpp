@@ -29,13 +29,6 @@ fs::path temp_dir(const std::string& name) { return test::temp_dir("synth", name
 
 Ray ray(const Eigen::Vector3f& o, const Eigen::Vector3f& d) { return Ray{o, d, 1e-4f, 1e30f}; }
 
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
 struct LogEntry {
   int i, j, n;
   Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic> M;
@@ -434,19 +427,12 @@ TEST(SynthDataset, SameSeedGivesIdenticalFilesForAnyThreadCount) {
 #ifdef _OPENMP
   omp_set_num_threads(saved);
 #endif
-  int files = 0;
-  for (const auto& e : fs::recursive_directory_iterator(a)) {
-    if (!e.is_regular_file()) continue;
-    const fs::path rel = fs::relative(e.path(), a);
-    ASSERT_TRUE(fs::exists(b / rel)) << rel;
-    EXPECT_EQ(slurp(e.path()), slurp(b / rel)) << rel;
-    ++files;
-  }
+  const int files = test::expect_identical_trees(a, b);
   EXPECT_GE(files, 3 + 6 + 2);
   c.seed = 43;  // another seed gives other fragments
   c.out_dir = d.string();
   const auto s = generate_indoor_dataset(c);
-  EXPECT_NE(slurp(a / "fragments" / s[0].name / "cloud_bin_0.ply"), slurp(d / "fragments" / s[0].name / "cloud_bin_0.ply"));
+  EXPECT_NE(test::slurp(a / "fragments" / s[0].name / "cloud_bin_0.ply"), test::slurp(d / "fragments" / s[0].name / "cloud_bin_0.ply"));
   fs::remove_all(a);
   fs::remove_all(b);
   fs::remove_all(d);

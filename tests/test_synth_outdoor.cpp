@@ -29,13 +29,6 @@ namespace {
 
 fs::path temp_dir(const std::string& name) { return test::temp_dir("outdoor", name); }
 
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
 // Flat ground: top face of a large box at z = 0.
 Geometry flat_ground(std::vector<float>& refl, float reflectance = 0.5f) {
   Geometry g;
@@ -364,19 +357,12 @@ TEST(SynthOutdoor, SameSeedGivesIdenticalFilesForAnyThreadCount) {
 #ifdef _OPENMP
   omp_set_num_threads(saved);
 #endif
-  int files = 0;
-  for (const auto& e : fs::recursive_directory_iterator(a)) {
-    if (!e.is_regular_file()) continue;
-    const fs::path rel = fs::relative(e.path(), a);
-    ASSERT_TRUE(fs::exists(b / rel)) << rel;
-    EXPECT_EQ(slurp(e.path()), slurp(b / rel)) << rel;
-    ++files;
-  }
+  const int files = test::expect_identical_trees(a, b);
   EXPECT_EQ(files, 6 + 5);  // bins, calib, times, pairs, poses, manifest
   c.out_dir = d.string();
   c.seed = 1;
   generate_outdoor_dataset(c);
-  EXPECT_NE(slurp(a / "sequences/00/velodyne/000003.bin"), slurp(d / "sequences/00/velodyne/000003.bin"));
+  EXPECT_NE(test::slurp(a / "sequences/00/velodyne/000003.bin"), test::slurp(d / "sequences/00/velodyne/000003.bin"));
   for (const auto& p : {a, b, d}) fs::remove_all(p);
 }
 
