@@ -129,6 +129,21 @@ lidar (HDL-64E-like; default beam table: 32 beams +2.0..-8.33 deg, 32 beams -8.8
   --intensity-sigma [0.02]  --no-noise
 )";
 
+// Runs the generation and maps errors to exit codes (2: the user's input, 1: internal).
+template <typename Body>
+int run_reporting(Body&& body) {
+  try {
+    body();
+  } catch (const InputError& e) {
+    std::cerr << "spherenet_synth: " << e.what() << "\n";
+    return 2;
+  } catch (const std::exception& e) {
+    std::cerr << "spherenet_synth: internal error: " << e.what() << "\n";
+    return 1;
+  }
+  return 0;
+}
+
 int outdoor_main(int argc, char** argv) {
   OutdoorDatasetConfig c;
   bool quiet = false;
@@ -203,7 +218,7 @@ int outdoor_main(int argc, char** argv) {
 #ifdef _OPENMP
   if (threads > 0) omp_set_num_threads(threads);
 #endif
-  try {
+  return run_reporting([&] {
     OutdoorProgressFn progress;
     if (!quiet) progress = [](const std::string& s) { std::cerr << s << "\n"; };
     const auto stats = generate_outdoor_dataset(c, progress);
@@ -212,14 +227,7 @@ int outdoor_main(int argc, char** argv) {
                   "%d test pairs (mean %.2f m apart), %d shapes, %.1f s\n",
                   s.name.c_str(), s.scans, s.min_points, s.mean_points, s.max_points, s.mean_range, s.max_range,
                   s.route_length, s.pairs, s.mean_pair_distance, s.shapes, s.seconds);
-  } catch (const InputError& e) {
-    std::cerr << "spherenet_synth: " << e.what() << "\n";
-    return 2;
-  } catch (const std::exception& e) {
-    std::cerr << "spherenet_synth: internal error: " << e.what() << "\n";
-    return 1;
-  }
-  return 0;
+  });
 }
 
 }  // namespace
@@ -307,7 +315,7 @@ int main(int argc, char** argv) {
 #ifdef _OPENMP
   if (threads > 0) omp_set_num_threads(threads);
 #endif
-  try {
+  return run_reporting([&] {
     if (!no_meshes) {
       if (mesh_dir.empty()) mesh_dir = auto_mesh_dir(argv[0]);
       else if (!std::filesystem::is_directory(mesh_dir)) bad("--mesh-dir '" + mesh_dir + "' is not a directory");
@@ -324,12 +332,5 @@ int main(int argc, char** argv) {
                   "3DMatch pairs %d (%d consecutive), 3DLoMatch pairs %d, render %.1f s, gt %.1f s\n",
                   s.name.c_str(), s.fragments, s.min_points, s.mean_points, s.max_points, s.mean_extent, s.mean_spacing,
                   s.pairs_3dmatch, s.consecutive_3dmatch, s.pairs_3dlomatch, s.seconds_render, s.seconds_gt);
-  } catch (const InputError& e) {
-    std::cerr << "spherenet_synth: " << e.what() << "\n";
-    return 2;
-  } catch (const std::exception& e) {
-    std::cerr << "spherenet_synth: internal error: " << e.what() << "\n";
-    return 1;
-  }
-  return 0;
+  });
 }
