@@ -1,7 +1,6 @@
 // spherenet_microbench: per-stage throughput of the SCNN front end on a real fragment.
 #include "cli_args.hpp"
 
-#include <spherenet/features/lrf.hpp>
 #include <spherenet/features/patch_extractor.hpp>
 #include <spherenet/features/scnn_model.hpp>
 #include <spherenet/features/spheroid_generator.hpp>
@@ -100,12 +99,8 @@ int run(int argc, char** argv) {
       std::vector<float> scratch(static_cast<std::size_t>(vc.n_r * vc.n_theta * vc.n_phi));
 #pragma omp for schedule(dynamic, 16)
       for (int k = 0; k < n; ++k) {
-        const Patch& p = patches[k];
-        if (p.sampled.empty()) continue;
-        const Eigen::Matrix3f R = rotation_to_positive_z(lrf_z_axis(cloud, p.neighbours, keypoints[k], sc.radius));
-        local.clear();
-        for (int idx : p.sampled) local.push_back(R * (cloud[idx] - keypoints[k]));
-        voxelizer.voxelize(local, grids.data() + static_cast<std::size_t>(k) * vc.grid_size(), scratch.data());
+        voxelize_patch(cloud, patches[k], keypoints[k], voxelizer, local, scratch.data(),
+                       grids.data() + static_cast<std::size_t>(k) * vc.grid_size());
       }
     }
   });

@@ -8,6 +8,16 @@
 
 namespace spherenet {
 
+void voxelize_patch(const Points& cloud, const Patch& patch, const Point& keypoint, const SphericalVoxelizer& voxelizer,
+                    Points& local, float* scratch, float* out) {
+  if (patch.sampled.empty()) return;  // isolated keypoint: the grid stays as it is (zero)
+  const float radius = voxelizer.config().radius;
+  const Eigen::Matrix3f R = rotation_to_positive_z(lrf_z_axis(cloud, patch.neighbours, keypoint, radius));
+  local.clear();
+  for (int idx : patch.sampled) local.push_back(R * (cloud[static_cast<std::size_t>(idx)] - keypoint));
+  voxelizer.voxelize(local, out, scratch);
+}
+
 void compute_spheroids(const Points& cloud, const Points& keypoints, const SpheroidConfig& config,
                        std::uint64_t seed, std::vector<float>& grids, int num_threads) {
   VoxelConfig voxel = config.voxel;
@@ -30,12 +40,8 @@ void compute_spheroids(const Points& cloud, const Points& keypoints, const Spher
     for (long k = 0; k < n; ++k) {
       const Point& kp = keypoints[static_cast<std::size_t>(k)];
       extractor.extract(kp, mix_seed(seed, static_cast<std::uint64_t>(k)), patch);
-      float* out = grids.data() + static_cast<std::size_t>(k) * grid_size;
-      if (patch.sampled.empty()) continue;  // isolated keypoint: the grid stays zero
-      const Eigen::Matrix3f R = rotation_to_positive_z(lrf_z_axis(cloud, patch.neighbours, kp, config.radius));
-      local.clear();
-      for (int idx : patch.sampled) local.push_back(R * (cloud[static_cast<std::size_t>(idx)] - kp));
-      voxelizer.voxelize(local, out, scratch.data());
+      voxelize_patch(cloud, patch, kp, voxelizer, local, scratch.data(),
+                     grids.data() + static_cast<std::size_t>(k) * grid_size);
     }
   }
 }

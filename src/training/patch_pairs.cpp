@@ -1,12 +1,12 @@
 #include <spherenet/training/patch_pairs.hpp>
 
 #include <spherenet/eval/noise.hpp>
-#include <spherenet/points/keypoints.hpp>
 #include <spherenet/points/voxel_grid.hpp>
 #include <spherenet/util/random.hpp>
 
 #include <flann/flann.hpp>
 
+#include <numeric>
 #include <random>
 
 namespace spherenet {
@@ -52,8 +52,8 @@ PatchPairs sample_patch_pairs(const Points& target, const Points& source, const 
   index.buildIndex();
 
   // Visit target points in random order; keep those in the overlap and far enough from earlier anchors.
-  const std::vector<int> order = random_keypoint_indices(target.size(), 0, 0);
-  std::vector<int> shuffled = order;
+  std::vector<int> shuffled(target.size());
+  std::iota(shuffled.begin(), shuffled.end(), 0);
   std::mt19937_64 rng(mix_seed(seed, 1));
   std::shuffle(shuffled.begin(), shuffled.end(), rng);
   Points anchors, positives;

@@ -16,6 +16,15 @@ struct SpheroidConfig {
   VoxelConfig voxel;           ///< bins and MSF; voxel.radius is replaced by `radius`
 };
 
+struct Patch;
+class SphericalVoxelizer;
+
+/// One patch's point transform layer + voxelization: LRF from patch.neighbours, the sampled points
+/// rotated into it, voted into `out` (voxelizer.config().grid_size() floats). `local` and `scratch`
+/// are caller-owned buffers reused across patches. An empty sample leaves `out` untouched.
+void voxelize_patch(const Points& cloud, const Patch& patch, const Point& keypoint, const SphericalVoxelizer& voxelizer,
+                    Points& local, float* scratch, float* out);
+
 /// Fills `grids` with keypoints.size() x grid_size floats (layout in spherical_voxelizer.hpp). The
 /// patch of keypoint k is sampled with seed mix_seed(seed, k), so output does not depend on threads.
 /// num_threads <= 0 uses all OpenMP threads. A keypoint with no neighbour yields an all-zero grid.
