@@ -16,12 +16,20 @@ import sys
 import torch
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import export_model  # noqa: E402
+import model_io  # noqa: E402
 import shards as shards_mod  # noqa: E402
 import train as tr  # noqa: E402
 
 
 def main() -> int:
+    try:
+        return run()
+    except model_io.InputError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+
+
+def run() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--model", required=True, help="exported TorchScript .pt or train.py checkpoint .pth")
     ap.add_argument("--shards", required=True)
@@ -33,14 +41,14 @@ def main() -> int:
     torch.set_num_threads(args.threads)
     data = shards_mod.ShardSet(args.shards)
     if args.model.endswith(".pt"):
-        meta = export_model.read_meta(args.model)
+        meta = model_io.read_meta(args.model)
         model = torch.jit.load(args.model, map_location="cpu")
         for k in ("radius", "n_r", "n_theta", "n_phi", "msf", "points_per_patch"):
             if meta[k] != data.grid[k]:
                 print(f"error: model {k}={meta[k]} but shards have {data.grid[k]}", file=sys.stderr)
                 return 2
     else:
-        model, _ = tr.load_checkpoint_model(args.model)
+        model, _ = model_io.load_checkpoint_model(args.model)
     loss_args = argparse.Namespace(mask_radius=0.1, pos_margin=0.1, neg_margin=1.4, symmetric=1)
     ids = data.fixed_sample(args.samples, seed=args.seed)
     print(json.dumps(tr.evaluate(model, data, ids, args.batch_size, loss_args), sort_keys=True))

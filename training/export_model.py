@@ -2,15 +2,16 @@
 
 The metadata is a flat JSON object stored as the extra file "spherenet.json" inside the TorchScript
 archive (torch.jit.save(..., _extra_files=...)); C++ reads it with torch::jit::load(path, device, extra).
-Required keys (the C++ loader rejects a file without them):
+Required keys (the C++ loader rejects a file without them; model_io.model_meta builds them):
   format (1), name (str), radius (float, metres), n_r, n_theta, n_phi (ints: bins of the 15-bin grid;
   an MSF input has n_r / 3 radial bins and 3 channels), msf (bool), points_per_patch (int),
   descriptor_dim (int: the network's output width).
 Free-form keys (numbers, strings, bools only; no nesting): flops_per_patch, params, trained_on, ...
 
-Checkpoint format read by the CLI (written by the training script with torch.save):
-  {"format": 1, "model": "<registry name, see spherenet_models.MODELS>", "state_dict": {...},
-   "meta": {optional metadata overrides, e.g. "radius": 0.3, "trained_on": "3DMatch train"}}
+Checkpoints read by --checkpoint (formats in model_io.py):
+  * a train.py checkpoint: exported with its InputNorm wrapper and checked (export_checkpoint);
+  * a plain one: {"format": 1, "model": "<registry name, see spherenet_models.MODELS>", "state_dict":
+    {...}, "meta": {optional metadata overrides, e.g. "radius": 0.3, "trained_on": "3DMatch train"}}
 
 CLI:
   /usr/bin/python3 training/export_model.py --checkpoint ckpt.pth --out models/spherenet_default.pt
@@ -27,25 +28,19 @@ from typing import Dict, Optional
 import torch
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import model_io  # noqa: E402
 import spherenet_models as sm  # noqa: E402
 
-METADATA_FILE = "spherenet.json"
-REQUIRED_KEYS = ("format", "name", "radius", "n_r", "n_theta", "n_phi", "msf", "points_per_patch",
-                 "descriptor_dim")
+# Re-exported: the fixture generator and older scripts use them from here.
+METADATA_FILE = model_io.METADATA_FILE
+REQUIRED_KEYS = model_io.REQUIRED_KEYS
+input_shape = model_io.input_shape
+read_meta = model_io.read_meta
 
 
 def default_meta(model: torch.nn.Module) -> Dict:
     """Metadata derived from a registry model (its spec), with the paper's patch defaults."""
-    s = model.spec
-    return {"format": 1, "name": s.name, "radius": 0.3, "n_r": s.n_r, "n_theta": s.n_theta,
-            "n_phi": s.n_phi, "msf": s.msf, "points_per_patch": 2048, "descriptor_dim": s.descriptor_dim,
-            "flops_per_patch": sm.count_flops(model, s.input_shape(1)), "params": sm.count_params(model)}
-
-
-def input_shape(meta: Dict, batch: int = 1):
-    if meta["msf"]:
-        return (batch, 3, meta["n_r"] // 3, meta["n_theta"], meta["n_phi"])
-    return (batch, 1, meta["n_r"], meta["n_theta"], meta["n_phi"])
+    return model_io.model_meta(model)
 
 
 def export(model: torch.nn.Module, meta: Optional[Dict], path: str, validate: bool = True,
@@ -61,7 +56,7 @@ def export(model: torch.nn.Module, meta: Optional[Dict], path: str, validate: bo
         if isinstance(v, (dict, list, tuple)) or v is None:
             raise ValueError(f"metadata key '{k}': only numbers, strings and bools are allowed")
     if validate:
-        missing = [k for k in REQUIRED_KEYS if k not in full]
+        missing = model_io.missing_keys(full)
         if missing:
             raise ValueError(f"metadata lacks {missing}")
         with torch.no_grad():
@@ -76,13 +71,51 @@ def export(model: torch.nn.Module, meta: Optional[Dict], path: str, validate: bo
     return scripted
 
 
-def read_meta(path: str) -> Dict:
-    extra = {METADATA_FILE: ""}
-    torch.jit.load(path, map_location="cpu", _extra_files=extra)
-    return json.loads(extra[METADATA_FILE])
+def checkpoint_export_meta(ckpt: Dict, trained_on: Optional[str] = None) -> Dict:
+    """A train.py checkpoint's metadata plus where the run stood (epochs, step, best val top-1)."""
+    meta = dict(ckpt["meta"])
+    meta.setdefault("epochs", round(ckpt["epoch"] + ckpt["batch_in_epoch"] / ckpt["batches_per_epoch"], 3))
+    if "val_top1" not in meta and ckpt["best"].get("val_top1", -1.0) >= 0:
+        meta["val_top1"] = ckpt["best"]["val_top1"]  # best so far (this may be last.pth)
+    meta["step"] = ckpt["step"]
+    if trained_on:
+        meta["trained_on"] = trained_on
+    return meta
 
 
-def main() -> int:
+def check_export(model: torch.nn.Module, meta: Dict, path: str) -> None:
+    """The file gives the eager model's output and is invariant to an azimuth roll of the input."""
+    scripted = torch.jit.load(path, map_location="cpu")
+    g = torch.Generator().manual_seed(0)
+    x = torch.rand(*input_shape(meta, 4), generator=g) * 2.0
+    with torch.no_grad():
+        ref, got = model(x), scripted(x)
+        rolled = scripted(torch.roll(x, shifts=7, dims=-1))
+    if not torch.allclose(ref, got, atol=1e-5) or not torch.allclose(got, rolled, atol=1e-4):
+        raise model_io.InputError(f"exported {path} does not reproduce the checkpoint or is not azimuth "
+                                  f"invariant (max diff {float((ref - got).abs().max()):.2e} / "
+                                  f"{float((got - rolled).abs().max()):.2e})")
+
+
+def export_checkpoint(path: str, out: str, trained_on: Optional[str] = None) -> Dict:
+    """Exports a train.py checkpoint with its InputNorm wrapper (the C++ runtime feeds raw vote sums),
+    checks the file and returns its metadata."""
+    model, ckpt = model_io.load_checkpoint_model(path)
+    meta = checkpoint_export_meta(ckpt, trained_on)
+    export(model, meta, out)
+    check_export(model, meta, out)
+    return read_meta(out)
+
+
+def read_any_checkpoint(path: str) -> Dict:
+    """A format-1 checkpoint of either kind (formats in the docstring)."""
+    ckpt = model_io.read_checkpoint(path)
+    if not isinstance(ckpt, dict) or ckpt.get("format") != 1 or "model" not in ckpt:
+        raise model_io.InputError(f"{path} is not a format-1 spherenet checkpoint")
+    return ckpt
+
+
+def parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     src = ap.add_mutually_exclusive_group(required=True)
     src.add_argument("--checkpoint", help="training checkpoint (format in this file's docstring)")
@@ -91,30 +124,24 @@ def main() -> int:
     ap.add_argument("--out", required=True)
     ap.add_argument("--radius", type=float, help="override the patch radius (metres)")
     ap.add_argument("--points-per-patch", type=int)
-    args = ap.parse_args()
-    meta: Dict = {}
+    return ap
+
+
+def run(args) -> int:
     if args.checkpoint:
-        try:
-            ckpt = torch.load(args.checkpoint, map_location="cpu")
-        except Exception as e:  # noqa: BLE001 - any unreadable file is the user's input error
-            print(f"error: cannot read checkpoint {args.checkpoint}: {e}", file=sys.stderr)
-            return 2
-        if not isinstance(ckpt, dict) or ckpt.get("format") != 1 or "model" not in ckpt:
-            print(f"error: {args.checkpoint} is not a format-1 spherenet checkpoint", file=sys.stderr)
-            return 2
-        if "input_norm" in ckpt:
-            # A train.py checkpoint: its weights sit inside the InputNorm wrapper, which the export must
-            # keep (the C++ runtime feeds raw vote sums); train.py owns that path.
-            import train  # noqa: E402 (training/ is on sys.path)
-            print(json.dumps(train.export_checkpoint(args.checkpoint, args.out), sort_keys=True, default=str))
+        ckpt = read_any_checkpoint(args.checkpoint)
+        if model_io.is_train_checkpoint(ckpt):
+            # Its weights sit inside the InputNorm wrapper, which the export must keep; the metadata
+            # comes from the training data (--radius / --points-per-patch do not apply).
+            print(json.dumps(export_checkpoint(args.checkpoint, args.out), sort_keys=True, default=str))
             return 0
         model = sm.build(ckpt["model"])
         model.load_state_dict(ckpt["state_dict"])
-        meta.update(ckpt.get("meta", {}))
+        meta = dict(ckpt.get("meta", {}))
     else:
         torch.manual_seed(args.seed)
         model = sm.build(args.random)
-        meta["trained_on"] = "untrained (random weights)"
+        meta = {"trained_on": "untrained (random weights)"}
     if args.radius is not None:
         meta["radius"] = args.radius
     if args.points_per_patch is not None:
@@ -122,6 +149,15 @@ def main() -> int:
     export(model, meta, args.out)
     print(json.dumps(read_meta(args.out), sort_keys=True))
     return 0
+
+
+def main(argv=None) -> int:
+    args = parser().parse_args(argv)
+    try:
+        return run(args)
+    except model_io.InputError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

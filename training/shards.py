@@ -21,6 +21,8 @@ from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
+import grid_layout
+
 
 class ShardSet:
     """All shards of one export folder; `rows` optionally restricts it to a subset of global sample ids."""
@@ -35,6 +37,9 @@ class ShardSet:
         if self.index.get("format") != 1:
             raise ValueError(f"{path}: unsupported format {self.index.get('format')}")
         self.grid: Dict = self.index["grid"]
+        if int(self.grid["channels"]) != self.grid_shape[0]:
+            raise ValueError(f"{path}: {self.grid['channels']} channels but msf={self.grid['msf']} "
+                             f"grids have {self.grid_shape[0]}")
         self.anchor: List[np.ndarray] = []
         self.positive: List[np.ndarray] = []
         self.points: List[np.ndarray] = []
@@ -64,9 +69,8 @@ class ShardSet:
     # ------------------------------------------------------------------------------------------ info
     @property
     def grid_shape(self) -> Tuple[int, int, int, int]:
-        g = self.grid
-        return (int(g["channels"]), int(g["n_r"]) // 3 if g["msf"] else int(g["n_r"]),
-                int(g["n_theta"]), int(g["n_phi"]))
+        """(C, R, T, P) of one patch, by the MSF rule of grid_layout."""
+        return grid_layout.grid_patch_shape(self.grid)
 
     def __len__(self) -> int:
         return len(self.rows)

@@ -2,7 +2,8 @@
 
 Input: float32 [B][C][N_r][N_theta][N_phi] (include/spherenet/features/spherical_voxelizer.hpp):
 azimuth phi is the LAST axis and circular, elevation theta the one before it, radius before that.
-Plain grids: C = 1, N_r = 15; MSF grids: C = 3, N_r = 5. Default 15 x 20 x 40.
+Plain grids: C = 1, N_r = 15; MSF grids: C = 3, N_r = 5 (the rule is grid_layout.patch_shape).
+Default 15 x 20 x 40.
 
 Spherical integrity padding, applied before every convolution:
   * phi   : circular (wrap-around copy), so every convolution is equivariant to azimuth shifts;
@@ -45,12 +46,15 @@ slower and too noisy to use):
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from typing import Dict, List, Tuple
+import functools
+from dataclasses import dataclass
+from typing import List, Tuple
 
 import torch
 import torch.nn as nn
 import torch.nn.functional as F
+
+import grid_layout
 
 
 # ----------------------------------------------------------------------------------------- layers
@@ -130,25 +134,29 @@ class ScnnSpec:
     conv2d: List[L2]
     bn_affine: bool = True
     conv_bias: bool = False     # a bias in front of BatchNorm is redundant
-    n_r: int = 15               # radial bins of the 15-bin grid (MSF input has n_r // 3)
+    n_r: int = 15               # radial bins of the plain grid (grid_layout.patch_shape gives the MSF input)
     n_theta: int = 20
     n_phi: int = 40
     notes: str = ""
 
     @property
+    def patch_shape(self) -> Tuple[int, int, int, int]:
+        return grid_layout.patch_shape(self.n_r, self.n_theta, self.n_phi, self.msf)
+
+    @property
     def in_channels(self) -> int:
-        return 3 if self.msf else 1
+        return self.patch_shape[0]
 
     @property
     def in_radial(self) -> int:
-        return self.n_r // 3 if self.msf else self.n_r
+        return self.patch_shape[1]
 
     @property
     def descriptor_dim(self) -> int:
         return self.conv2d[-1].cout
 
     def input_shape(self, batch: int = 1) -> Tuple[int, int, int, int, int]:
-        return (batch, self.in_channels, self.in_radial, self.n_theta, self.n_phi)
+        return (batch,) + self.patch_shape
 
 
 class SphereNetCNN(nn.Module):
@@ -186,45 +194,53 @@ class SphereNetCNN(nn.Module):
 
 
 # ----------------------------------------------------------------------------------------- registry
+# Every registry net is one shape: a Conv3d stack (kernel 3, BN + ReLU) that collapses the radial axis,
+# a 3x3 Conv2d body (BN + ReLU) and a dilated 2x2 head without ReLU whose last layer is linear (no BN),
+# like the paper's. A spec lists only what differs: per Conv3d layer (channels, radial stride, theta
+# stride), per body layer (channels, dilation), per head layer (channels, dilation).
+def _assemble(name: str, msf: bool, conv3d, body, head, paper: bool, notes: str) -> ScnnSpec:
+    c3 = [L3(c, sr=sr, st=st) for c, sr, st in conv3d]
+    c2 = [L2(c, d=d) for c, d in body]
+    c2 += [L2(c, k=2, d=d, bn=i + 1 < len(head), relu=False) for i, (c, d) in enumerate(head)]
+    # The paper's nets: BN without affine parameters, so the convolutions keep their bias.
+    return ScnnSpec(name, msf, c3, c2, bn_affine=not paper, conv_bias=paper, notes=notes)
+
+
+_PAPER_HEAD = ((64, 4), (64, 8), (64, 16))
+
+
 def _paper() -> ScnnSpec:
-    c3 = [L3(c) for c in (8, 16, 32, 64, 64, 128, 128)]  # depth 15 -> 1 over 7 unpadded layers
-    c2 = [L2(256), L2(256, d=2), L2(128, d=2), L2(128, d=4),
-          L2(64, k=2, d=4, relu=False), L2(64, k=2, d=8, relu=False), L2(64, k=2, d=16, bn=False, relu=False)]
-    return ScnnSpec("scnn-paper", False, c3, c2, bn_affine=False, conv_bias=True,
-                    notes="paper layer list (no-MSF net)")
+    conv3d = [(c, 1, 1) for c in (8, 16, 32, 64, 64, 128, 128)]  # depth 15 -> 1 over 7 unpadded layers
+    body = [(256, 1), (256, 2), (128, 2), (128, 4)]
+    return _assemble("scnn-paper", False, conv3d, body, _PAPER_HEAD, True, "paper layer list (no-MSF net)")
 
 
 def _paper_msf() -> ScnnSpec:
     # The notes give only "Conv3d 3->32->64, then ten 2D layers (64..256) and the same head, ~1.45 GMAC";
     # this channel/dilation list is our reconstruction with that cost.
-    c3 = [L3(32), L3(64)]  # depth 5 -> 3 -> 1
-    c2 = [L2(64), L2(128), L2(128, d=2), L2(256, d=2), L2(256, d=2), L2(128, d=4), L2(128, d=4),
-          L2(128, d=8), L2(64, d=8), L2(64, d=16),
-          L2(64, k=2, d=4, relu=False), L2(64, k=2, d=8, relu=False), L2(64, k=2, d=16, bn=False, relu=False)]
-    return ScnnSpec("scnn-paper-msf", True, c3, c2, bn_affine=False, conv_bias=True,
-                    notes="reconstruction of the paper's MSF net")
+    conv3d = [(32, 1, 1), (64, 1, 1)]  # depth 5 -> 3 -> 1
+    body = [(64, 1), (128, 1), (128, 2), (256, 2), (256, 2), (128, 4), (128, 4), (128, 8), (64, 8), (64, 16)]
+    return _assemble("scnn-paper-msf", True, conv3d, body, _PAPER_HEAD, True,
+                     "reconstruction of the paper's MSF net")
 
 
-def _compact(name: str, msf: bool, w: int, desc: int = 32) -> ScnnSpec:
+def _compact_name(msf: bool, w: int) -> str:
+    return f"scnn-w{w}-msf" if msf else f"scnn-w{w}"
+
+
+def _compact(msf: bool, w: int, desc: int = 32) -> ScnnSpec:
     """Compact family; width w scales the channels (w=4: ~6, w=8: ~20, w=12: ~42 MFLOP)."""
     if msf:  # input depth 5: -> 3 -> 1
-        c3 = [L3(2 * w, st=2), L3(4 * w, st=2)]
+        conv3d = [(2 * w, 1, 2), (4 * w, 1, 2)]
     else:    # input depth 15: -> 7 -> 3 -> 1
-        c3 = [L3(w, sr=2, st=2), L3(2 * w, sr=2, st=2), L3(4 * w)]
-    c2 = [L2(4 * w, d=2), L2(4 * w, d=4), L2(desc, k=2, d=8, bn=False, relu=False)]
-    return ScnnSpec(name, msf, c3, c2, notes=f"compact width {w}")
+        conv3d = [(w, 2, 2), (2 * w, 2, 2), (4 * w, 1, 1)]
+    body = [(4 * w, 2), (4 * w, 4)]  # receptive field grows by dilation, not depth
+    return _assemble(_compact_name(msf, w), msf, conv3d, body, [(desc, 8)], False, f"compact width {w}")
 
 
-_FACTORIES = {
-    "scnn-paper": _paper,
-    "scnn-paper-msf": _paper_msf,
-    "scnn-w4": lambda: _compact("scnn-w4", False, 4),
-    "scnn-w8": lambda: _compact("scnn-w8", False, 8),
-    "scnn-w12": lambda: _compact("scnn-w12", False, 12),
-    "scnn-w4-msf": lambda: _compact("scnn-w4-msf", True, 4),
-    "scnn-w8-msf": lambda: _compact("scnn-w8-msf", True, 8),
-    "scnn-w12-msf": lambda: _compact("scnn-w12-msf", True, 12),
-}
+_FACTORIES = {"scnn-paper": _paper, "scnn-paper-msf": _paper_msf,
+              **{_compact_name(msf, w): functools.partial(_compact, msf, w)
+                 for msf in (False, True) for w in (4, 8, 12)}}
 MODELS: Tuple[str, ...] = tuple(_FACTORIES)
 
 

@@ -6,9 +6,9 @@
   /usr/bin/python3 training/train.py --export runs/w8/best.pth --to models/spherenet_default.pt
   /usr/bin/python3 training/train.py --smoke --train SHARDS                          # 2 steps + export
 
-Model: the registry net (spherenet_models.build) inside InputNorm, which maps the raw vote sums the C++
-runtime feeds (each grid sums to points_per_patch) to log1p(x * cells / points_per_patch): mean cell
-value 1 before the log, and the log tames the dense cells near the surface. It is elementwise, so the
+Model: the registry net (spherenet_models.build) inside model_io.InputNorm, which maps the raw vote sums
+the C++ runtime feeds (each grid sums to points_per_patch) to log1p(x * cells / points_per_patch): mean
+cell value 1 before the log, and the log tames the dense cells near the surface. It is elementwise, so the
 azimuth-roll invariance of the net is kept. The exported TorchScript file is that wrapper.
 
 Loss (SPHERENET_NOTES.md "Loss and training"): descriptors are L2-normalised by the net; d+_i = |a_i - p_i|;
@@ -20,13 +20,13 @@ patches) so BatchNorm sees both. Augmentation: an independent random whole-bin r
 every anchor and every positive (the LRF's azimuth is arbitrary at test time too).
 
 Data order and augmentation are pure functions of (seed, epoch, step), so --resume needs only the
-position; the checkpoint also carries model, optimizer, scheduler and RNG states and the arguments.
+position; the checkpoint also carries model, optimizer, scheduler and RNG states, the arguments and the
+running sums of the epoch's training loss (so that a resumed epoch logs the same mean).
 
 Checkpoint (torch.save dict): {"format": 1, "model": registry name, "state_dict": InputNorm state
-(keys "net.*"), "input_norm": {...}, "meta": {export metadata}, "optimizer", "scheduler", "epoch",
-"batch_in_epoch", "step", "rng", "args", "best", "history"}. export_model.py's --checkpoint CLI cannot
-load it (it builds the bare registry net, which would drop the input normalisation; it fails on the
-"net." keys): export with --export here.
+(keys "net.*"), "input_norm": {...}, "meta": {export metadata}, "grid", "optimizer", "scheduler", "epoch",
+"batch_in_epoch", "batches_per_epoch", "step", "rng", "args", "best", "history", "epoch_train_loss"}.
+Both --export here and export_model.py --checkpoint export it (export_model.export_checkpoint).
 """
 from __future__ import annotations
 
@@ -38,7 +38,8 @@ import random
 import sys
 import tempfile
 import time
-from typing import Dict, List, Optional
+from dataclasses import dataclass, field
+from typing import Dict, List, Optional, Tuple
 
 import numpy as np
 import torch
@@ -46,57 +47,20 @@ import torch.nn as nn
 import torch.nn.functional as F
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import export_model  # noqa: E402
+import model_io  # noqa: E402
 import shards as shards_mod  # noqa: E402
 import spherenet_models as sm  # noqa: E402
+# The shared model/checkpoint pieces, under the names this module has always offered.
+from export_model import export_checkpoint  # noqa: E402,F401
+from model_io import (CKPT_FORMAT, InputError, InputNorm, build_model, load_checkpoint_model,  # noqa: E402,F401
+                      norm_scale)
 
-CKPT_FORMAT = 1
+load_checkpoint = model_io.load_train_checkpoint
 
 
 def fail(msg: str):
-    """User-fixable input error: message on stderr, exit status 2."""
-    print(f"error: {msg}", file=sys.stderr)
-    raise SystemExit(2)
-
-
-# ----------------------------------------------------------------------------------------- model
-class InputNorm(nn.Module):
-    """Raw vote sums -> log1p(x * scale) (mode "log1p"), x * scale ("linear") or x ("none"), then `net`."""
-
-    def __init__(self, net: nn.Module, scale: float, mode: str = "log1p"):
-        super().__init__()
-        if mode not in ("log1p", "linear", "none"):
-            raise ValueError(f"unknown input normalisation '{mode}'")
-        self.net = net
-        self.scale = float(scale)
-        self.log = mode == "log1p"
-        self.mul = mode != "none"
-        self.mode = mode
-
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
-        if self.mul:
-            x = x * self.scale
-        if self.log:
-            x = torch.log1p(x)
-        return self.net(x)
-
-
-def norm_scale(grid: Dict) -> float:
-    """cells per channel / points per patch: the mean cell value of the whole-sphere channel becomes 1."""
-    n_r = int(grid["n_r"]) // 3 if grid["msf"] else int(grid["n_r"])
-    return n_r * int(grid["n_theta"]) * int(grid["n_phi"]) / float(grid["points_per_patch"])
-
-
-def build_model(name: str, grid: Dict, mode: str) -> InputNorm:
-    net = sm.build(name)
-    s = net.spec
-    if bool(s.msf) != bool(grid["msf"]) or (s.n_r, s.n_theta, s.n_phi) != (
-            int(grid["n_r"]), int(grid["n_theta"]), int(grid["n_phi"])):
-        fail(f"model {name} (msf={s.msf}, bins {s.n_r}x{s.n_theta}x{s.n_phi}) does not "
-                         f"match the shards' grid {grid}")
-    model = InputNorm(net, norm_scale(grid), mode)
-    model.spec = s  # plain attribute (not scripted) so export_model.default_meta works on the wrapper
-    return model
+    """User-fixable input error: main() prints it on stderr and exits with status 2."""
+    raise InputError(msg)
 
 
 # ----------------------------------------------------------------------------------------- loss
@@ -224,12 +188,7 @@ def primary_top1(v: Dict) -> float:
 
 # ----------------------------------------------------------------------------------------- checkpoint
 def export_meta(model: InputNorm, grid: Dict, trained_on: str) -> Dict:
-    s = model.spec
-    return {"format": 1, "name": s.name, "radius": float(grid["radius"]), "n_r": int(grid["n_r"]),
-            "n_theta": int(grid["n_theta"]), "n_phi": int(grid["n_phi"]), "msf": bool(grid["msf"]),
-            "points_per_patch": int(grid["points_per_patch"]), "descriptor_dim": int(s.descriptor_dim),
-            "flops_per_patch": sm.count_flops(model, s.input_shape(1)), "params": sm.count_params(model),
-            "input_norm": f"{model.mode}(x*{model.scale:.6g})", "trained_on": trained_on}
+    return dict(model_io.model_meta(model, grid), trained_on=trained_on)
 
 
 def save_checkpoint(path: str, state: Dict) -> None:
@@ -255,11 +214,35 @@ def fmt_time(s: float) -> str:
     return f"{s // 3600}h{s % 3600 // 60:02d}m" if s >= 3600 else f"{s // 60}m{s % 60:02d}s"
 
 
-# ----------------------------------------------------------------------------------------- training
+# ----------------------------------------------------------------------------------------- setup
 RESUME_OVERRIDES = ("epochs", "time_budget", "ckpt_minutes", "log_every", "val_every", "max_steps", "out")
 SESSION_ONLY = ("time_budget", "max_steps")
 DEFAULTS = {"epochs": 30, "time_budget": 0.0, "ckpt_minutes": 10.0, "log_every": 20, "val_every": 0,
             "max_steps": 0, "out": None}
+
+
+def session_args(args) -> Tuple[argparse.Namespace, Optional[Dict]]:
+    """(arguments of this session, checkpoint to resume or None). A resumed run keeps its saved
+    arguments except the RESUME_OVERRIDES given now; the limits of one session are not inherited."""
+    ckpt = None
+    if args.resume:
+        ckpt = load_checkpoint(args.resume)
+        saved = vars(parser().parse_args([]))  # options added since the checkpoint get their defaults
+        saved.update(ckpt["args"])
+        for k in RESUME_OVERRIDES:  # everything else continues as it was
+            if getattr(args, k) is not None:
+                saved[k] = getattr(args, k)
+            elif k in SESSION_ONLY:
+                saved[k] = None
+        saved["resume"] = args.resume
+        saved["threads"] = args.threads
+        args = argparse.Namespace(**saved)
+    for k, v in DEFAULTS.items():
+        if getattr(args, k) is None:
+            setattr(args, k, v)
+    if not args.out:
+        fail("--out DIR is required")
+    return args, ckpt
 
 
 def open_shards(folder: str) -> shards_mod.ShardSet:
@@ -280,207 +263,256 @@ def load_data(args):
     return train, val
 
 
-def train(args) -> int:
-    torch.set_num_threads(args.threads)
-    ckpt = None
-    if args.resume:
-        ckpt = load_checkpoint(args.resume)
-        saved = vars(parser().parse_args([]))  # options added since the checkpoint get their defaults
-        saved.update(ckpt["args"])
-        for k in RESUME_OVERRIDES:  # everything else continues as it was
-            if getattr(args, k) is not None:
-                saved[k] = getattr(args, k)
-            elif k in SESSION_ONLY:     # limits of one session are not inherited
-                saved[k] = None
-        saved["resume"] = args.resume
-        saved["threads"] = args.threads
-        args = argparse.Namespace(**saved)
-    for k, v in DEFAULTS.items():
-        if getattr(args, k) is None:
-            setattr(args, k, v)
-    if not args.out:
-        fail("--out DIR is required")
-    os.makedirs(args.out, exist_ok=True)
+@dataclass
+class Window:
+    """Training statistics between two progress lines; t0 excludes validation/checkpoint pauses."""
+    t0: float = field(default_factory=time.time)
+    loss: float = 0.0
+    dpos: float = 0.0
+    dneg: float = 0.0
+    n: int = 0
+    data_s: float = 0.0
 
-    train_set, val_set = load_data(args)
-    grid = train_set.grid
-    if len(train_set) < args.batch_size:
-        fail(f"{len(train_set)} training samples < batch size {args.batch_size}")
-    torch.manual_seed(args.seed)
-    np.random.seed(args.seed)
-    random.seed(args.seed)
-    model = build_model(args.model, grid, args.input_norm)
-    model.net.channels_last = args.channels_last
-    opt = torch.optim.Adam(model.parameters(), lr=args.lr, weight_decay=args.weight_decay)
-    per_epoch = len(train_set) // args.batch_size
-    lr_step = args.lr_step_steps if args.lr_step_steps > 0 else max(1, args.lr_step_epochs * per_epoch)
-    sched = torch.optim.lr_scheduler.StepLR(opt, step_size=lr_step, gamma=args.lr_gamma)
-    epoch, start_batch, step = 0, 0, 0
-    best = {"val_top1": -1.0}
-    history: List[Dict] = []
-    if ckpt is not None:
-        model.load_state_dict(ckpt["state_dict"])
-        opt.load_state_dict(ckpt["optimizer"])
-        sched.load_state_dict(ckpt["scheduler"])
-        epoch, start_batch, step = ckpt["epoch"], ckpt["batch_in_epoch"], ckpt["step"]
-        best, history = ckpt["best"], ckpt["history"]
+    def add(self, loss: float, dpos: float, dneg: float) -> None:
+        self.loss += loss
+        self.dpos += dpos
+        self.dneg += dneg
+        self.n += 1
+
+
+@dataclass
+class EpochLoss:
+    """Running sum of the training loss over the current epoch (checkpointed, so that a resumed epoch
+    reports the same mean as an uninterrupted one)."""
+    sum: float = 0.0
+    steps: int = 0
+
+    def mean(self) -> float:
+        return self.sum / max(self.steps, 1)
+
+
+# ----------------------------------------------------------------------------------------- training
+class TrainingRun:
+    """One session of a run: data, model, optimiser and position (epoch, batch, step), set up fresh from
+    the arguments or restored from the checkpoint, then trained by run()."""
+
+    def __init__(self, args, ckpt: Optional[Dict]):
+        self.args = args
+        os.makedirs(args.out, exist_ok=True)
+        self.train_set, self.val_set = load_data(args)
+        self.grid = self.train_set.grid
+        if len(self.train_set) < args.batch_size:
+            fail(f"{len(self.train_set)} training samples < batch size {args.batch_size}")
+        self.build_model_and_optimizer()
+        self.epoch, self.start_batch, self.step = 0, 0, 0
+        self.best: Dict = {"val_top1": -1.0}
+        self.history: List[Dict] = []
+        self.epoch_loss = EpochLoss()
+        self.resumed = ckpt is not None
+        if ckpt is not None:
+            self.restore(ckpt)
+        self.val_ids = self.val_set.fixed_sample(args.val_samples, seed=args.seed)
+        self.trained_on = args.trained_on or f"{os.path.abspath(args.train)} ({len(self.train_set)} samples)"
+        self.log_path = os.path.join(args.out, "log.jsonl")
+        self.print_setup()
+        self.t_start = time.time()
+        self.last_ckpt = self.t_start
+
+    def build_model_and_optimizer(self) -> None:
+        args = self.args
+        # Seeds first: the weight initialisation is the first user of the torch RNG.
+        torch.manual_seed(args.seed)
+        np.random.seed(args.seed)
+        random.seed(args.seed)
+        self.model = build_model(args.model, self.grid, args.input_norm)
+        self.model.net.channels_last = args.channels_last
+        self.opt = torch.optim.Adam(self.model.parameters(), lr=args.lr, weight_decay=args.weight_decay)
+        self.per_epoch = len(self.train_set) // args.batch_size
+        by_epochs = max(1, args.lr_step_epochs * self.per_epoch)
+        self.lr_step = args.lr_step_steps if args.lr_step_steps > 0 else by_epochs
+        self.sched = torch.optim.lr_scheduler.StepLR(self.opt, step_size=self.lr_step, gamma=args.lr_gamma)
+
+    def restore(self, ckpt: Dict) -> None:
+        self.model.load_state_dict(ckpt["state_dict"])
+        self.opt.load_state_dict(ckpt["optimizer"])
+        self.sched.load_state_dict(ckpt["scheduler"])
+        self.epoch, self.start_batch, self.step = ckpt["epoch"], ckpt["batch_in_epoch"], ckpt["step"]
+        self.best, self.history = ckpt["best"], ckpt["history"]
+        # Checkpoints from before the sums were saved restart the epoch mean at the resume point.
+        self.epoch_loss = EpochLoss(**ckpt.get("epoch_train_loss", {}))
         set_rng_states(ckpt["rng"])
-        print(f"resumed {args.resume}: epoch {epoch} batch {start_batch} step {step}", flush=True)
-    val_ids = val_set.fixed_sample(args.val_samples, seed=args.seed)
-    trained_on = args.trained_on or f"{os.path.abspath(args.train)} ({len(train_set)} samples)"
-    print(f"model {args.model}: {sm.count_params(model)} params, "
-          f"{sm.count_flops(model, model.spec.input_shape(1)) / 1e6:.2f} MFLOP/patch, input {args.input_norm}"
-          f"(x*{model.scale:.4g}); train {len(train_set)} samples ({per_epoch} batches of {args.batch_size}), "
-          f"val {len(val_set)} ({len(val_ids)} used); lr step every {lr_step} steps", flush=True)
+        print(f"resumed {self.args.resume}: epoch {self.epoch} batch {self.start_batch} step {self.step}",
+              flush=True)
 
-    t_start = time.time()
-    last_ckpt = t_start
-    log_path = os.path.join(args.out, "log.jsonl")
+    def print_setup(self) -> None:
+        m, a = self.model, self.args
+        print(f"model {a.model}: {sm.count_params(m)} params, "
+              f"{sm.count_flops(m, m.spec.input_shape(1)) / 1e6:.2f} MFLOP/patch, input {a.input_norm}"
+              f"(x*{m.scale:.4g}); train {len(self.train_set)} samples ({self.per_epoch} batches of "
+              f"{a.batch_size}), val {len(self.val_set)} ({len(self.val_ids)} used); lr step every "
+              f"{self.lr_step} steps", flush=True)
 
-    def state(ep: int, b: int) -> Dict:
-        return {"format": CKPT_FORMAT, "model": args.model, "state_dict": model.state_dict(),
-                "input_norm": {"mode": model.mode, "scale": model.scale},
-                "meta": export_meta(model, grid, trained_on), "grid": grid,
-                "optimizer": opt.state_dict(), "scheduler": sched.state_dict(), "epoch": ep,
-                "batch_in_epoch": b, "batches_per_epoch": per_epoch, "step": step, "rng": rng_states(),
-                "args": vars(args), "best": best, "history": history}
+    # ------------------------------------------------------------------------------ checkpointing
+    def state(self, ep: int, b: int) -> Dict:
+        """Everything a resume at (epoch ep, batch b) needs, plus the export metadata."""
+        m = self.model
+        return {"format": CKPT_FORMAT, "model": self.args.model, "state_dict": m.state_dict(),
+                "input_norm": {"mode": m.mode, "scale": m.scale},
+                "meta": export_meta(m, self.grid, self.trained_on), "grid": self.grid,
+                "optimizer": self.opt.state_dict(), "scheduler": self.sched.state_dict(), "epoch": ep,
+                "batch_in_epoch": b, "batches_per_epoch": self.per_epoch, "step": self.step,
+                "rng": rng_states(), "args": vars(self.args), "best": self.best, "history": self.history,
+                "epoch_train_loss": {"sum": self.epoch_loss.sum, "steps": self.epoch_loss.steps}}
 
-    def log(rec: Dict) -> None:
-        history.append(rec)
-        with open(log_path, "a") as f:
+    def save_last(self, ep: int, b: int) -> None:
+        save_checkpoint(os.path.join(self.args.out, "last.pth"), self.state(ep, b))
+        self.last_ckpt = time.time()
+
+    def save_best(self, ep: int, b: int, top1: float) -> None:
+        s = self.state(ep, b)
+        s["meta"]["val_top1"] = top1
+        s["meta"]["epochs"] = round(ep + b / self.per_epoch, 3)
+        save_checkpoint(os.path.join(self.args.out, "best.pth"), s)
+
+    # ------------------------------------------------------------------------------ logging
+    def log(self, rec: Dict) -> None:
+        self.history.append(rec)
+        with open(self.log_path, "a") as f:
             f.write(json.dumps(rec) + "\n")
 
-    def validate(ep: int, b: int, train_stats: Dict) -> None:
-        nonlocal best
-        v = evaluate(model, val_set, val_ids, args.batch_size, args)
-        rec = {"epoch": ep, "batch": b, "step": step, "lr": opt.param_groups[0]["lr"], **train_stats, **v}
-        log(rec)
-        t = primary_top1(v)
-        print(f"[val] ep {ep} step {step}: loss {v['val_loss']:.4f} top1@256 {v['val_top1_256']:.3f} "
+    def log_progress(self, b: int, w: Window, now: float) -> None:
+        a, per_epoch = self.args, self.per_epoch
+        elapsed = max(now - w.t0, 1e-9)
+        sps = w.n * a.batch_size / elapsed
+        left_ep = (per_epoch - b - 1) * a.batch_size / sps
+        left_run = ((a.epochs - self.epoch - 1) * per_epoch + per_epoch - b - 1) * a.batch_size / sps
+        budget = f" | budget left {fmt_time(a.time_budget * 60 - (now - self.t_start))}" \
+            if a.time_budget > 0 else ""
+        lr = self.opt.param_groups[0]["lr"]
+        print(f"ep {self.epoch} {b + 1}/{per_epoch} step {self.step}: loss {w.loss / w.n:.4f} d+ "
+              f"{w.dpos / w.n:.3f} d- {w.dneg / w.n:.3f} lr {lr:.2e} | {sps:.1f} pairs/s (data "
+              f"{100 * w.data_s / elapsed:.0f}%) | epoch ETA {fmt_time(left_ep)} run ETA {fmt_time(left_run)}"
+              f"{budget}", flush=True)
+        self.log({"epoch": self.epoch, "batch": b + 1, "step": self.step, "train_loss": w.loss / w.n,
+                  "train_dpos": w.dpos / w.n, "train_dneg": w.dneg / w.n, "pairs_per_s": sps,
+                  "data_share": w.data_s / elapsed})
+
+    # ------------------------------------------------------------------------------ validation
+    def validate(self, ep: int, b: int, train_stats: Dict) -> None:
+        """Validation record at (epoch ep, batch b); a new best top-1 is saved as best.pth."""
+        v = evaluate(self.model, self.val_set, self.val_ids, self.args.batch_size, self.args)
+        self.log({"epoch": ep, "batch": b, "step": self.step, "lr": self.opt.param_groups[0]["lr"],
+                  **train_stats, **v})
+        print(f"[val] ep {ep} step {self.step}: loss {v['val_loss']:.4f} top1@256 {v['val_top1_256']:.3f} "
               f"top1@1024 {v['val_top1_1024']:.3f} top1/pair {v['val_top1_pair']:.3f} d+ {v['val_dpos']:.3f} "
               f"d- {v['val_dneg']:.3f} ({v['val_s']:.1f} s)", flush=True)
-        if t > best["val_top1"]:
-            best = {"val_top1": t, "epoch": ep, "step": step}
-            s = state(ep, b)
-            s["meta"]["val_top1"] = t
-            s["meta"]["epochs"] = round(ep + b / per_epoch, 3)
-            save_checkpoint(os.path.join(args.out, "best.pth"), s)
+        t = primary_top1(v)
+        if t > self.best["val_top1"]:
+            self.best = {"val_top1": t, "epoch": ep, "step": self.step}
+            self.save_best(ep, b, t)
 
-    if ckpt is None and args.val_every >= 0:
-        validate(0, 0, {})  # the untrained baseline: first point of the curve
-    stop_reason = None
-    while epoch < args.epochs and stop_reason is None:
-        model.train()
-        win_loss, win_dp, win_dn, win_n, win_t = 0.0, 0.0, 0.0, 0, time.time()
-        ep_loss, ep_n = 0.0, 0
-        b = start_batch
-        win_data = 0.0
+    # ------------------------------------------------------------------------------ training step
+    def prepare_batch(self, batch: Dict[str, np.ndarray]):
+        """(anchors, positives, negative mask); the rolls are a pure function of (seed, step)."""
+        rng = step_rng(self.args.seed, self.step)
+        a, p, x, pid = to_tensors(batch, rng if self.args.augment else None)
+        return a, p, negative_mask(x, pid, self.args.mask_radius)
+
+    def train_step(self, a: torch.Tensor, p: torch.Tensor, mask: torch.Tensor) -> Tuple[float, float, float]:
+        """One optimiser step on a batch (anchors and positives in one forward pass, so BatchNorm sees
+        both); returns (loss, mean d+, mean hardest d-)."""
+        args = self.args
+        with torch.autocast("cpu", dtype=torch.bfloat16, enabled=args.bf16):
+            d = self.model(torch.cat([a, p]))
+        d = d.float()
+        loss, dp, dn = contrastive_loss(d[:len(a)], d[len(a):], mask, args.pos_margin, args.neg_margin,
+                                        args.symmetric, all_negatives=self.step < args.warmup_steps)
+        self.opt.zero_grad(set_to_none=True)
+        loss.backward()
+        self.opt.step()
+        self.sched.step()
+        self.step += 1
+        return float(loss), float(dp), float(dn)
+
+    # ------------------------------------------------------------------------------ loop
+    def after_step(self, b: int, now: float) -> None:
+        """Mid-epoch validation (--val-every) and the timed last.pth (--ckpt-minutes)."""
+        a = self.args
+        if a.val_every > 0 and self.step % a.val_every == 0 and b + 1 < self.per_epoch:
+            self.validate(self.epoch, b + 1, {"train_loss_epoch_so_far": self.epoch_loss.mean()})
+            self.model.train()
+        if a.ckpt_minutes > 0 and now - self.last_ckpt > a.ckpt_minutes * 60:
+            self.save_last(self.epoch, b + 1)
+
+    def stop_reason(self) -> Optional[str]:
+        a = self.args
+        if a.max_steps > 0 and self.step >= a.max_steps:
+            return f"max steps {a.max_steps}"
+        if a.time_budget > 0 and time.time() - self.t_start > a.time_budget * 60:
+            return f"time budget {a.time_budget} min spent"
+        return None
+
+    def train_epoch(self) -> Optional[str]:
+        """Trains from the current position to the end of the epoch (then validates and saves) or to a
+        stop (then saves the position); returns the stop reason or None."""
+        self.model.train()
+        w = Window()
+        b = self.start_batch
+        stop = None
         t_data = time.time()
-        for b, batch in train_set.batches(args.seed, epoch, args.batch_size, start_batch):
-            rng = step_rng(args.seed, step)
-            a, p, x, pid = to_tensors(batch, rng if args.augment else None)
-            mask = negative_mask(x, pid, args.mask_radius)
-            win_data += time.time() - t_data
-            with torch.autocast("cpu", dtype=torch.bfloat16, enabled=args.bf16):
-                d = model(torch.cat([a, p]))
-            d = d.float()
-            loss, dp, dn = contrastive_loss(d[:len(a)], d[len(a):], mask, args.pos_margin, args.neg_margin,
-                                            args.symmetric, all_negatives=step < args.warmup_steps)
-            opt.zero_grad(set_to_none=True)
-            loss.backward()
-            opt.step()
-            sched.step()
-            step += 1
-            lv = float(loss)
-            win_loss += lv; win_dp += float(dp); win_dn += float(dn); win_n += 1
-            ep_loss += lv; ep_n += 1
+        for b, batch in self.train_set.batches(self.args.seed, self.epoch, self.args.batch_size,
+                                               self.start_batch):
+            a, p, mask = self.prepare_batch(batch)
+            w.data_s += time.time() - t_data
+            loss, dp, dn = self.train_step(a, p, mask)
+            w.add(loss, dp, dn)
+            self.epoch_loss.sum += loss
+            self.epoch_loss.steps += 1
             now = time.time()
-            if step % args.log_every == 0:
-                sps = win_n * args.batch_size / max(now - win_t, 1e-9)
-                left_ep = (per_epoch - b - 1) * args.batch_size / sps
-                left_run = ((args.epochs - epoch - 1) * per_epoch + per_epoch - b - 1) * args.batch_size / sps
-                budget = f" | budget left {fmt_time(args.time_budget * 60 - (now - t_start))}" \
-                    if args.time_budget > 0 else ""
-                print(f"ep {epoch} {b + 1}/{per_epoch} step {step}: loss {win_loss / win_n:.4f} d+ "
-                      f"{win_dp / win_n:.3f} d- {win_dn / win_n:.3f} lr {opt.param_groups[0]['lr']:.2e} | "
-                      f"{sps:.1f} pairs/s (data {100 * win_data / max(now - win_t, 1e-9):.0f}%) | epoch ETA {fmt_time(left_ep)} run ETA {fmt_time(left_run)}{budget}",
-                      flush=True)
-                log({"epoch": epoch, "batch": b + 1, "step": step, "train_loss": win_loss / win_n,
-                     "train_dpos": win_dp / win_n, "train_dneg": win_dn / win_n, "pairs_per_s": sps,
-                     "data_share": win_data / max(now - win_t, 1e-9)})
-                win_loss, win_dp, win_dn, win_n, win_t, win_data = 0.0, 0.0, 0.0, 0, time.time(), 0.0
+            if self.step % self.args.log_every == 0:
+                self.log_progress(b, w, now)
+                w = Window()
             t_pause = time.time()  # validation and checkpoints do not count against samples/s
-            if args.val_every > 0 and step % args.val_every == 0 and b + 1 < per_epoch:
-                validate(epoch, b + 1, {"train_loss_epoch_so_far": ep_loss / max(ep_n, 1)})
-                model.train()
-            if args.ckpt_minutes > 0 and now - last_ckpt > args.ckpt_minutes * 60:
-                save_checkpoint(os.path.join(args.out, "last.pth"), state(epoch, b + 1))
-                last_ckpt = time.time()
-            win_t += time.time() - t_pause
+            self.after_step(b, now)
+            w.t0 += time.time() - t_pause
             t_data = time.time()
-            if args.max_steps > 0 and step >= args.max_steps:
-                stop_reason = f"max steps {args.max_steps}"
-            elif args.time_budget > 0 and time.time() - t_start > args.time_budget * 60:
-                stop_reason = f"time budget {args.time_budget} min spent"
-            if stop_reason:
+            stop = self.stop_reason()
+            if stop:
                 break
-        if stop_reason and b + 1 < per_epoch:
-            save_checkpoint(os.path.join(args.out, "last.pth"), state(epoch, b + 1))
-            break
-        epoch += 1
-        start_batch = 0
-        validate(epoch, 0, {"train_loss_epoch": ep_loss / max(ep_n, 1)})
-        save_checkpoint(os.path.join(args.out, "last.pth"), state(epoch, 0))
-        last_ckpt = time.time()
-    if stop_reason:
-        print(f"stopped: {stop_reason} at epoch {epoch} step {step}; resume with "
-              f"--resume {os.path.join(args.out, 'last.pth')}", flush=True)
-    else:
-        print(f"done: {args.epochs} epochs, {step} steps, best val top-1 {best['val_top1']:.3f} "
-              f"(epoch {best.get('epoch')})", flush=True)
-    return 0
+        if stop and b + 1 < self.per_epoch:
+            self.save_last(self.epoch, b + 1)
+            return stop
+        self.finish_epoch()
+        return stop
+
+    def finish_epoch(self) -> None:
+        mean_loss = self.epoch_loss.mean()
+        self.epoch += 1
+        self.start_batch = 0
+        self.epoch_loss = EpochLoss()  # before saving: the checkpoints stand at the new epoch's start
+        self.validate(self.epoch, 0, {"train_loss_epoch": mean_loss})
+        self.save_last(self.epoch, 0)
+
+    def run(self) -> int:
+        a = self.args
+        if not self.resumed and a.val_every >= 0:
+            self.validate(0, 0, {})  # the untrained baseline: first point of the curve
+        stop = None
+        while self.epoch < a.epochs and stop is None:
+            stop = self.train_epoch()
+        if stop:
+            print(f"stopped: {stop} at epoch {self.epoch} step {self.step}; resume with "
+                  f"--resume {os.path.join(a.out, 'last.pth')}", flush=True)
+        else:
+            print(f"done: {a.epochs} epochs, {self.step} steps, best val top-1 {self.best['val_top1']:.3f} "
+                  f"(epoch {self.best.get('epoch')})", flush=True)
+        return 0
 
 
-# ----------------------------------------------------------------------------------------- export
-def load_checkpoint(path: str):
-    try:
-        ckpt = torch.load(path, map_location="cpu")
-    except Exception as e:  # noqa: BLE001 - any unreadable file is the user's input error
-        fail(f"cannot read checkpoint {path}: {e}")
-    if not isinstance(ckpt, dict) or ckpt.get("format") != CKPT_FORMAT or "input_norm" not in ckpt:
-        fail(f"{path} is not a train.py checkpoint")
-    return ckpt
-
-
-def load_checkpoint_model(path: str) -> (InputNorm, Dict):
-    ckpt = load_checkpoint(path)
-    model = build_model(ckpt["model"], ckpt["grid"], ckpt["input_norm"]["mode"])
-    model.load_state_dict(ckpt["state_dict"])
-    return model.eval(), ckpt
-
-
-def export_checkpoint(path: str, out: str, trained_on: Optional[str] = None) -> Dict:
-    model, ckpt = load_checkpoint_model(path)
-    meta = dict(ckpt["meta"])
-    meta.setdefault("epochs", round(ckpt["epoch"] + ckpt["batch_in_epoch"] / ckpt["batches_per_epoch"], 3))
-    if "val_top1" not in meta and ckpt["best"].get("val_top1", -1.0) >= 0:
-        meta["val_top1"] = ckpt["best"]["val_top1"]  # best so far (this may be last.pth)
-    meta["step"] = ckpt["step"]
-    if trained_on:
-        meta["trained_on"] = trained_on
-    export_model.export(model, meta, out)
-    # Check the file: same output as the eager model, and invariant to an azimuth roll of the input.
-    scripted = torch.jit.load(out, map_location="cpu")
-    g = torch.Generator().manual_seed(0)
-    x = torch.rand(*export_model.input_shape(meta, 4), generator=g) * 2.0
-    with torch.no_grad():
-        ref, got = model(x), scripted(x)
-        rolled = scripted(torch.roll(x, shifts=7, dims=-1))
-    if not torch.allclose(ref, got, atol=1e-5) or not torch.allclose(got, rolled, atol=1e-4):
-        fail(f"exported {out} does not reproduce the checkpoint or is not azimuth "
-                         f"invariant (max diff {float((ref - got).abs().max()):.2e} / "
-                         f"{float((got - rolled).abs().max()):.2e})")
-    return export_model.read_meta(out)
+def train(args) -> int:
+    torch.set_num_threads(args.threads)
+    args, ckpt = session_args(args)
+    return TrainingRun(args, ckpt).run()
 
 
 # ----------------------------------------------------------------------------------------- CLI
@@ -542,8 +574,7 @@ def smoke(args) -> int:
     return 0
 
 
-def main(argv=None) -> int:
-    args = parser().parse_args(argv)
+def run(args) -> int:
     if args.export:
         if not args.to:
             print("error: --export needs --to OUT.pt", file=sys.stderr)
@@ -556,6 +587,15 @@ def main(argv=None) -> int:
         print("error: --train SHARDS (or --resume CKPT) is required", file=sys.stderr)
         return 2
     return train(args)
+
+
+def main(argv=None) -> int:
+    args = parser().parse_args(argv)
+    try:
+        return run(args)
+    except InputError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":
