@@ -13,58 +13,94 @@ endif()
 # keep the same alignment (AVX changes Eigen's alignment and crashes inside PCL). libtorch dispatches
 # to AVX-512/AMX kernels at run time by itself.
 option(SPHERENET_BUILD_TESTS "Build the GoogleTest suite" ON)
-option(SPHERENET_WITH_TORCH "Build the TorchScript descriptor (libtorch)" ON)
+option(SPHERENET_WITH_TORCH "Build the TorchScript descriptor (libtorch); OFF: an FPFH-only build" ON)
+option(SPHERENET_BUILD_FUZZERS "Build the libFuzzer targets (needs clang)" OFF)
 
 include(GNUInstallDirs)
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(SpherenetDependencies)
+include(SpherenetModules)
 
-# ---------------------------------------------------------------- library
-file(GLOB_RECURSE SPHERENET_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
-add_library(spherenet SHARED ${SPHERENET_SOURCES})
+# ---------------------------------------------------------------- libraries (docs/ARCHITECTURE.md)
+# core: everything a robot needs to register two clouds.
+spherenet_add_module(NAME core TARGET spherenet
+  SOURCES
+    src/io/cloud_io.cpp src/io/field_reader.cpp src/io/pcd_reader.cpp src/io/ply_reader.cpp
+    src/points/keypoints.cpp src/points/voxel_grid.cpp
+    src/features/fpfh.cpp src/features/lrf.cpp src/features/model_info.cpp src/features/patch_extractor.cpp
+    src/features/scnn_model.cpp
+    src/features/spherical_voxelizer.cpp src/features/spheroid_generator.cpp
+    src/registration/icp.cpp src/registration/matcher.cpp src/registration/ransac.cpp
+    src/registration/registrar.cpp src/registration/result_json.cpp
+    src/util/json.cpp src/util/npy.cpp src/util/paths.cpp src/util/png.cpp src/util/threads.cpp
+  PRIVATE_LINKS spherenet_pcl_deps spherenet_torch_deps ZLIB::ZLIB OpenMP::OpenMP_CXX ${CMAKE_DL_LIBS}
+  ALLOWED io points features registration util)
 add_library(spherenet::spherenet ALIAS spherenet)
-target_include_directories(spherenet PUBLIC
-  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
-  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
-target_include_directories(spherenet PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
-# Public headers only use Eigen and the standard library; everything heavy stays private.
-target_link_libraries(spherenet PUBLIC Eigen3::Eigen
-  PRIVATE spherenet_private_deps)
-target_compile_definitions(spherenet PRIVATE
-  SPHERENET_DEFAULT_MODEL_DIR="${CMAKE_INSTALL_FULL_DATADIR}/spherenet/models"
-  SPHERENET_SOURCE_MODEL_DIR="${CMAKE_CURRENT_SOURCE_DIR}/models")
-set_target_properties(spherenet PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION 0)
-spherenet_set_warnings(spherenet)
+# eval: metrics, dataset readers, 3DMatch-noise, the benchmark runner and its reports.
+spherenet_add_module(NAME eval TARGET spherenet-eval
+  SOURCES src/eval/benchmark.cpp src/eval/datasets.cpp src/eval/metrics.cpp src/eval/noise.cpp src/eval/plot.cpp
+          src/eval/report.cpp
+  LINKS spherenet PRIVATE_LINKS OpenMP::OpenMP_CXX
+  ALLOWED io points features registration util eval)
+# synth: the synthetic scan generator (indoor RGB-D, outdoor LiDAR).
+spherenet_add_module(NAME synth TARGET spherenet-synth
+  SOURCES src/synth/dataset.cpp src/synth/fusion.cpp src/synth/indoor_furniture.cpp src/synth/indoor_scene.cpp
+          src/synth/kitti_writer.cpp src/synth/lidar.cpp src/synth/mesh.cpp src/synth/outdoor_drive.cpp
+          src/synth/outdoor_scene.cpp src/synth/overlap.cpp src/synth/preview.cpp src/synth/raycast.cpp
+          src/synth/sensor.cpp src/synth/trajectory.cpp
+  LINKS spherenet PRIVATE_LINKS OpenMP::OpenMP_CXX
+  ALLOWED io points features registration util synth)
+# training: patch-pair export for the Python trainer.
+spherenet_add_module(NAME training TARGET spherenet-training
+  SOURCES src/training/patch_pairs.cpp
+  LINKS spherenet spherenet-eval PRIVATE_LINKS spherenet_flann_deps OpenMP::OpenMP_CXX
+  ALLOWED io points features registration util eval training)
+set_target_properties(spherenet-eval PROPERTIES EXPORT_NAME eval)
+set_target_properties(spherenet-synth PROPERTIES EXPORT_NAME synth)
+set_target_properties(spherenet-training PROPERTIES EXPORT_NAME training)
+
+# The data files beside the build tree's library, where find_data_file() looks (the install's layout).
+file(COPY models/ DESTINATION ${CMAKE_BINARY_DIR}/share/spherenet/models FILES_MATCHING PATTERN "*.pt" PATTERN "*.md")
+file(COPY examples/ DESTINATION ${CMAKE_BINARY_DIR}/share/spherenet/examples)
 
 # ---------------------------------------------------------------- apps
-file(GLOB SPHERENET_APPS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/apps/*.cpp)
-set(SPHERENET_APP_TARGETS "")
-foreach(app_src ${SPHERENET_APPS})
-  get_filename_component(app ${app_src} NAME_WE)
-  add_executable(${app} ${app_src})
-  target_link_libraries(${app} PRIVATE spherenet OpenMP::OpenMP_CXX)
-  target_include_directories(${app} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/apps)
-  # Where the apps look for sample data when the user names none (a source checkout).
-  target_compile_definitions(${app} PRIVATE SPHERENET_SOURCE_DEFAULT="${CMAKE_CURRENT_SOURCE_DIR}"
-    SPHERENET_SHARED_DEFAULT="${CMAKE_CURRENT_SOURCE_DIR}/../shared")
-  spherenet_set_warnings(${app})
-  list(APPEND SPHERENET_APP_TARGETS ${app})
-endforeach()
+# One command-line layer (flags, help, exit codes) for all apps.
+add_library(spherenet_cli STATIC apps/cli_args.cpp)
+target_include_directories(spherenet_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/apps)
+target_link_libraries(spherenet_cli PUBLIC spherenet)
+spherenet_set_warnings(spherenet_cli)
+
+function(spherenet_add_app name)
+  add_executable(${name} apps/${name}.cpp)
+  target_link_libraries(${name} PRIVATE spherenet_cli ${ARGN})
+  set_target_properties(${name} PROPERTIES INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
+  spherenet_set_warnings(${name})
+  install(TARGETS ${name} RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+endfunction()
+spherenet_add_app(spherenet_register spherenet spherenet-eval)
+spherenet_add_app(spherenet_benchmark spherenet-eval)
+spherenet_add_app(spherenet_synth spherenet-synth OpenMP::OpenMP_CXX)
+spherenet_add_app(spherenet_patches spherenet-training spherenet-eval)
+spherenet_add_app(spherenet_microbench spherenet OpenMP::OpenMP_CXX)
 
 # ---------------------------------------------------------------- install
-# Relative RPATHs keep an installed tree relocatable (cmake --install --prefix anywhere).
-set_target_properties(${SPHERENET_APP_TARGETS} PROPERTIES INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
-set_target_properties(spherenet PROPERTIES INSTALL_RPATH "$ORIGIN")
-install(TARGETS spherenet EXPORT spherenetTargets
-  LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
-  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
-  RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
-install(TARGETS ${SPHERENET_APP_TARGETS} RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+# One export set per component: find_package(spherenet COMPONENTS core eval synth training).
+foreach(component core eval synth training)
+  set(target spherenet-${component})
+  if(component STREQUAL "core")
+    set(target spherenet)
+  endif()
+  install(TARGETS ${target} EXPORT spherenet-${component}-targets
+    LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+    ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+    RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+  install(EXPORT spherenet-${component}-targets NAMESPACE spherenet::
+    DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/spherenet)
+endforeach()
 install(DIRECTORY include/spherenet DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(DIRECTORY models/ DESTINATION ${CMAKE_INSTALL_DATADIR}/spherenet/models
   FILES_MATCHING PATTERN "*.pt" PATTERN "*.md")
-install(EXPORT spherenetTargets NAMESPACE spherenet::
-  DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/spherenet)
+install(DIRECTORY examples/ DESTINATION ${CMAKE_INSTALL_DATADIR}/spherenet/examples)
 include(CMakePackageConfigHelpers)
 configure_package_config_file(cmake/spherenetConfig.cmake.in
   ${CMAKE_CURRENT_BINARY_DIR}/spherenetConfig.cmake
@@ -79,4 +115,7 @@ install(FILES ${CMAKE_CURRENT_BINARY_DIR}/spherenetConfig.cmake
 if(SPHERENET_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+endif()
+if(SPHERENET_BUILD_FUZZERS)
+  add_subdirectory(tests/fuzz)
 endif()

@@ -1,100 +1,122 @@
 #pragma once
-// A tiny flag parser shared by the apps: "--name value" and boolean "--name" flags, positional
-// arguments, and errors that say which flag was wrong. Header-only; apps are small.
+// SPDX-License-Identifier: BSD-3-Clause
+// The one command-line layer of the apps. Every flag is declared once, bound to the variable it sets,
+// with its type, accepted range and help text; --help is generated from the declarations (defaults are
+// the bound variables' values at declaration time). Numbers are parsed over their full range and
+// checked: "--keypoints 4294967297" or "--threshold inf" is an error naming the flag, never a silent
+// wrap or a NaN. Errors are InputError; run_app() maps them to exit code 2 with the "<app>: " prefix.
 #include <spherenet/types.hpp>
 
-#include <cstdlib>
-#include <exception>
-#include <iostream>
+#include <cstdint>
+#include <functional>
+#include <iosfwd>
 #include <map>
-#include <set>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace spherenet::cli {
 
-class Args {
+/// Accepted values of a number: [lo, hi] (lo excluded if lo_exclusive), plus 0 if zero_allowed
+/// (for "0 = off" settings).
+struct Bounds {
+  double lo = 0.0;
+  double hi = 0.0;
+  bool lo_exclusive = false;
+  bool zero_allowed = false;
+};
+/// (0, hi]
+inline Bounds positive(double hi) { return {0.0, hi, true, false}; }
+/// [lo, hi]
+inline Bounds between(double lo, double hi) { return {lo, hi, false, false}; }
+/// {0} or [lo, hi]
+inline Bounds off_or(double lo, double hi) { return {lo, hi, false, true}; }
+
+/// Strict number parsing, shared by the flags and by list values. `what` names the source in errors.
+long long parse_integer(const std::string& what, const std::string& text, long long lo, long long hi);
+std::uint64_t parse_unsigned(const std::string& what, const std::string& text);
+double parse_real(const std::string& what, const std::string& text, const Bounds& bounds);
+/// "a,b,,c" -> {"a", "b", "c"}.
+std::vector<std::string> split_list(const std::string& text);
+
+class Parser {
  public:
-  /// `value_flags` take a value, `bool_flags` do not; anything else starting with "--" is an error.
-  Args(int argc, char** argv, const std::set<std::string>& value_flags, const std::set<std::string>& bool_flags) {
-    for (int i = 1; i < argc; ++i) {
-      const std::string a = argv[i];
-      if (a == "-h" || a == "--help") {
-        help_ = true;
-      } else if (a.rfind("--", 0) == 0) {
-        if (bool_flags.count(a)) {
-          flags_.insert(a);
-        } else if (value_flags.count(a)) {
-          if (i + 1 >= argc) throw InputError("flag " + a + " needs a value");
-          values_[a] = argv[++i];
-        } else {
-          throw InputError("unknown flag " + a + " (see --help)");
-        }
-      } else {
-        positional_.push_back(a);
-      }
-    }
-  }
+  /// `synopsis`: the usage line after the app name; `about`: what the app does (a few lines).
+  Parser(std::string app, std::string synopsis, std::string about);
 
-  bool help() const { return help_; }
-  bool has(const std::string& flag) const { return flags_.count(flag) || values_.count(flag); }
-  const std::vector<std::string>& positional() const { return positional_; }
+  /// Starts a titled group of flags in --help.
+  void section(const std::string& title);
+  /// Free text printed after the flags (exit codes, examples).
+  void epilog(const std::string& text) { epilog_ = text; }
 
-  std::string get(const std::string& flag, const std::string& fallback) const {
-    const auto it = values_.find(flag);
-    return it == values_.end() ? fallback : it->second;
-  }
-  double get_double(const std::string& flag, double fallback) const {
-    const auto it = values_.find(flag);
-    if (it == values_.end()) return fallback;
-    char* end = nullptr;
-    const double v = std::strtod(it->second.c_str(), &end);
-    if (end == it->second.c_str() || *end != '\0') throw InputError(flag + ": '" + it->second + "' is not a number");
-    return v;
-  }
-  long get_int(const std::string& flag, long fallback) const {
-    const auto it = values_.find(flag);
-    if (it == values_.end()) return fallback;
-    char* end = nullptr;
-    const long v = std::strtol(it->second.c_str(), &end, 10);
-    if (end == it->second.c_str() || *end != '\0') throw InputError(flag + ": '" + it->second + "' is not an integer");
-    return v;
-  }
+  void flag(const std::string& name, bool& target, const std::string& help);
+  void option(const std::string& name, std::string& target, const std::string& metavar, const std::string& help);
+  void option(const std::string& name, int& target, long long lo, long long hi, const std::string& help);
+  void option(const std::string& name, std::uint64_t& target, const std::string& help);
+  void option(const std::string& name, double& target, const Bounds& bounds, const std::string& help);
+  void option(const std::string& name, float& target, const Bounds& bounds, const std::string& help);
+  /// "MIN,MAX" with lo <= MIN <= MAX <= hi.
+  void option(const std::string& name, std::pair<double, double>& target, const Bounds& bounds, const std::string& help);
+  void choice(const std::string& name, std::string& target, const std::vector<std::string>& choices,
+              const std::string& help);
+  /// Comma-separated lists; a given flag replaces the default list.
+  void list(const std::string& name, std::vector<int>& target, long long lo, long long hi, const std::string& help);
+  void list(const std::string& name, std::vector<double>& target, const Bounds& bounds, const std::string& help);
+  void list(const std::string& name, std::vector<std::string>& target, const std::string& metavar,
+            const std::string& help);
+  /// May be given several times; each value is appended.
+  void repeated(const std::string& name, std::vector<std::string>& target, const std::string& metavar,
+                const std::string& help);
+  /// Declared but handled by the caller before parsing (e.g. a mode switch): accepted, value ignored.
+  void reserved(const std::string& name, const std::string& metavar, const std::string& help);
+
+  /// Positional arguments: between min and max of them (named in errors by `metavar`).
+  void positionals(std::vector<std::string>& target, std::size_t min, std::size_t max, const std::string& metavar);
+
+  /// Parses argv[1..]. Returns false when -h/--help was given (the help is then printed to `out`).
+  /// Throws InputError for an unknown flag, a missing or bad value, or a wrong number of positionals.
+  bool parse(int argc, const char* const* argv, std::ostream& out);
+  /// Whether a flag was given on the command line.
+  bool given(const std::string& name) const { return given_.count(name) > 0; }
+  std::string help() const;
+  const std::string& app() const { return app_; }
 
  private:
-  bool help_ = false;
-  std::set<std::string> flags_;
-  std::map<std::string, std::string> values_;
-  std::vector<std::string> positional_;
+  struct Flag {
+    std::string name, metavar, help, default_text, range_text;
+    bool takes_value = true;
+    std::function<void(const std::string&)> set;
+  };
+  void add(Flag flag);
+
+  std::string app_, synopsis_, about_, epilog_;
+  std::vector<std::pair<std::string, std::vector<std::string>>> sections_;  // title -> flag names
+  std::map<std::string, Flag> flags_;
+  std::map<std::string, int> given_;
+  std::vector<std::string>* positional_ = nullptr;
+  std::size_t min_positional_ = 0, max_positional_ = 0;
+  std::string positional_metavar_;
 };
 
-/// "a,b,,c" -> {"a", "b", "c"}: comma-separated flag values.
-inline std::vector<std::string> split(const std::string& s) {
-  std::vector<std::string> out;
-  std::size_t start = 0;
-  while (start <= s.size()) {
-    const std::size_t end = s.find(',', start);
-    const std::string item = s.substr(start, end == std::string::npos ? std::string::npos : end - start);
-    if (!item.empty()) out.push_back(item);
-    if (end == std::string::npos) break;
-    start = end + 1;
-  }
-  return out;
-}
+/// Runs an app's body and maps what escapes to exit codes, with one message prefix for all apps:
+/// InputError (the user's to fix) -> "<app>: error: ..." and 2, anything else ->
+/// "<app>: internal error: ..." and 1.
+int run_app(const std::string& app, const std::function<int()>& body);
 
-/// Runs an app's body and maps escaping exceptions to exit codes: InputError (the user's to fix)
-/// -> `bad_input`, anything else -> `internal`, each with a one-line message on stderr.
-template <typename Body>
-int guarded_main(const char* app, Body&& body, int bad_input = 2, int internal = 1) {
-  try {
-    return body();
-  } catch (const InputError& e) {
-    std::cerr << app << ": error: " << e.what() << "\n";
-    return bad_input;
-  } catch (const std::exception& e) {
-    std::cerr << app << ": internal error: " << e.what() << "\n";
-    return internal;
-  }
-}
+}  // namespace spherenet::cli
+
+namespace spherenet::cli {
+
+/// Fails now (InputError) if `path` cannot be written later: a missing or read-only folder, an existing
+/// file without write permission, a directory. Call it before the slow part of a run.
+void check_writable(const std::string& path, const std::string& flag);
+
+/// Writes `content` to `path` with every write and the close checked (a full disk is an InputError). A
+/// regular file goes to a temporary beside it first and is renamed into place, so an existing file is
+/// never left half-written; devices and pipes (/dev/stdout, /dev/full) are written directly.
+void write_file(const std::string& path, const std::string& content);
+
+/// As write_file, for writers that take a path (e.g. save_ply): `write` writes the temporary.
+void write_file_with(const std::string& path, const std::function<void(const std::string& temporary)>& write);
 
 }  // namespace spherenet::cli

@@ -1,13 +1,12 @@
 // spherenet_benchmark: the paper's evaluation on a dataset in its official layout.
 //   flags -> BenchmarkConfig -> run_benchmark -> pairs.csv, summary.md, summary.json, plots
+#include "cli_args.hpp"
+
 #include <spherenet/eval/benchmark.hpp>
 
 #include <cmath>
 #include <cstdio>
-#include <cstdlib>
-#include <exception>
 #include <iostream>
-#include <sstream>
 #include <string>
 #include <vector>
 
@@ -16,168 +15,145 @@ using namespace spherenet::eval;
 
 namespace {
 
-const char* kUsage = R"(spherenet_benchmark: registration benchmark (3DMatch/3DLoMatch, ETH, KITTI) with the
-paper's metrics (IR, FMR, official RR, RRE/RTE, KITTI success), sweeps and runtime table.
+// Flag values that are not BenchmarkConfig fields as they stand: texts turned into enums, method specs
+// or benchmark lists once all flags are read (so errors name the flag, and defaults show in --help).
+struct Options {
+  BenchmarkConfig config;
+  std::string dataset_type = "3dmatch";
+  std::string benchmark = "3DMatch";
+  std::string noise = "none";
+  std::vector<std::string> methods = {"fpfh"};
+  bool no_kitti_icp = false, no_progress = false;
+};
 
-Usage: spherenet_benchmark --dataset DIR --out DIR [options]
-
-  --dataset DIR          dataset root in its official layout (see docs/BENCHMARK_TOOL.md)
-  --dataset-type T       3dmatch (default) | eth | kitti
-  --benchmark B          3DMatch (default) | 3DLoMatch | both   (3dmatch type)
-  --gt DIR               GT root with <3DMatch|3DLoMatch>/<scene>/gt.log (default: DATASET/gt_result),
-                         e.g. ../shared/data/3dmatch_benchmark_gt (it also has gt_overlap.log)
-  --official-keypoints   describe at the official keypoint files (cloud_bin_N.keypts.bin, or index files
-                         cloud_bin_N_keypoints.txt / cloud_bin_NKeypoints.txt); pairs without them are listed
-  --keypoints-dir DIR    where those files are (DIR or DIR/<scene>; default DATASET/keypoints)
-  --scenes a,b,...       only these scenes (default: all)
-  --kitti-sequences L    KITTI sequences (default 8,9,10)
-  --methods L            comma list of fpfh, scnn, scnn:<model.pt> (default fpfh)
-  --keypoints L          keypoint counts, e.g. 5000,2500,1000,500,250 (default 5000)
-  --noise N              none (default) | 1 | 2 | 3 | 4   (3DMatch-noise types)
-  --noise-levels L       intensity sweep, e.g. 0.01,0.03,0.05,0.07 (type 1/2/4: metres; type 3: ratio)
-  --rotated              random SO(3) rotation per fragment (GT adjusted)
-  --seed S               seed for keypoints, noise, rotations, RANSAC (default 42)
-  --threads N            threads (default: all cores)
-  --cache DIR            keep descriptors on disk (keyed by fragment, method, keypoints, seed, noise)
-  --max-pairs N          only the first N pairs of each benchmark (quick runs)
-  --ransac-iterations N  RANSAC iterations (default 50000)
-  --ransac-threshold T   RANSAC inlier threshold in metres (default 0.05; KITTI: e.g. 0.6)
-  --fpfh-voxel V         FPFH surface voxel in metres (default 0.05; KITTI: e.g. 0.3)
-  --scnn-voxel V         SCNN: downsample before sampling keypoints (default 0 = off)
-  --tau1 D               inlier distance of IR/FMR in metres (default 0.10)
-  --tau2 R               inlier-ratio threshold of FMR (default 0.05)
-  --no-kitti-icp         use the KITTI pose-file GT without ICP refinement
-  --no-progress          no progress bar
-  --help                 this text
-
-Exit codes: 0 ok, 2 bad input or arguments, 1 internal error.
-)";
-
-std::vector<std::string> split(const std::string& s) {
-  std::vector<std::string> out;
-  std::stringstream ss(s);
-  std::string item;
-  while (std::getline(ss, item, ','))
-    if (!item.empty()) out.push_back(item);
-  return out;
+void declare_dataset(cli::Parser& p, Options& o) {
+  BenchmarkConfig& c = o.config;
+  p.section("dataset");
+  p.option("--dataset", c.dataset_dir, "DIR", "dataset root in its official layout (required; see docs/BENCHMARK_TOOL.md)");
+  p.choice("--dataset-type", o.dataset_type, {"3dmatch", "eth", "kitti"}, "layout of --dataset");
+  p.choice("--benchmark", o.benchmark, {"3DMatch", "3DLoMatch", "both"}, "3dmatch type: which pair list(s)");
+  p.option("--gt", c.gt_dir, "DIR", "GT root with <3DMatch|3DLoMatch>/<scene>/gt.log (default: DATASET/gt_result)");
+  p.flag("--official-keypoints", c.official_keypoints,
+         "describe at the official keypoint files (see docs); pairs without them are listed");
+  p.option("--keypoints-dir", c.keypoints_dir, "DIR",
+           "where those files are (DIR or DIR/<scene>; default DATASET/keypoints)");
+  p.list("--scenes", c.scenes, "a,b,...", "only these scenes (default: all)");
+  // KITTI odometry names its sequences 00..21 (two digits); 99 leaves room for synthetic ones.
+  p.list("--kitti-sequences", c.kitti_sequences, 0, 99, "KITTI sequences");
+  p.option("--max-pairs", c.max_pairs, 0, 100000000, "only the first N pairs of each benchmark (0: all)");
 }
 
-long parse_int(const std::string& flag, const std::string& v) {
-  char* end = nullptr;
-  const long x = std::strtol(v.c_str(), &end, 10);
-  if (v.empty() || *end) throw InputError(flag + ": not an integer: '" + v + "'");
-  return x;
-}
-double parse_double(const std::string& flag, const std::string& v) {
-  char* end = nullptr;
-  const double x = std::strtod(v.c_str(), &end);
-  if (v.empty() || *end) throw InputError(flag + ": not a number: '" + v + "'");
-  return x;
+void declare_grid(cli::Parser& p, Options& o) {
+  BenchmarkConfig& c = o.config;
+  p.section("what is run");
+  p.list("--methods", o.methods, "M,M,...", "methods: fpfh, scnn (the bundled model), scnn:<model.pt>");
+  p.list("--keypoints", c.keypoints, 1, 10000000, "keypoint counts, e.g. 5000,2500,1000,500,250");
+  p.option("--noise", o.noise, "none|1|2|3|4", "3DMatch-noise type");
+  // 0 is a clean point of a sweep; type 3's ratio is further limited to 1 (see finish()).
+  p.list("--noise-levels", c.noise_levels, cli::between(0.0, 10.0),
+         "intensity sweep (type 1/2/4: metres, type 3: ratio; default: 0.05)");
+  p.flag("--rotated", c.rotated, "random SO(3) rotation per fragment (GT adjusted)");
+  p.option("--seed", c.seed, "seed for keypoints, noise, rotations, RANSAC");
 }
 
-BenchmarkConfig parse_args(int argc, char** argv, bool& help) {
-  BenchmarkConfig cfg;
-  cfg.methods = {parse_method("fpfh")};
-  std::vector<std::string> method_texts;
-  for (int k = 1; k < argc; ++k) {
-    const std::string a = argv[k];
-    auto value = [&]() -> std::string {
-      if (k + 1 >= argc) throw InputError(a + " needs a value");
-      return argv[++k];
-    };
-    if (a == "--help" || a == "-h") help = true;
-    else if (a == "--dataset") cfg.dataset_dir = value();
-    else if (a == "--dataset-type") cfg.dataset_type = value();
-    else if (a == "--benchmark") {
-      const std::string b = value();
-      if (b == "both") cfg.benchmarks = {"3DMatch", "3DLoMatch"};
-      else if (b == "3DMatch" || b == "3DLoMatch") cfg.benchmarks = {b};
-      else throw InputError("--benchmark: 3DMatch, 3DLoMatch or both, not '" + b + "'");
-    } else if (a == "--scenes") cfg.scenes = split(value());
-    else if (a == "--gt") cfg.gt_dir = value();
-    else if (a == "--official-keypoints") cfg.official_keypoints = true;
-    else if (a == "--keypoints-dir") cfg.keypoints_dir = value();
-    else if (a == "--kitti-sequences") {
-      cfg.kitti_sequences.clear();
-      for (const auto& s : split(value())) cfg.kitti_sequences.push_back(int(parse_int(a, s)));
-    } else if (a == "--methods") method_texts = split(value());
-    else if (a == "--keypoints") {
-      cfg.keypoints.clear();
-      for (const auto& s : split(value())) cfg.keypoints.push_back(int(parse_int(a, s)));
-    } else if (a == "--noise") {
-      const std::string n = value();
-      cfg.noise_type = n == "none" ? 0 : int(parse_int(a, n));
-      if (cfg.noise_type < 0 || cfg.noise_type > 4) throw InputError("--noise: none or 1-4, not '" + n + "'");
-    } else if (a == "--noise-levels") {
-      for (const auto& s : split(value())) cfg.noise_levels.push_back(parse_double(a, s));
-    } else if (a == "--rotated") cfg.rotated = true;
-    else if (a == "--seed") cfg.seed = std::uint64_t(parse_int(a, value()));
-    else if (a == "--threads") cfg.threads = int(parse_int(a, value()));
-    else if (a == "--out") cfg.out_dir = value();
-    else if (a == "--cache") cfg.cache_dir = value();
-    else if (a == "--max-pairs") cfg.max_pairs = int(parse_int(a, value()));
-    else if (a == "--ransac-iterations") cfg.registrar.ransac.max_iterations = int(parse_int(a, value()));
-    else if (a == "--ransac-threshold") cfg.registrar.ransac.inlier_threshold = float(parse_double(a, value()));
-    else if (a == "--fpfh-voxel") cfg.registrar.fpfh.voxel_size = float(parse_double(a, value()));
-    else if (a == "--scnn-voxel") cfg.registrar.voxel_size = float(parse_double(a, value()));
-    else if (a == "--tau1") cfg.thresholds.inlier_distance = parse_double(a, value());
-    else if (a == "--tau2") cfg.thresholds.inlier_ratio = parse_double(a, value());
-    else if (a == "--no-kitti-icp") cfg.kitti_refine_icp = false;
-    else if (a == "--no-progress") cfg.progress = false;
-    else throw InputError("unknown argument '" + a + "' (see --help)");
+void declare_settings(cli::Parser& p, Options& o) {
+  BenchmarkConfig& c = o.config;
+  RegistrarConfig& r = c.registrar;
+  p.section("registration and metrics");
+  p.option("--ransac-iterations", r.ransac.max_iterations, 1, 100000000, "RANSAC iterations");
+  p.option("--ransac-threshold", r.ransac.inlier_threshold, cli::between(1e-4, 1e3),
+           "RANSAC inlier threshold in metres (KITTI: e.g. 0.6)");
+  p.option("--fpfh-voxel", r.fpfh.voxel_size, cli::between(1e-4, 1e3), "FPFH surface voxel in metres (KITTI: e.g. 0.3)");
+  p.option("--scnn-voxel", r.keypoint_voxel_size, cli::off_or(1e-4, 1e3),
+           "SCNN: downsample before sampling keypoints (0 = off)");
+  p.option("--tau1", c.thresholds.inlier_distance, cli::positive(100.0), "inlier distance of IR/FMR in metres");
+  // FMR counts IR > tau2: at tau2 = 1 no pair could pass, so the range stops short of it.
+  p.option("--tau2", c.thresholds.inlier_ratio, cli::between(0.0, 0.99), "inlier-ratio threshold of FMR");
+  p.flag("--no-kitti-icp", o.no_kitti_icp, "use the KITTI pose-file GT without ICP refinement");
+}
+
+void declare_general(cli::Parser& p, Options& o) {
+  BenchmarkConfig& c = o.config;
+  p.section("general");
+  p.option("--out", c.out_dir, "DIR", "output folder (required; created if absent)");
+  p.option("--cache", c.cache_dir, "DIR", "keep descriptors on disk (keyed by fragment, method, keypoints, seed, noise)");
+  p.option("--threads", c.threads, 0, 4096, "threads (0: all cores)");
+  p.flag("--no-progress", o.no_progress, "no progress bar");
+  p.epilog("exit codes: 0 ok, 2 bad input or arguments, 1 internal error.\n");
+}
+
+// parse_* of the library name the bad value, not the flag it came from.
+template <typename Parse>
+auto parse_flag(const std::string& flag, const std::string& text, Parse parse) {
+  try {
+    return parse(text);
+  } catch (const InputError& e) {
+    throw InputError(flag + ": " + e.what());
   }
-  if (help) return cfg;
-  if (!method_texts.empty()) {
-    cfg.methods.clear();
-    for (const auto& m : method_texts) cfg.methods.push_back(parse_method(m));
+}
+
+// Cross-flag rules and the texts that become enums or method specs.
+void finish(Options& o) {
+  BenchmarkConfig& c = o.config;
+  if (c.dataset_dir.empty()) throw InputError("--dataset is required (see --help)");
+  if (c.out_dir.empty()) throw InputError("--out is required (see --help)");
+  c.dataset_type = parse_dataset_type(o.dataset_type);
+  c.benchmarks = o.benchmark == "both" ? std::vector<std::string>{"3DMatch", "3DLoMatch"}
+                                       : std::vector<std::string>{o.benchmark};
+  c.noise_type = parse_flag("--noise", o.noise, parse_noise_type);
+  for (const auto& m : o.methods) c.methods.push_back(parse_flag("--methods", m, parse_method));
+  if (c.noise_type == NoiseType::None && !c.noise_levels.empty()) throw InputError("--noise-levels needs --noise 1-4");
+  for (double level : c.noise_levels)
+    if (c.noise_type == NoiseType::Outliers && level > 1.0)
+      throw InputError("--noise-levels: noise 3 levels are ratios of the points, at most 1");
+  c.kitti_refine_icp = !o.no_kitti_icp;
+  c.progress = !o.no_progress;
+  check_config(c);  // the library's own rules, so that whatever they add fails here, before any work
+}
+
+std::string percent(double v) {
+  char buf[16];
+  if (std::isfinite(v)) std::snprintf(buf, sizeof(buf), "%5.1f%%", 100 * v);
+  else std::snprintf(buf, sizeof(buf), "    -");
+  return buf;
+}
+
+void print_summary(const BenchmarkReport& report, const BenchmarkConfig& cfg) {
+  for (const auto& r : report.runs) {
+    const Summary& s = r.summary.scene_mean;
+    const std::string noise = r.noise.label() + (r.rotated ? " rotated" : "");
+    std::printf("%-10s %-9s kp=%-5d %-22s FMR %s  IR %s  RR %s  (%d/%d pairs)\n", r.method.c_str(),
+                r.benchmark.c_str(), r.keypoints, noise.c_str(), percent(s.fmr).c_str(),
+                percent(s.inlier_ratio).c_str(), percent(s.rr_official).c_str(), s.num_evaluated, s.num_pairs);
   }
-  if (cfg.dataset_dir.empty()) throw InputError("--dataset is required (see --help)");
-  if (cfg.out_dir.empty()) throw InputError("--out is required (see --help)");
-  if (cfg.noise_type == 0 && !cfg.noise_levels.empty()) throw InputError("--noise-levels needs --noise 1-4");
-  if (cfg.max_pairs < 0) throw InputError("--max-pairs must be >= 0");
-  if (cfg.registrar.ransac.max_iterations <= 0) throw InputError("--ransac-iterations must be positive");
-  if (!(cfg.registrar.ransac.inlier_threshold > 0)) throw InputError("--ransac-threshold must be positive");
-  if (!(cfg.registrar.fpfh.voxel_size > 0)) throw InputError("--fpfh-voxel must be positive");
-  if (!(cfg.registrar.voxel_size >= 0)) throw InputError("--scnn-voxel must be >= 0");
-  if (!(cfg.thresholds.inlier_distance > 0)) throw InputError("--tau1 must be positive");
-  if (!(cfg.thresholds.inlier_ratio >= 0 && cfg.thresholds.inlier_ratio < 1)) throw InputError("--tau2 must be in [0, 1)");
-  return cfg;
+  if (!report.missing_pairs.empty())
+    std::printf("%zu pair(s) not evaluated (missing files), listed in summary.md\n", report.missing_pairs.size());
+  std::printf("wrote %s/{pairs.csv,summary.md,summary.json,*.png}\n", cfg.out_dir.c_str());
+}
+
+int run(int argc, char** argv) {
+  Options o;
+  cli::Parser parser("spherenet_benchmark", "--dataset DIR --out DIR [options]",
+                     "Registration benchmark (3DMatch/3DLoMatch, ETH, KITTI) with the paper's metrics (IR, FMR, "
+                     "official RR,\nRRE/RTE, KITTI success), sweeps and runtime table.");
+  declare_dataset(parser, o);
+  declare_grid(parser, o);
+  declare_settings(parser, o);
+  declare_general(parser, o);
+  if (!parser.parse(argc, argv, std::cout)) return 0;
+  finish(o);
+  const BenchmarkConfig& cfg = o.config;
+  // A run can take hours: find out now, not at the end, that its results could not be written.
+  ensure_writable_dir(cfg.out_dir, "--out");
+  if (!cfg.cache_dir.empty()) ensure_writable_dir(cfg.cache_dir, "--cache");
+  const BenchmarkReport report = run_benchmark(cfg);
+  write_report(report, cfg);
+  print_summary(report, cfg);
+  return 0;
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
-  try {
-    bool help = false;
-    const BenchmarkConfig cfg = parse_args(argc, argv, help);
-    if (help) {
-      std::cout << kUsage;
-      return 0;
-    }
-    const BenchmarkReport report = run_benchmark(cfg);
-    write_report(report, cfg);
-    for (const auto& r : report.runs) {
-      const Summary& s = r.summary.scene_mean;
-      const std::string noise = r.noise.label() + (r.rotated ? " rotated" : "");
-      auto pct = [](double v) {
-        char buf[16];
-        if (std::isfinite(v)) std::snprintf(buf, sizeof(buf), "%5.1f%%", 100 * v);
-        else std::snprintf(buf, sizeof(buf), "    -");
-        return std::string(buf);
-      };
-      std::printf("%-10s %-9s kp=%-5d %-22s FMR %s  IR %s  RR %s  (%d/%d pairs)\n", r.method.c_str(),
-                  r.benchmark.c_str(), r.keypoints, noise.c_str(), pct(s.fmr).c_str(), pct(s.inlier_ratio).c_str(),
-                  pct(s.rr_official).c_str(), s.num_evaluated, s.num_pairs);
-    }
-    if (!report.missing_pairs.empty())
-      std::printf("%zu pair(s) not evaluated (missing files), listed in summary.md\n", report.missing_pairs.size());
-    std::printf("wrote %s/{pairs.csv,summary.md,summary.json,*.png}\n", cfg.out_dir.c_str());
-    return 0;
-  } catch (const InputError& e) {
-    std::cerr << "error: " << e.what() << "\n";
-    return 2;
-  } catch (const std::exception& e) {
-    std::cerr << "internal error: " << e.what() << "\n";
-    return 1;
-  }
+  return cli::run_app("spherenet_benchmark", [&] { return run(argc, argv); });
 }

@@ -6,12 +6,15 @@
 #include <spherenet/features/spheroid_generator.hpp>
 #include <spherenet/io/cloud_io.hpp>
 #include <spherenet/points/keypoints.hpp>
+#include <spherenet/util/paths.hpp>
 #include <spherenet/util/random.hpp>
+#include <spherenet/util/threads.hpp>
 #include <spherenet/util/timer.hpp>
 
 #include <omp.h>
 
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <iostream>
 
@@ -19,24 +22,47 @@ using namespace spherenet;
 
 namespace {
 
-const char* kUsage = R"(usage: spherenet_microbench [options]
+struct Options {
+  std::string cloud;
+  int keypoints = 5000;
+  std::vector<std::string> models;
+  int threads = 0;
+  int batch = 256;
+  bool bf16 = false;
+  int net_patches = 0;
+  int repeat = 3;
+  std::uint64_t seed = 42;
+};
 
-Measures, for N keypoints of one cloud: patch extraction (FLANN radius search + fixed-size sampling),
-LRF + spherical voxelization, the whole spheroid generator, and the network forward pass of each
---model given, and prints patches/s and descriptors/s.
+void declare(cli::Parser& p, Options& o) {
+  p.option("--cloud", o.cloud, "FILE",
+           "cloud to use (default: 3dmatch-mini cloud_bin_0 under $SPHERENET_SHARED_DIR or ../shared if present, "
+           "else the bundled example)");
+  p.option("--keypoints", o.keypoints, 1, 10000000, "keypoints");
+  p.list("--model", o.models, "FILE,...", "TorchScript models to time (default: the bundled default model)");
+  p.option("--threads", o.threads, 0, 4096, "threads (0: OMP_NUM_THREADS or all cores)");
+  p.option("--batch", o.batch, 1, 65536, "network batch size");
+  p.flag("--bf16", o.bf16, "also time the network in bfloat16");
+  p.option("--net-patches", o.net_patches, 0, 10000000,
+           "time each network on the first N patches only (0: all); patches/s is then extrapolated, which keeps "
+           "the paper-size network (~0.1 s a patch) affordable");
+  p.option("--repeat", o.repeat, 1, 1000, "repetitions, best time reported");
+  p.option("--seed", o.seed, "keypoint seed");
+}
 
-  --cloud FILE      cloud to use (default: 3dmatch-mini cloud_bin_0 if present, else the bundled example)
-  --keypoints N     keypoints (default 5000)
-  --model FILE      TorchScript model to time (repeatable: --model a.pt,b.pt); default: the bundled
-                    default model if installed
-  --threads N       threads (default: all cores)
-  --batch N         network batch size (default 256)
-  --bf16            also time the network in bfloat16
-  --net-patches N   time each network on the first N patches only (default: all); patches/s is
-                    then extrapolated, which keeps the paper-size network (~0.1 s a patch) affordable
-  --repeat N        repetitions, best time reported (default 3)
-  --seed S          keypoint seed (default 42)
-)";
+// The full-resolution real fragment when the shared data is beside us, else the bundled example.
+std::string default_cloud() {
+  std::vector<std::string> roots;
+  if (const char* env = std::getenv("SPHERENET_SHARED_DIR")) roots.emplace_back(env);
+  roots.emplace_back("../shared");
+  for (const auto& r : roots) {
+    const std::string mini = r + "/benchmarks/3dmatch-mini/fragments/7-scenes-redkitchen/cloud_bin_0.ply";
+    if (std::ifstream(mini).good()) return mini;
+  }
+  const std::string example = find_data_file("examples/redkitchen/cloud_bin_5.ply");
+  if (example.empty()) throw InputError("no --cloud given and no bundled example found");
+  return example;
+}
 
 template <typename F>
 double best_of(int repeat, F&& f) {
@@ -54,26 +80,22 @@ void row(const std::string& stage, int n, double seconds) {
 }
 
 int run(int argc, char** argv) {
-  const cli::Args args(argc, argv, {"--cloud", "--keypoints", "--model", "--threads", "--batch", "--repeat", "--seed", "--net-patches"},
-                       {"--bf16"});
-  if (args.help()) {
-    std::cout << kUsage;
-    return 0;
-  }
-  std::string cloud_path = args.get("--cloud", "");
-  if (cloud_path.empty()) {
-    const std::string mini = std::string(SPHERENET_SHARED_DEFAULT) + "/benchmarks/3dmatch-mini/fragments/7-scenes-redkitchen/cloud_bin_0.ply";
-    cloud_path = std::ifstream(mini).good() ? mini : std::string(SPHERENET_SOURCE_DEFAULT) + "/examples/redkitchen/cloud_bin_5.ply";
-  }
-  const int n_kp = static_cast<int>(args.get_int("--keypoints", 5000));
-  const int threads = static_cast<int>(args.get_int("--threads", 0)) > 0 ? static_cast<int>(args.get_int("--threads", 0))
-                                                                          : omp_get_max_threads();
-  const int repeat = std::max(1, static_cast<int>(args.get_int("--repeat", 3)));
-  std::vector<std::string> models = cli::split(args.get("--model", ""));
+  Options o;
+  cli::Parser parser("spherenet_microbench", "[options]",
+                     "Measures, for N keypoints of one cloud: patch extraction (FLANN radius search + fixed-size\n"
+                     "sampling), LRF + spherical voxelization, the whole spheroid generator, and the network forward\n"
+                     "pass of each --model given, and prints patches/s and descriptors/s.");
+  declare(parser, o);
+  if (!parser.parse(argc, argv, std::cout)) return 0;
+  const std::string cloud_path = o.cloud.empty() ? default_cloud() : o.cloud;
+  const int n_kp = o.keypoints;
+  const int threads = resolve_threads(o.threads);
+  const int repeat = o.repeat;
+  std::vector<std::string> models = o.models;
   if (models.empty() && !default_model_path().empty()) models.push_back(default_model_path());
 
   const Points cloud = load_cloud(cloud_path, 10).points;
-  const Points keypoints = gather(cloud, random_keypoint_indices(cloud.size(), n_kp, static_cast<std::uint64_t>(args.get_int("--seed", 42))));
+  const Points keypoints = gather(cloud, random_keypoint_indices(cloud.size(), n_kp, o.seed));
   const int n = static_cast<int>(keypoints.size());
   std::printf("cloud: %s (%zu points), %d keypoints, %d threads\n\n", cloud_path.c_str(), cloud.size(), n, threads);
   std::printf("| %-44s | %9s | %12s |\n|%s|%s|%s|\n", "stage", "seconds", "patches/s", std::string(46, '-').c_str(),
@@ -109,16 +131,15 @@ int run(int argc, char** argv) {
   row("spheroid generator (all of the above)", n, t_all);
 
   for (const std::string& path : models) {
-    for (int bf16 = 0; bf16 <= (args.has("--bf16") ? 1 : 0); ++bf16) {
+    for (int bf16 = 0; bf16 <= (o.bf16 ? 1 : 0); ++bf16) {
       InferenceConfig ic;
-      ic.num_threads = threads;
-      ic.batch_size = static_cast<int>(args.get_int("--batch", 256));
+      ic.batch_size = o.batch;
       ic.bf16 = bf16 == 1;
-      const ScnnModel model(path, ic);
+      const ScnnModel model(path, ic, threads);
       SpheroidConfig msc = model.info().spheroid;
       std::vector<float> mgrids;
       compute_spheroids(cloud, keypoints, msc, 1, mgrids, threads);
-      const int net_n = std::min(n, static_cast<int>(args.get_int("--net-patches", n)));
+      const int net_n = o.net_patches > 0 ? std::min(n, o.net_patches) : n;
       model.describe(mgrids.data(), std::min(net_n, ic.batch_size));  // warm-up
       const double t_net = best_of(repeat, [&] { model.describe(mgrids.data(), net_n); }) * n / net_n;
       row("network " + model.info().name + (bf16 ? " bf16" : " fp32") +
@@ -131,4 +152,4 @@ int run(int argc, char** argv) {
 
 }  // namespace
 
-int main(int argc, char** argv) { return cli::guarded_main("spherenet_microbench", [&] { return run(argc, argv); }); }
+int main(int argc, char** argv) { return cli::run_app("spherenet_microbench", [&] { return run(argc, argv); }); }

@@ -21,31 +21,14 @@ namespace fs = std::filesystem;
 
 namespace {
 
-const char* kUsage = R"(usage: spherenet_patches --dataset DIR --out DIR [options]
-
-Writes training shards for the spherical CNN: for every ground-truth pair of a dataset in the 3DMatch
+const char* kAbout = R"(Writes training shards for the spherical CNN: for every ground-truth pair of a dataset in the 3DMatch
 layout (fragments/<scene>/cloud_bin_N.ply + gt_result/<benchmark>/<scene>/gt.log), anchors in the overlap
 and their corresponding points in the other fragment, both voxelised by the library's own spheroid
 generator (the code inference uses). Output, per shard of --shard-size samples:
   shard_NNNNN_anchor.npy, shard_NNNNN_positive.npy   float16 [N, C, N_r, N_theta, N_phi]
   shard_NNNNN_points.npy                              float32 [N, 3] anchor positions (target frame)
   shard_NNNNN_pair.npy                                int32   [N] pair id (samples of a pair are contiguous)
-and index.json with the grid configuration, the shards, and every parameter and the seed.
-
-  --dataset DIR          dataset root (3DMatch layout)
-  --benchmark LIST       gt lists to read: 3DMatch, 3DLoMatch or both (default: 3DMatch,3DLoMatch)
-  --out DIR              output folder (created)
-  --patches-per-pair N   anchors per pair (default 128)
-  --shard-size N         samples per shard (default 4096)
-  --radius R             patch radius in metres (default 0.30)
-  --points N             points per patch (default 2048)
-  --msf                  multiscale-fusion grids (3 x 5 x 20 x 40) instead of 1 x 15 x 20 x 40
-  --augment P            probability of augmenting each fragment (noise, outliers, density; default 0)
-  --max-pairs N          stop after N pairs (default: all)
-  --seed S               seed (default 1)
-  --threads N            threads (default: all cores)
-)";
-
+and index.json with the grid configuration, the shards, and every parameter and the seed.)";
 
 struct ShardWriter {
   fs::path dir;
@@ -86,42 +69,58 @@ struct ShardWriter {
   }
 };
 
+struct Options {
+  std::string dataset, out;
+  std::vector<std::string> benchmarks = {"3DMatch", "3DLoMatch"};
+  PatchPairConfig pairs;
+  bool msf = false;
+  int shard_size = 4096;
+  int max_pairs = 0;
+  std::uint64_t seed = 1;
+  int threads = 0;
+};
+
+void declare(cli::Parser& p, Options& o) {
+  p.option("--dataset", o.dataset, "DIR", "dataset root (3DMatch layout; required)");
+  p.list("--benchmark", o.benchmarks, "LIST", "gt lists to read: 3DMatch, 3DLoMatch or both");
+  p.option("--out", o.out, "DIR", "output folder (created; required)");
+  p.option("--patches-per-pair", o.pairs.patches_per_pair, 1, 1000000, "anchors per pair");
+  p.option("--shard-size", o.shard_size, 1, 100000000, "samples per shard");
+  p.option("--radius", o.pairs.spheroid.radius, cli::between(1e-4, 1e3), "patch radius (m)");
+  p.option("--points", o.pairs.spheroid.points_per_patch, 1, 1000000, "points per patch");
+  p.flag("--msf", o.msf, "multiscale-fusion grids (3 x 5 x 20 x 40) instead of 1 x 15 x 20 x 40");
+  p.option("--augment", o.pairs.augment.probability, cli::between(0.0, 1.0),
+           "probability of augmenting each fragment (noise, outliers, density)");
+  p.option("--max-pairs", o.max_pairs, 0, 2000000000, "stop after N pairs (0: all)");
+  p.option("--seed", o.seed, "seed");
+  p.option("--threads", o.threads, 0, 4096, "threads (0: OMP_NUM_THREADS or all cores)");
+}
+
 int run(int argc, char** argv) {
-  const cli::Args args(argc, argv,
-                       {"--dataset", "--benchmark", "--out", "--patches-per-pair", "--shard-size", "--radius", "--points",
-                        "--augment", "--max-pairs", "--seed", "--threads"},
-                       {"--msf"});
-  if (args.help()) {
-    std::cout << kUsage;
-    return 0;
-  }
-  if (!args.has("--dataset") || !args.has("--out")) throw InputError("--dataset and --out are required (see --help)");
-  const std::string root = args.get("--dataset", "");
-  const fs::path out = args.get("--out", "");
-  PatchPairConfig cfg;
-  cfg.patches_per_pair = static_cast<int>(args.get_int("--patches-per-pair", cfg.patches_per_pair));
-  cfg.spheroid.radius = static_cast<float>(args.get_double("--radius", cfg.spheroid.radius));
-  cfg.spheroid.points_per_patch = static_cast<int>(args.get_int("--points", cfg.spheroid.points_per_patch));
-  cfg.spheroid.voxel.msf = args.has("--msf");
-  cfg.augment.probability = args.get_double("--augment", 0.0);
-  if (cfg.patches_per_pair <= 0 || cfg.spheroid.points_per_patch <= 0 || !(cfg.spheroid.radius > 0.f))
-    throw InputError("--patches-per-pair, --points and --radius must be positive");
-  if (cfg.augment.probability < 0.0 || cfg.augment.probability > 1.0) throw InputError("--augment must be in [0, 1]");
+  Options o;
+  cli::Parser parser("spherenet_patches", "--dataset DIR --out DIR [options]", kAbout);
+  declare(parser, o);
+  if (!parser.parse(argc, argv, std::cout)) return 0;
+  if (o.dataset.empty() || o.out.empty()) throw InputError("--dataset and --out are required (see --help)");
+  for (const std::string& bench : o.benchmarks)
+    if (bench != "3DMatch" && bench != "3DLoMatch") throw InputError("--benchmark: unknown '" + bench + "'");
+  const std::string& root = o.dataset;
+  const fs::path out = o.out;
+  PatchPairConfig& cfg = o.pairs;
+  cfg.spheroid.voxel.msf = o.msf;
   VoxelConfig vc = cfg.spheroid.voxel;
   vc.radius = cfg.spheroid.radius;
   vc.validate();
-  const long shard_size = args.get_int("--shard-size", 4096);
-  const long max_pairs = args.get_int("--max-pairs", -1);
-  const long seed_arg = args.get_int("--seed", 1);
-  if (shard_size <= 0 || seed_arg < 0) throw InputError("--shard-size must be positive and --seed >= 0");
-  const std::uint64_t seed = static_cast<std::uint64_t>(seed_arg);
-  const int threads = static_cast<int>(args.get_int("--threads", 0));
+  const long shard_size = o.shard_size;
+  const long max_pairs = o.max_pairs;
+  const std::uint64_t seed = o.seed;
+  const int threads = o.threads;
+  std::string benchmarks;
+  for (const auto& b : o.benchmarks) benchmarks += (benchmarks.empty() ? "" : ",") + b;
 
   std::vector<eval::GtPair> pairs;
   std::vector<eval::Fragment> fragments;
-  const std::string benchmarks = args.get("--benchmark", "3DMatch,3DLoMatch");
-  for (const std::string& bench : cli::split(benchmarks)) {
-    if (bench != "3DMatch" && bench != "3DLoMatch") throw InputError("--benchmark: unknown '" + bench + "'");
+  for (const std::string& bench : o.benchmarks) {
     if (!fs::exists(fs::path(root) / "gt_result" / bench)) continue;
     const eval::Dataset d = eval::load_3dmatch(root, bench);
     for (const auto& p : d.pairs) pairs.push_back(p);
@@ -194,4 +193,4 @@ int run(int argc, char** argv) {
 
 }  // namespace
 
-int main(int argc, char** argv) { return cli::guarded_main("spherenet_patches", [&] { return run(argc, argv); }); }
+int main(int argc, char** argv) { return cli::run_app("spherenet_patches", [&] { return run(argc, argv); }); }

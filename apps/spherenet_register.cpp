@@ -19,69 +19,69 @@ namespace {
 
 enum ExitCode { kOk = 0, kInternal = 1, kBadInput = 2, kUntrusted = 3, kNoTransform = 4 };
 
-const char* kUsage = R"(usage: spherenet_register SOURCE TARGET [options]
+struct Options {
+  RegistrarConfig config;
+  std::string descriptor = "scnn";
+  bool bf16 = false, fp32 = false, no_mutual = false, strict = false, quiet = false;
+  std::string gt, output, aligned;
+  std::vector<std::string> clouds;  // SOURCE TARGET
+};
 
-Estimates T_target_source, the rigid transform that maps SOURCE points into TARGET's frame.
-Clouds: .pcd (ascii/binary/binary_compressed), .ply (ascii/binary), .xyz/.txt (x y z per line),
+// Every flag once, bound to where it goes; ranges reject what would wrap, overflow or mean nothing.
+void declare(cli::Parser& p, Options& o) {
+  RegistrarConfig& c = o.config;
+  p.positionals(o.clouds, 2, 2, "SOURCE and TARGET");
+  p.section("descriptor");
+  p.choice("--descriptor", o.descriptor, {"scnn", "fpfh"}, "scnn: the SphereNet model; fpfh: the classic baseline");
+  p.option("--model", c.model_path, "FILE", "SphereNet TorchScript model (default: the bundled spherenet_default.pt)");
+  p.option("--keypoints", c.num_keypoints, 1, 10000000, "random keypoints per cloud (all points if fewer)");
+  p.option("--voxel", c.keypoint_voxel_size, cli::off_or(1e-4, 1e3),
+           "scnn: sample keypoints on a copy downsampled to this voxel (m); 0 = on the full cloud");
+  p.option("--fpfh-voxel", c.fpfh.voxel_size, cli::between(1e-4, 1e3),
+           "fpfh: voxel of the surface (m); radii are 2x (normals) and 5x (FPFH) this");
+  p.option("--batch", c.inference.batch_size, 1, 65536, "network batch size");
+  p.flag("--bf16", o.bf16, "network in bfloat16 (default where the CPU has native bf16: AVX-512 BF16 or AMX)");
+  p.flag("--fp32", o.fp32, "network in float32");
+  p.section("matching and estimation");
+  p.flag("--no-mutual", o.no_mutual, "keep every nearest neighbour, not only mutual ones");
+  p.option("--iterations", c.ransac.max_iterations, 1, 100000000, "RANSAC iterations cap");
+  p.option("--threshold", c.ransac.inlier_threshold, cli::between(1e-4, 1e3), "RANSAC inlier threshold (m)");
+  p.flag("--icp", c.refine_icp, "refine with point-to-plane ICP on the full clouds");
+  p.option("--min-inliers", c.trust.min_inliers, 3, 100000000, "trust rule: at least N RANSAC inliers");
+  p.option("--min-inlier-ratio", c.trust.min_inlier_ratio, cli::between(0.0, 1.0),
+           "trust rule: inliers / correspondences at least this");
+  p.section("general");
+  p.option("--seed", c.seed, "seed for keypoints, patches and RANSAC");
+  p.option("--threads", c.num_threads, 0, 4096, "CPU threads (0: OMP_NUM_THREADS or all cores)");
+  p.section("output");
+  p.option("--gt", o.gt, "FILE", "ground-truth 4x4 T_target_source (16 numbers): also print RRE (deg), RTE (m)");
+  p.option("--output", o.output, "FILE.json", "write the result as JSON");
+  p.option("--aligned", o.aligned, "FILE.ply", "write SOURCE transformed into TARGET's frame");
+  p.flag("--strict", o.strict, "exit 3 when the result is not trusted");
+  p.flag("--quiet", o.quiet, "print only the 4x4 matrix");
+  p.epilog(R"(Clouds: .pcd (ascii/binary/binary_compressed), .ply (ascii/binary), .xyz/.txt (x y z per line),
 .bin (KITTI float32 x y z intensity). Units: metres.
-
-descriptor:
-  --descriptor NAME     scnn (default: the bundled SphereNet model) or fpfh
-  --model FILE          SphereNet TorchScript model (default: models/spherenet_default.pt)
-  --keypoints N         random keypoints per cloud (default 5000; all points if fewer)
-  --voxel V             scnn: downsample to V metres before sampling keypoints (default 0 = off)
-  --fpfh-voxel V        fpfh: voxel of the surface (default 0.05); radii are 2x (normals), 5x (FPFH)
-  --batch N             network batch size (default 256)
-  --bf16 | --fp32       network precision (default: bf16 where the CPU has native bfloat16, AVX-512 BF16
-                        or AMX, about 2x faster; fp32 elsewhere)
-matching and estimation:
-  --no-mutual           keep every nearest neighbour, not only mutual ones
-  --iterations N        RANSAC iterations cap (default 50000)
-  --threshold T         RANSAC inlier threshold in metres (default 0.05)
-  --icp                 refine with point-to-plane ICP on the full clouds
-  --min-inliers N       trust rule: at least N inliers (default 30)
-  --min-inlier-ratio R  trust rule: inliers / correspondences >= R (default 0.05)
-general:
-  --seed S              seed for keypoints, patches and RANSAC (default 42)
-  --threads N           CPU threads (default: all cores)
-output:
-  --gt FILE             ground-truth 4x4 T_target_source (16 numbers): also print RRE (deg), RTE (m)
-  --output FILE.json    write the result as JSON
-  --aligned FILE.ply    write SOURCE transformed into TARGET's frame
-  --strict              exit 3 when the result is not trusted
-  --quiet               print only the 4x4 matrix
 
 exit codes: 0 result, 2 bad input or arguments, 3 untrusted result (--strict), 4 no transform found,
 1 internal error.
-)";
+)");
+}
 
-RegistrarConfig config_from(const cli::Args& a) {
-  RegistrarConfig c;
-  c.descriptor = parse_descriptor_kind(a.get("--descriptor", "scnn"));
-  c.model_path = a.get("--model", "");
-  c.num_keypoints = static_cast<int>(a.get_int("--keypoints", c.num_keypoints));
-  if (c.num_keypoints <= 0) throw InputError("--keypoints must be positive");
-  c.voxel_size = static_cast<float>(a.get_double("--voxel", c.voxel_size));
-  if (c.voxel_size < 0.f) throw InputError("--voxel must be >= 0");
-  c.fpfh.voxel_size = static_cast<float>(a.get_double("--fpfh-voxel", c.fpfh.voxel_size));
-  if (!(c.fpfh.voxel_size > 0.f)) throw InputError("--fpfh-voxel must be positive");
-  c.inference.batch_size = static_cast<int>(a.get_int("--batch", c.inference.batch_size));
-  if (c.inference.batch_size <= 0) throw InputError("--batch must be positive");
-  if (a.has("--bf16") && a.has("--fp32")) throw InputError("--bf16 and --fp32 exclude each other");
-  if (a.has("--bf16")) c.inference.bf16 = true;
-  if (a.has("--fp32")) c.inference.bf16 = false;
-  c.matcher.mutual = !a.has("--no-mutual");
-  c.ransac.max_iterations = static_cast<int>(a.get_int("--iterations", c.ransac.max_iterations));
-  c.ransac.inlier_threshold = static_cast<float>(a.get_double("--threshold", c.ransac.inlier_threshold));
-  c.icp = a.has("--icp");
-  c.trust.min_inliers = static_cast<int>(a.get_int("--min-inliers", c.trust.min_inliers));
-  c.trust.min_inlier_ratio = a.get_double("--min-inlier-ratio", c.trust.min_inlier_ratio);
-  const long seed = a.get_int("--seed", 42);
-  if (seed < 0) throw InputError("--seed must be >= 0");
-  c.seed = static_cast<std::uint64_t>(seed);
-  c.num_threads = static_cast<int>(a.get_int("--threads", 0));
-  if (c.num_threads < 0) throw InputError("--threads must be >= 0");
-  return c;
+// Cross-flag rules the per-flag ranges cannot express.
+void finish(Options& o) {
+  RegistrarConfig& c = o.config;
+  c.descriptor = parse_descriptor_kind(o.descriptor);
+  if (o.bf16 && o.fp32) throw InputError("--bf16 and --fp32 exclude each other");
+  if (o.bf16) c.inference.bf16 = true;
+  if (o.fp32) c.inference.bf16 = false;
+  c.matcher.mutual = !o.no_mutual;
+}
+
+// T re-expressed about the registration offsets: translate(-o_t) T translate(o_s).
+Eigen::Matrix4d in_registration_frame(const Eigen::Matrix4d& T, const RegistrationResult& r) {
+  Eigen::Matrix4d local = T;
+  local.topRightCorner<3, 1>() += T.topLeftCorner<3, 3>() * r.source_offset - r.target_offset;
+  return local;
 }
 
 std::string matrix_text(const Eigen::Matrix4d& T) {
@@ -95,26 +95,29 @@ std::string matrix_text(const Eigen::Matrix4d& T) {
 }
 
 int run(int argc, char** argv) {
-  const cli::Args args(argc, argv,
-                       {"--descriptor", "--model", "--keypoints", "--voxel", "--fpfh-voxel", "--batch", "--iterations",
-                        "--threshold", "--min-inliers", "--min-inlier-ratio", "--seed", "--threads", "--gt",
-                        "--output", "--aligned"},
-                       {"--bf16", "--fp32", "--no-mutual", "--icp", "--strict", "--quiet"});
-  if (args.help()) {
-    std::cout << kUsage;
-    return kOk;
-  }
-  if (args.positional().size() != 2) throw InputError("expected SOURCE and TARGET (see --help)");
-  const RegistrarConfig config = config_from(args);
-  const bool quiet = args.has("--quiet");
+  Options o;
+  cli::Parser parser("spherenet_register", "SOURCE TARGET [options]",
+                     "Estimates T_target_source, the rigid transform that maps SOURCE points into TARGET's frame.");
+  declare(parser, o);
+  if (!parser.parse(argc, argv, std::cout)) return kOk;
+  finish(o);
+  const RegistrarConfig& config = o.config;
+  const bool quiet = o.quiet;
   // Read everything the run needs before the slow part, so a typo fails fast.
   Eigen::Matrix4d T_gt = Eigen::Matrix4d::Identity();
-  const bool have_gt = args.has("--gt");
-  if (have_gt) T_gt = load_matrix4(args.get("--gt", ""));
+  const bool have_gt = !o.gt.empty();
+  if (have_gt) T_gt = load_matrix4(o.gt);
+  if (!o.output.empty()) cli::check_writable(o.output, "--output");
+  if (!o.aligned.empty()) cli::check_writable(o.aligned, "--aligned");
+  if (parser.given("--model") && config.descriptor == DescriptorKind::Fpfh)
+    std::cerr << "spherenet_register: warning: --model is ignored with --descriptor fpfh\n";
 
   Stopwatch total;
-  const LoadedCloud source = load_cloud(args.positional()[0], 10);
-  const LoadedCloud target = load_cloud(args.positional()[1], 10);
+  const RawCloud source = read_cloud(o.clouds[0], 10);
+  const RawCloud target = read_cloud(o.clouds[1], 10);
+  for (const auto* cloud : {&source, &target})
+    for (const auto& w : cloud->warnings)
+      std::cerr << "spherenet_register: warning: " << o.clouds[cloud == &source ? 0 : 1] << ": " << w << "\n";
   const double load_s = total.seconds();
   const Registrar registrar(config);
   const RegistrationResult result = registrar.align(source.points, target.points);
@@ -122,16 +125,20 @@ int run(int argc, char** argv) {
   std::ostringstream extra;
   double rre = 0.0, rte = 0.0;
   if (have_gt && result.converged) {
-    rre = eval::rotation_error_deg(T_gt.topLeftCorner<3, 3>(), result.T_target_source.topLeftCorner<3, 3>());
-    rte = eval::translation_error(T_gt.topRightCorner<3, 1>(), result.T_target_source.topRightCorner<3, 1>());
+    // Errors in the frame the pair was registered in (origin at the rounded target centroid): the same
+    // pair gives the same RTE wherever its coordinates' origin is (e.g. UTM), which a translation
+    // difference taken about a far origin would not (it would grow with rotation error x distance).
+    const Eigen::Matrix4d gt = in_registration_frame(T_gt, result), est = in_registration_frame(result.T_target_source, result);
+    rre = eval::rotation_error_deg(gt.topLeftCorner<3, 3>(), est.topLeftCorner<3, 3>());
+    rte = eval::translation_error(gt.topRightCorner<3, 1>(), est.topRightCorner<3, 1>());
     extra << std::setprecision(8) << "\"rre_deg\": " << rre << ", \"rte_m\": " << rte;
   }
   if (quiet) {
     if (result.converged) std::cout << matrix_text(result.T_target_source);
   } else {
-    std::cout << "source: " << args.positional()[0] << " (" << source.points.size() << " points";
+    std::cout << "source: " << o.clouds[0] << " (" << source.points.size() << " points";
     if (source.dropped_nonfinite) std::cout << ", " << source.dropped_nonfinite << " non-finite dropped";
-    std::cout << ")\ntarget: " << args.positional()[1] << " (" << target.points.size() << " points";
+    std::cout << ")\ntarget: " << o.clouds[1] << " (" << target.points.size() << " points";
     if (target.dropped_nonfinite) std::cout << ", " << target.dropped_nonfinite << " non-finite dropped";
     std::cout << ")\ndescriptor: " << to_string(config.descriptor);
     if (registrar.model()) std::cout << " (" << registrar.model()->info().name << ", " << registrar.model()->path() << ")";
@@ -148,29 +155,26 @@ int run(int argc, char** argv) {
       std::cout << "no transform found (RANSAC found no consistent model)\n";
     }
     std::cout << std::setprecision(3) << "times (s): load " << load_s;
-    for (const auto& [name, s] : result.times) std::cout << ", " << name << " " << s;
+    for (const auto& [name, s] : stage_time_list(result.times)) std::cout << ", " << name << " " << s;
     std::cout << ", total " << total.seconds() << "\n";
   }
-  if (args.has("--output")) {
-    const std::string path = args.get("--output", "");
-    std::ofstream os(path);
-    if (!os) throw InputError("cannot write '" + path + "'");
-    os << to_json(result, extra.str());
-  }
-  if (args.has("--aligned") && result.converged) {
-    Points aligned;
-    aligned.reserve(source.points.size());
-    const Eigen::Matrix4f T = result.T_target_source.cast<float>();
-    for (const auto& p : source.points) aligned.push_back(T.topLeftCorner<3, 3>() * p + T.topRightCorner<3, 1>());
-    save_ply(args.get("--aligned", ""), aligned);
+  if (!o.output.empty()) cli::write_file(o.output, to_json(result, extra.str()));
+  if (!o.aligned.empty() && result.converged) {
+    // The source in the target's frame, relative to the target's offset (float keeps millimetres there).
+    const Eigen::Matrix3d R = result.T_target_source.topLeftCorner<3, 3>();
+    const Eigen::Vector3d t = result.T_target_source.topRightCorner<3, 1>() - result.target_offset;
+    Points aligned(source.points.size());
+    for (std::size_t i = 0; i < aligned.size(); ++i) aligned[i] = (R * source.points[i] + t).cast<float>();
+    const Eigen::Vector3d offset = result.target_offset.isZero() ? Eigen::Vector3d::Zero() : result.target_offset;
+    cli::write_file_with(o.aligned, [&](const std::string& file) { save_ply(file, aligned, offset); });
   }
   if (!result.converged) return kNoTransform;
-  if (args.has("--strict") && !result.trusted) return kUntrusted;
+  if (o.strict && !result.trusted) return kUntrusted;
   return kOk;
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
-  return cli::guarded_main("spherenet_register", [&] { return run(argc, argv); }, kBadInput, kInternal);
+  return cli::run_app("spherenet_register", [&] { return run(argc, argv); });
 }

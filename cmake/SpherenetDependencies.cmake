@@ -1,5 +1,5 @@
-# Finds the third-party packages and bundles the private ones into `spherenet_private_deps`,
-# so that the library's public interface stays Eigen-only.
+# Finds the third-party packages. Each is wrapped in an INTERFACE target linked PRIVATE by the module
+# that needs it, so the public interface of every library stays Eigen-only.
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(OpenMP REQUIRED COMPONENTS CXX)
 # Debian's PCL config references VTK::mpi; MPI's C component has to be found first.
@@ -8,15 +8,19 @@ find_package(PCL 1.10 REQUIRED COMPONENTS common io kdtree search features filte
 find_package(flann REQUIRED)
 find_package(ZLIB REQUIRED)
 
-add_library(spherenet_private_deps INTERFACE)
-target_include_directories(spherenet_private_deps SYSTEM INTERFACE ${PCL_INCLUDE_DIRS})
-target_compile_definitions(spherenet_private_deps INTERFACE ${PCL_DEFINITIONS})
-target_link_libraries(spherenet_private_deps INTERFACE ${PCL_LIBRARIES} flann::flann_cpp ZLIB::ZLIB OpenMP::OpenMP_CXX ${CMAKE_DL_LIBS})
+add_library(spherenet_pcl_deps INTERFACE)
+target_include_directories(spherenet_pcl_deps SYSTEM INTERFACE ${PCL_INCLUDE_DIRS})
+target_compile_definitions(spherenet_pcl_deps INTERFACE ${PCL_DEFINITIONS})
+target_link_libraries(spherenet_pcl_deps INTERFACE ${PCL_LIBRARIES} flann::flann_cpp)
 
+add_library(spherenet_flann_deps INTERFACE)
+target_link_libraries(spherenet_flann_deps INTERFACE flann::flann_cpp)
+
+add_library(spherenet_torch_deps INTERFACE)
 if(SPHERENET_WITH_TORCH)
   find_package(Torch REQUIRED)
-  target_link_libraries(spherenet_private_deps INTERFACE ${TORCH_LIBRARIES})
-  target_compile_definitions(spherenet_private_deps INTERFACE SPHERENET_WITH_TORCH=1)
+  target_link_libraries(spherenet_torch_deps INTERFACE ${TORCH_LIBRARIES})
+  target_compile_definitions(spherenet_torch_deps INTERFACE SPHERENET_WITH_TORCH=1)
 endif()
 
 # Debian's Python with torch, used only by build-time tools (test fixtures) and training.

@@ -13,19 +13,15 @@ add_custom_command(OUTPUT ${SPHERENET_FIXTURES}
   COMMAND ${CMAKE_COMMAND} -E make_directory ${SPHERENET_FIXTURE_DIR}
   COMMAND ${SPHERENET_PYTHON} ${PROJECT_SOURCE_DIR}/training/make_fixture_models.py --out ${SPHERENET_FIXTURE_DIR}
   DEPENDS ${PROJECT_SOURCE_DIR}/training/make_fixture_models.py ${PROJECT_SOURCE_DIR}/training/spherenet_models.py
-          ${PROJECT_SOURCE_DIR}/training/export_model.py
+          ${PROJECT_SOURCE_DIR}/training/export_model.py ${PROJECT_SOURCE_DIR}/training/model_io.py
+          ${PROJECT_SOURCE_DIR}/training/grid_layout.py
   COMMENT "Generating random-weight TorchScript test fixtures")
 add_custom_target(spherenet_test_fixtures ALL DEPENDS ${SPHERENET_FIXTURES})
 
-file(GLOB SPHERENET_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
-foreach(test_src ${SPHERENET_TEST_SOURCES})
-  get_filename_component(test_name ${test_src} NAME_WE)
-  add_executable(${test_name} ${test_src})
-  target_link_libraries(${test_name} PRIVATE spherenet GTest::gtest_main OpenMP::OpenMP_CXX)
-  if(test_name STREQUAL "test_io")
-    # Writes PCD/PLY in every encoding with PCL itself to test our reader against it.
-    target_link_libraries(${test_name} PRIVATE spherenet_private_deps)
-  endif()
+# spherenet_add_test(<name> <libraries...>): one GoogleTest program, linked only to the modules it tests.
+function(spherenet_add_test test_name)
+  add_executable(${test_name} ${test_name}.cpp)
+  target_link_libraries(${test_name} PRIVATE ${ARGN} GTest::gtest_main OpenMP::OpenMP_CXX)
   target_include_directories(${test_name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/src)
   target_compile_definitions(${test_name} PRIVATE
     SPHERENET_SHARED_DIR="${SPHERENET_SHARED_DIR}"
@@ -37,7 +33,29 @@ foreach(test_src ${SPHERENET_TEST_SOURCES})
   # One CTest entry per test program (not per case): loading libtorch + PCL costs seconds per process.
   add_test(NAME ${test_name} COMMAND ${test_name} --gtest_color=no)
   set_tests_properties(${test_name} PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=2" TIMEOUT 900)
-endforeach()
+endfunction()
+
+spherenet_add_test(test_io spherenet spherenet_pcl_deps)  # writes PCD/PLY with PCL itself to test our reader
+spherenet_add_test(test_lrf spherenet)
+spherenet_add_test(test_voxelizer spherenet)
+spherenet_add_test(test_patches spherenet)
+spherenet_add_test(test_matching spherenet)
+spherenet_add_test(test_ransac spherenet)
+spherenet_add_test(test_scnn_model spherenet)
+spherenet_add_test(test_registration spherenet spherenet-eval)
+spherenet_add_test(test_metrics spherenet-eval)
+spherenet_add_test(test_noise spherenet-eval)
+spherenet_add_test(test_datasets spherenet-eval)
+spherenet_add_test(test_benchmark spherenet-eval)
+spherenet_add_test(test_synth spherenet-synth)
+spherenet_add_test(test_synth_outdoor spherenet-synth spherenet-eval)
+spherenet_add_test(test_training_export spherenet-training)
+
+# The Python training tools' unit tests (shapes, padding, loss, shards, export round trip), with Debian's
+# python3-torch.
+add_test(NAME training_unittests COMMAND ${SPHERENET_PYTHON} -m unittest discover -s training/tests -t training
+         WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+set_tests_properties(training_unittests PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=2" TIMEOUT 600)
 
 # CLI-level tests (exit codes, --help, bad input) live in a shell script run by CTest.
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/cli_tests.sh)

@@ -29,10 +29,26 @@ for app in "$bin"/spherenet_*; do
   contains "$(basename "$app") --help" "usage"
 done
 
+# spherenet_synth: a bad value is an error naming the flag (exit 2) before anything is written; both modes' --help.
+syn=$bin/spherenet_synth
+check "synth outdoor help" 0 "$syn" --mode outdoor --help
+contains "synth outdoor help" "--azimuth-steps"
+check "synth negative count" 2 "$syn" --out "$tmp/syn" --scenes -1
+contains "synth negative count" "--scenes"
+check "synth NaN" 2 "$syn" --out "$tmp/syn" --voxel nan
+contains "synth NaN" "--voxel"
+check "synth huge scans" 2 "$syn" --mode outdoor --out "$tmp/syn" --scans 1e300
+contains "synth huge scans" "--scans"
+check "synth fov without beams" 2 "$syn" --mode outdoor --out "$tmp/syn" --fov-up 3
+contains "synth fov without beams" "need --beams"
+check "synth mesh dir" 2 "$syn" --out "$tmp/syn" --mesh-dir "$tmp/nope"
+contains "synth mesh dir" "not a directory"
+if [ ! -e "$tmp/syn" ]; then pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: synth wrote output on bad input"; fi
+
 check "no arguments" 2 "$reg"
 contains "no arguments" "expected SOURCE and TARGET"
 check "unknown flag" 2 "$reg" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --frobnicate
-contains "unknown flag" "unknown flag --frobnicate"
+contains "unknown flag" "unknown flag '--frobnicate'"
 check "missing file" 2 "$reg" "$tmp/nope.ply" "$ex/cloud_bin_5.ply" --descriptor fpfh
 contains "missing file" "nope.ply"
 : >"$tmp/empty.pcd"
@@ -66,6 +82,53 @@ if [ -f "$fixtures/tiny_scnn.pt" ]; then
   check "scnn fixture" 0 "$reg" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --model "$fixtures/tiny_scnn.pt" --keypoints 200
   contains "scnn fixture" "descriptor: scnn"
 fi
+
+# Issue 9 regressions: flags that used to wrap, overflow or mean nothing are rejected (exit 2).
+for bad in "--keypoints 4294967297" "--threshold inf" "--voxel nan" "--voxel inf" "--voxel 1e-30" \
+           "--min-inlier-ratio nan" "--seed -1" "--threads -2" "--iterations 0"; do
+  # shellcheck disable=SC2086
+  check "flag $bad" 2 "$reg" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --descriptor fpfh $bad
+done
+contains "flag --iterations 0" "out of range"
+# Outputs are checked before the work and every write is checked.
+check "output /dev/full" 2 "$reg" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --descriptor fpfh --output /dev/full
+contains "output /dev/full" "disk full"
+check "output in missing folder" 2 "$reg" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --descriptor fpfh \
+  --output "$tmp/no/such/dir/r.json"
+contains "output in missing folder" "cannot be created"
+check "aligned in /proc" 2 "$reg" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --descriptor fpfh --aligned /proc/x.ply
+# A transposed ground truth is no transform.
+awk '{for (i = 1; i <= NF; i++) m[NR, i] = $i} END {for (i = 1; i <= 4; i++) print m[1, i], m[2, i], m[3, i], m[4, i]}' \
+  "$ex/T_5_6.txt" >"$tmp/T_transposed.txt"
+check "transposed gt" 2 "$reg" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --descriptor fpfh --gt "$tmp/T_transposed.txt"
+contains "transposed gt" "not a rigid transform"
+# A PCD that is no PCD (crashed inside PCL before).
+printf 'hello\n' >"$tmp/hello.pcd"
+check "non-PCD header" 2 "$reg" "$tmp/hello.pcd" "$ex/cloud_bin_5.ply" --descriptor fpfh
+contains "non-PCD header" "malformed PCD"
+# --model means nothing for FPFH: said, not silently ignored.
+check "model with fpfh" 0 "$reg" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --descriptor fpfh --model "$tmp/model.pt"
+contains "model with fpfh" "ignored"
+
+# spherenet_benchmark: flag ranges and the --out probe fail at once with exit 2 (nothing is run).
+bench=$bin/spherenet_benchmark
+mini=$shared/benchmarks/3dmatch-mini
+check "benchmark no --out" 2 "$bench" --dataset "$mini"
+contains "benchmark no --out" "--out is required"
+check "benchmark keypoints overflow" 2 "$bench" --dataset "$mini" --out "$tmp/b" --keypoints 4294967297
+contains "benchmark keypoints overflow" "out of range"
+check "benchmark negative max-pairs" 2 "$bench" --dataset "$mini" --out "$tmp/b" --max-pairs -1
+check "benchmark NaN tau1" 2 "$bench" --dataset "$mini" --out "$tmp/b" --tau1 nan
+contains "benchmark NaN tau1" "spherenet_benchmark: error: --tau1"
+check "benchmark inf threshold" 2 "$bench" --dataset "$mini" --out "$tmp/b" --ransac-threshold inf
+check "benchmark tau2 1" 2 "$bench" --dataset "$mini" --out "$tmp/b" --tau2 1
+check "benchmark negative seed" 2 "$bench" --dataset "$mini" --out "$tmp/b" --seed -1
+check "benchmark noise 3 ratio" 2 "$bench" --dataset "$mini" --out "$tmp/b" --noise 3 --noise-levels 1.5
+check "benchmark bad noise" 2 "$bench" --dataset "$mini" --out "$tmp/b" --noise 5
+check "benchmark bad dataset type" 2 "$bench" --dataset "$mini" --out "$tmp/b" --dataset-type foo
+check "benchmark unwritable out" 2 timeout 20 "$bench" --dataset "$mini" --out /proc/spherenet_x
+contains "benchmark unwritable out" "--out: cannot create folder"
+if [ ! -e "$tmp/b" ]; then pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: rejected flags created --out"; fi
 
 echo "cli: $pass passed, $fail failed"
 [ "$fail" -eq 0 ]

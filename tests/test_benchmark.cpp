@@ -46,7 +46,7 @@ fs::path temp_dir(const std::string& name) { return test::temp_dir("benchmark", 
 // Measured (seed 42): 3DMatch FMR 100%, IR 26.2%, RR 100% (10/10); 3DLoMatch FMR 57.1%, IR 6.7%, RR 57.1% (4/7).
 // Margins: RR/FMR two pairs of the benchmark, IR about a quarter of the measured value.
 TEST(Benchmark, FpfhFloorsOnThreeDMatchMini) {
-  if (!test::exists(test::mini_dir())) GTEST_SKIP() << "3dmatch-mini not found at " << test::mini_dir();
+  if (!test::exists(test::mini_dir())) SPHERENET_MISSING_DATA("3dmatch-mini not found at " << test::mini_dir());
   BenchmarkConfig cfg = mini_config("fpfh");
   cfg.out_dir = temp_dir("fpfh").string();
   const BenchmarkReport rep = run_benchmark(cfg);
@@ -79,10 +79,10 @@ TEST(Benchmark, FpfhFloorsOnThreeDMatchMini) {
 
 // The SCNN floors need a trained model; none is shipped yet.
 TEST(Benchmark, DefaultModelFloorsOnThreeDMatchMini) {
-  if (!test::exists(test::mini_dir())) GTEST_SKIP() << "3dmatch-mini not found";
+  if (!test::exists(test::mini_dir())) SPHERENET_MISSING_DATA("3dmatch-mini not found");
   const std::string model = test::source_dir() + "/models/spherenet_default.pt";
   if (!test::exists(model))
-    GTEST_SKIP() << "models/spherenet_default.pt is absent (no trained model yet): SCNN floors not checked";
+    SPHERENET_MISSING_DATA("models/spherenet_default.pt is absent (no trained model yet): SCNN floors not checked");
   BenchmarkConfig cfg = mini_config("scnn:" + model);
   const BenchmarkReport rep = run_benchmark(cfg);
   const Summary& m = run_of(rep, "3DMatch").summary.pooled;
@@ -102,7 +102,7 @@ TEST(Benchmark, DefaultModelFloorsOnThreeDMatchMini) {
 // a rotation-invariant descriptor the results must stay (nearly) the same. A wrong GT adjustment would
 // drop RR to ~0.
 TEST(Benchmark, RotatedGtIsConsistent) {
-  if (!test::exists(test::mini_dir())) GTEST_SKIP() << "3dmatch-mini not found";
+  if (!test::exists(test::mini_dir())) SPHERENET_MISSING_DATA("3dmatch-mini not found");
   BenchmarkConfig cfg = mini_config("fpfh");
   cfg.benchmarks = {"3DMatch"};
   cfg.rotated = true;
@@ -114,7 +114,7 @@ TEST(Benchmark, RotatedGtIsConsistent) {
 
 // Missing fragments are reported and count as failures; the disk cache reproduces the same numbers.
 TEST(Benchmark, MissingPairsAndDiskCache) {
-  if (!test::exists(test::mini_fragment(5))) GTEST_SKIP() << "3dmatch-mini not found";
+  if (!test::exists(test::mini_fragment(5))) SPHERENET_MISSING_DATA("3dmatch-mini not found");
   const fs::path root = temp_dir("layout");
   const std::string scene = "7-scenes-redkitchen";
   fs::create_directories(root / "fragments" / scene);
@@ -163,7 +163,7 @@ TEST(Benchmark, MissingPairsAndDiskCache) {
 // ETH layout end to end (two real 3DMatch fragments dressed as Hokuyo scans): no gt.info, so the official
 // RR is undefined; FMR and the KITTI-style success / RRE / RTE are reported.
 TEST(Benchmark, EthLayoutEndToEnd) {
-  if (!test::exists(test::mini_fragment(0))) GTEST_SKIP() << "3dmatch-mini not found";
+  if (!test::exists(test::mini_fragment(0))) SPHERENET_MISSING_DATA("3dmatch-mini not found");
   const fs::path root = temp_dir("eth");
   fs::create_directories(root / "gazebo_summer");
   fs::create_symlink(test::mini_fragment(0), root / "gazebo_summer/Hokuyo_0.ply");
@@ -175,7 +175,7 @@ TEST(Benchmark, EthLayoutEndToEnd) {
   }
   BenchmarkConfig cfg;
   cfg.dataset_dir = root.string();
-  cfg.dataset_type = "eth";
+  cfg.dataset_type = DatasetType::Eth;
   cfg.methods = {parse_method("fpfh")};
   cfg.keypoints = {2500};
   cfg.progress = false;
@@ -196,7 +196,7 @@ TEST(Benchmark, EthLayoutEndToEnd) {
 // is (0, 10) and its GT is the 3DMatch GT (then refined by ICP). A too loose ICP gate (0.5 m) moved this GT by
 // 0.2 m / 5 deg and failed this test; the FCGF-like 5 cm / 0.2 m setting keeps it within 4 cm / 1 deg.
 TEST(Benchmark, KittiLayoutEndToEnd) {
-  if (!test::exists(test::mini_fragment(0))) GTEST_SKIP() << "3dmatch-mini not found";
+  if (!test::exists(test::mini_fragment(0))) SPHERENET_MISSING_DATA("3dmatch-mini not found");
   const fs::path root = temp_dir("kitti");
   fs::create_directories(root / "sequences/08/velodyne");
   fs::create_directories(root / "poses");
@@ -228,7 +228,7 @@ TEST(Benchmark, KittiLayoutEndToEnd) {
   }
   BenchmarkConfig cfg;
   cfg.dataset_dir = root.string();
-  cfg.dataset_type = "kitti";
+  cfg.dataset_type = DatasetType::Kitti;
   cfg.kitti_sequences = {8};
   cfg.methods = {parse_method("fpfh")};
   cfg.keypoints = {2500};
@@ -252,7 +252,7 @@ TEST(Benchmark, KittiLayoutEndToEnd) {
 // 0 1 has both, the others are listed as not evaluated. --keypoints 1000 takes a seeded subset.
 TEST(Benchmark, OfficialKeypointFiles) {
   const std::string kp_dir = test::shared_dir() + "/data/yoho_demo_keypoints/Keypoints";
-  if (!test::exists(test::mini_dir()) || !test::exists(kp_dir)) GTEST_SKIP() << "mini or YOHO keypoints not found";
+  if (!test::exists(test::mini_dir()) || !test::exists(kp_dir)) SPHERENET_MISSING_DATA("mini or YOHO keypoints not found");
   BenchmarkConfig cfg = mini_config("fpfh");
   cfg.benchmarks = {"3DMatch"};
   cfg.official_keypoints = true;
@@ -277,8 +277,52 @@ TEST(Benchmark, BadConfigIsInputError) {
   cfg.dataset_dir = "/nonexistent";
   cfg.methods = {parse_method("fpfh")};
   EXPECT_THROW(run_benchmark(cfg), InputError);
-  cfg.dataset_type = "foo";
-  EXPECT_THROW(run_benchmark(cfg), InputError);
+  EXPECT_THROW(parse_dataset_type("foo"), InputError);
+  EXPECT_EQ(parse_dataset_type(to_string(DatasetType::Kitti)), DatasetType::Kitti);
   cfg.methods.clear();
   EXPECT_THROW(run_benchmark(cfg), InputError);
+}
+
+// The settings the app's flag ranges reject are rejected by the library too, before any work: a NaN or
+// infinite threshold would otherwise make every pair silently fail (or pass) instead of being an error.
+TEST(Benchmark, OutOfRangeSettingsAreInputErrors) {
+  BenchmarkConfig good;
+  good.methods = {parse_method("fpfh")};
+  EXPECT_NO_THROW(check_config(good));
+  auto rejected = [&](auto&& change) {
+    BenchmarkConfig cfg = good;
+    change(cfg);
+    EXPECT_THROW(check_config(cfg), InputError);
+    cfg.dataset_dir = "/nonexistent";  // the check comes before the dataset is read
+    EXPECT_THROW(run_benchmark(cfg), InputError);
+  };
+  rejected([](BenchmarkConfig& c) { c.keypoints = {1000, 0}; });
+  rejected([](BenchmarkConfig& c) { c.max_pairs = -1; });
+  rejected([](BenchmarkConfig& c) { c.thresholds.inlier_distance = std::nan(""); });
+  rejected([](BenchmarkConfig& c) { c.thresholds.inlier_distance = HUGE_VAL; });
+  rejected([](BenchmarkConfig& c) { c.thresholds.inlier_distance = 0.0; });
+  rejected([](BenchmarkConfig& c) { c.thresholds.inlier_ratio = 1.0; });
+  rejected([](BenchmarkConfig& c) { c.thresholds.inlier_ratio = -0.01; });
+  rejected([](BenchmarkConfig& c) { c.noise_type = NoiseType::Gaussian, c.noise_levels = {0.01, std::nan("")}; });
+  rejected([](BenchmarkConfig& c) { c.noise_type = NoiseType::Outliers, c.noise_levels = {0.05, 1.5}; });
+  BenchmarkConfig sweep = good;
+  sweep.noise_type = NoiseType::Gaussian;
+  sweep.noise_levels = {0.0, 1.5};  // 0 is the clean end of a sweep; metres may exceed 1
+  EXPECT_NO_THROW(check_config(sweep));
+}
+
+// --out is checked before the run: a folder that cannot be created or written into is an InputError
+// (exit code 2 in the app), and a good one is created without leaving the probe file behind.
+TEST(Benchmark, OutputFolderIsCheckedBeforeTheRun) {
+  EXPECT_THROW(ensure_writable_dir("/proc/spherenet_benchmark_out", "--out"), InputError);
+  EXPECT_THROW(ensure_writable_dir("/proc", "--out"), InputError);  // exists, refuses files
+  const fs::path root = temp_dir("out_check");
+  const fs::path out = root / "a" / "b";
+  EXPECT_NO_THROW(ensure_writable_dir(out.string(), "--out"));
+  EXPECT_TRUE(fs::is_directory(out));
+  EXPECT_TRUE(fs::is_empty(out));
+  const fs::path file = root / "plain_file";
+  std::ofstream(file) << "x";
+  EXPECT_THROW(ensure_writable_dir(file.string(), "--out"), InputError);  // a file is not a folder
+  fs::remove_all(root);
 }

@@ -26,7 +26,7 @@ const char* kIdentity = "1 0 0 0\n0 1 0 0\n0 0 1 0\n0 0 0 1\n";
 }  // namespace
 
 TEST(Datasets, ReadsThreeDMatchMini) {
-  if (!test::exists(test::mini_dir())) GTEST_SKIP() << "3dmatch-mini not found at " << test::mini_dir();
+  if (!test::exists(test::mini_dir())) SPHERENET_MISSING_DATA("3dmatch-mini not found at " << test::mini_dir());
   const Dataset ds = load_3dmatch(test::mini_dir(), "3DMatch");
   ASSERT_EQ(ds.pairs.size(), 14u);
   EXPECT_EQ(std::count_if(ds.pairs.begin(), ds.pairs.end(), [](const GtPair& p) { return !p.consecutive(); }), 10);
@@ -50,7 +50,7 @@ TEST(Datasets, ReadsThreeDMatchMini) {
 
 TEST(Datasets, GtLogMapsSourceJIntoTargetI) {
   // Numerical check of the convention on real data: T_gt * cloud_bin_1 lands on cloud_bin_0.
-  if (!test::exists(test::mini_fragment(0))) GTEST_SKIP() << "3dmatch-mini not found";
+  if (!test::exists(test::mini_fragment(0))) SPHERENET_MISSING_DATA("3dmatch-mini not found");
   const Dataset ds = load_3dmatch(test::mini_dir(), "3DMatch");
   const GtPair& p = ds.pairs[0];
   const Points target = load_cloud(ds.fragments[ds.fragment_index(p.scene, p.target)].path).points;
@@ -163,7 +163,7 @@ TEST(Datasets, SeparateGtRootWithOverlap) {
   // Fragments from 3dmatch-mini, GT of the whole redkitchen scene from the shared GT folder: the pairs
   // whose fragments are not in mini are listed as missing, the 14 mini pairs are complete.
   const std::string gt = test::shared_dir() + "/data/3dmatch_benchmark_gt";
-  if (!test::exists(test::mini_dir()) || !test::exists(gt)) GTEST_SKIP() << "3dmatch-mini or shared GT not found";
+  if (!test::exists(test::mini_dir()) || !test::exists(gt)) SPHERENET_MISSING_DATA("3dmatch-mini or shared GT not found");
   const Dataset ds = load_3dmatch(test::mini_dir(), "3DMatch", {"7-scenes-redkitchen"}, gt);
   ASSERT_EQ(ds.pairs.size(), 506u);
   EXPECT_EQ(ds.missing_pairs().size(), 506u - 14u);

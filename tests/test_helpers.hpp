@@ -3,6 +3,7 @@
 #include <spherenet/types.hpp>
 
 #include <Eigen/Geometry>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <gtest/gtest.h>
@@ -10,6 +11,17 @@
 #include <random>
 #include <string>
 #include <unistd.h>
+
+/// Skips the test for missing real data (../shared, the bundled model), or fails it under
+/// SPHERENET_REQUIRE_DATA=1. `message` may be a stream expression: "x not found at " << path.
+#define SPHERENET_MISSING_DATA(message)                                      \
+  do {                                                                       \
+    if (::spherenet::test::data_required()) {                                \
+      GTEST_FAIL() << "[SPHERENET_REQUIRE_DATA=1] " << message;              \
+    } else {                                                                 \
+      GTEST_SKIP() << message;                                               \
+    }                                                                        \
+  } while (0)
 
 namespace spherenet::test {
 
@@ -21,6 +33,13 @@ inline std::string mini_fragment(int n) {
   return mini_dir() + "/fragments/7-scenes-redkitchen/cloud_bin_" + std::to_string(n) + ".ply";
 }
 inline bool exists(const std::string& p) { return std::filesystem::exists(p); }
+
+/// SPHERENET_REQUIRE_DATA=1 (set by .ci/run): a test whose real data is missing fails instead of skipping,
+/// so CI cannot pass without the real-data checks.
+inline bool data_required() {
+  const char* v = std::getenv("SPHERENET_REQUIRE_DATA");
+  return v != nullptr && std::string(v) == "1";
+}
 
 /// A fresh, empty folder under the system temp dir, unique per test program (prefix) and process.
 inline std::filesystem::path temp_dir(const std::string& prefix, const std::string& name) {

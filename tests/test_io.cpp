@@ -11,7 +11,9 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <iomanip>
 #include <limits>
+#include <sstream>
 
 using namespace spherenet;
 namespace fs = std::filesystem;
@@ -84,7 +86,7 @@ TEST_F(IoTest, PlyAsciiAndBinaryRoundTrip) {
 
 TEST_F(IoTest, RealFragmentLoads) {
   const std::string f = test::mini_fragment(5);
-  if (!test::exists(f)) GTEST_SKIP() << "3dmatch-mini not found at " << f;
+  if (!test::exists(f)) SPHERENET_MISSING_DATA("3dmatch-mini not found at " << f);
   const LoadedCloud l = load_cloud(f);
   EXPECT_GT(l.points.size(), 10000u);
   EXPECT_EQ(l.dropped_nonfinite, 0u);
@@ -152,4 +154,169 @@ TEST_F(IoTest, Matrix4Files) {
   write("Tbad.txt", "1 0 0 0\n0 1 0 0\n0 0 1 x\n0 0 0 1\n");
   EXPECT_THROW(load_matrix4(path("Tbad.txt")), InputError);
   EXPECT_THROW(load_matrix4(path("none.txt")), InputError);
+}
+
+// ---------------------------------------------------------------- reliability regressions (issue 9)
+
+namespace {
+
+std::string error_of(const std::string& file) {
+  try {
+    load_cloud(file);
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+}  // namespace
+
+// Headers that are no PCD header crashed PCL 1.13's reader (SIGSEGV on empty FIELDS): each is now an
+// InputError naming the file.
+TEST_F(IoTest, NonPcdHeadersAreInputErrors) {
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"hello.pcd", "hello"},
+      {"data_only.pcd", "DATA ascii\n1 2 3\n"},
+      {"ply_renamed.pcd", "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nend_header\n1\n"},
+      {"random.pcd", std::string("\x7f\x01\xfe\x00\x13garbage\xff\n\x02", 16)},
+      {"empty_fields.pcd", "VERSION .7\nFIELDS\nSIZE\nTYPE\nCOUNT\nWIDTH 1\nHEIGHT 1\nPOINTS 1\nDATA ascii\n1 2 3\n"},
+      {"no_z.pcd", "VERSION .7\nFIELDS x y\nSIZE 4 4\nTYPE F F\nCOUNT 1 1\nWIDTH 1\nHEIGHT 1\nPOINTS 1\nDATA ascii\n1 2\n"},
+      {"bad_type.pcd", "VERSION .7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F Q\nWIDTH 1\nHEIGHT 1\nPOINTS 1\nDATA ascii\n1 2 3\n"},
+      {"points_mismatch.pcd", "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 2\nHEIGHT 1\nPOINTS 5\nDATA ascii\n1 2 3\n"},
+  };
+  for (const auto& [name, text] : cases) {
+    write(name, text);
+    const std::string msg = error_of(path(name));
+    EXPECT_NE(msg.find(path(name)), std::string::npos) << name << ": " << msg;
+    EXPECT_NE(msg.find("PCD"), std::string::npos) << name << ": " << msg;
+  }
+}
+
+// x/y/z stored as double (and as integers) loaded as zeros through PCL's PointXYZ conversion.
+TEST_F(IoTest, DoubleAndIntegerCoordinatesLoadExactly) {
+  write("d.pcd", "FIELDS x y z\nSIZE 8 8 8\nTYPE F F F\nWIDTH 2\nHEIGHT 1\nPOINTS 2\nDATA ascii\n"
+                 "1.5 -2.25 3.125\n500000.125 4000000.5 7\n");
+  const RawCloud d = read_cloud(path("d.pcd"));
+  ASSERT_EQ(d.points.size(), 2u);
+  EXPECT_EQ(d.points[1], Eigen::Vector3d(500000.125, 4000000.5, 7));
+  {
+    std::ofstream os(path("d.ply"), std::ios::binary);
+    os << "ply\nformat binary_little_endian 1.0\nelement vertex 2\nproperty double x\nproperty double y\n"
+          "property double z\nproperty uchar red\nend_header\n";
+    const double v[6] = {1.5, -2.25, 3.125, 500000.125, 4000000.5, 7};
+    for (int i = 0; i < 2; ++i) {
+      os.write(reinterpret_cast<const char*>(v + 3 * i), 24);
+      os.put('\x7f');
+    }
+  }
+  const RawCloud p = read_cloud(path("d.ply"));
+  ASSERT_EQ(p.points.size(), 2u);
+  EXPECT_EQ(p.points[0], Eigen::Vector3d(1.5, -2.25, 3.125));
+  EXPECT_EQ(p.points[1], Eigen::Vector3d(500000.125, 4000000.5, 7));
+  write("i.ply", "ply\nformat ascii 1.0\nelement vertex 1\nproperty int x\nproperty short y\nproperty uchar z\n"
+                 "end_header\n-7 300 255\n");
+  EXPECT_EQ(read_cloud(path("i.ply")).points[0], Eigen::Vector3d(-7, 300, 255));
+}
+
+// The same cloud written by PCL as float and as double gives the same points.
+TEST_F(IoTest, FloatAndDoubleCopiesAgree) {
+  pcl::PointCloud<pcl::PointXYZ> c = sample_cloud();
+  pcl::io::savePCDFileBinary(path("f.pcd"), c);
+  std::ostringstream body;
+  body << std::setprecision(17);
+  std::size_t n = 0;
+  for (const auto& p : c.points)
+    if (std::isfinite(p.x)) {
+      body << double(p.x) << " " << double(p.y) << " " << double(p.z) << "\n";
+      ++n;
+    }
+  write("dbl.pcd", "FIELDS x y z\nSIZE 8 8 8\nTYPE F F F\nWIDTH " + std::to_string(n) + "\nHEIGHT 1\nPOINTS " +
+                       std::to_string(n) + "\nDATA ascii\n" + body.str());
+  const LoadedCloud a = load_cloud(path("f.pcd")), b = load_cloud(path("dbl.pcd"));
+  ASSERT_EQ(a.points.size(), b.points.size());
+  for (std::size_t i = 0; i < a.points.size(); ++i) EXPECT_EQ(a.points[i], b.points[i]) << i;
+}
+
+// Our readers give exactly PCL's points on a real fragment and on PCL's own files in every encoding.
+TEST_F(IoTest, ReadersAgreeWithPcl) {
+  const std::string f = test::mini_fragment(0);
+  if (!test::exists(f)) SPHERENET_MISSING_DATA("3dmatch-mini not found at " << f);
+  pcl::PointCloud<pcl::PointXYZ> ref;
+  ASSERT_EQ(pcl::io::loadPLYFile(f, ref), 0);
+  const LoadedCloud ours = load_cloud(f);
+  ASSERT_EQ(ours.points.size(), ref.size());
+  for (std::size_t i = 0; i < ref.size(); i += 997) EXPECT_EQ(ours.points[i], Point(ref[i].x, ref[i].y, ref[i].z)) << i;
+  pcl::PointCloud<pcl::PointXYZ> small;
+  for (std::size_t i = 0; i < ref.size(); i += 50) small.push_back(ref[i]);
+  pcl::io::savePCDFileBinaryCompressed(path("real.pcd"), small);
+  const LoadedCloud c = load_cloud(path("real.pcd"));
+  ASSERT_EQ(c.points.size(), small.size());
+  for (std::size_t i = 0; i < small.size(); ++i) EXPECT_EQ(c.points[i], Point(small[i].x, small[i].y, small[i].z));
+}
+
+// Headers that claim a billion points must fail at once, without allocating for them.
+TEST_F(IoTest, CountsAreCheckedAgainstTheFileSize) {
+  write("bomb.ply", "ply\nformat binary_little_endian 1.0\nelement vertex 1000000000\nproperty float x\n"
+                    "property float y\nproperty float z\nend_header\n");
+  EXPECT_NE(error_of(path("bomb.ply")).find("cannot fit"), std::string::npos) << error_of(path("bomb.ply"));
+  write("bomb_ascii.ply", "ply\nformat ascii 1.0\nelement vertex 1000000000\nproperty float x\nproperty float y\n"
+                          "property float z\nend_header\n1 2 3\n");
+  EXPECT_NE(error_of(path("bomb_ascii.ply")).find("cannot fit"), std::string::npos);
+  write("bomb.pcd", "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 1000000000\nHEIGHT 1\nPOINTS 1000000000\nDATA binary\n");
+  EXPECT_NE(error_of(path("bomb.pcd")).find("truncated"), std::string::npos) << error_of(path("bomb.pcd"));
+  write("bomb_ascii.pcd", "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 1000000000\nHEIGHT 1\nDATA ascii\n1 2 3\n");
+  EXPECT_NE(error_of(path("bomb_ascii.pcd")).find("truncated"), std::string::npos);
+  {
+    std::ofstream os(path("bomb_lzf.pcd"), std::ios::binary);
+    os << "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 357913940\nHEIGHT 1\nPOINTS 357913940\nDATA binary_compressed\n";
+    const std::uint32_t sizes[2] = {16, 0xFFFFFFF0u};
+    os.write(reinterpret_cast<const char*>(sizes), 8);
+    os << std::string(16, '\0');
+  }
+  EXPECT_NE(error_of(path("bomb_lzf.pcd")).find("impossible"), std::string::npos) << error_of(path("bomb_lzf.pcd"));
+}
+
+// A PCD whose body holds more than POINTS says so instead of dropping points silently.
+TEST_F(IoTest, ExtraDataAfterPointsIsAWarning) {
+  write("extra.pcd", "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 2\nHEIGHT 1\nPOINTS 2\nDATA ascii\n1 2 3\n4 5 6\n7 8 9\n");
+  const RawCloud c = read_cloud(path("extra.pcd"));
+  EXPECT_EQ(c.points.size(), 2u);
+  ASSERT_EQ(c.warnings.size(), 1u);
+  EXPECT_NE(c.warnings[0].find("ignored"), std::string::npos);
+}
+
+// Error messages never echo raw bytes of a binary file to the terminal.
+TEST_F(IoTest, ParseErrorsArePrintable) {
+  write("bin.xyz", std::string("1 2 \x01\x9b[31m\n", 11));
+  const std::string msg = error_of(path("bin.xyz"));
+  EXPECT_NE(msg.find("\\x01"), std::string::npos) << msg;
+  EXPECT_EQ(msg.find('\x01'), std::string::npos);
+  EXPECT_EQ(msg.find('\x9b'), std::string::npos);
+}
+
+// Georeferenced clouds come back relative to a whole-metre offset, with millimetres intact.
+TEST_F(IoTest, FarCloudsAreRecentred) {
+  write("utm.xyz", "500000.001 4000000.002 10\n500010.5 4000020.25 12\n");
+  const LoadedCloud c = load_cloud(path("utm.xyz"));
+  EXPECT_EQ(c.offset, Eigen::Vector3d(500005, 4000010, 11));
+  EXPECT_NEAR(c.points[0].x(), -4.999f, 1e-5);
+  EXPECT_NEAR(c.points[0].y(), -9.998f, 1e-5);
+  write("near.xyz", "1 2 3\n4 5 6\n");
+  EXPECT_TRUE(load_cloud(path("near.xyz")).offset.isZero());
+  write("huge.xyz", "1 2 3\n1e38 0 0\n");  // beyond any real coordinate: dropped like NaN
+  const LoadedCloud h = load_cloud(path("huge.xyz"));
+  EXPECT_EQ(h.points.size(), 1u);
+  EXPECT_EQ(h.dropped_nonfinite, 1u);
+}
+
+// gt/--gt matrices must be rigid: a transposed or scaled matrix gave meaningless RRE/RTE.
+TEST_F(IoTest, NonRigidMatricesAreRejected) {
+  write("T.txt", "0 -1 0 0.5\n1 0 0 1\n0 0 1 2\n0 0 0 1\n");
+  EXPECT_NO_THROW(load_matrix4(path("T.txt")));
+  write("Tt.txt", "0 1 0 0\n-1 0 0 0\n0 0 1 0\n0.5 1 2 1\n");  // the one above, transposed
+  EXPECT_THROW(load_matrix4(path("Tt.txt")), InputError);
+  write("Ts.txt", "1.1 0 0 0\n0 1 0 0\n0 0 1 0\n0 0 0 1\n");
+  EXPECT_THROW(load_matrix4(path("Ts.txt")), InputError);
+  write("Tr.txt", "-1 0 0 0\n0 1 0 0\n0 0 1 0\n0 0 0 1\n");  // a reflection
+  EXPECT_THROW(load_matrix4(path("Tr.txt")), InputError);
 }

@@ -25,7 +25,7 @@ TEST(Noise, NoneIsIdentityAndSeedsAreDeterministic) {
   const Points c = grid_cloud(1000);
   const Points a = apply_noise(c, {}, 1);
   for (std::size_t k = 0; k < c.size(); ++k) EXPECT_EQ(a[k], c[k]);
-  NoiseConfig n1{1};
+  NoiseConfig n1{NoiseType::Gaussian};
   const Points x = apply_noise(c, n1, 123), y = apply_noise(c, n1, 123), z = apply_noise(c, n1, 124);
   int differ = 0;
   for (std::size_t k = 0; k < c.size(); ++k) {
@@ -33,13 +33,13 @@ TEST(Noise, NoneIsIdentityAndSeedsAreDeterministic) {
     differ += x[k] != z[k];
   }
   EXPECT_GT(differ, 900);
-  EXPECT_THROW(apply_noise(c, NoiseConfig{5}, 1), InputError);
-  EXPECT_THROW(apply_noise(c, NoiseConfig{3, 1.5}, 1), InputError);
+  EXPECT_THROW(apply_noise(c, NoiseConfig{NoiseType(5)}, 1), InputError);
+  EXPECT_THROW(apply_noise(c, NoiseConfig{NoiseType(3), 1.5}, 1), InputError);
 }
 
 TEST(Noise, Type1ClippedGaussian) {
   const Points c = grid_cloud(20000);
-  const Points n = apply_noise(c, NoiseConfig{1}, 5);  // sigma = clip = 0.05
+  const Points n = apply_noise(c, NoiseConfig{NoiseType(1)}, 5);  // sigma = clip = 0.05
   double sum2 = 0, maxabs = 0;
   int at_clip = 0;
   for (std::size_t k = 0; k < c.size(); ++k)
@@ -55,13 +55,13 @@ TEST(Noise, Type1ClippedGaussian) {
   EXPECT_NEAR(sd, 0.05 * 0.7184, 0.001);
   EXPECT_NEAR(at_clip / (3.0 * c.size()), 0.317, 0.02);
   // Intensity sweep: sigma 0.01 -> everything within 1 cm.
-  const Points small = apply_noise(c, NoiseConfig{1, 0.01}, 5);
+  const Points small = apply_noise(c, NoiseConfig{NoiseType(1), 0.01}, 5);
   for (std::size_t k = 0; k < c.size(); ++k) EXPECT_LE((small[k] - c[k]).cwiseAbs().maxCoeff(), 0.01f + 1e-5f);
 }
 
 TEST(Noise, Type2Uniform) {
   const Points c = grid_cloud(20000);
-  const Points n = apply_noise(c, NoiseConfig{2}, 9);
+  const Points n = apply_noise(c, NoiseConfig{NoiseType(2)}, 9);
   double sum2 = 0, maxabs = 0;
   for (std::size_t k = 0; k < c.size(); ++k)
     for (int d = 0; d < 3; ++d) {
@@ -77,7 +77,7 @@ TEST(Noise, Type2Uniform) {
 TEST(Noise, Type3DisplacesExactlyTheRatio) {
   const Points c = grid_cloud(10000);
   for (double ratio : {0.03, 0.05, 0.09}) {
-    const Points n = apply_noise(c, NoiseConfig{3, ratio}, 11);
+    const Points n = apply_noise(c, NoiseConfig{NoiseType(3), ratio}, 11);
     ASSERT_EQ(n.size(), c.size());
     int moved = 0;
     double sum2 = 0;
@@ -94,7 +94,7 @@ TEST(Noise, Type3DisplacesExactlyTheRatio) {
 TEST(Noise, Type4AlongTheViewingRay) {
   const Points c = grid_cloud(20000);
   const Eigen::Vector3d origin(0.5, -0.5, 0.0);
-  const Points n = apply_noise(c, NoiseConfig{4}, 3, origin);
+  const Points n = apply_noise(c, NoiseConfig{NoiseType(4)}, 3, origin);
   double sum = 0, sum2 = 0;
   for (std::size_t k = 0; k < c.size(); ++k) {
     const Eigen::Vector3d ray = (c[k].cast<double>() - origin).normalized();

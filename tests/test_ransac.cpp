@@ -49,9 +49,7 @@ double rotation_error_deg(const Eigen::Matrix4d& a, const Eigen::Matrix4d& b) {
 TEST(Ransac, RecoversAKnownTransformWithNinetyPercentOutliers) {
   for (std::uint64_t seed : {1u, 2u, 3u}) {
     const Synthetic s = make(2000, 0.10, seed);
-    RansacConfig cfg;
-    cfg.seed = seed;
-    const RansacResult r = estimate_rigid_ransac(s.source, s.target, s.corr, cfg);
+    const RansacResult r = estimate_rigid_ransac(s.source, s.target, s.corr, RansacConfig{}, seed);
     ASSERT_TRUE(r.converged);
     EXPECT_LT(rotation_error_deg(r.T_target_source, s.T), 0.5);
     EXPECT_LT((r.T_target_source.topRightCorner<3, 1>() - s.T.topRightCorner<3, 1>()).norm(), 0.01);
@@ -63,10 +61,9 @@ TEST(Ransac, RecoversAKnownTransformWithNinetyPercentOutliers) {
 
 TEST(Ransac, SameSeedSameResult) {
   const Synthetic s = make(1000, 0.2, 5);
-  RansacConfig cfg;
-  cfg.seed = 77;
-  const auto a = estimate_rigid_ransac(s.source, s.target, s.corr, cfg);
-  const auto b = estimate_rigid_ransac(s.source, s.target, s.corr, cfg);
+  const RansacConfig cfg;
+  const auto a = estimate_rigid_ransac(s.source, s.target, s.corr, cfg, 77);
+  const auto b = estimate_rigid_ransac(s.source, s.target, s.corr, cfg, 77);
   EXPECT_EQ(a.T_target_source, b.T_target_source);
   EXPECT_EQ(a.inliers, b.inliers);
 }

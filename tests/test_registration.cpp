@@ -26,7 +26,7 @@ const eval::GtPair* find_pair(const eval::Dataset& d, int target, int source) {
 }  // namespace
 
 TEST(Registration, FpfhRegistersARealFullResolutionPairWithinTheOfficialThreshold) {
-  if (!test::exists(test::mini_dir())) GTEST_SKIP() << "3dmatch-mini not found";
+  if (!test::exists(test::mini_dir())) SPHERENET_MISSING_DATA("3dmatch-mini not found");
   const eval::Dataset d = eval::load_3dmatch(test::mini_dir(), "3DMatch");
   const eval::GtPair* pair = find_pair(d, 0, 4);  // non-consecutive: counted by the official RR
   ASSERT_NE(pair, nullptr);
@@ -95,7 +95,7 @@ TEST(Registration, UnrelatedCloudsAreNotTrusted) {
 
 TEST(Registration, ScnnPathRunsWithAFixtureModel) {
   const std::string model = test::fixture_dir() + "/tiny_scnn.pt";
-  if (!test::exists(model)) GTEST_SKIP() << "fixture model missing: " << model;
+  if (!test::exists(model)) SPHERENET_MISSING_DATA("fixture model missing: " << model);
   const std::string dir = test::source_dir() + "/examples/redkitchen";
   const Points target = load_cloud(dir + "/cloud_bin_5.ply").points;
   const Points source = load_cloud(dir + "/cloud_bin_6.ply").points;

@@ -106,8 +106,8 @@ TEST(ScnnModel, BatchSizeDoesNotChangeDescriptors) {
   for (int batch : {1, 7, 256}) {
     InferenceConfig cfg = fp32();
     cfg.batch_size = batch;
-    cfg.num_threads = 1;  // many small forwards: spare a loaded CI machine the OpenMP barriers
-    const ScnnModel m(fixture("tiny_scnn.pt"), cfg);
+    // One thread: many small forwards; spare a loaded CI machine the OpenMP barriers.
+    const ScnnModel m(fixture("tiny_scnn.pt"), cfg, 1);
     if (g.empty()) g = random_grids(n, grid_size(m), 2);
     out.push_back(m.describe(g.data(), batch == 1 ? n_single : n));
   }

@@ -1,18 +1,22 @@
 // Tests of the synthetic scan generator: ray casting against analytic shapes, mesh reading, the sensor noise
-// model, ground-truth files (overlap as stated, info SPD), determinism and parameter validation.
+// model, ground-truth files (overlap as stated, info SPD), determinism, parameter validation and furniture that
+// stands where it should.
 #include <spherenet/io/cloud_io.hpp>
 #include <spherenet/synth/dataset.hpp>
 #include <spherenet/synth/mesh.hpp>
 #include <spherenet/synth/raycast.hpp>
 #include <spherenet/synth/sensor.hpp>
 
+#include "synth/indoor_furniture.hpp"  // the scene's private building kit (tests see src/)
 #include "test_helpers.hpp"
 
 #include <gtest/gtest.h>
 #include <Eigen/Eigenvalues>
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <random>
 #include <sstream>
 #ifdef _OPENMP
@@ -460,4 +464,43 @@ TEST(SynthDataset, BadParametersAreClearInputErrors) {
   expect_error([](auto& c) { c.sensor.max_incidence_deg = 120; }, "max_incidence");
   expect_error([](auto& c) { c.mesh_paths = {"/nonexistent/mesh.off"}; }, "not found");
   EXPECT_FALSE(fs::exists(fs::temp_directory_path() / "spherenet_never_written"));
+}
+
+// ------------------------------------------------------------------ furniture
+
+// The table top height is drawn per table ([0.70, 0.78] m); the monitor and keyboard of a desk must stand on
+// that top, not at a fixed height (floating above it or sunk into it).
+TEST(SynthIndoor, DeskMonitorAndKeyboardStandOnTheTableTop) {
+  const IndoorSceneConfig cfg;
+  const MeshLibrary no_meshes;
+  std::vector<float> tops;
+  for (std::uint64_t seed = 1; seed <= 8; ++seed) {
+    Geometry g;
+    Rng rng(seed);
+    std::map<std::string, int> counts;
+    indoor::Builder builder(g, rng, cfg, no_meshes, counts);
+    builder.desk(indoor::Frame{Eigen::Vector3f(1, 2, 0), 0.4 * seed}, 1.3, 0.7);
+    // The table top is the shape with the largest footprint.
+    int top = 0;
+    auto footprint = [&](int i) {
+      const Aabb& b = g.shape_bounds(i);
+      return (b.hi.x() - b.lo.x()) * (b.hi.y() - b.lo.y());
+    };
+    for (int i = 1; i < static_cast<int>(g.size()); ++i)
+      if (footprint(i) > footprint(top)) top = i;
+    const Aabb& t = g.shape_bounds(top);
+    tops.push_back(t.hi.z());
+    int standing = 0;  // monitor foot, monitor pole, keyboard
+    for (int i = 0; i < static_cast<int>(g.size()); ++i) {
+      const Aabb& b = g.shape_bounds(i);
+      if (i == top || b.center().z() < t.center().z()) continue;  // legs, apron, tower: under the top
+      EXPECT_GE(b.lo.z(), t.hi.z() - 1e-3f) << "seed " << seed << ": shape " << i << " sinks into the top";
+      if (std::fabs(b.lo.z() - t.hi.z()) < 1e-3f) ++standing;
+    }
+    EXPECT_GE(standing, 2) << "seed " << seed << ": nothing stands on the top at " << t.hi.z() << " m";
+    ASSERT_EQ(builder.surfaces.size(), 1u);  // what clutter may use: the desk top itself
+    EXPECT_NEAR(builder.surfaces[0].f.origin.z(), t.hi.z(), 1e-3);
+  }
+  EXPECT_GT(*std::max_element(tops.begin(), tops.end()) - *std::min_element(tops.begin(), tops.end()), 0.02f)
+      << "the seeds should draw different table heights";
 }

@@ -13,6 +13,8 @@ namespace spherenet {
 using Point = Eigen::Vector3f;
 /// A point cloud as plain xyz coordinates in metres.
 using Points = std::vector<Point, Eigen::aligned_allocator<Point>>;
+/// Points in double precision, as read from a file (e.g. georeferenced coordinates).
+using PointsD = std::vector<Eigen::Vector3d>;
 /// One descriptor per row (row-major so a row is contiguous, as FLANN and libtorch want it).
 using DescriptorMatrix = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 

@@ -40,13 +40,6 @@ std::uint64_t fragment_seed(std::uint64_t seed, const std::string& scene, int id
   return mix_seed(mix_seed(mix_seed(seed, fnv1a(scene)), std::uint64_t(id)), stream);
 }
 
-double stage_time(const StageTimes& times, const std::string& name) {
-  double s = 0;
-  for (const auto& [n, t] : times)
-    if (n == name) s += t;
-  return s;
-}
-
 // ------------------------------------------------------------------ progress bar
 class Progress {
  public:
@@ -181,7 +174,7 @@ class FragmentDescriber {
   /// The cloud exactly as every method sees it: noise on the whole cloud, then the SO(3) rotation.
   Points load_input(const Fragment& f) const {
     Points cloud = load_cloud(f.path, 10).points;
-    if (s_.noise.type != 0)
+    if (s_.noise.type != NoiseType::None)
       cloud = apply_noise(cloud, s_.noise, fragment_seed(cfg_.seed, f.scene, f.id, kStreamNoise), f.origin);
     if (cfg_.rotated) cloud = rotate_points(cloud, rotation(f));
     return cloud;
@@ -236,7 +229,7 @@ std::string method_key(const MethodSpec& m, const RegistrarConfig& rc) {
     const std::string path = m.model_path.empty() ? default_model_path() : m.model_path;
     std::error_code ec;
     k << "|model=" << fs::absolute(path).string() << "|size=" << fs::file_size(path, ec)
-      << "|mtime=" << (ec ? 0 : fs::last_write_time(path, ec).time_since_epoch().count()) << "|vox=" << rc.voxel_size
+      << "|mtime=" << (ec ? 0 : fs::last_write_time(path, ec).time_since_epoch().count()) << "|vox=" << rc.keypoint_voxel_size
       << "|bf16=" << rc.inference.bf16;
   }
   return k.str();
@@ -244,15 +237,18 @@ std::string method_key(const MethodSpec& m, const RegistrarConfig& rc) {
 
 std::vector<Dataset> load_datasets(const BenchmarkConfig& cfg) {
   std::vector<Dataset> out;
-  if (cfg.dataset_type == "3dmatch") {
-    if (cfg.benchmarks.empty()) throw InputError("no benchmark selected");
-    for (const auto& b : cfg.benchmarks) out.push_back(load_3dmatch(cfg.dataset_dir, b, cfg.scenes, cfg.gt_dir, cfg.keypoints_dir));
-  } else if (cfg.dataset_type == "eth") {
-    out.push_back(load_eth(cfg.dataset_dir, cfg.scenes));
-  } else if (cfg.dataset_type == "kitti") {
-    out.push_back(load_kitti(cfg.dataset_dir, cfg.kitti_sequences));
-  } else {
-    throw InputError("unknown dataset type '" + cfg.dataset_type + "' (3dmatch, eth, kitti)");
+  switch (cfg.dataset_type) {
+    case DatasetType::ThreeDMatch:
+      if (cfg.benchmarks.empty()) throw InputError("no benchmark selected");
+      for (const auto& b : cfg.benchmarks)
+        out.push_back(load_3dmatch(cfg.dataset_dir, b, cfg.scenes, cfg.gt_dir, cfg.keypoints_dir));
+      break;
+    case DatasetType::Eth:
+      out.push_back(load_eth(cfg.dataset_dir, cfg.scenes));
+      break;
+    case DatasetType::Kitti:
+      out.push_back(load_kitti(cfg.dataset_dir, cfg.kitti_sequences));
+      break;
   }
   if (cfg.max_pairs > 0)
     for (auto& d : out)
@@ -288,7 +284,189 @@ std::vector<double> curve(const std::vector<PairMetrics>& pairs, const std::vect
   return out;
 }
 
+// ------------------------------------------------------------------ the steps of run_benchmark
+
+std::string pair_text(const Dataset& d, const GtPair& p) {
+  return d.name + " " + p.scene + " " + std::to_string(p.target) + " " + std::to_string(p.source);
+}
+
+bool has_official_keypoints(const Fragment& f) { return !f.keypoints_path.empty(); }
+
+// Skip reasons, as they appear in pairs.csv and summary.md.
+const char* const kFragmentMissing = "fragment file missing";
+const char* const kNoKeypointFile = "no official keypoint file";
+
+// Why a pair cannot be evaluated ("" if it can). Such pairs stay in the results as failures.
+std::string skip_reason(const BenchmarkConfig& cfg, const Dataset& d, const GtPair& p) {
+  const int si = d.fragment_index(p.scene, p.source), ti = d.fragment_index(p.scene, p.target);
+  if (si < 0 || ti < 0 || !d.fragments[si].exists || !d.fragments[ti].exists) return kFragmentMissing;
+  if (cfg.official_keypoints && (!has_official_keypoints(d.fragments[si]) || !has_official_keypoints(d.fragments[ti])))
+    return kNoKeypointFile;
+  return "";
+}
+
+// The dataset's notes and the pairs that will not be evaluated, for summary.md / summary.json.
+void note_dataset(const BenchmarkConfig& cfg, const Dataset& d, BenchmarkReport& report) {
+  for (const auto& n : d.notes) report.notes.push_back(d.name + ": " + n);
+  for (const GtPair* p : d.missing_pairs()) report.missing_pairs.push_back(pair_text(d, *p) + ": " + kFragmentMissing);
+  const bool have_kp = std::any_of(d.fragments.begin(), d.fragments.end(), has_official_keypoints);
+  if (have_kp && !cfg.official_keypoints)
+    report.notes.push_back(d.name + ": official keypoint files found but not used (random keypoints as "
+                                    "SphereNet1; pass --official-keypoints to use them)");
+  if (!cfg.official_keypoints) return;
+  report.notes.push_back(d.name + ": descriptors at the official keypoints (seeded subset if --keypoints is "
+                                  "smaller than a file)");
+  // Pairs with a missing fragment are listed above already.
+  for (const auto& p : d.pairs)
+    if (skip_reason(cfg, d, p) == kNoKeypointFile) report.missing_pairs.push_back(pair_text(d, p) + ": " + kNoKeypointFile);
+}
+
+// One noise setting per level of the sweep, or the type's default intensity without a sweep.
+std::vector<NoiseConfig> noise_settings(const BenchmarkConfig& cfg) {
+  if (cfg.noise_type == NoiseType::None || cfg.noise_levels.empty()) return {NoiseConfig{cfg.noise_type}};
+  std::vector<NoiseConfig> out;
+  for (double level : cfg.noise_levels) out.push_back(NoiseConfig{cfg.noise_type, level});
+  return out;
+}
+
+RegistrarConfig registrar_config(const BenchmarkConfig& cfg, const MethodSpec& method, int keypoints) {
+  RegistrarConfig rc = cfg.registrar;
+  rc.descriptor = method.kind;
+  rc.model_path = method.model_path;
+  rc.num_keypoints = keypoints;
+  rc.seed = cfg.seed;
+  rc.num_threads = cfg.threads;
+  return rc;
+}
+
+// Scenes in first-seen order across benchmarks, so each scene's fragments are described once and
+// then freed (the full 3DMatch at 5000 keypoints would not fit otherwise).
+std::vector<std::string> scenes_in_order(const std::vector<Dataset>& datasets) {
+  std::vector<std::string> scenes;
+  for (const auto& d : datasets)
+    for (const auto& p : d.pairs)
+      if (std::find(scenes.begin(), scenes.end(), p.scene) == scenes.end()) scenes.push_back(p.scene);
+  return scenes;
+}
+
+std::size_t pairs_per_setting(const std::vector<Dataset>& datasets) {
+  std::size_t n = 0;
+  for (const auto& d : datasets) n += d.pairs.size();
+  return n;
+}
+
+// What every setting of the grid shares: the configuration, the datasets (pairs, GT) and their scenes.
+struct Grid {
+  const BenchmarkConfig& cfg;
+  const std::vector<Dataset>& datasets;
+  std::vector<std::string> scenes;
+  Progress& progress;
+};
+
+// One setting on one benchmark, before any pair.
+RunResult empty_run(const Setting& s, bool rotated, const std::string& benchmark) {
+  RunResult run;
+  run.method = s.method.label;
+  run.keypoints = s.keypoints;
+  run.noise = s.noise;
+  run.rotated = rotated;
+  run.benchmark = benchmark;
+  return run;
+}
+
+PairMetrics pair_header(const GtPair& p) {
+  PairMetrics pm;
+  pm.scene = p.scene;
+  pm.i = p.target;
+  pm.j = p.source;
+  pm.consecutive = p.consecutive();
+  pm.has_info = p.has_info;
+  pm.overlap = p.overlap;
+  return pm;
+}
+
+// Describes the pair's fragments (or takes them from the cache), aligns source onto target and scores
+// the estimate against the GT. Describe statistics go to `run`, the benchmark that first needs a fragment.
+PairMetrics evaluate_pair(const Grid& g, const Dataset& d, const GtPair& p, const Registrar& registrar,
+                          FragmentDescriber& describer, RunResult& run) {
+  PairMetrics pm = pair_header(p);
+  pm.skip_reason = skip_reason(g.cfg, d, p);
+  if (!pm.skip_reason.empty()) return pm;
+  const Fragment& source = d.fragments[d.fragment_index(p.scene, p.source)];
+  const Fragment& target = d.fragments[d.fragment_index(p.scene, p.target)];
+  const CachedFeatures& src = describer.get(source, run);
+  const CachedFeatures& tgt = describer.get(target, run);
+  Stopwatch w;
+  const RegistrationResult r = registrar.align(src.features, tgt.features);
+  pm.seconds_align = w.seconds();
+  pm.seconds_match = r.times.matching;
+  pm.seconds_ransac = r.times.ransac;
+  // Rotated benchmark: GT and Info follow the per-fragment rotations (identity otherwise).
+  Eigen::Matrix4d T_gt = p.T_gt;
+  Matrix6d info = p.info;
+  if (g.cfg.rotated) rotate_gt(describer.rotation(source), describer.rotation(target), T_gt, info);
+  score_pair(pm, src.features.keypoints, tgt.features.keypoints, r.correspondences, r.converged, r.T_target_source,
+             T_gt, p.has_info ? &info : nullptr, g.cfg.thresholds);
+  pm.ransac_inliers = r.num_inliers;
+  pm.ransac_inlier_ratio = r.inlier_ratio;
+  pm.trusted = r.trusted;
+  return pm;
+}
+
+// Metrics, FMR curves and mean timings of a run whose pairs are all in.
+void summarise_run(const BenchmarkConfig& cfg, RunResult& run) {
+  run.summary = summarize_by_scene(run.pairs, cfg.thresholds);
+  run.fmr_vs_tau1 = curve(run.pairs, cfg.tau1_curve, true, cfg.thresholds);
+  run.fmr_vs_tau2 = curve(run.pairs, cfg.tau2_curve, false, cfg.thresholds);
+  int evaluated = 0;
+  for (const auto& p : run.pairs) {
+    if (!p.evaluated) continue;
+    run.seconds_match += p.seconds_match;
+    run.seconds_ransac += p.seconds_ransac;
+    ++evaluated;
+  }
+  if (evaluated) run.seconds_match /= evaluated, run.seconds_ransac /= evaluated;
+  if (run.fragments_described) run.seconds_describe /= run.fragments_described;
+}
+
+// One setting on every benchmark, one run per benchmark. Scene by scene (not benchmark by benchmark), so
+// that 3DMatch and 3DLoMatch share a scene's descriptors and they are freed before the next scene.
+std::vector<RunResult> run_setting(const Grid& g, const Setting& s, const Registrar& registrar,
+                                   const std::string& method_key) {
+  FragmentDescriber describer(g.cfg, s, registrar, method_key);
+  std::vector<RunResult> runs;
+  for (const auto& d : g.datasets) runs.push_back(empty_run(s, g.cfg.rotated, d.name));
+  const std::string progress_text = s.method.label + " kp" + std::to_string(s.keypoints) + " ";
+  for (const auto& scene : g.scenes) {
+    for (std::size_t b = 0; b < g.datasets.size(); ++b)
+      for (const auto& p : g.datasets[b].pairs) {
+        if (p.scene != scene) continue;
+        runs[b].pairs.push_back(evaluate_pair(g, g.datasets[b], p, registrar, describer, runs[b]));
+        g.progress.step(progress_text + scene);
+      }
+    describer.forget_scene(scene);
+  }
+  for (auto& run : runs) summarise_run(g.cfg, run);
+  return runs;
+}
+
 }  // namespace
+
+DatasetType parse_dataset_type(const std::string& name) {
+  if (name == "3dmatch") return DatasetType::ThreeDMatch;
+  if (name == "eth") return DatasetType::Eth;
+  if (name == "kitti") return DatasetType::Kitti;
+  throw InputError("unknown dataset type '" + name + "' (3dmatch, eth, kitti)");
+}
+
+std::string to_string(DatasetType type) {
+  switch (type) {
+    case DatasetType::ThreeDMatch: return "3dmatch";
+    case DatasetType::Eth: return "eth";
+    case DatasetType::Kitti: return "kitti";
+  }
+  return "?";
+}
 
 MethodSpec parse_method(const std::string& text) {
   MethodSpec m;
@@ -311,142 +489,49 @@ MethodSpec parse_method(const std::string& text) {
   return m;
 }
 
-BenchmarkReport run_benchmark(const BenchmarkConfig& cfg) {
+void check_config(const BenchmarkConfig& cfg) {
   if (cfg.methods.empty()) throw InputError("no method selected");
   if (cfg.keypoints.empty()) throw InputError("no keypoint count selected");
   for (int k : cfg.keypoints)
     if (k <= 0) throw InputError("keypoint counts must be positive");
-  if (cfg.noise_type < 0 || cfg.noise_type > 4) throw InputError("noise type must be 0 (none) or 1-4");
+  if (cfg.max_pairs < 0) throw InputError("max_pairs must be >= 0");
+  // Written as !(x > 0) so that NaN fails too.
+  const MetricThresholds& th = cfg.thresholds;
+  if (!(th.inlier_distance > 0) || !std::isfinite(th.inlier_distance))
+    throw InputError("tau1 (inlier distance) must be a positive number");
+  if (!(th.inlier_ratio >= 0 && th.inlier_ratio < 1)) throw InputError("tau2 (inlier ratio) must be in [0, 1)");
+  for (double level : cfg.noise_levels) {
+    if (!(level >= 0) || !std::isfinite(level)) throw InputError("noise levels must be finite and >= 0");
+    if (cfg.noise_type == NoiseType::Outliers && level > 1)
+      throw InputError("noise 3 levels are ratios of the points: at most 1");
+  }
+}
 
+BenchmarkReport run_benchmark(const BenchmarkConfig& cfg) {
+  check_config(cfg);
   Stopwatch total;
   BenchmarkReport report;
   std::vector<Dataset> datasets = load_datasets(cfg);
-  report.dataset_name = cfg.dataset_type + ":" + cfg.dataset_dir;
-  for (const auto& d : datasets) {
-    for (const auto& n : d.notes) report.notes.push_back(d.name + ": " + n);
-    for (const GtPair* p : d.missing_pairs())
-      report.missing_pairs.push_back(d.name + " " + p->scene + " " + std::to_string(p->target) + " " +
-                                     std::to_string(p->source) + ": fragment file missing");
-    const bool have_kp = std::any_of(d.fragments.begin(), d.fragments.end(),
-                                     [](const Fragment& f) { return !f.keypoints_path.empty(); });
-    if (have_kp && !cfg.official_keypoints)
-      report.notes.push_back(d.name + ": official keypoint files found but not used (random keypoints as "
-                                      "SphereNet1; pass --official-keypoints to use them)");
-    if (cfg.official_keypoints) {
-      report.notes.push_back(d.name + ": descriptors at the official keypoints (seeded subset if --keypoints is "
-                                      "smaller than a file)");
-      for (const auto& p : d.pairs) {
-        const int a = d.fragment_index(p.scene, p.source), b = d.fragment_index(p.scene, p.target);
-        if (a >= 0 && b >= 0 && d.fragments[a].exists && d.fragments[b].exists &&
-            (d.fragments[a].keypoints_path.empty() || d.fragments[b].keypoints_path.empty()))
-          report.missing_pairs.push_back(d.name + " " + p.scene + " " + std::to_string(p.target) + " " +
-                                         std::to_string(p.source) + ": no official keypoint file");
-      }
-    }
-  }
+  report.dataset_name = to_string(cfg.dataset_type) + ":" + cfg.dataset_dir;
+  for (const auto& d : datasets) note_dataset(cfg, d, report);
   if (cfg.max_pairs > 0) report.notes.push_back("--max-pairs " + std::to_string(cfg.max_pairs) +
                                                 ": only the first pairs of each benchmark were run");
-  if (cfg.dataset_type == "kitti" && cfg.kitti_refine_icp) refine_kitti_gt(datasets);
+  if (cfg.dataset_type == DatasetType::Kitti && cfg.kitti_refine_icp) refine_kitti_gt(datasets);
 
-  std::vector<NoiseConfig> noises;
-  if (cfg.noise_type == 0 || cfg.noise_levels.empty()) {
-    noises.push_back(NoiseConfig{cfg.noise_type});
-  } else {
-    for (double l : cfg.noise_levels) noises.push_back(NoiseConfig{cfg.noise_type, l});
-  }
-
-  // Scenes in first-seen order across benchmarks, so each scene's fragments are described once and
-  // then freed (the full 3DMatch at 5000 keypoints would not fit otherwise).
-  std::vector<std::string> scenes;
-  std::size_t pairs_per_setting = 0;
-  for (const auto& d : datasets) {
-    pairs_per_setting += d.pairs.size();
-    for (const auto& p : d.pairs)
-      if (std::find(scenes.begin(), scenes.end(), p.scene) == scenes.end()) scenes.push_back(p.scene);
-  }
-  Progress progress(int(pairs_per_setting * cfg.methods.size() * cfg.keypoints.size() * noises.size()), cfg.progress);
-
-  for (const auto& method : cfg.methods) {
+  const std::vector<NoiseConfig> noises = noise_settings(cfg);
+  Progress progress(int(pairs_per_setting(datasets) * cfg.methods.size() * cfg.keypoints.size() * noises.size()),
+                    cfg.progress);
+  const Grid grid{cfg, datasets, scenes_in_order(datasets), progress};
+  // The noise loop is innermost because a Registrar depends only on method and keypoint count, and an
+  // SCNN Registrar loads its model.
+  for (const auto& method : cfg.methods)
     for (int kp : cfg.keypoints) {
-      RegistrarConfig rc = cfg.registrar;
-      rc.descriptor = method.kind;
-      rc.model_path = method.model_path;
-      rc.num_keypoints = kp;
-      rc.seed = cfg.seed;
-      rc.num_threads = cfg.threads;
+      const RegistrarConfig rc = registrar_config(cfg, method, kp);
       const Registrar registrar(rc);
-      for (const auto& noise : noises) {
-        const Setting setting{method, kp, noise};
-        FragmentDescriber describer(cfg, setting, registrar, method_key(method, rc));
-        std::vector<RunResult> runs(datasets.size());
-        for (std::size_t b = 0; b < datasets.size(); ++b) {
-          runs[b].method = method.label;
-          runs[b].keypoints = kp;
-          runs[b].noise = noise;
-          runs[b].rotated = cfg.rotated;
-          runs[b].benchmark = datasets[b].name;
-        }
-        for (const auto& scene : scenes) {
-          for (std::size_t b = 0; b < datasets.size(); ++b) {
-            const Dataset& d = datasets[b];
-            RunResult& run = runs[b];
-            for (const auto& p : d.pairs) {
-              if (p.scene != scene) continue;
-              PairMetrics pm;
-              pm.scene = p.scene;
-              pm.i = p.target;
-              pm.j = p.source;
-              pm.consecutive = p.consecutive();
-              pm.has_info = p.has_info;
-              pm.overlap = p.overlap;
-              const int si = d.fragment_index(p.scene, p.source), ti = d.fragment_index(p.scene, p.target);
-              const bool no_kp = cfg.official_keypoints && si >= 0 && ti >= 0 &&
-                                 (d.fragments[si].keypoints_path.empty() || d.fragments[ti].keypoints_path.empty());
-              if (si < 0 || ti < 0 || !d.fragments[si].exists || !d.fragments[ti].exists || no_kp) {
-                pm.skip_reason = no_kp && d.fragments[si].exists && d.fragments[ti].exists ? "no official keypoint file"
-                                                                                           : "fragment file missing";
-                run.pairs.push_back(std::move(pm));
-                progress.step(method.label + " " + p.scene);
-                continue;
-              }
-              const Fragment& fs_ = d.fragments[si];
-              const Fragment& ft = d.fragments[ti];
-              const CachedFeatures& src = describer.get(fs_, run);
-              const CachedFeatures& tgt = describer.get(ft, run);
-              Stopwatch w;
-              const RegistrationResult r = registrar.align(src.features, tgt.features);
-              pm.seconds_align = w.seconds();
-              pm.seconds_match = stage_time(r.times, "matching");
-              pm.seconds_ransac = stage_time(r.times, "ransac");
-              // Rotated benchmark: GT and Info follow the per-fragment rotations (identity otherwise).
-              Eigen::Matrix4d T_gt = p.T_gt;
-              Matrix6d info = p.info;
-              if (cfg.rotated) rotate_gt(describer.rotation(fs_), describer.rotation(ft), T_gt, info);
-              score_pair(pm, src.features.keypoints, tgt.features.keypoints, r.correspondences, r.converged,
-                         r.T_target_source, T_gt, p.has_info ? &info : nullptr, cfg.thresholds);
-              pm.ransac_inliers = r.num_inliers;
-              pm.ransac_inlier_ratio = r.inlier_ratio;
-              pm.trusted = r.trusted;
-              run.pairs.push_back(std::move(pm));
-              progress.step(method.label + " kp" + std::to_string(kp) + " " + p.scene);
-            }
-          }
-          describer.forget_scene(scene);
-        }
-        for (auto& run : runs) {
-          run.summary = summarize_by_scene(run.pairs, cfg.thresholds);
-          run.fmr_vs_tau1 = curve(run.pairs, cfg.tau1_curve, true, cfg.thresholds);
-          run.fmr_vs_tau2 = curve(run.pairs, cfg.tau2_curve, false, cfg.thresholds);
-          int n = 0;
-          for (const auto& p : run.pairs)
-            if (p.evaluated) run.seconds_match += p.seconds_match, run.seconds_ransac += p.seconds_ransac, ++n;
-          if (n) run.seconds_match /= n, run.seconds_ransac /= n;
-          if (run.fragments_described) run.seconds_describe /= run.fragments_described;
+      for (const auto& noise : noises)
+        for (auto& run : run_setting(grid, Setting{method, kp, noise}, registrar, method_key(method, rc)))
           report.runs.push_back(std::move(run));
-        }
-      }
     }
-  }
   report.seconds_total = total.seconds();
   return report;
 }

@@ -1,4 +1,5 @@
 #include <spherenet/eval/datasets.hpp>
+#include <spherenet/io/cloud_io.hpp>
 
 #include <Eigen/LU>
 
@@ -59,6 +60,10 @@ std::vector<LogEntry> read_log_file(const std::string& path, int rows) {
       std::istringstream rs(line);
       for (int c = 0; c < rows; ++c)
         if (!(rs >> e.matrix(r, c))) fail("expected " + std::to_string(rows) + " numbers");
+    }
+    if (rows == 4) {
+      const std::string problem = rigid_transform_problem(e.matrix);
+      if (!problem.empty()) fail("pair " + std::to_string(e.i) + " " + std::to_string(e.j) + ": not a rigid transform: " + problem);
     }
     out.push_back(std::move(e));
   }
@@ -136,6 +141,7 @@ template <typename PathFn>
 void read_scene_logs(Dataset& ds, const fs::path& gt_dir, const std::string& benchmark, const std::string& scene,
                      PathFn fragment_path, const fs::path& keypoint_dir) {
   const auto log = read_log_file((gt_dir / "gt.log").string(), 4);
+  if (log.empty()) ds.notes.push_back(scene + ": " + (gt_dir / "gt.log").string() + " lists no pairs");
   std::map<std::pair<int, int>, Matrix6d> infos;
   if (fs::exists(gt_dir / "gt.info")) {
     for (const auto& e : read_log_file((gt_dir / "gt.info").string(), 6)) infos[{e.i, e.j}] = e.matrix;

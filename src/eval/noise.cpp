@@ -4,75 +4,82 @@
 #include <algorithm>
 #include <cmath>
 #include <numeric>
-#include <random>
+#include <spherenet/util/random.hpp>
+
 #include <sstream>
 
 namespace spherenet::eval {
 
+NoiseType parse_noise_type(const std::string& text) {
+  if (text == "none" || text == "0") return NoiseType::None;
+  if (text.size() == 1 && text[0] >= '1' && text[0] <= '4') return static_cast<NoiseType>(text[0] - '0');
+  throw InputError("unknown noise type '" + text + "' (none or 1-4)");
+}
+
 double NoiseConfig::level() const {
   if (intensity >= 0) return intensity;
-  switch (type) {
-    case 1: case 2: case 4: return 0.05;
-    case 3: return 0.05;
-    default: return 0.0;
-  }
+  // The paper's default intensity is 5 cm (or 5% outliers) for every type.
+  return type == NoiseType::None ? 0.0 : 0.05;
 }
 
 std::string NoiseConfig::label() const {
-  if (type == 0) return "none";
-  static const char* names[] = {"", "sigma", "a", "ratio", "sigma"};
+  if (type == NoiseType::None) return "none";
+  const char* parameter = type == NoiseType::Uniform ? "a" : type == NoiseType::Outliers ? "ratio" : "sigma";
   std::ostringstream ss;
-  ss << "noise" << type << "(" << (type >= 1 && type <= 4 ? names[type] : "?") << "=" << level() << ")";
+  ss << "noise" << paper_number(type) << "(" << parameter << "=" << level() << ")";
   return ss.str();
 }
 
 Points apply_noise(const Points& cloud, const NoiseConfig& config, std::uint64_t seed,
                    const Eigen::Vector3d& origin) {
-  if (config.type < 0 || config.type > 4)
-    throw InputError("unknown noise type " + std::to_string(config.type) + " (0-4)");
+  const int number = paper_number(config.type);
+  if (number < 0 || number > 4) throw InputError("unknown noise type " + std::to_string(number) + " (0-4)");
   const double level = config.level();
-  if (!(level >= 0) || (config.type == 3 && level > 1.0))
+  if (!(level >= 0) || (config.type == NoiseType::Outliers && level > 1.0))
     throw InputError("invalid noise intensity " + std::to_string(level));
   Points out = cloud;
-  if (config.type == 0 || level == 0) return out;
-  std::mt19937_64 rng(seed);
-  if (config.type == 1) {
-    std::normal_distribution<double> n(0.0, level);
-    for (auto& p : out)
-      for (int k = 0; k < 3; ++k) p[k] += float(std::clamp(n(rng), -level, level));
-  } else if (config.type == 2) {
-    std::uniform_real_distribution<double> u(-level, level);
-    for (auto& p : out)
-      for (int k = 0; k < 3; ++k) p[k] += float(u(rng));
-  } else if (config.type == 3) {
-    // Choose round(ratio * n) distinct points (partial Fisher-Yates), displace each by N(0, 0.5^2).
-    const std::size_t n = out.size();
-    const auto m = std::size_t(std::llround(level * double(n)));
-    std::vector<std::size_t> idx(n);
-    std::iota(idx.begin(), idx.end(), 0);
-    std::normal_distribution<double> g(0.0, config.outlier_sigma);
-    for (std::size_t k = 0; k < m && k < n; ++k) {
-      std::uniform_int_distribution<std::size_t> pick(k, n - 1);
-      std::swap(idx[k], idx[pick(rng)]);
-      auto& p = out[idx[k]];
-      for (int c = 0; c < 3; ++c) p[c] += float(g(rng));
+  if (config.type == NoiseType::None || level == 0) return out;
+  Rng rng(seed);
+  switch (config.type) {
+    case NoiseType::Gaussian:
+      for (auto& p : out)
+        for (int k = 0; k < 3; ++k) p[k] += float(std::clamp(level * rng.normal(), -level, level));
+      break;
+    case NoiseType::Uniform:
+      for (auto& p : out)
+        for (int k = 0; k < 3; ++k) p[k] += float(rng.uniform(-level, level));
+      break;
+    case NoiseType::Outliers: {
+      // Choose round(ratio * n) distinct points (partial Fisher-Yates), displace each by N(0, 0.5^2).
+      const std::size_t n = out.size();
+      const auto m = std::size_t(std::llround(level * double(n)));
+      std::vector<std::size_t> idx(n);
+      std::iota(idx.begin(), idx.end(), 0);
+      for (std::size_t k = 0; k < m && k < n; ++k) {
+        std::swap(idx[k], idx[k + rng.next() % (n - k)]);
+        auto& p = out[idx[k]];
+        for (int c = 0; c < 3; ++c) p[c] += float(config.outlier_sigma * rng.normal());
+      }
+      break;
     }
-  } else {  // type 4: depth noise along the viewing ray
-    std::normal_distribution<double> n(0.0, level);
-    for (auto& p : out) {
-      const Eigen::Vector3d ray = p.cast<double>() - origin;
-      const double len = ray.norm();
-      const double d = n(rng);  // drawn for every point so the stream does not depend on geometry
-      if (len > 1e-9) p += (ray / len * d).cast<float>();
-    }
+    case NoiseType::Depth:
+      for (auto& p : out) {
+        const Eigen::Vector3d ray = p.cast<double>() - origin;
+        const double len = ray.norm();
+        const double d = level * rng.normal();  // drawn for every point so the stream does not depend on geometry
+        if (len > 1e-9) p += (ray / len * d).cast<float>();
+      }
+      break;
+    case NoiseType::None:
+      break;
   }
   return out;
 }
 
 Eigen::Matrix3d random_rotation(std::uint64_t seed) {
-  std::mt19937_64 rng(seed);
-  std::normal_distribution<double> n(0.0, 1.0);
-  Eigen::Quaterniond q(n(rng), n(rng), n(rng), n(rng));
+  Rng rng(seed);
+  const double w = rng.normal(), x = rng.normal(), y = rng.normal(), z = rng.normal();
+  Eigen::Quaterniond q(w, x, y, z);
   q.normalize();
   return q.toRotationMatrix();
 }

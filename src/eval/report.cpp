@@ -3,6 +3,8 @@
 #include <spherenet/eval/benchmark.hpp>
 #include <spherenet/eval/plot.hpp>
 
+#include <unistd.h>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -52,7 +54,7 @@ std::string run_name(const RunResult& r) {
   return r.method + " " + r.benchmark + " kp" + std::to_string(r.keypoints) + " " + noise_text(r);
 }
 
-bool is_kitti(const BenchmarkConfig& c) { return c.dataset_type == "kitti"; }
+bool is_kitti(const BenchmarkConfig& c) { return c.dataset_type == DatasetType::Kitti; }
 
 // Runs of one method setting across benchmarks share their fragments: the runtime table pools them.
 struct RuntimeRow {
@@ -139,7 +141,7 @@ void write_csv(const BenchmarkReport& rep, const fs::path& file) {
          "rre_deg,rte,kitti_success,ransac_inliers,ransac_inlier_ratio,trusted,seconds_match,seconds_ransac,seconds_align\n";
   for (const auto& r : rep.runs)
     for (const auto& p : r.pairs) {
-      out << r.method << "," << r.keypoints << "," << r.noise.type << "," << r.noise.level() << "," << r.rotated << ","
+      out << r.method << "," << r.keypoints << "," << paper_number(r.noise.type) << "," << r.noise.level() << "," << r.rotated << ","
           << r.benchmark << "," << p.scene << "," << p.i << "," << p.j << "," << p.consecutive << "," << p.has_info
           << "," << p.overlap << "," << p.evaluated << "," << p.skip_reason << "," << p.num_correspondences << ","
           << p.num_gt_inliers << "," << p.inlier_ratio << "," << p.feature_match << "," << p.converged << ","
@@ -179,7 +181,7 @@ void write_json(const BenchmarkReport& rep, const BenchmarkConfig& cfg, const fs
   for (std::size_t k = 0; k < rep.runs.size(); ++k) {
     const RunResult& r = rep.runs[k];
     out << "    {\"method\": " << json_str(r.method) << ", \"benchmark\": " << json_str(r.benchmark)
-        << ", \"keypoints\": " << r.keypoints << ", \"noise_type\": " << r.noise.type
+        << ", \"keypoints\": " << r.keypoints << ", \"noise_type\": " << paper_number(r.noise.type)
         << ", \"noise_level\": " << json_num(r.noise.level()) << ", \"rotated\": " << (r.rotated ? "true" : "false")
         << ",\n     \"scene_mean\": " << summary_json(r.summary.scene_mean)
         << ",\n     \"pooled\": " << summary_json(r.summary.pooled) << ",\n     \"scenes\": {";
@@ -237,7 +239,7 @@ void write_plots(const BenchmarkReport& rep, const BenchmarkConfig& cfg, const f
           "rr_vs_keypoints.png");
   if (cfg.noise_levels.size() > 1)
     sweep([](const RunResult& r) { return r.noise.level(); }, false,
-          "RR VS NOISE " + std::to_string(cfg.noise_type) + " INTENSITY", cfg.noise_type == 3 ? "RATIO" : "SIGMA (M)",
+          "RR VS NOISE " + std::to_string(paper_number(cfg.noise_type)) + " INTENSITY", cfg.noise_type == NoiseType::Outliers ? "RATIO" : "SIGMA (M)",
           "rr_vs_noise.png");
 }
 
@@ -269,8 +271,8 @@ std::string summary_markdown(const BenchmarkReport& rep, const BenchmarkConfig& 
     sweep_table(md, rep, "kp", [](const RunResult& r) { return double(r.keypoints); });
   }
   if (cfg.noise_levels.size() > 1) {
-    md << "\n## Noise " << cfg.noise_type << " intensity sweep (FMR / IR / RR, %, scene mean)\n\n";
-    sweep_table(md, rep, cfg.noise_type == 3 ? "ratio" : "sigma", [](const RunResult& r) { return r.noise.level(); });
+    md << "\n## Noise " << paper_number(cfg.noise_type) << " intensity sweep (FMR / IR / RR, %, scene mean)\n\n";
+    sweep_table(md, rep, cfg.noise_type == NoiseType::Outliers ? "ratio" : "sigma", [](const RunResult& r) { return r.noise.level(); });
   }
   md << "\n## FMR vs tau1 (tau2 = " << pct(cfg.thresholds.inlier_ratio, 0) << "%, pooled, %)\n\n| Run |";
   for (double t : cfg.tau1_curve) md << " " << num(t, 2) << " |";
@@ -319,6 +321,23 @@ std::string summary_markdown(const BenchmarkReport& rep, const BenchmarkConfig& 
     row("**pooled**", r.summary.pooled);
   }
   return md.str();
+}
+
+void ensure_writable_dir(const std::string& dir, const std::string& what) {
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (!fs::is_directory(dir))
+    throw InputError(what + ": cannot create folder '" + dir + "'" + (ec ? " (" + ec.message() + ")" : ""));
+  // A folder can exist and still refuse files (permissions, read-only or pseudo file systems): only a
+  // write tells. The pid keeps two runs into one folder from removing each other's probe.
+  const fs::path probe = fs::path(dir) / (".spherenet_write_probe." + std::to_string(::getpid()));
+  bool written = false;
+  {
+    std::ofstream out(probe);
+    written = bool(out << "probe\n") && bool(out.flush());
+  }
+  fs::remove(probe, ec);
+  if (!written) throw InputError(what + ": cannot write into folder '" + dir + "'");
 }
 
 void write_report(const BenchmarkReport& rep, const BenchmarkConfig& cfg) {

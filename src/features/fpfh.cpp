@@ -1,4 +1,5 @@
 #include <spherenet/features/fpfh.hpp>
+#include <spherenet/util/threads.hpp>
 
 #include <pcl/features/fpfh_omp.h>
 #include <pcl/features/normal_3d_omp.h>
@@ -24,7 +25,7 @@ pcl::PointCloud<pcl::PointXYZ>::Ptr to_pcl_cloud(const Points& points) {
 DescriptorMatrix compute_fpfh(const Points& surface, const Points& keypoints, const FpfhConfig& config,
                               int num_threads) {
   if (!(config.voxel_size > 0.f)) throw InputError("FPFH: voxel_size must be positive (it sets the radii)");
-  const unsigned threads = static_cast<unsigned>(num_threads > 0 ? num_threads : omp_get_max_threads());
+  const unsigned threads = static_cast<unsigned>(resolve_threads(num_threads));
   auto surf = to_pcl_cloud(surface);
   auto keys = to_pcl_cloud(keypoints);
   pcl::search::KdTree<pcl::PointXYZ>::Ptr tree(new pcl::search::KdTree<pcl::PointXYZ>);

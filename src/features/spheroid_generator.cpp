@@ -1,4 +1,5 @@
 #include <spherenet/features/spheroid_generator.hpp>
+#include <spherenet/util/threads.hpp>
 
 #include <spherenet/features/lrf.hpp>
 #include <spherenet/features/patch_extractor.hpp>
@@ -26,7 +27,7 @@ void compute_spheroids(const Points& cloud, const Points& keypoints, const Spher
   const PatchExtractor extractor(cloud, PatchConfig{config.radius, config.points_per_patch});
   const std::size_t grid_size = static_cast<std::size_t>(voxel.grid_size());
   grids.assign(keypoints.size() * grid_size, 0.f);
-  const int threads = num_threads > 0 ? num_threads : omp_get_max_threads();
+  const int threads = resolve_threads(num_threads);
   const long n = static_cast<long>(keypoints.size());
 
 #pragma omp parallel num_threads(threads)

@@ -1,11 +1,7 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #include <spherenet/io/cloud_io.hpp>
 
-#include <pcl/PCLPointCloud2.h>
-#include <pcl/conversions.h>
-#include <pcl/console/print.h>
-#include <pcl/io/pcd_io.h>
-#include <pcl/io/ply_io.h>
-#include <pcl/point_types.h>
+#include "field_reader.hpp"
 
 #include <algorithm>
 #include <cctype>
@@ -13,6 +9,8 @@
 #include <cstdint>
 #include <filesystem>
 #include <fstream>
+#include <limits>
+#include <utility>
 #include <sstream>
 
 namespace spherenet {
@@ -28,54 +26,10 @@ std::string lower_extension(const std::string& path) {
   throw InputError("cannot load '" + path + "': " + why);
 }
 
-void append_if_finite(LoadedCloud& out, float x, float y, float z) {
-  if (std::isfinite(x) && std::isfinite(y) && std::isfinite(z))
-    out.points.emplace_back(x, y, z);
-  else
-    ++out.dropped_nonfinite;
-}
-
-// PCD and PLY both go through PCLPointCloud2 so that a file without x/y/z fields is an error rather
-// than a cloud of zeros.
-LoadedCloud load_with_pcl(const std::string& path, const std::string& ext) {
-  pcl::PCLPointCloud2 blob;
-  // PCL prints its own parse errors; ours are clearer and name the file, so keep PCL quiet.
-  const auto verbosity = pcl::console::getVerbosityLevel();
-  pcl::console::setVerbosityLevel(pcl::console::L_ALWAYS);
-  int rc = -1;
-  try {
-    if (ext == ".pcd") {
-      pcl::PCDReader reader;
-      rc = reader.read(path, blob);
-    } else {
-      pcl::PLYReader reader;
-      rc = reader.read(path, blob);
-    }
-  } catch (const std::exception& e) {
-    pcl::console::setVerbosityLevel(verbosity);
-    fail(path, std::string("malformed file (") + e.what() + ")");
-  }
-  pcl::console::setVerbosityLevel(verbosity);
-  if (rc < 0) fail(path, "malformed or truncated " + ext.substr(1) + " file");
-  for (const char* field : {"x", "y", "z"}) {
-    const bool has = std::any_of(blob.fields.begin(), blob.fields.end(),
-                                 [&](const pcl::PCLPointField& f) { return f.name == field; });
-    if (!has) fail(path, std::string("no '") + field + "' field");
-  }
-  const std::size_t expected = static_cast<std::size_t>(blob.width) * blob.height * blob.point_step;
-  if (blob.data.size() < expected) fail(path, "truncated point data");
-  pcl::PointCloud<pcl::PointXYZ> cloud;
-  pcl::fromPCLPointCloud2(blob, cloud);
-  LoadedCloud out;
-  out.points.reserve(cloud.size());
-  for (const auto& p : cloud.points) append_if_finite(out, p.x, p.y, p.z);
-  return out;
-}
-
-LoadedCloud load_xyz_text(const std::string& path) {
+RawCloud load_xyz_text(const std::string& path) {
   std::ifstream in(path);
   if (!in) fail(path, "cannot open");
-  LoadedCloud out;
+  io_detail::CloudBuilder cloud(0);
   std::string line;
   std::size_t line_no = 0;
   while (std::getline(in, line)) {
@@ -85,34 +39,30 @@ LoadedCloud load_xyz_text(const std::string& path) {
     std::istringstream ls(line);
     std::string tok[3];
     if (!(ls >> tok[0] >> tok[1] >> tok[2])) fail(path, "line " + std::to_string(line_no) + ": expected x y z");
-    float v[3];
-    for (int k = 0; k < 3; ++k) {
-      char* end = nullptr;
-      v[k] = std::strtof(tok[k].c_str(), &end);
-      if (end == tok[k].c_str() || *end != '\0')
-        fail(path, "line " + std::to_string(line_no) + ": '" + tok[k] + "' is not a number");
-    }
-    append_if_finite(out, v[0], v[1], v[2]);
+    double v[3];
+    for (int k = 0; k < 3; ++k)
+      if (!io_detail::parse_number(tok[k].data(), tok[k].data() + tok[k].size(), v[k]))
+        fail(path, "line " + std::to_string(line_no) + ": '" + io_detail::printable(tok[k]) + "' is not a number");
+    cloud.add(v[0], v[1], v[2]);
   }
-  return out;
+  return cloud.finish();
 }
 
-LoadedCloud load_kitti_bin(const std::string& path, std::uintmax_t size) {
+RawCloud load_kitti_bin(const std::string& path, std::uintmax_t size) {
   if (size % 16 != 0) fail(path, "size is not a multiple of 16 bytes (float32 x y z intensity): truncated?");
   std::ifstream in(path, std::ios::binary);
   if (!in) fail(path, "cannot open");
   std::vector<float> buf(size / 4);
   in.read(reinterpret_cast<char*>(buf.data()), static_cast<std::streamsize>(size));
   if (!in) fail(path, "read error");
-  LoadedCloud out;
-  out.points.reserve(buf.size() / 4);
-  for (std::size_t i = 0; i + 3 < buf.size(); i += 4) append_if_finite(out, buf[i], buf[i + 1], buf[i + 2]);
-  return out;
+  io_detail::CloudBuilder cloud(buf.size() / 4);
+  for (std::size_t i = 0; i + 3 < buf.size(); i += 4) cloud.add(buf[i], buf[i + 1], buf[i + 2]);
+  return cloud.finish();
 }
 
 }  // namespace
 
-LoadedCloud load_cloud(const std::string& path, std::size_t min_points) {
+RawCloud read_cloud(const std::string& path, std::size_t min_points) {
   std::error_code ec;
   if (!std::filesystem::exists(path, ec)) fail(path, "no such file");
   if (std::filesystem::is_directory(path, ec)) fail(path, "is a directory");
@@ -120,9 +70,11 @@ LoadedCloud load_cloud(const std::string& path, std::size_t min_points) {
   if (ec) fail(path, "cannot read file size");
   if (size == 0) fail(path, "empty file");
   const std::string ext = lower_extension(path);
-  LoadedCloud out;
-  if (ext == ".pcd" || ext == ".ply")
-    out = load_with_pcl(path, ext);
+  RawCloud out;
+  if (ext == ".pcd")
+    out = io_detail::read_pcd(path, io_detail::read_file_bytes(path));
+  else if (ext == ".ply")
+    out = io_detail::read_ply(path, io_detail::read_file_bytes(path));
   else if (ext == ".xyz" || ext == ".txt")
     out = load_xyz_text(path);
   else if (ext == ".bin")
@@ -135,13 +87,60 @@ LoadedCloud load_cloud(const std::string& path, std::size_t min_points) {
   return out;
 }
 
-void save_ply(const std::string& path, const Points& points) {
+Points to_float(const PointsD& points, const Eigen::Vector3d& offset) {
+  Points out(points.size());
+  for (std::size_t i = 0; i < points.size(); ++i) out[i] = (points[i] - offset).cast<float>();
+  return out;
+}
+
+LoadedCloud load_cloud(const std::string& path, std::size_t min_points) {
+  // Clouds farther than this from the origin are moved near it before the conversion to float: at 4e6 m
+  // (UTM northings) float32 resolves only 0.25-0.5 m, at 1e3 m still 0.06 mm.
+  constexpr double kRecentreBeyond = 1e3;
+  RawCloud raw = read_cloud(path, min_points);
+  LoadedCloud out;
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::max()), hi = -lo;
+  for (const auto& p : raw.points) {
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+  }
+  if (!raw.points.empty() && std::max(lo.cwiseAbs().maxCoeff(), hi.cwiseAbs().maxCoeff()) > kRecentreBeyond)
+    out.offset = (0.5 * (lo + hi)).array().round().matrix();  // whole metres: a readable offset
+  out.points = to_float(raw.points, out.offset);
+  out.dropped_nonfinite = raw.dropped_nonfinite;
+  out.warnings = std::move(raw.warnings);
+  return out;
+}
+
+void save_ply(const std::string& path, const Points& points, const Eigen::Vector3d& offset) {
   std::ofstream os(path, std::ios::binary);
   if (!os) throw InputError("cannot write '" + path + "'");
-  os << "ply\nformat binary_little_endian 1.0\nelement vertex " << points.size()
-     << "\nproperty float x\nproperty float y\nproperty float z\nend_header\n";
-  for (const auto& p : points) os.write(reinterpret_cast<const char*>(p.data()), 3 * sizeof(float));
-  if (!os) throw InputError("failed writing '" + path + "'");
+  const bool wide = !offset.isZero();
+  const char* type = wide ? "double" : "float";
+  os << "ply\nformat binary_little_endian 1.0\nelement vertex " << points.size() << "\nproperty " << type
+     << " x\nproperty " << type << " y\nproperty " << type << " z\nend_header\n";
+  for (const auto& p : points) {
+    if (wide) {
+      const Eigen::Vector3d q = offset + p.cast<double>();
+      os.write(reinterpret_cast<const char*>(q.data()), 3 * sizeof(double));
+    } else {
+      os.write(reinterpret_cast<const char*>(p.data()), 3 * sizeof(float));
+    }
+  }
+  os.close();  // a full disk shows on close (buffered data), not on write
+  if (!os) throw InputError("failed writing '" + path + "' (disk full or I/O error)");
+}
+
+std::string rigid_transform_problem(const Eigen::Matrix4d& T) {
+  if (!T.allFinite()) return "it has non-finite entries";
+  if (T.row(3).cwiseAbs().head<3>().maxCoeff() > 1e-9 || std::abs(T(3, 3) - 1.0) > 1e-9)
+    return "its last row is not 0 0 0 1 (transposed?)";
+  const Eigen::Matrix3d R = T.topLeftCorner<3, 3>();
+  const double deviation = (R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
+  // 1e-3, not 1e-4: the official 3DMatch gt.log (redkitchen 6 59) deviates by 2.1e-4.
+  if (deviation > 1e-3) return "its rotation block is not orthonormal (|R^T R - I| = " + std::to_string(deviation) + ")";
+  if (R.determinant() < 0) return "its rotation block is a reflection (det < 0)";
+  return "";
 }
 
 Eigen::Matrix4d load_matrix4(const std::string& path) {
@@ -165,6 +164,8 @@ Eigen::Matrix4d load_matrix4(const std::string& path) {
       if (!std::isfinite(v[4 * r + c])) throw InputError("matrix file '" + path + "': non-finite entry");
       T(r, c) = v[4 * r + c];
     }
+  const std::string problem = rigid_transform_problem(T);
+  if (!problem.empty()) throw InputError("matrix file '" + path + "' is not a rigid transform: " + problem);
   return T;
 }
 

@@ -8,6 +8,8 @@
 #include <pcl/registration/icp.h>
 #include <pcl/search/kdtree.h>
 
+#include <cmath>
+
 namespace spherenet {
 namespace {
 
@@ -61,6 +63,7 @@ IcpResult refine_icp(const Points& source, const Points& target, const Eigen::Ma
   result.converged = true;
   result.T_target_source = icp.getFinalTransformation().cast<double>();
   result.fitness = icp.getFitnessScore(config.max_correspondence_distance);
+  result.rmse = std::sqrt(result.fitness);
   return result;
 }
 

@@ -1,4 +1,5 @@
 #include <spherenet/registration/matcher.hpp>
+#include <spherenet/util/threads.hpp>
 
 #include <flann/flann.hpp>
 #include <omp.h>
@@ -39,7 +40,7 @@ Correspondences match_descriptors(const DescriptorMatrix& source, const Descript
                      std::to_string(target.cols()) + ")");
   Correspondences out;
   if (source.rows() == 0 || target.rows() == 0) return out;
-  const int threads = num_threads > 0 ? num_threads : omp_get_max_threads();
+  const int threads = resolve_threads(num_threads);
   std::vector<float> dist;
   const std::vector<int> s2t = nearest_rows(target, source, threads, &dist);
   std::vector<int> t2s;

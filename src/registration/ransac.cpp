@@ -59,7 +59,8 @@ Eigen::Matrix4d fit_rigid(const Points& src, const Points& dst) {
 }
 
 RansacResult estimate_rigid_ransac(const Points& source, const Points& target,
-                                   const Correspondences& correspondences, const RansacConfig& config) {
+                                   const Correspondences& correspondences, const RansacConfig& config,
+                                   std::uint64_t seed) {
   RansacResult result;
   if (correspondences.size() < 3) return result;
   // Matched pairs as two aligned clouds: row i of each is correspondence i.
@@ -79,7 +80,7 @@ RansacResult estimate_rigid_ransac(const Points& source, const Points& target,
   pcl::Indices indices(correspondences.size());
   std::iota(indices.begin(), indices.end(), 0);
   pcl::SampleConsensusModelRegistration<pcl::PointXYZ>::Ptr model(
-      new SeededRegistrationModel(src_cloud, indices, config.seed));
+      new SeededRegistrationModel(src_cloud, indices, seed));
   model->setInputTarget(dst_cloud, indices);
   CountingRansac sac(model, config.inlier_threshold);
   sac.setMaxIterations(config.max_iterations);

@@ -34,9 +34,7 @@ Registrar::Registrar(RegistrarConfig config) : config_(std::move(config)) {
     if (path.empty())
       throw InputError("no SCNN model: the default model (models/spherenet_default.pt) is not installed; "
                        "pass a model file or use the fpfh descriptor");
-    InferenceConfig inference = config_.inference;
-    inference.num_threads = config_.num_threads;
-    model_ = std::make_unique<ScnnModel>(path, inference);
+    model_ = std::make_unique<ScnnModel>(path, config_.inference, config_.num_threads);
     config_.model_path = path;
   }
 }
@@ -53,13 +51,13 @@ Features Registrar::describe(const Points& cloud, std::uint64_t stream) const {
   // FPFH samples keypoints on (and describes) its 5 cm surface; SCNN samples on the optional
   // --voxel cloud but always cuts patches from the full-resolution cloud.
   const bool fpfh = config_.descriptor == DescriptorKind::Fpfh;
-  const float voxel = fpfh ? config_.fpfh.voxel_size : config_.voxel_size;
+  const float voxel = fpfh ? config_.fpfh.voxel_size : config_.keypoint_voxel_size;
   const Points downsampled = voxel > 0.f ? voxel_downsample(cloud, voxel) : Points();
   const Points& base = voxel > 0.f ? downsampled : cloud;
-  f.times.emplace_back("downsample", watch.seconds());
+  f.times.downsample = watch.seconds();
   watch.reset();
   f.keypoints = gather(base, random_keypoint_indices(base.size(), config_.num_keypoints, mix_seed(seed, kKeypoints)));
-  f.times.emplace_back("keypoints", watch.seconds());
+  f.times.keypoints = watch.seconds();
   compute_descriptors(cloud, base, seed, f);
   return f;
 }
@@ -81,15 +79,15 @@ void Registrar::compute_descriptors(const Points& cloud, const Points& fpfh_surf
   Stopwatch watch;
   if (config_.descriptor == DescriptorKind::Fpfh) {
     f.descriptors = compute_fpfh(fpfh_surface, f.keypoints, config_.fpfh, config_.num_threads);
-    f.times.emplace_back("fpfh", watch.seconds());
+    f.times.fpfh = watch.seconds();
     return;
   }
   std::vector<float> grids;
   compute_spheroids(cloud, f.keypoints, model_->info().spheroid, mix_seed(seed, kPatches), grids, config_.num_threads);
-  f.times.emplace_back("spheroids", watch.seconds());
+  f.times.spheroids = watch.seconds();
   watch.reset();
   f.descriptors = model_->describe(grids.data(), static_cast<int>(f.keypoints.size()));
-  f.times.emplace_back("network", watch.seconds());
+  f.times.network = watch.seconds();
 }
 
 RegistrationResult Registrar::align(const Features& source, const Features& target) const {
@@ -99,13 +97,13 @@ RegistrationResult Registrar::align(const Features& source, const Features& targ
   Stopwatch watch;
   r.correspondences = match_descriptors(source.descriptors, target.descriptors, config_.matcher, config_.num_threads);
   r.num_correspondences = static_cast<int>(r.correspondences.size());
-  r.times.emplace_back("matching", watch.seconds());
+  r.times.matching = watch.seconds();
   watch.reset();
-  RansacConfig ransac = config_.ransac;
-  ransac.seed = mix_seed(config_.seed, kRansac);
-  const RansacResult sac = estimate_rigid_ransac(source.keypoints, target.keypoints, r.correspondences, ransac);
-  r.times.emplace_back("ransac", watch.seconds());
+  const RansacResult sac = estimate_rigid_ransac(source.keypoints, target.keypoints, r.correspondences,
+                                                 config_.ransac, mix_seed(config_.seed, kRansac));
+  r.times.ransac = watch.seconds();
   r.converged = sac.converged;
+  r.ransac_iterations = sac.iterations;
   if (sac.converged) {
     r.T_target_source = sac.T_target_source;
     r.inliers = sac.inliers;
@@ -121,21 +119,47 @@ RegistrationResult Registrar::align(const Points& source, const Points& target) 
   Features src = describe(source, 0);
   Features tgt = describe(target, 1);
   RegistrationResult r = align(src, tgt);
-  StageTimes times;
-  for (const auto& [name, s] : src.times) times.emplace_back("source_" + name, s);
-  for (const auto& [name, s] : tgt.times) times.emplace_back("target_" + name, s);
-  times.insert(times.end(), r.times.begin(), r.times.end());
-  if (config_.icp && r.converged) {
+  r.times.source = src.times;
+  r.times.target = tgt.times;
+  if (config_.refine_icp && r.converged) {
     Stopwatch watch;
-    const IcpResult icp = refine_icp(source, target, r.T_target_source, config_.icp_config);
+    const IcpResult icp = refine_icp(source, target, r.T_target_source, config_.icp);
     if (icp.converged) {
       r.T_target_source = icp.T_target_source;
       r.icp_refined = true;
+      r.icp_fitness = icp.fitness;
+      r.icp_rmse = icp.rmse;
     }
-    times.emplace_back("icp", watch.seconds());
+    r.times.icp = watch.seconds();
   }
-  r.times = std::move(times);
   return r;
+}
+
+RegistrationResult Registrar::align(const Points& source, const Eigen::Vector3d& source_offset, const Points& target,
+                                     const Eigen::Vector3d& target_offset) const {
+  RegistrationResult r = align(source, target);
+  r.source_offset = source_offset;
+  r.target_offset = target_offset;
+  if (!r.converged) return r;
+  // The estimate maps (source - o_s) to (target - o_t), so in the original frames
+  // T = translate(o_t) T' translate(-o_s): rotation unchanged, t = t' + o_t - R o_s (in double).
+  const Eigen::Matrix3d R = r.T_target_source.topLeftCorner<3, 3>();
+  r.T_target_source.topRightCorner<3, 1>() += target_offset - R * source_offset;
+  return r;
+}
+
+RegistrationResult Registrar::align(const PointsD& source, const PointsD& target) const {
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  for (const auto& p : target) centroid += p;
+  if (!target.empty()) centroid /= static_cast<double>(target.size());
+  // Whole metres: the same pair shifted by whole metres gets exactly the same float coordinates.
+  const Eigen::Vector3d offset = centroid.array().round().matrix();
+  const auto to_float = [&offset](const PointsD& cloud) {
+    Points out(cloud.size());
+    for (std::size_t i = 0; i < cloud.size(); ++i) out[i] = (cloud[i] - offset).cast<float>();
+    return out;
+  };
+  return align(to_float(source), offset, to_float(target), offset);
 }
 
 }  // namespace spherenet

@@ -5,6 +5,22 @@
 
 namespace spherenet {
 
+std::vector<std::pair<std::string, double>> stage_time_list(const StageTimes& t) {
+  std::vector<std::pair<std::string, double>> out;
+  const auto add_features = [&out](const std::string& side, const FeatureTimes& f) {
+    for (const auto& [name, seconds] : {std::pair<const char*, double>{"downsample", f.downsample},
+                                        {"keypoints", f.keypoints}, {"fpfh", f.fpfh},
+                                        {"spheroids", f.spheroids}, {"network", f.network}})
+      if (seconds > 0.0) out.emplace_back(side + "_" + name, seconds);
+  };
+  add_features("source", t.source);
+  add_features("target", t.target);
+  out.emplace_back("matching", t.matching);
+  out.emplace_back("ransac", t.ransac);
+  if (t.icp > 0.0) out.emplace_back("icp", t.icp);
+  return out;
+}
+
 std::string to_json(const RegistrationResult& r, const std::string& extra) {
   std::ostringstream os;
   os << std::setprecision(10);
@@ -22,11 +38,20 @@ std::string to_json(const RegistrationResult& r, const std::string& extra) {
   os << "  \"num_correspondences\": " << r.num_correspondences << ",\n";
   os << "  \"num_inliers\": " << r.num_inliers << ",\n";
   os << "  \"inlier_ratio\": " << r.inlier_ratio << ",\n";
+  if (!r.source_offset.isZero() || !r.target_offset.isZero())
+    os << "  \"source_offset\": [" << r.source_offset.x() << ", " << r.source_offset.y() << ", " << r.source_offset.z()
+       << "],\n  \"target_offset\": [" << r.target_offset.x() << ", " << r.target_offset.y() << ", "
+       << r.target_offset.z() << "],\n";
+  os << "  \"ransac_iterations\": " << r.ransac_iterations << ",\n";
   os << "  \"icp_refined\": " << (r.icp_refined ? "true" : "false") << ",\n";
+  if (r.icp_refined) os << "  \"icp_fitness\": " << r.icp_fitness << ",\n  \"icp_rmse\": " << r.icp_rmse << ",\n";
   if (!extra.empty()) os << "  " << extra << ",\n";
   os << "  \"times_s\": {";
-  for (std::size_t i = 0; i < r.times.size(); ++i)
-    os << (i ? ", " : "") << "\"" << r.times[i].first << "\": " << r.times[i].second;
+  const char* sep = "";
+  for (const auto& [name, seconds] : stage_time_list(r.times)) {
+    os << sep << "\"" << name << "\": " << seconds;
+    sep = ", ";
+  }
   os << "}\n}\n";
   return os.str();
 }

@@ -4,6 +4,7 @@
 #include <spherenet/util/random.hpp>
 #include <spherenet/util/timer.hpp>
 
+#include "dataset_output.hpp"
 #include "voxel_hash.hpp"
 
 #include <algorithm>
@@ -32,12 +33,6 @@ void IndoorDatasetConfig::validate() const {
 namespace {
 
 namespace fs = std::filesystem;
-
-std::ofstream open_out(const std::string& path) {
-  std::ofstream os(path);
-  if (!os) throw InputError("cannot write '" + path + "'");
-  return os;
-}
 
 void write_matrix_rows(std::ofstream& os, const double* data, int rows, int cols) {  // row-major data
   char buf[64];
@@ -81,7 +76,7 @@ double mean_spacing(const Points& pts) {
 }
 
 void write_manifest(const IndoorDatasetConfig& c, const std::vector<SceneStats>& stats, const MeshLibrary& lib) {
-  std::ofstream os = open_out((fs::path(c.out_dir) / "manifest.json").string());
+  std::ofstream os = open_output(fs::path(c.out_dir) / "manifest.json");
   os.precision(10);
   const auto& s = c.scene; const auto& t = c.trajectory; const auto& k = c.camera; const auto& d = c.sensor;
   const auto& f = c.fusion; const auto& o = c.overlap;
@@ -131,7 +126,7 @@ void write_manifest(const IndoorDatasetConfig& c, const std::vector<SceneStats>&
 }  // namespace
 
 void write_gt_log(const std::string& path, const std::vector<PairGt>& pairs, int n) {
-  std::ofstream os = open_out(path);
+  std::ofstream os = open_output(path);
   for (const auto& p : pairs) {
     os << header(p.i, p.j, n);
     const Eigen::Matrix<double, 4, 4, Eigen::RowMajor> T = p.T_i_j;
@@ -140,7 +135,7 @@ void write_gt_log(const std::string& path, const std::vector<PairGt>& pairs, int
 }
 
 void write_gt_info(const std::string& path, const std::vector<PairGt>& pairs, int n) {
-  std::ofstream os = open_out(path);
+  std::ofstream os = open_output(path);
   for (const auto& p : pairs) {
     os << header(p.i, p.j, n);
     const Eigen::Matrix<double, 6, 6, Eigen::RowMajor> I = p.info;
@@ -149,7 +144,7 @@ void write_gt_info(const std::string& path, const std::vector<PairGt>& pairs, in
 }
 
 void write_gt_overlap(const std::string& path, const std::vector<PairGt>& pairs) {
-  std::ofstream os = open_out(path);
+  std::ofstream os = open_output(path);
   char buf[64];
   for (const auto& p : pairs) {
     std::snprintf(buf, sizeof buf, "%d,%d,%.4f\n", p.i, p.j, p.overlap);
@@ -157,103 +152,117 @@ void write_gt_overlap(const std::string& path, const std::vector<PairGt>& pairs)
   }
 }
 
+namespace {
+
+// Fragments in parallel, each one sequential inside: deterministic and no nested parallelism.
+std::vector<Points> render_fragments(const IndoorDatasetConfig& c, const IndoorScene& scene, const Poses& frames,
+                                     std::uint64_t scene_seed, const std::string& name, const DatasetOutput& out) {
+  const int N = c.fragments_per_scene, K = c.fusion.frames_per_fragment;
+  Stopwatch sw;
+  std::vector<Points> fragments(N);
+  int done = 0;
+#pragma omp parallel for schedule(dynamic, 1)
+  for (int f = 0; f < N; ++f) {
+    fragments[f] = fuse_fragment(scene.geometry, frames, f * K, c.camera, c.sensor, c.fusion, mix_seed(scene_seed, 2));
+#pragma omp critical(synth_progress)
+    {
+      ++done;
+      out.say("  " + name + " fragment " + std::to_string(f) + ": " + std::to_string(fragments[f].size()) + " points (" +
+              std::to_string(done) + "/" + std::to_string(N) + ", " + std::to_string(static_cast<int>(sw.seconds())) + " s)");
+    }
+  }
+  return fragments;
+}
+
+// gt_result/{3DMatch,3DLoMatch}/<scene>/ and poses/<scene>.log; counts the pairs into st.
+void write_ground_truth(const IndoorDatasetConfig& c, const std::vector<Points>& fragments, const Poses& T_world_fragment,
+                        const DatasetOutput& out, SceneStats& st) {
+  const int N = c.fragments_per_scene;
+  const std::vector<PairGt> pairs = compute_pair_gt(fragments, T_world_fragment, c.overlap);
+  std::vector<PairGt> hi, lo;
+  for (const auto& p : pairs) (p.overlap >= c.overlap.match_overlap ? hi : lo).push_back(p);
+  for (const auto& [bench, set] : {std::make_pair(std::string("3DMatch"), &hi), std::make_pair(std::string("3DLoMatch"), &lo)}) {
+    const fs::path dir = out.folder(fs::path("gt_result") / bench / st.name);
+    write_gt_log((dir / "gt.log").string(), *set, N);
+    write_gt_info((dir / "gt.info").string(), *set, N);
+    write_gt_overlap((dir / "gt_overlap.log").string(), *set);
+  }
+  std::ofstream os = open_output(out.folder("poses") / (st.name + ".log"));
+  for (int f = 0; f < N; ++f) {
+    os << header(f, f, N);
+    const Eigen::Matrix<double, 4, 4, Eigen::RowMajor> T = T_world_fragment[f].matrix();
+    write_matrix_rows(os, T.data(), 4, 4);
+  }
+  st.pairs_3dmatch = static_cast<int>(hi.size());
+  st.pairs_3dlomatch = static_cast<int>(lo.size());
+  for (const auto& p : hi) st.consecutive_3dmatch += p.j == p.i + 1;
+}
+
+void add_fragment_stats(const std::vector<Points>& fragments, SceneStats& st) {
+  const int N = static_cast<int>(fragments.size());
+  st.min_points = ~std::size_t{0};
+  for (const auto& fr : fragments) {
+    st.min_points = std::min(st.min_points, fr.size());
+    st.max_points = std::max(st.max_points, fr.size());
+    st.mean_points += static_cast<double>(fr.size()) / N;
+    Eigen::Vector3f lo_b = Eigen::Vector3f::Constant(1e30f), hi_b = Eigen::Vector3f::Constant(-1e30f);
+    for (const auto& p : fr) { lo_b = lo_b.cwiseMin(p); hi_b = hi_b.cwiseMax(p); }
+    if (!fr.empty()) st.mean_extent += (hi_b - lo_b).maxCoeff() / N;
+  }
+  for (int f = 0; f < N; f += std::max(1, N / 10)) st.mean_spacing += mean_spacing(fragments[f]) / ((N - 1) / std::max(1, N / 10) + 1);
+}
+
+SceneStats generate_scene(const IndoorDatasetConfig& c, const MeshLibrary& lib, int s, const DatasetOutput& out) {
+  const int N = c.fragments_per_scene, K = c.fusion.frames_per_fragment;
+  char name_buf[32];
+  std::snprintf(name_buf, sizeof name_buf, "-%03d", s);
+  SceneStats st;
+  st.name = c.scene_prefix + name_buf;
+  st.fragments = N;
+  const std::uint64_t scene_seed = mix_seed(c.seed, static_cast<std::uint64_t>(s));
+  const IndoorScene scene = generate_indoor_scene(c.scene, lib, scene_seed);
+  st.objects = scene.counts;
+  const Poses frames = generate_trajectory(scene.plan, c.trajectory, N * K, mix_seed(scene_seed, 1));
+  out.say(st.name + ": " + std::to_string(scene.plan.rooms.size()) + " rooms, " + std::to_string(scene.geometry.size()) +
+          " shapes, " + std::to_string(N) + " fragments x " + std::to_string(K) + " frames");
+  const fs::path frag_dir = out.folder(fs::path("fragments") / st.name);
+
+  Stopwatch sw;
+  const std::vector<Points> fragments = render_fragments(c, scene, frames, scene_seed, st.name, out);
+  Poses T_world_fragment(N);
+  for (int f = 0; f < N; ++f) T_world_fragment[f] = frames[f * K];
+  for (int f = 0; f < N; ++f) save_ply((frag_dir / ("cloud_bin_" + std::to_string(f) + ".ply")).string(), fragments[f]);
+  st.seconds_render = sw.seconds();
+
+  sw.reset();
+  write_ground_truth(c, fragments, T_world_fragment, out, st);
+  st.seconds_gt = sw.seconds();
+  add_fragment_stats(fragments, st);
+  out.say(st.name + ": " + std::to_string(st.pairs_3dmatch) + " 3DMatch pairs, " + std::to_string(st.pairs_3dlomatch) +
+          " 3DLoMatch pairs; render " + std::to_string(static_cast<int>(st.seconds_render)) + " s, gt " +
+          std::to_string(static_cast<int>(st.seconds_gt)) + " s");
+  if (!c.preview_png.empty()) {
+    const std::string path = DatasetOutput::preview_path(c.preview_png, c.scenes, st.name);
+    PreviewConfig pc = c.preview;
+    pc.max_height = std::min(pc.max_height, scene.plan.ceiling - 0.15);  // leave the ceiling out: see the floor plan
+    write_preview(path, fragments, T_world_fragment, pc);
+    out.say(st.name + ": preview " + path);
+  }
+  return st;
+}
+
+}  // namespace
+
 std::vector<SceneStats> generate_indoor_dataset(const IndoorDatasetConfig& c, const ProgressFn& progress) {
   c.validate();
-  auto say = [&](const std::string& s) { if (progress) progress(s); };
+  const DatasetOutput out(c.out_dir, progress);
   Stopwatch total;
   const MeshLibrary lib = load_mesh_library(c.mesh_paths);
-  say("loaded " + std::to_string(lib.meshes.size()) + " meshes (" + std::to_string(lib.total_triangles) + " triangles)");
+  out.say("loaded " + std::to_string(lib.meshes.size()) + " meshes (" + std::to_string(lib.total_triangles) + " triangles)");
   std::vector<SceneStats> all;
-  const int N = c.fragments_per_scene, K = c.fusion.frames_per_fragment;
-  for (int s = 0; s < c.scenes; ++s) {
-    char name_buf[32];
-    std::snprintf(name_buf, sizeof name_buf, "-%03d", s);
-    SceneStats st;
-    st.name = c.scene_prefix + name_buf;
-    st.fragments = N;
-    const std::uint64_t scene_seed = mix_seed(c.seed, static_cast<std::uint64_t>(s));
-    IndoorScene scene = generate_indoor_scene(c.scene, lib, scene_seed);
-    st.objects = scene.counts;
-    const Poses frames = generate_trajectory(scene.plan, c.trajectory, N * K, mix_seed(scene_seed, 1));
-    say(st.name + ": " + std::to_string(scene.plan.rooms.size()) + " rooms, " + std::to_string(scene.geometry.size()) +
-        " shapes, " + std::to_string(N) + " fragments x " + std::to_string(K) + " frames");
-    const fs::path frag_dir = fs::path(c.out_dir) / "fragments" / st.name;
-    std::error_code ec;
-    fs::create_directories(frag_dir, ec);
-    if (ec) throw InputError("cannot create '" + frag_dir.string() + "': " + ec.message());
-
-    Stopwatch sw;
-    std::vector<Points> fragments(N);
-    Poses T_world_fragment(N);
-    int done = 0;
-    // Fragments in parallel, each one sequential inside: deterministic and no nested parallelism.
-#pragma omp parallel for schedule(dynamic, 1)
-    for (int f = 0; f < N; ++f) {
-      fragments[f] = fuse_fragment(scene.geometry, frames, f * K, c.camera, c.sensor, c.fusion, mix_seed(scene_seed, 2));
-      T_world_fragment[f] = frames[f * K];
-#pragma omp critical(synth_progress)
-      {
-        ++done;
-        say("  " + st.name + " fragment " + std::to_string(f) + ": " + std::to_string(fragments[f].size()) + " points (" +
-            std::to_string(done) + "/" + std::to_string(N) + ", " + std::to_string(static_cast<int>(sw.seconds())) + " s)");
-      }
-    }
-    for (int f = 0; f < N; ++f) save_ply((frag_dir / ("cloud_bin_" + std::to_string(f) + ".ply")).string(), fragments[f]);
-    st.seconds_render = sw.seconds();
-
-    sw.reset();
-    const std::vector<PairGt> pairs = compute_pair_gt(fragments, T_world_fragment, c.overlap);
-    std::vector<PairGt> hi, lo;
-    for (const auto& p : pairs) (p.overlap >= c.overlap.match_overlap ? hi : lo).push_back(p);
-    for (const auto& [bench, set] : {std::make_pair(std::string("3DMatch"), &hi), std::make_pair(std::string("3DLoMatch"), &lo)}) {
-      const fs::path dir = fs::path(c.out_dir) / "gt_result" / bench / st.name;
-      fs::create_directories(dir, ec);
-      if (ec) throw InputError("cannot create '" + dir.string() + "': " + ec.message());
-      write_gt_log((dir / "gt.log").string(), *set, N);
-      write_gt_info((dir / "gt.info").string(), *set, N);
-      write_gt_overlap((dir / "gt_overlap.log").string(), *set);
-    }
-    const fs::path pose_dir = fs::path(c.out_dir) / "poses";
-    fs::create_directories(pose_dir, ec);
-    {
-      std::ofstream os = open_out((pose_dir / (st.name + ".log")).string());
-      for (int f = 0; f < N; ++f) {
-        os << header(f, f, N);
-        const Eigen::Matrix<double, 4, 4, Eigen::RowMajor> T = T_world_fragment[f].matrix();
-        write_matrix_rows(os, T.data(), 4, 4);
-      }
-    }
-    st.seconds_gt = sw.seconds();
-    st.pairs_3dmatch = static_cast<int>(hi.size());
-    st.pairs_3dlomatch = static_cast<int>(lo.size());
-    for (const auto& p : hi) st.consecutive_3dmatch += p.j == p.i + 1;
-    st.min_points = ~std::size_t{0};
-    for (const auto& fr : fragments) {
-      st.min_points = std::min(st.min_points, fr.size());
-      st.max_points = std::max(st.max_points, fr.size());
-      st.mean_points += static_cast<double>(fr.size()) / N;
-      Eigen::Vector3f lo_b = Eigen::Vector3f::Constant(1e30f), hi_b = Eigen::Vector3f::Constant(-1e30f);
-      for (const auto& p : fr) { lo_b = lo_b.cwiseMin(p); hi_b = hi_b.cwiseMax(p); }
-      if (!fr.empty()) st.mean_extent += (hi_b - lo_b).maxCoeff() / N;
-    }
-    for (int f = 0; f < N; f += std::max(1, N / 10)) st.mean_spacing += mean_spacing(fragments[f]) / ((N - 1) / std::max(1, N / 10) + 1);
-    say(st.name + ": " + std::to_string(hi.size()) + " 3DMatch pairs, " + std::to_string(lo.size()) + " 3DLoMatch pairs; " +
-        "render " + std::to_string(static_cast<int>(st.seconds_render)) + " s, gt " + std::to_string(static_cast<int>(st.seconds_gt)) + " s");
-    if (!c.preview_png.empty()) {
-      std::string path = c.preview_png;
-      if (c.scenes > 1) {
-        const fs::path p(c.preview_png);
-        path = (p.parent_path() / (p.stem().string() + "-" + st.name + p.extension().string())).string();
-      }
-      PreviewConfig pc = c.preview;
-      pc.max_height = std::min(pc.max_height, scene.plan.ceiling - 0.15);
-      write_preview(path, fragments, T_world_fragment, pc);
-      say(st.name + ": preview " + path);
-    }
-    all.push_back(st);
-  }
+  for (int s = 0; s < c.scenes; ++s) all.push_back(generate_scene(c, lib, s, out));
   write_manifest(c, all, lib);
-  say("done in " + std::to_string(static_cast<int>(total.seconds())) + " s");
+  out.say("done in " + std::to_string(static_cast<int>(total.seconds())) + " s");
   return all;
 }
 

@@ -4,6 +4,8 @@
 #include <spherenet/util/random.hpp>
 #include <spherenet/util/timer.hpp>
 
+#include "dataset_output.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -80,12 +82,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::ofstream open_out(const fs::path& p) {
-  std::ofstream os(p);
-  if (!os) throw InputError("cannot write '" + p.string() + "'");
-  return os;
-}
-
 void write_3x4(std::ofstream& os, const Eigen::Matrix<double, 3, 4>& M) {
   char buf[40];
   for (int r = 0; r < 3; ++r)
@@ -100,7 +96,7 @@ void write_calib(const fs::path& p) {
   // KITTI odometry camera numbers (sequences 00-02): rectified focal length, principal point, stereo baselines.
   const double f = 718.856, cx = 607.1928, cy = 185.2157;
   const double tx[4][3] = {{0, 0, 0}, {-386.1448, 0, 0}, {45.38225, -0.1130887, 3.779761e-3}, {-337.2877, 2.369057, 4.915215e-3}};
-  std::ofstream os = open_out(p);
+  std::ofstream os = open_output(p);
   for (int k = 0; k < 4; ++k) {
     Eigen::Matrix<double, 3, 4> P;
     P << f, 0, cx, tx[k][0], 0, f, cy, tx[k][1], 0, 0, 1, tx[k][2];
@@ -167,7 +163,7 @@ class Preview {
 };
 
 void write_manifest(const OutdoorDatasetConfig& c, const std::vector<SequenceStats>& stats) {
-  std::ofstream os = open_out(fs::path(c.out_dir) / "manifest.json");
+  std::ofstream os = open_output(fs::path(c.out_dir) / "manifest.json");
   os.precision(10);
   const auto& s = c.scene; const auto& d = c.drive; const auto& l = c.lidar;
   os << "{\n  \"generator\": \"spherenet_synth outdoor\",\n  \"layout\": \"KITTI odometry (sequences/SS/velodyne/NNNNNN.bin, sequences/SS/calib.txt, poses/SS.txt)\",\n"
@@ -216,104 +212,118 @@ OutdoorSequence plan_outdoor_sequence(const OutdoorDatasetConfig& c, int k) {
   return s;
 }
 
+namespace {
+
+using Positions = std::vector<Eigen::Vector3d, Eigen::aligned_allocator<Eigen::Vector3d>>;
+
+// Scans one after another, each parallel inside: deterministic and memory-light. Writes velodyne/NNNNNN.bin,
+// fills the point and range statistics and feeds the preview.
+void scan_sequence(const OutdoorDatasetConfig& c, const OutdoorSequence& seq, const fs::path& velo_dir,
+                   Preview* preview, const DatasetOutput& out, SequenceStats& st) {
+  Stopwatch sw;
+  st.min_points = ~std::size_t{0};
+  double range_sum = 0;
+  std::size_t range_n = 0;
+  for (int k = 0; k < c.scans; ++k) {
+    const LidarScan scan = scan_lidar(seq.scene.geometry, seq.scene.reflectance, seq.T_world_velo[k], c.lidar,
+                                      mix_seed(seq.seed, 100 + k));
+    char fn[32];
+    std::snprintf(fn, sizeof fn, "%06d.bin", k);
+    write_kitti_bin((velo_dir / fn).string(), scan.points, scan.intensity);
+    st.min_points = std::min(st.min_points, scan.points.size());
+    st.max_points = std::max(st.max_points, scan.points.size());
+    st.mean_points += static_cast<double>(scan.points.size()) / c.scans;
+    for (const auto& p : scan.points) {
+      const double r = p.norm();
+      range_sum += r;
+      st.max_range = std::max(st.max_range, r);
+    }
+    range_n += scan.points.size();
+    if (preview) preview->add(scan.points, seq.T_world_velo[k]);
+    if ((k + 1) % 10 == 0 || k + 1 == c.scans)
+      out.say("  sequence " + st.name + ": scan " + std::to_string(k + 1) + "/" + std::to_string(c.scans) + ", " +
+              std::to_string(scan.points.size()) + " points, " + std::to_string(static_cast<int>(sw.seconds())) + " s");
+  }
+  st.mean_range = range_n ? range_sum / range_n : 0;
+}
+
+// poses/SS.txt: camera 0 in the world of the first scan's camera 0. Returns the sensor positions and adds up
+// the route length.
+Positions write_poses(const OutdoorSequence& seq, const fs::path& path, SequenceStats& st) {
+  const Eigen::Isometry3d Tr = kitti_T_cam_velo();
+  const Poses& T_w_velo = seq.T_world_velo;
+  const Eigen::Isometry3d T_w_cam0 = T_w_velo[0] * Tr.inverse();
+  Positions pos;
+  std::ofstream os = open_output(path);
+  for (std::size_t k = 0; k < T_w_velo.size(); ++k) {
+    const Eigen::Isometry3d P = T_w_cam0.inverse() * T_w_velo[k] * Tr.inverse();
+    write_3x4(os, P.matrix().topRows<3>());
+    pos.push_back(T_w_velo[k].translation());
+    if (k) st.route_length += (pos[k] - pos[k - 1]).norm();
+  }
+  return pos;
+}
+
+void write_times(const OutdoorDatasetConfig& c, const fs::path& path) {
+  std::ofstream os = open_output(path);
+  char buf[32];
+  for (int k = 0; k < c.scans; ++k) { std::snprintf(buf, sizeof buf, "%e\n", k / c.drive.scan_rate); os << buf; }
+}
+
+void write_test_pairs(const Positions& pos, double pair_distance, const fs::path& path, SequenceStats& st) {
+  const auto pairs = kitti_test_pairs(pos, pair_distance);
+  std::ofstream os = open_output(path);
+  char buf[64];
+  for (const auto& [a, b] : pairs) {
+    const double dist = (pos[a] - pos[b]).norm();
+    st.mean_pair_distance += dist / pairs.size();
+    std::snprintf(buf, sizeof buf, "%d %d %.3f\n", a, b, dist);
+    os << buf;
+  }
+  st.pairs = static_cast<int>(pairs.size());
+}
+
+SequenceStats generate_sequence(const OutdoorDatasetConfig& c, int q, const DatasetOutput& out) {
+  Stopwatch sw;
+  const OutdoorSequence seq = plan_outdoor_sequence(c, q);
+  SequenceStats st;
+  st.name = seq.name;
+  st.scans = c.scans;
+  st.shapes = static_cast<int>(seq.scene.geometry.size());
+  st.objects = seq.scene.counts;
+  out.say("sequence " + st.name + ": " + std::to_string(st.shapes) + " shapes, block pitch " +
+          std::to_string(static_cast<int>(seq.scene.pitch)) + " m, " + std::to_string(c.scans) + " scans");
+  const fs::path seq_dir = fs::path("sequences") / st.name;
+  const fs::path velo_dir = out.folder(seq_dir / "velodyne"), pose_dir = out.folder("poses");
+  std::unique_ptr<Preview> preview;
+  if (!c.preview_png.empty())
+    preview = std::make_unique<Preview>(seq.scene, seq.T_world_velo, c.preview, 0.6 * c.lidar.max_range);
+  scan_sequence(c, seq, velo_dir, preview.get(), out, st);
+  const Positions pos = write_poses(seq, pose_dir / (st.name + ".txt"), st);
+  write_calib(out.root() / seq_dir / "calib.txt");
+  write_times(c, out.root() / seq_dir / "times.txt");
+  write_test_pairs(pos, c.pair_distance, out.root() / seq_dir / "pairs.txt", st);
+  if (preview) {
+    const std::string path = DatasetOutput::preview_path(c.preview_png, c.sequences, st.name);
+    preview->write(path, seq.T_world_velo);
+    out.say("sequence " + st.name + ": preview " + path);
+  }
+  st.seconds = sw.seconds();
+  out.say("sequence " + st.name + ": " + std::to_string(st.pairs) + " test pairs, " +
+          std::to_string(static_cast<int>(st.route_length)) + " m driven, " + std::to_string(static_cast<int>(st.seconds)) + " s");
+  return st;
+}
+
+}  // namespace
+
 std::vector<SequenceStats> generate_outdoor_dataset(const OutdoorDatasetConfig& c, const OutdoorProgressFn& progress) {
   c.validate();
-  auto say = [&](const std::string& s) { if (progress) progress(s); };
+  const DatasetOutput out(c.out_dir, progress);
   Stopwatch total;
   std::vector<SequenceStats> all;
-  const Eigen::Isometry3d Tr = kitti_T_cam_velo();
-  for (int q = 0; q < c.sequences; ++q) {
-    Stopwatch sw;
-    const OutdoorSequence seq = plan_outdoor_sequence(c, q);
-    const OutdoorScene& scene = seq.scene;
-    const Poses& T_w_velo = seq.T_world_velo;
-    const std::uint64_t seq_seed = seq.seed;
-    SequenceStats st;
-    st.name = seq.name;
-    st.scans = c.scans;
-    st.shapes = static_cast<int>(scene.geometry.size());
-    st.objects = scene.counts;
-    say("sequence " + st.name + ": " + std::to_string(st.shapes) + " shapes, block pitch " +
-        std::to_string(static_cast<int>(scene.pitch)) + " m, " + std::to_string(c.scans) + " scans");
-    const fs::path seq_dir = fs::path(c.out_dir) / "sequences" / st.name, velo_dir = seq_dir / "velodyne";
-    const fs::path pose_dir = fs::path(c.out_dir) / "poses";
-    std::error_code ec;
-    for (const auto& d : {velo_dir, pose_dir}) {
-      fs::create_directories(d, ec);
-      if (ec) throw InputError("cannot create '" + d.string() + "': " + ec.message());
-    }
-    std::unique_ptr<Preview> preview;
-    if (!c.preview_png.empty()) preview = std::make_unique<Preview>(scene, T_w_velo, c.preview, 0.6 * c.lidar.max_range);
-    st.min_points = ~std::size_t{0};
-    double range_sum = 0;
-    std::size_t range_n = 0;
-    for (int k = 0; k < c.scans; ++k) {
-      // Scans one after another, each parallel inside: deterministic and memory-light.
-      const LidarScan scan = scan_lidar(scene.geometry, scene.reflectance, T_w_velo[k], c.lidar, mix_seed(seq_seed, 100 + k));
-      char fn[32];
-      std::snprintf(fn, sizeof fn, "%06d.bin", k);
-      write_kitti_bin((velo_dir / fn).string(), scan.points, scan.intensity);
-      st.min_points = std::min(st.min_points, scan.points.size());
-      st.max_points = std::max(st.max_points, scan.points.size());
-      st.mean_points += static_cast<double>(scan.points.size()) / c.scans;
-      for (const auto& p : scan.points) {
-        const double r = p.norm();
-        range_sum += r;
-        st.max_range = std::max(st.max_range, r);
-      }
-      range_n += scan.points.size();
-      if (preview) preview->add(scan.points, T_w_velo[k]);
-      if ((k + 1) % 10 == 0 || k + 1 == c.scans)
-        say("  sequence " + st.name + ": scan " + std::to_string(k + 1) + "/" + std::to_string(c.scans) + ", " +
-            std::to_string(scan.points.size()) + " points, " + std::to_string(static_cast<int>(sw.seconds())) + " s");
-    }
-    st.mean_range = range_n ? range_sum / range_n : 0;
-    // poses: camera 0 in the world of the first scan's camera 0
-    const Eigen::Isometry3d T_w_cam0 = T_w_velo[0] * Tr.inverse();
-    std::vector<Eigen::Vector3d, Eigen::aligned_allocator<Eigen::Vector3d>> pos;
-    {
-      std::ofstream os = open_out(pose_dir / (st.name + ".txt"));
-      for (int k = 0; k < c.scans; ++k) {
-        const Eigen::Isometry3d P = T_w_cam0.inverse() * T_w_velo[k] * Tr.inverse();
-        write_3x4(os, P.matrix().topRows<3>());
-        pos.push_back(T_w_velo[k].translation());
-        if (k) st.route_length += (pos[k] - pos[k - 1]).norm();
-      }
-    }
-    write_calib(seq_dir / "calib.txt");
-    {
-      std::ofstream os = open_out(seq_dir / "times.txt");
-      char buf[32];
-      for (int k = 0; k < c.scans; ++k) { std::snprintf(buf, sizeof buf, "%e\n", k / c.drive.scan_rate); os << buf; }
-    }
-    {
-      const auto pairs = kitti_test_pairs(pos, c.pair_distance);
-      std::ofstream os = open_out(seq_dir / "pairs.txt");
-      char buf[64];
-      for (const auto& [a, b] : pairs) {
-        const double dist = (pos[a] - pos[b]).norm();
-        st.mean_pair_distance += dist / pairs.size();
-        std::snprintf(buf, sizeof buf, "%d %d %.3f\n", a, b, dist);
-        os << buf;
-      }
-      st.pairs = static_cast<int>(pairs.size());
-    }
-    if (preview) {
-      std::string path = c.preview_png;
-      if (c.sequences > 1) {
-        const fs::path p(c.preview_png);
-        path = (p.parent_path() / (p.stem().string() + "-" + st.name + p.extension().string())).string();
-      }
-      preview->write(path, T_w_velo);
-      say("sequence " + st.name + ": preview " + path);
-    }
-    st.seconds = sw.seconds();
-    say("sequence " + st.name + ": " + std::to_string(st.pairs) + " test pairs, " + std::to_string(static_cast<int>(st.route_length)) +
-        " m driven, " + std::to_string(static_cast<int>(st.seconds)) + " s");
-    all.push_back(st);
-  }
+  for (int q = 0; q < c.sequences; ++q) all.push_back(generate_sequence(c, q, out));
   write_manifest(c, all);
-  say("done in " + std::to_string(static_cast<int>(total.seconds())) + " s");
+  out.say("done in " + std::to_string(static_cast<int>(total.seconds())) + " s");
   return all;
 }
 

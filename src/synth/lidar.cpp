@@ -2,7 +2,7 @@
 // (incidence / signal-strength dropout, Gaussian range noise, intensity) with stateless per-ray random numbers.
 #include <spherenet/synth/lidar.hpp>
 
-#include "synth_rng.hpp"
+#include <spherenet/util/random.hpp>
 
 #include <algorithm>
 #include <cmath>

@@ -3,7 +3,7 @@
 #include <spherenet/synth/outdoor_drive.hpp>
 #include <spherenet/types.hpp>
 
-#include "synth_rng.hpp"
+#include <spherenet/util/random.hpp>
 
 #include <Eigen/Geometry>
 #include <algorithm>

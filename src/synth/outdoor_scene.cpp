@@ -6,7 +6,7 @@
 #include <spherenet/synth/outdoor_scene.hpp>
 #include <spherenet/types.hpp>
 
-#include "synth_rng.hpp"
+#include <spherenet/util/random.hpp>
 
 #include <Eigen/Geometry>
 #include <algorithm>

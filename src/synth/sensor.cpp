@@ -4,7 +4,7 @@
 #include <spherenet/synth/raycast.hpp>
 #include <spherenet/synth/sensor.hpp>
 
-#include "synth_rng.hpp"
+#include <spherenet/util/random.hpp>
 
 #include <cmath>
 

@@ -1,7 +1,7 @@
 #include <spherenet/synth/trajectory.hpp>
 #include <spherenet/types.hpp>
 
-#include "synth_rng.hpp"
+#include <spherenet/util/random.hpp>
 
 #include <algorithm>
 #include <cmath>

@@ -7,28 +7,26 @@
 #include <flann/flann.hpp>
 
 #include <numeric>
-#include <random>
 
 namespace spherenet {
 
 Points augment_fragment(const Points& cloud, const Augmentation& augment, std::uint64_t seed) {
-  std::mt19937_64 rng(seed);
-  std::uniform_real_distribution<double> u(0.0, 1.0);
-  if (augment.probability <= 0.0 || u(rng) >= augment.probability) return cloud;
+  Rng rng(seed);
+  if (augment.probability <= 0.0 || rng.uniform() >= augment.probability) return cloud;
   eval::NoiseConfig noise;
-  const double kind = u(rng);
+  const double kind = rng.uniform();
   if (kind < 0.4) {
-    noise.type = 1;
-    noise.intensity = 0.002 + u(rng) * std::max(0.0, augment.gaussian_sigma_max - 0.002);
+    noise.type = eval::NoiseType::Gaussian;
+    noise.intensity = 0.002 + rng.uniform() * std::max(0.0, augment.gaussian_sigma_max - 0.002);
   } else if (kind < 0.7) {
-    noise.type = 4;
-    noise.intensity = 0.002 + u(rng) * std::max(0.0, augment.depth_sigma_max - 0.002);
+    noise.type = eval::NoiseType::Depth;
+    noise.intensity = 0.002 + rng.uniform() * std::max(0.0, augment.depth_sigma_max - 0.002);
   } else {
-    noise.type = 3;
-    noise.intensity = u(rng) * augment.outlier_ratio_max;
+    noise.type = eval::NoiseType::Outliers;
+    noise.intensity = rng.uniform() * augment.outlier_ratio_max;
   }
-  Points out = noise.intensity > 0.0 ? eval::apply_noise(cloud, noise, rng()) : cloud;
-  const float voxel = static_cast<float>(u(rng)) * augment.density_voxel_max;
+  Points out = noise.intensity > 0.0 ? eval::apply_noise(cloud, noise, rng.next()) : cloud;
+  const float voxel = static_cast<float>(rng.uniform()) * augment.density_voxel_max;
   if (voxel > 0.005f) out = voxel_downsample(out, voxel);
   return out;
 }
@@ -54,8 +52,8 @@ PatchPairs sample_patch_pairs(const Points& target, const Points& source, const 
   // Visit target points in random order; keep those in the overlap and far enough from earlier anchors.
   std::vector<int> shuffled(target.size());
   std::iota(shuffled.begin(), shuffled.end(), 0);
-  std::mt19937_64 rng(mix_seed(seed, 1));
-  std::shuffle(shuffled.begin(), shuffled.end(), rng);
+  Rng rng(mix_seed(seed, 1));
+  for (std::size_t i = shuffled.size(); i > 1; --i) std::swap(shuffled[i - 1], shuffled[rng.next() % i]);
   Points anchors, positives;
   const float spacing2 = config.min_anchor_spacing * config.min_anchor_spacing;
   const float match2 = config.match_distance * config.match_distance;

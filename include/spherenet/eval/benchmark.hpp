@@ -25,9 +25,15 @@ struct MethodSpec {
 /// "fpfh" | "scnn" | "scnn:<model.pt>"; InputError otherwise (or for a missing model file).
 MethodSpec parse_method(const std::string& text);
 
+/// The dataset layouts the benchmark reads.
+enum class DatasetType { ThreeDMatch, Eth, Kitti };
+/// "3dmatch" | "eth" | "kitti" -> DatasetType; InputError otherwise.
+DatasetType parse_dataset_type(const std::string& name);
+std::string to_string(DatasetType type);
+
 struct BenchmarkConfig {
   std::string dataset_dir;
-  std::string dataset_type = "3dmatch";          ///< "3dmatch" | "eth" | "kitti"
+  DatasetType dataset_type = DatasetType::ThreeDMatch;
   std::vector<std::string> benchmarks = {"3DMatch"};  ///< 3dmatch type: "3DMatch", "3DLoMatch"
   std::string gt_dir;                            ///< 3dmatch type: GT root (<gt_dir>/<benchmark>/<scene>/);
                                                  ///< empty: <dataset_dir>/gt_result
@@ -39,7 +45,7 @@ struct BenchmarkConfig {
   std::vector<int> kitti_sequences = {8, 9, 10};
   std::vector<MethodSpec> methods;
   std::vector<int> keypoints = {5000};
-  int noise_type = 0;                            ///< 0 = clean, 1..4 = 3DMatch-noise types
+  NoiseType noise_type = NoiseType::None;        ///< the 3DMatch-noise type applied to every fragment
   std::vector<double> noise_levels;              ///< empty: the type's default intensity
   bool rotated = false;                          ///< random SO(3) per fragment, GT (and Info) adjusted
   std::uint64_t seed = 42;
@@ -83,8 +89,18 @@ struct BenchmarkReport {
   double seconds_total = 0.0;
 };
 
+/// Throws InputError for settings no run can use (no method or keypoint count, a non-positive keypoint
+/// count, negative max_pairs, a non-finite or out-of-domain threshold or noise level). run_benchmark calls
+/// it first; apps call it too, so that nonsense fails before anything slow starts.
+void check_config(const BenchmarkConfig& config);
+
 /// Runs the whole grid. Throws InputError for a bad dataset or configuration.
 BenchmarkReport run_benchmark(const BenchmarkConfig& config);
+
+/// Creates `dir` (and its parents) and writes and removes a probe file in it, so that an unwritable
+/// output folder fails before a long run rather than after it. `what` names the setting in the
+/// InputError (e.g. "--out").
+void ensure_writable_dir(const std::string& dir, const std::string& what);
 
 /// Writes pairs.csv, summary.md, summary.json and the sweep plots (PNG) into config.out_dir.
 void write_report(const BenchmarkReport& report, const BenchmarkConfig& config);

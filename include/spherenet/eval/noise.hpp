@@ -18,8 +18,16 @@
 
 namespace spherenet::eval {
 
+/// The paper's noise types; the numbers are the paper's (Noise 1-4) and appear in tables and CSV files.
+enum class NoiseType : int { None = 0, Gaussian = 1, Uniform = 2, Outliers = 3, Depth = 4 };
+
+/// "none" or "0".."4" -> NoiseType; InputError otherwise.
+NoiseType parse_noise_type(const std::string& text);
+/// The paper's number of a type (0 = none).
+inline int paper_number(NoiseType type) { return static_cast<int>(type); }
+
 struct NoiseConfig {
-  int type = 0;              ///< 0 = none, 1..4 as above
+  NoiseType type = NoiseType::None;
   double intensity = -1.0;   ///< sigma (1, 4), half-width (2), ratio (3); < 0: the paper's default
   double outlier_sigma = 0.5;  ///< type 3 displacement sigma (metres)
   /// The effective intensity (the default for the type when intensity < 0).

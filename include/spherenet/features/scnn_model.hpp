@@ -25,15 +25,15 @@ bool cpu_has_fast_bf16();
 
 struct InferenceConfig {
   int batch_size = 256;
-  int num_threads = 0;   ///< libtorch intra-op threads; <= 0: all cores
   bool bf16 = cpu_has_fast_bf16();  ///< network in bfloat16 (default where the CPU has it); output stays float32
 };
 
 class ScnnModel {
  public:
   /// Loads and validates; throws InputError naming the file for a missing, corrupt or non-spherenet
-  /// file, missing/invalid metadata, or a model whose output does not match descriptor_dim.
-  explicit ScnnModel(const std::string& path, InferenceConfig config = {});
+  /// file, missing/invalid metadata, or a model whose output does not match descriptor_dim (and in a
+  /// build without libtorch). `num_threads`: libtorch intra-op threads, <= 0: all (resolve_threads).
+  explicit ScnnModel(const std::string& path, InferenceConfig config = {}, int num_threads = 0);
   ~ScnnModel();
   ScnnModel(const ScnnModel&) = delete;
   ScnnModel& operator=(const ScnnModel&) = delete;
@@ -53,8 +53,15 @@ class ScnnModel {
   std::unique_ptr<Impl> impl_;
 };
 
-/// The bundled default model (models/spherenet_default.pt), looked up next to the executable's install
-/// prefix, then in the source tree; empty string if none is present.
+/// The extra file of a model archive that holds its metadata (flat JSON, see above).
+inline constexpr const char* kModelMetadataFile = "spherenet.json";
+
+/// Validates the metadata JSON of model file `path` (named in errors); InputError for anything wrong.
+ModelInfo parse_model_info(const std::string& json, const std::string& path);
+
+/// The bundled default model, spherenet_default.pt, looked up in $SPHERENET_MODEL_DIR, then as
+/// models/spherenet_default.pt by find_data_file() (beside the library; no compiled-in path); empty
+/// string if none is present.
 std::string default_model_path();
 
 }  // namespace spherenet

@@ -12,7 +12,8 @@ struct IcpConfig {
 struct IcpResult {
   bool converged = false;
   Eigen::Matrix4d T_target_source = Eigen::Matrix4d::Identity();
-  double fitness = 0.0;  ///< mean squared distance of the final correspondences (PCL's fitness score)
+  double fitness = 0.0;  ///< mean squared distance of the final correspondences (PCL's fitness score), m^2
+  double rmse = 0.0;     ///< sqrt(fitness), metres
 };
 
 /// Point-to-plane ICP (PCL IterativeClosestPointWithNormals) starting from `initial`.

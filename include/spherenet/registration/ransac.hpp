@@ -10,7 +10,6 @@ struct RansacConfig {
   int max_iterations = 50000;
   float inlier_threshold = 0.05f;  ///< metres; a correspondence is an inlier if |T s - t| <= this
   double confidence = 0.999;       ///< early stop once this probability of an all-inlier sample is reached
-  std::uint64_t seed = 42;
   bool refine = true;              ///< least-squares refit on the inliers (repeated while the set grows)
 };
 
@@ -23,8 +22,10 @@ struct RansacResult {
 
 /// Correspondence RANSAC (PCL SampleConsensusModelRegistration + RandomSampleConsensus, seeded) over
 /// `correspondences` between source and target keypoints, then a least-squares (Umeyama) refit.
+/// The same `seed` gives the same result.
 RansacResult estimate_rigid_ransac(const Points& source, const Points& target,
-                                   const Correspondences& correspondences, const RansacConfig& config = {});
+                                   const Correspondences& correspondences, const RansacConfig& config = {},
+                                   std::uint64_t seed = 42);
 
 /// Least-squares rigid transform (Umeyama, no scale) mapping src[i] onto dst[i].
 Eigen::Matrix4d fit_rigid(const Points& src, const Points& dst);

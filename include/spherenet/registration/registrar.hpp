@@ -32,28 +32,44 @@ struct TrustRule {
 struct RegistrarConfig {
   DescriptorKind descriptor = DescriptorKind::Scnn;
   std::string model_path;         ///< SCNN model; empty: the bundled default model
-  float voxel_size = 0.f;         ///< SCNN: optional downsampling before keypoint sampling (0 = off);
-                                  ///< patches always come from the full-resolution cloud
+  float keypoint_voxel_size = 0.f;  ///< SCNN: keypoints are sampled on a copy downsampled to this voxel
+                                    ///< (0 = on the full cloud); patches always come from the full cloud
   int num_keypoints = 5000;       ///< random keypoints per cloud (all points if fewer)
   std::uint64_t seed = 42;        ///< keypoints, patch sampling and RANSAC all derive from it
-  int num_threads = 0;            ///< OpenMP and libtorch threads; <= 0: all cores
+  int num_threads = 0;            ///< OpenMP and libtorch threads; <= 0: resolve_threads (OMP_NUM_THREADS/all)
   FpfhConfig fpfh;                ///< FPFH mode: keypoints are drawn from the fpfh.voxel_size cloud
-  InferenceConfig inference;      ///< batch size, bf16 (threads come from num_threads)
+  InferenceConfig inference;      ///< network batch size and precision
   MatcherConfig matcher;
-  RansacConfig ransac;            ///< ransac.seed is derived from `seed`
-  bool icp = false;               ///< point-to-plane ICP refinement after RANSAC
-  IcpConfig icp_config;
+  RansacConfig ransac;
+  bool refine_icp = false;        ///< point-to-plane ICP on the full clouds after RANSAC
+  IcpConfig icp;
   TrustRule trust;
 };
 
-/// Seconds spent per stage, in pipeline order.
-using StageTimes = std::vector<std::pair<std::string, double>>;
+/// Seconds spent describing one cloud, by stage (a stage the descriptor does not run stays 0).
+struct FeatureTimes {
+  double downsample = 0.0;  ///< voxel grid for keypoint sampling / the FPFH surface
+  double keypoints = 0.0;
+  double fpfh = 0.0;        ///< FPFH: normals + histograms
+  double spheroids = 0.0;   ///< SCNN: patches + LRF + spherical voxels
+  double network = 0.0;     ///< SCNN: TorchScript forward
+  double total() const { return downsample + keypoints + fpfh + spheroids + network; }
+};
+
+/// Seconds spent per stage of one registration.
+struct StageTimes {
+  FeatureTimes source, target;  ///< zero when align() was given precomputed features
+  double matching = 0.0;
+  double ransac = 0.0;
+  double icp = 0.0;
+  double total() const { return source.total() + target.total() + matching + ransac + icp; }
+};
 
 /// Keypoints and their descriptors for one cloud; reusable across many registrations.
 struct Features {
   Points keypoints;
   DescriptorMatrix descriptors;  ///< one L2-normalised row per keypoint
-  StageTimes times;
+  FeatureTimes times;
 };
 
 struct RegistrationResult {
@@ -65,7 +81,12 @@ struct RegistrationResult {
   int num_inliers = 0;
   double inlier_ratio = 0.0;       ///< num_inliers / num_correspondences
   bool trusted = false;            ///< TrustRule verdict
-  bool icp_refined = false;
+  int ransac_iterations = 0;       ///< iterations RANSAC ran (its confidence test stops it before the cap)
+  bool icp_refined = false;        ///< ICP ran and converged; T_target_source is its result
+  double icp_fitness = 0.0;        ///< ICP: mean squared distance of the final correspondences (m^2)
+  double icp_rmse = 0.0;           ///< ICP: sqrt(icp_fitness) (m)
+  Eigen::Vector3d source_offset = Eigen::Vector3d::Zero();  ///< frames the clouds were registered in:
+  Eigen::Vector3d target_offset = Eigen::Vector3d::Zero();  ///< original point = offset + point (see align)
   Correspondences correspondences; ///< mutual matches (source/target keypoint indices)
   std::vector<int> inliers;        ///< indices into `correspondences`
   StageTimes times;
@@ -96,6 +117,17 @@ class Registrar {
 
   /// Registration of two clouds: describe both, then align; ICP (if on) runs on the full clouds.
   RegistrationResult align(const Points& source, const Points& target) const;
+
+  /// Registration of clouds stored relative to offsets (original = offset + point, as load_cloud returns
+  /// clouds far from the origin): T_target_source maps original source to original target coordinates.
+  RegistrationResult align(const Points& source, const Eigen::Vector3d& source_offset, const Points& target,
+                           const Eigen::Vector3d& target_offset) const;
+
+  /// Registration of clouds in double precision (e.g. georeferenced LiDAR, or read_cloud() output): both
+  /// are moved by one offset, the target's centroid rounded to whole metres, before the conversion to
+  /// float, so a pair gives the same estimate wherever its frame's origin is; T_target_source is in the
+  /// original frames and the offset is recorded in the result.
+  RegistrationResult align(const PointsD& source, const PointsD& target) const;
 
   // All const members are safe to call concurrently from several threads (network calls are
   // serialised inside ScnnModel; everything else is stateless).

@@ -1,5 +1,7 @@
 #pragma once
-// The one JSON string escape the hand-written JSON outputs share.
+// The project's JSON helpers: the one string escape the hand-written JSON outputs share, and the one
+// reader, for flat objects (the model metadata contract is flat on purpose).
+#include <map>
 #include <string>
 
 namespace spherenet {
@@ -23,5 +25,18 @@ inline std::string json_escape(const std::string& s) {
   }
   return out;
 }
+
+/// A value of a flat JSON object: a number, a string, true/false or null.
+struct JsonValue {
+  enum Kind { kNumber, kString, kBool, kNull } kind = kNull;
+  double number = 0.0;
+  std::string text;
+  bool boolean = false;
+};
+using JsonObject = std::map<std::string, JsonValue>;
+
+/// Parses one object of "key": value pairs (no nesting, no arrays). Throws std::runtime_error naming
+/// the offset for anything else. \u escapes are kept verbatim (the metadata is ASCII).
+JsonObject parse_flat_json(const std::string& text);
 
 }  // namespace spherenet

@@ -1,0 +1,16 @@
+#pragma once
+// Where the library finds its own data files (the bundled models and examples) without any path compiled
+// in, so an install or build tree keeps working after it is moved.
+#include <string>
+
+namespace spherenet {
+
+/// The directory of libspherenet itself (empty if it cannot be determined).
+std::string library_directory();
+
+/// `relative` (e.g. "models/spherenet_default.pt") under the first data root that has it:
+/// $SPHERENET_DATA_DIR, then share/spherenet beside the library (<prefix>/lib -> <prefix>/share/spherenet
+/// for an install; <build>/share/spherenet for the build tree). Empty string if none has it.
+std::string find_data_file(const std::string& relative);
+
+}  // namespace spherenet
