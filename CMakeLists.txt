@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: BSD-3-Clause
 cmake_minimum_required(VERSION 3.18)
 # Debian's PCL config pulls VTK, whose MPI target needs the C language enabled.
 project(spherenet VERSION 0.1.0 LANGUAGES C CXX)
@@ -14,7 +15,19 @@ endif()
 # to AVX-512/AMX kernels at run time by itself.
 option(SPHERENET_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(SPHERENET_WITH_TORCH "Build the TorchScript descriptor (libtorch); OFF: an FPFH-only build" ON)
-option(SPHERENET_BUILD_FUZZERS "Build the libFuzzer targets (needs clang)" OFF)
+option(SPHERENET_BUILD_FUZZERS "Build the libFuzzer targets (needs clang; scripts/fuzz.sh)" OFF)
+option(SPHERENET_SANITIZE "Build everything with ASan + UBSan (scripts/test.sh --sanitize)" OFF)
+
+# Eigen switches to its own aligned allocator under ASan (it tests __SANITIZE_ADDRESS__), which mismatches
+# Debian's PCL and shows as false heap-buffer-overflows in PCL destructors: keep the system allocator.
+if(SPHERENET_SANITIZE OR SPHERENET_BUILD_FUZZERS)
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+  add_compile_definitions(EIGEN_MALLOC_ALREADY_ALIGNED=1)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+if(SPHERENET_BUILD_FUZZERS)
+  add_compile_options(-fsanitize=fuzzer-no-link)
+endif()
 
 include(GNUInstallDirs)
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)

@@ -163,7 +163,8 @@ void Parser::choice(const std::string& name, std::string& target, const std::vec
        }});
 }
 
-void Parser::list(const std::string& name, std::vector<int>& target, long long lo, long long hi, const std::string& help) {
+void Parser::list(const std::string& name, std::vector<int>& target, long long lo, long long hi,
+                  const std::string& help) {
   std::string def;
   for (int v : target) def += (def.empty() ? "" : ",") + std::to_string(v);
   add({name, "N,N,...", help, def, "[" + std::to_string(lo) + ", " + std::to_string(hi) + "]", true,
@@ -221,7 +222,8 @@ bool Parser::parse(int argc, const char* const* argv, std::ostream& out) {
   std::vector<std::string> positional;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
-    if (a.size() > 1 && a[0] == '-' && !(a.size() > 1 && (std::isdigit(static_cast<unsigned char>(a[1])) || a[1] == '.'))) {
+    if (a.size() > 1 && a[0] == '-' &&
+        !(a.size() > 1 && (std::isdigit(static_cast<unsigned char>(a[1])) || a[1] == '.'))) {
       const auto it = flags_.find(a);
       if (it == flags_.end()) throw InputError("unknown flag " + printable(a) + " (see --help)");
       const Flag& f = it->second;
@@ -257,8 +259,10 @@ std::string Parser::help() const {
     for (const auto& name : names) {
       const Flag& f = flags_.at(name);
       std::string head = "  " + f.name + (f.metavar.empty() ? "" : " " + f.metavar);
-      if (head.size() < 28) head.resize(28, ' ');
-      else head += "\n" + std::string(28, ' ');
+      if (head.size() < 28)
+        head.resize(28, ' ');
+      else
+        head += "\n" + std::string(28, ' ');
       std::string tail;
       if (f.takes_value && !f.default_text.empty()) tail += " [" + f.default_text + "]";
       if (!f.range_text.empty()) tail += " range " + f.range_text;

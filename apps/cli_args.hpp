@@ -56,7 +56,8 @@ class Parser {
   void option(const std::string& name, double& target, const Bounds& bounds, const std::string& help);
   void option(const std::string& name, float& target, const Bounds& bounds, const std::string& help);
   /// "MIN,MAX" with lo <= MIN <= MAX <= hi.
-  void option(const std::string& name, std::pair<double, double>& target, const Bounds& bounds, const std::string& help);
+  void option(const std::string& name, std::pair<double, double>& target, const Bounds& bounds,
+              const std::string& help);
   void choice(const std::string& name, std::string& target, const std::vector<std::string>& choices,
               const std::string& help);
   /// Comma-separated lists; a given flag replaces the default list.

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // spherenet_benchmark: the paper's evaluation on a dataset in its official layout.
 //   flags -> BenchmarkConfig -> run_benchmark -> pairs.csv, summary.md, summary.json, plots
 #include "cli_args.hpp"
@@ -29,7 +30,8 @@ struct Options {
 void declare_dataset(cli::Parser& p, Options& o) {
   BenchmarkConfig& c = o.config;
   p.section("dataset");
-  p.option("--dataset", c.dataset_dir, "DIR", "dataset root in its official layout (required; see docs/BENCHMARK_TOOL.md)");
+  p.option("--dataset", c.dataset_dir, "DIR",
+           "dataset root in its official layout (required; see docs/BENCHMARK_TOOL.md)");
   p.choice("--dataset-type", o.dataset_type, {"3dmatch", "eth", "kitti"}, "layout of --dataset");
   p.choice("--benchmark", o.benchmark, {"3DMatch", "3DLoMatch", "both"}, "3dmatch type: which pair list(s)");
   p.option("--gt", c.gt_dir, "DIR", "GT root with <3DMatch|3DLoMatch>/<scene>/gt.log (default: DATASET/gt_result)");
@@ -63,7 +65,8 @@ void declare_settings(cli::Parser& p, Options& o) {
   p.option("--ransac-iterations", r.ransac.max_iterations, 1, 100000000, "RANSAC iterations");
   p.option("--ransac-threshold", r.ransac.inlier_threshold, cli::between(1e-4, 1e3),
            "RANSAC inlier threshold in metres (KITTI: e.g. 0.6)");
-  p.option("--fpfh-voxel", r.fpfh.voxel_size, cli::between(1e-4, 1e3), "FPFH surface voxel in metres (KITTI: e.g. 0.3)");
+  p.option("--fpfh-voxel", r.fpfh.voxel_size, cli::between(1e-4, 1e3),
+           "FPFH surface voxel in metres (KITTI: e.g. 0.3)");
   p.option("--scnn-voxel", r.keypoint_voxel_size, cli::off_or(1e-4, 1e3),
            "SCNN: downsample before sampling keypoints (0 = off)");
   p.option("--tau1", c.thresholds.inlier_distance, cli::positive(100.0), "inlier distance of IR/FMR in metres");
@@ -76,7 +79,8 @@ void declare_general(cli::Parser& p, Options& o) {
   BenchmarkConfig& c = o.config;
   p.section("general");
   p.option("--out", c.out_dir, "DIR", "output folder (required; created if absent)");
-  p.option("--cache", c.cache_dir, "DIR", "keep descriptors on disk (keyed by fragment, method, keypoints, seed, noise)");
+  p.option("--cache", c.cache_dir, "DIR",
+           "keep descriptors on disk (keyed by fragment, method, keypoints, seed, noise)");
   p.option("--threads", c.threads, 0, 4096, "threads (0: all cores)");
   p.flag("--no-progress", o.no_progress, "no progress bar");
   p.epilog("exit codes: 0 ok, 2 bad input or arguments, 1 internal error.\n");
@@ -98,8 +102,8 @@ void finish(Options& o) {
   if (c.dataset_dir.empty()) throw InputError("--dataset is required (see --help)");
   if (c.out_dir.empty()) throw InputError("--out is required (see --help)");
   c.dataset_type = parse_dataset_type(o.dataset_type);
-  c.benchmarks = o.benchmark == "both" ? std::vector<std::string>{"3DMatch", "3DLoMatch"}
-                                       : std::vector<std::string>{o.benchmark};
+  c.benchmarks =
+      o.benchmark == "both" ? std::vector<std::string>{"3DMatch", "3DLoMatch"} : std::vector<std::string>{o.benchmark};
   c.noise_type = parse_flag("--noise", o.noise, parse_noise_type);
   for (const auto& m : o.methods) c.methods.push_back(parse_flag("--methods", m, parse_method));
   if (c.noise_type == NoiseType::None && !c.noise_levels.empty()) throw InputError("--noise-levels needs --noise 1-4");
@@ -113,8 +117,10 @@ void finish(Options& o) {
 
 std::string percent(double v) {
   char buf[16];
-  if (std::isfinite(v)) std::snprintf(buf, sizeof(buf), "%5.1f%%", 100 * v);
-  else std::snprintf(buf, sizeof(buf), "    -");
+  if (std::isfinite(v))
+    std::snprintf(buf, sizeof(buf), "%5.1f%%", 100 * v);
+  else
+    std::snprintf(buf, sizeof(buf), "    -");
   return buf;
 }
 
@@ -122,9 +128,9 @@ void print_summary(const BenchmarkReport& report, const BenchmarkConfig& cfg) {
   for (const auto& r : report.runs) {
     const Summary& s = r.summary.scene_mean;
     const std::string noise = r.noise.label() + (r.rotated ? " rotated" : "");
-    std::printf("%-10s %-9s kp=%-5d %-22s FMR %s  IR %s  RR %s  (%d/%d pairs)\n", r.method.c_str(),
-                r.benchmark.c_str(), r.keypoints, noise.c_str(), percent(s.fmr).c_str(),
-                percent(s.inlier_ratio).c_str(), percent(s.rr_official).c_str(), s.num_evaluated, s.num_pairs);
+    std::printf("%-10s %-9s kp=%-5d %-22s FMR %s  IR %s  RR %s  (%d/%d pairs)\n", r.method.c_str(), r.benchmark.c_str(),
+                r.keypoints, noise.c_str(), percent(s.fmr).c_str(), percent(s.inlier_ratio).c_str(),
+                percent(s.rr_official).c_str(), s.num_evaluated, s.num_pairs);
   }
   if (!report.missing_pairs.empty())
     std::printf("%zu pair(s) not evaluated (missing files), listed in summary.md\n", report.missing_pairs.size());

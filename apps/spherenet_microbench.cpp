@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // spherenet_microbench: per-stage throughput of the SCNN front end on a real fragment.
 #include "cli_args.hpp"
 
@@ -143,7 +144,8 @@ int run(int argc, char** argv) {
       model.describe(mgrids.data(), std::min(net_n, ic.batch_size));  // warm-up
       const double t_net = best_of(repeat, [&] { model.describe(mgrids.data(), net_n); }) * n / net_n;
       row("network " + model.info().name + (bf16 ? " bf16" : " fp32") +
-              (net_n < n ? " (from " + std::to_string(net_n) + " patches)" : ""), n, t_net);
+              (net_n < n ? " (from " + std::to_string(net_n) + " patches)" : ""),
+          n, t_net);
       std::printf("|   -> spheroid generator / network time        | %9.3f |              |\n", t_all / t_net);
     }
   }
@@ -152,4 +154,6 @@ int run(int argc, char** argv) {
 
 }  // namespace
 
-int main(int argc, char** argv) { return cli::run_app("spherenet_microbench", [&] { return run(argc, argv); }); }
+int main(int argc, char** argv) {
+  return cli::run_app("spherenet_microbench", [&] { return run(argc, argv); });
+}

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // spherenet_patches: training shards of matching patch pairs from a dataset in the 3DMatch layout.
 #include "cli_args.hpp"
 
@@ -21,7 +22,8 @@ namespace fs = std::filesystem;
 
 namespace {
 
-const char* kAbout = R"(Writes training shards for the spherical CNN: for every ground-truth pair of a dataset in the 3DMatch
+const char* kAbout =
+    R"(Writes training shards for the spherical CNN: for every ground-truth pair of a dataset in the 3DMatch
 layout (fragments/<scene>/cloud_bin_N.ply + gt_result/<benchmark>/<scene>/gt.log), anchors in the overlap
 and their corresponding points in the other fragment, both voxelised by the library's own spheroid
 generator (the code inference uses). Output, per shard of --shard-size samples:
@@ -132,9 +134,16 @@ int run(int argc, char** argv) {
     if (f.exists) fragment_path[{f.scene, f.id}] = f.path;
 
   fs::create_directories(out);
-  ShardWriter writer{out, static_cast<std::size_t>(shard_size), static_cast<std::size_t>(vc.grid_size()),
+  ShardWriter writer{out,
+                     static_cast<std::size_t>(shard_size),
+                     static_cast<std::size_t>(vc.grid_size()),
                      {static_cast<std::size_t>(vc.channels()), static_cast<std::size_t>(vc.radial_bins_out()),
-                      static_cast<std::size_t>(vc.n_theta), static_cast<std::size_t>(vc.n_phi)}, {}, {}, {}, {}, {}};
+                      static_cast<std::size_t>(vc.n_theta), static_cast<std::size_t>(vc.n_phi)},
+                     {},
+                     {},
+                     {},
+                     {},
+                     {}};
   std::map<std::pair<std::string, int>, Points> cache;  // a scene's fragments are reused by many pairs
   std::string cached_scene;
   auto cloud_of = [&](const std::string& scene, int id) -> const Points& {
@@ -143,13 +152,15 @@ int run(int argc, char** argv) {
       cached_scene = scene;
     }
     auto it = cache.find({scene, id});
-    if (it == cache.end()) it = cache.emplace(std::make_pair(scene, id), load_cloud(fragment_path.at({scene, id}), 10).points).first;
+    if (it == cache.end())
+      it = cache.emplace(std::make_pair(scene, id), load_cloud(fragment_path.at({scene, id}), 10).points).first;
     return it->second;
   };
 
   Stopwatch watch;
   std::size_t samples = 0, used_pairs = 0, skipped = 0;
-  const std::size_t total = max_pairs > 0 ? std::min<std::size_t>(pairs.size(), static_cast<std::size_t>(max_pairs)) : pairs.size();
+  const std::size_t total =
+      max_pairs > 0 ? std::min<std::size_t>(pairs.size(), static_cast<std::size_t>(max_pairs)) : pairs.size();
   for (std::size_t k = 0; k < total; ++k) {
     const eval::GtPair& p = pairs[k];
     if (!fragment_path.count({p.scene, p.target}) || !fragment_path.count({p.scene, p.source})) {
@@ -172,25 +183,32 @@ int run(int argc, char** argv) {
   std::cerr << "\n";
 
   std::ofstream idx(out / "index.json");
-  idx << "{\n  \"format\": 1,\n  \"dataset\": \"" << json_escape(root) << "\",\n  \"benchmarks\": \"" << json_escape(benchmarks)
-      << "\",\n  \"seed\": " << seed << ",\n  \"grid\": {\"channels\": " << vc.channels() << ", \"n_r\": " << vc.n_r
-      << ", \"n_theta\": " << vc.n_theta << ", \"n_phi\": " << vc.n_phi << ", \"msf\": " << (vc.msf ? "true" : "false")
-      << ", \"radius\": " << vc.radius << ", \"points_per_patch\": " << cfg.spheroid.points_per_patch << "},\n"
+  idx << "{\n  \"format\": 1,\n  \"dataset\": \"" << json_escape(root) << "\",\n  \"benchmarks\": \""
+      << json_escape(benchmarks) << "\",\n  \"seed\": " << seed << ",\n  \"grid\": {\"channels\": " << vc.channels()
+      << ", \"n_r\": " << vc.n_r << ", \"n_theta\": " << vc.n_theta << ", \"n_phi\": " << vc.n_phi
+      << ", \"msf\": " << (vc.msf ? "true" : "false") << ", \"radius\": " << vc.radius
+      << ", \"points_per_patch\": " << cfg.spheroid.points_per_patch << "},\n"
       << "  \"patches_per_pair\": " << cfg.patches_per_pair << ", \"match_distance\": " << cfg.match_distance
-      << ", \"min_anchor_spacing\": " << cfg.min_anchor_spacing << ",\n  \"augment\": {\"probability\": "
-      << cfg.augment.probability << ", \"gaussian_sigma_max\": " << cfg.augment.gaussian_sigma_max
-      << ", \"depth_sigma_max\": " << cfg.augment.depth_sigma_max << ", \"outlier_ratio_max\": "
-      << cfg.augment.outlier_ratio_max << ", \"density_voxel_max\": " << cfg.augment.density_voxel_max << "},\n"
+      << ", \"min_anchor_spacing\": " << cfg.min_anchor_spacing
+      << ",\n  \"augment\": {\"probability\": " << cfg.augment.probability
+      << ", \"gaussian_sigma_max\": " << cfg.augment.gaussian_sigma_max
+      << ", \"depth_sigma_max\": " << cfg.augment.depth_sigma_max
+      << ", \"outlier_ratio_max\": " << cfg.augment.outlier_ratio_max
+      << ", \"density_voxel_max\": " << cfg.augment.density_voxel_max << "},\n"
       << "  \"pairs_used\": " << used_pairs << ", \"pairs_skipped\": " << skipped << ", \"samples\": " << samples
       << ",\n  \"shards\": [";
   for (std::size_t i = 0; i < writer.shards.size(); ++i)
-    idx << (i ? ", " : "") << "{\"name\": \"" << writer.shards[i].first << "\", \"count\": " << writer.shards[i].second << "}";
+    idx << (i ? ", " : "") << "{\"name\": \"" << writer.shards[i].first << "\", \"count\": " << writer.shards[i].second
+        << "}";
   idx << "]\n}\n";
   std::cout << "wrote " << samples << " samples from " << used_pairs << " pairs in " << writer.shards.size()
-            << " shards to " << out.string() << " (" << std::fixed << std::setprecision(1) << watch.seconds() << " s)\n";
+            << " shards to " << out.string() << " (" << std::fixed << std::setprecision(1) << watch.seconds()
+            << " s)\n";
   return 0;
 }
 
 }  // namespace
 
-int main(int argc, char** argv) { return cli::run_app("spherenet_patches", [&] { return run(argc, argv); }); }
+int main(int argc, char** argv) {
+  return cli::run_app("spherenet_patches", [&] { return run(argc, argv); });
+}

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // spherenet_register: rigid registration of two point clouds (SphereNet descriptor or FPFH).
 #include "cli_args.hpp"
 
@@ -47,9 +48,14 @@ void declare(cli::Parser& p, Options& o) {
   p.option("--iterations", c.ransac.max_iterations, 1, 100000000, "RANSAC iterations cap");
   p.option("--threshold", c.ransac.inlier_threshold, cli::between(1e-4, 1e3), "RANSAC inlier threshold (m)");
   p.flag("--icp", c.refine_icp, "refine with point-to-plane ICP on the full clouds");
-  p.option("--min-inliers", c.trust.min_inliers, 3, 100000000, "trust rule: at least N RANSAC inliers");
+  p.option("--min-inliers", c.trust.min_inliers, 3, 100000000,
+           "trust rule: at least N matches within --trust-distance of the estimate");
   p.option("--min-inlier-ratio", c.trust.min_inlier_ratio, cli::between(0.0, 1.0),
-           "trust rule: inliers / correspondences at least this");
+           "trust rule: those matches / all correspondences at least this");
+  p.option("--trust-distance", c.trust.inlier_distance, cli::between(1e-4, 1e3),
+           "trust rule: the match distance it counts at (m; independent of --threshold)");
+  p.option("--min-spread", c.trust.min_spread, cli::between(0.0, 1e3),
+           "trust rule: smallest principal std of the matches (m; collinear/coplanar sets fail)");
   p.section("general");
   p.option("--seed", c.seed, "seed for keypoints, patches and RANSAC");
   p.option("--threads", c.num_threads, 0, 4096, "CPU threads (0: OMP_NUM_THREADS or all cores)");
@@ -128,7 +134,8 @@ int run(int argc, char** argv) {
     // Errors in the frame the pair was registered in (origin at the rounded target centroid): the same
     // pair gives the same RTE wherever its coordinates' origin is (e.g. UTM), which a translation
     // difference taken about a far origin would not (it would grow with rotation error x distance).
-    const Eigen::Matrix4d gt = in_registration_frame(T_gt, result), est = in_registration_frame(result.T_target_source, result);
+    const Eigen::Matrix4d gt = in_registration_frame(T_gt, result),
+                          est = in_registration_frame(result.T_target_source, result);
     rre = eval::rotation_error_deg(gt.topLeftCorner<3, 3>(), est.topLeftCorner<3, 3>());
     rte = eval::translation_error(gt.topRightCorner<3, 1>(), est.topRightCorner<3, 1>());
     extra << std::setprecision(8) << "\"rre_deg\": " << rre << ", \"rte_m\": " << rte;
@@ -141,15 +148,20 @@ int run(int argc, char** argv) {
     std::cout << ")\ntarget: " << o.clouds[1] << " (" << target.points.size() << " points";
     if (target.dropped_nonfinite) std::cout << ", " << target.dropped_nonfinite << " non-finite dropped";
     std::cout << ")\ndescriptor: " << to_string(config.descriptor);
-    if (registrar.model()) std::cout << " (" << registrar.model()->info().name << ", " << registrar.model()->path() << ")";
+    if (registrar.model())
+      std::cout << " (" << registrar.model()->info().name << ", " << registrar.model()->path() << ")";
     std::cout << "\nkeypoints: " << result.num_source_keypoints << " / " << result.num_target_keypoints
               << "   correspondences: " << result.num_correspondences << "   inliers: " << result.num_inliers << " ("
               << std::fixed << std::setprecision(1) << 100.0 * result.inlier_ratio << "%)\n";
     if (result.converged) {
       std::cout << "T_target_source" << (result.icp_refined ? " (ICP refined)" : "") << ":\n"
                 << matrix_text(result.T_target_source);
-      std::cout << "trusted: " << (result.trusted ? "yes" : "no") << " (rule: >= " << config.trust.min_inliers
-                << " inliers and ratio >= " << std::setprecision(3) << config.trust.min_inlier_ratio << ")\n";
+      const TrustRule& rule = config.trust;
+      std::cout << "trusted: " << (result.trusted ? "yes" : "no") << " (" << result.trust_inliers << " matches within "
+                << std::setprecision(3) << rule.inlier_distance << " m = " << std::setprecision(1)
+                << 100.0 * result.trust_inlier_ratio << "%, spread " << std::setprecision(3) << result.inlier_spread
+                << " m; rule: >= " << rule.min_inliers << ", >= " << std::defaultfloat << 100.0 * rule.min_inlier_ratio
+                << "%, >= " << rule.min_spread << " m)\n";
       if (have_gt) std::cout << std::setprecision(3) << "RRE: " << rre << " deg   RTE: " << rte << " m\n";
     } else {
       std::cout << "no transform found (RANSAC found no consistent model)\n";

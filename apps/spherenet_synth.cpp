@@ -160,8 +160,7 @@ void declare_indoor_fusion(cli::Parser& p, IndoorOptions& o) {
   OverlapConfig& v = o.c.overlap;
   p.section("fusion / ground truth");
   p.option("--frames", f.frames_per_fragment, 1, 100000, "frames per fragment");
-  p.option("--frame-step", f.frame_step, 1, 100000,
-           "fuse every N-th of the frames (default: 5, or --frames if fewer)");
+  p.option("--frame-step", f.frame_step, 1, 100000, "fuse every N-th of the frames (default: 5, or --frames if fewer)");
   p.option("--voxel", f.voxel, cli::between(0.001, 0.5), "fusion voxel (m)");
   p.option("--min-obs", f.min_observations, 1, 100000, "voxels seen fewer times are dropped");
   p.option("--overlap-radius", v.radius, cli::positive(0.5), "neighbour distance for overlap and gt.info (m)");
@@ -205,8 +204,10 @@ std::string auto_mesh_dir(const char* argv0) {
 void find_meshes(IndoorOptions& o, const char* argv0, bool quiet) {
   if (!o.no_meshes) {
     std::string dir = o.mesh_dir;
-    if (dir.empty()) dir = auto_mesh_dir(argv0);
-    else if (!std::filesystem::is_directory(dir)) throw InputError("--mesh-dir '" + dir + "' is not a directory");
+    if (dir.empty())
+      dir = auto_mesh_dir(argv0);
+    else if (!std::filesystem::is_directory(dir))
+      throw InputError("--mesh-dir '" + dir + "' is not a directory");
     if (!dir.empty()) o.c.mesh_paths = find_object_meshes(dir);
     if (o.c.mesh_paths.empty() && !quiet)
       std::cerr << kApp << ": no meshes found (pass --mesh-dir ../shared/data); using primitives only\n";
@@ -216,10 +217,11 @@ void find_meshes(IndoorOptions& o, const char* argv0, bool quiet) {
 
 void print_indoor(const std::vector<SceneStats>& stats) {
   for (const auto& s : stats)
-    std::printf("%s: %d fragments, points min/mean/max %zu/%.0f/%zu, extent %.2f m, spacing %.4f m, "
-                "3DMatch pairs %d (%d consecutive), 3DLoMatch pairs %d, render %.1f s, gt %.1f s\n",
-                s.name.c_str(), s.fragments, s.min_points, s.mean_points, s.max_points, s.mean_extent, s.mean_spacing,
-                s.pairs_3dmatch, s.consecutive_3dmatch, s.pairs_3dlomatch, s.seconds_render, s.seconds_gt);
+    std::printf(
+        "%s: %d fragments, points min/mean/max %zu/%.0f/%zu, extent %.2f m, spacing %.4f m, "
+        "3DMatch pairs %d (%d consecutive), 3DLoMatch pairs %d, render %.1f s, gt %.1f s\n",
+        s.name.c_str(), s.fragments, s.min_points, s.mean_points, s.max_points, s.mean_extent, s.mean_spacing,
+        s.pairs_3dmatch, s.consecutive_3dmatch, s.pairs_3dlomatch, s.seconds_render, s.seconds_gt);
 }
 
 const char* const kIndoorAbout =
@@ -344,10 +346,11 @@ void finish_outdoor(const cli::Parser& p, OutdoorOptions& o) {
 
 void print_outdoor(const std::vector<SequenceStats>& stats) {
   for (const auto& s : stats)
-    std::printf("sequence %s: %d scans, points min/mean/max %zu/%.0f/%zu, range mean %.1f m max %.1f m, %.0f m driven, "
-                "%d test pairs (mean %.2f m apart), %d shapes, %.1f s\n",
-                s.name.c_str(), s.scans, s.min_points, s.mean_points, s.max_points, s.mean_range, s.max_range,
-                s.route_length, s.pairs, s.mean_pair_distance, s.shapes, s.seconds);
+    std::printf(
+        "sequence %s: %d scans, points min/mean/max %zu/%.0f/%zu, range mean %.1f m max %.1f m, %.0f m driven, "
+        "%d test pairs (mean %.2f m apart), %d shapes, %.1f s\n",
+        s.name.c_str(), s.scans, s.min_points, s.mean_points, s.max_points, s.mean_range, s.max_range, s.route_length,
+        s.pairs, s.mean_pair_distance, s.shapes, s.seconds);
 }
 
 const char* const kOutdoorAbout =
@@ -382,7 +385,6 @@ int run_outdoor(int argc, char** argv) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  return cli::run_app(kApp, [&] {
-    return outdoor_requested(argc, argv) ? run_outdoor(argc, argv) : run_indoor(argc, argv);
-  });
+  return cli::run_app(kApp,
+                      [&] { return outdoor_requested(argc, argv) ? run_outdoor(argc, argv) : run_indoor(argc, argv); });
 }

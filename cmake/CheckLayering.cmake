@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: BSD-3-Clause
 # cmake -DMODULE=core -DALLOWED=io,points,... -DFILES=a.cpp,b.hpp -P CheckLayering.cmake
 # Fails (non-zero exit, message naming file and line) when one of FILES includes <spherenet/X/...> for a
 # folder X that is not in ALLOWED. Top-level headers (<spherenet/types.hpp>, ...) are core's, which every

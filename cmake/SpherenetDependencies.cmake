@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: BSD-3-Clause
 # Finds the third-party packages. Each is wrapped in an INTERFACE target linked PRIVATE by the module
 # that needs it, so the public interface of every library stays Eigen-only.
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: BSD-3-Clause
 # spherenet_add_module(NAME <name> TARGET <target> SOURCES ... [LINKS ...] [PRIVATE_LINKS ...] ALLOWED ...)
 # One shared library per module (core, eval, synth, training), exported as spherenet::<name>.
 # ALLOWED lists the include folders (spherenet/<folder>/) the module may use; the layering check below

@@ -1,4 +1,5 @@
 #!/usr/bin/env bash
+# SPDX-License-Identifier: BSD-3-Clause
 # Configures and builds spherenet (Release) into ./build (or $SPHERENET_BUILD_DIR).
 set -eu
 root=$(cd "$(dirname "$0")/.." && pwd)

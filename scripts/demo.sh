@@ -1,4 +1,5 @@
 #!/usr/bin/env bash
+# SPDX-License-Identifier: BSD-3-Clause
 # Builds spherenet and registers the bundled real 3DMatch pair, printing the transform and its
 # error against the ground truth. Uses the default SphereNet model when one is installed in models/,
 # otherwise FPFH (say so).

@@ -1,4 +1,5 @@
 #!/usr/bin/env python3
+# SPDX-License-Identifier: BSD-3-Clause
 """Fragment statistics of a dataset in the 3DMatch layout: points, extent (largest bounding-box side) and
 mean nearest-neighbour spacing (over ~2000 strided points), the measures spherenet_synth writes into its
 manifest, so real and synthetic sets can be compared side by side.

@@ -1,4 +1,5 @@
 #!/usr/bin/env bash
+# SPDX-License-Identifier: BSD-3-Clause
 # Reproduces models/spherenet_default.pt from nothing but this repository and ../shared/data (meshes):
 # synthetic scans -> patch-pair shards -> training -> TorchScript export. Every step is one command with
 # its seed; each can be rerun alone (training resumes from its last checkpoint).

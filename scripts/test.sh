@@ -1,8 +1,53 @@
 #!/usr/bin/env bash
+# SPDX-License-Identifier: BSD-3-Clause
 # Builds spherenet with its tests and runs the whole suite with CTest.
+#   scripts/test.sh               Release build in build/ (or $SPHERENET_BUILD_DIR), every test
+#   scripts/test.sh --sanitize    ASan + UBSan build in build-sanitize/, the fast tests (not the slow
+#                                 real-data benchmark floors), must be clean
+#   scripts/test.sh --fpfh-only   a build without libtorch (SPHERENET_WITH_TORCH=OFF) in build-fpfh-only/:
+#                                 core + spherenet_register, registers the bundled pair with FPFH and
+#                                 checks that the scnn descriptor fails with a clear message
 set -eu
 root=$(cd "$(dirname "$0")/.." && pwd)
-"$root/scripts/build.sh"
-build=${SPHERENET_BUILD_DIR:-$root/build}
-cd "$build"
-ctest --output-on-failure -j2 --timeout 900
+generator=()
+command -v ninja >/dev/null && generator=(-G Ninja)
+case "${1:-}" in
+  "")
+    "$root/scripts/build.sh"
+    cd "${SPHERENET_BUILD_DIR:-$root/build}"
+    ctest --output-on-failure -j2 --timeout 900
+    ;;
+  --sanitize)
+    build=$root/build-sanitize
+    [ -f "$build/CMakeCache.txt" ] || cmake -S "$root" -B "$build" "${generator[@]}" -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+      -DSPHERENET_SANITIZE=ON >/dev/null
+    cmake --build "$build" -j"$(nproc)"
+    cd "$build"
+    # Leak checking stays on; halt on the first UBSan report so that it fails the test.
+    export ASAN_OPTIONS=detect_leaks=1:abort_on_error=0 UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1
+    ctest --output-on-failure -j2 --timeout 1800 -E "test_benchmark|install_consumer|training_unittests"
+    ;;
+  --fpfh-only)
+    build=$root/build-fpfh-only
+    [ -f "$build/CMakeCache.txt" ] || cmake -S "$root" -B "$build" "${generator[@]}" -DCMAKE_BUILD_TYPE=Release \
+      -DSPHERENET_WITH_TORCH=OFF -DSPHERENET_BUILD_TESTS=OFF >/dev/null
+    cmake --build "$build" -j"$(nproc)" --target spherenet spherenet_register
+    ex=$root/examples/redkitchen
+    "$build/spherenet_register" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --descriptor fpfh --gt "$ex/T_5_6.txt" --strict
+    set +e
+    "$build/spherenet_register" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" >"$build/scnn.out" 2>&1
+    rc=$?
+    set -e
+    if [ "$rc" -ne 2 ] || ! grep -q "built without libtorch" "$build/scnn.out"; then
+      echo "fpfh-only: expected exit 2 and 'built without libtorch' for --descriptor scnn, got $rc:"
+      cat "$build/scnn.out"
+      exit 1
+    fi
+    if ldd "$build/libspherenet.so" | grep -q torch; then echo "fpfh-only: libspherenet links libtorch"; exit 1; fi
+    echo "fpfh-only build: 2 passed, 0 failed"
+    ;;
+  *)
+    echo "usage: scripts/test.sh [--sanitize | --fpfh-only]" >&2
+    exit 2
+    ;;
+esac

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: BSD-3-Clause
 find_package(GTest REQUIRED)
 
 # Real data lives beside the clone (../shared); tests that need it skip with a message if it is absent.
@@ -56,6 +57,16 @@ spherenet_add_test(test_training_export spherenet-training)
 add_test(NAME training_unittests COMMAND ${SPHERENET_PYTHON} -m unittest discover -s training/tests -t training
          WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 set_tests_properties(training_unittests PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=2" TIMEOUT 600)
+
+# The layering check itself: a core file that includes eval must fail the build (WILL_FAIL), a clean
+# one must pass.
+file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/layering/wrong_way.cpp "#include <spherenet/eval/metrics.hpp>\n")
+file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/layering/right_way.cpp "#include <spherenet/registration/registrar.hpp>\n")
+foreach(kind wrong_way right_way)
+  add_test(NAME layering_${kind} COMMAND ${CMAKE_COMMAND} -DMODULE=core -DALLOWED=io,points,features,registration,util
+           -DFILES=${CMAKE_CURRENT_BINARY_DIR}/layering/${kind}.cpp -P ${PROJECT_SOURCE_DIR}/cmake/CheckLayering.cmake)
+endforeach()
+set_tests_properties(layering_wrong_way PROPERTIES WILL_FAIL TRUE)
 
 # CLI-level tests (exit codes, --help, bad input) live in a shell script run by CTest.
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/cli_tests.sh)

@@ -1,4 +1,5 @@
 #!/usr/bin/env bash
+# SPDX-License-Identifier: BSD-3-Clause
 # CLI behaviour of the apps: --help, exit codes, clear errors for bad input, JSON/PLY outputs.
 # usage: cli_tests.sh BIN_DIR SOURCE_DIR SHARED_DIR FIXTURE_DIR
 set -u

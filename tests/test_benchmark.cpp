@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // Regression test of the benchmark runner on the real 3dmatch-mini (7-scenes-redkitchen, 14 3DMatch + 7
 // 3DLoMatch pairs), seed 42, 5000 keypoints. Floors = values measured with this code (see
 // docs/BENCHMARK_TOOL.md, "Regression floors") minus a stated margin, so the test fails when a change
@@ -57,12 +58,12 @@ TEST(Benchmark, FpfhFloorsOnThreeDMatchMini) {
   EXPECT_EQ(m.num_pairs, 14);
   EXPECT_EQ(m.num_rr_pairs, 10);
   EXPECT_EQ(lo.num_pairs, 7);
-  EXPECT_GE(m.rr_official, 0.80);   // measured 1.000 - 2/10
-  EXPECT_GE(m.fmr, 0.85);           // measured 1.000 - 2/14
-  EXPECT_GE(m.inlier_ratio, 0.20);  // measured 0.262
-  EXPECT_GE(lo.rr_official, 0.28);  // measured 0.571 - 2/7
-  EXPECT_GE(lo.fmr, 0.28);          // measured 0.571 - 2/7
-  EXPECT_GE(lo.inlier_ratio, 0.05); // measured 0.067
+  EXPECT_GE(m.rr_official, 0.80);    // measured 1.000 - 2/10
+  EXPECT_GE(m.fmr, 0.85);            // measured 1.000 - 2/14
+  EXPECT_GE(m.inlier_ratio, 0.20);   // measured 0.262
+  EXPECT_GE(lo.rr_official, 0.28);   // measured 0.571 - 2/7
+  EXPECT_GE(lo.fmr, 0.28);           // measured 0.571 - 2/7
+  EXPECT_GE(lo.inlier_ratio, 0.05);  // measured 0.067
   // Registered pairs are accurate (the official criterion is ~0.2 m RMSE).
   EXPECT_LT(m.rte, 0.10);
   EXPECT_LT(m.rre_deg, 5.0);
@@ -90,8 +91,8 @@ TEST(Benchmark, DefaultModelFloorsOnThreeDMatchMini) {
   // Floors = the values measured for the shipped model (seed 42, 5000 keypoints; README / models/README.md)
   // minus two pairs (IR: minus about a quarter). Measured: 3DMatch FMR 1.000, IR 0.382, RR 1.000 (10/10);
   // 3DLoMatch FMR 0.857, IR 0.111, RR 0.857 (6/7).
-  EXPECT_GE(m.rr_official, 0.80);   // 1.000 - 2/10
-  EXPECT_GE(m.fmr, 0.85);           // 1.000 - 2/14
+  EXPECT_GE(m.rr_official, 0.80);  // 1.000 - 2/10
+  EXPECT_GE(m.fmr, 0.85);          // 1.000 - 2/14
   EXPECT_GE(m.inlier_ratio, 0.28);
   EXPECT_GE(lo.rr_official, 0.57);  // 0.857 - 2/7
   EXPECT_GE(lo.fmr, 0.57);
@@ -119,7 +120,8 @@ TEST(Benchmark, MissingPairsAndDiskCache) {
   const std::string scene = "7-scenes-redkitchen";
   fs::create_directories(root / "fragments" / scene);
   for (int id : {4, 5}) {  // 5 is a 2.5 cm fragment; 4 full resolution
-    fs::create_symlink(test::mini_fragment(id), root / "fragments" / scene / ("cloud_bin_" + std::to_string(id) + ".ply"));
+    fs::create_symlink(test::mini_fragment(id),
+                       root / "fragments" / scene / ("cloud_bin_" + std::to_string(id) + ".ply"));
   }
   // Pair 4 5 from the real gt.log plus a pair whose fragment (cloud_bin_99) does not exist.
   const fs::path gt = root / "gt_result/3DMatch" / scene;
@@ -252,7 +254,8 @@ TEST(Benchmark, KittiLayoutEndToEnd) {
 // 0 1 has both, the others are listed as not evaluated. --keypoints 1000 takes a seeded subset.
 TEST(Benchmark, OfficialKeypointFiles) {
   const std::string kp_dir = test::shared_dir() + "/data/yoho_demo_keypoints/Keypoints";
-  if (!test::exists(test::mini_dir()) || !test::exists(kp_dir)) SPHERENET_MISSING_DATA("mini or YOHO keypoints not found");
+  if (!test::exists(test::mini_dir()) || !test::exists(kp_dir))
+    SPHERENET_MISSING_DATA("mini or YOHO keypoints not found");
   BenchmarkConfig cfg = mini_config("fpfh");
   cfg.benchmarks = {"3DMatch"};
   cfg.official_keypoints = true;

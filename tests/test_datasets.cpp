@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // Dataset readers: official 3DMatch layout (real 3dmatch-mini + a synthetic tree with a missing
 // fragment), keypts.bin, ETH, KITTI odometry pair selection.
 #include <spherenet/eval/datasets.hpp>
@@ -163,7 +164,8 @@ TEST(Datasets, SeparateGtRootWithOverlap) {
   // Fragments from 3dmatch-mini, GT of the whole redkitchen scene from the shared GT folder: the pairs
   // whose fragments are not in mini are listed as missing, the 14 mini pairs are complete.
   const std::string gt = test::shared_dir() + "/data/3dmatch_benchmark_gt";
-  if (!test::exists(test::mini_dir()) || !test::exists(gt)) SPHERENET_MISSING_DATA("3dmatch-mini or shared GT not found");
+  if (!test::exists(test::mini_dir()) || !test::exists(gt))
+    SPHERENET_MISSING_DATA("3dmatch-mini or shared GT not found");
   const Dataset ds = load_3dmatch(test::mini_dir(), "3DMatch", {"7-scenes-redkitchen"}, gt);
   ASSERT_EQ(ds.pairs.size(), 506u);
   EXPECT_EQ(ds.missing_pairs().size(), 506u - 14u);

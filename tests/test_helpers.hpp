@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 // Shared helpers for the GoogleTest suite: paths to real data and fixtures, synthetic shapes.
 #include <spherenet/types.hpp>
@@ -14,13 +15,13 @@
 
 /// Skips the test for missing real data (../shared, the bundled model), or fails it under
 /// SPHERENET_REQUIRE_DATA=1. `message` may be a stream expression: "x not found at " << path.
-#define SPHERENET_MISSING_DATA(message)                                      \
-  do {                                                                       \
-    if (::spherenet::test::data_required()) {                                \
-      GTEST_FAIL() << "[SPHERENET_REQUIRE_DATA=1] " << message;              \
-    } else {                                                                 \
-      GTEST_SKIP() << message;                                               \
-    }                                                                        \
+#define SPHERENET_MISSING_DATA(message)                         \
+  do {                                                          \
+    if (::spherenet::test::data_required()) {                   \
+      GTEST_FAIL() << "[SPHERENET_REQUIRE_DATA=1] " << message; \
+    } else {                                                    \
+      GTEST_SKIP() << message;                                  \
+    }                                                           \
   } while (0)
 
 namespace spherenet::test {
@@ -43,8 +44,8 @@ inline bool data_required() {
 
 /// A fresh, empty folder under the system temp dir, unique per test program (prefix) and process.
 inline std::filesystem::path temp_dir(const std::string& prefix, const std::string& name) {
-  const std::filesystem::path d =
-      std::filesystem::temp_directory_path() / ("spherenet_test_" + prefix + "_" + name + "_" + std::to_string(::getpid()));
+  const std::filesystem::path d = std::filesystem::temp_directory_path() /
+                                  ("spherenet_test_" + prefix + "_" + name + "_" + std::to_string(::getpid()));
   std::filesystem::remove_all(d);
   std::filesystem::create_directories(d);
   return d;

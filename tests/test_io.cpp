@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #include <spherenet/io/cloud_io.hpp>
 
 #include <gtest/gtest.h>
@@ -180,8 +181,10 @@ TEST_F(IoTest, NonPcdHeadersAreInputErrors) {
       {"ply_renamed.pcd", "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nend_header\n1\n"},
       {"random.pcd", std::string("\x7f\x01\xfe\x00\x13garbage\xff\n\x02", 16)},
       {"empty_fields.pcd", "VERSION .7\nFIELDS\nSIZE\nTYPE\nCOUNT\nWIDTH 1\nHEIGHT 1\nPOINTS 1\nDATA ascii\n1 2 3\n"},
-      {"no_z.pcd", "VERSION .7\nFIELDS x y\nSIZE 4 4\nTYPE F F\nCOUNT 1 1\nWIDTH 1\nHEIGHT 1\nPOINTS 1\nDATA ascii\n1 2\n"},
-      {"bad_type.pcd", "VERSION .7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F Q\nWIDTH 1\nHEIGHT 1\nPOINTS 1\nDATA ascii\n1 2 3\n"},
+      {"no_z.pcd",
+       "VERSION .7\nFIELDS x y\nSIZE 4 4\nTYPE F F\nCOUNT 1 1\nWIDTH 1\nHEIGHT 1\nPOINTS 1\nDATA ascii\n1 2\n"},
+      {"bad_type.pcd",
+       "VERSION .7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F Q\nWIDTH 1\nHEIGHT 1\nPOINTS 1\nDATA ascii\n1 2 3\n"},
       {"points_mismatch.pcd", "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 2\nHEIGHT 1\nPOINTS 5\nDATA ascii\n1 2 3\n"},
   };
   for (const auto& [name, text] : cases) {
@@ -194,8 +197,9 @@ TEST_F(IoTest, NonPcdHeadersAreInputErrors) {
 
 // x/y/z stored as double (and as integers) loaded as zeros through PCL's PointXYZ conversion.
 TEST_F(IoTest, DoubleAndIntegerCoordinatesLoadExactly) {
-  write("d.pcd", "FIELDS x y z\nSIZE 8 8 8\nTYPE F F F\nWIDTH 2\nHEIGHT 1\nPOINTS 2\nDATA ascii\n"
-                 "1.5 -2.25 3.125\n500000.125 4000000.5 7\n");
+  write("d.pcd",
+        "FIELDS x y z\nSIZE 8 8 8\nTYPE F F F\nWIDTH 2\nHEIGHT 1\nPOINTS 2\nDATA ascii\n"
+        "1.5 -2.25 3.125\n500000.125 4000000.5 7\n");
   const RawCloud d = read_cloud(path("d.pcd"));
   ASSERT_EQ(d.points.size(), 2u);
   EXPECT_EQ(d.points[1], Eigen::Vector3d(500000.125, 4000000.5, 7));
@@ -213,8 +217,9 @@ TEST_F(IoTest, DoubleAndIntegerCoordinatesLoadExactly) {
   ASSERT_EQ(p.points.size(), 2u);
   EXPECT_EQ(p.points[0], Eigen::Vector3d(1.5, -2.25, 3.125));
   EXPECT_EQ(p.points[1], Eigen::Vector3d(500000.125, 4000000.5, 7));
-  write("i.ply", "ply\nformat ascii 1.0\nelement vertex 1\nproperty int x\nproperty short y\nproperty uchar z\n"
-                 "end_header\n-7 300 255\n");
+  write("i.ply",
+        "ply\nformat ascii 1.0\nelement vertex 1\nproperty int x\nproperty short y\nproperty uchar z\n"
+        "end_header\n-7 300 255\n");
   EXPECT_EQ(read_cloud(path("i.ply")).points[0], Eigen::Vector3d(-7, 300, 255));
 }
 
@@ -242,10 +247,18 @@ TEST_F(IoTest, ReadersAgreeWithPcl) {
   const std::string f = test::mini_fragment(0);
   if (!test::exists(f)) SPHERENET_MISSING_DATA("3dmatch-mini not found at " << f);
   pcl::PointCloud<pcl::PointXYZ> ref;
-  ASSERT_EQ(pcl::io::loadPLYFile(f, ref), 0);
-  const LoadedCloud ours = load_cloud(f);
-  ASSERT_EQ(ours.points.size(), ref.size());
-  for (std::size_t i = 0; i < ref.size(); i += 997) EXPECT_EQ(ours.points[i], Point(ref[i].x, ref[i].y, ref[i].z)) << i;
+  for (const auto& entry : fs::directory_iterator(fs::path(f).parent_path())) {
+    if (entry.path().extension() != ".ply") continue;
+    pcl::PointCloud<pcl::PointXYZ> pcl_cloud;
+    ASSERT_EQ(pcl::io::loadPLYFile(entry.path().string(), pcl_cloud), 0);
+    const LoadedCloud ours = load_cloud(entry.path().string());
+    ASSERT_EQ(ours.points.size(), pcl_cloud.size()) << entry.path();
+    std::size_t differ = 0;
+    for (std::size_t i = 0; i < pcl_cloud.size(); ++i)
+      differ += ours.points[i] != Point(pcl_cloud[i].x, pcl_cloud[i].y, pcl_cloud[i].z);
+    EXPECT_EQ(differ, 0u) << entry.path();
+    if (entry.path() == fs::path(f)) ref = pcl_cloud;
+  }
   pcl::PointCloud<pcl::PointXYZ> small;
   for (std::size_t i = 0; i < ref.size(); i += 50) small.push_back(ref[i]);
   pcl::io::savePCDFileBinaryCompressed(path("real.pcd"), small);
@@ -256,13 +269,16 @@ TEST_F(IoTest, ReadersAgreeWithPcl) {
 
 // Headers that claim a billion points must fail at once, without allocating for them.
 TEST_F(IoTest, CountsAreCheckedAgainstTheFileSize) {
-  write("bomb.ply", "ply\nformat binary_little_endian 1.0\nelement vertex 1000000000\nproperty float x\n"
-                    "property float y\nproperty float z\nend_header\n");
+  write("bomb.ply",
+        "ply\nformat binary_little_endian 1.0\nelement vertex 1000000000\nproperty float x\n"
+        "property float y\nproperty float z\nend_header\n");
   EXPECT_NE(error_of(path("bomb.ply")).find("cannot fit"), std::string::npos) << error_of(path("bomb.ply"));
-  write("bomb_ascii.ply", "ply\nformat ascii 1.0\nelement vertex 1000000000\nproperty float x\nproperty float y\n"
-                          "property float z\nend_header\n1 2 3\n");
+  write("bomb_ascii.ply",
+        "ply\nformat ascii 1.0\nelement vertex 1000000000\nproperty float x\nproperty float y\n"
+        "property float z\nend_header\n1 2 3\n");
   EXPECT_NE(error_of(path("bomb_ascii.ply")).find("cannot fit"), std::string::npos);
-  write("bomb.pcd", "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 1000000000\nHEIGHT 1\nPOINTS 1000000000\nDATA binary\n");
+  write("bomb.pcd",
+        "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 1000000000\nHEIGHT 1\nPOINTS 1000000000\nDATA binary\n");
   EXPECT_NE(error_of(path("bomb.pcd")).find("truncated"), std::string::npos) << error_of(path("bomb.pcd"));
   write("bomb_ascii.pcd", "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 1000000000\nHEIGHT 1\nDATA ascii\n1 2 3\n");
   EXPECT_NE(error_of(path("bomb_ascii.pcd")).find("truncated"), std::string::npos);
@@ -278,7 +294,8 @@ TEST_F(IoTest, CountsAreCheckedAgainstTheFileSize) {
 
 // A PCD whose body holds more than POINTS says so instead of dropping points silently.
 TEST_F(IoTest, ExtraDataAfterPointsIsAWarning) {
-  write("extra.pcd", "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 2\nHEIGHT 1\nPOINTS 2\nDATA ascii\n1 2 3\n4 5 6\n7 8 9\n");
+  write("extra.pcd",
+        "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 2\nHEIGHT 1\nPOINTS 2\nDATA ascii\n1 2 3\n4 5 6\n7 8 9\n");
   const RawCloud c = read_cloud(path("extra.pcd"));
   EXPECT_EQ(c.points.size(), 2u);
   ASSERT_EQ(c.warnings.size(), 1u);

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #include <spherenet/features/lrf.hpp>
 #include <spherenet/features/patch_extractor.hpp>
 

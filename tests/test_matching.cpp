@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #include <spherenet/registration/matcher.hpp>
 
 #include <gtest/gtest.h>
@@ -8,9 +9,9 @@ using namespace spherenet;
 
 TEST(Matcher, MutualFilterKeepsOnlyReciprocalNearestNeighbours) {
   DescriptorMatrix src(3, 2), tgt(2, 2);
-  src << 0.f, 0.f,   // s0 -> t0, and t0's nearest is s0: kept
-      0.3f, 0.f,     // s1 -> t0 too, but t0 prefers s0: dropped by the mutual filter
-      5.f, 5.f;      // s2 -> t1, t1's nearest is s2: kept
+  src << 0.f, 0.f,  // s0 -> t0, and t0's nearest is s0: kept
+      0.3f, 0.f,    // s1 -> t0 too, but t0 prefers s0: dropped by the mutual filter
+      5.f, 5.f;     // s2 -> t1, t1's nearest is s2: kept
   tgt << 0.1f, 0.f, 5.f, 5.1f;
   const auto mutual = match_descriptors(src, tgt, MatcherConfig{true});
   ASSERT_EQ(mutual.size(), 2u);

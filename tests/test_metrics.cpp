@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // Benchmark metrics against hand-computed cases (SPHERENET_NOTES.md, "Evaluation protocol").
 #include <spherenet/eval/metrics.hpp>
 
@@ -137,7 +138,7 @@ PairMetrics make_pair(const std::string& scene, int i, int j, double ir, bool re
 TEST(Metrics, SceneMeanVersusPooled) {
   std::vector<PairMetrics> pairs;
   // Scene A: 3 pairs, 2 feature matches; official RR pairs (non-consecutive): (0,2) ok, (0,5) failed.
-  pairs.push_back(make_pair("A", 0, 1, 0.30, true));   // consecutive: only in rr_all
+  pairs.push_back(make_pair("A", 0, 1, 0.30, true));  // consecutive: only in rr_all
   pairs.push_back(make_pair("A", 0, 2, 0.10, true));
   pairs.push_back(make_pair("A", 0, 5, 0.02, false));
   // Scene B: one non-consecutive pair whose fragment is missing: a failure for FMR and RR.
@@ -168,7 +169,7 @@ TEST(Metrics, SceneMeanVersusPooled) {
 TEST(Metrics, FmrCurvesFromResiduals) {
   PairMetrics a, b;
   a.evaluated = b.evaluated = true;
-  a.residuals = {0.01f, 0.05f, 0.5f, 0.5f};  // IR 0.5 at tau1 = 0.1, 0.25 at tau1 = 0.02
+  a.residuals = {0.01f, 0.05f, 0.5f, 0.5f};                            // IR 0.5 at tau1 = 0.1, 0.25 at tau1 = 0.02
   b.residuals = {0.09f, 1.f, 1.f, 1.f, 1.f, 1.f, 1.f, 1.f, 1.f, 1.f};  // IR 0.1 at tau1 = 0.1
   std::vector<const PairMetrics*> v{&a, &b};
   EXPECT_DOUBLE_EQ(fmr_at(v, 0.10, 0.05), 1.0);

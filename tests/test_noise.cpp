@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // 3DMatch-noise types and the SO(3) rotation of the rotated benchmark.
 #include <spherenet/eval/noise.hpp>
 

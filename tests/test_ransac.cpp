@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #include <spherenet/registration/ransac.hpp>
 
 #include <gtest/gtest.h>

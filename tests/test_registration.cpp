@@ -1,8 +1,10 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // End-to-end registration on real 3DMatch pairs (FPFH mode) and the SCNN runtime path (fixture model).
 #include <spherenet/eval/datasets.hpp>
 #include <spherenet/eval/metrics.hpp>
 #include <spherenet/io/cloud_io.hpp>
 #include <spherenet/registration/registrar.hpp>
+#include <spherenet/util/random.hpp>
 
 #include <gtest/gtest.h>
 
@@ -39,8 +41,11 @@ TEST(Registration, FpfhRegistersARealFullResolutionPairWithinTheOfficialThreshol
   const RegistrationResult r = reg.align(source, target);
   ASSERT_TRUE(r.converged);
   EXPECT_TRUE(official_success(*pair, r.T_target_source));
-  EXPECT_TRUE(r.trusted);
   EXPECT_GT(r.num_inliers, 30);
+  // The verdict's evidence is there; whether this low-overlap pair passes the conservative rule (spread
+  // >= 0.1 m) is the rule's business (README, "Trust rule": recall is traded for precision).
+  EXPECT_GE(r.trust_inliers, 30);
+  EXPECT_GT(r.inlier_spread, 0.0);
 }
 
 TEST(Registration, BundledExamplePairAndDeterminism) {
@@ -131,4 +136,90 @@ TEST(Registration, BadConfigurationIsAnInputError) {
   RegistrarConfig ok;
   ok.descriptor = DescriptorKind::Fpfh;
   EXPECT_THROW(Registrar(ok).describe(Points(3, Point::Zero())), InputError);
+}
+
+// ---------------------------------------------------------------- reliability regressions (issue 9)
+
+namespace {
+
+// Degenerate geometry, registered to itself: a correct identity exists but the data does not fix a rigid
+// motion (slides along the line / in the plane), so the verdict must never be "trusted".
+std::vector<std::pair<std::string, Points>> degenerate_clouds() {
+  Points same(2000, Point(0.3f, -0.2f, 1.f)), line, plane;
+  for (int i = 0; i < 4000; ++i) line.emplace_back(0.001f * i, 0.0005f * i, 0.f);
+  for (int i = 0; i < 80; ++i)
+    for (int j = 0; j < 80; ++j) plane.emplace_back(0.02f * i, 0.02f * j, 0.f);
+  return {{"identical points", same}, {"collinear", line}, {"coplanar", plane}};
+}
+
+}  // namespace
+
+TEST(Registration, DegenerateCloudsAreNeverTrusted) {
+  RegistrarConfig fpfh;
+  fpfh.descriptor = DescriptorKind::Fpfh;
+  fpfh.num_keypoints = 1000;
+  std::vector<RegistrarConfig> configs = {fpfh};
+  const std::string model = test::fixture_dir() + "/tiny_scnn.pt";
+  if (test::exists(model)) {
+    RegistrarConfig scnn;
+    scnn.model_path = model;
+    scnn.num_keypoints = 300;
+    configs.push_back(scnn);
+  }
+  for (const RegistrarConfig& cfg : configs)
+    for (const auto& [name, cloud] : degenerate_clouds()) {
+      const Registrar reg(cfg);
+      RegistrationResult r;
+      try {
+        r = reg.align(cloud, cloud);
+      } catch (const InputError&) {
+        continue;  // refusing the input is fine too
+      }
+      EXPECT_FALSE(r.trusted) << name << " (" << to_string(cfg.descriptor) << "): " << r.trust_inliers
+                              << " inliers, spread " << r.inlier_spread;
+    }
+}
+
+// A loose RANSAC threshold makes RANSAC accept a wrong model with many "inliers"; the verdict counts at
+// its own distance, so unrelated clouds stay untrusted whatever --threshold says.
+TEST(Registration, TrustIsIndependentOfTheRansacThreshold) {
+  const std::string dir = test::source_dir() + "/examples/redkitchen";
+  Points room = load_cloud(dir + "/cloud_bin_5.ply").points;
+  Rng rng(5);
+  Points blob;
+  for (int i = 0; i < 20000; ++i)
+    blob.emplace_back(float(rng.uniform(-1.5, 1.5)), float(rng.uniform(-1.5, 1.5)), float(rng.uniform(0, 0.3)));
+  for (float threshold : {0.05f, 0.1f, 0.3f, 1.0f}) {
+    RegistrarConfig cfg;
+    cfg.descriptor = DescriptorKind::Fpfh;
+    cfg.ransac.inlier_threshold = threshold;
+    const RegistrationResult r = Registrar(cfg).align(blob, room);
+    EXPECT_FALSE(r.trusted) << "threshold " << threshold << ": " << r.trust_inliers << " inliers ("
+                            << r.trust_inlier_ratio << "), spread " << r.inlier_spread;
+  }
+}
+
+// A georeferenced copy of a real pair (UTM-like +500 km, +4000 km) gives the same estimate as the pair
+// itself, through Registrar::align(PointsD, PointsD) (float storage alone quantised y to 0.25 m).
+TEST(Registration, GeoreferencedPairGivesTheSameResult) {
+  const std::string dir = test::source_dir() + "/examples/redkitchen";
+  const PointsD target = read_cloud(dir + "/cloud_bin_5.ply").points;
+  const PointsD source = read_cloud(dir + "/cloud_bin_6.ply").points;
+  const Eigen::Vector3d shift(500000.0, 4000000.0, 0.0);
+  PointsD far_target = target, far_source = source;
+  for (auto& p : far_target) p += shift;
+  for (auto& p : far_source) p += shift;
+  RegistrarConfig cfg;
+  cfg.descriptor = DescriptorKind::Fpfh;
+  const Registrar reg(cfg);
+  const RegistrationResult near = reg.align(source, target);
+  const RegistrationResult far = reg.align(far_source, far_target);
+  ASSERT_TRUE(near.converged && far.converged);
+  EXPECT_EQ(far.target_offset, near.target_offset + shift);
+  // Same rotation; the translation is the near one moved by the shift: t_far = t + s - R s.
+  const Eigen::Matrix3d R = near.T_target_source.topLeftCorner<3, 3>();
+  EXPECT_LT(eval::rotation_error_deg(R, far.T_target_source.topLeftCorner<3, 3>()), 0.1);
+  const Eigen::Vector3d expected_t = near.T_target_source.topRightCorner<3, 1>() + shift - R * shift;
+  EXPECT_LT((far.T_target_source.topRightCorner<3, 1>() - expected_t).norm(), 0.01);
+  EXPECT_EQ(far.trusted, near.trusted);
 }

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // ScnnModel: the libtorch runtime on random-weight fixtures made by training/make_fixture_models.py.
 #include <spherenet/features/scnn_model.hpp>
 
@@ -21,7 +22,6 @@ InferenceConfig fp32() {
   return c;
 }
 
-
 std::string fixture(const std::string& name) { return test::fixture_dir() + "/" + name; }
 
 int grid_size(const ScnnModel& m) { return m.info().spheroid.voxel.grid_size(); }
@@ -43,9 +43,7 @@ std::vector<float> roll_azimuth(const std::vector<float>& g, int n_phi, int k) {
   return out;
 }
 
-float max_abs_diff(const DescriptorMatrix& a, const DescriptorMatrix& b) {
-  return (a - b).cwiseAbs().maxCoeff();
-}
+float max_abs_diff(const DescriptorMatrix& a, const DescriptorMatrix& b) { return (a - b).cwiseAbs().maxCoeff(); }
 
 void expect_input_error(const std::string& path, const std::string& needle = "") {
   try {
@@ -99,7 +97,7 @@ TEST(ScnnModel, OutputShapeAndUnitRows) {
 }
 
 TEST(ScnnModel, BatchSizeDoesNotChangeDescriptors) {
-  const int n = 260;      // > 256: one full batch plus a remainder
+  const int n = 260;        // > 256: one full batch plus a remainder
   const int n_single = 12;  // batch size 1 is slow per patch; a prefix is enough
   std::vector<DescriptorMatrix> out;
   std::vector<float> g;

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // Tests of the synthetic scan generator: ray casting against analytic shapes, mesh reading, the sensor noise
 // model, ground-truth files (overlap as stated, info SPD), determinism, parameter validation and furniture that
 // stands where it should.
@@ -160,7 +161,8 @@ TEST(SynthRaycast, BevelCutsEdgesAndRotatedBoxes) {
 
 TEST(SynthRaycast, MeshCubeAgreesWithBoxAndScales) {
   TriangleMesh cube;
-  for (int k = 0; k < 8; ++k) cube.vertices.emplace_back((k & 1) ? 1.f : -1.f, (k & 2) ? 1.f : -1.f, (k & 4) ? 1.f : -1.f);
+  for (int k = 0; k < 8; ++k)
+    cube.vertices.emplace_back((k & 1) ? 1.f : -1.f, (k & 2) ? 1.f : -1.f, (k & 4) ? 1.f : -1.f);
   const int quads[6][4] = {{0, 1, 3, 2}, {4, 6, 7, 5}, {0, 4, 5, 1}, {2, 3, 7, 6}, {0, 2, 6, 4}, {1, 5, 7, 3}};
   for (const auto& q : quads) {
     cube.faces.emplace_back(q[0], q[1], q[2]);
@@ -207,14 +209,16 @@ TEST(SynthMesh, ReadsOffAsciiAndBinaryPly) {
   EXPECT_EQ(m.faces.size(), 2u);  // fanned
   {
     std::ofstream os(dir / "tri.ply");
-    os << "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nproperty float c\n"
+    os << "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nproperty "
+          "float c\n"
           "element face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0 1\n1 0 0 1\n0 1 0 1\n3 0 1 2\n";
   }
   m = load_mesh((dir / "tri.ply").string());
   EXPECT_EQ(m.faces.size(), 1u);
   {
     std::ofstream os(dir / "bin.ply", std::ios::binary);
-    os << "ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty double x\nproperty double y\nproperty double z\n"
+    os << "ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty double x\nproperty double y\nproperty "
+          "double z\n"
           "element face 1\nproperty list uchar uint vertex_indices\nend_header\n";
     const double v[9] = {0, 0, 0, 2, 0, 0, 0, 2, 0};
     os.write(reinterpret_cast<const char*>(v), sizeof v);
@@ -260,7 +264,11 @@ void wall_stats(const DepthSensorConfig& s, double z, double& mean, double& sd, 
   double sum = 0, sum2 = 0;
   valid = 0;
   for (float d : img.depth)
-    if (d > 0) { sum += d; sum2 += static_cast<double>(d) * d; ++valid; }
+    if (d > 0) {
+      sum += d;
+      sum2 += static_cast<double>(d) * d;
+      ++valid;
+    }
   mean = valid ? sum / valid : 0;
   sd = valid ? std::sqrt(std::max(0.0, sum2 / valid - mean * mean)) : 0;
 }
@@ -365,8 +373,12 @@ TEST(SynthDataset, GtPairsOverlapAsStatedAndInfoIsSpd) {
       int oi, oj;
       ASSERT_EQ(std::sscanf(line.c_str(), "%d,%d,%lf", &oi, &oj, &stated), 3);
       EXPECT_EQ(oi, e.i);
-      if (bench == "3DMatch") EXPECT_GE(stated, c.overlap.match_overlap);
-      else { EXPECT_GE(stated, c.overlap.min_overlap); EXPECT_LT(stated, c.overlap.match_overlap); }
+      if (bench == "3DMatch")
+        EXPECT_GE(stated, c.overlap.match_overlap);
+      else {
+        EXPECT_GE(stated, c.overlap.min_overlap);
+        EXPECT_LT(stated, c.overlap.match_overlap);
+      }
       // Independent brute-force check: fraction of j points with a neighbour in i after T, and vice versa.
       const Eigen::Matrix4d T = e.M;
       const Points& pi = frags[e.i];
@@ -377,7 +389,10 @@ TEST(SynthDataset, GtPairsOverlapAsStatedAndInfoIsSpd) {
         for (std::size_t q = 0; q < a.size(); q += std::max<std::size_t>(1, a.size() / 400)) {
           ++n;
           for (const auto& p : b)
-            if ((p - a[q]).squaredNorm() <= r2) { ++hit; break; }
+            if ((p - a[q]).squaredNorm() <= r2) {
+              ++hit;
+              break;
+            }
         }
         return static_cast<double>(hit) / n;
       };
@@ -436,7 +451,8 @@ TEST(SynthDataset, SameSeedGivesIdenticalFilesForAnyThreadCount) {
   c.seed = 43;  // another seed gives other fragments
   c.out_dir = d.string();
   const auto s = generate_indoor_dataset(c);
-  EXPECT_NE(test::slurp(a / "fragments" / s[0].name / "cloud_bin_0.ply"), test::slurp(d / "fragments" / s[0].name / "cloud_bin_0.ply"));
+  EXPECT_NE(test::slurp(a / "fragments" / s[0].name / "cloud_bin_0.ply"),
+            test::slurp(d / "fragments" / s[0].name / "cloud_bin_0.ply"));
   fs::remove_all(a);
   fs::remove_all(b);
   fs::remove_all(d);

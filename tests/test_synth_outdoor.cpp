@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // Tests of the outdoor LiDAR generator: beams against analytic shapes (flat ground at known range, a wall),
 // the range noise and dropout model, pose / calibration consistency through the benchmark's own KITTI reader,
 // .bin files readable by load_cloud, determinism and parameter validation.
@@ -76,7 +77,8 @@ TEST(SynthLidar, BeamsHitFlatGroundAtAnalyticRange) {
   const LidarScan s = scan_lidar(g, refl, T, c, 1);
   int expected = 0;
   for (double e : c.elevations_deg)
-    if (e < 0 && h / std::sin(-e * M_PI / 180) <= c.max_range && h / std::sin(-e * M_PI / 180) >= c.min_range) ++expected;
+    if (e < 0 && h / std::sin(-e * M_PI / 180) <= c.max_range && h / std::sin(-e * M_PI / 180) >= c.min_range)
+      ++expected;
   ASSERT_EQ(static_cast<int>(s.points.size()), expected * c.azimuth_steps);
   for (std::size_t i = 0; i < s.points.size(); ++i) {
     const Eigen::Vector3f& p = s.points[i];
@@ -302,7 +304,9 @@ TEST(SynthOutdoor, KittiFilesReadBackAndLandmarksAgreeAcrossPoses) {
     const Eigen::Vector3d X = (ray.origin + h.t * ray.direction).cast<double>();
     const Eigen::Vector3d xa = Ta.inverse() * X, xb = Tb.inverse() * X;
     EXPECT_LT((Pa.topLeftCorner<3, 3>() * xa + Pa.topRightCorner<3, 1>() - Pb.topLeftCorner<3, 3>() * xb -
-               Pb.topRightCorner<3, 1>()).norm(), 1e-4);
+               Pb.topRightCorner<3, 1>())
+                  .norm(),
+              1e-4);
     EXPECT_LT((pair.T_gt.topLeftCorner<3, 3>() * xb + pair.T_gt.topRightCorner<3, 1>() - xa).norm(), 1e-4);
     ++landmarks;
   }
@@ -376,7 +380,10 @@ TEST(SynthOutdoor, BadParametersAreClearInputErrors) {
   EXPECT_NO_THROW(c.validate());
   bad([](OutdoorDatasetConfig& x) { x.out_dir.clear(); });
   bad([](OutdoorDatasetConfig& x) { x.scans = 1; });
-  bad([](OutdoorDatasetConfig& x) { x.first_sequence = 99; x.sequences = 2; });
+  bad([](OutdoorDatasetConfig& x) {
+    x.first_sequence = 99;
+    x.sequences = 2;
+  });
   bad([](OutdoorDatasetConfig& x) { x.lidar.max_range = 1; });
   bad([](OutdoorDatasetConfig& x) { x.lidar.azimuth_steps = 2; });
   bad([](OutdoorDatasetConfig& x) { x.lidar.elevations_deg.clear(); });
@@ -388,5 +395,10 @@ TEST(SynthOutdoor, BadParametersAreClearInputErrors) {
   bad([](OutdoorDatasetConfig& x) { x.drive.speed = 0; });
   bad([](OutdoorDatasetConfig& x) { x.drive.turn_radius = 1; });
   bad([](OutdoorDatasetConfig& x) { x.pair_distance = 0; });
-  EXPECT_THROW(generate_outdoor_dataset([&] { auto x = c; x.scans = 0; return x; }()), InputError);
+  EXPECT_THROW(generate_outdoor_dataset([&] {
+                 auto x = c;
+                 x.scans = 0;
+                 return x;
+               }()),
+               InputError);
 }

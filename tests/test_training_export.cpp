@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // Training-data export: patch pairs from a GT pair, and the .npy shard writer.
 #include <spherenet/training/patch_pairs.hpp>
 #include <spherenet/util/npy.hpp>

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #include <spherenet/features/spherical_voxelizer.hpp>
 
 #include <gtest/gtest.h>
@@ -39,9 +40,9 @@ Point spherical(float r, float theta, float phi) {
 TEST(Voxelizer, MassIsConservedAndOutsidePointsDropped) {
   const SphericalVoxelizer vox;
   Points pts = random_ball(3000, 0.30f, 1);
-  pts.push_back(Point(0.f, 0.f, 0.f));       // the keypoint itself
-  pts.push_back(Point(0.f, 0.f, 0.2f));      // on the z axis
-  pts.push_back(Point(0.30f, 0.f, 0.f));     // exactly on the sphere: kept
+  pts.push_back(Point(0.f, 0.f, 0.f));    // the keypoint itself
+  pts.push_back(Point(0.f, 0.f, 0.2f));   // on the z axis
+  pts.push_back(Point(0.30f, 0.f, 0.f));  // exactly on the sphere: kept
   const auto g = vox.voxelize(pts);
   EXPECT_NEAR(sum(g), static_cast<float>(pts.size()), 1e-2);
   Points outside = pts;

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: BSD-3-Clause
 """Measures ms/patch of every registered spherical CNN on this CPU (random weights, eval mode).
 
   /usr/bin/python3 training/bench_models.py [--batch 256] [--threads 2] [--models scnn-w4,scnn-w8]

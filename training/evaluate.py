@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: BSD-3-Clause
 """Validation metrics of a trained model on a shard folder (the same numbers train.py prints).
 
   /usr/bin/python3 training/evaluate.py --model models/x.pt --shards data/shards_val        # exported file

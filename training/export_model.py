@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: BSD-3-Clause
 """Export a spherical CNN to TorchScript with the metadata the C++ runtime (ScnnModel) needs.
 
 The metadata is a flat JSON object stored as the extra file "spherenet.json" inside the TorchScript

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: BSD-3-Clause
 """Tensor layout of one spherical voxel grid: the MSF shape rule, written once for all of training/.
 
 A grid is named by the bins of the plain layout (n_r, n_theta, n_phi) and the msf flag, as in

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: BSD-3-Clause
 """Random-weight TorchScript fixtures for the C++ runtime tests (seconds to make; not real models).
 
   /usr/bin/python3 training/make_fixture_models.py --out build/fixtures

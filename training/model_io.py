@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: BSD-3-Clause
 """What train.py, export_model.py and evaluate.py share: the InputNorm wrapper, the spherenet.json
 metadata (built here and nowhere else) and checkpoint loading. Imports only the registry, so both the
 trainer and the exporter can import it without importing each other.

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: BSD-3-Clause
 """Memory-mapped patch-pair shards written by build/spherenet_patches (format in apps/spherenet_patches.cpp).
 
 <dir>/index.json                      {"format": 1, "grid": {channels, n_r, n_theta, n_phi, msf, radius,

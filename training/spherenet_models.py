@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: BSD-3-Clause
 """Spherical CNNs for SphereNet descriptors (PyTorch; exported to TorchScript for the C++ runtime).
 
 Input: float32 [B][C][N_r][N_theta][N_phi] (include/spherenet/features/spherical_voxelizer.hpp):

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: BSD-3-Clause
 """Train a SphereNet spherical CNN on patch-pair shards (build/spherenet_patches), CPU, with resume.
 
   /usr/bin/python3 training/train.py --train SHARDS --val VAL_SHARDS --model scnn-w8 --out runs/w8 \

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 // Optional adapters between PCL clouds and spherenet's plain Points. Include this only where PCL is
 // already used; the library itself is PCL-agnostic at its interface, so the consumer needs PCL's

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 // Umbrella header: everything a user needs to register two clouds.
 #include <spherenet/io/cloud_io.hpp>

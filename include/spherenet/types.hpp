@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 // Core value types shared by every module. Deliberately light: Eigen and std only, so that
 // including a spherenet header never pulls PCL or libtorch into a user's translation unit.

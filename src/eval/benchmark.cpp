@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #include <spherenet/eval/benchmark.hpp>
 #include <spherenet/features/fpfh.hpp>
 #include <spherenet/features/spheroid_generator.hpp>
@@ -194,8 +195,8 @@ class FragmentDescriber {
     Points kp = read_keypoint_file(f.keypoints_path, input);
     if (positions && cfg_.rotated) kp = rotate_points(kp, rotation(f));
     if (int(kp.size()) > s_.keypoints)
-      kp = gather(kp, random_keypoint_indices(kp.size(), s_.keypoints,
-                                              fragment_seed(cfg_.seed, f.scene, f.id, kStreamSubset)));
+      kp = gather(
+          kp, random_keypoint_indices(kp.size(), s_.keypoints, fragment_seed(cfg_.seed, f.scene, f.id, kStreamSubset)));
     return kp;
   }
 
@@ -207,8 +208,8 @@ class FragmentDescriber {
  private:
   std::string cache_key(const Fragment& f) const {
     std::ostringstream k;
-    k << "v1|" << f.path << "|" << method_key_ << "|kp=" << s_.keypoints << "|seed=" << cfg_.seed
-      << "|" << s_.noise.label() << "|rot=" << cfg_.rotated
+    k << "v1|" << f.path << "|" << method_key_ << "|kp=" << s_.keypoints << "|seed=" << cfg_.seed << "|"
+      << s_.noise.label() << "|rot=" << cfg_.rotated
       << "|kpfile=" << (cfg_.official_keypoints ? f.keypoints_path : std::string("random"));
     return k.str();
   }
@@ -229,8 +230,8 @@ std::string method_key(const MethodSpec& m, const RegistrarConfig& rc) {
     const std::string path = m.model_path.empty() ? default_model_path() : m.model_path;
     std::error_code ec;
     k << "|model=" << fs::absolute(path).string() << "|size=" << fs::file_size(path, ec)
-      << "|mtime=" << (ec ? 0 : fs::last_write_time(path, ec).time_since_epoch().count()) << "|vox=" << rc.keypoint_voxel_size
-      << "|bf16=" << rc.inference.bf16;
+      << "|mtime=" << (ec ? 0 : fs::last_write_time(path, ec).time_since_epoch().count())
+      << "|vox=" << rc.keypoint_voxel_size << "|bf16=" << rc.inference.bf16;
   }
   return k.str();
 }
@@ -243,12 +244,8 @@ std::vector<Dataset> load_datasets(const BenchmarkConfig& cfg) {
       for (const auto& b : cfg.benchmarks)
         out.push_back(load_3dmatch(cfg.dataset_dir, b, cfg.scenes, cfg.gt_dir, cfg.keypoints_dir));
       break;
-    case DatasetType::Eth:
-      out.push_back(load_eth(cfg.dataset_dir, cfg.scenes));
-      break;
-    case DatasetType::Kitti:
-      out.push_back(load_kitti(cfg.dataset_dir, cfg.kitti_sequences));
-      break;
+    case DatasetType::Eth: out.push_back(load_eth(cfg.dataset_dir, cfg.scenes)); break;
+    case DatasetType::Kitti: out.push_back(load_kitti(cfg.dataset_dir, cfg.kitti_sequences)); break;
   }
   if (cfg.max_pairs > 0)
     for (auto& d : out)
@@ -268,8 +265,8 @@ void refine_kitti_gt(std::vector<Dataset>& datasets) {
     for (auto& p : d.pairs) {
       const int a = d.fragment_index(p.scene, p.source), b = d.fragment_index(p.scene, p.target);
       if (a < 0 || b < 0 || !d.fragments[a].exists || !d.fragments[b].exists) continue;
-      const IcpResult r = refine_icp(load_cloud(d.fragments[a].path).points, load_cloud(d.fragments[b].path).points,
-                                     p.T_gt, icp);
+      const IcpResult r =
+          refine_icp(load_cloud(d.fragments[a].path).points, load_cloud(d.fragments[b].path).points, p.T_gt, icp);
       if (r.converged) p.T_gt = r.T_target_source;
     }
 }
@@ -279,8 +276,7 @@ std::vector<double> curve(const std::vector<PairMetrics>& pairs, const std::vect
   std::vector<const PairMetrics*> ptrs;
   for (const auto& p : pairs) ptrs.push_back(&p);
   std::vector<double> out;
-  for (double x : xs)
-    out.push_back(over_tau1 ? fmr_at(ptrs, x, th.inlier_ratio) : fmr_at(ptrs, th.inlier_distance, x));
+  for (double x : xs) out.push_back(over_tau1 ? fmr_at(ptrs, x, th.inlier_ratio) : fmr_at(ptrs, th.inlier_distance, x));
   return out;
 }
 
@@ -311,14 +307,17 @@ void note_dataset(const BenchmarkConfig& cfg, const Dataset& d, BenchmarkReport&
   for (const GtPair* p : d.missing_pairs()) report.missing_pairs.push_back(pair_text(d, *p) + ": " + kFragmentMissing);
   const bool have_kp = std::any_of(d.fragments.begin(), d.fragments.end(), has_official_keypoints);
   if (have_kp && !cfg.official_keypoints)
-    report.notes.push_back(d.name + ": official keypoint files found but not used (random keypoints as "
-                                    "SphereNet1; pass --official-keypoints to use them)");
+    report.notes.push_back(d.name +
+                           ": official keypoint files found but not used (random keypoints as "
+                           "SphereNet1; pass --official-keypoints to use them)");
   if (!cfg.official_keypoints) return;
-  report.notes.push_back(d.name + ": descriptors at the official keypoints (seeded subset if --keypoints is "
-                                  "smaller than a file)");
+  report.notes.push_back(d.name +
+                         ": descriptors at the official keypoints (seeded subset if --keypoints is "
+                         "smaller than a file)");
   // Pairs with a missing fragment are listed above already.
   for (const auto& p : d.pairs)
-    if (skip_reason(cfg, d, p) == kNoKeypointFile) report.missing_pairs.push_back(pair_text(d, p) + ": " + kNoKeypointFile);
+    if (skip_reason(cfg, d, p) == kNoKeypointFile)
+      report.missing_pairs.push_back(pair_text(d, p) + ": " + kNoKeypointFile);
 }
 
 // One noise setting per level of the sweep, or the type's default intensity without a sweep.
@@ -410,6 +409,8 @@ PairMetrics evaluate_pair(const Grid& g, const Dataset& d, const GtPair& p, cons
   pm.ransac_inliers = r.num_inliers;
   pm.ransac_inlier_ratio = r.inlier_ratio;
   pm.trusted = r.trusted;
+  pm.trust_inliers = r.trust_inliers;
+  pm.inlier_spread = r.inlier_spread;
   return pm;
 }
 
@@ -514,8 +515,9 @@ BenchmarkReport run_benchmark(const BenchmarkConfig& cfg) {
   std::vector<Dataset> datasets = load_datasets(cfg);
   report.dataset_name = to_string(cfg.dataset_type) + ":" + cfg.dataset_dir;
   for (const auto& d : datasets) note_dataset(cfg, d, report);
-  if (cfg.max_pairs > 0) report.notes.push_back("--max-pairs " + std::to_string(cfg.max_pairs) +
-                                                ": only the first pairs of each benchmark were run");
+  if (cfg.max_pairs > 0)
+    report.notes.push_back("--max-pairs " + std::to_string(cfg.max_pairs) +
+                           ": only the first pairs of each benchmark were run");
   if (cfg.dataset_type == DatasetType::Kitti && cfg.kitti_refine_icp) refine_kitti_gt(datasets);
 
   const std::vector<NoiseConfig> noises = noise_settings(cfg);

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #include <spherenet/eval/datasets.hpp>
 #include <spherenet/io/cloud_io.hpp>
 
@@ -44,9 +45,7 @@ std::vector<LogEntry> read_log_file(const std::string& path, int rows) {
   std::vector<LogEntry> out;
   std::string line;
   int line_no = 0;
-  auto fail = [&](const std::string& why) {
-    throw InputError(path + ":" + std::to_string(line_no) + ": " + why);
-  };
+  auto fail = [&](const std::string& why) { throw InputError(path + ":" + std::to_string(line_no) + ": " + why); };
   while (std::getline(in, line)) {
     ++line_no;
     if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
@@ -63,7 +62,8 @@ std::vector<LogEntry> read_log_file(const std::string& path, int rows) {
     }
     if (rows == 4) {
       const std::string problem = rigid_transform_problem(e.matrix);
-      if (!problem.empty()) fail("pair " + std::to_string(e.i) + " " + std::to_string(e.j) + ": not a rigid transform: " + problem);
+      if (!problem.empty())
+        fail("pair " + std::to_string(e.i) + " " + std::to_string(e.j) + ": not a rigid transform: " + problem);
     }
     out.push_back(std::move(e));
   }
@@ -193,8 +193,8 @@ Dataset load_3dmatch(const std::string& root, const std::string& benchmark, cons
     throw InputError("unknown benchmark '" + benchmark + "' (3DMatch or 3DLoMatch)");
   const fs::path gt_root = (gt_root_dir.empty() ? fs::path(root) / "gt_result" : fs::path(gt_root_dir)) / benchmark;
   if (!fs::is_directory(gt_root))
-    throw InputError(gt_root.string() + ": not a folder (expected the official 3DMatch layout, gt_result/" +
-                     benchmark + "/<scene>/gt.log)");
+    throw InputError(gt_root.string() + ": not a folder (expected the official 3DMatch layout, gt_result/" + benchmark +
+                     "/<scene>/gt.log)");
   Dataset ds;
   ds.name = benchmark;
   ds.root = root;
@@ -266,8 +266,7 @@ std::vector<Eigen::Matrix4d> read_kitti_poses(const fs::path& file) {
     Eigen::Matrix4d T = Eigen::Matrix4d::Identity();
     for (int r = 0; r < 3; ++r)
       for (int c = 0; c < 4; ++c)
-        if (!(ss >> T(r, c)))
-          throw InputError(file.string() + ":" + std::to_string(line_no) + ": expected 12 numbers");
+        if (!(ss >> T(r, c))) throw InputError(file.string() + ":" + std::to_string(line_no) + ": expected 12 numbers");
     out.push_back(T);
   }
   return out;
@@ -290,9 +289,7 @@ Dataset load_kitti(const std::string& root, const std::vector<int>& sequences, d
     std::vector<Eigen::Matrix4d> P;  // velodyne-to-world (world = first camera frame)
     for (const auto& Tc : read_kitti_poses(pose_file)) P.push_back(Tc * Tr);
     const int n = int(P.size());
-    auto dist = [&](int a, int b) {
-      return (P[a].topRightCorner<3, 1>() - P[b].topRightCorner<3, 1>()).norm();
-    };
+    auto dist = [&](int a, int b) { return (P[a].topRightCorner<3, 1>() - P[b].topRightCorner<3, 1>()).norm(); };
     int a = 0;
     while (a < n) {
       int far = -1;

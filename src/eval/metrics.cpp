@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #include <spherenet/eval/metrics.hpp>
 
 #include <Eigen/Geometry>
@@ -15,8 +16,7 @@ double ratio(int num, int den) { return den > 0 ? double(num) / den : kNaN; }
 }  // namespace
 
 std::vector<float> correspondence_residuals(const Points& source_keypoints, const Points& target_keypoints,
-                                            const Correspondences& correspondences,
-                                            const Eigen::Matrix4d& T_gt) {
+                                            const Correspondences& correspondences, const Eigen::Matrix4d& T_gt) {
   std::vector<float> out;
   out.reserve(correspondences.size());
   const Eigen::Matrix3d R = T_gt.topLeftCorner<3, 3>();
@@ -60,9 +60,7 @@ double rotation_error_deg(const Eigen::Matrix3d& R_gt, const Eigen::Matrix3d& R_
   return std::acos(c) * 180.0 / kPi;
 }
 
-double translation_error(const Eigen::Vector3d& t_gt, const Eigen::Vector3d& t_est) {
-  return (t_est - t_gt).norm();
-}
+double translation_error(const Eigen::Vector3d& t_gt, const Eigen::Vector3d& t_est) { return (t_est - t_gt).norm(); }
 
 bool kitti_success(double rte, double rre_deg, const MetricThresholds& th) {
   return rte >= 0 && rre_deg >= 0 && rte < th.kitti_rte && rre_deg < th.kitti_rre_deg;
@@ -74,8 +72,8 @@ void score_pair(PairMetrics& pm, const Points& source_keypoints, const Points& t
   pm.evaluated = true;
   pm.residuals = correspondence_residuals(source_keypoints, target_keypoints, correspondences, T_gt);
   pm.num_correspondences = int(pm.residuals.size());
-  pm.num_gt_inliers = int(std::count_if(pm.residuals.begin(), pm.residuals.end(),
-                                        [&](float r) { return r <= th.inlier_distance; }));
+  pm.num_gt_inliers =
+      int(std::count_if(pm.residuals.begin(), pm.residuals.end(), [&](float r) { return r <= th.inlier_distance; }));
   pm.inlier_ratio = inlier_ratio(pm.residuals, th.inlier_distance);
   pm.feature_match = pm.inlier_ratio > th.inlier_ratio;
   pm.converged = converged;

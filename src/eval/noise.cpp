@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #include <spherenet/eval/noise.hpp>
 
 #include <Eigen/Geometry>
@@ -30,8 +31,7 @@ std::string NoiseConfig::label() const {
   return ss.str();
 }
 
-Points apply_noise(const Points& cloud, const NoiseConfig& config, std::uint64_t seed,
-                   const Eigen::Vector3d& origin) {
+Points apply_noise(const Points& cloud, const NoiseConfig& config, std::uint64_t seed, const Eigen::Vector3d& origin) {
   const int number = paper_number(config.type);
   if (number < 0 || number > 4) throw InputError("unknown noise type " + std::to_string(number) + " (0-4)");
   const double level = config.level();
@@ -70,8 +70,7 @@ Points apply_noise(const Points& cloud, const NoiseConfig& config, std::uint64_t
         if (len > 1e-9) p += (ray / len * d).cast<float>();
       }
       break;
-    case NoiseType::None:
-      break;
+    case NoiseType::None: break;
   }
   return out;
 }

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #include <spherenet/eval/plot.hpp>
 #include <spherenet/types.hpp>
 #include <spherenet/util/png.hpp>
@@ -89,7 +90,7 @@ std::string fmt(double v) {
   return buf;
 }
 
-const Rgb kPalette[] = {{31, 119, 180}, {214, 39, 40}, {44, 160, 44}, {255, 127, 14},
+const Rgb kPalette[] = {{31, 119, 180},  {214, 39, 40}, {44, 160, 44},   {255, 127, 14},
                         {148, 103, 189}, {140, 86, 75}, {227, 119, 194}, {127, 127, 127}};
 
 }  // namespace

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // Output of the benchmark runner: per-pair CSV, summary markdown in the paper's table shapes, JSON,
 // PNG plots of the sweeps.
 #include <spherenet/eval/benchmark.hpp>
@@ -41,10 +42,14 @@ std::string json_num(double v) {
 std::string json_str(const std::string& s) {
   std::string out = "\"";
   for (char c : s) {
-    if (c == '"' || c == '\\') out += '\\', out += c;
-    else if (c == '\n') out += "\\n";
-    else if (static_cast<unsigned char>(c) < 0x20) out += ' ';
-    else out += c;
+    if (c == '"' || c == '\\')
+      out += '\\', out += c;
+    else if (c == '\n')
+      out += "\\n";
+    else if (static_cast<unsigned char>(c) < 0x20)
+      out += ' ';
+    else
+      out += c;
   }
   return out + "\"";
 }
@@ -90,15 +95,16 @@ std::vector<RuntimeRow> runtime_rows(const BenchmarkReport& rep) {
 
 void summary_table(std::ostringstream& md, const BenchmarkReport& rep, const BenchmarkConfig& cfg, bool pooled) {
   const bool kitti = is_kitti(cfg);
-  md << "| Method | Benchmark | Keypoints | Noise | Pairs | FMR (%) | IR (%) | RR (%) | RR all pairs (%) | RRE (deg) | RTE (m) |"
+  md << "| Method | Benchmark | Keypoints | Noise | Pairs | FMR (%) | IR (%) | RR (%) | RR all pairs (%) | RRE (deg) | "
+        "RTE (m) |"
      << (kitti ? " Success (%) |" : "") << "\n|---|---|---|---|---|---|---|---|---|---|---|" << (kitti ? "---|" : "")
      << "\n";
   for (const auto& r : rep.runs) {
     const Summary& s = pooled ? r.summary.pooled : r.summary.scene_mean;
     md << "| " << r.method << " | " << r.benchmark << " | " << r.keypoints << " | " << noise_text(r) << " | "
        << s.num_evaluated << "/" << s.num_pairs << " | " << pct(s.fmr) << " | " << pct(s.inlier_ratio) << " | "
-       << pct(s.rr_official) << " | " << pct(s.rr_all) << " | " << num(s.rre_deg, 2) << " | " << num(s.rte, 3)
-       << " |" << (kitti ? " " + pct(s.kitti_success) + " |" : "") << "\n";
+       << pct(s.rr_official) << " | " << pct(s.rr_all) << " | " << num(s.rre_deg, 2) << " | " << num(s.rte, 3) << " |"
+       << (kitti ? " " + pct(s.kitti_success) + " |" : "") << "\n";
   }
 }
 
@@ -138,15 +144,18 @@ void write_csv(const BenchmarkReport& rep, const fs::path& file) {
   if (!out) throw InputError("cannot write " + file.string());
   out << "method,keypoints,noise,noise_level,rotated,benchmark,scene,i,j,consecutive,has_info,overlap,evaluated,"
          "skip_reason,num_correspondences,num_gt_inliers,inlier_ratio,feature_match,converged,rr_error,registered,"
-         "rre_deg,rte,kitti_success,ransac_inliers,ransac_inlier_ratio,trusted,seconds_match,seconds_ransac,seconds_align\n";
+         "rre_deg,rte,kitti_success,ransac_inliers,ransac_inlier_ratio,trusted,trust_inliers,inlier_spread,seconds_"
+         "match,seconds_ransac,seconds_align\n";
   for (const auto& r : rep.runs)
     for (const auto& p : r.pairs) {
-      out << r.method << "," << r.keypoints << "," << paper_number(r.noise.type) << "," << r.noise.level() << "," << r.rotated << ","
-          << r.benchmark << "," << p.scene << "," << p.i << "," << p.j << "," << p.consecutive << "," << p.has_info
-          << "," << p.overlap << "," << p.evaluated << "," << p.skip_reason << "," << p.num_correspondences << ","
-          << p.num_gt_inliers << "," << p.inlier_ratio << "," << p.feature_match << "," << p.converged << ","
-          << p.rr_error << "," << p.registered << "," << p.rre_deg << "," << p.rte << "," << p.kitti_ok << ","
-          << p.ransac_inliers << "," << p.ransac_inlier_ratio << "," << p.trusted << "," << p.seconds_match << "," << p.seconds_ransac << "," << p.seconds_align << "\n";
+      out << r.method << "," << r.keypoints << "," << paper_number(r.noise.type) << "," << r.noise.level() << ","
+          << r.rotated << "," << r.benchmark << "," << p.scene << "," << p.i << "," << p.j << "," << p.consecutive
+          << "," << p.has_info << "," << p.overlap << "," << p.evaluated << "," << p.skip_reason << ","
+          << p.num_correspondences << "," << p.num_gt_inliers << "," << p.inlier_ratio << "," << p.feature_match << ","
+          << p.converged << "," << p.rr_error << "," << p.registered << "," << p.rre_deg << "," << p.rte << ","
+          << p.kitti_ok << "," << p.ransac_inliers << "," << p.ransac_inlier_ratio << "," << p.trusted << ","
+          << p.trust_inliers << "," << p.inlier_spread << "," << p.seconds_match << "," << p.seconds_ransac << ","
+          << p.seconds_align << "\n";
     }
 }
 
@@ -170,10 +179,11 @@ void write_json(const BenchmarkReport& rep, const BenchmarkConfig& cfg, const fs
     return s + "]";
   };
   out << "{\n  \"dataset\": " << json_str(rep.dataset_name) << ",\n  \"seed\": " << cfg.seed
-      << ",\n  \"seconds_total\": " << json_num(rep.seconds_total) << ",\n  \"thresholds\": {\"tau1\": "
-      << cfg.thresholds.inlier_distance << ", \"tau2\": " << cfg.thresholds.inlier_ratio
-      << ", \"rr_rmse\": " << cfg.thresholds.rr_rmse << "},\n  \"tau1_curve\": " << arr(cfg.tau1_curve)
-      << ",\n  \"tau2_curve\": " << arr(cfg.tau2_curve) << ",\n  \"missing_pairs\": [";
+      << ",\n  \"seconds_total\": " << json_num(rep.seconds_total)
+      << ",\n  \"thresholds\": {\"tau1\": " << cfg.thresholds.inlier_distance
+      << ", \"tau2\": " << cfg.thresholds.inlier_ratio << ", \"rr_rmse\": " << cfg.thresholds.rr_rmse
+      << "},\n  \"tau1_curve\": " << arr(cfg.tau1_curve) << ",\n  \"tau2_curve\": " << arr(cfg.tau2_curve)
+      << ",\n  \"missing_pairs\": [";
   for (std::size_t k = 0; k < rep.missing_pairs.size(); ++k) out << (k ? ", " : "") << json_str(rep.missing_pairs[k]);
   out << "],\n  \"notes\": [";
   for (std::size_t k = 0; k < rep.notes.size(); ++k) out << (k ? ", " : "") << json_str(rep.notes[k]);
@@ -189,8 +199,9 @@ void write_json(const BenchmarkReport& rep, const BenchmarkConfig& cfg, const fs
       out << (s ? ", " : "") << json_str(r.summary.scenes[s]) << ": " << summary_json(r.summary.per_scene[s]);
     out << "},\n     \"fmr_vs_tau1\": " << arr(r.fmr_vs_tau1) << ", \"fmr_vs_tau2\": " << arr(r.fmr_vs_tau2)
         << ",\n     \"seconds_describe_per_fragment\": " << json_num(r.seconds_describe)
-        << ", \"fragments_described\": " << r.fragments_described << ", \"fragments_from_cache\": "
-        << r.fragments_from_cache << ", \"seconds_match_per_pair\": " << json_num(r.seconds_match)
+        << ", \"fragments_described\": " << r.fragments_described
+        << ", \"fragments_from_cache\": " << r.fragments_from_cache
+        << ", \"seconds_match_per_pair\": " << json_num(r.seconds_match)
         << ", \"seconds_ransac_per_pair\": " << json_num(r.seconds_ransac) << "}"
         << (k + 1 < rep.runs.size() ? "," : "") << "\n";
   }
@@ -239,8 +250,8 @@ void write_plots(const BenchmarkReport& rep, const BenchmarkConfig& cfg, const f
           "rr_vs_keypoints.png");
   if (cfg.noise_levels.size() > 1)
     sweep([](const RunResult& r) { return r.noise.level(); }, false,
-          "RR VS NOISE " + std::to_string(paper_number(cfg.noise_type)) + " INTENSITY", cfg.noise_type == NoiseType::Outliers ? "RATIO" : "SIGMA (M)",
-          "rr_vs_noise.png");
+          "RR VS NOISE " + std::to_string(paper_number(cfg.noise_type)) + " INTENSITY",
+          cfg.noise_type == NoiseType::Outliers ? "RATIO" : "SIGMA (M)", "rr_vs_noise.png");
 }
 
 }  // namespace
@@ -248,8 +259,9 @@ void write_plots(const BenchmarkReport& rep, const BenchmarkConfig& cfg, const f
 std::string summary_markdown(const BenchmarkReport& rep, const BenchmarkConfig& cfg) {
   std::ostringstream md;
   md << "# Benchmark: " << rep.dataset_name << "\n\n";
-  md << "Seed " << cfg.seed << "; tau1 = " << cfg.thresholds.inlier_distance << " m, tau2 = "
-     << pct(cfg.thresholds.inlier_ratio, 0) << "%, RR: official 3DMatch error <= " << cfg.thresholds.rr_rmse
+  md << "Seed " << cfg.seed << "; tau1 = " << cfg.thresholds.inlier_distance
+     << " m, tau2 = " << pct(cfg.thresholds.inlier_ratio, 0)
+     << "%, RR: official 3DMatch error <= " << cfg.thresholds.rr_rmse
      << "^2 (gt.info); RR counts non-consecutive pairs, \"RR all pairs\" every pair with gt.info. "
      << "RRE/RTE: means over the registered pairs. Total time " << num(rep.seconds_total, 1) << " s.\n\n";
   if (!rep.missing_pairs.empty()) {
@@ -272,7 +284,8 @@ std::string summary_markdown(const BenchmarkReport& rep, const BenchmarkConfig& 
   }
   if (cfg.noise_levels.size() > 1) {
     md << "\n## Noise " << paper_number(cfg.noise_type) << " intensity sweep (FMR / IR / RR, %, scene mean)\n\n";
-    sweep_table(md, rep, cfg.noise_type == NoiseType::Outliers ? "ratio" : "sigma", [](const RunResult& r) { return r.noise.level(); });
+    sweep_table(md, rep, cfg.noise_type == NoiseType::Outliers ? "ratio" : "sigma",
+                [](const RunResult& r) { return r.noise.level(); });
   }
   md << "\n## FMR vs tau1 (tau2 = " << pct(cfg.thresholds.inlier_ratio, 0) << "%, pooled, %)\n\n| Run |";
   for (double t : cfg.tau1_curve) md << " " << num(t, 2) << " |";
@@ -309,7 +322,8 @@ std::string summary_markdown(const BenchmarkReport& rep, const BenchmarkConfig& 
   // Scene-wise tables
   md << "\n## Scene-wise results\n";
   for (const auto& r : rep.runs) {
-    md << "\n### " << run_name(r) << "\n\n| Scene | Pairs | FMR (%) | IR (%) | RR (%) | RR all pairs (%) | RRE (deg) | RTE (m) |\n"
+    md << "\n### " << run_name(r)
+       << "\n\n| Scene | Pairs | FMR (%) | IR (%) | RR (%) | RR all pairs (%) | RRE (deg) | RTE (m) |\n"
        << "|---|---|---|---|---|---|---|---|\n";
     auto row = [&](const std::string& name, const Summary& s) {
       md << "| " << name << " | " << s.num_evaluated << "/" << s.num_pairs << " | " << pct(s.fmr) << " | "

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #include <spherenet/features/fpfh.hpp>
 #include <spherenet/util/threads.hpp>
 

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #include <spherenet/features/lrf.hpp>
 
 #include <Eigen/Eigenvalues>
@@ -6,8 +7,7 @@
 
 namespace spherenet {
 
-Eigen::Vector3f lrf_z_axis(const Points& cloud, const std::vector<int>& support, const Point& keypoint,
-                           float radius) {
+Eigen::Vector3f lrf_z_axis(const Points& cloud, const std::vector<int>& support, const Point& keypoint, float radius) {
   // One pass accumulates the weighted covariance and the weighted first moment; the sign test
   // sum_j w_j (q_j . z) is then z . (sum_j w_j q_j), no second pass needed.
   Eigen::Matrix3d M = Eigen::Matrix3d::Zero();

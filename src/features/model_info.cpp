@@ -70,7 +70,10 @@ ModelInfo parse_model_info(const std::string& json, const std::string& path) {
 }
 
 bool cpu_has_fast_bf16() {
-#if defined(__x86_64__) && defined(__GNUC__)
+#if defined(__x86_64__) && defined(__clang__)
+  static const bool has = __builtin_cpu_supports("avx512bf16");  // clang 14 does not know "amx-bf16"
+  return has;
+#elif defined(__x86_64__) && defined(__GNUC__)
   static const bool has = __builtin_cpu_supports("avx512bf16") || __builtin_cpu_supports("amx-bf16");
   return has;
 #else

@@ -9,8 +9,9 @@
 namespace spherenet {
 struct ScnnModel::Impl {};
 ScnnModel::ScnnModel(const std::string& path, InferenceConfig config, int num_threads) : path_(path), config_(config) {
-  throw InputError("this spherenet was built without libtorch (SPHERENET_WITH_TORCH=OFF): the scnn descriptor "
-                   "is not available; use the fpfh descriptor or rebuild with -DSPHERENET_WITH_TORCH=ON");
+  throw InputError(
+      "this spherenet was built without libtorch (SPHERENET_WITH_TORCH=OFF): the scnn descriptor "
+      "is not available; use the fpfh descriptor or rebuild with -DSPHERENET_WITH_TORCH=ON");
 }
 ScnnModel::~ScnnModel() = default;
 DescriptorMatrix ScnnModel::describe(const float*, int) const {
@@ -131,8 +132,8 @@ ScnnModel::ScnnModel(const std::string& path, InferenceConfig config, int num_th
     std::string what = e.what();
     what = what.substr(0, what.find('\n'));
     std::ostringstream msg;
-    msg << "model file " << path << ": forward on a 1 x " << v.channels() << " x " << v.radial_bins_out()
-        << " x " << v.n_theta << " x " << v.n_phi << " grid (from " << kMetadataFile << ") failed: " << what;
+    msg << "model file " << path << ": forward on a 1 x " << v.channels() << " x " << v.radial_bins_out() << " x "
+        << v.n_theta << " x " << v.n_phi << " grid (from " << kMetadataFile << ") failed: " << what;
     throw InputError(msg.str());
   }
   if (y.dim() != 2 || y.size(0) != 1 || y.size(1) != info_.descriptor_dim) {

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #include <spherenet/features/spheroid_generator.hpp>
 #include <spherenet/util/threads.hpp>
 
@@ -19,8 +20,8 @@ void voxelize_patch(const Points& cloud, const Patch& patch, const Point& keypoi
   voxelizer.voxelize(local, out, scratch);
 }
 
-void compute_spheroids(const Points& cloud, const Points& keypoints, const SpheroidConfig& config,
-                       std::uint64_t seed, std::vector<float>& grids, int num_threads) {
+void compute_spheroids(const Points& cloud, const Points& keypoints, const SpheroidConfig& config, std::uint64_t seed,
+                       std::vector<float>& grids, int num_threads) {
   VoxelConfig voxel = config.voxel;
   voxel.radius = config.radius;
   const SphericalVoxelizer voxelizer(voxel);

@@ -138,7 +138,8 @@ std::string rigid_transform_problem(const Eigen::Matrix4d& T) {
   const Eigen::Matrix3d R = T.topLeftCorner<3, 3>();
   const double deviation = (R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
   // 1e-3, not 1e-4: the official 3DMatch gt.log (redkitchen 6 59) deviates by 2.1e-4.
-  if (deviation > 1e-3) return "its rotation block is not orthonormal (|R^T R - I| = " + std::to_string(deviation) + ")";
+  if (deviation > 1e-3)
+    return "its rotation block is not orthonormal (|R^T R - I| = " + std::to_string(deviation) + ")";
   if (R.determinant() < 0) return "its rotation block is a reflection (det < 0)";
   return "";
 }

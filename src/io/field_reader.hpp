@@ -16,10 +16,16 @@ enum class ScalarType { Int8, UInt8, Int16, UInt16, Int32, UInt32, Int64, UInt64
 
 inline std::size_t scalar_size(ScalarType t) {
   switch (t) {
-    case ScalarType::Int8: case ScalarType::UInt8: return 1;
-    case ScalarType::Int16: case ScalarType::UInt16: return 2;
-    case ScalarType::Int32: case ScalarType::UInt32: case ScalarType::Float32: return 4;
-    case ScalarType::Int64: case ScalarType::UInt64: case ScalarType::Float64: return 8;
+    case ScalarType::Int8:
+    case ScalarType::UInt8: return 1;
+    case ScalarType::Int16:
+    case ScalarType::UInt16: return 2;
+    case ScalarType::Int32:
+    case ScalarType::UInt32:
+    case ScalarType::Float32: return 4;
+    case ScalarType::Int64:
+    case ScalarType::UInt64:
+    case ScalarType::Float64: return 8;
   }
   return 0;
 }
@@ -30,16 +36,56 @@ inline double read_scalar(const unsigned char* p, ScalarType t, bool big_endian)
   const std::size_t n = scalar_size(t);
   for (std::size_t i = 0; i < n; ++i) b[i] = big_endian ? p[n - 1 - i] : p[i];  // hosts are little-endian (x86-64)
   switch (t) {
-    case ScalarType::Int8: { std::int8_t v; std::memcpy(&v, b, 1); return v; }
-    case ScalarType::UInt8: { std::uint8_t v; std::memcpy(&v, b, 1); return v; }
-    case ScalarType::Int16: { std::int16_t v; std::memcpy(&v, b, 2); return v; }
-    case ScalarType::UInt16: { std::uint16_t v; std::memcpy(&v, b, 2); return v; }
-    case ScalarType::Int32: { std::int32_t v; std::memcpy(&v, b, 4); return v; }
-    case ScalarType::UInt32: { std::uint32_t v; std::memcpy(&v, b, 4); return v; }
-    case ScalarType::Int64: { std::int64_t v; std::memcpy(&v, b, 8); return static_cast<double>(v); }
-    case ScalarType::UInt64: { std::uint64_t v; std::memcpy(&v, b, 8); return static_cast<double>(v); }
-    case ScalarType::Float32: { float v; std::memcpy(&v, b, 4); return v; }
-    case ScalarType::Float64: { double v; std::memcpy(&v, b, 8); return v; }
+    case ScalarType::Int8: {
+      std::int8_t v;
+      std::memcpy(&v, b, 1);
+      return v;
+    }
+    case ScalarType::UInt8: {
+      std::uint8_t v;
+      std::memcpy(&v, b, 1);
+      return v;
+    }
+    case ScalarType::Int16: {
+      std::int16_t v;
+      std::memcpy(&v, b, 2);
+      return v;
+    }
+    case ScalarType::UInt16: {
+      std::uint16_t v;
+      std::memcpy(&v, b, 2);
+      return v;
+    }
+    case ScalarType::Int32: {
+      std::int32_t v;
+      std::memcpy(&v, b, 4);
+      return v;
+    }
+    case ScalarType::UInt32: {
+      std::uint32_t v;
+      std::memcpy(&v, b, 4);
+      return v;
+    }
+    case ScalarType::Int64: {
+      std::int64_t v;
+      std::memcpy(&v, b, 8);
+      return static_cast<double>(v);
+    }
+    case ScalarType::UInt64: {
+      std::uint64_t v;
+      std::memcpy(&v, b, 8);
+      return static_cast<double>(v);
+    }
+    case ScalarType::Float32: {
+      float v;
+      std::memcpy(&v, b, 4);
+      return v;
+    }
+    case ScalarType::Float64: {
+      double v;
+      std::memcpy(&v, b, 8);
+      return v;
+    }
   }
   return 0.0;
 }

@@ -24,8 +24,8 @@ struct PcdField {
 struct PcdHeader {
   std::vector<PcdField> fields;
   std::uint64_t width = 0, height = 1, points = 0;
-  std::string data;        // ascii | binary | binary_compressed
-  std::size_t body = 0;    // offset of the first data byte
+  std::string data;      // ascii | binary | binary_compressed
+  std::size_t body = 0;  // offset of the first data byte
   std::size_t point_step = 0;
   std::size_t values_per_point = 0;
   int x = -1, y = -1, z = -1;  // field indices
@@ -57,13 +57,14 @@ std::uint64_t parse_count(const PcdError& fail, const std::string& key, const st
 
 ScalarType scalar_of(const PcdError& fail, const PcdField& f) {
   const std::map<std::pair<char, std::size_t>, ScalarType> types = {
-      {{'I', 1}, ScalarType::Int8},    {{'U', 1}, ScalarType::UInt8},   {{'I', 2}, ScalarType::Int16},
-      {{'U', 2}, ScalarType::UInt16},  {{'I', 4}, ScalarType::Int32},   {{'U', 4}, ScalarType::UInt32},
-      {{'I', 8}, ScalarType::Int64},   {{'U', 8}, ScalarType::UInt64},  {{'F', 4}, ScalarType::Float32},
+      {{'I', 1}, ScalarType::Int8},   {{'U', 1}, ScalarType::UInt8},  {{'I', 2}, ScalarType::Int16},
+      {{'U', 2}, ScalarType::UInt16}, {{'I', 4}, ScalarType::Int32},  {{'U', 4}, ScalarType::UInt32},
+      {{'I', 8}, ScalarType::Int64},  {{'U', 8}, ScalarType::UInt64}, {{'F', 4}, ScalarType::Float32},
       {{'F', 8}, ScalarType::Float64}};
   const auto it = types.find({f.type, f.size});
   if (it == types.end())
-    fail("field '" + printable(f.name) + "' has TYPE " + std::string(1, f.type) + " with SIZE " + std::to_string(f.size));
+    fail("field '" + printable(f.name) + "' has TYPE " + std::string(1, f.type) + " with SIZE " +
+         std::to_string(f.size));
   return it->second;
 }
 
@@ -125,7 +126,8 @@ PcdHeader parse_header(const PcdError& fail, const std::string& bytes) {
     if (types[i].size() != 1) fail("TYPE '" + printable(types[i]) + "'");
     f.type = types[i][0];
     f.count = counts.empty() ? 1 : static_cast<std::size_t>(parse_count(fail, "COUNT", counts[i]));
-    if (f.count == 0 || f.count > 100000) fail("COUNT " + std::to_string(f.count) + " of field '" + printable(f.name) + "'");
+    if (f.count == 0 || f.count > 100000)
+      fail("COUNT " + std::to_string(f.count) + " of field '" + printable(f.name) + "'");
     f.scalar = scalar_of(fail, f);
     f.offset = h.data == "ascii" ? h.values_per_point : h.point_step;
     h.point_step += f.size * f.count;
@@ -192,7 +194,8 @@ void read_ascii(const PcdError& fail, const PcdHeader& h, const std::string& byt
   }
   const char *begin = nullptr, *stop = nullptr;
   if (next_token(begin, stop))
-    warnings.push_back("the body holds more values than POINTS " + std::to_string(h.points) + " points; the rest was ignored");
+    warnings.push_back("the body holds more values than POINTS " + std::to_string(h.points) +
+                       " points; the rest was ignored");
 }
 
 }  // namespace
@@ -217,8 +220,8 @@ RawCloud read_pcd(const std::string& path, const std::string& bytes) {
   const unsigned char* data = reinterpret_cast<const unsigned char*>(bytes.data()) + h.body;
   if (h.data == "binary") {
     if (needed > available)
-      fail("truncated: POINTS " + std::to_string(h.points) + " need " + std::to_string(needed) + " bytes, the body has " +
-           std::to_string(available));
+      fail("truncated: POINTS " + std::to_string(h.points) + " need " + std::to_string(needed) +
+           " bytes, the body has " + std::to_string(available));
     if (needed < available)
       warnings.push_back(std::to_string(available - needed) + " bytes after the POINTS " + std::to_string(h.points) +
                          " points were ignored");
@@ -228,13 +231,16 @@ RawCloud read_pcd(const std::string& path, const std::string& bytes) {
     std::memcpy(&compressed, data, 4);
     std::memcpy(&uncompressed, data + 4, 4);
     if (compressed > available - 8)
-      fail("compressed size " + std::to_string(compressed) + " exceeds the " + std::to_string(available - 8) + " bytes left");
+      fail("compressed size " + std::to_string(compressed) + " exceeds the " + std::to_string(available - 8) +
+           " bytes left");
     if (uncompressed != needed)
-      fail("uncompressed size " + std::to_string(uncompressed) + " is not POINTS x point size = " + std::to_string(needed));
+      fail("uncompressed size " + std::to_string(uncompressed) +
+           " is not POINTS x point size = " + std::to_string(needed));
     // LZF expands at most ~100x (a 3-byte back reference copies up to 264 bytes): anything more is a lie
     // told to make us allocate.
-    if (needed > 100ull * compressed + 64) fail("uncompressed size " + std::to_string(needed) + " is impossible for " +
-                                                std::to_string(compressed) + " compressed bytes");
+    if (needed > 100ull * compressed + 64)
+      fail("uncompressed size " + std::to_string(needed) + " is impossible for " + std::to_string(compressed) +
+           " compressed bytes");
     decompressed.resize(static_cast<std::size_t>(needed));
     if (needed > 0 && !lzf_decompress(data + 8, compressed, reinterpret_cast<unsigned char*>(decompressed.data()),
                                       decompressed.size()))

@@ -85,10 +85,14 @@ PlyHeader parse_header(const PlyError& fail, const std::string& bytes) {
     if (w.empty() || w[0] == "comment" || w[0] == "obj_info") continue;
     if (w[0] == "end_header") break;
     if (w[0] == "format" && w.size() == 3) {
-      if (w[1] == "ascii") h.format = PlyHeader::kAscii;
-      else if (w[1] == "binary_little_endian") h.format = PlyHeader::kBinaryLittle;
-      else if (w[1] == "binary_big_endian") h.format = PlyHeader::kBinaryBig;
-      else fail("format '" + printable(w[1]) + "'");
+      if (w[1] == "ascii")
+        h.format = PlyHeader::kAscii;
+      else if (w[1] == "binary_little_endian")
+        h.format = PlyHeader::kBinaryLittle;
+      else if (w[1] == "binary_big_endian")
+        h.format = PlyHeader::kBinaryBig;
+      else
+        fail("format '" + printable(w[1]) + "'");
       have_format = true;
     } else if (w[0] == "element" && w.size() == 3) {
       if (w[2].empty() || w[2].size() > 12 || w[2].find_first_not_of("0123456789") != std::string::npos)
@@ -181,7 +185,8 @@ RawCloud read_ply(const std::string& path, const std::string& bytes) {
     int index[3] = {-1, -1, -1};
     for (std::size_t i = 0; i < e.properties.size(); ++i)
       for (int k = 0; k < 3; ++k)
-        if (e.properties[i].name == std::string(1, "xyz"[k]) && !e.properties[i].is_list) index[k] = static_cast<int>(i);
+        if (e.properties[i].name == std::string(1, "xyz"[k]) && !e.properties[i].is_list)
+          index[k] = static_cast<int>(i);
     for (int k = 0; k < 3; ++k)
       if (index[k] < 0) fail(std::string("no '") + "xyz"[k] + "' property in the vertex element");
     // The smallest row the encoding allows: a PLY that claims more rows than its body can hold is a lie.

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #include <spherenet/points/voxel_grid.hpp>
 
 #include <algorithm>
@@ -7,7 +8,15 @@
 namespace spherenet {
 
 Points voxel_downsample(const Points& points, float voxel_size) {
+  if (!std::isfinite(voxel_size)) throw InputError("voxel size must be finite");
   if (voxel_size <= 0.f || points.empty()) return points;
+  // A voxel index must fit its integer: beyond 2^62 the float-to-int conversion is undefined behaviour
+  // (a 1e-30 m voxel, or a 1e38 m coordinate). Such a grid means nothing anyway.
+  float extent = 0.f;
+  for (const auto& p : points) extent = std::max(extent, p.cwiseAbs().maxCoeff());
+  if (!(static_cast<double>(extent) / voxel_size < 4.6e18))
+    throw InputError("voxel size " + std::to_string(voxel_size) + " m is too small for coordinates up to " +
+                     std::to_string(extent) + " m");
   // Sort points by voxel key instead of hashing: deterministic output order, no hash-map overhead.
   struct Keyed {
     std::int64_t ix, iy, iz;

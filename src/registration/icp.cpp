@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #include <spherenet/registration/icp.hpp>
 
 #include <spherenet/points/voxel_grid.hpp>

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #include <spherenet/registration/ransac.hpp>
 
 #include <pcl/point_types.h>
@@ -58,9 +59,8 @@ Eigen::Matrix4d fit_rigid(const Points& src, const Points& dst) {
   return Eigen::umeyama(a, b, false);
 }
 
-RansacResult estimate_rigid_ransac(const Points& source, const Points& target,
-                                   const Correspondences& correspondences, const RansacConfig& config,
-                                   std::uint64_t seed) {
+RansacResult estimate_rigid_ransac(const Points& source, const Points& target, const Correspondences& correspondences,
+                                   const RansacConfig& config, std::uint64_t seed) {
   RansacResult result;
   if (correspondences.size() < 3) return result;
   // Matched pairs as two aligned clouds: row i of each is correspondence i.

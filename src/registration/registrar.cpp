@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #include <spherenet/registration/registrar.hpp>
 
 #include <spherenet/features/spheroid_generator.hpp>
@@ -5,6 +6,11 @@
 #include <spherenet/points/voxel_grid.hpp>
 #include <spherenet/util/random.hpp>
 #include <spherenet/util/timer.hpp>
+
+#include <Eigen/Eigenvalues>
+
+#include <algorithm>
+#include <cmath>
 
 namespace spherenet {
 namespace {
@@ -14,6 +20,36 @@ constexpr std::size_t kMinCloudPoints = 10;
 
 // Distinct random streams derived from the one user seed.
 enum Stream : std::uint64_t { kKeypoints = 1, kPatches = 2, kRansac = 3 };
+
+// Fills the trust fields of a converged result from its correspondences (see TrustRule).
+void judge_trust(const Points& source, const Points& target, const TrustRule& rule, RegistrationResult& r) {
+  if (!r.converged) return;
+  const Eigen::Matrix3f R = r.T_target_source.topLeftCorner<3, 3>().cast<float>();
+  const Eigen::Vector3f t = r.T_target_source.topRightCorner<3, 1>().cast<float>();
+  const float d2 = rule.inlier_distance * rule.inlier_distance;
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  std::vector<Eigen::Vector3d> inliers;
+  for (const Correspondence& c : r.correspondences) {
+    const Point& s = source[static_cast<std::size_t>(c.source)];
+    const Point& q = target[static_cast<std::size_t>(c.target)];
+    if ((R * s + t - q).squaredNorm() > d2) continue;
+    inliers.push_back(q.cast<double>());
+    mean += inliers.back();
+  }
+  r.trust_inliers = static_cast<int>(inliers.size());
+  r.trust_inlier_ratio = r.num_correspondences > 0 ? static_cast<double>(r.trust_inliers) / r.num_correspondences : 0.0;
+  if (inliers.size() >= 3) {
+    mean /= static_cast<double>(inliers.size());
+    Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+    for (const auto& q : inliers) cov += (q - mean) * (q - mean).transpose();
+    cov /= static_cast<double>(inliers.size());
+    const double smallest =
+        Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(cov, Eigen::EigenvaluesOnly).eigenvalues()(0);
+    r.inlier_spread = std::sqrt(std::max(0.0, smallest));
+  }
+  r.trusted = r.trust_inliers >= rule.min_inliers && r.trust_inlier_ratio >= rule.min_inlier_ratio &&
+              r.inlier_spread >= rule.min_spread;
+}
 
 }  // namespace
 
@@ -32,8 +68,9 @@ Registrar::Registrar(RegistrarConfig config) : config_(std::move(config)) {
   if (config_.descriptor == DescriptorKind::Scnn) {
     std::string path = config_.model_path.empty() ? default_model_path() : config_.model_path;
     if (path.empty())
-      throw InputError("no SCNN model: the default model (models/spherenet_default.pt) is not installed; "
-                       "pass a model file or use the fpfh descriptor");
+      throw InputError(
+          "no SCNN model: the default model (models/spherenet_default.pt) is not installed; "
+          "pass a model file or use the fpfh descriptor");
     model_ = std::make_unique<ScnnModel>(path, config_.inference, config_.num_threads);
     config_.model_path = path;
   }
@@ -69,8 +106,10 @@ Features Registrar::describe_at(const Points& cloud, Points keypoints, std::uint
   Features f;
   f.keypoints = std::move(keypoints);
   const bool fpfh = config_.descriptor == DescriptorKind::Fpfh;
-  const Points surface = fpfh && config_.fpfh.voxel_size > 0.f ? voxel_downsample(cloud, config_.fpfh.voxel_size) : Points();
-  compute_descriptors(cloud, fpfh && config_.fpfh.voxel_size > 0.f ? surface : cloud, mix_seed(config_.seed, stream), f);
+  const Points surface =
+      fpfh && config_.fpfh.voxel_size > 0.f ? voxel_downsample(cloud, config_.fpfh.voxel_size) : Points();
+  compute_descriptors(cloud, fpfh && config_.fpfh.voxel_size > 0.f ? surface : cloud, mix_seed(config_.seed, stream),
+                      f);
   return f;
 }
 
@@ -99,8 +138,8 @@ RegistrationResult Registrar::align(const Features& source, const Features& targ
   r.num_correspondences = static_cast<int>(r.correspondences.size());
   r.times.matching = watch.seconds();
   watch.reset();
-  const RansacResult sac = estimate_rigid_ransac(source.keypoints, target.keypoints, r.correspondences,
-                                                 config_.ransac, mix_seed(config_.seed, kRansac));
+  const RansacResult sac = estimate_rigid_ransac(source.keypoints, target.keypoints, r.correspondences, config_.ransac,
+                                                 mix_seed(config_.seed, kRansac));
   r.times.ransac = watch.seconds();
   r.converged = sac.converged;
   r.ransac_iterations = sac.iterations;
@@ -110,8 +149,7 @@ RegistrationResult Registrar::align(const Features& source, const Features& targ
     r.num_inliers = static_cast<int>(sac.inliers.size());
     r.inlier_ratio = r.num_correspondences > 0 ? static_cast<double>(r.num_inliers) / r.num_correspondences : 0.0;
   }
-  r.trusted = r.converged && r.num_inliers >= config_.trust.min_inliers &&
-              r.inlier_ratio >= config_.trust.min_inlier_ratio;
+  judge_trust(source.keypoints, target.keypoints, config_.trust, r);
   return r;
 }
 
@@ -136,7 +174,7 @@ RegistrationResult Registrar::align(const Points& source, const Points& target) 
 }
 
 RegistrationResult Registrar::align(const Points& source, const Eigen::Vector3d& source_offset, const Points& target,
-                                     const Eigen::Vector3d& target_offset) const {
+                                    const Eigen::Vector3d& target_offset) const {
   RegistrationResult r = align(source, target);
   r.source_offset = source_offset;
   r.target_offset = target_offset;

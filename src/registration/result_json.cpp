@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #include <spherenet/registration/result_json.hpp>
 
 #include <iomanip>
@@ -9,8 +10,10 @@ std::vector<std::pair<std::string, double>> stage_time_list(const StageTimes& t)
   std::vector<std::pair<std::string, double>> out;
   const auto add_features = [&out](const std::string& side, const FeatureTimes& f) {
     for (const auto& [name, seconds] : {std::pair<const char*, double>{"downsample", f.downsample},
-                                        {"keypoints", f.keypoints}, {"fpfh", f.fpfh},
-                                        {"spheroids", f.spheroids}, {"network", f.network}})
+                                        {"keypoints", f.keypoints},
+                                        {"fpfh", f.fpfh},
+                                        {"spheroids", f.spheroids},
+                                        {"network", f.network}})
       if (seconds > 0.0) out.emplace_back(side + "_" + name, seconds);
   };
   add_features("source", t.source);
@@ -26,6 +29,9 @@ std::string to_json(const RegistrationResult& r, const std::string& extra) {
   os << std::setprecision(10);
   os << "{\n  \"converged\": " << (r.converged ? "true" : "false") << ",\n";
   os << "  \"trusted\": " << (r.trusted ? "true" : "false") << ",\n";
+  os << "  \"trust_inliers\": " << r.trust_inliers << ",\n";
+  os << "  \"trust_inlier_ratio\": " << r.trust_inlier_ratio << ",\n";
+  os << "  \"inlier_spread\": " << r.inlier_spread << ",\n";
   os << "  \"T_target_source\": [";
   for (int i = 0; i < 4; ++i) {
     os << (i ? ", " : "") << "[";

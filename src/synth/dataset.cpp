@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #include <spherenet/io/cloud_io.hpp>
 #include <spherenet/synth/dataset.hpp>
 #include <spherenet/util/json.hpp>
@@ -18,7 +19,8 @@ namespace spherenet::synth {
 void IndoorDatasetConfig::validate() const {
   if (out_dir.empty()) throw InputError("dataset: an output directory is required");
   if (scenes < 1 || scenes > 10000) throw InputError("dataset: scenes must be in [1, 10000]");
-  if (fragments_per_scene < 2 || fragments_per_scene > 100000) throw InputError("dataset: fragments per scene must be >= 2");
+  if (fragments_per_scene < 2 || fragments_per_scene > 100000)
+    throw InputError("dataset: fragments per scene must be >= 2");
   if (scene_prefix.empty() || scene_prefix.find('/') != std::string::npos)
     throw InputError("dataset: scene prefix must be a non-empty name without '/'");
   scene.validate();
@@ -45,8 +47,9 @@ void write_matrix_rows(std::ofstream& os, const double* data, int rows, int cols
   }
 }
 
-std::string header(int i, int j, int n) { return std::to_string(i) + "\t " + std::to_string(j) + "\t " + std::to_string(n) + "\t\n"; }
-
+std::string header(int i, int j, int n) {
+  return std::to_string(i) + "\t " + std::to_string(j) + "\t " + std::to_string(n) + "\t\n";
+}
 
 // Mean nearest-neighbour distance over a strided sample (grid search within 5 cm, as a density measure).
 double mean_spacing(const Points& pts) {
@@ -70,7 +73,10 @@ double mean_spacing(const Points& pts) {
           for (int k : *c)
             if (static_cast<std::size_t>(k) != i) best = std::min(best, (pts[k] - p).squaredNorm());
         }
-    if (best < 1e29f) { sum += std::sqrt(best); ++n; }
+    if (best < 1e29f) {
+      sum += std::sqrt(best);
+      ++n;
+    }
   }
   return n ? sum / n : 0;
 }
@@ -78,40 +84,57 @@ double mean_spacing(const Points& pts) {
 void write_manifest(const IndoorDatasetConfig& c, const std::vector<SceneStats>& stats, const MeshLibrary& lib) {
   std::ofstream os = open_output(fs::path(c.out_dir) / "manifest.json");
   os.precision(10);
-  const auto& s = c.scene; const auto& t = c.trajectory; const auto& k = c.camera; const auto& d = c.sensor;
-  const auto& f = c.fusion; const auto& o = c.overlap;
-  os << "{\n  \"generator\": \"spherenet_synth indoor\",\n  \"layout\": \"3DMatch benchmark (fragments/, gt_result/3DMatch, gt_result/3DLoMatch)\",\n"
-     << "  \"seed\": " << c.seed << ",\n  \"scenes\": " << c.scenes << ",\n  \"fragments_per_scene\": " << c.fragments_per_scene << ",\n"
-     << "  \"scene\": {\"min_rooms\": " << s.min_rooms << ", \"max_rooms\": " << s.max_rooms << ", \"min_room_side\": " << s.min_room_side
-     << ", \"max_room_side\": " << s.max_room_side << ", \"min_height\": " << s.min_height << ", \"max_height\": " << s.max_height
+  const auto& s = c.scene;
+  const auto& t = c.trajectory;
+  const auto& k = c.camera;
+  const auto& d = c.sensor;
+  const auto& f = c.fusion;
+  const auto& o = c.overlap;
+  os << "{\n  \"generator\": \"spherenet_synth indoor\",\n  \"layout\": \"3DMatch benchmark (fragments/, "
+        "gt_result/3DMatch, gt_result/3DLoMatch)\",\n"
+     << "  \"seed\": " << c.seed << ",\n  \"scenes\": " << c.scenes
+     << ",\n  \"fragments_per_scene\": " << c.fragments_per_scene << ",\n"
+     << "  \"scene\": {\"min_rooms\": " << s.min_rooms << ", \"max_rooms\": " << s.max_rooms
+     << ", \"min_room_side\": " << s.min_room_side << ", \"max_room_side\": " << s.max_room_side
+     << ", \"min_height\": " << s.min_height << ", \"max_height\": " << s.max_height
      << ", \"wall_thickness\": " << s.wall_thickness << ", \"wide_opening_probability\": " << s.wide_opening_probability
      << ", \"window_probability\": " << s.window_probability << ", \"furniture_coverage\": " << s.furniture_coverage
      << ", \"clutter_density\": " << s.clutter_density << ", \"mesh_probability\": " << s.mesh_probability
-     << ", \"mesh_min_size\": " << s.mesh_min_size << ", \"mesh_max_size\": " << s.mesh_max_size << ", \"max_bevel\": " << s.max_bevel << "},\n"
+     << ", \"mesh_min_size\": " << s.mesh_min_size << ", \"mesh_max_size\": " << s.mesh_max_size
+     << ", \"max_bevel\": " << s.max_bevel << "},\n"
      << "  \"trajectory\": {\"fps\": " << t.fps << ", \"speed\": " << t.speed << ", \"min_height\": " << t.min_height
-     << ", \"max_height\": " << t.max_height << ", \"wall_margin\": " << t.wall_margin << ", \"obstacle_margin\": " << t.obstacle_margin
-     << ", \"min_look_distance\": " << t.min_look_distance << ", \"max_look_distance\": " << t.max_look_distance
-     << ", \"room_change_probability\": " << t.room_change_probability << ", \"shake_translation\": " << t.shake_translation
-     << ", \"shake_rotation_deg\": " << t.shake_rotation_deg << ", \"max_roll_deg\": " << t.max_roll_deg << "},\n"
-     << "  \"camera\": {\"width\": " << k.width << ", \"height\": " << k.height << ", \"fx\": " << k.fx << ", \"fy\": " << k.fy
-     << ", \"cx\": " << k.cx << ", \"cy\": " << k.cy << "},\n"
-     << "  \"sensor\": {\"min_depth\": " << d.min_depth << ", \"max_depth\": " << d.max_depth << ", \"sigma_z_1m\": " << d.sigma_z_1m
-     << ", \"baseline\": " << d.baseline << ", \"disparity_subpixel\": " << d.disparity_subpixel << ", \"max_incidence_deg\": " << d.max_incidence_deg
-     << ", \"dropout_ramp_deg\": " << d.dropout_ramp_deg << ", \"edge_jump\": " << d.edge_jump << ", \"edge_dropout\": " << d.edge_dropout
-     << ", \"random_dropout\": " << d.random_dropout << ", \"noise\": " << (d.noise ? "true" : "false") << "},\n"
-     << "  \"fusion\": {\"method\": \"inverse-variance weighted voxel average\", \"frames_per_fragment\": " << f.frames_per_fragment
-     << ", \"frame_step\": " << f.frame_step << ", \"voxel\": " << f.voxel << ", \"min_observations\": " << f.min_observations << "},\n"
-     << "  \"overlap\": {\"definition\": \"min over both directions of the fraction of points with a neighbour within radius in the other fragment\", \"radius\": "
-     << o.radius << ", \"min_overlap\": " << o.min_overlap << ", \"match_overlap\": " << o.match_overlap << ", \"max_samples\": " << o.max_samples
-     << ", \"info_max_correspondences\": " << o.info_max_correspondences << "},\n  \"meshes\": [";
+     << ", \"max_height\": " << t.max_height << ", \"wall_margin\": " << t.wall_margin
+     << ", \"obstacle_margin\": " << t.obstacle_margin << ", \"min_look_distance\": " << t.min_look_distance
+     << ", \"max_look_distance\": " << t.max_look_distance
+     << ", \"room_change_probability\": " << t.room_change_probability
+     << ", \"shake_translation\": " << t.shake_translation << ", \"shake_rotation_deg\": " << t.shake_rotation_deg
+     << ", \"max_roll_deg\": " << t.max_roll_deg << "},\n"
+     << "  \"camera\": {\"width\": " << k.width << ", \"height\": " << k.height << ", \"fx\": " << k.fx
+     << ", \"fy\": " << k.fy << ", \"cx\": " << k.cx << ", \"cy\": " << k.cy << "},\n"
+     << "  \"sensor\": {\"min_depth\": " << d.min_depth << ", \"max_depth\": " << d.max_depth
+     << ", \"sigma_z_1m\": " << d.sigma_z_1m << ", \"baseline\": " << d.baseline
+     << ", \"disparity_subpixel\": " << d.disparity_subpixel << ", \"max_incidence_deg\": " << d.max_incidence_deg
+     << ", \"dropout_ramp_deg\": " << d.dropout_ramp_deg << ", \"edge_jump\": " << d.edge_jump
+     << ", \"edge_dropout\": " << d.edge_dropout << ", \"random_dropout\": " << d.random_dropout
+     << ", \"noise\": " << (d.noise ? "true" : "false") << "},\n"
+     << "  \"fusion\": {\"method\": \"inverse-variance weighted voxel average\", \"frames_per_fragment\": "
+     << f.frames_per_fragment << ", \"frame_step\": " << f.frame_step << ", \"voxel\": " << f.voxel
+     << ", \"min_observations\": " << f.min_observations << "},\n"
+     << "  \"overlap\": {\"definition\": \"min over both directions of the fraction of points with a neighbour within "
+        "radius in the other fragment\", \"radius\": "
+     << o.radius << ", \"min_overlap\": " << o.min_overlap << ", \"match_overlap\": " << o.match_overlap
+     << ", \"max_samples\": " << o.max_samples << ", \"info_max_correspondences\": " << o.info_max_correspondences
+     << "},\n  \"meshes\": [";
   for (std::size_t i = 0; i < lib.names.size(); ++i) os << (i ? ", " : "") << "\"" << json_escape(lib.names[i]) << "\"";
   os << "],\n  \"scene_stats\": [\n";
   for (std::size_t i = 0; i < stats.size(); ++i) {
     const auto& st = stats[i];
-    os << "    {\"name\": \"" << json_escape(st.name) << "\", \"fragments\": " << st.fragments << ", \"min_points\": " << st.min_points
-       << ", \"mean_points\": " << st.mean_points << ", \"max_points\": " << st.max_points << ", \"mean_extent_m\": " << st.mean_extent
-       << ", \"mean_spacing_m\": " << st.mean_spacing << ", \"pairs_3dmatch\": " << st.pairs_3dmatch << ", \"pairs_3dlomatch\": " << st.pairs_3dlomatch
-       << ", \"consecutive_3dmatch\": " << st.consecutive_3dmatch << ", \"objects\": {";
+    os << "    {\"name\": \"" << json_escape(st.name) << "\", \"fragments\": " << st.fragments
+       << ", \"min_points\": " << st.min_points << ", \"mean_points\": " << st.mean_points
+       << ", \"max_points\": " << st.max_points << ", \"mean_extent_m\": " << st.mean_extent
+       << ", \"mean_spacing_m\": " << st.mean_spacing << ", \"pairs_3dmatch\": " << st.pairs_3dmatch
+       << ", \"pairs_3dlomatch\": " << st.pairs_3dlomatch << ", \"consecutive_3dmatch\": " << st.consecutive_3dmatch
+       << ", \"objects\": {";
     bool first = true;
     for (const auto& kv : st.objects) {
       if (kv.first.rfind("mesh:", 0) == 0) continue;
@@ -167,21 +190,23 @@ std::vector<Points> render_fragments(const IndoorDatasetConfig& c, const IndoorS
 #pragma omp critical(synth_progress)
     {
       ++done;
-      out.say("  " + name + " fragment " + std::to_string(f) + ": " + std::to_string(fragments[f].size()) + " points (" +
-              std::to_string(done) + "/" + std::to_string(N) + ", " + std::to_string(static_cast<int>(sw.seconds())) + " s)");
+      out.say("  " + name + " fragment " + std::to_string(f) + ": " + std::to_string(fragments[f].size()) +
+              " points (" + std::to_string(done) + "/" + std::to_string(N) + ", " +
+              std::to_string(static_cast<int>(sw.seconds())) + " s)");
     }
   }
   return fragments;
 }
 
 // gt_result/{3DMatch,3DLoMatch}/<scene>/ and poses/<scene>.log; counts the pairs into st.
-void write_ground_truth(const IndoorDatasetConfig& c, const std::vector<Points>& fragments, const Poses& T_world_fragment,
-                        const DatasetOutput& out, SceneStats& st) {
+void write_ground_truth(const IndoorDatasetConfig& c, const std::vector<Points>& fragments,
+                        const Poses& T_world_fragment, const DatasetOutput& out, SceneStats& st) {
   const int N = c.fragments_per_scene;
   const std::vector<PairGt> pairs = compute_pair_gt(fragments, T_world_fragment, c.overlap);
   std::vector<PairGt> hi, lo;
   for (const auto& p : pairs) (p.overlap >= c.overlap.match_overlap ? hi : lo).push_back(p);
-  for (const auto& [bench, set] : {std::make_pair(std::string("3DMatch"), &hi), std::make_pair(std::string("3DLoMatch"), &lo)}) {
+  for (const auto& [bench, set] :
+       {std::make_pair(std::string("3DMatch"), &hi), std::make_pair(std::string("3DLoMatch"), &lo)}) {
     const fs::path dir = out.folder(fs::path("gt_result") / bench / st.name);
     write_gt_log((dir / "gt.log").string(), *set, N);
     write_gt_info((dir / "gt.info").string(), *set, N);
@@ -206,10 +231,14 @@ void add_fragment_stats(const std::vector<Points>& fragments, SceneStats& st) {
     st.max_points = std::max(st.max_points, fr.size());
     st.mean_points += static_cast<double>(fr.size()) / N;
     Eigen::Vector3f lo_b = Eigen::Vector3f::Constant(1e30f), hi_b = Eigen::Vector3f::Constant(-1e30f);
-    for (const auto& p : fr) { lo_b = lo_b.cwiseMin(p); hi_b = hi_b.cwiseMax(p); }
+    for (const auto& p : fr) {
+      lo_b = lo_b.cwiseMin(p);
+      hi_b = hi_b.cwiseMax(p);
+    }
     if (!fr.empty()) st.mean_extent += (hi_b - lo_b).maxCoeff() / N;
   }
-  for (int f = 0; f < N; f += std::max(1, N / 10)) st.mean_spacing += mean_spacing(fragments[f]) / ((N - 1) / std::max(1, N / 10) + 1);
+  for (int f = 0; f < N; f += std::max(1, N / 10))
+    st.mean_spacing += mean_spacing(fragments[f]) / ((N - 1) / std::max(1, N / 10) + 1);
 }
 
 SceneStats generate_scene(const IndoorDatasetConfig& c, const MeshLibrary& lib, int s, const DatasetOutput& out) {
@@ -223,8 +252,9 @@ SceneStats generate_scene(const IndoorDatasetConfig& c, const MeshLibrary& lib, 
   const IndoorScene scene = generate_indoor_scene(c.scene, lib, scene_seed);
   st.objects = scene.counts;
   const Poses frames = generate_trajectory(scene.plan, c.trajectory, N * K, mix_seed(scene_seed, 1));
-  out.say(st.name + ": " + std::to_string(scene.plan.rooms.size()) + " rooms, " + std::to_string(scene.geometry.size()) +
-          " shapes, " + std::to_string(N) + " fragments x " + std::to_string(K) + " frames");
+  out.say(st.name + ": " + std::to_string(scene.plan.rooms.size()) + " rooms, " +
+          std::to_string(scene.geometry.size()) + " shapes, " + std::to_string(N) + " fragments x " +
+          std::to_string(K) + " frames");
   const fs::path frag_dir = out.folder(fs::path("fragments") / st.name);
 
   Stopwatch sw;
@@ -258,7 +288,8 @@ std::vector<SceneStats> generate_indoor_dataset(const IndoorDatasetConfig& c, co
   const DatasetOutput out(c.out_dir, progress);
   Stopwatch total;
   const MeshLibrary lib = load_mesh_library(c.mesh_paths);
-  out.say("loaded " + std::to_string(lib.meshes.size()) + " meshes (" + std::to_string(lib.total_triangles) + " triangles)");
+  out.say("loaded " + std::to_string(lib.meshes.size()) + " meshes (" + std::to_string(lib.total_triangles) +
+          " triangles)");
   std::vector<SceneStats> all;
   for (int s = 0; s < c.scenes; ++s) all.push_back(generate_scene(c, lib, s, out));
   write_manifest(c, all, lib);

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #include <spherenet/synth/fusion.hpp>
 #include <spherenet/synth/raycast.hpp>
 #include <spherenet/util/random.hpp>
@@ -11,7 +12,8 @@ namespace spherenet::synth {
 
 void FusionConfig::validate() const {
   if (frames_per_fragment < 1 || frames_per_fragment > 100000) throw InputError("frames_per_fragment must be >= 1");
-  if (frame_step < 1 || frame_step > frames_per_fragment) throw InputError("frame_step must be in [1, frames_per_fragment]");
+  if (frame_step < 1 || frame_step > frames_per_fragment)
+    throw InputError("frame_step must be in [1, frames_per_fragment]");
   if (!(voxel >= 0.001 && voxel <= 0.5)) throw InputError("voxel size must be in [0.001, 0.5] m");
   if (min_observations < 1) throw InputError("min_observations must be >= 1");
 }
@@ -49,7 +51,8 @@ Points VoxelFusion::extract(int min_observations) const {
   items.reserve(impl_->map.size());
   impl_->map.for_each([&](std::uint64_t key, const Accum& a) {
     if (a.n >= min_observations && a.w > 0)
-      items.emplace_back(key, Point(static_cast<float>(a.x / a.w), static_cast<float>(a.y / a.w), static_cast<float>(a.z / a.w)));
+      items.emplace_back(
+          key, Point(static_cast<float>(a.x / a.w), static_cast<float>(a.y / a.w), static_cast<float>(a.z / a.w)));
   });
   std::sort(items.begin(), items.end(), [](const auto& p, const auto& q) { return p.first < q.first; });
   Points out;
@@ -59,8 +62,8 @@ Points VoxelFusion::extract(int min_observations) const {
 }
 
 Points fuse_fragment(const Geometry& scene,
-                     const std::vector<Eigen::Isometry3d, Eigen::aligned_allocator<Eigen::Isometry3d>>& poses, int first,
-                     const CameraIntrinsics& K, const DepthSensorConfig& sensor, const FusionConfig& fusion,
+                     const std::vector<Eigen::Isometry3d, Eigen::aligned_allocator<Eigen::Isometry3d>>& poses,
+                     int first, const CameraIntrinsics& K, const DepthSensorConfig& sensor, const FusionConfig& fusion,
                      std::uint64_t seed) {
   fusion.validate();
   if (first < 0 || first >= static_cast<int>(poses.size())) throw InputError("fuse_fragment: first frame out of range");

@@ -87,11 +87,14 @@ double Builder::table(const Frame& f, double W, double D) {
   for (int sx = -1; sx <= 1; sx += 2)
     for (int sy = -1; sy <= 1; sy += 2) {
       const V3 c(sx * (W / 2 - inset - lw), sy * (D / 2 - inset - lw), (H - th) / 2);
-      if (round_legs) frustum(f, c, lw, lw * rng_.uniform(0.8, 1.2), (H - th) / 2);
-      else box(f, c, V3(lw, lw, (H - th) / 2));
+      if (round_legs)
+        frustum(f, c, lw, lw * rng_.uniform(0.8, 1.2), (H - th) / 2);
+      else
+        box(f, c, V3(lw, lw, (H - th) / 2));
     }
   if (rng_.chance(0.5))  // apron
-    for (int sy = -1; sy <= 1; sy += 2) box(f, V3(0, sy * (D / 2 - inset - lw), H - th - 0.05), V3(W / 2 - inset - 2 * lw, 0.01, 0.05));
+    for (int sy = -1; sy <= 1; sy += 2)
+      box(f, V3(0, sy * (D / 2 - inset - lw), H - th - 0.05), V3(W / 2 - inset - 2 * lw, 0.01, 0.05));
   surfaces.push_back({f.child(V3(0, 0, H), 0), W / 2 - 0.02, D / 2 - 0.02, 0.5, false});
   count("table");
   return H;
@@ -110,7 +113,8 @@ void Builder::chair(const Frame& f) {
   const double s = rng_.uniform(0.4, 0.5), H = rng_.uniform(0.42, 0.48), lw = rng_.uniform(0.015, 0.025);
   box(f, V3(0, 0, H - 0.02), V3(s / 2, s / 2, 0.02), bevel());
   for (int sx = -1; sx <= 1; sx += 2)
-    for (int sy = -1; sy <= 1; sy += 2) box(f, V3(sx * (s / 2 - lw), sy * (s / 2 - lw), (H - 0.04) / 2), V3(lw, lw, (H - 0.04) / 2));
+    for (int sy = -1; sy <= 1; sy += 2)
+      box(f, V3(sx * (s / 2 - lw), sy * (s / 2 - lw), (H - 0.04) / 2), V3(lw, lw, (H - 0.04) / 2));
   const double bh = rng_.uniform(0.35, 0.5);
   if (rng_.chance(0.5)) {
     box(f, V3(0, -s / 2 + 0.02, H + bh / 2), V3(s / 2, 0.02, bh / 2), bevel());
@@ -131,8 +135,8 @@ void Builder::shelf(const Frame& f, double W, double D, double ceiling) {
     const double z = 0.06 + (H - 0.06 - t) * k / n;
     box(f, V3(0, 0, z + t / 2), V3(W / 2 - t, D / 2, t / 2));
     if (k < n)
-      surfaces.push_back({f.child(V3(0, 0, z + t), 0), W / 2 - t - 0.005, D / 2 - 0.01,
-                          (H - 0.06) / n - t - 0.02, rng_.chance(0.6)});
+      surfaces.push_back(
+          {f.child(V3(0, 0, z + t), 0), W / 2 - t - 0.005, D / 2 - 0.01, (H - 0.06) / n - t - 0.02, rng_.chance(0.6)});
   }
   surfaces.back().clearance = 0.35;  // the top board
   count("shelf");
@@ -140,9 +144,12 @@ void Builder::shelf(const Frame& f, double W, double D, double ceiling) {
 
 void Builder::cabinet(const Frame& f, double W, double D, double H) {
   const double plinth = rng_.chance(0.6) ? 0.08 : 0.0;
-  if (plinth > 0) box(f, V3(0, -0.03, plinth / 2), V3(W / 2 - 0.03, D / 2 - 0.05, plinth / 2));
-  else for (int sx = -1; sx <= 1; sx += 2) for (int sy = -1; sy <= 1; sy += 2)
-    frustum(f, V3(sx * (W / 2 - 0.05), sy * (D / 2 - 0.05), 0.03), 0.02, 0.02, 0.03);
+  if (plinth > 0)
+    box(f, V3(0, -0.03, plinth / 2), V3(W / 2 - 0.03, D / 2 - 0.05, plinth / 2));
+  else
+    for (int sx = -1; sx <= 1; sx += 2)
+      for (int sy = -1; sy <= 1; sy += 2)
+        frustum(f, V3(sx * (W / 2 - 0.05), sy * (D / 2 - 0.05), 0.03), 0.02, 0.02, 0.03);
   const double z0 = plinth > 0 ? plinth : 0.06;
   box(f, V3(0, 0, z0 + (H - z0) / 2), V3(W / 2, D / 2 - 0.01, (H - z0) / 2), bevel());
   cabinet_fronts(f, W, D, H, z0);
@@ -161,26 +168,32 @@ void Builder::cabinet_fronts(const Frame& f, double W, double D, double H, doubl
       const V3 fc(-W / 2 + fw * (c + 0.5), D / 2 - 0.005, z0 + fh * (r + 0.5));
       box(f, fc, V3(fw / 2 - 0.004, 0.008, fh / 2 - 0.004));
       const V3 hc = fc + V3(rows > 1 ? 0.0 : (c % 2 ? -1 : 1) * (fw / 2 - 0.06), 0.03, rows > 1 ? 0.0 : fh * 0.3);
-      if (knob) ellipsoid(f, hc, V3(0.015, 0.02, 0.015));
-      else frustum(f, hc, 0.007, 0.007, rows > 1 ? 0.06 : 0.05, rows > 1 ? 0 : 2);
+      if (knob)
+        ellipsoid(f, hc, V3(0.015, 0.02, 0.015));
+      else
+        frustum(f, hc, 0.007, 0.007, rows > 1 ? 0.06 : 0.05, rows > 1 ? 0 : 2);
     }
 }
 
 void Builder::sofa(const Frame& f, double W, double D) {
   const double seat = rng_.uniform(0.38, 0.46), base = rng_.uniform(0.12, 0.25), arm = rng_.uniform(0.12, 0.25);
   const double bev = rng_.uniform(0.02, 0.05);
-  for (int sx = -1; sx <= 1; sx += 2) for (int sy = -1; sy <= 1; sy += 2)
-    frustum(f, V3(sx * (W / 2 - 0.08), sy * (D / 2 - 0.08), 0.04), 0.025, 0.02, 0.04);
+  for (int sx = -1; sx <= 1; sx += 2)
+    for (int sy = -1; sy <= 1; sy += 2)
+      frustum(f, V3(sx * (W / 2 - 0.08), sy * (D / 2 - 0.08), 0.04), 0.025, 0.02, 0.04);
   box(f, V3(0, 0, 0.08 + base / 2), V3(W / 2, D / 2, base / 2), bev);
   const int n = rng_.integer(1, 3);
   const double cw = (W - 2 * arm) / n;
   for (int k = 0; k < n; ++k) {
-    box(f, V3(-W / 2 + arm + cw * (k + 0.5), 0.05, (0.08 + base + seat) / 2), V3(cw / 2 - 0.005, D / 2 - 0.12, (seat - 0.08 - base) / 2 + 0.02), bev);
+    box(f, V3(-W / 2 + arm + cw * (k + 0.5), 0.05, (0.08 + base + seat) / 2),
+        V3(cw / 2 - 0.005, D / 2 - 0.12, (seat - 0.08 - base) / 2 + 0.02), bev);
     box(f, V3(-W / 2 + arm + cw * (k + 0.5), -D / 2 + 0.12, seat + 0.22), V3(cw / 2 - 0.005, 0.08, 0.2), bev);
   }
   box(f, V3(0, -D / 2 + 0.04, (0.08 + seat + 0.45) / 2), V3(W / 2, 0.04, (seat + 0.45 - 0.08) / 2), bev);
-  for (int sx = -1; sx <= 1; sx += 2) box(f, V3(sx * (W / 2 - arm / 2), 0, (0.08 + seat + 0.2) / 2), V3(arm / 2, D / 2, (seat + 0.2 - 0.08) / 2), bev);
-  if (rng_.chance(0.6)) ellipsoid(f, V3(-W / 2 + arm + 0.2, -D / 2 + 0.3, seat + 0.2), V3(0.2, 0.08, 0.18), rng_.uniform(-0.4, 0.4));
+  for (int sx = -1; sx <= 1; sx += 2)
+    box(f, V3(sx * (W / 2 - arm / 2), 0, (0.08 + seat + 0.2) / 2), V3(arm / 2, D / 2, (seat + 0.2 - 0.08) / 2), bev);
+  if (rng_.chance(0.6))
+    ellipsoid(f, V3(-W / 2 + arm + 0.2, -D / 2 + 0.3, seat + 0.2), V3(0.2, 0.08, 0.18), rng_.uniform(-0.4, 0.4));
   count("sofa");
 }
 
@@ -191,7 +204,8 @@ void Builder::bed(const Frame& f, double W, double D) {  // W = width, D = lengt
   box(f, V3(0, -D / 2 + 0.03, rng_.uniform(0.45, 0.6)), V3(W / 2, 0.03, 0.25), bevel());
   const int pillows = W > 1.3 ? 2 : 1;
   for (int k = 0; k < pillows; ++k)
-    ellipsoid(f, V3(-W / 2 + W * (k + 0.5) / pillows, -D / 2 + 0.3, fh + mh + 0.06), V3(W / pillows * 0.38, 0.2, 0.07), rng_.uniform(-0.2, 0.2));
+    ellipsoid(f, V3(-W / 2 + W * (k + 0.5) / pillows, -D / 2 + 0.3, fh + mh + 0.06), V3(W / pillows * 0.38, 0.2, 0.07),
+              rng_.uniform(-0.2, 0.2));
   if (rng_.chance(0.6)) box(f, V3(0, D * 0.15, fh + mh + 0.02), V3(W / 2 + 0.02, D * 0.3, 0.025), 0.02);  // blanket
   count("bed");
 }
@@ -225,7 +239,8 @@ void Builder::round_thing(const Frame& f, double W, double ceiling) {
       const int n = rng_.integer(1, 4);
       for (int k = 0; k < n; ++k)
         ellipsoid(f, V3(rng_.uniform(-r, r) * 0.5, rng_.uniform(-r, r) * 0.5, h + rng_.uniform(0.1, 0.4)),
-                  V3(r * rng_.uniform(0.6, 1.2), r * rng_.uniform(0.6, 1.2), r * rng_.uniform(0.6, 1.5)), rng_.uniform(0, 3));
+                  V3(r * rng_.uniform(0.6, 1.2), r * rng_.uniform(0.6, 1.2), r * rng_.uniform(0.6, 1.5)),
+                  rng_.uniform(0, 3));
       count("plant");
       break;
     }
@@ -238,8 +253,10 @@ void Builder::round_thing(const Frame& f, double W, double ceiling) {
       break;
     }
     case RoundThing::column:  // pillar, square or round
-      if (rng_.chance(0.5)) frustum(f, V3(0, 0, ceiling / 2), r, r, ceiling / 2);
-      else box(f, V3(0, 0, ceiling / 2), V3(r, r, ceiling / 2), bevel());
+      if (rng_.chance(0.5))
+        frustum(f, V3(0, 0, ceiling / 2), r, r, ceiling / 2);
+      else
+        box(f, V3(0, 0, ceiling / 2), V3(r, r, ceiling / 2), bevel());
       count("column");
       break;
   }
@@ -256,7 +273,7 @@ void Builder::pedestal_mesh(const Frame& f, double W) {
 
 void Builder::desk(const Frame& f, double W, double D) {
   const double H = table(f, W, D);  // the equipment stands on the top actually drawn
-  surfaces.pop_back();  // replaced below by the part of the top the monitor and keyboard leave free
+  surfaces.pop_back();              // replaced below by the part of the top the monitor and keyboard leave free
   const Frame top = f.child(V3(0, 0, H), 0);
   const double mw = rng_.uniform(0.4, 0.65), mh = mw * rng_.uniform(0.55, 0.65);
   frustum(top, V3(0, -D / 4, 0.01), 0.1, 0.09, 0.01);
@@ -303,7 +320,8 @@ double Builder::clutter_item(const Surface& s, const V3& c, double r, double hma
   const double h = std::min(hmax, rng_.uniform(0.03, 0.3));
   switch (kind) {
     case ClutterItem::box:
-      box(s.f, c + V3(0, 0, h / 2), V3(r * 0.7, r * rng_.uniform(0.3, 0.7), h / 2), rng_.uniform(0, 0.01), rng_.uniform(0, M_PI));
+      box(s.f, c + V3(0, 0, h / 2), V3(r * 0.7, r * rng_.uniform(0.3, 0.7), h / 2), rng_.uniform(0, 0.01),
+          rng_.uniform(0, M_PI));
       break;
     case ClutterItem::cup:  // or a can
       frustum(s.f, c + V3(0, 0, h / 2), r * 0.5, r * rng_.uniform(0.4, 0.6), h / 2);
@@ -341,12 +359,16 @@ double Builder::clutter_item(const Surface& s, const V3& c, double r, double hma
 void Builder::books(const Surface& s) {
   double x = -s.hx + rng_.uniform(0, 0.1);
   while (x < s.hx - 0.02) {
-    if (rng_.chance(0.12)) { x += rng_.uniform(0.05, 0.3); continue; }  // gap
+    if (rng_.chance(0.12)) {
+      x += rng_.uniform(0.05, 0.3);
+      continue;
+    }  // gap
     const double w = rng_.uniform(0.015, 0.06);
     if (x + w > s.hx) break;
     const double h = std::min(s.clearance, rng_.uniform(0.14, 0.32)), d = std::min(2 * s.hy, rng_.uniform(0.12, 0.26));
     if (h < 0.05) break;
-    box(s.f, V3(static_cast<float>(x + w / 2), static_cast<float>(-s.hy + d / 2), static_cast<float>(h / 2)), V3(w / 2, d / 2, h / 2), 0.002);
+    box(s.f, V3(static_cast<float>(x + w / 2), static_cast<float>(-s.hy + d / 2), static_cast<float>(h / 2)),
+        V3(w / 2, d / 2, h / 2), 0.002);
     x += w + rng_.uniform(0, 0.004);
     count("book");
   }

@@ -16,9 +16,15 @@ namespace spherenet::synth::indoor {
 
 using V3 = Eigen::Vector3f;
 
-inline Eigen::Matrix3f rot_z(double a) { return Eigen::AngleAxisf(static_cast<float>(a), V3::UnitZ()).toRotationMatrix(); }
-inline Eigen::Matrix3f rot_x(double a) { return Eigen::AngleAxisf(static_cast<float>(a), V3::UnitX()).toRotationMatrix(); }
-inline Eigen::Matrix3f rot_y(double a) { return Eigen::AngleAxisf(static_cast<float>(a), V3::UnitY()).toRotationMatrix(); }
+inline Eigen::Matrix3f rot_z(double a) {
+  return Eigen::AngleAxisf(static_cast<float>(a), V3::UnitZ()).toRotationMatrix();
+}
+inline Eigen::Matrix3f rot_x(double a) {
+  return Eigen::AngleAxisf(static_cast<float>(a), V3::UnitX()).toRotationMatrix();
+}
+inline Eigen::Matrix3f rot_y(double a) {
+  return Eigen::AngleAxisf(static_cast<float>(a), V3::UnitY()).toRotationMatrix();
+}
 
 /// A furniture-local frame: origin on the floor (or a surface), x = width, y = depth (front = +y), z up.
 struct Frame {
@@ -31,7 +37,7 @@ struct Frame {
 
 /// A horizontal rectangle objects can stand on.
 struct Surface {
-  Frame f;                 ///< origin at the centre of the surface top
+  Frame f;  ///< origin at the centre of the surface top
   double hx = 0, hy = 0;
   double clearance = 0.4;  ///< free height above it
   bool shelf = false;      ///< bookshelf board: rows of books instead of scattered items

@@ -26,9 +26,11 @@ void IndoorSceneConfig::validate() const {
   if (!(wall_thickness > 0.01 && wall_thickness < 1.0)) throw InputError("wall_thickness must be in (0.01, 1) m");
   for (double p : {wide_opening_probability, window_probability, mesh_probability})
     if (!(p >= 0 && p <= 1)) throw InputError("probabilities must be in [0, 1]");
-  if (!(furniture_coverage >= 0 && furniture_coverage <= 0.6)) throw InputError("furniture_coverage must be in [0, 0.6]");
+  if (!(furniture_coverage >= 0 && furniture_coverage <= 0.6))
+    throw InputError("furniture_coverage must be in [0, 0.6]");
   if (!(clutter_density >= 0 && clutter_density <= 100)) throw InputError("clutter_density must be in [0, 100]");
-  if (!(mesh_min_size > 0) || !(mesh_max_size >= mesh_min_size)) throw InputError("need 0 < mesh_min_size <= mesh_max_size");
+  if (!(mesh_min_size > 0) || !(mesh_max_size >= mesh_min_size))
+    throw InputError("need 0 < mesh_min_size <= mesh_max_size");
   if (!(max_bevel >= 0 && max_bevel < 0.2)) throw InputError("max_bevel must be in [0, 0.2) m");
 }
 
@@ -50,7 +52,8 @@ bool FloorPlan::free(double x, double y, double wall_margin, double obstacle_mar
   for (const auto& r : rooms) inside = inside || r.contains(x, y, wall_margin);
   if (!inside) return false;
   for (const auto& o : obstacles)
-    if (x > o.x0 - obstacle_margin && x < o.x1 + obstacle_margin && y > o.y0 - obstacle_margin && y < o.y1 + obstacle_margin)
+    if (x > o.x0 - obstacle_margin && x < o.x1 + obstacle_margin && y > o.y0 - obstacle_margin &&
+        y < o.y1 + obstacle_margin)
       return false;
   return true;
 }
@@ -83,7 +86,8 @@ Rect2 attached_room(const Rect2& ra, int side, double w, double d, double t, Rng
 
 /// The shared wall of room a (ra) and room b (r), attached on `side` of ra.
 Link shared_wall(int a, int b, const Rect2& ra, const Rect2& r, int side, double t) {
-  if (side < 2) return {a, b, 0, side == 0 ? ra.x1 + t / 2 : ra.x0 - t / 2, std::max(ra.y0, r.y0), std::min(ra.y1, r.y1)};
+  if (side < 2)
+    return {a, b, 0, side == 0 ? ra.x1 + t / 2 : ra.x0 - t / 2, std::max(ra.y0, r.y0), std::min(ra.y1, r.y1)};
   return {a, b, 1, side == 2 ? ra.y1 + t / 2 : ra.y0 - t / 2, std::max(ra.x0, r.x0), std::min(ra.x1, r.x1)};
 }
 
@@ -121,12 +125,15 @@ struct WallLine {
   int axis;  // 0: line x = c (varies in y); 1: line y = c (varies in x)
   double c;
   std::vector<std::pair<double, double>> spans;  // per room edge
-  struct Opening { double u0, u1, z0, z1; };
+  struct Opening {
+    double u0, u1, z0, z1;
+  };
   std::vector<Opening> openings;
 };
 
 WallLine& line_for(std::vector<WallLine>& lines, int axis, double c) {
-  for (auto& l : lines) if (l.axis == axis && std::fabs(l.c - c) < 1e-6) return l;
+  for (auto& l : lines)
+    if (l.axis == axis && std::fabs(l.c - c) < 1e-6) return l;
   lines.push_back(WallLine{axis, c, {}, {}});
   return lines.back();
 }
@@ -190,8 +197,10 @@ std::vector<std::pair<double, double>> merged_spans(std::vector<std::pair<double
   std::sort(spans.begin(), spans.end());
   std::vector<std::pair<double, double>> merged;
   for (const auto& s : spans) {
-    if (!merged.empty() && s.first <= merged.back().second + 1e-9) merged.back().second = std::max(merged.back().second, s.second);
-    else merged.push_back(s);
+    if (!merged.empty() && s.first <= merged.back().second + 1e-9)
+      merged.back().second = std::max(merged.back().second, s.second);
+    else
+      merged.push_back(s);
   }
   return merged;
 }
@@ -207,7 +216,8 @@ void wall_piece(Builder& B, const WallLine& l, double t, double u0, double u1, d
 
 void window_sill(Builder& B, const WallLine& l, double t, const WallLine::Opening& o) {
   const V3 c = l.axis == 0 ? V3(l.c, (o.u0 + o.u1) / 2, o.z0 - 0.02) : V3((o.u0 + o.u1) / 2, l.c, o.z0 - 0.02);
-  const V3 half = l.axis == 0 ? V3(t / 2 + 0.04, (o.u1 - o.u0) / 2 + 0.05, 0.02) : V3((o.u1 - o.u0) / 2 + 0.05, t / 2 + 0.04, 0.02);
+  const V3 half =
+      l.axis == 0 ? V3(t / 2 + 0.04, (o.u1 - o.u0) / 2 + 0.05, 0.02) : V3((o.u1 - o.u0) / 2 + 0.05, t / 2 + 0.04, 0.02);
   B.box(Frame(), c, half, 0.005);
   B.count("window");
 }
@@ -233,8 +243,10 @@ void build_wall(Builder& B, WallLine& l, double t, double H) {
       wall_piece(B, l, t, u, o.u0, 0, H);
       wall_piece(B, l, t, o.u0, o.u1, 0, o.z0);
       wall_piece(B, l, t, o.u0, o.u1, o.z1, H);
-      if (o.z0 > 0.1) window_sill(B, l, t, o);
-      else if (o.z1 < 2.4 && o.u1 - o.u0 < 1.5) door_frame(B, l, t, o);
+      if (o.z0 > 0.1)
+        window_sill(B, l, t, o);
+      else if (o.z1 < 2.4 && o.u1 - o.u0 < 1.5)
+        door_frame(B, l, t, o);
       u = o.u1;
     }
     wall_piece(B, l, t, u, m.second, 0, H);
@@ -269,8 +281,12 @@ void ceiling_lamps(Builder& B, Rng& rng, const Rect2& r, double H) {
   const int lamps = rng.integer(0, 2);
   for (int k = 0; k < lamps; ++k) {
     const V3 p(rng.uniform(r.x0 + 0.5, r.x1 - 0.5), rng.uniform(r.y0 + 0.5, r.y1 - 0.5), H);
-    if (rng.chance(0.5)) B.frustum(Frame(), p - V3(0, 0, 0.05), 0.2, 0.2, 0.05);
-    else { B.frustum(Frame(), p - V3(0, 0, 0.3), 0.006, 0.006, 0.3); B.frustum(Frame(), p - V3(0, 0, 0.7), 0.25, 0.08, 0.12); }
+    if (rng.chance(0.5))
+      B.frustum(Frame(), p - V3(0, 0, 0.05), 0.2, 0.2, 0.05);
+    else {
+      B.frustum(Frame(), p - V3(0, 0, 0.3), 0.006, 0.006, 0.3);
+      B.frustum(Frame(), p - V3(0, 0, 0.7), 0.25, 0.08, 0.12);
+    }
     B.count("ceiling_lamp");
   }
 }
@@ -312,16 +328,11 @@ struct FurnitureShare {
   bool square;
 };
 constexpr FurnitureShare kFurnitureShares[] = {
-    {0.14, Furniture::table, 0.8, 1.8, 0.6, 1.0, false},
-    {0.20, Furniture::round_table, 0.7, 1.2, 0, 0, true},
-    {0.32, Furniture::shelf, 0.6, 1.2, 0.28, 0.42, false},
-    {0.46, Furniture::cabinet, 0.45, 1.6, 0.4, 0.62, false},
-    {0.54, Furniture::sofa, 1.4, 2.3, 0.8, 0.98, false},
-    {0.60, Furniture::bed, 0.9, 1.8, 1.9, 2.1, false},
-    {0.70, Furniture::boxes, 0.25, 0.7, 0.25, 0.7, false},
-    {0.80, Furniture::round_thing, 0.2, 0.55, 0, 0, true},
-    {0.86, Furniture::pedestal_mesh, 0.3, 0.6, 0, 0, true},
-    {0.94, Furniture::desk, 1.0, 1.6, 0.6, 0.8, false},
+    {0.14, Furniture::table, 0.8, 1.8, 0.6, 1.0, false},    {0.20, Furniture::round_table, 0.7, 1.2, 0, 0, true},
+    {0.32, Furniture::shelf, 0.6, 1.2, 0.28, 0.42, false},  {0.46, Furniture::cabinet, 0.45, 1.6, 0.4, 0.62, false},
+    {0.54, Furniture::sofa, 1.4, 2.3, 0.8, 0.98, false},    {0.60, Furniture::bed, 0.9, 1.8, 1.9, 2.1, false},
+    {0.70, Furniture::boxes, 0.25, 0.7, 0.25, 0.7, false},  {0.80, Furniture::round_thing, 0.2, 0.55, 0, 0, true},
+    {0.86, Furniture::pedestal_mesh, 0.3, 0.6, 0, 0, true}, {0.94, Furniture::desk, 1.0, 1.6, 0.6, 0.8, false},
     {1.00, Furniture::chair, 0.4, 0.5, 0, 0, true},  // a lone chair
 };
 
@@ -350,10 +361,19 @@ Frame against_wall(double W, double D, const Rect2& room, Rng& rng) {
   Frame f;
   const int s = rng.integer(0, 3);
   const double gap = rng.uniform(0.0, 0.03);
-  if (s == 0) { f.yaw = 0; f.origin = V3(rng.uniform(room.x0 + W / 2, room.x1 - W / 2), room.y0 + D / 2 + gap, 0); }
-  else if (s == 1) { f.yaw = M_PI; f.origin = V3(rng.uniform(room.x0 + W / 2, room.x1 - W / 2), room.y1 - D / 2 - gap, 0); }
-  else if (s == 2) { f.yaw = -M_PI / 2; f.origin = V3(room.x0 + D / 2 + gap, rng.uniform(room.y0 + W / 2, room.y1 - W / 2), 0); }
-  else { f.yaw = M_PI / 2; f.origin = V3(room.x1 - D / 2 - gap, rng.uniform(room.y0 + W / 2, room.y1 - W / 2), 0); }
+  if (s == 0) {
+    f.yaw = 0;
+    f.origin = V3(rng.uniform(room.x0 + W / 2, room.x1 - W / 2), room.y0 + D / 2 + gap, 0);
+  } else if (s == 1) {
+    f.yaw = M_PI;
+    f.origin = V3(rng.uniform(room.x0 + W / 2, room.x1 - W / 2), room.y1 - D / 2 - gap, 0);
+  } else if (s == 2) {
+    f.yaw = -M_PI / 2;
+    f.origin = V3(room.x0 + D / 2 + gap, rng.uniform(room.y0 + W / 2, room.y1 - W / 2), 0);
+  } else {
+    f.yaw = M_PI / 2;
+    f.origin = V3(room.x1 - D / 2 - gap, rng.uniform(room.y0 + W / 2, room.y1 - W / 2), 0);
+  }
   return f;
 }
 
@@ -416,10 +436,11 @@ void furnish_room(Builder& B, Rng& rng, const IndoorSceneConfig& cfg, const Rect
   const double target = cfg.furniture_coverage * room.area();
   for (int attempt = 0; attempt < 80 && covered < target; ++attempt) {
     const FurnitureDraw d = draw_furniture(rng);
-    const Frame f = stands_against_wall(d.kind) || rng.chance(0.35) ? against_wall(d.W, d.D, room, rng)
-                                                                    : free_standing(room, rng);
+    const Frame f =
+        stands_against_wall(d.kind) || rng.chance(0.35) ? against_wall(d.W, d.D, room, rng) : free_standing(room, rng);
     const Rect2 fp = footprint(f, d.W, d.D);
-    const double pad = (d.kind == Furniture::table || d.kind == Furniture::round_table) ? 0.45 : 0.0;  // room for chairs
+    const double pad =
+        (d.kind == Furniture::table || d.kind == Furniture::round_table) ? 0.45 : 0.0;  // room for chairs
     if (!inside_room(fp, room) || !footprint_free(fp, pad, plan, keep_free)) continue;
     B.furniture(d.kind, f, d.W, d.D, plan.ceiling);
     plan.obstacles.push_back(fp);
@@ -438,7 +459,8 @@ void place_floor_items(Builder& B, Rng& rng, const Rect2& room, const std::vecto
     for (const auto& o : keep_free) cc = cc || o.contains(x, y);
     if (cc) continue;
     double rad = 0.2, hh;
-    if (!B.mesh(Frame(), V3(x, y, 0), rng.uniform(0.25, 0.6), rad, hh)) B.ellipsoid(Frame(), V3(x, y, 0.15), V3(0.15, 0.15, 0.15));
+    if (!B.mesh(Frame(), V3(x, y, 0), rng.uniform(0.25, 0.6), rad, hh))
+      B.ellipsoid(Frame(), V3(x, y, 0.15), V3(0.15, 0.15, 0.15));
     plan.obstacles.push_back({x - rad, y - rad, x + rad, y + rad});
     B.count("floor_object");
   }
@@ -447,7 +469,8 @@ void place_floor_items(Builder& B, Rng& rng, const Rect2& room, const std::vecto
 /// The floor in front of and behind every door stays free, so the trajectory can pass.
 std::vector<Rect2> door_areas(const std::vector<FloorPlan::Door>& doors) {
   std::vector<Rect2> areas;
-  for (const auto& d : doors) areas.push_back({d.center.x() - 0.9, d.center.y() - 0.9, d.center.x() + 0.9, d.center.y() + 0.9});
+  for (const auto& d : doors)
+    areas.push_back({d.center.x() - 0.9, d.center.y() - 0.9, d.center.x() + 0.9, d.center.y() + 0.9});
   return areas;
 }
 

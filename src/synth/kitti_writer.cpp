@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // Outdoor dataset writer: scene -> drive -> one LiDAR revolution per pose -> KITTI odometry files.
 #include <spherenet/synth/kitti_writer.hpp>
 #include <spherenet/util/png.hpp>
@@ -50,8 +51,14 @@ std::vector<std::pair<int, int>> kitti_test_pairs(
   while (a < n) {
     int far = -1;
     for (int k = a; k < std::min(n, a + 100); ++k)
-      if ((pos[a] - pos[k]).norm() > min_distance) { far = k; break; }
-    if (far < 0) { ++a; continue; }
+      if ((pos[a] - pos[k]).norm() > min_distance) {
+        far = k;
+        break;
+      }
+    if (far < 0) {
+      ++a;
+      continue;
+    }
     const int b = far - 1;
     if (b > a) out.emplace_back(a, b);
     a = b + 1;
@@ -95,7 +102,8 @@ void write_3x4(std::ofstream& os, const Eigen::Matrix<double, 3, 4>& M) {
 void write_calib(const fs::path& p) {
   // KITTI odometry camera numbers (sequences 00-02): rectified focal length, principal point, stereo baselines.
   const double f = 718.856, cx = 607.1928, cy = 185.2157;
-  const double tx[4][3] = {{0, 0, 0}, {-386.1448, 0, 0}, {45.38225, -0.1130887, 3.779761e-3}, {-337.2877, 2.369057, 4.915215e-3}};
+  const double tx[4][3] = {
+      {0, 0, 0}, {-386.1448, 0, 0}, {45.38225, -0.1130887, 3.779761e-3}, {-337.2877, 2.369057, 4.915215e-3}};
   std::ofstream os = open_output(p);
   for (int k = 0; k < 4; ++k) {
     Eigen::Matrix<double, 3, 4> P;
@@ -113,8 +121,10 @@ class Preview {
  public:
   Preview(const OutdoorScene& sc, const Poses& poses, const PreviewConfig& pc, double reach) : sc_(sc) {
     for (const auto& T : poses) {
-      x0_ = std::min(x0_, T.translation().x() - reach); x1_ = std::max(x1_, T.translation().x() + reach);
-      y0_ = std::min(y0_, T.translation().y() - reach); y1_ = std::max(y1_, T.translation().y() + reach);
+      x0_ = std::min(x0_, T.translation().x() - reach);
+      x1_ = std::max(x1_, T.translation().x() + reach);
+      y0_ = std::min(y0_, T.translation().y() - reach);
+      y1_ = std::max(y1_, T.translation().y() + reach);
     }
     scale_ = (pc.max_side - 1) / std::max(x1_ - x0_, y1_ - y0_);
     W_ = static_cast<int>((x1_ - x0_) * scale_) + 1;
@@ -141,9 +151,13 @@ class Preview {
       for (int u = 0; u < W_; ++u) {
         const float h = top_[static_cast<std::size_t>(v) * W_ + u];
         if (h < -1e29f) continue;
-        if (h < 0.3f) { img.set(u, v, 170, 170, 170); continue; }
+        if (h < 0.3f) {
+          img.set(u, v, 170, 170, 170);
+          continue;
+        }
         const double k = std::min(1.0, (h - 0.3) / 10.0);  // blue (low) -> red (high)
-        img.set(u, v, static_cast<std::uint8_t>(40 + 215 * k), static_cast<std::uint8_t>(90 + 100 * (1 - std::fabs(2 * k - 1))),
+        img.set(u, v, static_cast<std::uint8_t>(40 + 215 * k),
+                static_cast<std::uint8_t>(90 + 100 * (1 - std::fabs(2 * k - 1))),
                 static_cast<std::uint8_t>(40 + 215 * (1 - k)));
       }
     for (const auto& T : poses) {
@@ -165,33 +179,46 @@ class Preview {
 void write_manifest(const OutdoorDatasetConfig& c, const std::vector<SequenceStats>& stats) {
   std::ofstream os = open_output(fs::path(c.out_dir) / "manifest.json");
   os.precision(10);
-  const auto& s = c.scene; const auto& d = c.drive; const auto& l = c.lidar;
-  os << "{\n  \"generator\": \"spherenet_synth outdoor\",\n  \"layout\": \"KITTI odometry (sequences/SS/velodyne/NNNNNN.bin, sequences/SS/calib.txt, poses/SS.txt)\",\n"
-     << "  \"seed\": " << c.seed << ",\n  \"sequences\": " << c.sequences << ",\n  \"first_sequence\": " << c.first_sequence
-     << ",\n  \"scans\": " << c.scans << ",\n  \"pair_distance\": " << c.pair_distance << ",\n"
-     << "  \"scene\": {\"min_block\": " << s.min_block << ", \"max_block\": " << s.max_block << ", \"road_width\": " << s.road_width
-     << ", \"sidewalk_width\": " << s.sidewalk_width << ", \"curb_height\": " << s.curb_height << ", \"slope\": " << s.slope
+  const auto& s = c.scene;
+  const auto& d = c.drive;
+  const auto& l = c.lidar;
+  os << "{\n  \"generator\": \"spherenet_synth outdoor\",\n  \"layout\": \"KITTI odometry "
+        "(sequences/SS/velodyne/NNNNNN.bin, sequences/SS/calib.txt, poses/SS.txt)\",\n"
+     << "  \"seed\": " << c.seed << ",\n  \"sequences\": " << c.sequences
+     << ",\n  \"first_sequence\": " << c.first_sequence << ",\n  \"scans\": " << c.scans
+     << ",\n  \"pair_distance\": " << c.pair_distance << ",\n"
+     << "  \"scene\": {\"min_block\": " << s.min_block << ", \"max_block\": " << s.max_block
+     << ", \"road_width\": " << s.road_width << ", \"sidewalk_width\": " << s.sidewalk_width
+     << ", \"curb_height\": " << s.curb_height << ", \"slope\": " << s.slope
      << ", \"turn_probability\": " << s.turn_probability << ", \"building_probability\": " << s.building_probability
      << ", \"min_building_height\": " << s.min_building_height << ", \"max_building_height\": " << s.max_building_height
-     << ", \"car_density\": " << s.car_density << ", \"tree_spacing\": " << s.tree_spacing << ", \"pole_spacing\": " << s.pole_spacing
-     << ", \"ground_resolution\": " << s.ground_resolution << "},\n"
-     << "  \"drive\": {\"speed\": " << d.speed << ", \"speed_variation\": " << d.speed_variation << ", \"scan_rate\": " << d.scan_rate
-     << ", \"lane_offset\": " << d.lane_offset << ", \"sensor_height\": " << d.sensor_height << ", \"turn_radius\": " << d.turn_radius << "},\n"
+     << ", \"car_density\": " << s.car_density << ", \"tree_spacing\": " << s.tree_spacing
+     << ", \"pole_spacing\": " << s.pole_spacing << ", \"ground_resolution\": " << s.ground_resolution << "},\n"
+     << "  \"drive\": {\"speed\": " << d.speed << ", \"speed_variation\": " << d.speed_variation
+     << ", \"scan_rate\": " << d.scan_rate << ", \"lane_offset\": " << d.lane_offset
+     << ", \"sensor_height\": " << d.sensor_height << ", \"turn_radius\": " << d.turn_radius << "},\n"
      << "  \"lidar\": {\"beams\": " << l.elevations_deg.size() << ", \"elevations_deg\": [";
   for (std::size_t i = 0; i < l.elevations_deg.size(); ++i) os << (i ? ", " : "") << l.elevations_deg[i];
-  os << "], \"azimuth_steps\": " << l.azimuth_steps << ", \"min_range\": " << l.min_range << ", \"max_range\": " << l.max_range
-     << ", \"range_sigma\": " << l.range_sigma << ", \"max_incidence_deg\": " << l.max_incidence_deg
-     << ", \"reference_range\": " << l.reference_range << ", \"signal_min\": " << l.signal_min << ", \"signal_full\": " << l.signal_full
+  os << "], \"azimuth_steps\": " << l.azimuth_steps << ", \"min_range\": " << l.min_range
+     << ", \"max_range\": " << l.max_range << ", \"range_sigma\": " << l.range_sigma
+     << ", \"max_incidence_deg\": " << l.max_incidence_deg << ", \"reference_range\": " << l.reference_range
+     << ", \"signal_min\": " << l.signal_min << ", \"signal_full\": " << l.signal_full
      << ", \"random_dropout\": " << l.random_dropout << ", \"intensity_sigma\": " << l.intensity_sigma
-     << ", \"noise\": " << (l.noise ? "true" : "false") << ", \"motion_distortion\": false},\n  \"sequence_stats\": [\n";
+     << ", \"noise\": " << (l.noise ? "true" : "false")
+     << ", \"motion_distortion\": false},\n  \"sequence_stats\": [\n";
   for (std::size_t i = 0; i < stats.size(); ++i) {
     const auto& st = stats[i];
     os << "    {\"name\": \"" << st.name << "\", \"scans\": " << st.scans << ", \"min_points\": " << st.min_points
-       << ", \"mean_points\": " << st.mean_points << ", \"max_points\": " << st.max_points << ", \"mean_range_m\": " << st.mean_range
-       << ", \"max_range_m\": " << st.max_range << ", \"route_length_m\": " << st.route_length << ", \"pairs\": " << st.pairs
-       << ", \"mean_pair_distance_m\": " << st.mean_pair_distance << ", \"shapes\": " << st.shapes << ", \"objects\": {";
+       << ", \"mean_points\": " << st.mean_points << ", \"max_points\": " << st.max_points
+       << ", \"mean_range_m\": " << st.mean_range << ", \"max_range_m\": " << st.max_range
+       << ", \"route_length_m\": " << st.route_length << ", \"pairs\": " << st.pairs
+       << ", \"mean_pair_distance_m\": " << st.mean_pair_distance << ", \"shapes\": " << st.shapes
+       << ", \"objects\": {";
     bool first = true;
-    for (const auto& kv : st.objects) { os << (first ? "" : ", ") << "\"" << kv.first << "\": " << kv.second; first = false; }
+    for (const auto& kv : st.objects) {
+      os << (first ? "" : ", ") << "\"" << kv.first << "\": " << kv.second;
+      first = false;
+    }
     os << "}}" << (i + 1 < stats.size() ? "," : "") << "\n";
   }
   os << "  ]\n}\n";
@@ -267,7 +294,10 @@ Positions write_poses(const OutdoorSequence& seq, const fs::path& path, Sequence
 void write_times(const OutdoorDatasetConfig& c, const fs::path& path) {
   std::ofstream os = open_output(path);
   char buf[32];
-  for (int k = 0; k < c.scans; ++k) { std::snprintf(buf, sizeof buf, "%e\n", k / c.drive.scan_rate); os << buf; }
+  for (int k = 0; k < c.scans; ++k) {
+    std::snprintf(buf, sizeof buf, "%e\n", k / c.drive.scan_rate);
+    os << buf;
+  }
 }
 
 void write_test_pairs(const Positions& pos, double pair_distance, const fs::path& path, SequenceStats& st) {
@@ -310,7 +340,8 @@ SequenceStats generate_sequence(const OutdoorDatasetConfig& c, int q, const Data
   }
   st.seconds = sw.seconds();
   out.say("sequence " + st.name + ": " + std::to_string(st.pairs) + " test pairs, " +
-          std::to_string(static_cast<int>(st.route_length)) + " m driven, " + std::to_string(static_cast<int>(st.seconds)) + " s");
+          std::to_string(static_cast<int>(st.route_length)) + " m driven, " +
+          std::to_string(static_cast<int>(st.seconds)) + " s");
   return st;
 }
 

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // Spinning LiDAR model: rays in a fixed (azimuth, elevation) lattice, closest hit, then the sensor model
 // (incidence / signal-strength dropout, Gaussian range noise, intensity) with stateless per-ray random numbers.
 #include <spherenet/synth/lidar.hpp>
@@ -25,7 +26,8 @@ void LidarConfig::validate() const {
   if (!(min_range >= 0) || !(max_range > min_range) || max_range > 1000)
     throw InputError("lidar: need 0 <= min_range < max_range <= 1000 m");
   if (!(range_sigma >= 0 && range_sigma <= 1)) throw InputError("lidar: range sigma must be in [0, 1] m");
-  if (!(max_incidence_deg > 0 && max_incidence_deg <= 90)) throw InputError("lidar: max incidence must be in (0, 90] deg");
+  if (!(max_incidence_deg > 0 && max_incidence_deg <= 90))
+    throw InputError("lidar: max incidence must be in (0, 90] deg");
   if (!(reference_range > 0)) throw InputError("lidar: reference range must be > 0");
   if (!(signal_min >= 0) || !(signal_full > signal_min) || signal_full > 1)
     throw InputError("lidar: need 0 <= signal_min < signal_full <= 1");
@@ -64,7 +66,8 @@ LidarScan scan_lidar(const Geometry& geo, const std::vector<float>& refl, const 
       const float rf = h.shape >= 0 && h.shape < static_cast<int>(refl.size()) ? refl[h.shape] : 0.3f;
       const double fall = std::min(1.0, std::pow(c.reference_range / h.t, 2));
       const double signal = rf * cos_inc * fall;
-      const double p = std::clamp((signal - c.signal_min) / (c.signal_full - c.signal_min), 0.0, 1.0) * (1 - c.random_dropout);
+      const double p =
+          std::clamp((signal - c.signal_min) / (c.signal_full - c.signal_min), 0.0, 1.0) * (1 - c.random_dropout);
       if (!(hash_uniform(s_keep, id) < p)) continue;
       double r = h.t;
       double in = rf * cos_inc;

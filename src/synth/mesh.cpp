@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // Mesh reader for OFF / COFF and PLY (ascii, binary_little_endian): vertex x y z (+ ignored properties) and a
 // face list. Small on purpose: it only has to read the real meshes shipped in ../shared/data.
 #include <spherenet/synth/mesh.hpp>
@@ -99,11 +100,31 @@ double read_binary(std::istream& in, const std::string& t, const std::string& pa
   if (!in.read(buf, n)) fail(path, "truncated binary data");
   if (t == "char" || t == "int8") return static_cast<signed char>(buf[0]);
   if (t == "uchar" || t == "uint8") return static_cast<unsigned char>(buf[0]);
-  if (t == "short" || t == "int16") { std::int16_t v; std::memcpy(&v, buf, 2); return v; }
-  if (t == "ushort" || t == "uint16") { std::uint16_t v; std::memcpy(&v, buf, 2); return v; }
-  if (t == "int" || t == "int32") { std::int32_t v; std::memcpy(&v, buf, 4); return v; }
-  if (t == "uint" || t == "uint32") { std::uint32_t v; std::memcpy(&v, buf, 4); return v; }
-  if (t == "float" || t == "float32") { float v; std::memcpy(&v, buf, 4); return v; }
+  if (t == "short" || t == "int16") {
+    std::int16_t v;
+    std::memcpy(&v, buf, 2);
+    return v;
+  }
+  if (t == "ushort" || t == "uint16") {
+    std::uint16_t v;
+    std::memcpy(&v, buf, 2);
+    return v;
+  }
+  if (t == "int" || t == "int32") {
+    std::int32_t v;
+    std::memcpy(&v, buf, 4);
+    return v;
+  }
+  if (t == "uint" || t == "uint32") {
+    std::uint32_t v;
+    std::memcpy(&v, buf, 4);
+    return v;
+  }
+  if (t == "float" || t == "float32") {
+    float v;
+    std::memcpy(&v, buf, 4);
+    return v;
+  }
   double v;
   std::memcpy(&v, buf, 8);
   return v;
@@ -121,16 +142,21 @@ TriangleMesh read_ply(const std::string& path) {
     std::istringstream s(line);
     std::string key;
     s >> key;
-    if (key == "format") s >> format;
-    else if (key == "element") { PlyElement e; s >> e.name >> e.count; elements.push_back(e); }
-    else if (key == "property") {
+    if (key == "format")
+      s >> format;
+    else if (key == "element") {
+      PlyElement e;
+      s >> e.name >> e.count;
+      elements.push_back(e);
+    } else if (key == "property") {
       if (elements.empty()) fail(path, "property before element");
       PlyProperty p;
       s >> p.type;
       if (p.type == "list") s >> p.count_type >> p.type;
       s >> p.name;
       elements.back().props.push_back(p);
-    } else if (key == "end_header") break;
+    } else if (key == "end_header")
+      break;
   }
   if (format != "ascii" && format != "binary_little_endian")
     fail(path, "unsupported PLY format '" + format + "' (ascii or binary_little_endian)");
@@ -141,7 +167,12 @@ TriangleMesh read_ply(const std::string& path) {
     int ix = -1, iy = -1, iz = -1, iface = -1;
     for (int k = 0; k < static_cast<int>(e.props.size()); ++k) {
       const auto& n = e.props[k].name;
-      if (n == "x") ix = k; else if (n == "y") iy = k; else if (n == "z") iz = k;
+      if (n == "x")
+        ix = k;
+      else if (n == "y")
+        iy = k;
+      else if (n == "z")
+        iz = k;
       if (!e.props[k].count_type.empty() && (n == "vertex_indices" || n == "vertex_index")) iface = k;
     }
     const bool is_vertex = e.name == "vertex", is_face = e.name == "face";
@@ -158,11 +189,16 @@ TriangleMesh read_ply(const std::string& path) {
         const auto& p = e.props[k];
         auto value = [&](const std::string& t) {
           double v = 0;
-          if (ascii) { if (!(src >> v)) fail(path, "bad ascii " + e.name + " row " + std::to_string(r)); }
-          else v = read_binary(src, t, path);
+          if (ascii) {
+            if (!(src >> v)) fail(path, "bad ascii " + e.name + " row " + std::to_string(r));
+          } else
+            v = read_binary(src, t, path);
           return v;
         };
-        if (p.count_type.empty()) { vals[k] = value(p.type); continue; }
+        if (p.count_type.empty()) {
+          vals[k] = value(p.type);
+          continue;
+        }
         const long n = static_cast<long>(value(p.count_type));
         if (n < 0 || n > 1000) fail(path, "bad list length");
         if (k == iface) idx.resize(n);
@@ -186,9 +222,12 @@ TriangleMesh load_mesh(const std::string& path) {
   std::string ext = fs::path(path).extension().string();
   std::transform(ext.begin(), ext.end(), ext.begin(), ::tolower);
   TriangleMesh m;
-  if (ext == ".off") m = read_off(path);
-  else if (ext == ".ply") m = read_ply(path);
-  else fail(path, "unknown mesh extension '" + ext + "' (.off or .ply)");
+  if (ext == ".off")
+    m = read_off(path);
+  else if (ext == ".ply")
+    m = read_ply(path);
+  else
+    fail(path, "unknown mesh extension '" + ext + "' (.off or .ply)");
   if (m.faces.empty()) fail(path, "mesh has no faces");
   for (const auto& v : m.vertices)
     if (!v.allFinite()) fail(path, "non-finite vertex");
@@ -199,7 +238,10 @@ TriangleMesh load_mesh(const std::string& path) {
 void normalize_mesh(TriangleMesh& mesh) {
   if (mesh.vertices.empty()) return;
   Eigen::Vector3f lo = mesh.vertices[0], hi = mesh.vertices[0];
-  for (const auto& v : mesh.vertices) { lo = lo.cwiseMin(v); hi = hi.cwiseMax(v); }
+  for (const auto& v : mesh.vertices) {
+    lo = lo.cwiseMin(v);
+    hi = hi.cwiseMax(v);
+  }
   const Eigen::Vector3f c = 0.5f * (lo + hi);
   const float s = (hi - lo).maxCoeff();
   const float inv = s > 0 ? 1.f / s : 1.f;

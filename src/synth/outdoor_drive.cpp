@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // Vehicle path: the route's centre line with rounded corners, offset into the right-hand lane, sampled at the
 // scan rate. Arc length is measured on the offset (driven) path so the speed is the vehicle's.
 #include <spherenet/synth/outdoor_drive.hpp>
@@ -37,13 +38,19 @@ Poses generate_drive(const OutdoorScene& scene, const OutdoorDriveConfig& c, int
   auto line = [&](const V2& a, const V2& b) {
     const double L = (b - a).norm();
     const V2 t = (b - a) / L;
-    for (double s = 0; s < L; s += step) { pts.push_back(a + s * t); tan.push_back(t); }
+    for (double s = 0; s < L; s += step) {
+      pts.push_back(a + s * t);
+      tan.push_back(t);
+    }
   };
   const double r = std::min(c.turn_radius, 0.45 * scene.pitch);
   V2 cur = nodes[0];
   for (std::size_t i = 1; i < nodes.size(); ++i) {
     const V2 t_in = (nodes[i] - nodes[i - 1]).normalized();
-    if (i + 1 == nodes.size()) { line(cur, nodes[i]); break; }
+    if (i + 1 == nodes.size()) {
+      line(cur, nodes[i]);
+      break;
+    }
     const V2 t_out = (nodes[i + 1] - nodes[i]).normalized();
     const double cross = t_in.x() * t_out.y() - t_in.y() * t_out.x();
     if (std::fabs(cross) < 1e-9) continue;  // straight on: keep going
@@ -77,7 +84,9 @@ Poses generate_drive(const OutdoorScene& scene, const OutdoorDriveConfig& c, int
   std::size_t j = 0;
   for (int k = 0; k < num_scans; ++k) {
     const double t = k / c.scan_rate;
-    if (k) s += c.speed * (1 + c.speed_variation * (0.6 * std::sin(w1 * t + f1) + 0.4 * std::sin(w2 * t + f2))) / c.scan_rate;
+    if (k)
+      s +=
+          c.speed * (1 + c.speed_variation * (0.6 * std::sin(w1 * t + f1) + 0.4 * std::sin(w2 * t + f2))) / c.scan_rate;
     while (j + 1 < arc.size() && arc[j + 1] <= s) ++j;
     if (j + 1 >= arc.size()) throw InputError("route too short for " + std::to_string(num_scans) + " scans");
     const double u = (s - arc[j]) / std::max(1e-9, arc[j + 1] - arc[j]);

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // Outdoor street scene generator. A Manhattan grid (pitch P, streets along x = iP and y = jP) on a terrain of two
 // long sinusoids; only the streets the route uses (and the streets meeting it at its intersections) are
 // furnished, since nothing else is in LiDAR range. The ground is one triangle mesh whose grid contains the curb
@@ -25,12 +26,14 @@ void OutdoorSceneConfig::validate() const {
   if (!(curb_height >= 0 && curb_height <= 0.5)) throw InputError("curb height must be in [0, 0.5] m");
   if (!(slope >= 0 && slope <= 0.15)) throw InputError("slope must be in [0, 0.15]");
   for (double p : {turn_probability, building_probability, car_density})
-    if (!(p >= 0 && p <= 1)) throw InputError("turn probability, building probability and car density must be in [0, 1]");
+    if (!(p >= 0 && p <= 1))
+      throw InputError("turn probability, building probability and car density must be in [0, 1]");
   if (!(min_building_height >= 2) || !(max_building_height >= min_building_height) || max_building_height > 200)
     throw InputError("building heights: need 2 <= min <= max <= 200 m");
   if (!(tree_spacing >= 3)) throw InputError("tree spacing must be >= 3 m");
   if (!(pole_spacing >= 5)) throw InputError("pole spacing must be >= 5 m");
-  if (!(ground_resolution >= 0.25 && ground_resolution <= 20)) throw InputError("ground resolution must be in [0.25, 20] m");
+  if (!(ground_resolution >= 0.25 && ground_resolution <= 20))
+    throw InputError("ground resolution must be in [0.25, 20] m");
 }
 
 double StreetRoute::length() const {
@@ -65,7 +68,9 @@ class Builder {
     const Vec3 p = sd.origin + s * sd.t + d * sd.n;
     return sc_.terrain(p.x(), p.y()) + (d > 0 ? cfg_.curb_height : 0.0);
   }
-  Vec3 at(const Side& sd, double s, double d, double z) const { return sd.origin + s * sd.t + d * sd.n + Vec3(0, 0, z); }
+  Vec3 at(const Side& sd, double s, double d, double z) const {
+    return sd.origin + s * sd.t + d * sd.n + Vec3(0, 0, z);
+  }
   // Rotation with local x along t, local z up (proper: y = z x t).
   static Eigen::Matrix3f frame(const Vec3& t, const Vec3& up = Vec3::UnitZ()) {
     const Vec3 x = (t - t.dot(up) * up).normalized();
@@ -180,7 +185,8 @@ void Builder::fence(const Side& sd) {
   for (double s = 1.0; s + step < sd.length - 1.0; s += step) {
     const double g0 = ground(sd, s, d), g1 = ground(sd, s + step, d);
     if (wall) {
-      beam(at(sd, s, d, g0 + 0.5 * height - 0.2), at(sd, s + step, d, g1 + 0.5 * height - 0.2), 0.2, height + 0.4, refl);
+      beam(at(sd, s, d, g0 + 0.5 * height - 0.2), at(sd, s + step, d, g1 + 0.5 * height - 0.2), 0.2, height + 0.4,
+           refl);
     } else {
       box(at(sd, s, d, g0 + 0.5 * height), frame(sd.t), Vec3(0.04, 0.04, 0.5 * height), refl);
       for (double f : {0.35, 0.9})
@@ -192,25 +198,29 @@ void Builder::fence(const Side& sd) {
   for (int k = rng_.integer(0, 2); k > 0; --k) {
     const double s = rng_.uniform(8.0, sd.length - 8.0), dd = d + rng_.uniform(4.0, 15.0);
     const Vec3 half(rng_.uniform(1.5, 4.0), rng_.uniform(1.5, 3.0), rng_.uniform(1.1, 1.8));
-    box(at(sd, s, dd, ground(sd, s, dd) + half.z() - 0.2), frame(sd.t), half, static_cast<float>(rng_.uniform(0.2, 0.6)), 0.05f);
+    box(at(sd, s, dd, ground(sd, s, dd) + half.z() - 0.2), frame(sd.t), half,
+        static_cast<float>(rng_.uniform(0.2, 0.6)), 0.05f);
     count("sheds");
   }
 }
 
 void Builder::trees(const Side& sd) {
-  for (double s = rng_.uniform(2.0, cfg_.tree_spacing); s < sd.length - 2.0; s += cfg_.tree_spacing * rng_.uniform(0.7, 1.3)) {
+  for (double s = rng_.uniform(2.0, cfg_.tree_spacing); s < sd.length - 2.0;
+       s += cfg_.tree_spacing * rng_.uniform(0.7, 1.3)) {
     const double d = rng_.uniform(0.8, std::max(0.9, cfg_.sidewalk_width - 0.8));
     const double trunk = rng_.uniform(2.0, 3.5), r = rng_.uniform(0.1, 0.22);
     const Vec3 base = at(sd, s, d, ground(sd, s, d) - 0.1);
     cylinder(base, r, trunk + 0.6, 0.3f);
     const double rh = rng_.uniform(1.5, 3.0), rz = rng_.uniform(1.3, 2.5);
-    ellipsoid(base + Vec3(0, 0, trunk + 0.7 * rz), Vec3(rh, rh * rng_.uniform(0.8, 1.2), rz), static_cast<float>(rng_.uniform(0.35, 0.6)));
+    ellipsoid(base + Vec3(0, 0, trunk + 0.7 * rz), Vec3(rh, rh * rng_.uniform(0.8, 1.2), rz),
+              static_cast<float>(rng_.uniform(0.35, 0.6)));
     count("trees");
   }
 }
 
 void Builder::poles(const Side& sd) {
-  for (double s = rng_.uniform(3.0, cfg_.pole_spacing); s < sd.length - 3.0; s += cfg_.pole_spacing * rng_.uniform(0.85, 1.15)) {
+  for (double s = rng_.uniform(3.0, cfg_.pole_spacing); s < sd.length - 3.0;
+       s += cfg_.pole_spacing * rng_.uniform(0.85, 1.15)) {
     const double d = 0.45, h = rng_.uniform(6.0, 8.5);
     const Vec3 base = at(sd, s, d, ground(sd, s, d) - 0.1);
     cylinder(base, 0.08, h, 0.45f);
@@ -238,8 +248,10 @@ void Builder::car(const Vec3& c, const Vec3& dir) {
   auto local = [&](double x, double y, double z) -> Vec3 { return c + Rd * Vec3(x, y, z); };
   box(local(0, 0, 0.28 + 0.5 * body), R, Vec3(0.5 * L, 0.5 * W, 0.5 * body), paint, 0.08f);
   const bool van = rng_.chance(0.15);
-  const double cab = van ? 0.85 * L : rng_.uniform(0.45, 0.6) * L, ch = van ? rng_.uniform(0.8, 1.1) : rng_.uniform(0.45, 0.6);
-  box(local(van ? -0.05 * L : -0.05 * L, 0, 0.28 + body + 0.5 * ch), R, Vec3(0.5 * cab, 0.46 * W, 0.5 * ch), paint * 0.7f, 0.15f);
+  const double cab = van ? 0.85 * L : rng_.uniform(0.45, 0.6) * L,
+               ch = van ? rng_.uniform(0.8, 1.1) : rng_.uniform(0.45, 0.6);
+  box(local(van ? -0.05 * L : -0.05 * L, 0, 0.28 + body + 0.5 * ch), R, Vec3(0.5 * cab, 0.46 * W, 0.5 * ch),
+      paint * 0.7f, 0.15f);
   Eigen::Matrix3d Rw;  // wheel axis along the car's y
   Rw.col(0) = Rd.col(0);
   Rw.col(1) = Rd.col(2);
@@ -286,7 +298,8 @@ void Builder::ground_mesh(double x0, double y0, double x1, double y1) {
     }
     for (long i = static_cast<long>(std::floor(lo / P)) - 1; i <= static_cast<long>(std::ceil(hi / P)) + 1; ++i) {
       const double a = i * P + hw, b = (i + 1) * P - hw;
-      for (auto e : {std::make_pair(a - 0.01, false), std::make_pair(a, true), std::make_pair(b, true), std::make_pair(b + 0.01, false)})
+      for (auto e : {std::make_pair(a - 0.01, false), std::make_pair(a, true), std::make_pair(b, true),
+                     std::make_pair(b + 0.01, false)})
         if (e.first >= lo && e.first <= hi) v.push_back(e);
     }
     std::sort(v.begin(), v.end());
@@ -298,8 +311,9 @@ void Builder::ground_mesh(double x0, double y0, double x1, double y1) {
   const int nx = static_cast<int>(xs.size()), ny = static_cast<int>(ys.size());
   for (const auto& y : ys)
     for (const auto& x : xs)
-      m.vertices.emplace_back(static_cast<float>(x.first), static_cast<float>(y.first),
-                              static_cast<float>(sc_.terrain(x.first, y.first) + (x.second && y.second ? cfg_.curb_height : 0.0)));
+      m.vertices.emplace_back(
+          static_cast<float>(x.first), static_cast<float>(y.first),
+          static_cast<float>(sc_.terrain(x.first, y.first) + (x.second && y.second ? cfg_.curb_height : 0.0)));
   for (int j = 0; j + 1 < ny; ++j)
     for (int i = 0; i + 1 < nx; ++i) {
       const int a = j * nx + i, b = a + 1, c = a + nx, d = c + 1;
@@ -334,7 +348,10 @@ OutdoorScene generate_outdoor_scene(const OutdoorSceneConfig& cfg, double route_
   int ix = 0, iy = 0, dx = 1, dy = 0;
   std::set<std::tuple<int, int, int, int>> edges;  // undirected street edges to furnish
   auto add_edge = [&](int ax, int ay, int bx, int by) {
-    if (std::make_pair(ax, ay) > std::make_pair(bx, by)) { std::swap(ax, bx); std::swap(ay, by); }
+    if (std::make_pair(ax, ay) > std::make_pair(bx, by)) {
+      std::swap(ax, bx);
+      std::swap(ay, by);
+    }
     edges.insert({ax, ay, bx, by});
   };
   sc.route.nodes.emplace_back(0.0, 0.0);
@@ -370,14 +387,18 @@ OutdoorScene generate_outdoor_scene(const OutdoorSceneConfig& cfg, double route_
       sd.t = t;
       sd.origin = A + hw * t + hw * sd.n;
       sd.length = P - 2 * hw;
-      if (rng.chance(cfg.building_probability)) b.building_row(sd);
-      else b.fence(sd);
+      if (rng.chance(cfg.building_probability))
+        b.building_row(sd);
+      else
+        b.fence(sd);
       if (rng.chance(0.6)) b.trees(sd);
       b.poles(sd);
       b.cars(sd);
     }
-    x0 = std::min({x0, A.x(), B.x()}); x1 = std::max({x1, A.x(), B.x()});
-    y0 = std::min({y0, A.y(), B.y()}); y1 = std::max({y1, A.y(), B.y()});
+    x0 = std::min({x0, A.x(), B.x()});
+    x1 = std::max({x1, A.x(), B.x()});
+    y0 = std::min({y0, A.y(), B.y()});
+    y1 = std::max({y1, A.y(), B.y()});
   }
   const double margin = 0.5 * P;
   b.ground_mesh(x0 - margin, y0 - margin, x1 + margin, y1 + margin);

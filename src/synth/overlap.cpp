@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #include <spherenet/synth/overlap.hpp>
 
 #include "voxel_hash.hpp"
@@ -33,7 +34,8 @@ namespace {
 // Points bucketed in cells of the query radius: a neighbour lies in one of the 8 cells the radius ball touches.
 class NeighbourGrid {
  public:
-  NeighbourGrid(const Points& pts, double radius) : pts_(pts), inv_(static_cast<float>(1.0 / radius)), r2_(static_cast<float>(radius * radius)) {
+  NeighbourGrid(const Points& pts, double radius)
+      : pts_(pts), inv_(static_cast<float>(1.0 / radius)), r2_(static_cast<float>(radius * radius)) {
     std::vector<std::pair<std::uint64_t, int>> keyed(pts.size());
     for (std::size_t i = 0; i < pts.size(); ++i) keyed[i] = {voxel_key(pts[i], inv_), static_cast<int>(i)};
     std::sort(keyed.begin(), keyed.end());
@@ -47,7 +49,8 @@ class NeighbourGrid {
     for (const auto& p : pts) box_.extend(p);
   }
   bool has_neighbour(const Point& q) const {
-    if ((q.array() < box_.lo.array() - 1.f / inv_).any() || (q.array() > box_.hi.array() + 1.f / inv_).any()) return false;
+    if ((q.array() < box_.lo.array() - 1.f / inv_).any() || (q.array() > box_.hi.array() + 1.f / inv_).any())
+      return false;
     const Eigen::Vector3f s = q * inv_;
     int base[3], step[3];
     for (int a = 0; a < 3; ++a) {
@@ -65,7 +68,10 @@ class NeighbourGrid {
   }
   struct Box {
     Eigen::Vector3f lo = Eigen::Vector3f::Constant(1e30f), hi = Eigen::Vector3f::Constant(-1e30f);
-    void extend(const Eigen::Vector3f& p) { lo = lo.cwiseMin(p); hi = hi.cwiseMax(p); }
+    void extend(const Eigen::Vector3f& p) {
+      lo = lo.cwiseMin(p);
+      hi = hi.cwiseMax(p);
+    }
   };
   const Box& box() const { return box_; }
 
@@ -88,7 +94,8 @@ Points strided(const Points& pts, std::size_t max_n) {
 
 }  // namespace
 
-std::vector<PairGt> compute_pair_gt(const std::vector<Points>& fragments, const Poses& poses, const OverlapConfig& cfg) {
+std::vector<PairGt> compute_pair_gt(const std::vector<Points>& fragments, const Poses& poses,
+                                    const OverlapConfig& cfg) {
   cfg.validate();
   if (fragments.size() != poses.size()) throw InputError("compute_pair_gt: fragments and poses differ in number");
   const int n = static_cast<int>(fragments.size());

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #include <spherenet/synth/preview.hpp>
 #include <spherenet/util/png.hpp>
 
@@ -17,12 +18,30 @@ void fragment_colour(int i, std::uint8_t rgb[3]) {
   const double c = v * s, x = c * (1 - std::fabs(std::fmod(h, 2.0) - 1)), m = v - c;
   double r = 0, g = 0, b = 0;
   switch (static_cast<int>(h)) {
-    case 0: r = c; g = x; break;
-    case 1: r = x; g = c; break;
-    case 2: g = c; b = x; break;
-    case 3: g = x; b = c; break;
-    case 4: r = x; b = c; break;
-    default: r = c; b = x; break;
+    case 0:
+      r = c;
+      g = x;
+      break;
+    case 1:
+      r = x;
+      g = c;
+      break;
+    case 2:
+      g = c;
+      b = x;
+      break;
+    case 3:
+      g = x;
+      b = c;
+      break;
+    case 4:
+      r = x;
+      b = c;
+      break;
+    default:
+      r = c;
+      b = x;
+      break;
   }
   rgb[0] = static_cast<std::uint8_t>(255 * (r + m));
   rgb[1] = static_cast<std::uint8_t>(255 * (g + m));
@@ -39,12 +58,15 @@ void write_preview(const std::string& path, const std::vector<Points>& fragments
     for (const auto& p : fragments[f]) {
       const Eigen::Vector3d w = poses[f] * p.cast<double>();
       if (w.z() > cfg.max_height) continue;
-      x0 = std::min(x0, w.x()); x1 = std::max(x1, w.x());
-      y0 = std::min(y0, w.y()); y1 = std::max(y1, w.y());
+      x0 = std::min(x0, w.x());
+      x1 = std::max(x1, w.x());
+      y0 = std::min(y0, w.y());
+      y1 = std::max(y1, w.y());
     }
   if (!(x1 > x0) || !(y1 > y0)) throw InputError("preview: no points to draw");
   const double scale = (cfg.max_side - 1) / std::max(x1 - x0, y1 - y0);
-  const int W = std::max(1, static_cast<int>((x1 - x0) * scale) + 1), H = std::max(1, static_cast<int>((y1 - y0) * scale) + 1);
+  const int W = std::max(1, static_cast<int>((x1 - x0) * scale) + 1),
+            H = std::max(1, static_cast<int>((y1 - y0) * scale) + 1);
   Image img(W, H, 255, 255, 255);
   std::vector<float> zbuf(static_cast<std::size_t>(W) * H, -1e30f);
   auto pixel = [&](const Eigen::Vector3d& w, int& u, int& v) {
@@ -64,7 +86,8 @@ void write_preview(const std::string& path, const std::vector<Points>& fragments
       z = static_cast<float>(w.z());
       // shade by height so furniture stands out from the floor
       const double k = 0.55 + 0.45 * std::min(1.0, std::max(0.0, w.z() / 2.0));
-      img.set(u, v, static_cast<std::uint8_t>(c[0] * k), static_cast<std::uint8_t>(c[1] * k), static_cast<std::uint8_t>(c[2] * k));
+      img.set(u, v, static_cast<std::uint8_t>(c[0] * k), static_cast<std::uint8_t>(c[1] * k),
+              static_cast<std::uint8_t>(c[2] * k));
     }
   }
   for (const auto& T : poses) {

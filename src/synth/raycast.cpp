@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // Analytic primitives + triangle BVH. Every primitive is intersected in its local frame; the world ray is mapped
 // with x_local = A x_world + b, which keeps t unchanged (directions are not renormalised).
 #include <spherenet/synth/mesh.hpp>
@@ -30,8 +31,9 @@ float half_area(const Aabb& b) {
 }
 
 // Binned SAH split (16 bins on the longest centroid axis); falls back to a median split when SAH finds nothing.
-void build_range(Bvh& bvh, const std::vector<Aabb>& boxes, const std::vector<Eigen::Vector3f,
-                 Eigen::aligned_allocator<Eigen::Vector3f>>& centers, int begin, int end, int max_leaf) {
+void build_range(Bvh& bvh, const std::vector<Aabb>& boxes,
+                 const std::vector<Eigen::Vector3f, Eigen::aligned_allocator<Eigen::Vector3f>>& centers, int begin,
+                 int end, int max_leaf) {
   const int node_index = static_cast<int>(bvh.nodes.size());
   bvh.nodes.emplace_back();
   Aabb box, cbox;
@@ -80,21 +82,26 @@ void build_range(Bvh& bvh, const std::vector<Aabb>& boxes, const std::vector<Eig
     cnt += bin_count[b];
     if (cnt == 0 || right_count[b + 1] == 0) continue;
     const float cost = half_area(acc) * cnt + right_area[b + 1] * right_count[b + 1];
-    if (cost < best_cost) { best_cost = cost; best_split = b; }
+    if (cost < best_cost) {
+      best_cost = cost;
+      best_split = b;
+    }
   }
   int mid;
   const float leaf_cost = half_area(box) * n;
   if (best_split >= 0 && (best_cost < leaf_cost || n > 4 * max_leaf)) {
     mid = static_cast<int>(std::partition(bvh.order.begin() + begin, bvh.order.begin() + end,
-                                          [&](int item) { return bin_of(item) <= best_split; }) - bvh.order.begin());
+                                          [&](int item) { return bin_of(item) <= best_split; }) -
+                           bvh.order.begin());
   } else if (n <= 4 * max_leaf) {
     bvh.nodes[node_index].start = begin;
     bvh.nodes[node_index].count = n;
     return;
   } else {
     mid = (begin + end) / 2;
-    std::nth_element(bvh.order.begin() + begin, bvh.order.begin() + mid, bvh.order.begin() + end,
-                     [&](int a, int b) { return centers[a][axis] < centers[b][axis] || (centers[a][axis] == centers[b][axis] && a < b); });
+    std::nth_element(bvh.order.begin() + begin, bvh.order.begin() + mid, bvh.order.begin() + end, [&](int a, int b) {
+      return centers[a][axis] < centers[b][axis] || (centers[a][axis] == centers[b][axis] && a < b);
+    });
   }
   if (mid == begin || mid == end) mid = (begin + end) / 2;
   build_range(bvh, boxes, centers, begin, mid, max_leaf);
@@ -104,7 +111,8 @@ void build_range(Bvh& bvh, const std::vector<Aabb>& boxes, const std::vector<Eig
 
 // Visits leaves front to back; `leaf(item, t_max)` may shrink t_max.
 template <class LeafFn>
-void traverse(const Bvh& bvh, const Eigen::Vector3f& o, const Eigen::Vector3f& d, float tmin, float& tmax, LeafFn&& leaf) {
+void traverse(const Bvh& bvh, const Eigen::Vector3f& o, const Eigen::Vector3f& d, float tmin, float& tmax,
+              LeafFn&& leaf) {
   if (bvh.nodes.empty()) return;
   const Eigen::Vector3f inv = d.cwiseInverse();
   int stack[64];
@@ -119,7 +127,10 @@ void traverse(const Bvh& bvh, const Eigen::Vector3f& o, const Eigen::Vector3f& d
       int c0 = node + 1, c1 = n.start;
       float t0 = ray_box(bvh.nodes[c0].box, o, inv, tmin, tmax);
       float t1 = ray_box(bvh.nodes[c1].box, o, inv, tmin, tmax);
-      if (t1 < t0) { std::swap(t0, t1); std::swap(c0, c1); }
+      if (t1 < t0) {
+        std::swap(t0, t1);
+        std::swap(c0, c1);
+      }
       if (t0 != INFINITY) {
         if (t1 != INFINITY && sp < 64) stack[sp++] = c1;
         node = c0;
@@ -130,7 +141,11 @@ void traverse(const Bvh& bvh, const Eigen::Vector3f& o, const Eigen::Vector3f& d
     bool found = false;
     while (sp > 0) {
       const int c = stack[--sp];
-      if (ray_box(bvh.nodes[c].box, o, inv, tmin, tmax) != INFINITY) { node = c; found = true; break; }
+      if (ray_box(bvh.nodes[c].box, o, inv, tmin, tmax) != INFINITY) {
+        node = c;
+        found = true;
+        break;
+      }
     }
     if (!found) return;
   }
@@ -162,7 +177,9 @@ MeshShape::MeshShape(const TriangleMesh& mesh) {
     e1_.push_back(b - a);
     e2_.push_back(c - a);
     Aabb box;
-    box.extend(a); box.extend(b); box.extend(c);
+    box.extend(a);
+    box.extend(b);
+    box.extend(c);
     boxes.push_back(box);
     bounds_.extend(box);
   }
@@ -171,10 +188,14 @@ MeshShape::MeshShape(const TriangleMesh& mesh) {
   // store triangles in leaf order for cache locality
   Vec3s v0(v0_.size()), e1(v0_.size()), e2(v0_.size());
   for (std::size_t i = 0; i < bvh_.order.size(); ++i) {
-    v0[i] = v0_[bvh_.order[i]]; e1[i] = e1_[bvh_.order[i]]; e2[i] = e2_[bvh_.order[i]];
+    v0[i] = v0_[bvh_.order[i]];
+    e1[i] = e1_[bvh_.order[i]];
+    e2[i] = e2_[bvh_.order[i]];
     bvh_.order[i] = static_cast<int>(i);
   }
-  v0_.swap(v0); e1_.swap(e1); e2_.swap(e2);
+  v0_.swap(v0);
+  e1_.swap(e1);
+  e2_.swap(e2);
 }
 
 bool MeshShape::intersect(const Ray& ray, float& t_out, Eigen::Vector3f& normal) const {
@@ -193,7 +214,10 @@ bool MeshShape::intersect(const Ray& ray, float& t_out, Eigen::Vector3f& normal)
     const float v = ray.direction.dot(q) * inv;
     if (v < 0.f || u + v > 1.f) return;
     const float t = e2_[i].dot(q) * inv;
-    if (t > ray.t_min && t < tm) { tm = t; best = i; }
+    if (t > ray.t_min && t < tm) {
+      tm = t;
+      best = i;
+    }
   });
   if (best < 0) return false;
   t_out = tmax;
@@ -210,7 +234,8 @@ int Geometry::add_shape(Shape s, const Placement& pose, const Aabb& local_box) {
   s.A = M.inverse();
   s.b = -s.A * pose.t;
   for (int k = 0; k < 8; ++k) {  // world box from the 8 transformed local corners
-    const Eigen::Vector3f c((k & 1) ? local_box.hi.x() : local_box.lo.x(), (k & 2) ? local_box.hi.y() : local_box.lo.y(),
+    const Eigen::Vector3f c((k & 1) ? local_box.hi.x() : local_box.lo.x(),
+                            (k & 2) ? local_box.hi.y() : local_box.lo.y(),
                             (k & 4) ? local_box.hi.z() : local_box.lo.z());
     s.world_box.extend(M * c + pose.t);
   }
@@ -237,7 +262,8 @@ int Geometry::add_box(const Placement& pose, const Eigen::Vector3f& half, float 
       for (int su = -1; su <= 1; su += 2)
         for (int sv = -1; sv <= 1; sv += 2) {
           Eigen::Vector4f p = Eigen::Vector4f::Zero();
-          p[u] = su * r2; p[v] = sv * r2;
+          p[u] = su * r2;
+          p[v] = sv * r2;
           p[3] = (half[u] + half[v] - b) * r2;
           planes.push_back(p);
         }
@@ -264,8 +290,10 @@ int Geometry::add_polytope(const Placement& pose,
     for (int a = 0; a < 3; ++a) {
       const Eigen::Vector3f n = p.head<3>();
       if (std::fabs(n[a]) > 0.999f && n.norm() < 1.001f) {
-        if (n[a] > 0) hi[a] = std::min(hi[a], p[3]);
-        else lo[a] = std::max(lo[a], -p[3]);
+        if (n[a] > 0)
+          hi[a] = std::min(hi[a], p[3]);
+        else
+          lo[a] = std::max(lo[a], -p[3]);
       }
     }
     planes_.push_back(p);
@@ -282,7 +310,9 @@ int Geometry::add_frustum(const Placement& pose, float r_bottom, float r_top, fl
     throw InputError("frustum with invalid radii / height");
   Shape s;
   s.kind = Kind::Frustum;
-  s.r0 = r_bottom; s.r1 = r_top; s.half_h = half_height;
+  s.r0 = r_bottom;
+  s.r1 = r_top;
+  s.half_h = half_height;
   const float r = std::max(r_bottom, r_top);
   Aabb box;
   box.extend(Eigen::Vector3f(-r, -r, -half_height));
@@ -344,8 +374,13 @@ bool Geometry::intersect_shape(const Shape& s, const Ray& wr, float& t_out, Eige
           continue;
         }
         const float t = dist / denom;
-        if (denom < 0.f) { if (t > t_enter) { t_enter = t; enter_plane = k; } }
-        else if (t < t_exit) t_exit = t;
+        if (denom < 0.f) {
+          if (t > t_enter) {
+            t_enter = t;
+            enter_plane = k;
+          }
+        } else if (t < t_exit)
+          t_exit = t;
         if (t_enter > t_exit) return false;
       }
       // A ray starting inside the solid is ignored (cameras never start inside objects).
@@ -383,7 +418,10 @@ bool Geometry::intersect_shape(const Shape& s, const Ray& wr, float& t_out, Eige
           const float t = (zc - o.z()) / d.z();
           if (t > tmin && t < tmax && t < t_hit) {
             const Eigen::Vector3f p = o + t * d;
-            if (p.x() * p.x() + p.y() * p.y() <= rc * rc) { t_hit = t; n_local = Eigen::Vector3f(0, 0, c ? 1.f : -1.f); }
+            if (p.x() * p.x() + p.y() * p.y() <= rc * rc) {
+              t_hit = t;
+              n_local = Eigen::Vector3f(0, 0, c ? 1.f : -1.f);
+            }
           }
         }
       }
@@ -422,7 +460,11 @@ Hit Geometry::intersect(const Ray& ray) const {
     r.t_max = tm;
     float t;
     Eigen::Vector3f n;
-    if (intersect_shape(shapes_[i], r, t, n) && t < tm) { tm = t; best = i; n_best = n; }
+    if (intersect_shape(shapes_[i], r, t, n) && t < tm) {
+      tm = t;
+      best = i;
+      n_best = n;
+    }
   });
   if (best >= 0) {
     hit.t = tmax;

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // Depth camera model. Noise is applied in disparity space d = f b / z, the quantity a structured-light sensor
 // measures: a Gaussian disparity error of sigma_d gives sigma_z = z^2 sigma_d / (f b), i.e. the quadratic growth
 // reported for Kinect v1 (Khoshelham & Elberink 2012), and quantising d to 1/8 px gives the familiar depth steps.

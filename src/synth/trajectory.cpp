@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #include <spherenet/synth/trajectory.hpp>
 #include <spherenet/types.hpp>
 
@@ -79,7 +80,10 @@ std::vector<Eigen::Isometry3d, Eigen::aligned_allocator<Eigen::Isometry3d>> gene
       const V3d q(rng.uniform(r.x0 + 0.1, r.x1 - 0.1), rng.uniform(r.y0 + 0.1, r.y1 - 0.1), rng.uniform(0.1, 1.3));
       const double d = (q - from).head<2>().norm();
       const double err = d < cfg.min_look_distance ? 1e6 + (cfg.min_look_distance - d) : std::fabs(d - want);
-      if (err < best_err) { best_err = err; best = q; }
+      if (err < best_err) {
+        best_err = err;
+        best = q;
+      }
     }
     return best;
   };

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 // Private to src/synth: open-addressing hash map from integer voxel coordinates to a value. Much faster than
 // std::unordered_map for the tens of millions of inserts a fragment fusion makes, and iteration order depends
@@ -13,8 +14,8 @@ namespace spherenet::synth {
 /// Packs voxel coordinates (each within +-2^20 voxels) into one key; ~10 km at 1 cm voxels.
 inline std::uint64_t voxel_key(int x, int y, int z) {
   const std::uint64_t o = 1u << 20;
-  return ((static_cast<std::uint64_t>(x + o) & 0x1FFFFF) << 42) | ((static_cast<std::uint64_t>(y + o) & 0x1FFFFF) << 21) |
-         (static_cast<std::uint64_t>(z + o) & 0x1FFFFF);
+  return ((static_cast<std::uint64_t>(x + o) & 0x1FFFFF) << 42) |
+         ((static_cast<std::uint64_t>(y + o) & 0x1FFFFF) << 21) | (static_cast<std::uint64_t>(z + o) & 0x1FFFFF);
 }
 inline std::uint64_t voxel_key(const Eigen::Vector3f& p, float inv_size) {
   return voxel_key(static_cast<int>(std::floor(p.x() * inv_size)), static_cast<int>(std::floor(p.y() * inv_size)),

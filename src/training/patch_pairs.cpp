@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #include <spherenet/training/patch_pairs.hpp>
 
 #include <spherenet/eval/noise.hpp>
@@ -45,8 +46,8 @@ PatchPairs sample_patch_pairs(const Points& target, const Points& source, const 
   Points moved;
   moved.reserve(source.size());
   for (const auto& p : source) moved.push_back(R * p + t);
-  flann::KDTreeSingleIndex<flann::L2_Simple<float>> index(
-      flann::Matrix<float>(moved.front().data(), moved.size(), 3), flann::KDTreeSingleIndexParams(15));
+  flann::KDTreeSingleIndex<flann::L2_Simple<float>> index(flann::Matrix<float>(moved.front().data(), moved.size(), 3),
+                                                          flann::KDTreeSingleIndexParams(15));
   index.buildIndex();
 
   // Visit target points in random order; keep those in the overlap and far enough from earlier anchors.

@@ -25,7 +25,10 @@ class FlatJsonParser {
         expect(':');
         obj[key] = parse_value();
         skip_ws();
-        if (peek() == ',') { ++i_; continue; }
+        if (peek() == ',') {
+          ++i_;
+          continue;
+        }
         expect('}');
         break;
       }
@@ -40,7 +43,9 @@ class FlatJsonParser {
     throw std::runtime_error(what + " at offset " + std::to_string(i_));
   }
   char peek() const { return i_ < s_.size() ? s_[i_] : '\0'; }
-  void skip_ws() { while (i_ < s_.size() && std::isspace(static_cast<unsigned char>(s_[i_]))) ++i_; }
+  void skip_ws() {
+    while (i_ < s_.size() && std::isspace(static_cast<unsigned char>(s_[i_]))) ++i_;
+  }
   void expect(char c) {
     skip_ws();
     if (peek() != c) fail(std::string("expected '") + c + "'");
@@ -61,7 +66,9 @@ class FlatJsonParser {
         if (i_ >= s_.size()) fail("unterminated escape");
         const char e = s_[i_++];
         switch (e) {
-          case '"': case '\\': case '/': out += e; break;
+          case '"':
+          case '\\':
+          case '/': out += e; break;
           case 'n': out += '\n'; break;
           case 't': out += '\t'; break;
           case 'r': out += '\r'; break;

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #include <spherenet/util/npy.hpp>
 #include <spherenet/types.hpp>
 
@@ -10,7 +11,8 @@ namespace {
 
 std::string header(const std::string& dtype, const std::vector<std::size_t>& shape) {
   std::string dims;
-  for (std::size_t i = 0; i < shape.size(); ++i) dims += std::to_string(shape[i]) + (shape.size() == 1 || i + 1 < shape.size() ? "," : "");
+  for (std::size_t i = 0; i < shape.size(); ++i)
+    dims += std::to_string(shape[i]) + (shape.size() == 1 || i + 1 < shape.size() ? "," : "");
   std::string h = "{'descr': '" + dtype + "', 'fortran_order': False, 'shape': (" + dims + "), }";
   // Magic (6) + version (2) + length (2) + header + '\n' must be a multiple of 64.
   const std::size_t total = 10 + h.size() + 1;

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // Registers two clouds given on the command line with FPFH through the installed library.
 #include <spherenet/spherenet.hpp>
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: BSD-3-Clause
 """Unit tests of training/ (standard unittest, CPU, seconds):
 
   cd /work/main && /usr/bin/python3 -m unittest discover -s training/tests -t training -v

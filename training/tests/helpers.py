@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: BSD-3-Clause
 """Shared test fixtures: tiny shard sets on disk, small thread counts."""
 import json
 import os

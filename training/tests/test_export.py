@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: BSD-3-Clause
 """TorchScript export round trip: the file loads with torch.jit.load, gives the eager model's output
 and carries the spherenet.json that src/features/scnn_model.cpp (parse_model_info) requires."""
 import contextlib

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: BSD-3-Clause
 """The hardest-in-batch contrastive loss, its negative mask and the matching metrics, on hand-made
 2D descriptors: unit vectors at angles, whose distance is |a - p| = 2 sin(|alpha - beta| / 2)."""
 import math

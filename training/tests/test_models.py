@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: BSD-3-Clause
 """Registry nets: input/output shapes, the MSF shape rule, pinned sizes and costs."""
 import unittest
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: BSD-3-Clause
 """ShardSet on a tiny spherenet_patches export written to a temporary folder."""
 import json
 import os

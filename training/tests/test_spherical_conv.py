@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: BSD-3-Clause
 """SphericalConv: circular padding along azimuth (phi), zero padding along elevation (theta), no
 padding along the radius, strides never along phi, and the resulting azimuth-roll invariance."""
 import unittest

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: BSD-3-Clause
 """The trainer on tiny shards: a resumed run is bit-identical to an uninterrupted one, the checkpoint
 exports through both CLIs (train.py --export, export_model.py --checkpoint), input normalisation."""
 import contextlib

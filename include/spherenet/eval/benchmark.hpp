@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 // The benchmark runner: the paper's evaluation (SPHERENET_NOTES.md, "Evaluation protocol") on datasets in
 // their official layouts. For each method x keypoint count x noise level, every fragment is described
@@ -35,32 +36,32 @@ struct BenchmarkConfig {
   std::string dataset_dir;
   DatasetType dataset_type = DatasetType::ThreeDMatch;
   std::vector<std::string> benchmarks = {"3DMatch"};  ///< 3dmatch type: "3DMatch", "3DLoMatch"
-  std::string gt_dir;                            ///< 3dmatch type: GT root (<gt_dir>/<benchmark>/<scene>/);
-                                                 ///< empty: <dataset_dir>/gt_result
-  bool official_keypoints = false;               ///< 3dmatch type: describe at the official keypoint files
-                                                 ///< (a seeded subset if --keypoints is smaller); pairs
-                                                 ///< without them are listed and not evaluated
-  std::string keypoints_dir;                     ///< where they are (default <dataset_dir>/keypoints)
-  std::vector<std::string> scenes;               ///< empty: all
+  std::string gt_dir;                                 ///< 3dmatch type: GT root (<gt_dir>/<benchmark>/<scene>/);
+                                                      ///< empty: <dataset_dir>/gt_result
+  bool official_keypoints = false;                    ///< 3dmatch type: describe at the official keypoint files
+                                                      ///< (a seeded subset if --keypoints is smaller); pairs
+                                                      ///< without them are listed and not evaluated
+  std::string keypoints_dir;                          ///< where they are (default <dataset_dir>/keypoints)
+  std::vector<std::string> scenes;                    ///< empty: all
   std::vector<int> kitti_sequences = {8, 9, 10};
   std::vector<MethodSpec> methods;
   std::vector<int> keypoints = {5000};
-  NoiseType noise_type = NoiseType::None;        ///< the 3DMatch-noise type applied to every fragment
-  std::vector<double> noise_levels;              ///< empty: the type's default intensity
-  bool rotated = false;                          ///< random SO(3) per fragment, GT (and Info) adjusted
+  NoiseType noise_type = NoiseType::None;  ///< the 3DMatch-noise type applied to every fragment
+  std::vector<double> noise_levels;        ///< empty: the type's default intensity
+  bool rotated = false;                    ///< random SO(3) per fragment, GT (and Info) adjusted
   std::uint64_t seed = 42;
-  int threads = 0;                               ///< <= 0: all cores
-  std::string out_dir;                           ///< empty: no files written by write_report
-  std::string cache_dir;                         ///< empty: descriptors cached in memory only
-  int max_pairs = 0;                             ///< > 0: only the first N pairs of each benchmark
-  bool progress = true;                          ///< progress bar with ETA on stderr
-  bool kitti_refine_icp = true;                  ///< refine the KITTI pose-file GT by ICP (protocol)
-  RegistrarConfig registrar;                     ///< matching / RANSAC / FPFH settings shared by methods
+  int threads = 0;               ///< <= 0: all cores
+  std::string out_dir;           ///< empty: no files written by write_report
+  std::string cache_dir;         ///< empty: descriptors cached in memory only
+  int max_pairs = 0;             ///< > 0: only the first N pairs of each benchmark
+  bool progress = true;          ///< progress bar with ETA on stderr
+  bool kitti_refine_icp = true;  ///< refine the KITTI pose-file GT by ICP (protocol)
+  RegistrarConfig registrar;     ///< matching / RANSAC / FPFH settings shared by methods
   MetricThresholds thresholds;
-  std::vector<double> tau1_curve = {0.01, 0.02, 0.03, 0.04, 0.05, 0.06, 0.07, 0.08, 0.09, 0.10,
-                                    0.12, 0.14, 0.16, 0.18, 0.20};
-  std::vector<double> tau2_curve = {0.01, 0.02, 0.03, 0.04, 0.05, 0.06, 0.07, 0.08, 0.09, 0.10,
-                                    0.12, 0.14, 0.16, 0.18, 0.20};
+  std::vector<double> tau1_curve = {0.01, 0.02, 0.03, 0.04, 0.05, 0.06, 0.07, 0.08,
+                                    0.09, 0.10, 0.12, 0.14, 0.16, 0.18, 0.20};
+  std::vector<double> tau2_curve = {0.01, 0.02, 0.03, 0.04, 0.05, 0.06, 0.07, 0.08,
+                                    0.09, 0.10, 0.12, 0.14, 0.16, 0.18, 0.20};
 };
 
 /// One method x keypoints x noise setting on one benchmark.
@@ -72,12 +73,12 @@ struct RunResult {
   std::string benchmark;
   std::vector<PairMetrics> pairs;
   SceneSummaries summary;
-  std::vector<double> fmr_vs_tau1;        ///< pooled, at tau2 = thresholds.inlier_ratio
-  std::vector<double> fmr_vs_tau2;        ///< pooled, at tau1 = thresholds.inlier_distance
-  double seconds_describe = 0.0;          ///< mean seconds per fragment (computed, not cache hits)
+  std::vector<double> fmr_vs_tau1;  ///< pooled, at tau2 = thresholds.inlier_ratio
+  std::vector<double> fmr_vs_tau2;  ///< pooled, at tau1 = thresholds.inlier_distance
+  double seconds_describe = 0.0;    ///< mean seconds per fragment (computed, not cache hits)
   int fragments_described = 0;
   int fragments_from_cache = 0;
-  double seconds_match = 0.0;             ///< mean seconds per pair
+  double seconds_match = 0.0;  ///< mean seconds per pair
   double seconds_ransac = 0.0;
 };
 

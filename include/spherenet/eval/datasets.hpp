@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 // Benchmark datasets in their official layouts. A Dataset is a list of fragments (clouds on disk) and
 // a list of ground-truth pairs. Pair convention everywhere: T_gt maps the SOURCE fragment into the
@@ -25,31 +26,31 @@ namespace spherenet::eval {
 struct Fragment {
   std::string scene;
   int id = -1;
-  std::string path;                       ///< cloud file
+  std::string path;  ///< cloud file
   bool exists = false;
   Eigen::Vector3d origin = Eigen::Vector3d::Zero();  ///< sensor position in the fragment's frame (noise 4)
-  std::string keypoints_path;             ///< official keypoint file if present, else empty
+  std::string keypoints_path;                        ///< official keypoint file if present, else empty
 };
 
 struct GtPair {
-  std::string benchmark;                  ///< "3DMatch", "3DLoMatch", "KITTI", "ETH"
+  std::string benchmark;  ///< "3DMatch", "3DLoMatch", "KITTI", "ETH"
   std::string scene;
-  int target = -1;                        ///< i
-  int source = -1;                        ///< j
-  int num_fragments = 0;                  ///< N of the gt.log header
+  int target = -1;                                     ///< i
+  int source = -1;                                     ///< j
+  int num_fragments = 0;                               ///< N of the gt.log header
   Eigen::Matrix4d T_gt = Eigen::Matrix4d::Identity();  ///< maps source into target
   bool has_info = false;
   Matrix6d info = Matrix6d::Zero();
-  double overlap = -1.0;                  ///< < 0: unknown
+  double overlap = -1.0;  ///< < 0: unknown
   bool consecutive() const { return source - target <= 1; }
 };
 
 struct Dataset {
   std::string name;
   std::string root;
-  std::vector<Fragment> fragments;        ///< every fragment referenced by a pair (sorted by scene, id)
-  std::vector<GtPair> pairs;              ///< in file order, scene by scene
-  std::vector<std::string> notes;         ///< things the user should know (missing files, ...)
+  std::vector<Fragment> fragments;  ///< every fragment referenced by a pair (sorted by scene, id)
+  std::vector<GtPair> pairs;        ///< in file order, scene by scene
+  std::vector<std::string> notes;   ///< things the user should know (missing files, ...)
 
   /// Index into `fragments`; -1 if absent.
   int fragment_index(const std::string& scene, int id) const;
@@ -87,9 +88,8 @@ std::string find_keypoint_file(const std::string& dir, const std::string& scene,
 /// gt_root: folder holding <benchmark>/<scene>/gt.log (default: <root>/gt_result), e.g. the shared
 /// 3dmatch_benchmark_gt folder, which also has gt_overlap.log. keypoint_root: where official keypoint
 /// files are looked up (default: <root>/keypoints).
-Dataset load_3dmatch(const std::string& root, const std::string& benchmark,
-                     const std::vector<std::string>& scenes = {}, const std::string& gt_root = "",
-                     const std::string& keypoint_root = "");
+Dataset load_3dmatch(const std::string& root, const std::string& benchmark, const std::vector<std::string>& scenes = {},
+                     const std::string& gt_root = "", const std::string& keypoint_root = "");
 
 /// ETH (gazebo_summer, gazebo_winter, wood_summer, wood_autumn by default when scenes is empty: every
 /// sub-folder that has a gt.log). No gt.info: the official RR is not defined there (FMR is the metric).
@@ -101,7 +101,6 @@ Dataset load_eth(const std::string& root, const std::vector<std::string>& scenes
 /// from frame a, b = (first frame in a..a+99 farther than min_distance from a) - 1, then continue from
 /// b + 1. T_gt = inv(P_a) * P_b maps scan b (source) into scan a (target); it is refined by ICP in the
 /// runner (the pose files are too coarse), see BenchmarkConfig::kitti_refine_icp.
-Dataset load_kitti(const std::string& root, const std::vector<int>& sequences = {8, 9, 10},
-                   double min_distance = 10.0);
+Dataset load_kitti(const std::string& root, const std::vector<int>& sequences = {8, 9, 10}, double min_distance = 10.0);
 
 }  // namespace spherenet::eval

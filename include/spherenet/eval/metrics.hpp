@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 // Registration benchmark metrics, exactly as specified in reference/SPHERENET_NOTES.md
 // ("Evaluation protocol"). Conventions:
@@ -23,17 +24,16 @@ using Matrix6d = Eigen::Matrix<double, 6, 6>;
 using Vector6d = Eigen::Matrix<double, 6, 1>;
 
 struct MetricThresholds {
-  double inlier_distance = 0.10;   ///< tau1, metres
-  double inlier_ratio = 0.05;      ///< tau2
-  double rr_rmse = 0.2;            ///< official RR: err <= rr_rmse^2
-  double kitti_rte = 2.0;          ///< metres
+  double inlier_distance = 0.10;  ///< tau1, metres
+  double inlier_ratio = 0.05;     ///< tau2
+  double rr_rmse = 0.2;           ///< official RR: err <= rr_rmse^2
+  double kitti_rte = 2.0;         ///< metres
   double kitti_rre_deg = 5.0;
 };
 
 /// |T_gt * s - t| for every correspondence (source/target keypoint indices), in correspondence order.
 std::vector<float> correspondence_residuals(const Points& source_keypoints, const Points& target_keypoints,
-                                            const Correspondences& correspondences,
-                                            const Eigen::Matrix4d& T_gt);
+                                            const Correspondences& correspondences, const Eigen::Matrix4d& T_gt);
 
 /// Share of residuals <= tau1; 0 for an empty list.
 double inlier_ratio(const std::vector<float>& residuals, double tau1);
@@ -54,27 +54,29 @@ bool kitti_success(double rte, double rre_deg, const MetricThresholds& th = {});
 /// Everything measured on one pair.
 struct PairMetrics {
   std::string scene;
-  int i = -1, j = -1;               ///< gt.log ids: target i, source j
-  bool consecutive = false;         ///< j - i <= 1: excluded from the official RR
+  int i = -1, j = -1;        ///< gt.log ids: target i, source j
+  bool consecutive = false;  ///< j - i <= 1: excluded from the official RR
   bool has_info = false;
-  double overlap = -1.0;            ///< from gt_overlap.log; < 0 unknown
-  bool evaluated = false;           ///< false: a fragment was missing (listed, never dropped silently)
+  double overlap = -1.0;   ///< from gt_overlap.log; < 0 unknown
+  bool evaluated = false;  ///< false: a fragment was missing (listed, never dropped silently)
   std::string skip_reason;
   int num_correspondences = 0;
-  int num_gt_inliers = 0;           ///< residual <= tau1
+  int num_gt_inliers = 0;  ///< residual <= tau1
   double inlier_ratio = 0.0;
-  bool feature_match = false;       ///< IR > tau2
+  bool feature_match = false;  ///< IR > tau2
   bool converged = false;
-  double rr_error = -1.0;           ///< official error (if has_info and converged)
-  bool registered = false;          ///< official criterion (any pair with Info; "official RR" counts the
-                                    ///< non-consecutive ones)
+  double rr_error = -1.0;   ///< official error (if has_info and converged)
+  bool registered = false;  ///< official criterion (any pair with Info; "official RR" counts the
+                            ///< non-consecutive ones)
   double rre_deg = -1.0, rte = -1.0;
   bool kitti_ok = false;
-  int ransac_inliers = 0;           ///< the estimator's own evidence (what the trust rule sees)
+  int ransac_inliers = 0;  ///< the estimator's own evidence (what the trust rule sees)
   double ransac_inlier_ratio = 0.0;
-  bool trusted = false;             ///< the Registrar's TrustRule verdict
+  bool trusted = false;        ///< the Registrar's TrustRule verdict
+  int trust_inliers = 0;       ///< its evidence: correspondences within TrustRule::inlier_distance
+  double inlier_spread = 0.0;  ///< and their smallest principal std (m)
   double seconds_match = 0.0, seconds_ransac = 0.0, seconds_align = 0.0;
-  std::vector<float> residuals;     ///< kept for the tau1/tau2 curves
+  std::vector<float> residuals;  ///< kept for the tau1/tau2 curves
 };
 
 /// Fills the metric fields of `pm` from one alignment. `T_est` is ignored unless `converged`.
@@ -85,9 +87,9 @@ void score_pair(PairMetrics& pm, const Points& source_keypoints, const Points& t
 /// Aggregate figures over a set of pairs (one scene, or all pairs pooled). Fractions in [0, 1];
 /// NaN when a figure has no pair to count (e.g. official RR without gt.info).
 struct Summary {
-  int num_pairs = 0;                ///< listed pairs
-  int num_evaluated = 0;            ///< with both fragments present
-  int num_rr_pairs = 0;             ///< non-consecutive with Info (official RR denominator)
+  int num_pairs = 0;      ///< listed pairs
+  int num_evaluated = 0;  ///< with both fragments present
+  int num_rr_pairs = 0;   ///< non-consecutive with Info (official RR denominator)
   double fmr = 0.0;
   double inlier_ratio = 0.0;        ///< mean IR over evaluated pairs
   double rr_official = 0.0;         ///< non-consecutive pairs; missing fragments count as failures
@@ -95,7 +97,7 @@ struct Summary {
   double rre_deg = 0.0, rte = 0.0;  ///< means over the successful pairs: officially registered where the
                                     ///< pair has Info, KITTI criterion otherwise
   double kitti_success = 0.0;
-  double seconds_align = 0.0;       ///< mean matching + RANSAC seconds per pair
+  double seconds_align = 0.0;  ///< mean matching + RANSAC seconds per pair
 };
 
 /// Pooled over the given pairs. Pairs with evaluated == false count as failures in FMR and RR (they
@@ -105,8 +107,8 @@ Summary summarize(const std::vector<const PairMetrics*>& pairs, const MetricThre
 struct SceneSummaries {
   std::vector<std::string> scenes;  ///< in first-seen order
   std::vector<Summary> per_scene;
-  Summary scene_mean;               ///< unweighted mean of the per-scene figures
-  Summary pooled;                   ///< every pair counted once
+  Summary scene_mean;  ///< unweighted mean of the per-scene figures
+  Summary pooled;      ///< every pair counted once
 };
 SceneSummaries summarize_by_scene(const std::vector<PairMetrics>& pairs, const MetricThresholds& th = {});
 

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 // 3DMatch-noise (paper Sec. IV) and the rotated benchmark. Noise is applied to the WHOLE input cloud
 // before anything else, seeded per fragment, so every method sees exactly the same noisy clouds.
@@ -28,7 +29,7 @@ inline int paper_number(NoiseType type) { return static_cast<int>(type); }
 
 struct NoiseConfig {
   NoiseType type = NoiseType::None;
-  double intensity = -1.0;   ///< sigma (1, 4), half-width (2), ratio (3); < 0: the paper's default
+  double intensity = -1.0;     ///< sigma (1, 4), half-width (2), ratio (3); < 0: the paper's default
   double outlier_sigma = 0.5;  ///< type 3 displacement sigma (metres)
   /// The effective intensity (the default for the type when intensity < 0).
   double level() const;
@@ -51,7 +52,6 @@ Points rotate_points(const Points& cloud, const Eigen::Matrix3d& R);
 /// T_gt' = R_t T_gt R_s^T. The official error of E' = R_s E R_s^T is xi' = D xi with D = diag(R_s, R_s), so
 /// Info' = D Info D^T gives every estimate the same error as in the unrotated frames. Exact because the
 /// translation block of a gt.info matrix is N * I, so the normaliser Info(0,0) = N is rotation invariant.
-void rotate_gt(const Eigen::Matrix3d& R_source, const Eigen::Matrix3d& R_target, Eigen::Matrix4d& T_gt,
-               Matrix6d& info);
+void rotate_gt(const Eigen::Matrix3d& R_source, const Eigen::Matrix3d& R_target, Eigen::Matrix4d& T_gt, Matrix6d& info);
 
 }  // namespace spherenet::eval

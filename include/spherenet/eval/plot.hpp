@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 // Small line plots (PNG) for the benchmark sweeps: axes, grid, tick labels, a legend; text in a built-in
 // 5x7 bitmap font (upper case, digits, a few symbols). Enough to look at a curve, not a plotting library.

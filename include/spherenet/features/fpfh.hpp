@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 #include <spherenet/types.hpp>
 
@@ -7,7 +8,7 @@ namespace spherenet {
 /// Defaults are the best classic setting measured on real 3DMatch pairs: the surface is the cloud
 /// downsampled at 5 cm, normal radius 2x and feature radius 5x that voxel.
 struct FpfhConfig {
-  float voxel_size = 0.05f;        ///< the search surface is downsampled to this (<= 0: use the cloud as is)
+  float voxel_size = 0.05f;  ///< the search surface is downsampled to this (<= 0: use the cloud as is)
   float normal_radius_factor = 2.f;
   float feature_radius_factor = 5.f;
   float normal_radius() const { return normal_radius_factor * voxel_size; }

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 // Point transform layer (paper eq. 3): translate the patch to its keypoint and rotate it so that the
 // local normal becomes +Z. Only z is defined: azimuth stays free, the network is invariant to it.
@@ -13,8 +14,7 @@ namespace spherenet {
 /// positive side, SHOT-style; translation invariant, unlike the reference code's origin-facing rule);
 /// when that sum is ~0, the count of points above/below decides, then the eigen solver's sign.
 /// Returns +Z for fewer than 3 usable neighbours.
-Eigen::Vector3f lrf_z_axis(const Points& cloud, const std::vector<int>& support, const Point& keypoint,
-                           float radius);
+Eigen::Vector3f lrf_z_axis(const Points& cloud, const std::vector<int>& support, const Point& keypoint, float radius);
 
 /// A rotation R with R * z = +Z, well defined at both poles (z = +Z -> identity, z = -Z -> 180 deg
 /// about X), otherwise the shortest-arc (Rodrigues) rotation.

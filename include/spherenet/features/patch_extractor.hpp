@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 #include <spherenet/types.hpp>
 
@@ -8,8 +9,8 @@
 namespace spherenet {
 
 struct PatchConfig {
-  float radius = 0.30f;        ///< support radius R in metres (paper: 0.30 for 3DMatch, 2.0 for KITTI)
-  int points_per_patch = 2048; ///< fixed patch size, so raw vote sums keep one scale across densities
+  float radius = 0.30f;         ///< support radius R in metres (paper: 0.30 for 3DMatch, 2.0 for KITTI)
+  int points_per_patch = 2048;  ///< fixed patch size, so raw vote sums keep one scale across densities
 };
 
 /// Fixed-size sample of one keypoint's neighbourhood plus the full neighbourhood it was drawn from.

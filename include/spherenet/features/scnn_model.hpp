@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 // A TorchScript spherical CNN loaded with libtorch (CPU). The model file carries its own voxel
 // configuration as an extra file "spherenet.json" inside the TorchScript archive, e.g.

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 // Spherical voxelization with spherical interpolation (paper eqs. 4-10).
 //
@@ -26,7 +27,7 @@ struct VoxelConfig {
   int n_r = 15;
   int n_theta = 20;
   int n_phi = 40;
-  bool msf = false;      ///< multiscale fusion (needs n_r divisible by 3): output 3 x (n_r/3) x n_theta x n_phi
+  bool msf = false;  ///< multiscale fusion (needs n_r divisible by 3): output 3 x (n_r/3) x n_theta x n_phi
 
   int channels() const { return msf ? 3 : 1; }
   int radial_bins_out() const { return msf ? n_r / 3 : n_r; }

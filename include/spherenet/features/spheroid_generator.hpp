@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 // The paper's "spheroid generator": patch -> point transform layer (LRF) -> spherical voxel grid, for
 // many keypoints at once (OpenMP over keypoints). This is the one code path shared by inference and by
@@ -11,9 +12,9 @@
 namespace spherenet {
 
 struct SpheroidConfig {
-  float radius = 0.30f;        ///< patch radius R in metres; also the voxel grid radius
-  int points_per_patch = 2048; ///< fixed patch sample size (see PatchExtractor)
-  VoxelConfig voxel;           ///< bins and MSF; voxel.radius is replaced by `radius`
+  float radius = 0.30f;         ///< patch radius R in metres; also the voxel grid radius
+  int points_per_patch = 2048;  ///< fixed patch sample size (see PatchExtractor)
+  VoxelConfig voxel;            ///< bins and MSF; voxel.radius is replaced by `radius`
 };
 
 struct Patch;
@@ -28,7 +29,7 @@ void voxelize_patch(const Points& cloud, const Patch& patch, const Point& keypoi
 /// Fills `grids` with keypoints.size() x grid_size floats (layout in spherical_voxelizer.hpp). The
 /// patch of keypoint k is sampled with seed mix_seed(seed, k), so output does not depend on threads.
 /// num_threads <= 0 uses all OpenMP threads. A keypoint with no neighbour yields an all-zero grid.
-void compute_spheroids(const Points& cloud, const Points& keypoints, const SpheroidConfig& config,
-                       std::uint64_t seed, std::vector<float>& grids, int num_threads = 0);
+void compute_spheroids(const Points& cloud, const Points& keypoints, const SpheroidConfig& config, std::uint64_t seed,
+                       std::vector<float>& grids, int num_threads = 0);
 
 }  // namespace spherenet

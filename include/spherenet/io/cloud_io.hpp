@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 // Reading and writing point clouds. Formats are chosen by extension:
 //   .pcd (ascii, binary, binary_compressed) and .ply (ascii, binary little/big endian): our own readers
@@ -30,10 +31,10 @@ RawCloud read_cloud(const std::string& path, std::size_t min_points = 1);
 Points to_float(const PointsD& points, const Eigen::Vector3d& offset);
 
 struct LoadedCloud {
-  Points points;                  ///< finite points only, in file order, relative to `offset`
+  Points points;                                     ///< finite points only, in file order, relative to `offset`
   Eigen::Vector3d offset = Eigen::Vector3d::Zero();  ///< zero unless a coordinate exceeds 1 km: then the
-                                                      ///< bounding-box centre in whole metres
-  std::size_t dropped_nonfinite = 0;  ///< NaN / Inf (or beyond 1e9 m) points removed while loading
+                                                     ///< bounding-box centre in whole metres
+  std::size_t dropped_nonfinite = 0;                 ///< NaN / Inf (or beyond 1e9 m) points removed while loading
   std::vector<std::string> warnings;  ///< oddities that did not stop the load (e.g. bytes after the points)
 };
 

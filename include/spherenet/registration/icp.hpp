@@ -1,10 +1,11 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 #include <spherenet/types.hpp>
 
 namespace spherenet {
 
 struct IcpConfig {
-  float voxel_size = 0.025f;          ///< both clouds are downsampled to this first
+  float voxel_size = 0.025f;  ///< both clouds are downsampled to this first
   float max_correspondence_distance = 0.05f;
   int max_iterations = 30;
 };

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 #include <spherenet/types.hpp>
 
@@ -23,9 +24,8 @@ struct RansacResult {
 /// Correspondence RANSAC (PCL SampleConsensusModelRegistration + RandomSampleConsensus, seeded) over
 /// `correspondences` between source and target keypoints, then a least-squares (Umeyama) refit.
 /// The same `seed` gives the same result.
-RansacResult estimate_rigid_ransac(const Points& source, const Points& target,
-                                   const Correspondences& correspondences, const RansacConfig& config = {},
-                                   std::uint64_t seed = 42);
+RansacResult estimate_rigid_ransac(const Points& source, const Points& target, const Correspondences& correspondences,
+                                   const RansacConfig& config = {}, std::uint64_t seed = 42);
 
 /// Least-squares rigid transform (Umeyama, no scale) mapping src[i] onto dst[i].
 Eigen::Matrix4d fit_rigid(const Points& src, const Points& dst);

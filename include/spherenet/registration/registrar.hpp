@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 // The pipeline: a thin object over the modules, configured by one plain struct.
 //   cloud -> [voxel grid] -> keypoints -> descriptors (SCNN: patches/LRF/spherical voxels/TorchScript;
@@ -21,27 +22,33 @@ enum class DescriptorKind { Scnn, Fpfh };
 DescriptorKind parse_descriptor_kind(const std::string& name);  ///< "scnn" | "fpfh"; InputError otherwise
 std::string to_string(DescriptorKind kind);
 
-/// The documented "trusted" rule: converged, at least `min_inliers` RANSAC inliers, and at least
-/// `min_inlier_ratio` of the correspondences are inliers. Calibrated on held-out synthetic pairs
-/// (spherenet_synth seed 999, 80 pairs per method): no wrong result was trusted there (README).
+/// The documented "trusted" rule, judged on the final transform and independent of the RANSAC threshold
+/// the user chose (a loose threshold makes RANSAC accept anything; it must not make the verdict do so):
+/// converged, and among the correspondences within `inlier_distance` of the estimate at least
+/// `min_inliers`, at least `min_inlier_ratio` of all correspondences, and spread in all three directions
+/// (the smallest principal standard deviation of their target keypoints at least `min_spread`: collinear
+/// or coplanar inliers do not fix a rigid motion). Calibrated on held-out synthetic pairs and negative
+/// pairs (README, "Trust rule").
 struct TrustRule {
   int min_inliers = 30;
   double min_inlier_ratio = 0.05;
+  float inlier_distance = 0.05f;  ///< m; the default RANSAC threshold
+  float min_spread = 0.1f;        ///< m; 2x inlier_distance
 };
 
 struct RegistrarConfig {
   DescriptorKind descriptor = DescriptorKind::Scnn;
-  std::string model_path;         ///< SCNN model; empty: the bundled default model
+  std::string model_path;           ///< SCNN model; empty: the bundled default model
   float keypoint_voxel_size = 0.f;  ///< SCNN: keypoints are sampled on a copy downsampled to this voxel
                                     ///< (0 = on the full cloud); patches always come from the full cloud
-  int num_keypoints = 5000;       ///< random keypoints per cloud (all points if fewer)
-  std::uint64_t seed = 42;        ///< keypoints, patch sampling and RANSAC all derive from it
-  int num_threads = 0;            ///< OpenMP and libtorch threads; <= 0: resolve_threads (OMP_NUM_THREADS/all)
-  FpfhConfig fpfh;                ///< FPFH mode: keypoints are drawn from the fpfh.voxel_size cloud
-  InferenceConfig inference;      ///< network batch size and precision
+  int num_keypoints = 5000;         ///< random keypoints per cloud (all points if fewer)
+  std::uint64_t seed = 42;          ///< keypoints, patch sampling and RANSAC all derive from it
+  int num_threads = 0;              ///< OpenMP and libtorch threads; <= 0: resolve_threads (OMP_NUM_THREADS/all)
+  FpfhConfig fpfh;                  ///< FPFH mode: keypoints are drawn from the fpfh.voxel_size cloud
+  InferenceConfig inference;        ///< network batch size and precision
   MatcherConfig matcher;
   RansacConfig ransac;
-  bool refine_icp = false;        ///< point-to-plane ICP on the full clouds after RANSAC
+  bool refine_icp = false;  ///< point-to-plane ICP on the full clouds after RANSAC
   IcpConfig icp;
   TrustRule trust;
 };
@@ -50,9 +57,9 @@ struct RegistrarConfig {
 struct FeatureTimes {
   double downsample = 0.0;  ///< voxel grid for keypoint sampling / the FPFH surface
   double keypoints = 0.0;
-  double fpfh = 0.0;        ///< FPFH: normals + histograms
-  double spheroids = 0.0;   ///< SCNN: patches + LRF + spherical voxels
-  double network = 0.0;     ///< SCNN: TorchScript forward
+  double fpfh = 0.0;       ///< FPFH: normals + histograms
+  double spheroids = 0.0;  ///< SCNN: patches + LRF + spherical voxels
+  double network = 0.0;    ///< SCNN: TorchScript forward
   double total() const { return downsample + keypoints + fpfh + spheroids + network; }
 };
 
@@ -73,22 +80,25 @@ struct Features {
 };
 
 struct RegistrationResult {
-  bool converged = false;          ///< RANSAC found a model; if false, T_target_source is not a result
+  bool converged = false;  ///< RANSAC found a model; if false, T_target_source is not a result
   Eigen::Matrix4d T_target_source = Eigen::Matrix4d::Identity();  ///< maps source points into the target frame
   int num_source_keypoints = 0;
   int num_target_keypoints = 0;
   int num_correspondences = 0;
   int num_inliers = 0;
-  double inlier_ratio = 0.0;       ///< num_inliers / num_correspondences
-  bool trusted = false;            ///< TrustRule verdict
-  int ransac_iterations = 0;       ///< iterations RANSAC ran (its confidence test stops it before the cap)
-  bool icp_refined = false;        ///< ICP ran and converged; T_target_source is its result
-  double icp_fitness = 0.0;        ///< ICP: mean squared distance of the final correspondences (m^2)
-  double icp_rmse = 0.0;           ///< ICP: sqrt(icp_fitness) (m)
+  double inlier_ratio = 0.0;        ///< num_inliers / num_correspondences
+  bool trusted = false;             ///< TrustRule verdict
+  int trust_inliers = 0;            ///< correspondences within TrustRule::inlier_distance of the estimate
+  double trust_inlier_ratio = 0.0;  ///< trust_inliers / num_correspondences
+  double inlier_spread = 0.0;       ///< smallest principal std (m) of those inliers' target keypoints
+  int ransac_iterations = 0;        ///< iterations RANSAC ran (its confidence test stops it before the cap)
+  bool icp_refined = false;         ///< ICP ran and converged; T_target_source is its result
+  double icp_fitness = 0.0;         ///< ICP: mean squared distance of the final correspondences (m^2)
+  double icp_rmse = 0.0;            ///< ICP: sqrt(icp_fitness) (m)
   Eigen::Vector3d source_offset = Eigen::Vector3d::Zero();  ///< frames the clouds were registered in:
   Eigen::Vector3d target_offset = Eigen::Vector3d::Zero();  ///< original point = offset + point (see align)
-  Correspondences correspondences; ///< mutual matches (source/target keypoint indices)
-  std::vector<int> inliers;        ///< indices into `correspondences`
+  Correspondences correspondences;                          ///< mutual matches (source/target keypoint indices)
+  std::vector<int> inliers;                                 ///< indices into `correspondences`
   StageTimes times;
 };
 

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 // Indoor RGB-D dataset writer in the official 3DMatch benchmark layout:
 //   <out>/fragments/<scene>/cloud_bin_N.ply            fused fragments, each in its first camera's frame
@@ -20,13 +21,13 @@
 namespace spherenet::synth {
 
 struct IndoorDatasetConfig {
-  std::string out_dir;                 ///< required; created if missing
+  std::string out_dir;  ///< required; created if missing
   int scenes = 1;
   int fragments_per_scene = 50;
-  std::uint64_t seed = 0;              ///< everything derives from it; output independent of the thread count
+  std::uint64_t seed = 0;                     ///< everything derives from it; output independent of the thread count
   std::string scene_prefix = "synth-indoor";  ///< scene k is named <prefix>-<kkk>
-  std::vector<std::string> mesh_paths; ///< real meshes placed as objects (empty: primitives only)
-  std::string preview_png;             ///< if set, a top-down preview per scene (<stem>-<scene>.png when scenes > 1)
+  std::vector<std::string> mesh_paths;        ///< real meshes placed as objects (empty: primitives only)
+  std::string preview_png;  ///< if set, a top-down preview per scene (<stem>-<scene>.png when scenes > 1)
   IndoorSceneConfig scene;
   TrajectoryConfig trajectory;
   CameraIntrinsics camera;
@@ -34,7 +35,7 @@ struct IndoorDatasetConfig {
   FusionConfig fusion;
   OverlapConfig overlap;
   PreviewConfig preview;
-  void validate() const;               ///< throws InputError
+  void validate() const;  ///< throws InputError
 };
 
 struct SceneStats {
@@ -42,10 +43,10 @@ struct SceneStats {
   int fragments = 0;
   std::size_t min_points = 0, max_points = 0;
   double mean_points = 0;
-  double mean_extent = 0;      ///< mean over fragments of the largest bounding-box side, m
-  double mean_spacing = 0;     ///< mean nearest-neighbour distance on a sample, m
+  double mean_extent = 0;   ///< mean over fragments of the largest bounding-box side, m
+  double mean_spacing = 0;  ///< mean nearest-neighbour distance on a sample, m
   int pairs_3dmatch = 0, pairs_3dlomatch = 0;
-  int consecutive_3dmatch = 0; ///< of which |i - j| == 1
+  int consecutive_3dmatch = 0;  ///< of which |i - j| == 1
   double seconds_render = 0, seconds_gt = 0;
   std::map<std::string, int> objects;
 };

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 // Fragments as in 3DMatch: K consecutive depth frames fused into one cloud expressed in the frame of the
 // fragment's first camera. Fusion is voxel averaging: each voxel outputs the weighted mean of the points that
@@ -41,8 +42,8 @@ class VoxelFusion {
 /// Renders frames [first, first + K) of `poses` (camera -> world) and fuses them in the frame of poses[first].
 /// Frame f's noise is seeded with mix_seed(seed, f), so the result is independent of how fragments are scheduled.
 Points fuse_fragment(const Geometry& scene,
-                     const std::vector<Eigen::Isometry3d, Eigen::aligned_allocator<Eigen::Isometry3d>>& poses, int first,
-                     const CameraIntrinsics& K, const DepthSensorConfig& sensor, const FusionConfig& fusion,
+                     const std::vector<Eigen::Isometry3d, Eigen::aligned_allocator<Eigen::Isometry3d>>& poses,
+                     int first, const CameraIntrinsics& K, const DepthSensorConfig& sensor, const FusionConfig& fusion,
                      std::uint64_t seed);
 
 }  // namespace spherenet::synth

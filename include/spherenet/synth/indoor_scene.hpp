@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 // Procedural indoor scenes in metres (z up, floor at z = 0): one or more connected rectangular rooms with walls,
 // floor, ceiling, doors / wide openings / windows, wall details, furniture assembled from primitives, clutter on
@@ -13,22 +14,22 @@
 namespace spherenet::synth {
 
 struct IndoorSceneConfig {
-  int min_rooms = 1;                 ///< rooms per scene, drawn uniformly in [min_rooms, max_rooms]
+  int min_rooms = 1;  ///< rooms per scene, drawn uniformly in [min_rooms, max_rooms]
   int max_rooms = 3;
-  double min_room_side = 3.0;        ///< m, interior side lengths drawn in [min, max]
+  double min_room_side = 3.0;  ///< m, interior side lengths drawn in [min, max]
   double max_room_side = 6.5;
-  double min_height = 2.4;           ///< m, ceiling height (one per scene)
+  double min_height = 2.4;  ///< m, ceiling height (one per scene)
   double max_height = 3.0;
-  double wall_thickness = 0.12;      ///< m
+  double wall_thickness = 0.12;            ///< m
   double wide_opening_probability = 0.35;  ///< a connection is an open-plan gap instead of a door
-  double window_probability = 0.5;   ///< per exterior wall
-  double furniture_coverage = 0.22;  ///< target fraction of floor area covered by furniture footprints
-  double clutter_density = 9.0;      ///< clutter items per m^2 of free support surface (tables, shelves, tops)
-  double mesh_probability = 0.3;     ///< chance that a clutter item is a real mesh (when meshes are loaded)
-  double mesh_min_size = 0.12;       ///< m, largest side of a mesh placed as clutter
+  double window_probability = 0.5;         ///< per exterior wall
+  double furniture_coverage = 0.22;        ///< target fraction of floor area covered by furniture footprints
+  double clutter_density = 9.0;            ///< clutter items per m^2 of free support surface (tables, shelves, tops)
+  double mesh_probability = 0.3;           ///< chance that a clutter item is a real mesh (when meshes are loaded)
+  double mesh_min_size = 0.12;             ///< m, largest side of a mesh placed as clutter
   double mesh_max_size = 0.45;
-  double max_bevel = 0.02;           ///< m, edge chamfer of furniture boxes drawn in [0, max_bevel]
-  void validate() const;             ///< throws InputError
+  double max_bevel = 0.02;  ///< m, edge chamfer of furniture boxes drawn in [0, max_bevel]
+  void validate() const;    ///< throws InputError
 };
 
 /// Real meshes available as objects (prepared for ray casting once, shared by all scenes).
@@ -54,14 +55,14 @@ struct Rect2 {
 
 /// What a trajectory planner needs to know: where the free floor is and how rooms connect.
 struct FloorPlan {
-  std::vector<Rect2> rooms;        ///< interior of each room
+  std::vector<Rect2> rooms;  ///< interior of each room
   struct Door {
     int room_a = -1, room_b = -1;
-    Eigen::Vector2d center;        ///< on the shared wall line
-    Eigen::Vector2d normal;        ///< unit, across the wall from room_a into room_b
+    Eigen::Vector2d center;  ///< on the shared wall line
+    Eigen::Vector2d normal;  ///< unit, across the wall from room_a into room_b
   };
   std::vector<Door> doors;
-  std::vector<Rect2> obstacles;    ///< footprints of furniture (axis-aligned bounds)
+  std::vector<Rect2> obstacles;  ///< footprints of furniture (axis-aligned bounds)
   double ceiling = 2.5;
   /// True if (x, y) is inside some room at least `wall_margin` from its walls and outside every obstacle
   /// inflated by `obstacle_margin`.
@@ -69,7 +70,7 @@ struct FloorPlan {
 };
 
 struct IndoorScene {
-  Geometry geometry;               ///< built, ready for ray casting
+  Geometry geometry;  ///< built, ready for ray casting
   FloorPlan plan;
   std::map<std::string, int> counts;  ///< number of objects per category (furniture, clutter, meshes, ...)
 };

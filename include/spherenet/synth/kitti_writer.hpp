@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 // Outdoor LiDAR dataset writer in the KITTI odometry layout (the one eval::load_kitti reads):
 //   <out>/sequences/<SS>/velodyne/NNNNNN.bin   float32 x y z reflectance per point, velodyne frame
@@ -21,18 +22,18 @@
 namespace spherenet::synth {
 
 struct OutdoorDatasetConfig {
-  std::string out_dir;               ///< required; created if missing
-  int sequences = 1;                 ///< number of sequences (independent scenes)
-  int first_sequence = 0;            ///< sequence k is named %02d of first_sequence + k
-  int scans = 200;                   ///< scans per sequence
-  std::uint64_t seed = 0;            ///< everything derives from it; output independent of the thread count
-  double pair_distance = 10.0;       ///< m, test-pair rule of the KITTI protocol (see kitti_test_pairs)
-  std::string preview_png;           ///< top-down preview per sequence (<stem>-<SS>.png when sequences > 1)
+  std::string out_dir;          ///< required; created if missing
+  int sequences = 1;            ///< number of sequences (independent scenes)
+  int first_sequence = 0;       ///< sequence k is named %02d of first_sequence + k
+  int scans = 200;              ///< scans per sequence
+  std::uint64_t seed = 0;       ///< everything derives from it; output independent of the thread count
+  double pair_distance = 10.0;  ///< m, test-pair rule of the KITTI protocol (see kitti_test_pairs)
+  std::string preview_png;      ///< top-down preview per sequence (<stem>-<SS>.png when sequences > 1)
   OutdoorSceneConfig scene;
   OutdoorDriveConfig drive;
   LidarConfig lidar;
   PreviewConfig preview;
-  void validate() const;             ///< throws InputError
+  void validate() const;  ///< throws InputError
 };
 
 struct SequenceStats {
@@ -54,8 +55,8 @@ using OutdoorProgressFn = std::function<void(const std::string&)>;
 
 /// One sequence before scanning: its scene and the sensor poses T_world_velodyne (world = the scene frame, z up).
 struct OutdoorSequence {
-  std::string name;                  ///< "%02d"
-  std::uint64_t seed = 0;            ///< the sequence's seed (scans use mix_seed(seed, 100 + k))
+  std::string name;        ///< "%02d"
+  std::uint64_t seed = 0;  ///< the sequence's seed (scans use mix_seed(seed, 100 + k))
   OutdoorScene scene;
   Poses T_world_velo;
 };

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 // Triangle meshes for the synthetic scan generator: a small reader for the real meshes in ../shared/data
 // (OFF / COFF and PLY ascii + binary little endian, vertex + face lists) and normalisation to a unit size.

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 // Top-down picture of a scene's fragments in world coordinates, one colour per fragment, for eyeballing a
 // generated scene (layout, coverage, overlap of consecutive fragments).
@@ -9,9 +10,9 @@
 namespace spherenet::synth {
 
 struct PreviewConfig {
-  int max_side = 1200;       ///< pixels of the longer image side
-  double max_height = 1e9;   ///< m (world z); points above are skipped, e.g. ceiling - 0.15 to see the floor plan
-  void validate() const;     ///< throws InputError
+  int max_side = 1200;      ///< pixels of the longer image side
+  double max_height = 1e9;  ///< m (world z); points above are skipped, e.g. ceiling - 0.15 to see the floor plan
+  void validate() const;    ///< throws InputError
 };
 
 /// Writes a PNG (util/png.hpp): fragment i's points are drawn with colour i (highest point per pixel wins),

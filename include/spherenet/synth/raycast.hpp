@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 // Ray casting for the synthetic scanners: analytic primitives (convex polytopes = boxes with bevelled edges,
 // wedges; capped cone frusta = cylinders / cones; ellipsoids = spheres) and triangle meshes with their own BVH,
@@ -21,9 +22,9 @@ struct Ray {
 };
 
 struct Hit {
-  float t = -1.f;               ///< < 0: no hit
+  float t = -1.f;                                     ///< < 0: no hit
   Eigen::Vector3f normal = Eigen::Vector3f::UnitZ();  ///< unit, world frame, not oriented towards the ray
-  int shape = -1;               ///< index of the shape in the Geometry
+  int shape = -1;                                     ///< index of the shape in the Geometry
   bool valid() const { return t >= 0.f; }
 };
 
@@ -31,8 +32,14 @@ struct Hit {
 struct Aabb {
   Eigen::Vector3f lo = Eigen::Vector3f::Constant(1e30f);
   Eigen::Vector3f hi = Eigen::Vector3f::Constant(-1e30f);
-  void extend(const Eigen::Vector3f& p) { lo = lo.cwiseMin(p); hi = hi.cwiseMax(p); }
-  void extend(const Aabb& b) { lo = lo.cwiseMin(b.lo); hi = hi.cwiseMax(b.hi); }
+  void extend(const Eigen::Vector3f& p) {
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+  }
+  void extend(const Aabb& b) {
+    lo = lo.cwiseMin(b.lo);
+    hi = hi.cwiseMax(b.hi);
+  }
   Eigen::Vector3f center() const { return 0.5f * (lo + hi); }
   bool empty() const { return (lo.array() > hi.array()).any(); }
 };
@@ -78,7 +85,8 @@ class Geometry {
   /// Box with half extents `half` in its local frame; `bevel` > 0 chamfers all 12 edges by that width (metres).
   int add_box(const Placement& pose, const Eigen::Vector3f& half, float bevel = 0.f);
   /// Convex polytope {x : n_k . x <= d_k} given as (n, d) rows in the local frame (must be bounded).
-  int add_polytope(const Placement& pose, const std::vector<Eigen::Vector4f, Eigen::aligned_allocator<Eigen::Vector4f>>& planes);
+  int add_polytope(const Placement& pose,
+                   const std::vector<Eigen::Vector4f, Eigen::aligned_allocator<Eigen::Vector4f>>& planes);
   /// Capped cone frustum along local z from -half_height (radius r_bottom) to +half_height (radius r_top).
   int add_frustum(const Placement& pose, float r_bottom, float r_top, float half_height);
   /// Cylinder = frustum with equal radii.

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 // Virtual structured-light depth camera (Kinect v1 / PrimeSense-like): pinhole ray casting, then a sensor
 // model applied per pixel: range limits, dropouts at grazing incidence and at depth edges, random dropouts,
@@ -24,18 +25,18 @@ struct CameraIntrinsics {
 };
 
 struct DepthSensorConfig {
-  double min_depth = 0.4;        ///< m; nearer returns are missing (PrimeSense minimum range)
-  double max_depth = 4.0;        ///< m; farther returns are missing
-  double sigma_z_1m = 0.0015;    ///< m; Gaussian depth noise at 1 m before quantisation, scales with z^2
-  double baseline = 0.075;       ///< m; projector-camera baseline (sets the disparity scale f * b)
-  double disparity_subpixel = 8; ///< disparity is quantised to 1/subpixel px (Kinect v1: 1/8); 0 = off
-  double max_incidence_deg = 78; ///< beyond this angle between ray and surface normal no depth
-  double dropout_ramp_deg = 60;  ///< from here to max_incidence the dropout probability rises linearly to 1
-  double edge_jump = 0.05;       ///< relative depth jump (|dz| / z) to a 4-neighbour that marks a depth edge
-  double edge_dropout = 0.8;     ///< probability that a depth-edge pixel is missing
-  double random_dropout = 0.005; ///< probability that any pixel is missing
-  bool noise = true;             ///< false: exact depths (tests, ablations); dropouts still apply
-  void validate() const;         ///< throws InputError
+  double min_depth = 0.4;         ///< m; nearer returns are missing (PrimeSense minimum range)
+  double max_depth = 4.0;         ///< m; farther returns are missing
+  double sigma_z_1m = 0.0015;     ///< m; Gaussian depth noise at 1 m before quantisation, scales with z^2
+  double baseline = 0.075;        ///< m; projector-camera baseline (sets the disparity scale f * b)
+  double disparity_subpixel = 8;  ///< disparity is quantised to 1/subpixel px (Kinect v1: 1/8); 0 = off
+  double max_incidence_deg = 78;  ///< beyond this angle between ray and surface normal no depth
+  double dropout_ramp_deg = 60;   ///< from here to max_incidence the dropout probability rises linearly to 1
+  double edge_jump = 0.05;        ///< relative depth jump (|dz| / z) to a 4-neighbour that marks a depth edge
+  double edge_dropout = 0.8;      ///< probability that a depth-edge pixel is missing
+  double random_dropout = 0.005;  ///< probability that any pixel is missing
+  bool noise = true;              ///< false: exact depths (tests, ablations); dropouts still apply
+  void validate() const;          ///< throws InputError
 };
 
 /// Depth image, row-major, 0 = missing.

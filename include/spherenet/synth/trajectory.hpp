@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 // A smooth hand-held-like camera path through a FloorPlan: waypoints in free floor space (visiting rooms through
 // their doors), a Catmull-Rom spline traversed at constant walking speed, a look-at target moving along its own
@@ -11,9 +12,9 @@
 namespace spherenet::synth {
 
 struct TrajectoryConfig {
-  double fps = 30.0;               ///< frames per second (PrimeSense: 30)
-  double speed = 0.3;              ///< m/s along the path
-  double min_height = 1.1;         ///< m, camera height range at waypoints
+  double fps = 30.0;        ///< frames per second (PrimeSense: 30)
+  double speed = 0.3;       ///< m/s along the path
+  double min_height = 1.1;  ///< m, camera height range at waypoints
   double max_height = 1.7;
   double wall_margin = 0.5;        ///< m, waypoints keep this far from walls
   double obstacle_margin = 0.25;   ///< m, and this far from furniture footprints

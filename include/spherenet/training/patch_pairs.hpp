@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 // Training data: matching patch pairs from overlapping fragments with a known pose, voxelised by the
 // same spheroid generator that inference uses (one voxelizer, one truth).
@@ -15,7 +16,7 @@ namespace spherenet {
 /// with probability `probability`, by one of: Gaussian jitter, depth (along-ray) noise, outliers,
 /// with a random voxel downsampling on top.
 struct Augmentation {
-  double probability = 0.0;        ///< 0 = off
+  double probability = 0.0;          ///< 0 = off
   double gaussian_sigma_max = 0.03;  ///< metres, sigma ~ U(0.002, max), clipped at 1 sigma... as 3DMatch-noise 1
   double depth_sigma_max = 0.03;     ///< metres, along the ray from the fragment origin
   double outlier_ratio_max = 0.05;   ///< share of points displaced by N(0, 0.5^2)
@@ -23,11 +24,11 @@ struct Augmentation {
 };
 
 struct PatchPairConfig {
-  SpheroidConfig spheroid;          ///< must match the model being trained
-  int patches_per_pair = 128;       ///< anchors drawn per fragment pair (fewer if the overlap is small)
-  float match_distance = 0.025f;    ///< an anchor needs a source point this close under the GT pose
-  float min_anchor_spacing = 0.10f; ///< anchors of one pair are at least this far apart, so that no
-                                    ///< other anchor's positive is a true match (in-batch negatives)
+  SpheroidConfig spheroid;           ///< must match the model being trained
+  int patches_per_pair = 128;        ///< anchors drawn per fragment pair (fewer if the overlap is small)
+  float match_distance = 0.025f;     ///< an anchor needs a source point this close under the GT pose
+  float min_anchor_spacing = 0.10f;  ///< anchors of one pair are at least this far apart, so that no
+                                     ///< other anchor's positive is a true match (in-batch negatives)
   Augmentation augment;
 };
 
@@ -36,9 +37,9 @@ struct PatchPairConfig {
 struct PatchPairs {
   int count = 0;
   int grid_size = 0;
-  std::vector<float> anchors;     ///< count x grid_size
-  std::vector<float> positives;   ///< count x grid_size
-  Points anchor_points;           ///< keypoints in the target frame
+  std::vector<float> anchors;    ///< count x grid_size
+  std::vector<float> positives;  ///< count x grid_size
+  Points anchor_points;          ///< keypoints in the target frame
 };
 
 /// Draws anchors among target points that have a source point within match_distance under

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 // The project's JSON helpers: the one string escape the hand-written JSON outputs share, and the one
 // reader, for flat objects (the model metadata contract is flat on purpose).

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 // NumPy .npy writer (format 1.0, little endian, C order) for training shards.
 #include <cstdint>

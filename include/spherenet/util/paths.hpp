@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 // Where the library finds its own data files (the bundled models and examples) without any path compiled
 // in, so an install or build tree keeps working after it is moved.

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 // Minimal PNG output (8-bit RGB, zlib-compressed) for previews and plots; no image library needed.
 #include <cstdint>

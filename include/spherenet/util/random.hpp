@@ -1,8 +1,12 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 // The project's one random generator and its seeding helpers. Every random choice derives from a user
 // seed and a stream id (keypoint index, fragment id, ...), so results do not depend on thread scheduling,
 // and every draw is our own arithmetic: std:: distributions are implementation defined, so they would
 // give different clouds, noise and training data with another standard library.
+// (Keypoint and patch sampling draw from std::mt19937_64 with their own integer arithmetic: that engine's
+// output is fixed by the C++ standard, so they are portable too, and every published number depends on
+// their exact draws; new code uses Rng.)
 #include <cmath>
 #include <cstdint>
 

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 // The one "how many threads" rule, shared by the OpenMP loops and libtorch.
 
