@@ -131,5 +131,38 @@ check "benchmark unwritable out" 2 timeout 20 "$bench" --dataset "$mini" --out /
 contains "benchmark unwritable out" "--out: cannot create folder"
 if [ ! -e "$tmp/b" ]; then pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: rejected flags created --out"; fi
 
+# A georeferenced copy of the demo pair (+500 km, +4000 km, as UTM; text files in double) gives the RRE/RTE
+# of the same pair near the origin (within 0.1 deg / 1 cm); float storage alone gave RRE 174 deg before.
+/usr/bin/python3 - "$ex" "$tmp" <<'PY'
+import sys
+import numpy as np
+ex, tmp = sys.argv[1:3]
+def read_ply(path):
+    data = open(path, "rb").read()
+    end = data.index(b"end_header\n") + len(b"end_header\n")
+    n = int([l for l in data[:end].decode().split("\n") if l.startswith("element vertex")][0].split()[2])
+    return np.frombuffer(data[end:], dtype="<f4", count=3 * n).reshape(n, 3).astype(np.float64)
+shift = np.array([500000.0, 4000000.0, 0.0])
+for n in (5, 6):
+    x = read_ply("%s/cloud_bin_%d.ply" % (ex, n))
+    np.savetxt("%s/near_%d.xyz" % (tmp, n), x, fmt="%.6f")
+    np.savetxt("%s/geo_%d.xyz" % (tmp, n), x + shift, fmt="%.6f")
+T = np.loadtxt("%s/T_5_6.txt" % ex)
+T[:3, 3] += shift - T[:3, :3] @ shift
+np.savetxt("%s/T_geo.txt" % tmp, T, fmt="%.10f")
+PY
+check "near pair" 0 "$reg" "$tmp/near_6.xyz" "$tmp/near_5.xyz" --descriptor fpfh --gt "$ex/T_5_6.txt"
+near=$(grep "^RRE:" "$tmp/out")
+check "georeferenced pair" 0 "$reg" "$tmp/geo_6.xyz" "$tmp/geo_5.xyz" --descriptor fpfh --gt "$tmp/T_geo.txt"
+far=$(grep "^RRE:" "$tmp/out")
+if echo "$near $far" | awk '{ exit !($2 - $8 < 0.1 && $8 - $2 < 0.1 && $5 - $11 < 0.01 && $11 - $5 < 0.01) }'; then
+  pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: georeferenced pair: '$far' vs near '$near'"; fi
+# PCL's own console messages do not leak (a degenerate cloud: PCL's RANSAC complains about samples).
+awk 'BEGIN { for (i = 0; i < 500; i++) printf "%f 0 0\n", i * 0.01 }' >"$tmp/line.xyz"
+check "degenerate line" 0 "$reg" "$tmp/line.xyz" "$tmp/line.xyz" --descriptor fpfh
+contains "degenerate line" "trusted: no"
+if grep -q "\[pcl::" "$tmp/out"; then fail=$((fail + 1)); echo "FAIL: PCL messages leaked:"; head -3 "$tmp/out"; else
+  pass=$((pass + 1)); fi
+
 echo "cli: $pass passed, $fail failed"
 [ "$fail" -eq 0 ]

@@ -191,3 +191,24 @@ TEST(Datasets, KeypointIndexFilesAndLookup) {
   EXPECT_THROW(read_keypoint_file((root / "junk.txt").string(), cloud), InputError);
   fs::remove_all(root);
 }
+
+// An empty gt.log gave "0/0 pairs" with no word; a transposed matrix in it was accepted.
+TEST(Datasets, EmptyGtLogIsNotedAndNonRigidMatricesAreRejected) {
+  const fs::path root = temp_dir("gtcheck");
+  const fs::path gt = root / "gt_result" / "3DMatch" / "scene";
+  fs::create_directories(gt);
+  fs::create_directories(root / "fragments" / "scene");
+  std::ofstream(gt / "gt.log") << "";
+  const Dataset empty = load_3dmatch(root.string(), "3DMatch");
+  EXPECT_TRUE(empty.pairs.empty());
+  bool noted = false;
+  for (const auto& n : empty.notes) noted = noted || n.find("lists no pairs") != std::string::npos;
+  EXPECT_TRUE(noted);
+  std::ofstream(gt / "gt.log") << "0 2 3\n0 1 0 0\n-1 0 0 0\n0 0 1 0\n0.5 0 0 1\n";
+  try {
+    load_3dmatch(root.string(), "3DMatch");
+    FAIL() << "a transposed gt.log matrix was accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("gt.log:5: pair 0 2"), std::string::npos) << e.what();
+  }
+}

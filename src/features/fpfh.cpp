@@ -2,6 +2,8 @@
 #include <spherenet/features/fpfh.hpp>
 #include <spherenet/util/threads.hpp>
 
+#include "util/pcl_quiet.hpp"
+
 #include <pcl/features/fpfh_omp.h>
 #include <pcl/features/normal_3d_omp.h>
 #include <pcl/point_types.h>
@@ -25,6 +27,7 @@ pcl::PointCloud<pcl::PointXYZ>::Ptr to_pcl_cloud(const Points& points) {
 
 DescriptorMatrix compute_fpfh(const Points& surface, const Points& keypoints, const FpfhConfig& config,
                               int num_threads) {
+  const PclQuiet quiet;  // our results report what PCL would print
   if (!(config.voxel_size > 0.f)) throw InputError("FPFH: voxel_size must be positive (it sets the radii)");
   const unsigned threads = static_cast<unsigned>(resolve_threads(num_threads));
   auto surf = to_pcl_cloud(surface);

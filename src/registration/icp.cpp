@@ -3,6 +3,8 @@
 
 #include <spherenet/points/voxel_grid.hpp>
 
+#include "util/pcl_quiet.hpp"
+
 #include <pcl/features/normal_3d_omp.h>
 #include <pcl/point_types.h>
 #include <pcl/registration/icp_nl.h>
@@ -46,6 +48,7 @@ CloudN::Ptr with_normals(const Points& points, float voxel, float normal_radius)
 
 IcpResult refine_icp(const Points& source, const Points& target, const Eigen::Matrix4d& initial,
                      const IcpConfig& config) {
+  const PclQuiet quiet;  // our results report what PCL would print
   IcpResult result;
   result.T_target_source = initial;
   const float normal_radius = 2.5f * config.voxel_size;

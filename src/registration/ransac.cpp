@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #include <spherenet/registration/ransac.hpp>
 
+#include "util/pcl_quiet.hpp"
+
 #include <pcl/point_types.h>
 #include <pcl/sample_consensus/ransac.h>
 #include <pcl/sample_consensus/sac_model_registration.h>
@@ -61,6 +63,7 @@ Eigen::Matrix4d fit_rigid(const Points& src, const Points& dst) {
 
 RansacResult estimate_rigid_ransac(const Points& source, const Points& target, const Correspondences& correspondences,
                                    const RansacConfig& config, std::uint64_t seed) {
+  const PclQuiet quiet;  // our results report what PCL would print
   RansacResult result;
   if (correspondences.size() < 3) return result;
   // Matched pairs as two aligned clouds: row i of each is correspondence i.
