@@ -45,7 +45,8 @@ spherenet_add_module(NAME core TARGET spherenet
     src/features/spherical_voxelizer.cpp src/features/spheroid_generator.cpp
     src/registration/icp.cpp src/registration/matcher.cpp src/registration/ransac.cpp
     src/registration/registrar.cpp src/registration/result_json.cpp
-    src/util/json.cpp src/util/npy.cpp src/util/paths.cpp src/util/png.cpp src/util/threads.cpp
+    src/util/json.cpp src/util/npy.cpp src/util/paths.cpp src/util/png.cpp src/util/text.cpp
+    src/util/threads.cpp
   PRIVATE_LINKS spherenet_pcl_deps spherenet_torch_deps ZLIB::ZLIB OpenMP::OpenMP_CXX ${CMAKE_DL_LIBS}
   ALLOWED io points features registration util)
 add_library(spherenet::spherenet ALIAS spherenet)

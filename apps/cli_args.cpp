@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #include "cli_args.hpp"
 
+#include <spherenet/util/text.hpp>
+
 #include <cctype>
 #include <cerrno>
 #include <cmath>
@@ -34,22 +36,8 @@ bool within(double v, const Bounds& b) {
   return (b.lo_exclusive ? v > b.lo : v >= b.lo) && v <= b.hi;
 }
 
-// Printable form of a user's value: control and non-ASCII bytes escaped, long values cut.
-std::string printable(const std::string& text) {
-  std::string out = "'";
-  for (std::size_t i = 0; i < text.size() && i < 80; ++i) {
-    const auto c = static_cast<unsigned char>(text[i]);
-    if (c >= 0x20 && c < 0x7f) {
-      out += static_cast<char>(c);
-    } else {
-      static const char* hex = "0123456789abcdef";
-      out += "\\x";
-      out += hex[c >> 4];
-      out += hex[c & 0xF];
-    }
-  }
-  return out + (text.size() > 80 ? "...'" : "'");
-}
+// A user's value in quotes, safe to print (control and non-ASCII bytes escaped, long values cut).
+std::string printable(const std::string& text) { return "'" + spherenet::printable(text, 80) + "'"; }
 
 }  // namespace
 

@@ -50,21 +50,4 @@ bool parse_number(const char* begin, const char* end, double& out) {
   return stop == buf + (end - begin);
 }
 
-std::string printable(const std::string& text) {
-  std::string out;
-  for (std::size_t i = 0; i < text.size() && i < 60; ++i) {
-    const auto c = static_cast<unsigned char>(text[i]);
-    if (c >= 0x20 && c < 0x7f) {
-      out += static_cast<char>(c);
-    } else {
-      static const char* hex = "0123456789abcdef";
-      out += "\\x";
-      out += hex[c >> 4];
-      out += hex[c & 0xF];
-    }
-  }
-  if (text.size() > 60) out += "...";
-  return out;
-}
-
 }  // namespace spherenet::io_detail

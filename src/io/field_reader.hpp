@@ -4,6 +4,7 @@
 // typed scalar fields; the readers find x, y, z among them, read them in double whatever their type
 // (float, double, integers), and hand the points to a CloudBuilder.
 #include <spherenet/io/cloud_io.hpp>
+#include <spherenet/util/text.hpp>
 
 #include <cstdint>
 #include <cstring>
@@ -107,8 +108,7 @@ class CloudBuilder {
 /// Strict text-to-number conversion ("1e3", "nan", "-inf" accepted; "1x" not). False on failure.
 bool parse_number(const char* begin, const char* end, double& out);
 
-/// `text` safe to print: control and non-ASCII bytes as \xNN, cut after 60 characters.
-std::string printable(const std::string& text);
+using spherenet::printable;  // util/text.hpp: bytes from the file, safe to print in a message
 
 RawCloud read_pcd(const std::string& path, const std::string& bytes);
 RawCloud read_ply(const std::string& path, const std::string& bytes);
