@@ -14,7 +14,9 @@
 
 #include <omp.h>
 
+#include <algorithm>
 #include <cstdio>
+#include <filesystem>
 #include <cstdlib>
 #include <fstream>
 #include <iostream>
@@ -33,6 +35,9 @@ struct Options {
   int net_patches = 0;
   int repeat = 3;
   std::uint64_t seed = 42;
+  std::string compare;  // "fpfh": whole-pipeline comparison instead of the stage table
+  std::vector<std::string> pair;
+  int runs = 5;
 };
 
 void declare(cli::Parser& p, Options& o) {
@@ -49,6 +54,42 @@ void declare(cli::Parser& p, Options& o) {
            "the paper-size network (~0.1 s a patch) affordable");
   p.option("--repeat", o.repeat, 1, 1000, "repetitions, best time reported");
   p.option("--seed", o.seed, "keypoint seed");
+  p.section("whole pipeline (what users run)");
+  p.choice("--compare", o.compare, {"fpfh"},
+           "fpfh: time spherenet_register SOURCE TARGET (default SCNN) against --descriptor fpfh as whole "
+           "processes, interleaved A B A B, and print medians and their ratio");
+  p.option("--runs", o.runs, 1, 100, "runs of each pipeline for --compare");
+  p.positionals(o.pair, 0, 2, "SOURCE TARGET (for --compare)");
+}
+
+// Seconds of one whole spherenet_register process (start-up, loading, model load, registration).
+double time_process(const std::string& command) {
+  Stopwatch watch;
+  if (std::system((command + " >/dev/null 2>&1").c_str()) != 0) throw InputError("failed: " + command);
+  return watch.seconds();
+}
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
+}
+
+// --compare fpfh: the SCNN pipeline against the FPFH pipeline on one pair, as users run them.
+int compare_pipelines(const Options& o, const std::string& self) {
+  if (o.pair.size() != 2) throw InputError("--compare needs SOURCE and TARGET");
+  const std::string reg = (std::filesystem::path(self).parent_path() / "spherenet_register").string();
+  if (!std::filesystem::exists(reg)) throw InputError("spherenet_register not found beside this program: " + reg);
+  std::string base = "'" + reg + "' '" + o.pair[0] + "' '" + o.pair[1] + "' --keypoints " + std::to_string(o.keypoints);
+  if (o.threads > 0) base += " --threads " + std::to_string(o.threads);
+  std::vector<double> scnn, fpfh;
+  for (int r = 0; r < o.runs; ++r) {
+    scnn.push_back(time_process(base));
+    fpfh.push_back(time_process(base + " --descriptor fpfh"));
+    std::printf("run %d: scnn %.2f s, fpfh %.2f s\n", r + 1, scnn.back(), fpfh.back());
+  }
+  const double s = median(scnn), f = median(fpfh);
+  std::printf("median of %d interleaved runs: scnn %.2f s, fpfh %.2f s, ratio scnn/fpfh %.2f\n", o.runs, s, f, s / f);
+  return 0;
 }
 
 // The full-resolution real fragment when the shared data is beside us, else the bundled example.
@@ -88,6 +129,8 @@ int run(int argc, char** argv) {
                      "pass of each --model given, and prints patches/s and descriptors/s.");
   declare(parser, o);
   if (!parser.parse(argc, argv, std::cout)) return 0;
+  if (o.compare == "fpfh") return compare_pipelines(o, argv[0]);
+  if (!o.pair.empty()) throw InputError("SOURCE TARGET are for --compare fpfh");
   const std::string cloud_path = o.cloud.empty() ? default_cloud() : o.cloud;
   const int n_kp = o.keypoints;
   const int threads = resolve_threads(o.threads);

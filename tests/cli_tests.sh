@@ -164,5 +164,10 @@ contains "degenerate line" "trusted: no"
 if grep -q "\[pcl::" "$tmp/out"; then fail=$((fail + 1)); echo "FAIL: PCL messages leaked:"; head -3 "$tmp/out"; else
   pass=$((pass + 1)); fi
 
+# spherenet_microbench --compare fpfh: both pipelines as whole processes, medians and their ratio.
+check "microbench compare" 0 "$bin/spherenet_microbench" --compare fpfh "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" \
+  --runs 1 --keypoints 500
+contains "microbench compare" "ratio scnn/fpfh"
+
 echo "cli: $pass passed, $fail failed"
 [ "$fail" -eq 0 ]
