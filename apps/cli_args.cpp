@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #include "cli_args.hpp"
 
+#include <spherenet/util/paths.hpp>
 #include <spherenet/util/text.hpp>
 
 #include <cctype>
@@ -185,7 +186,7 @@ void Parser::list(const std::string& name, std::vector<std::string>& target, con
 
 void Parser::repeated(const std::string& name, std::vector<std::string>& target, const std::string& metavar,
                       const std::string& help) {
-  add({name, metavar, help + " (repeatable)", "", "", true, [&target](const std::string& v) { target.push_back(v); }});
+  add({name, metavar, help, "", "", true, [&target](const std::string& v) { target.push_back(v); }, true});
 }
 
 void Parser::reserved(const std::string& name, const std::string& metavar, const std::string& help) {
@@ -215,8 +216,7 @@ bool Parser::parse(int argc, const char* const* argv, std::ostream& out) {
       const auto it = flags_.find(a);
       if (it == flags_.end()) throw InputError("unknown flag " + printable(a) + " (see --help)");
       const Flag& f = it->second;
-      if (f.takes_value && given_.count(a) && f.help.find("(repeatable)") == std::string::npos)
-        throw InputError("flag " + a + " given twice");
+      if (f.takes_value && given_.count(a) && !f.repeatable) throw InputError("flag " + a + " given twice");
       ++given_[a];
       if (!f.takes_value) {
         f.set("");
@@ -251,7 +251,7 @@ std::string Parser::help() const {
         head.resize(28, ' ');
       else
         head += "\n" + std::string(28, ' ');
-      std::string tail;
+      std::string tail = f.repeatable ? " (repeatable)" : "";
       if (f.takes_value && !f.default_text.empty()) tail += " [" + f.default_text + "]";
       if (!f.range_text.empty()) tail += " range " + f.range_text;
       os << head << f.help << tail << "\n";
@@ -289,13 +289,9 @@ void check_writable(const std::string& path, const std::string& flag) {
     if (!probe) throw InputError(flag + " '" + path + "' is not writable");
     return;
   }
-  // Permission bits do not tell (root, read-only mounts, /proc): create the file's temporary and remove it.
-  const std::string temporary = path + ".tmp" + std::to_string(::getpid());
-  std::ofstream probe(temporary, std::ios::binary);
-  const bool ok = static_cast<bool>(probe);
-  probe.close();
-  fs::remove(temporary, ec);
-  if (!ok) throw InputError(flag + " '" + path + "' cannot be created (missing or read-only folder?)");
+  // Probe with the temporary that write_file() will use.
+  if (!can_create_file(path + ".tmp" + std::to_string(::getpid())))
+    throw InputError(flag + " '" + path + "' cannot be created (missing or read-only folder?)");
 }
 
 void write_file_with(const std::string& path, const std::function<void(const std::string& temporary)>& write) {

@@ -87,6 +87,7 @@ class Parser {
     std::string name, metavar, help, default_text, range_text;
     bool takes_value = true;
     std::function<void(const std::string&)> set;
+    bool repeatable = false;  // may be given more than once
   };
   void add(Flag flag);
 

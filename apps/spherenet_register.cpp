@@ -177,8 +177,7 @@ int run(int argc, char** argv) {
     const Eigen::Vector3d t = result.T_target_source.topRightCorner<3, 1>() - result.target_offset;
     Points aligned(source.points.size());
     for (std::size_t i = 0; i < aligned.size(); ++i) aligned[i] = (R * source.points[i] + t).cast<float>();
-    const Eigen::Vector3d offset = result.target_offset.isZero() ? Eigen::Vector3d::Zero() : result.target_offset;
-    cli::write_file_with(o.aligned, [&](const std::string& file) { save_ply(file, aligned, offset); });
+    cli::write_file_with(o.aligned, [&](const std::string& file) { save_ply(file, aligned, result.target_offset); });
   }
   if (!result.converged) return kNoTransform;
   if (o.strict && !result.trusted) return kUntrusted;

@@ -3,6 +3,7 @@
 // PNG plots of the sweeps.
 #include <spherenet/eval/benchmark.hpp>
 #include <spherenet/eval/plot.hpp>
+#include <spherenet/util/paths.hpp>
 
 #include <unistd.h>
 
@@ -345,13 +346,7 @@ void ensure_writable_dir(const std::string& dir, const std::string& what) {
   // A folder can exist and still refuse files (permissions, read-only or pseudo file systems): only a
   // write tells. The pid keeps two runs into one folder from removing each other's probe.
   const fs::path probe = fs::path(dir) / (".spherenet_write_probe." + std::to_string(::getpid()));
-  bool written = false;
-  {
-    std::ofstream out(probe);
-    written = bool(out << "probe\n") && bool(out.flush());
-  }
-  fs::remove(probe, ec);
-  if (!written) throw InputError(what + ": cannot write into folder '" + dir + "'");
+  if (!can_create_file(probe.string())) throw InputError(what + ": cannot write into folder '" + dir + "'");
 }
 
 void write_report(const BenchmarkReport& rep, const BenchmarkConfig& cfg) {

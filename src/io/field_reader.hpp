@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <cstring>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace spherenet::io_detail {
@@ -90,6 +91,18 @@ inline double read_scalar(const unsigned char* p, ScalarType t, bool big_endian)
   }
   return 0.0;
 }
+
+/// The readers' one error: InputError "cannot load '<path>': malformed <format> file: <why>".
+class MalformedFile {
+ public:
+  MalformedFile(std::string path, std::string format) : path_(std::move(path)), format_(std::move(format)) {}
+  [[noreturn]] void operator()(const std::string& why) const {
+    throw InputError("cannot load '" + path_ + "': malformed " + format_ + " file: " + why);
+  }
+
+ private:
+  std::string path_, format_;
+};
 
 /// The whole file in memory (its size was checked by the caller; clouds are read whole anyway).
 std::string read_file_bytes(const std::string& path);

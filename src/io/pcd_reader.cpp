@@ -31,17 +31,6 @@ struct PcdHeader {
   int x = -1, y = -1, z = -1;  // field indices
 };
 
-class PcdError {
- public:
-  explicit PcdError(const std::string& path) : path_(path) {}
-  [[noreturn]] void operator()(const std::string& why) const {
-    throw InputError("cannot load '" + path_ + "': malformed PCD file: " + why);
-  }
-
- private:
-  std::string path_;
-};
-
 std::vector<std::string> words(const std::string& line) {
   std::istringstream is(line);
   std::vector<std::string> out;
@@ -49,13 +38,13 @@ std::vector<std::string> words(const std::string& line) {
   return out;
 }
 
-std::uint64_t parse_count(const PcdError& fail, const std::string& key, const std::string& text) {
+std::uint64_t parse_count(const MalformedFile& fail, const std::string& key, const std::string& text) {
   if (text.empty() || text.size() > 12 || text.find_first_not_of("0123456789") != std::string::npos)
     fail(key + " '" + printable(text) + "' is not a count");
   return std::stoull(text);
 }
 
-ScalarType scalar_of(const PcdError& fail, const PcdField& f) {
+ScalarType scalar_of(const MalformedFile& fail, const PcdField& f) {
   const std::map<std::pair<char, std::size_t>, ScalarType> types = {
       {{'I', 1}, ScalarType::Int8},   {{'U', 1}, ScalarType::UInt8},  {{'I', 2}, ScalarType::Int16},
       {{'U', 2}, ScalarType::UInt16}, {{'I', 4}, ScalarType::Int32},  {{'U', 4}, ScalarType::UInt32},
@@ -69,7 +58,7 @@ ScalarType scalar_of(const PcdError& fail, const PcdField& f) {
 }
 
 // Reads the header lines up to and including DATA and checks them against each other.
-PcdHeader parse_header(const PcdError& fail, const std::string& bytes) {
+PcdHeader parse_header(const MalformedFile& fail, const std::string& bytes) {
   PcdHeader h;
   std::vector<std::string> sizes, types, counts;
   bool have_fields = false, have_width = false, have_points = false;
@@ -170,7 +159,7 @@ bool lzf_decompress(const unsigned char* in, std::size_t in_len, unsigned char* 
   return op == out_len;
 }
 
-void read_ascii(const PcdError& fail, const PcdHeader& h, const std::string& bytes, CloudBuilder& cloud,
+void read_ascii(const MalformedFile& fail, const PcdHeader& h, const std::string& bytes, CloudBuilder& cloud,
                 std::vector<std::string>& warnings) {
   std::vector<double> values(h.values_per_point);
   const char* p = bytes.data() + h.body;
@@ -201,7 +190,7 @@ void read_ascii(const PcdError& fail, const PcdHeader& h, const std::string& byt
 }  // namespace
 
 RawCloud read_pcd(const std::string& path, const std::string& bytes) {
-  const PcdError fail(path);
+  const MalformedFile fail(path, "PCD");
   const PcdHeader h = parse_header(fail, bytes);
   const std::size_t available = bytes.size() - h.body;
   std::vector<std::string> warnings;

@@ -41,18 +41,7 @@ struct PlyHeader {
   std::size_t body = 0;
 };
 
-class PlyError {
- public:
-  explicit PlyError(const std::string& path) : path_(path) {}
-  [[noreturn]] void operator()(const std::string& why) const {
-    throw InputError("cannot load '" + path_ + "': malformed PLY file: " + why);
-  }
-
- private:
-  std::string path_;
-};
-
-ScalarType ply_type(const PlyError& fail, const std::string& name) {
+ScalarType ply_type(const MalformedFile& fail, const std::string& name) {
   static const std::map<std::string, ScalarType> types = {
       {"char", ScalarType::Int8},      {"int8", ScalarType::Int8},       {"uchar", ScalarType::UInt8},
       {"uint8", ScalarType::UInt8},    {"short", ScalarType::Int16},     {"int16", ScalarType::Int16},
@@ -65,7 +54,7 @@ ScalarType ply_type(const PlyError& fail, const std::string& name) {
   return it->second;
 }
 
-PlyHeader parse_header(const PlyError& fail, const std::string& bytes) {
+PlyHeader parse_header(const MalformedFile& fail, const std::string& bytes) {
   PlyHeader h;
   std::size_t pos = 0;
   bool have_format = false;
@@ -114,7 +103,7 @@ PlyHeader parse_header(const PlyError& fail, const std::string& bytes) {
 // Sequential reader over the body in any of the three encodings.
 class BodyReader {
  public:
-  BodyReader(const PlyError& fail, const std::string& bytes, const PlyHeader& h)
+  BodyReader(const MalformedFile& fail, const std::string& bytes, const PlyHeader& h)
       : fail_(fail), p_(bytes.data() + h.body), end_(bytes.data() + bytes.size()), format_(h.format) {}
 
   double scalar(ScalarType t) {
@@ -139,9 +128,10 @@ class BodyReader {
   }
   std::size_t remaining() const { return static_cast<std::size_t>(end_ - p_); }
   bool binary() const { return format_ != PlyHeader::kAscii; }
+  [[noreturn]] void fail(const std::string& why) const { fail_(why); }
 
  private:
-  const PlyError& fail_;
+  const MalformedFile& fail_;
   const char* p_;
   const char* end_;
   PlyHeader::Format format_;
@@ -156,7 +146,7 @@ void read_row(BodyReader& body, const PlyElement& e, std::vector<double>& scalar
       continue;
     }
     const double count = body.scalar(prop.count_type);
-    if (!(count >= 0) || count > 1e6) throw InputError("list length " + std::to_string(count));
+    if (!(count >= 0) || count > 1e6) body.fail("list length " + std::to_string(count));
     for (int k = 0; k < static_cast<int>(count); ++k) body.scalar(prop.type);
     scalars.push_back(0.0);  // a list is no coordinate
   }
@@ -174,7 +164,7 @@ void skip_element(BodyReader& body, const PlyElement& e) {
 }  // namespace
 
 RawCloud read_ply(const std::string& path, const std::string& bytes) {
-  const PlyError fail(path);
+  const MalformedFile fail(path, "PLY");
   const PlyHeader h = parse_header(fail, bytes);
   BodyReader body(fail, bytes, h);
   for (const PlyElement& e : h.elements) {
@@ -196,15 +186,9 @@ RawCloud read_ply(const std::string& path, const std::string& bytes) {
            " bytes");
     CloudBuilder cloud(static_cast<std::size_t>(e.count));
     std::vector<double> row;
-    try {
-      for (std::uint64_t i = 0; i < e.count; ++i) {
-        read_row(body, e, row);
-        cloud.add(row[index[0]], row[index[1]], row[index[2]]);
-      }
-    } catch (const InputError& err) {
-      const std::string what = err.what();
-      if (what.rfind("cannot load", 0) == 0) throw;
-      fail(what);
+    for (std::uint64_t i = 0; i < e.count; ++i) {
+      read_row(body, e, row);
+      cloud.add(row[index[0]], row[index[1]], row[index[2]]);
     }
     return cloud.finish();
   }

@@ -2,6 +2,7 @@
 #include <spherenet/registration/registrar.hpp>
 
 #include <spherenet/features/spheroid_generator.hpp>
+#include <spherenet/io/cloud_io.hpp>
 #include <spherenet/points/keypoints.hpp>
 #include <spherenet/points/voxel_grid.hpp>
 #include <spherenet/util/random.hpp>
@@ -192,12 +193,7 @@ RegistrationResult Registrar::align(const PointsD& source, const PointsD& target
   if (!target.empty()) centroid /= static_cast<double>(target.size());
   // Whole metres: the same pair shifted by whole metres gets exactly the same float coordinates.
   const Eigen::Vector3d offset = centroid.array().round().matrix();
-  const auto to_float = [&offset](const PointsD& cloud) {
-    Points out(cloud.size());
-    for (std::size_t i = 0; i < cloud.size(); ++i) out[i] = (cloud[i] - offset).cast<float>();
-    return out;
-  };
-  return align(to_float(source), offset, to_float(target), offset);
+  return align(to_float(source, offset), offset, to_float(target, offset), offset);
 }
 
 }  // namespace spherenet

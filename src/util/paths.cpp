@@ -5,6 +5,7 @@
 
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <vector>
 
 namespace spherenet {
@@ -30,6 +31,17 @@ std::string find_data_file(const std::string& relative) {
   for (const fs::path& root : roots)
     if (fs::is_regular_file(root / relative, ec)) return (root / relative).string();
   return "";
+}
+
+bool can_create_file(const std::string& path) {
+  bool written = false;
+  {
+    std::ofstream out(path, std::ios::binary);
+    written = static_cast<bool>(out << "probe\n") && static_cast<bool>(out.flush());
+  }
+  std::error_code ec;
+  std::filesystem::remove(path, ec);
+  return written;
 }
 
 }  // namespace spherenet

@@ -14,4 +14,8 @@ std::string library_directory();
 /// for an install; <build>/share/spherenet for the build tree). Empty string if none has it.
 std::string find_data_file(const std::string& relative);
 
+/// Whether a file can be created at `path` right now: creates it, writes to it, removes it. Permission
+/// bits do not tell (root, read-only mounts, /proc): only a write does.
+bool can_create_file(const std::string& path);
+
 }  // namespace spherenet
