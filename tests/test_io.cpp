@@ -340,9 +340,10 @@ TEST_F(IoTest, NonRigidMatricesAreRejected) {
 
 // A corrupt list in an element the reader skips is still an error that names the file.
 TEST_F(IoTest, CorruptListInASkippedElementNamesTheFile) {
-  write("list.ply", "ply\nformat ascii 1.0\nelement face 1\nproperty list uchar int vertex_indices\n"
-                    "element vertex 1\nproperty float x\nproperty float y\nproperty float z\nend_header\n"
-                    "9999999 1 2 3\n1 2 3\n");
+  write("list.ply",
+        "ply\nformat ascii 1.0\nelement face 1\nproperty list uchar int vertex_indices\n"
+        "element vertex 1\nproperty float x\nproperty float y\nproperty float z\nend_header\n"
+        "9999999 1 2 3\n1 2 3\n");
   const std::string msg = error_of(path("list.ply"));
   EXPECT_NE(msg.find(path("list.ply")), std::string::npos) << msg;
   EXPECT_NE(msg.find("list length"), std::string::npos) << msg;
