@@ -2,16 +2,52 @@
 #pragma once
 #include <spherenet/types.hpp>
 
+#include <vector>
+
 namespace spherenet {
 
 struct MatcherConfig {
   bool mutual = true;  ///< keep only pairs that are each other's nearest neighbour
 };
 
-/// Nearest neighbours in descriptor space (FLANN exact kd-tree, L2) from every source row to the target
-/// rows; with `mutual`, only pairs that are also nearest from target to source survive. Output is sorted
-/// by source index. Both matrices need the same number of columns.
+/// Exact nearest neighbours in descriptor space (L2) from every source row to the target rows; with
+/// `mutual`, only pairs that are also nearest from target to source survive. Output is sorted by source
+/// index. Both matrices need the same number of columns.
+///
+/// "Exact" means: the same answer as a brute-force scan that computes sum_k (a_k - b_k)^2 in float in
+/// column order and keeps the lowest index on a tie (brute_force_nearest below). The work is one blocked
+/// matrix product (|b|^2 - 2 a.b, OpenMP over row blocks) that serves both directions at once; every row
+/// whose runner-up lies within the product's rounding bound of its best is re-decided with the exact
+/// distance, so rounding never changes a match. Results do not depend on the thread count.
 Correspondences match_descriptors(const DescriptorMatrix& source, const DescriptorMatrix& target,
                                   const MatcherConfig& config = {}, int num_threads = 0);
+
+/// The definition match_descriptors() reproduces: for each query row, the data row with the smallest
+/// float sum_k (q_k - d_k)^2 (lowest index on ties). O(rows x rows); for tests and references.
+std::vector<int> brute_force_nearest(const DescriptorMatrix& data, const DescriptorMatrix& queries);
+
+/// A richer candidate set for compatibility-guided estimators: the k nearest target rows of every source
+/// row and the k nearest source rows of every target row, merged (each pair once), sorted by source then
+/// distance.
+struct CandidateConfig {
+  int k = 3;  ///< neighbours per row in each direction (>= 1)
+};
+
+struct Candidate {
+  Correspondence match;  ///< keypoint indices and the exact descriptor distance
+  bool mutual = false;   ///< each is the other's nearest neighbour (the match_descriptors set)
+  float ratio = 1.f;     ///< distance / distance of the second-nearest in the pair's source row (Lowe's
+                         ///< ratio; smaller is more distinctive; 1 when the row has one neighbour)
+  int rank_source = -1;  ///< 0-based rank of the target among the source row's neighbours (-1: not in its k)
+  int rank_target = -1;  ///< 0-based rank of the source among the target row's neighbours (-1: not in its k)
+};
+
+/// Candidates for k >= 1 (k = 1: the nearest neighbours of both directions, the mutual ones flagged).
+/// Ranks and ratios come from the exact distances of each row's k + 1 best by the blocked product.
+std::vector<Candidate> match_candidates(const DescriptorMatrix& source, const DescriptorMatrix& target,
+                                        const CandidateConfig& config = {}, int num_threads = 0);
+
+/// The correspondences of a candidate list, in its order (for estimators that take Correspondences).
+Correspondences to_correspondences(const std::vector<Candidate>& candidates);
 
 }  // namespace spherenet
