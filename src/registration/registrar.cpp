@@ -62,10 +62,27 @@ DescriptorKind parse_descriptor_kind(const std::string& name) {
 
 std::string to_string(DescriptorKind kind) { return kind == DescriptorKind::Scnn ? "scnn" : "fpfh"; }
 
+EstimatorKind parse_estimator_kind(const std::string& name) {
+  if (name == "ransac") return EstimatorKind::Ransac;
+  if (name == "sc2") return EstimatorKind::Sc2;
+  if (name == "both") return EstimatorKind::Both;
+  throw InputError("unknown estimator '" + name + "' (expected ransac, sc2 or both)");
+}
+
+std::string to_string(EstimatorKind kind) {
+  switch (kind) {
+    case EstimatorKind::Ransac: return "ransac";
+    case EstimatorKind::Sc2: return "sc2";
+    case EstimatorKind::Both: return "both";
+  }
+  return "?";
+}
+
 Registrar::Registrar(RegistrarConfig config) : config_(std::move(config)) {
   if (config_.num_keypoints < 0) throw InputError("num_keypoints must be >= 0");
   if (!(config_.ransac.inlier_threshold > 0.f)) throw InputError("RANSAC inlier threshold must be positive");
   if (config_.ransac.max_iterations <= 0) throw InputError("RANSAC iterations must be positive");
+  if (config_.estimator != EstimatorKind::Ransac) check_compat_config(config_.compat, config_.ransac.inlier_threshold);
   if (config_.descriptor == DescriptorKind::Scnn) {
     std::string path = config_.model_path.empty() ? default_model_path() : config_.model_path;
     if (path.empty())
@@ -138,16 +155,42 @@ RegistrationResult Registrar::align(const Features& source, const Features& targ
   r.correspondences = match_descriptors(source.descriptors, target.descriptors, config_.matcher, config_.num_threads);
   r.num_correspondences = static_cast<int>(r.correspondences.size());
   r.times.matching = watch.seconds();
-  watch.reset();
-  const RansacResult sac = estimate_rigid_ransac(source.keypoints, target.keypoints, r.correspondences, config_.ransac,
-                                                 mix_seed(config_.seed, kRansac));
-  r.times.ransac = watch.seconds();
-  r.converged = sac.converged;
-  r.ransac_iterations = sac.iterations;
-  if (sac.converged) {
-    r.T_target_source = sac.T_target_source;
-    r.inliers = sac.inliers;
-    r.num_inliers = static_cast<int>(sac.inliers.size());
+  const EstimatorKind kind = config_.estimator;
+  const float threshold = config_.ransac.inlier_threshold;
+  r.estimator_requested = kind;
+  CompatResult sc2;
+  if (kind != EstimatorKind::Ransac) {
+    watch.reset();
+    sc2 = estimate_rigid_compat(source.keypoints, target.keypoints, r.correspondences, threshold, config_.compat,
+                                config_.num_threads);
+    r.times.sc2 = watch.seconds();
+    r.sc2_hypotheses = sc2.num_hypotheses;
+    if (sc2.converged) r.sc2_verified_inliers = static_cast<int>(sc2.inliers.size());
+  }
+  RansacResult sac;
+  r.estimator_fallback = kind == EstimatorKind::Sc2 && !sc2.converged;
+  if (kind != EstimatorKind::Sc2 || r.estimator_fallback) {
+    watch.reset();
+    sac = estimate_rigid_ransac(source.keypoints, target.keypoints, r.correspondences, config_.ransac,
+                                mix_seed(config_.seed, kRansac));
+    r.times.ransac = watch.seconds();
+    r.ransac_iterations = sac.iterations;
+  }
+  // Both: the two final transforms compared by one count (PCL's, as SC2's inliers already are).
+  if (kind == EstimatorKind::Both && sac.converged)
+    r.ransac_verified_inliers = static_cast<int>(
+        registration_inliers(source.keypoints, target.keypoints, r.correspondences, sac.T_target_source, threshold)
+            .size());
+  const bool use_sc2 =
+      sc2.converged &&
+      (kind == EstimatorKind::Sc2 ||
+       (kind == EstimatorKind::Both && (!sac.converged || r.sc2_verified_inliers > r.ransac_verified_inliers)));
+  r.estimator = use_sc2 ? EstimatorKind::Sc2 : EstimatorKind::Ransac;
+  r.converged = use_sc2 || sac.converged;
+  if (r.converged) {
+    r.T_target_source = use_sc2 ? sc2.T_target_source : sac.T_target_source;
+    r.inliers = use_sc2 ? sc2.inliers : sac.inliers;
+    r.num_inliers = static_cast<int>(r.inliers.size());
     r.inlier_ratio = r.num_correspondences > 0 ? static_cast<double>(r.num_inliers) / r.num_correspondences : 0.0;
   }
   judge_trust(source.keypoints, target.keypoints, config_.trust, r);

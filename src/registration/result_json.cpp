@@ -20,6 +20,7 @@ std::vector<std::pair<std::string, double>> stage_time_list(const StageTimes& t)
   add_features("target", t.target);
   out.emplace_back("matching", t.matching);
   out.emplace_back("ransac", t.ransac);
+  if (t.sc2 > 0.0) out.emplace_back("sc2", t.sc2);
   if (t.icp > 0.0) out.emplace_back("icp", t.icp);
   return out;
 }
@@ -48,6 +49,14 @@ std::string to_json(const RegistrationResult& r, const std::string& extra) {
     os << "  \"source_offset\": [" << r.source_offset.x() << ", " << r.source_offset.y() << ", " << r.source_offset.z()
        << "],\n  \"target_offset\": [" << r.target_offset.x() << ", " << r.target_offset.y() << ", "
        << r.target_offset.z() << "],\n";
+  os << "  \"estimator\": \"" << to_string(r.estimator_requested) << "\",\n";
+  os << "  \"estimator_used\": \"" << to_string(r.estimator) << "\",\n";
+  os << "  \"estimator_fallback\": " << (r.estimator_fallback ? "true" : "false") << ",\n";
+  if (r.estimator_requested != EstimatorKind::Ransac)
+    os << "  \"sc2_hypotheses\": " << r.sc2_hypotheses << ",\n  \"sc2_verified_inliers\": " << r.sc2_verified_inliers
+       << ",\n";
+  if (r.estimator_requested == EstimatorKind::Both)
+    os << "  \"ransac_verified_inliers\": " << r.ransac_verified_inliers << ",\n";
   os << "  \"ransac_iterations\": " << r.ransac_iterations << ",\n";
   os << "  \"icp_refined\": " << (r.icp_refined ? "true" : "false") << ",\n";
   if (r.icp_refined) os << "  \"icp_fitness\": " << r.icp_fitness << ",\n  \"icp_rmse\": " << r.icp_rmse << ",\n";

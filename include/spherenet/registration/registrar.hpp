@@ -5,6 +5,7 @@
 //   FPFH: PCL) -> mutual matching -> correspondence RANSAC -> [ICP] -> RegistrationResult
 #include <spherenet/features/fpfh.hpp>
 #include <spherenet/features/scnn_model.hpp>
+#include <spherenet/registration/compat_estimator.hpp>
 #include <spherenet/registration/icp.hpp>
 #include <spherenet/registration/matcher.hpp>
 #include <spherenet/registration/ransac.hpp>
@@ -21,6 +22,14 @@ namespace spherenet {
 enum class DescriptorKind { Scnn, Fpfh };
 DescriptorKind parse_descriptor_kind(const std::string& name);  ///< "scnn" | "fpfh"; InputError otherwise
 std::string to_string(DescriptorKind kind);
+
+/// Which estimator turns the correspondences into a transform. Ransac: PCL correspondence RANSAC (+ refit).
+/// Sc2: the compatibility-guided SC2-PCR-style estimator (compat_estimator.hpp), falling back to RANSAC
+/// when it finds no hypothesis. Both: run both and keep the hypothesis with more inliers at the RANSAC
+/// threshold, both counted by PCL's SampleConsensusModelRegistration (ties: RANSAC's).
+enum class EstimatorKind { Ransac, Sc2, Both };
+EstimatorKind parse_estimator_kind(const std::string& name);  ///< "ransac" | "sc2" | "both"; InputError otherwise
+std::string to_string(EstimatorKind kind);
 
 /// The documented "trusted" rule, judged on the final transform and independent of the RANSAC threshold
 /// the user chose (a loose threshold makes RANSAC accept anything; it must not make the verdict do so):
@@ -48,7 +57,10 @@ struct RegistrarConfig {
   InferenceConfig inference;        ///< network batch size and precision
   MatcherConfig matcher;
   RansacConfig ransac;
-  bool refine_icp = false;  ///< point-to-plane ICP on the full clouds after RANSAC
+  EstimatorKind estimator = EstimatorKind::Ransac;  ///< see EstimatorKind; ransac.inlier_threshold is the
+                                                    ///< verification threshold of every estimator
+  CompatConfig compat;                              ///< the SC2 estimator's settings
+  bool refine_icp = false;                          ///< point-to-plane ICP on the full clouds after RANSAC
   IcpConfig icp;
   TrustRule trust;
 };
@@ -68,8 +80,9 @@ struct StageTimes {
   FeatureTimes source, target;  ///< zero when align() was given precomputed features
   double matching = 0.0;
   double ransac = 0.0;
+  double sc2 = 0.0;  ///< the compatibility-guided estimator (0 when it did not run)
   double icp = 0.0;
-  double total() const { return source.total() + target.total() + matching + ransac + icp; }
+  double total() const { return source.total() + target.total() + matching + ransac + sc2 + icp; }
 };
 
 /// Keypoints and their descriptors for one cloud; reusable across many registrations.
@@ -92,9 +105,15 @@ struct RegistrationResult {
   double trust_inlier_ratio = 0.0;  ///< trust_inliers / num_correspondences
   double inlier_spread = 0.0;       ///< smallest principal std (m) of those inliers' target keypoints
   int ransac_iterations = 0;        ///< iterations RANSAC ran (its confidence test stops it before the cap)
-  bool icp_refined = false;         ///< ICP ran and converged; T_target_source is its result
-  double icp_fitness = 0.0;         ///< ICP: mean squared distance of the final correspondences (m^2)
-  double icp_rmse = 0.0;            ///< ICP: sqrt(icp_fitness) (m)
+  EstimatorKind estimator_requested = EstimatorKind::Ransac;  ///< RegistrarConfig::estimator
+  EstimatorKind estimator = EstimatorKind::Ransac;            ///< whose hypothesis this is (Ransac or Sc2)
+  bool estimator_fallback = false;   ///< Sc2 requested, found no hypothesis, RANSAC's result used instead
+  int ransac_verified_inliers = -1;  ///< Both: PCL's count of RANSAC's / SC2's final transform at the
+  int sc2_verified_inliers = -1;     ///< RANSAC threshold (-1: not run or not converged)
+  int sc2_hypotheses = 0;            ///< SC2: seeds that gave a hypothesis
+  bool icp_refined = false;          ///< ICP ran and converged; T_target_source is its result
+  double icp_fitness = 0.0;          ///< ICP: mean squared distance of the final correspondences (m^2)
+  double icp_rmse = 0.0;             ///< ICP: sqrt(icp_fitness) (m)
   Eigen::Vector3d source_offset = Eigen::Vector3d::Zero();  ///< frames the clouds were registered in:
   Eigen::Vector3d target_offset = Eigen::Vector3d::Zero();  ///< original point = offset + point (see align)
   Correspondences correspondences;                          ///< mutual matches (source/target keypoint indices)

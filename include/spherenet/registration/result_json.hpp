@@ -12,8 +12,10 @@ namespace spherenet {
 std::vector<std::pair<std::string, double>> stage_time_list(const StageTimes& times);
 
 /// The result as a JSON object: T_target_source (4x4 row-major array of rows), converged, trusted,
-/// keypoint/correspondence/inlier counts, inlier_ratio, ransac_iterations, icp_refined (+ fitness, RMSE) and stage
-/// times in seconds. `extra` is inserted verbatim as additional members (e.g. "\"rre_deg\": 1.2"), may be empty.
+/// keypoint/correspondence/inlier counts, inlier_ratio, estimator (requested), estimator_used (whose
+/// hypothesis won), estimator_fallback, the SC2/Both verification counts, ransac_iterations, icp_refined (+ fitness,
+/// RMSE) and stage times in seconds. `extra` is inserted verbatim as additional members (e.g. "\"rre_deg\": 1.2"), may
+/// be empty.
 std::string to_json(const RegistrationResult& result, const std::string& extra = "");
 
 }  // namespace spherenet
