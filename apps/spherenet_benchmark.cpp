@@ -23,6 +23,7 @@ struct Options {
   std::string dataset_type = "3dmatch";
   std::string benchmark = "3DMatch";
   std::string noise = "none";
+  std::string estimator = "ransac", sc2_input = "mutual";
   std::vector<std::string> methods = {"fpfh"};
   bool no_kitti_icp = false, no_progress = false;
 };
@@ -62,6 +63,16 @@ void declare_settings(cli::Parser& p, Options& o) {
   BenchmarkConfig& c = o.config;
   RegistrarConfig& r = c.registrar;
   p.section("registration and metrics");
+  p.choice("--estimator", o.estimator, {"ransac", "sc2", "both"},
+           "estimator after matching: PCL RANSAC, compatibility-guided SC2 (RANSAC fallback), or both (more inliers "
+           "wins); descriptor caches are shared across estimators");
+  p.choice("--sc2-input", o.sc2_input, {"mutual", "topk"},
+           "sc2: graph from the mutual matches, or from the top-k candidates of both directions");
+  p.option("--sc2-k", r.candidates.k, 1, 64, "sc2 --sc2-input topk: nearest neighbours per keypoint and direction");
+  p.option("--sc2-max-candidates", r.compat.max_candidates, 3, 20000,
+           "sc2: at most this many correspondences in the graph (best first; cost grows as N^2)");
+  p.option("--sc2-tau-ratio", r.compat.compatibility_ratio, cli::between(0.1, 20.0),
+           "sc2: pair compatibility threshold = this x the RANSAC threshold");
   p.option("--ransac-iterations", r.ransac.max_iterations, 1, 100000000, "RANSAC iterations");
   p.option("--ransac-threshold", r.ransac.inlier_threshold, cli::between(1e-4, 1e3),
            "RANSAC inlier threshold in metres (KITTI: e.g. 0.6)");
@@ -105,6 +116,8 @@ void finish(Options& o) {
   c.benchmarks =
       o.benchmark == "both" ? std::vector<std::string>{"3DMatch", "3DLoMatch"} : std::vector<std::string>{o.benchmark};
   c.noise_type = parse_flag("--noise", o.noise, parse_noise_type);
+  c.registrar.estimator = parse_estimator_kind(o.estimator);
+  c.registrar.compat_input = parse_compat_input(o.sc2_input);
   for (const auto& m : o.methods) c.methods.push_back(parse_flag("--methods", m, parse_method));
   if (c.noise_type == NoiseType::None && !c.noise_levels.empty()) throw InputError("--noise-levels needs --noise 1-4");
   for (double level : c.noise_levels)

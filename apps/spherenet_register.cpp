@@ -23,6 +23,7 @@ enum ExitCode { kOk = 0, kInternal = 1, kBadInput = 2, kUntrusted = 3, kNoTransf
 struct Options {
   RegistrarConfig config;
   std::string descriptor = "scnn";
+  std::string estimator = "ransac", sc2_input = "mutual";
   bool bf16 = false, fp32 = false, no_mutual = false, strict = false, quiet = false;
   std::string gt, output, aligned;
   std::vector<std::string> clouds;  // SOURCE TARGET
@@ -45,6 +46,16 @@ void declare(cli::Parser& p, Options& o) {
   p.flag("--fp32", o.fp32, "network in float32");
   p.section("matching and estimation");
   p.flag("--no-mutual", o.no_mutual, "keep every nearest neighbour, not only mutual ones");
+  p.choice("--estimator", o.estimator, {"ransac", "sc2", "both"},
+           "ransac: PCL RANSAC; sc2: compatibility-guided (SC2-PCR-style, RANSAC as fallback); both: the one with "
+           "more inliers");
+  p.choice("--sc2-input", o.sc2_input, {"mutual", "topk"},
+           "sc2: graph from the mutual matches, or from the top-k candidates of both directions");
+  p.option("--sc2-k", c.candidates.k, 1, 64, "sc2 --sc2-input topk: nearest neighbours per keypoint and direction");
+  p.option("--sc2-max-candidates", c.compat.max_candidates, 3, 20000,
+           "sc2: at most this many correspondences in the graph (best first; cost grows as N^2)");
+  p.option("--sc2-tau-ratio", c.compat.compatibility_ratio, cli::between(0.1, 20.0),
+           "sc2: pair compatibility threshold = this x the RANSAC threshold");
   p.option("--iterations", c.ransac.max_iterations, 1, 100000000, "RANSAC iterations cap");
   p.option("--threshold", c.ransac.inlier_threshold, cli::between(1e-4, 1e3), "RANSAC inlier threshold (m)");
   p.flag("--icp", c.refine_icp, "refine with point-to-plane ICP on the full clouds");
@@ -77,6 +88,8 @@ exit codes: 0 result, 2 bad input or arguments, 3 untrusted result (--strict), 4
 void finish(Options& o) {
   RegistrarConfig& c = o.config;
   c.descriptor = parse_descriptor_kind(o.descriptor);
+  c.estimator = parse_estimator_kind(o.estimator);
+  c.compat_input = parse_compat_input(o.sc2_input);
   if (o.bf16 && o.fp32) throw InputError("--bf16 and --fp32 exclude each other");
   if (o.bf16) c.inference.bf16 = true;
   if (o.fp32) c.inference.bf16 = false;
@@ -153,6 +166,12 @@ int run(int argc, char** argv) {
     std::cout << "\nkeypoints: " << result.num_source_keypoints << " / " << result.num_target_keypoints
               << "   correspondences: " << result.num_correspondences << "   inliers: " << result.num_inliers << " ("
               << std::fixed << std::setprecision(1) << 100.0 * result.inlier_ratio << "%)\n";
+    std::cout << "estimator: " << to_string(result.estimator)
+              << (result.estimator_fallback ? " (sc2 found no hypothesis: RANSAC fallback)" : "");
+    if (config.estimator == EstimatorKind::Both)
+      std::cout << " (inliers: sc2 " << result.sc2_verified_inliers << ", ransac " << result.ransac_verified_inliers
+                << ")";
+    std::cout << "\n";
     if (result.converged) {
       std::cout << "T_target_source" << (result.icp_refined ? " (ICP refined)" : "") << ":\n"
                 << matrix_text(result.T_target_source);
@@ -164,7 +183,7 @@ int run(int argc, char** argv) {
                 << "%, >= " << rule.min_spread << " m)\n";
       if (have_gt) std::cout << std::setprecision(3) << "RRE: " << rre << " deg   RTE: " << rte << " m\n";
     } else {
-      std::cout << "no transform found (RANSAC found no consistent model)\n";
+      std::cout << "no transform found (" << to_string(config.estimator) << " found no consistent model)\n";
     }
     std::cout << std::setprecision(3) << "times (s): load " << load_s;
     for (const auto& [name, s] : stage_time_list(result.times)) std::cout << ", " << name << " " << s;

@@ -328,3 +328,27 @@ TEST(CompatEstimator, BothKeepsRansacWhenItHasMoreInliersAndWrongPairsStayUntrus
     EXPECT_LT(r.trust_inliers, 30) << to_string(kind);
   }
 }
+
+TEST(CompatEstimator, TopKInputBuildsTheGraphFromTheCandidateList) {
+  const Synthetic s = make_low_overlap(1300, 40, 1.0f, 91);
+  const auto [src, tgt] = as_features(s, 92);
+  RegistrarConfig rc;
+  rc.descriptor = DescriptorKind::Fpfh;
+  rc.estimator = EstimatorKind::Sc2;
+  rc.compat_input = CompatInput::TopK;
+  rc.candidates.k = 2;
+  rc.num_threads = 2;
+  const RegistrationResult r = Registrar(rc).align(src, tgt);
+  ASSERT_TRUE(r.converged);
+  EXPECT_EQ(r.estimator, EstimatorKind::Sc2);
+  // The mutual matches (1300) first, then second neighbours, up to the cap.
+  EXPECT_EQ(r.num_correspondences, 1300);
+  EXPECT_GT(r.sc2_candidates, 1300);
+  EXPECT_LE(r.sc2_candidates, rc.compat.max_candidates);
+  EXPECT_TRUE(close_to(r.T_target_source, s.T));
+  // Inliers index the registration's (mutual) correspondences, counted as for RANSAC.
+  EXPECT_EQ(r.inliers, registration_inliers(s.source, s.target, r.correspondences, r.T_target_source, kThreshold));
+  EXPECT_GE(r.num_inliers, 38);
+  EXPECT_EQ(parse_compat_input("topk"), CompatInput::TopK);
+  EXPECT_THROW(parse_compat_input("all"), InputError);
+}

@@ -399,7 +399,9 @@ PairMetrics evaluate_pair(const Grid& g, const Dataset& d, const GtPair& p, cons
   const RegistrationResult r = registrar.align(src.features, tgt.features);
   pm.seconds_align = w.seconds();
   pm.seconds_match = r.times.matching;
-  pm.seconds_ransac = r.times.ransac;
+  pm.seconds_ransac = r.times.ransac + r.times.sc2;  // the estimation, whichever estimator ran
+  if (r.estimator == EstimatorKind::Sc2) ++run.sc2_wins;
+  if (r.estimator_fallback) ++run.sc2_fallbacks;
   // Rotated benchmark: GT and Info follow the per-fragment rotations (identity otherwise).
   Eigen::Matrix4d T_gt = p.T_gt;
   Matrix6d info = p.info;
@@ -437,6 +439,7 @@ std::vector<RunResult> run_setting(const Grid& g, const Setting& s, const Regist
   FragmentDescriber describer(g.cfg, s, registrar, method_key);
   std::vector<RunResult> runs;
   for (const auto& d : g.datasets) runs.push_back(empty_run(s, g.cfg.rotated, d.name));
+  for (auto& run : runs) run.estimator = to_string(registrar.config().estimator);
   const std::string progress_text = s.method.label + " kp" + std::to_string(s.keypoints) + " ";
   for (const auto& scene : g.scenes) {
     for (std::size_t b = 0; b < g.datasets.size(); ++b)
@@ -533,6 +536,25 @@ BenchmarkReport run_benchmark(const BenchmarkConfig& cfg) {
       for (const auto& noise : noises)
         for (auto& run : run_setting(grid, Setting{method, kp, noise}, registrar, method_key(method, rc)))
           report.runs.push_back(std::move(run));
+    }
+  // The estimator is not a column of the reports: say it, and how often SC2's hypothesis was kept.
+  report.notes.push_back(
+      "estimator: " + to_string(cfg.registrar.estimator) +
+      (cfg.registrar.estimator == EstimatorKind::Ransac
+           ? std::string()
+           : " (SC2 input " + to_string(cfg.registrar.compat_input) +
+                 (cfg.registrar.compat_input == CompatInput::TopK ? " k=" + std::to_string(cfg.registrar.candidates.k)
+                                                                  : std::string()) +
+                 ", cap " + std::to_string(cfg.registrar.compat.max_candidates) + ", tau ratio " +
+                 std::to_string(cfg.registrar.compat.compatibility_ratio) + ")"));
+  if (cfg.registrar.estimator != EstimatorKind::Ransac)
+    for (const auto& run : report.runs) {
+      const int evaluated = static_cast<int>(
+          std::count_if(run.pairs.begin(), run.pairs.end(), [](const PairMetrics& p) { return p.evaluated; }));
+      report.notes.push_back(run.method + " " + run.benchmark + " kp=" + std::to_string(run.keypoints) + " " +
+                             run.noise.label() + ": SC2 hypothesis kept on " + std::to_string(run.sc2_wins) + " of " +
+                             std::to_string(evaluated) + " pairs" +
+                             (run.sc2_fallbacks ? ", RANSAC fallback on " + std::to_string(run.sc2_fallbacks) : ""));
     }
   report.seconds_total = total.seconds();
   return report;

@@ -319,10 +319,11 @@ CompatResult estimate_rigid_compat(const Points& source, const Points& target, c
   // 1. Candidates: the best by descriptor distance, ties in list order.
   std::vector<int> order(correspondences.size());
   std::iota(order.begin(), order.end(), 0);
-  std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
-    return correspondences[static_cast<std::size_t>(a)].descriptor_distance <
-           correspondences[static_cast<std::size_t>(b)].descriptor_distance;
-  });
+  if (config.rank_by_distance)
+    std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
+      return correspondences[static_cast<std::size_t>(a)].descriptor_distance <
+             correspondences[static_cast<std::size_t>(b)].descriptor_distance;
+    });
   if (static_cast<int>(order.size()) > config.max_candidates)
     order.resize(static_cast<std::size_t>(config.max_candidates));
   Points s, t;

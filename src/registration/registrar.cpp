@@ -78,11 +78,40 @@ std::string to_string(EstimatorKind kind) {
   return "?";
 }
 
+CompatInput parse_compat_input(const std::string& name) {
+  if (name == "mutual") return CompatInput::Mutual;
+  if (name == "topk") return CompatInput::TopK;
+  throw InputError("unknown SC2 input '" + name + "' (expected mutual or topk)");
+}
+
+std::string to_string(CompatInput input) { return input == CompatInput::Mutual ? "mutual" : "topk"; }
+
+namespace {
+
+// TopK input: candidates ranked mutual first, then by ratio, distance and indices (a total order).
+Correspondences ranked_candidates(const DescriptorMatrix& source, const DescriptorMatrix& target,
+                                  const CandidateConfig& config, int threads) {
+  std::vector<Candidate> c = match_candidates(source, target, config, threads);
+  std::sort(c.begin(), c.end(), [](const Candidate& a, const Candidate& b) {
+    if (a.mutual != b.mutual) return a.mutual;
+    if (a.ratio != b.ratio) return a.ratio < b.ratio;
+    if (a.match.descriptor_distance != b.match.descriptor_distance)
+      return a.match.descriptor_distance < b.match.descriptor_distance;
+    if (a.match.source != b.match.source) return a.match.source < b.match.source;
+    return a.match.target < b.match.target;
+  });
+  return to_correspondences(c);
+}
+
+}  // namespace
+
 Registrar::Registrar(RegistrarConfig config) : config_(std::move(config)) {
   if (config_.num_keypoints < 0) throw InputError("num_keypoints must be >= 0");
   if (!(config_.ransac.inlier_threshold > 0.f)) throw InputError("RANSAC inlier threshold must be positive");
   if (config_.ransac.max_iterations <= 0) throw InputError("RANSAC iterations must be positive");
   if (config_.estimator != EstimatorKind::Ransac) check_compat_config(config_.compat, config_.ransac.inlier_threshold);
+  if (config_.compat_input == CompatInput::TopK && config_.candidates.k < 1)
+    throw InputError("SC2 top-k candidates: k must be >= 1");
   if (config_.descriptor == DescriptorKind::Scnn) {
     std::string path = config_.model_path.empty() ? default_model_path() : config_.model_path;
     if (path.empty())
@@ -160,11 +189,28 @@ RegistrationResult Registrar::align(const Features& source, const Features& targ
   r.estimator_requested = kind;
   CompatResult sc2;
   if (kind != EstimatorKind::Ransac) {
-    watch.reset();
-    sc2 = estimate_rigid_compat(source.keypoints, target.keypoints, r.correspondences, threshold, config_.compat,
-                                config_.num_threads);
-    r.times.sc2 = watch.seconds();
+    if (config_.compat_input == CompatInput::Mutual) {
+      watch.reset();
+      sc2 = estimate_rigid_compat(source.keypoints, target.keypoints, r.correspondences, threshold, config_.compat,
+                                  config_.num_threads);
+      r.times.sc2 = watch.seconds();
+    } else {
+      watch.reset();
+      const Correspondences candidates =
+          ranked_candidates(source.descriptors, target.descriptors, config_.candidates, config_.num_threads);
+      r.times.matching += watch.seconds();
+      watch.reset();
+      CompatConfig cc = config_.compat;
+      cc.rank_by_distance = false;
+      sc2 = estimate_rigid_compat(source.keypoints, target.keypoints, candidates, threshold, cc, config_.num_threads);
+      // The result speaks about the registration's correspondences, as RANSAC's does.
+      if (sc2.converged)
+        sc2.inliers =
+            registration_inliers(source.keypoints, target.keypoints, r.correspondences, sc2.T_target_source, threshold);
+      r.times.sc2 = watch.seconds();
+    }
     r.sc2_hypotheses = sc2.num_hypotheses;
+    r.sc2_candidates = sc2.num_candidates;
     if (sc2.converged) r.sc2_verified_inliers = static_cast<int>(sc2.inliers.size());
   }
   RansacResult sac;

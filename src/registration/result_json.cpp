@@ -53,8 +53,8 @@ std::string to_json(const RegistrationResult& r, const std::string& extra) {
   os << "  \"estimator_used\": \"" << to_string(r.estimator) << "\",\n";
   os << "  \"estimator_fallback\": " << (r.estimator_fallback ? "true" : "false") << ",\n";
   if (r.estimator_requested != EstimatorKind::Ransac)
-    os << "  \"sc2_hypotheses\": " << r.sc2_hypotheses << ",\n  \"sc2_verified_inliers\": " << r.sc2_verified_inliers
-       << ",\n";
+    os << "  \"sc2_candidates\": " << r.sc2_candidates << ",\n  \"sc2_hypotheses\": " << r.sc2_hypotheses
+       << ",\n  \"sc2_verified_inliers\": " << r.sc2_verified_inliers << ",\n";
   if (r.estimator_requested == EstimatorKind::Both)
     os << "  \"ransac_verified_inliers\": " << r.ransac_verified_inliers << ",\n";
   os << "  \"ransac_iterations\": " << r.ransac_iterations << ",\n";

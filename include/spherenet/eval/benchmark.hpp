@@ -6,7 +6,8 @@
 // keypoints / mutual matching / RANSAC of the Registrar, and the metrics are computed per pair.
 //
 // Every method goes through the same Registrar, so SCNN and FPFH share keypoint sampling, matching
-// and RANSAC; only the descriptor differs (FPFH keypoints come from its 5 cm surface, see FpfhConfig).
+// and the estimator (registrar.estimator: RANSAC, SC2 or both); only the descriptor differs (FPFH keypoints come from
+// its 5 cm surface, see FpfhConfig).
 #include <spherenet/eval/datasets.hpp>
 #include <spherenet/eval/metrics.hpp>
 #include <spherenet/eval/noise.hpp>
@@ -78,8 +79,11 @@ struct RunResult {
   double seconds_describe = 0.0;    ///< mean seconds per fragment (computed, not cache hits)
   int fragments_described = 0;
   int fragments_from_cache = 0;
-  double seconds_match = 0.0;  ///< mean seconds per pair
-  double seconds_ransac = 0.0;
+  double seconds_match = 0.0;   ///< mean seconds per pair
+  double seconds_ransac = 0.0;  ///< mean seconds per pair of the estimation (RANSAC and/or SC2, see estimator)
+  std::string estimator;        ///< RegistrarConfig::estimator of the run ("ransac", "sc2", "both")
+  int sc2_wins = 0;             ///< evaluated pairs whose transform is the SC2 hypothesis
+  int sc2_fallbacks = 0;        ///< sc2: pairs where it found no hypothesis and RANSAC's result was used
 };
 
 struct BenchmarkReport {

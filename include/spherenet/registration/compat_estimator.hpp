@@ -6,7 +6,8 @@
 // 3-sample RANSAC rarely draws three of them:
 //
 //   1. candidates: the `max_candidates` correspondences with the smallest descriptor distance (ties: list
-//      order). The cap bounds the N x N graph: 3000 candidates = 9 M pairs, ~0.05 s on 2 cores.
+//      order; or the first ones of the list, see rank_by_distance). The cap bounds the N x N graph: 3000 candidates = 9
+//      M pairs, ~0.05 s on 2 cores.
 //   2. first-order compatibility of candidates i, j: C_ij = 1 if | |s_i - s_j| - |t_i - t_j| | < tau, with
 //      tau = compatibility_ratio x inlier_threshold (default 2 x 0.05 m = 0.10 m, SC2-PCR's 3DMatch d_thr:
 //      two inliers, each within the threshold, differ by up to 2x it in pairwise distance), and the soft
@@ -45,6 +46,8 @@ struct CompatConfig {
   int power_iterations = 20;         ///< leading eigenvector: at most this many power iterations
   float min_spread_ratio = 0.1f;     ///< collinear-set test: 2nd principal std >= this x inlier_threshold
   int refine_rounds = 10;            ///< least-squares refits of the winner while its inlier set grows
+  bool rank_by_distance = true;      ///< false: the list order is the candidates' priority (the caller
+                                     ///< ranked it, e.g. mutual matches first, then by Lowe's ratio)
 };
 
 struct CompatResult {

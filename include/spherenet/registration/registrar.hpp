@@ -31,6 +31,15 @@ enum class EstimatorKind { Ransac, Sc2, Both };
 EstimatorKind parse_estimator_kind(const std::string& name);  ///< "ransac" | "sc2" | "both"; InputError otherwise
 std::string to_string(EstimatorKind kind);
 
+/// What the SC2 estimator's graph is built from. Mutual: the mutual nearest neighbours (the registration's
+/// correspondences, what RANSAC gets). TopK: match_candidates() (k nearest in both directions), ranked
+/// mutual first, then by Lowe's ratio, then distance, capped at CompatConfig::max_candidates; SC2 verifies
+/// its hypotheses over that candidate list, and the result's inliers (and Both's comparison) are counted
+/// over the mutual correspondences as for RANSAC.
+enum class CompatInput { Mutual, TopK };
+CompatInput parse_compat_input(const std::string& name);  ///< "mutual" | "topk"; InputError otherwise
+std::string to_string(CompatInput input);
+
 /// The documented "trusted" rule, judged on the final transform and independent of the RANSAC threshold
 /// the user chose (a loose threshold makes RANSAC accept anything; it must not make the verdict do so):
 /// converged, and among the correspondences within `inlier_distance` of the estimate at least
@@ -60,6 +69,8 @@ struct RegistrarConfig {
   EstimatorKind estimator = EstimatorKind::Ransac;  ///< see EstimatorKind; ransac.inlier_threshold is the
                                                     ///< verification threshold of every estimator
   CompatConfig compat;                              ///< the SC2 estimator's settings
+  CompatInput compat_input = CompatInput::Mutual;   ///< the SC2 estimator's correspondences
+  CandidateConfig candidates;                       ///< TopK: neighbours per keypoint and direction
   bool refine_icp = false;                          ///< point-to-plane ICP on the full clouds after RANSAC
   IcpConfig icp;
   TrustRule trust;
@@ -111,6 +122,7 @@ struct RegistrationResult {
   int ransac_verified_inliers = -1;  ///< Both: PCL's count of RANSAC's / SC2's final transform at the
   int sc2_verified_inliers = -1;     ///< RANSAC threshold (-1: not run or not converged)
   int sc2_hypotheses = 0;            ///< SC2: seeds that gave a hypothesis
+  int sc2_candidates = 0;            ///< SC2: correspondences its graph was built on (after the cap)
   bool icp_refined = false;          ///< ICP ran and converged; T_target_source is its result
   double icp_fitness = 0.0;          ///< ICP: mean squared distance of the final correspondences (m^2)
   double icp_rmse = 0.0;             ///< ICP: sqrt(icp_fitness) (m)
