@@ -95,7 +95,7 @@ spherenet_add_app(spherenet_register spherenet spherenet-eval)
 spherenet_add_app(spherenet_benchmark spherenet-eval)
 spherenet_add_app(spherenet_synth spherenet-synth OpenMP::OpenMP_CXX)
 spherenet_add_app(spherenet_patches spherenet-training spherenet-eval)
-spherenet_add_app(spherenet_microbench spherenet OpenMP::OpenMP_CXX)
+spherenet_add_app(spherenet_microbench spherenet spherenet_flann_deps OpenMP::OpenMP_CXX)  # FLANN: the kd-tree matcher it compares with
 
 # ---------------------------------------------------------------- install
 # One export set per component: find_package(spherenet COMPONENTS core eval synth training).

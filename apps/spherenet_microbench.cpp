@@ -7,11 +7,14 @@
 #include <spherenet/features/spheroid_generator.hpp>
 #include <spherenet/io/cloud_io.hpp>
 #include <spherenet/points/keypoints.hpp>
+#include <spherenet/registration/matcher.hpp>
+#include <spherenet/registration/ransac.hpp>
 #include <spherenet/util/paths.hpp>
 #include <spherenet/util/random.hpp>
 #include <spherenet/util/threads.hpp>
 #include <spherenet/util/timer.hpp>
 
+#include <flann/flann.hpp>
 #include <omp.h>
 
 #include <algorithm>
@@ -27,6 +30,7 @@ namespace {
 
 struct Options {
   std::string cloud;
+  std::string target;
   int keypoints = 5000;
   std::vector<std::string> models;
   int threads = 0;
@@ -44,11 +48,14 @@ void declare(cli::Parser& p, Options& o) {
   p.option("--cloud", o.cloud, "FILE",
            "cloud to use (default: 3dmatch-mini cloud_bin_0 under $SPHERENET_SHARED_DIR or ../shared if present, "
            "else the bundled example)");
+  p.option("--target", o.target, "FILE",
+           "second cloud for the matching and RANSAC stages (default: the fragment registered with --cloud's "
+           "default, cloud_bin_1 / the bundled example's partner; none: skip those stages)");
   p.option("--keypoints", o.keypoints, 1, 10000000, "keypoints");
   p.list("--model", o.models, "FILE,...", "TorchScript models to time (default: the bundled default model)");
   p.option("--threads", o.threads, 0, 4096, "threads (0: OMP_NUM_THREADS or all cores)");
   p.option("--batch", o.batch, 1, 65536, "network batch size");
-  p.flag("--bf16", o.bf16, "also time the network in bfloat16");
+  p.flag("--bf16", o.bf16, "time the network in both fp32 and bfloat16 (default: the precision registration uses)");
   p.option("--net-patches", o.net_patches, 0, 10000000,
            "time each network on the first N patches only (0: all); patches/s is then extrapolated, which keeps "
            "the paper-size network (~0.1 s a patch) affordable");
@@ -92,18 +99,54 @@ int compare_pipelines(const Options& o, const std::string& self) {
   return 0;
 }
 
-// The full-resolution real fragment when the shared data is beside us, else the bundled example.
-std::string default_cloud() {
+// The full-resolution real pair (cloud_bin_0, and cloud_bin_1 registered to it) when the shared data is
+// beside us, else the bundled example pair.
+std::pair<std::string, std::string> default_pair() {
   std::vector<std::string> roots;
   if (const char* env = std::getenv("SPHERENET_SHARED_DIR")) roots.emplace_back(env);
   roots.emplace_back("../shared");
   for (const auto& r : roots) {
-    const std::string mini = r + "/benchmarks/3dmatch-mini/fragments/7-scenes-redkitchen/cloud_bin_0.ply";
-    if (std::ifstream(mini).good()) return mini;
+    const std::string dir = r + "/benchmarks/3dmatch-mini/fragments/7-scenes-redkitchen/";
+    if (std::ifstream(dir + "cloud_bin_0.ply").good()) return {dir + "cloud_bin_0.ply", dir + "cloud_bin_1.ply"};
   }
   const std::string example = find_data_file("examples/redkitchen/cloud_bin_5.ply");
   if (example.empty()) throw InputError("no --cloud given and no bundled example found");
-  return example;
+  return {example, find_data_file("examples/redkitchen/cloud_bin_6.ply")};
+}
+
+// The matcher this project used before the blocked product (exact FLANN kd-tree search in descriptor
+// space, both directions), kept here as the reference the matching stage is compared with.
+std::vector<int> kdtree_nearest(const DescriptorMatrix& data, const DescriptorMatrix& queries, int threads) {
+  const std::size_t dim = static_cast<std::size_t>(data.cols());
+  flann::Matrix<float> data_m(const_cast<float*>(data.data()), static_cast<std::size_t>(data.rows()), dim);
+  flann::KDTreeSingleIndex<flann::L2<float>> index(data_m, flann::KDTreeSingleIndexParams(10));
+  index.buildIndex();
+  flann::Matrix<float> query_m(const_cast<float*>(queries.data()), static_cast<std::size_t>(queries.rows()), dim);
+  std::vector<int> nn(static_cast<std::size_t>(queries.rows()));
+  std::vector<float> d2(nn.size());
+  flann::Matrix<int> nn_m(nn.data(), nn.size(), 1);
+  flann::Matrix<float> d2_m(d2.data(), d2.size(), 1);
+  flann::SearchParams params(flann::FLANN_CHECKS_UNLIMITED);
+  params.cores = threads;
+  index.knnSearch(query_m, nn_m, d2_m, 1, params);
+  return nn;
+}
+
+Correspondences kdtree_mutual(const DescriptorMatrix& source, const DescriptorMatrix& target, int threads) {
+  const std::vector<int> s2t = kdtree_nearest(target, source, threads);
+  const std::vector<int> t2s = kdtree_nearest(source, target, threads);
+  Correspondences out;
+  for (std::size_t s = 0; s < s2t.size(); ++s)
+    if (s2t[s] >= 0 && t2s[static_cast<std::size_t>(s2t[s])] == static_cast<int>(s))
+      out.push_back({static_cast<int>(s), s2t[s], 0.f});
+  return out;
+}
+
+bool same_pairs(const Correspondences& a, const Correspondences& b) {
+  if (a.size() != b.size()) return false;
+  for (std::size_t i = 0; i < a.size(); ++i)
+    if (a[i].source != b[i].source || a[i].target != b[i].target) return false;
+  return true;
 }
 
 template <typename F>
@@ -121,17 +164,54 @@ void row(const std::string& stage, int n, double seconds) {
   std::printf("| %-44s | %9.3f | %12.0f |\n", stage.c_str(), seconds, n / seconds);
 }
 
+// Matching and RANSAC on the descriptors of --cloud and --target (default model, default precision):
+// what spherenet_register does after describing both clouds.
+void time_matching(const Options& o, const Points& cloud, const Points& keypoints, const std::string& target_path,
+                   const std::string& model_path, int threads) {
+  const Points target = load_cloud(target_path, 10).points;
+  const Points target_kp = gather(target, random_keypoint_indices(target.size(), o.keypoints, o.seed + 1));
+  InferenceConfig ic;
+  ic.batch_size = o.batch;
+  const ScnnModel model(model_path, ic, threads);
+  std::vector<float> grids;
+  compute_spheroids(cloud, keypoints, model.info().spheroid, 1, grids, threads);
+  const DescriptorMatrix source = model.describe(grids.data(), static_cast<int>(keypoints.size()));
+  compute_spheroids(target, target_kp, model.info().spheroid, 2, grids, threads);
+  const DescriptorMatrix tgt = model.describe(grids.data(), static_cast<int>(target_kp.size()));
+  std::printf("\nmatching %s (%d) against %s (%d keypoints), %s descriptors:\n\n", "--cloud",
+              static_cast<int>(source.rows()), target_path.c_str(), static_cast<int>(tgt.rows()),
+              model.info().name.c_str());
+  std::printf("| %-44s | %9s | %12s |\n|%s|%s|%s|\n", "stage (per pair)", "seconds", "matches",
+              std::string(46, '-').c_str(), std::string(11, '-').c_str(), std::string(14, '-').c_str());
+  Correspondences gemm, kdtree;
+  const double t_gemm = best_of(o.repeat, [&] { gemm = match_descriptors(source, tgt, {}, threads); });
+  const double t_kd = best_of(o.repeat, [&] { kdtree = kdtree_mutual(source, tgt, threads); });
+  std::printf("| %-44s | %9.3f | %12zu |\n", "mutual matching, exact blocked GEMM", t_gemm, gemm.size());
+  std::printf("| %-44s | %9.3f | %12zu |\n", "mutual matching, exact FLANN kd-tree (before)", t_kd, kdtree.size());
+  std::printf("|   -> same correspondences: %-17s |           |              |\n",
+              same_pairs(gemm, kdtree) ? "yes" : "NO");
+  RansacResult sac;
+  const double t_sac =
+      best_of(o.repeat, [&] { sac = estimate_rigid_ransac(keypoints, target_kp, gemm, RansacConfig{}, 42); });
+  std::printf("| %-44s | %9.3f | %12zu |\n", "RANSAC (PCL, 50k max, 5 cm) + refit", t_sac, sac.inliers.size());
+  std::printf("|   -> iterations run: %-23d |           |              |\n", sac.iterations);
+}
+
 int run(int argc, char** argv) {
   Options o;
   cli::Parser parser("spherenet_microbench", "[options]",
                      "Measures, for N keypoints of one cloud: patch extraction (FLANN radius search + fixed-size\n"
-                     "sampling), LRF + spherical voxelization, the whole spheroid generator, and the network forward\n"
-                     "pass of each --model given, and prints patches/s and descriptors/s.");
+                     "sampling), LRF + spherical voxelization, the whole spheroid generator, the network forward\n"
+                     "pass of each --model given (first call and best repeat, GFLOP/s), and, with a second cloud,\n"
+                     "mutual matching (blocked GEMM vs the FLANN kd-tree it replaced, outputs compared) and RANSAC;\n"
+                     "prints seconds and patches/s. --compare fpfh times whole spherenet_register processes instead.");
   declare(parser, o);
   if (!parser.parse(argc, argv, std::cout)) return 0;
   if (o.compare == "fpfh") return compare_pipelines(o, argv[0]);
   if (!o.pair.empty()) throw InputError("SOURCE TARGET are for --compare fpfh");
-  const std::string cloud_path = o.cloud.empty() ? default_cloud() : o.cloud;
+  const auto defaults = o.cloud.empty() ? default_pair() : std::pair<std::string, std::string>{o.cloud, ""};
+  const std::string cloud_path = defaults.first;
+  const std::string target_path = o.target == "none" ? "" : (o.target.empty() ? defaults.second : o.target);
   const int n_kp = o.keypoints;
   const int threads = resolve_threads(o.threads);
   const int repeat = o.repeat;
@@ -175,23 +255,32 @@ int run(int argc, char** argv) {
   row("spheroid generator (all of the above)", n, t_all);
 
   for (const std::string& path : models) {
-    for (int bf16 = 0; bf16 <= (o.bf16 ? 1 : 0); ++bf16) {
+    // The precision a registration run uses by default (bf16 where the CPU has it), or both with --bf16.
+    const std::vector<bool> precisions =
+        o.bf16 ? std::vector<bool>{false, true} : std::vector<bool>{InferenceConfig{}.bf16};
+    for (const bool bf16 : precisions) {
       InferenceConfig ic;
       ic.batch_size = o.batch;
-      ic.bf16 = bf16 == 1;
+      ic.bf16 = bf16;
       const ScnnModel model(path, ic, threads);
       SpheroidConfig msc = model.info().spheroid;
       std::vector<float> mgrids;
       compute_spheroids(cloud, keypoints, msc, 1, mgrids, threads);
       const int net_n = o.net_patches > 0 ? std::min(n, o.net_patches) : n;
-      model.describe(mgrids.data(), std::min(net_n, ic.batch_size));  // warm-up
+      // First call as a registration run makes it (no warm-up), then the best of the repeats.
+      const double t_first = best_of(1, [&] { model.describe(mgrids.data(), net_n); }) * n / net_n;
       const double t_net = best_of(repeat, [&] { model.describe(mgrids.data(), net_n); }) * n / net_n;
-      row("network " + model.info().name + (bf16 ? " bf16" : " fp32") +
-              (net_n < n ? " (from " + std::to_string(net_n) + " patches)" : ""),
-          n, t_net);
+      const std::string name = "network " + model.info().name + (bf16 ? " bf16" : " fp32") +
+                               (net_n < n ? " (from " + std::to_string(net_n) + " patches)" : "");
+      row(name + ", first call", n, t_first);
+      row(name, n, t_net);
+      if (model.info().flops_per_patch > 0.0)
+        std::printf("|   -> achieved GFLOP/s (%.1f MFLOP/patch)       | %9.1f |              |\n",
+                    model.info().flops_per_patch * 1e-6, model.info().flops_per_patch * n / t_net * 1e-9);
       std::printf("|   -> spheroid generator / network time        | %9.3f |              |\n", t_all / t_net);
     }
   }
+  if (!target_path.empty() && !models.empty()) time_matching(o, cloud, keypoints, target_path, models.front(), threads);
   return 0;
 }
 

@@ -10,7 +10,9 @@ namespace spherenet {
 Eigen::Vector3f lrf_z_axis(const Points& cloud, const std::vector<int>& support, const Point& keypoint, float radius) {
   // One pass accumulates the weighted covariance and the weighted first moment; the sign test
   // sum_j w_j (q_j . z) is then z . (sum_j w_j q_j), no second pass needed.
-  Eigen::Matrix3d M = Eigen::Matrix3d::Zero();
+  // Only the lower triangle is accumulated: it is all SelfAdjointEigenSolver reads. Each entry is the
+  // same product (w q_i) q_j a full outer product would add, so the result is bit for bit the same.
+  double m00 = 0.0, m10 = 0.0, m11 = 0.0, m20 = 0.0, m21 = 0.0, m22 = 0.0;
   Eigen::Vector3d moment = Eigen::Vector3d::Zero();
   double weight_sum = 0.0;
   int used = 0;
@@ -18,14 +20,24 @@ Eigen::Vector3f lrf_z_axis(const Points& cloud, const std::vector<int>& support,
     const Eigen::Vector3f qf = cloud[static_cast<std::size_t>(idx)] - keypoint;
     const float d = qf.norm();
     if (d > radius) continue;
-    const Eigen::Vector3d q = qf.cast<double>();
     const double w = radius - d;  // paper eq. 3: nearer points weigh more
-    M.noalias() += w * q * q.transpose();
-    moment += w * q;
+    const double qx = qf.x(), qy = qf.y(), qz = qf.z();
+    const double wx = w * qx, wy = w * qy, wz = w * qz;
+    m00 += qx * wx;
+    m10 += qx * wy;
+    m11 += qy * wy;
+    m20 += qx * wz;
+    m21 += qy * wz;
+    m22 += qz * wz;
+    moment.x() += wx;
+    moment.y() += wy;
+    moment.z() += wz;
     weight_sum += w;
     ++used;
   }
   if (used < 3 || weight_sum <= 0.0) return Eigen::Vector3f::UnitZ();
+  Eigen::Matrix3d M;
+  M << m00, m10, m20, m10, m11, m21, m20, m21, m22;
   M /= weight_sum;
   Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver(M);
   Eigen::Vector3d z = solver.eigenvectors().col(0);  // eigenvalues ascending: col 0 = local normal

@@ -66,6 +66,9 @@ ModelInfo parse_model_info(const std::string& json, const std::string& path) {
   if (v.msf && v.n_r % 3 != 0) m.fail("has msf true but n_r not divisible by 3");
   if (static_cast<long long>(v.n_r) * v.n_theta * v.n_phi > (1LL << 24)) m.fail("has an implausibly large grid");
   info.descriptor_dim = m.positive_int("descriptor_dim");
+  if (const auto it = obj.find("flops_per_patch"); it != obj.end() && it->second.kind == JsonValue::kNumber &&
+                                                   std::isfinite(it->second.number) && it->second.number > 0.0)
+    info.flops_per_patch = it->second.number;  // informational (benchmarks report GFLOP/s); never required
   return info;
 }
 

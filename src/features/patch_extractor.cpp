@@ -60,20 +60,46 @@ void sample_patch_indices(const std::vector<int>& neighbours, int count, int mus
   }
 }
 
+namespace {
+
+// FLANN's radius search appends to a result set in tree order; this one appends straight into the
+// caller's reused buffers (FLANN's own copies into a fresh vector of vectors on every call). Same
+// acceptance test as flann::RadiusResultSet (dist < radius^2), same order.
+class NeighbourSink : public flann::ResultSet<float> {
+ public:
+  NeighbourSink(float radius2, std::vector<int>& indices, std::vector<float>& distances2)
+      : radius2_(radius2), indices_(indices), distances2_(distances2) {
+    indices_.clear();
+    distances2_.clear();
+  }
+  bool full() const override { return true; }
+  float worstDist() const override { return radius2_; }
+  void addPoint(float dist, std::size_t index) override {
+    if (dist < radius2_) {
+      indices_.push_back(static_cast<int>(index));
+      distances2_.push_back(dist);
+    }
+  }
+
+ private:
+  float radius2_;
+  std::vector<int>& indices_;
+  std::vector<float>& distances2_;
+};
+
+}  // namespace
+
 void PatchExtractor::extract(const Point& keypoint, std::uint64_t seed, Patch& out) const {
-  flann::Matrix<float> query(const_cast<float*>(keypoint.data()), 1, 3);
-  std::vector<std::vector<int>> indices;
-  std::vector<std::vector<float>> dists;
-  flann::SearchParams params(flann::FLANN_CHECKS_UNLIMITED, 0.f, false);
-  index_->tree.radiusSearch(query, indices, dists, config_.radius * config_.radius, params);
-  out.neighbours.swap(indices[0]);
+  NeighbourSink sink(config_.radius * config_.radius, out.neighbours, out.squared_distances);
+  index_->tree.findNeighbors(sink, keypoint.data(), flann::SearchParams(flann::FLANN_CHECKS_UNLIMITED, 0.f, false));
   // FLANN's result order is fixed by the (deterministically built) tree and the query, so the sample
   // is reproducible without sorting the neighbours (a sort cost more than the search itself).
   int nearest = -1;
   float best = std::numeric_limits<float>::max();
   for (std::size_t i = 0; i < out.neighbours.size(); ++i) {
-    if (dists[0][i] < best || (dists[0][i] == best && out.neighbours[i] < nearest)) {
-      best = dists[0][i];
+    const float d2 = out.squared_distances[i];
+    if (d2 < best || (d2 == best && out.neighbours[i] < nearest)) {
+      best = d2;
       nearest = out.neighbours[i];
     }
   }

@@ -15,8 +15,9 @@ struct PatchConfig {
 
 /// Fixed-size sample of one keypoint's neighbourhood plus the full neighbourhood it was drawn from.
 struct Patch {
-  std::vector<int> neighbours;  ///< every cloud index within `radius` of the keypoint (LRF support)
-  std::vector<int> sampled;     ///< exactly `points_per_patch` indices (empty if there were no neighbours)
+  std::vector<int> neighbours;           ///< every cloud index within `radius` of the keypoint (LRF support)
+  std::vector<int> sampled;              ///< exactly `points_per_patch` indices (empty if there were no neighbours)
+  std::vector<float> squared_distances;  ///< squared distance of each neighbour to the keypoint (FLANN's)
 };
 
 /// Radius search (FLANN kd-tree) over a full-resolution cloud. The sampling rule follows the reference:

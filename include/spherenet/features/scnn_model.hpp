@@ -17,6 +17,7 @@ struct ModelInfo {
   std::string name;
   SpheroidConfig spheroid;  ///< radius, points per patch, bins, MSF
   int descriptor_dim = 0;
+  double flops_per_patch = 0.0;  ///< optional metadata key: network cost per patch (0 when absent)
 };
 
 /// True when the CPU has native bfloat16 arithmetic (AVX-512 BF16 or AMX-BF16); there bf16 inference
