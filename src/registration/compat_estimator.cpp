@@ -80,19 +80,47 @@ struct Graph {
   bool compatible(int i, int j) const { return (row(i)[j >> 6] >> (j & 63)) & 1u; }
 };
 
-int popcount(std::uint64_t x) { return __builtin_popcountll(x); }
+// Candidates compatible with both i and j (the SC2 entry of a compatible pair). The build targets baseline
+// x86-64 (see CMakeLists.txt), whose popcount is a bit-trick sequence: use the POPCNT instruction where the
+// CPU has it (the count is the same either way).
+#if defined(__GNUC__) && (defined(__x86_64__) || defined(__i386__))
+__attribute__((target("popcnt"))) int common_words_popcnt(const std::uint64_t* a, const std::uint64_t* b, int words) {
+  int s = 0;
+  for (int w = 0; w < words; ++w) s += __builtin_popcountll(a[w] & b[w]);
+  return s;
+}
+const bool kHavePopcnt = __builtin_cpu_supports("popcnt");
+#else
+constexpr bool kHavePopcnt = false;
+int common_words_popcnt(const std::uint64_t*, const std::uint64_t*, int) { return 0; }
+#endif
 
-// Candidates compatible with both i and j (the SC2 entry of a compatible pair).
 int common_neighbours(const Graph& g, int i, int j) {
   const std::uint64_t* a = g.row(i);
   const std::uint64_t* b = g.row(j);
+  if (kHavePopcnt) return common_words_popcnt(a, b, g.words);
   int s = 0;
-  for (int w = 0; w < g.words; ++w) s += popcount(a[w] & b[w]);
+  for (int w = 0; w < g.words; ++w) s += __builtin_popcountll(a[w] & b[w]);
   return s;
 }
 
 float pair_difference(const Points& s, const Points& t, int i, int j) {
   return std::abs((s[i] - s[j]).norm() - (t[i] - t[j]).norm());
+}
+
+// Coordinates as columns (x, y, z) for the row-wise distance computations.
+using Coords = Eigen::Array<float, Eigen::Dynamic, 3>;
+Coords columns(const Points& p) {
+  Coords c(static_cast<Eigen::Index>(p.size()), 3);
+  for (std::size_t i = 0; i < p.size(); ++i) c.row(static_cast<Eigen::Index>(i)) = p[i].transpose().array();
+  return c;
+}
+
+// Distances from point i to every point (Eigen's packet sqrt; IEEE-exact, so the (i, j) and (j, i)
+// entries are the same float).
+void distances_from(const Coords& c, int i, Eigen::ArrayXf& out) {
+  const Eigen::Index k = i;
+  out = ((c.col(0) - c(k, 0)).square() + (c.col(1) - c(k, 1)).square() + (c.col(2) - c(k, 2)).square()).sqrt();
 }
 
 Graph build_graph(const Points& s, const Points& t, float tau, int threads) {
@@ -102,18 +130,24 @@ Graph build_graph(const Points& s, const Points& t, float tau, int threads) {
   g.bits.assign(static_cast<std::size_t>(g.n) * g.words, 0u);
   g.adj.resize(static_cast<std::size_t>(g.n));
   const float inv_tau2 = 1.f / (tau * tau);
-  // Each row is written by one thread; (i, j) and (j, i) compute the same float difference, so the
-  // graph is exactly symmetric.
-#pragma omp parallel for num_threads(threads) schedule(dynamic, 16)
-  for (int i = 0; i < g.n; ++i) {
-    std::uint64_t* bits = g.bits.data() + static_cast<std::size_t>(i) * g.words;
-    std::vector<Edge>& adj = g.adj[static_cast<std::size_t>(i)];
-    for (int j = 0; j < g.n; ++j) {
-      if (j == i) continue;
-      const float d = pair_difference(s, t, i, j);
-      if (!(d < tau)) continue;
-      bits[j >> 6] |= std::uint64_t{1} << (j & 63);
-      adj.push_back({j, 1.f - d * d * inv_tau2});
+  const Coords cs = columns(s), ct = columns(t);
+  // Each row is written by one thread; the pair difference is symmetric, so the graph is too.
+#pragma omp parallel num_threads(threads)
+  {
+    Eigen::ArrayXf ds, dt, d;
+#pragma omp for schedule(dynamic, 16)
+    for (int i = 0; i < g.n; ++i) {
+      distances_from(cs, i, ds);
+      distances_from(ct, i, dt);
+      d = (ds - dt).abs();
+      std::uint64_t* bits = g.bits.data() + static_cast<std::size_t>(i) * g.words;
+      std::vector<Edge>& adj = g.adj[static_cast<std::size_t>(i)];
+      for (int j = 0; j < g.n; ++j) {
+        const float dij = d(j);
+        if (j == i || !(dij < tau)) continue;
+        bits[j >> 6] |= std::uint64_t{1} << (j & 63);
+        adj.push_back({j, 1.f - dij * dij * inv_tau2});
+      }
     }
   }
   return g;
@@ -149,18 +183,23 @@ std::vector<double> leading_eigenvector(const Graph& g, int iterations, int thre
 std::vector<int> pick_seeds(const Points& s, const std::vector<double>& score, float radius, int max_seeds,
                             int threads) {
   const int n = static_cast<int>(s.size());
-  const float r2 = radius * radius;
+  const Coords cs = columns(s);
   std::vector<char> is_max(static_cast<std::size_t>(n), 0);
-#pragma omp parallel for num_threads(threads) schedule(dynamic, 16)
-  for (int i = 0; i < n; ++i) {
-    bool best = true;
-    const double si = score[static_cast<std::size_t>(i)];
-    for (int j = 0; j < n && best; ++j) {
-      if (j == i || (s[i] - s[j]).squaredNorm() >= r2) continue;
-      const double sj = score[static_cast<std::size_t>(j)];
-      if (sj > si || (sj == si && j < i)) best = false;
+#pragma omp parallel num_threads(threads)
+  {
+    Eigen::ArrayXf dist;
+#pragma omp for schedule(dynamic, 16)
+    for (int i = 0; i < n; ++i) {
+      distances_from(cs, i, dist);
+      bool best = true;
+      const double si = score[static_cast<std::size_t>(i)];
+      for (int j = 0; j < n && best; ++j) {
+        if (j == i || !(dist(j) < radius)) continue;
+        const double sj = score[static_cast<std::size_t>(j)];
+        if (sj > si || (sj == si && j < i)) best = false;
+      }
+      is_max[static_cast<std::size_t>(i)] = best;
     }
-    is_max[static_cast<std::size_t>(i)] = best;
   }
   std::vector<int> seeds;
   for (int i = 0; i < n; ++i)
@@ -306,30 +345,37 @@ std::vector<int> registration_inliers(const Points& source, const Points& target
 
 CompatResult estimate_rigid_compat(const Points& source, const Points& target, const Correspondences& correspondences,
                                    float inlier_threshold, const CompatConfig& config, int num_threads) {
+  return estimate_rigid_compat(source, target, correspondences, correspondences, inlier_threshold, config, num_threads);
+}
+
+CompatResult estimate_rigid_compat(const Points& source, const Points& target, const Correspondences& candidates,
+                                   const Correspondences& correspondences, float inlier_threshold,
+                                   const CompatConfig& config, int num_threads) {
   check_compat_config(config, inlier_threshold);
   CompatResult result;
-  for (const Correspondence& c : correspondences)
-    if (c.source < 0 || c.target < 0 || static_cast<std::size_t>(c.source) >= source.size() ||
-        static_cast<std::size_t>(c.target) >= target.size())
-      throw std::out_of_range("compat estimator: correspondence index outside the keypoints");
-  if (correspondences.size() < 3) return result;
+  for (const Correspondences* list : {&candidates, &correspondences})
+    for (const Correspondence& c : *list)
+      if (c.source < 0 || c.target < 0 || static_cast<std::size_t>(c.source) >= source.size() ||
+          static_cast<std::size_t>(c.target) >= target.size())
+        throw std::out_of_range("compat estimator: correspondence index outside the keypoints");
+  if (candidates.size() < 3 || correspondences.size() < 3) return result;
   const PclQuiet quiet;
   const int threads = resolve_threads(num_threads);
 
-  // 1. Candidates: the best by descriptor distance, ties in list order.
-  std::vector<int> order(correspondences.size());
+  // 1. Candidates: the best by descriptor distance (ties in list order), or the list's first ones.
+  std::vector<int> order(candidates.size());
   std::iota(order.begin(), order.end(), 0);
   if (config.rank_by_distance)
     std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
-      return correspondences[static_cast<std::size_t>(a)].descriptor_distance <
-             correspondences[static_cast<std::size_t>(b)].descriptor_distance;
+      return candidates[static_cast<std::size_t>(a)].descriptor_distance <
+             candidates[static_cast<std::size_t>(b)].descriptor_distance;
     });
   if (static_cast<int>(order.size()) > config.max_candidates)
     order.resize(static_cast<std::size_t>(config.max_candidates));
   Points s, t;
   for (int k : order) {
-    s.push_back(source[static_cast<std::size_t>(correspondences[static_cast<std::size_t>(k)].source)]);
-    t.push_back(target[static_cast<std::size_t>(correspondences[static_cast<std::size_t>(k)].target)]);
+    s.push_back(source[static_cast<std::size_t>(candidates[static_cast<std::size_t>(k)].source)]);
+    t.push_back(target[static_cast<std::size_t>(candidates[static_cast<std::size_t>(k)].target)]);
   }
   const int n = static_cast<int>(s.size());
   result.num_candidates = n;

@@ -202,11 +202,9 @@ RegistrationResult Registrar::align(const Features& source, const Features& targ
       watch.reset();
       CompatConfig cc = config_.compat;
       cc.rank_by_distance = false;
-      sc2 = estimate_rigid_compat(source.keypoints, target.keypoints, candidates, threshold, cc, config_.num_threads);
-      // The result speaks about the registration's correspondences, as RANSAC's does.
-      if (sc2.converged)
-        sc2.inliers =
-            registration_inliers(source.keypoints, target.keypoints, r.correspondences, sc2.T_target_source, threshold);
+      // Graph from the candidates, verification over the registration's correspondences (as RANSAC's).
+      sc2 = estimate_rigid_compat(source.keypoints, target.keypoints, candidates, r.correspondences, threshold, cc,
+                                  config_.num_threads);
       r.times.sc2 = watch.seconds();
     }
     r.sc2_hypotheses = sc2.num_hypotheses;

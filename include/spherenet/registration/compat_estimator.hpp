@@ -23,7 +23,8 @@
 //      whose source points are collinear (second principal std < min_spread_ratio x inlier_threshold) gives
 //      no hypothesis.
 //   5. verification: every hypothesis is scored by PCL's SampleConsensusModelRegistration::countWithinDistance
-//      over ALL correspondences (not only the candidates) at inlier_threshold, the count PCL's RANSAC uses;
+//      over ALL correspondences (not only the candidates; or over a separate verification list) at
+//      inlier_threshold, the count PCL's RANSAC uses;
 //      the most inliers wins (ties: the better-ranked seed).
 //   6. the winner is refit by least squares on its inliers, repeated while the inlier set grows (as the
 //      RANSAC refit does).
@@ -70,6 +71,13 @@ void check_compat_config(const CompatConfig& config, float inlier_threshold);
 /// keypoint set. `num_threads` <= 0: resolve_threads (OMP_NUM_THREADS / all cores).
 CompatResult estimate_rigid_compat(const Points& source, const Points& target, const Correspondences& correspondences,
                                    float inlier_threshold, const CompatConfig& config = {}, int num_threads = 0);
+
+/// The same with two lists: the graph is built from `candidates` (e.g. top-k matches of both directions,
+/// ranked by the caller with rank_by_distance = false) and every hypothesis is verified over all of
+/// `verification` (e.g. the mutual matches RANSAC sees); inliers index `verification`.
+CompatResult estimate_rigid_compat(const Points& source, const Points& target, const Correspondences& candidates,
+                                   const Correspondences& verification, float inlier_threshold,
+                                   const CompatConfig& config = {}, int num_threads = 0);
 
 /// Inliers of T over all correspondences at `threshold`, counted by PCL's SampleConsensusModelRegistration
 /// (|T s - t|^2 < threshold^2): the one count every estimator's hypothesis is verified and compared by.

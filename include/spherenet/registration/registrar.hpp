@@ -34,8 +34,8 @@ std::string to_string(EstimatorKind kind);
 /// What the SC2 estimator's graph is built from. Mutual: the mutual nearest neighbours (the registration's
 /// correspondences, what RANSAC gets). TopK: match_candidates() (k nearest in both directions), ranked
 /// mutual first, then by Lowe's ratio, then distance, capped at CompatConfig::max_candidates; SC2 verifies
-/// its hypotheses over that candidate list, and the result's inliers (and Both's comparison) are counted
-/// over the mutual correspondences as for RANSAC.
+/// its hypotheses over the mutual correspondences, as RANSAC's are, so the inliers and Both's comparison
+/// speak about the same list.
 enum class CompatInput { Mutual, TopK };
 CompatInput parse_compat_input(const std::string& name);  ///< "mutual" | "topk"; InputError otherwise
 std::string to_string(CompatInput input);

@@ -1,0 +1,53 @@
+#!/usr/bin/env bash
+# SPDX-License-Identifier: BSD-3-Clause
+# The estimator ablation of README "Low overlap: estimator ablation" (issue 11): {ransac, sc2, both, sc2 top-k}
+# x {SCNN default model, FPFH} on a synthetic 3DLoMatch-range set and on 3dmatch-mini (clean + noise 1-4,
+# 5000/1000/500 keypoints). Descriptors are cached (--cache), so each estimator re-run only re-estimates.
+#   scripts/estimator_ablation.sh BUILD_DIR OUT_DIR [tune|synth|mini]...
+# tune: seed-5151 synthetic set (constants are chosen here); synth: seed-4242 set (reported); mini: 3dmatch-mini.
+set -eu
+root=$(cd "$(dirname "$0")/.." && pwd)
+build=${1:?build dir}
+out=${2:?out dir}
+shift 2
+bench="$build/spherenet_benchmark"
+methods="scnn,fpfh"
+common=(--methods "$methods" --seed 42 --threads 2 --no-progress)
+variants=("ransac:--estimator ransac" "sc2:--estimator sc2" "both:--estimator both"
+          "sc2topk:--estimator sc2 --sc2-input topk --sc2-k 3")
+run() {  # name dataset cache args...
+  local name=$1 dataset=$2 cache=$3
+  shift 3
+  echo "== $name" >&2
+  "$bench" --dataset "$dataset" --cache "$cache" --out "$out/$name" "${common[@]}" "$@" >"$out/$name.log" 2>&1 ||
+    { echo "FAILED $name" >&2; tail -5 "$out/$name.log" >&2; }
+}
+mkdir -p "$out"
+for part in "$@"; do
+  case $part in
+    tune)
+      d=$root/data_gen/h11_tune_5151
+      for v in "ransac:--estimator ransac" "sc2:--estimator sc2" "sc2tau1.5:--estimator sc2 --sc2-tau-ratio 1.5" \
+               "sc2tau3:--estimator sc2 --sc2-tau-ratio 3" "sc2topk:--estimator sc2 --sc2-input topk --sc2-k 3"; do
+        # shellcheck disable=SC2086
+        run "tune_${v%%:*}" "$d" "$out/cache_tune" --benchmark 3DLoMatch --keypoints 5000 ${v#*:}
+      done ;;
+    synth)
+      d=$root/data_gen/h11_lomatch_4242
+      for v in "${variants[@]}"; do
+        # shellcheck disable=SC2086
+        run "synth_${v%%:*}" "$d" "$out/cache_synth" --benchmark 3DLoMatch --keypoints 5000,1000,500 ${v#*:}
+      done ;;
+    mini)
+      d=$root/../shared/benchmarks/3dmatch-mini
+      for v in "${variants[@]}"; do
+        # shellcheck disable=SC2086
+        run "mini_${v%%:*}_clean" "$d" "$out/cache_mini" --benchmark both --keypoints 5000,1000,500 ${v#*:}
+        for n in 1 2 3 4; do
+          # shellcheck disable=SC2086
+          run "mini_${v%%:*}_noise$n" "$d" "$out/cache_mini" --benchmark both --keypoints 5000 --noise $n ${v#*:}
+        done
+      done ;;
+    *) echo "unknown part $part" >&2; exit 2 ;;
+  esac
+done
