@@ -58,7 +58,8 @@ spherenet_add_module(NAME eval TARGET spherenet-eval
   ALLOWED io points features registration util eval)
 # synth: the synthetic scan generator (indoor RGB-D, outdoor LiDAR).
 spherenet_add_module(NAME synth TARGET spherenet-synth
-  SOURCES src/synth/dataset.cpp src/synth/fusion.cpp src/synth/indoor_furniture.cpp src/synth/indoor_scene.cpp
+  SOURCES src/synth/dataset.cpp src/synth/dataset_parts.cpp src/synth/fusion.cpp src/synth/indoor_furniture.cpp
+          src/synth/indoor_scene.cpp
           src/synth/kitti_writer.cpp src/synth/lidar.cpp src/synth/mesh.cpp src/synth/outdoor_drive.cpp
           src/synth/outdoor_scene.cpp src/synth/overlap.cpp src/synth/preview.cpp src/synth/raycast.cpp
           src/synth/sensor.cpp src/synth/trajectory.cpp
@@ -66,7 +67,7 @@ spherenet_add_module(NAME synth TARGET spherenet-synth
   ALLOWED io points features registration util synth)
 # training: patch-pair export for the Python trainer.
 spherenet_add_module(NAME training TARGET spherenet-training
-  SOURCES src/training/patch_pairs.cpp
+  SOURCES src/training/patch_pairs.cpp src/training/shard_export.cpp
   LINKS spherenet spherenet-eval PRIVATE_LINKS spherenet_flann_deps OpenMP::OpenMP_CXX
   ALLOWED io points features registration util eval training)
 set_target_properties(spherenet-eval PROPERTIES EXPORT_NAME eval)

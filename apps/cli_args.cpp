@@ -327,3 +327,26 @@ void write_file(const std::string& path, const std::string& content) {
 }
 
 }  // namespace spherenet::cli
+
+namespace spherenet::cli {
+
+ShardOf parse_shard(const std::string& what, const std::string& text) {
+  const auto slash = text.find('/');
+  const auto digits = [](const std::string& s) {
+    return !s.empty() && s.find_first_not_of("0123456789") == std::string::npos;
+  };
+  const std::string k = slash == std::string::npos ? "" : text.substr(0, slash);
+  const std::string n = slash == std::string::npos ? "" : text.substr(slash + 1);
+  if (!digits(k) || !digits(n))
+    throw InputError(what + ": " + printable(text) + " is not K/N (part K of N parts, 0 <= K < N, e.g. 0/4)");
+  if (k.size() > 7 || n.size() > 7) throw InputError(what + ": " + printable(text) + ": N must be in [1, 1000000]");
+  ShardOf s;
+  s.index = std::stoi(k);
+  s.count = std::stoi(n);
+  if (s.count < 1 || s.count > 1000000) throw InputError(what + ": " + printable(text) + ": N must be in [1, 1000000]");
+  if (s.index >= s.count)
+    throw InputError(what + ": " + printable(text) + ": K must be below N (parts are numbered 0 to N-1)");
+  return s;
+}
+
+}  // namespace spherenet::cli

@@ -122,3 +122,16 @@ void write_file(const std::string& path, const std::string& content);
 void write_file_with(const std::string& path, const std::function<void(const std::string& temporary)>& write);
 
 }  // namespace spherenet::cli
+
+namespace spherenet::cli {
+
+/// Part `index` of `count` of a job array, from "K/N" (0 <= K < N <= 1000000), as in
+/// `--shard $SLURM_ARRAY_TASK_ID/$SLURM_ARRAY_TASK_COUNT`.
+struct ShardOf {
+  int index = 0;
+  int count = 1;
+};
+/// Parses "K/N"; throws InputError naming `what` for garbage, N = 0, K >= N or numbers out of range.
+ShardOf parse_shard(const std::string& what, const std::string& text);
+
+}  // namespace spherenet::cli

@@ -5,6 +5,7 @@
 #include <spherenet/eval/datasets.hpp>
 #include <spherenet/io/cloud_io.hpp>
 #include <spherenet/training/patch_pairs.hpp>
+#include <spherenet/training/shard_export.hpp>
 #include <spherenet/util/json.hpp>
 #include <spherenet/util/npy.hpp>
 #include <spherenet/util/random.hpp>
@@ -30,46 +31,11 @@ generator (the code inference uses). Output, per shard of --shard-size samples:
   shard_NNNNN_anchor.npy, shard_NNNNN_positive.npy   float16 [N, C, N_r, N_theta, N_phi]
   shard_NNNNN_points.npy                              float32 [N, 3] anchor positions (target frame)
   shard_NNNNN_pair.npy                                int32   [N] pair id (samples of a pair are contiguous)
-and index.json with the grid configuration, the shards, and every parameter and the seed.)";
+and index.json with the grid configuration, the shards, and every parameter and the seed.
 
-struct ShardWriter {
-  fs::path dir;
-  std::size_t shard_size;
-  std::size_t grid_size;
-  std::vector<std::size_t> grid_shape;
-  std::vector<float> anchors, positives, points;
-  std::vector<std::int32_t> pair_ids;
-  std::vector<std::pair<std::string, std::size_t>> shards;
-
-  std::size_t pending() const { return pair_ids.size(); }
-
-  void add(const PatchPairs& p, int pair_id) {
-    anchors.insert(anchors.end(), p.anchors.begin(), p.anchors.end());
-    positives.insert(positives.end(), p.positives.begin(), p.positives.end());
-    for (const auto& a : p.anchor_points) points.insert(points.end(), {a.x(), a.y(), a.z()});
-    pair_ids.insert(pair_ids.end(), static_cast<std::size_t>(p.count), pair_id);
-    if (pending() >= shard_size) flush();
-  }
-
-  void flush() {
-    const std::size_t n = pending();
-    if (n == 0) return;
-    std::ostringstream name;
-    name << "shard_" << std::setw(5) << std::setfill('0') << shards.size();
-    std::vector<std::size_t> shape = {n};
-    shape.insert(shape.end(), grid_shape.begin(), grid_shape.end());
-    const std::string base = (dir / name.str()).string();
-    write_npy(base + "_anchor.npy", anchors, shape, true);
-    write_npy(base + "_positive.npy", positives, shape, true);
-    write_npy(base + "_points.npy", points, {n, 3}, false);
-    write_npy_int32(base + "_pair.npy", pair_ids, {n});
-    shards.emplace_back(name.str(), n);
-    anchors.clear();
-    positives.clear();
-    points.clear();
-    pair_ids.clear();
-  }
-};
+Job arrays: --shard K/N exports only the pairs i with i % N == K (each exactly as the whole run does) as a
+shard folder OUT/part-K-of-N/; after all N ran, --merge --out OUT re-packs them into OUT, byte-identical
+to one run without --shard.)";
 
 struct Options {
   std::string dataset, out;
@@ -80,6 +46,8 @@ struct Options {
   int max_pairs = 0;
   std::uint64_t seed = 1;
   int threads = 0;
+  std::string shard;  // "K/N"
+  bool merge = false;
 };
 
 void declare(cli::Parser& p, Options& o) {
@@ -96,6 +64,22 @@ void declare(cli::Parser& p, Options& o) {
   p.option("--max-pairs", o.max_pairs, 0, 2000000000, "stop after N pairs (0: all)");
   p.option("--seed", o.seed, "seed");
   p.option("--threads", o.threads, 0, 4096, "threads (0: OMP_NUM_THREADS or all cores)");
+  p.section("job arrays");
+  p.option("--shard", o.shard, "K/N",
+           "export only part K of N (0 <= K < N): pairs i with i % N == K, into OUT/part-K-of-N/ "
+           "(e.g. --shard $SLURM_ARRAY_TASK_ID/$SLURM_ARRAY_TASK_COUNT)");
+  p.flag("--merge", o.merge,
+         "re-pack OUT/part-*-of-N/ (all N parts, same flags) into OUT: byte-identical to one run without --shard; "
+         "only --out is read");
+}
+
+int run_merge(const cli::Parser& p, const Options& o) {
+  if (p.given("--shard")) throw InputError("--merge and --shard exclude each other (merge after all parts ran)");
+  if (o.out.empty()) throw InputError("--merge needs --out DIR");
+  const PatchMergeSummary m = merge_patch_parts(o.out);
+  std::cout << "merged " << m.parts << " parts: " << m.totals.samples << " samples from " << m.totals.pairs_used
+            << " pairs in " << m.shards << " shards to " << o.out << "\n";
+  return 0;
 }
 
 int run(int argc, char** argv) {
@@ -103,11 +87,18 @@ int run(int argc, char** argv) {
   cli::Parser parser("spherenet_patches", "--dataset DIR --out DIR [options]", kAbout);
   declare(parser, o);
   if (!parser.parse(argc, argv, std::cout)) return 0;
+  if (o.merge) return run_merge(parser, o);
+  ExportPart part;
+  if (parser.given("--shard")) {
+    const cli::ShardOf s = cli::parse_shard("--shard", o.shard);
+    part.index = s.index;
+    part.count = s.count;
+  }
   if (o.dataset.empty() || o.out.empty()) throw InputError("--dataset and --out are required (see --help)");
   for (const std::string& bench : o.benchmarks)
     if (bench != "3DMatch" && bench != "3DLoMatch") throw InputError("--benchmark: unknown '" + bench + "'");
   const std::string& root = o.dataset;
-  const fs::path out = o.out;
+  const fs::path out = export_root(o.out, part);
   PatchPairConfig& cfg = o.pairs;
   cfg.spheroid.voxel.msf = o.msf;
   VoxelConfig vc = cfg.spheroid.voxel;
@@ -134,16 +125,9 @@ int run(int argc, char** argv) {
     if (f.exists) fragment_path[{f.scene, f.id}] = f.path;
 
   fs::create_directories(out);
-  ShardWriter writer{out,
-                     static_cast<std::size_t>(shard_size),
-                     static_cast<std::size_t>(vc.grid_size()),
+  ShardWriter writer(out.string(), static_cast<std::size_t>(shard_size),
                      {static_cast<std::size_t>(vc.channels()), static_cast<std::size_t>(vc.radial_bins_out()),
-                      static_cast<std::size_t>(vc.n_theta), static_cast<std::size_t>(vc.n_phi)},
-                     {},
-                     {},
-                     {},
-                     {},
-                     {}};
+                      static_cast<std::size_t>(vc.n_theta), static_cast<std::size_t>(vc.n_phi)});
   std::map<std::pair<std::string, int>, Points> cache;  // a scene's fragments are reused by many pairs
   std::string cached_scene;
   auto cloud_of = [&](const std::string& scene, int id) -> const Points& {
@@ -161,7 +145,10 @@ int run(int argc, char** argv) {
   std::size_t samples = 0, used_pairs = 0, skipped = 0;
   const std::size_t total =
       max_pairs > 0 ? std::min<std::size_t>(pairs.size(), static_cast<std::size_t>(max_pairs)) : pairs.size();
+  const std::size_t mine = part.active() ? (total + part.count - 1 - part.index) / part.count : total;
+  std::size_t done = 0;
   for (std::size_t k = 0; k < total; ++k) {
+    if (!part.contains(k)) continue;  // another part's pair; pair k's seed is mix_seed(seed, k) in every part
     const eval::GtPair& p = pairs[k];
     if (!fragment_path.count({p.scene, p.target}) || !fragment_path.count({p.scene, p.source})) {
       ++skipped;
@@ -176,32 +163,29 @@ int run(int argc, char** argv) {
     samples += static_cast<std::size_t>(pp.count);
     ++used_pairs;
     const double el = watch.seconds();
-    std::cerr << "\r[" << k + 1 << "/" << total << "] " << samples << " samples, " << std::fixed << std::setprecision(0)
-              << el << " s elapsed, ETA " << el / (k + 1) * (total - k - 1) << " s   " << std::flush;
+    ++done;
+    std::cerr << "\r[" << done << "/" << mine << "] " << samples << " samples, " << std::fixed << std::setprecision(0)
+              << el << " s elapsed, ETA " << el / done * (mine - done) << " s   " << std::flush;
   }
   writer.flush();
   std::cerr << "\n";
 
-  std::ofstream idx(out / "index.json");
-  idx << "{\n  \"format\": 1,\n  \"dataset\": \"" << json_escape(root) << "\",\n  \"benchmarks\": \""
-      << json_escape(benchmarks) << "\",\n  \"seed\": " << seed << ",\n  \"grid\": {\"channels\": " << vc.channels()
-      << ", \"n_r\": " << vc.n_r << ", \"n_theta\": " << vc.n_theta << ", \"n_phi\": " << vc.n_phi
-      << ", \"msf\": " << (vc.msf ? "true" : "false") << ", \"radius\": " << vc.radius
-      << ", \"points_per_patch\": " << cfg.spheroid.points_per_patch << "},\n"
-      << "  \"patches_per_pair\": " << cfg.patches_per_pair << ", \"match_distance\": " << cfg.match_distance
-      << ", \"min_anchor_spacing\": " << cfg.min_anchor_spacing
-      << ",\n  \"augment\": {\"probability\": " << cfg.augment.probability
-      << ", \"gaussian_sigma_max\": " << cfg.augment.gaussian_sigma_max
-      << ", \"depth_sigma_max\": " << cfg.augment.depth_sigma_max
-      << ", \"outlier_ratio_max\": " << cfg.augment.outlier_ratio_max
-      << ", \"density_voxel_max\": " << cfg.augment.density_voxel_max << "},\n"
-      << "  \"pairs_used\": " << used_pairs << ", \"pairs_skipped\": " << skipped << ", \"samples\": " << samples
-      << ",\n  \"shards\": [";
-  for (std::size_t i = 0; i < writer.shards.size(); ++i)
-    idx << (i ? ", " : "") << "{\"name\": \"" << writer.shards[i].first << "\", \"count\": " << writer.shards[i].second
-        << "}";
-  idx << "]\n}\n";
-  std::cout << "wrote " << samples << " samples from " << used_pairs << " pairs in " << writer.shards.size()
+  std::ostringstream head;
+  head << "{\n  \"format\": 1,\n  \"dataset\": \"" << json_escape(root) << "\",\n  \"benchmarks\": \""
+       << json_escape(benchmarks) << "\",\n  \"seed\": " << seed << ",\n  \"grid\": {\"channels\": " << vc.channels()
+       << ", \"n_r\": " << vc.n_r << ", \"n_theta\": " << vc.n_theta << ", \"n_phi\": " << vc.n_phi
+       << ", \"msf\": " << (vc.msf ? "true" : "false") << ", \"radius\": " << vc.radius
+       << ", \"points_per_patch\": " << cfg.spheroid.points_per_patch << "},\n"
+       << "  \"patches_per_pair\": " << cfg.patches_per_pair << ", \"match_distance\": " << cfg.match_distance
+       << ", \"min_anchor_spacing\": " << cfg.min_anchor_spacing
+       << ",\n  \"augment\": {\"probability\": " << cfg.augment.probability
+       << ", \"gaussian_sigma_max\": " << cfg.augment.gaussian_sigma_max
+       << ", \"depth_sigma_max\": " << cfg.augment.depth_sigma_max
+       << ", \"outlier_ratio_max\": " << cfg.augment.outlier_ratio_max
+       << ", \"density_voxel_max\": " << cfg.augment.density_voxel_max << "},\n";
+  write_shard_index((out / "index.json").string(), head.str(), part, static_cast<std::size_t>(shard_size),
+                    {used_pairs, skipped, samples}, writer.shards());
+  std::cout << "wrote " << samples << " samples from " << used_pairs << " pairs in " << writer.shards().size()
             << " shards to " << out.string() << " (" << std::fixed << std::setprecision(1) << watch.seconds()
             << " s)\n";
   return 0;

@@ -35,7 +35,13 @@ struct Common {
   std::string mode;
   int threads = 0;
   bool quiet = false;
+  std::string shard;  // "K/N"
+  bool merge = false;
 };
+
+void require_out_dir(const std::string& out_dir) {
+  if (out_dir.empty()) throw InputError("--out DIR is required");
+}
 
 // Both dataset configs name these fields alike, so one declaration serves both modes.
 template <typename DatasetConfig>
@@ -50,6 +56,32 @@ void declare_common(cli::Parser& p, Common& common, DatasetConfig& c) {
   p.option("--preview", c.preview_png, "FILE.png",
            "top-down preview per scene / sequence (FILE-<name>.png when there are several)");
   p.flag("--quiet", common.quiet, "no progress on stderr");
+  p.section("job arrays (training/README.md)");
+  p.option("--shard", common.shard, "K/N",
+           "make only part K of N (0 <= K < N): the scenes / sequences i with i % N == K, each exactly as the "
+           "whole run makes it, in DIR/part-K-of-N/ (e.g. --shard $SLURM_ARRAY_TASK_ID/$SLURM_ARRAY_TASK_COUNT)");
+  p.flag("--merge", common.merge,
+         "move DIR/part-*-of-N/ (all N parts, same flags) into DIR and write its manifest.json: byte-identical to "
+         "one run without --shard; only --out is read");
+}
+
+// --shard K/N -> the dataset part.
+template <typename DatasetConfig>
+void set_part(const cli::Parser& p, const Common& common, DatasetConfig& c) {
+  if (!p.given("--shard")) return;
+  const cli::ShardOf s = cli::parse_shard("--shard", common.shard);
+  c.part.index = s.index;
+  c.part.count = s.count;
+}
+
+// --merge: the parts in DIR become the dataset.
+int run_merge(const cli::Parser& p, const std::string& out_dir) {
+  if (p.given("--shard")) throw InputError("--merge and --shard exclude each other (merge after all parts ran)");
+  require_out_dir(out_dir);
+  const MergeSummary m = merge_dataset_parts(out_dir);
+  std::printf("merged %d parts (%s): %d %s, %zu files into %s\n", m.parts, m.generator.c_str(), m.items,
+              m.generator == "spherenet_synth outdoor" ? "sequences" : "scenes", m.files, out_dir.c_str());
+  return 0;
 }
 
 // `--mode outdoor` anywhere switches the parser; anything else is the indoor one, which rejects a bad mode.
@@ -63,10 +95,6 @@ void set_threads(const Common& common) {
 #ifdef _OPENMP
   if (common.threads > 0) omp_set_num_threads(common.threads);
 #endif
-}
-
-void require_out_dir(const std::string& out_dir) {
-  if (out_dir.empty()) throw InputError("--out DIR is required");
 }
 
 // MIN,MAX flags are parsed into a pair (which holds the defaults for --help) and then copied to the two fields.
@@ -244,7 +272,9 @@ int run_indoor(int argc, char** argv) {
   declare_indoor_fusion(p, o);
   p.epilog("exit codes: 0 ok, 2 bad input or arguments, 1 internal error.\n");
   if (!p.parse(argc, argv, std::cout)) return 0;
+  if (common.merge) return run_merge(p, o.c.out_dir);
   finish_indoor(p, o);
+  set_part(p, common, o.c);
   set_threads(common);
   find_meshes(o, argv[0], common.quiet);
   ProgressFn progress;
@@ -374,7 +404,9 @@ int run_outdoor(int argc, char** argv) {
   declare_outdoor_lidar(p, o);
   p.epilog("exit codes: 0 ok, 2 bad input or arguments, 1 internal error.\n");
   if (!p.parse(argc, argv, std::cout)) return 0;
+  if (common.merge) return run_merge(p, o.c.out_dir);
   finish_outdoor(p, o);
+  set_part(p, common, o.c);
   set_threads(common);
   OutdoorProgressFn progress;
   if (!common.quiet) progress = [](const std::string& s) { std::cerr << s << "\n"; };

@@ -74,6 +74,11 @@ if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/cli_tests.sh)
   add_test(NAME cli_tests COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_tests.sh $<TARGET_FILE_DIR:spherenet_register>
            ${PROJECT_SOURCE_DIR} ${SPHERENET_SHARED_DIR} ${SPHERENET_FIXTURE_DIR})
 endif()
+# Job arrays: spherenet_synth / spherenet_patches in parts (--shard K/N) + --merge == one run, byte for byte.
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/shard_tests.sh)
+  add_test(NAME shard_tests COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/shard_tests.sh $<TARGET_FILE_DIR:spherenet_synth>)
+  set_tests_properties(shard_tests PROPERTIES TIMEOUT 300)
+endif()
 # Builds a tiny consumer against an installed copy (find_package(spherenet)).
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/consumer/CMakeLists.txt)
   add_test(NAME install_consumer COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run_consumer_test.sh

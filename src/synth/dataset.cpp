@@ -30,6 +30,7 @@ void IndoorDatasetConfig::validate() const {
   fusion.validate();
   overlap.validate();
   preview.validate();
+  part.validate();
 }
 
 namespace {
@@ -81,8 +82,9 @@ double mean_spacing(const Points& pts) {
   return n ? sum / n : 0;
 }
 
-void write_manifest(const IndoorDatasetConfig& c, const std::vector<SceneStats>& stats, const MeshLibrary& lib) {
-  std::ofstream os = open_output(fs::path(c.out_dir) / "manifest.json");
+void write_manifest(const IndoorDatasetConfig& c, const std::vector<SceneStats>& stats, const MeshLibrary& lib,
+                    const fs::path& root) {
+  std::ofstream os = open_output(root / "manifest.json");
   os.precision(10);
   const auto& s = c.scene;
   const auto& t = c.trajectory;
@@ -285,14 +287,16 @@ SceneStats generate_scene(const IndoorDatasetConfig& c, const MeshLibrary& lib, 
 
 std::vector<SceneStats> generate_indoor_dataset(const IndoorDatasetConfig& c, const ProgressFn& progress) {
   c.validate();
-  const DatasetOutput out(c.out_dir, progress);
+  const DatasetOutput out(part_root(c.out_dir, c.part), progress);
+  out.folder("");  // also a part without items gets its folder (and manifest)
   Stopwatch total;
   const MeshLibrary lib = load_mesh_library(c.mesh_paths);
   out.say("loaded " + std::to_string(lib.meshes.size()) + " meshes (" + std::to_string(lib.total_triangles) +
           " triangles)");
   std::vector<SceneStats> all;
-  for (int s = 0; s < c.scenes; ++s) all.push_back(generate_scene(c, lib, s, out));
-  write_manifest(c, all, lib);
+  for (int s = 0; s < c.scenes; ++s)
+    if (c.part.contains(s)) all.push_back(generate_scene(c, lib, s, out));  // scene s: seed and name from s alone
+  write_manifest(c, all, lib, out.root());
   out.say("done in " + std::to_string(static_cast<int>(total.seconds())) + " s");
   return all;
 }

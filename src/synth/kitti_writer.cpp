@@ -27,6 +27,7 @@ void OutdoorDatasetConfig::validate() const {
   drive.validate();
   lidar.validate();
   preview.validate();
+  part.validate();
 }
 
 Eigen::Isometry3d kitti_T_cam_velo() {
@@ -176,8 +177,8 @@ class Preview {
   std::vector<float> top_;
 };
 
-void write_manifest(const OutdoorDatasetConfig& c, const std::vector<SequenceStats>& stats) {
-  std::ofstream os = open_output(fs::path(c.out_dir) / "manifest.json");
+void write_manifest(const OutdoorDatasetConfig& c, const std::vector<SequenceStats>& stats, const fs::path& root) {
+  std::ofstream os = open_output(root / "manifest.json");
   os.precision(10);
   const auto& s = c.scene;
   const auto& d = c.drive;
@@ -349,11 +350,13 @@ SequenceStats generate_sequence(const OutdoorDatasetConfig& c, int q, const Data
 
 std::vector<SequenceStats> generate_outdoor_dataset(const OutdoorDatasetConfig& c, const OutdoorProgressFn& progress) {
   c.validate();
-  const DatasetOutput out(c.out_dir, progress);
+  const DatasetOutput out(part_root(c.out_dir, c.part), progress);
+  out.folder("");  // also a part without items gets its folder (and manifest)
   Stopwatch total;
   std::vector<SequenceStats> all;
-  for (int q = 0; q < c.sequences; ++q) all.push_back(generate_sequence(c, q, out));
-  write_manifest(c, all);
+  for (int q = 0; q < c.sequences; ++q)
+    if (c.part.contains(q)) all.push_back(generate_sequence(c, q, out));  // sequence q: seed and name from q alone
+  write_manifest(c, all, out.root());
   out.say("done in " + std::to_string(static_cast<int>(total.seconds())) + " s");
   return all;
 }

@@ -6,6 +6,8 @@
 //   <out>/gt_result/3DLoMatch/<scene>/gt.log|gt.info|gt_overlap.log   pairs in [min_overlap, match_overlap)
 //   <out>/poses/<scene>.log                            T_world_fragment per fragment (`i i N` + 4x4)
 //   <out>/manifest.json                                every parameter, the seed, per-scene statistics
+// With `part` set, only the scenes of that part, under <out>/part-<k>-of-<N>/ (dataset_parts.hpp).
+#include <spherenet/synth/dataset_parts.hpp>
 #include <spherenet/synth/fusion.hpp>
 #include <spherenet/synth/indoor_scene.hpp>
 #include <spherenet/synth/overlap.hpp>
@@ -35,6 +37,7 @@ struct IndoorDatasetConfig {
   FusionConfig fusion;
   OverlapConfig overlap;
   PreviewConfig preview;
+  DatasetPart part;       ///< a job array's part: scenes s with s % count == index, in <out>/part-<k>-of-<N>
   void validate() const;  ///< throws InputError
 };
 
@@ -54,7 +57,7 @@ struct SceneStats {
 /// Progress callback (one line per scene / fragment); defaults to nothing.
 using ProgressFn = std::function<void(const std::string&)>;
 
-/// Generates and writes the whole dataset; returns per-scene statistics (also in the manifest).
+/// Generates and writes the whole dataset (or its part); returns per-scene statistics (also in the manifest).
 std::vector<SceneStats> generate_indoor_dataset(const IndoorDatasetConfig& config, const ProgressFn& progress = {});
 
 /// Writers for the benchmark text files (exposed for tests and other generators).

@@ -7,6 +7,8 @@
 //   <out>/sequences/<SS>/pairs.txt             "a b distance": the 10 m test pairs (same rule as load_kitti)
 //   <out>/poses/<SS>.txt                       3x4 row-major T_world_cam0 per scan, world = first scan's camera 0
 //   <out>/manifest.json                        every parameter, the seed, per-sequence statistics
+// With `part` set, only the sequences of that part, under <out>/part-<k>-of-<N>/ (dataset_parts.hpp).
+#include <spherenet/synth/dataset_parts.hpp>
 #include <spherenet/synth/lidar.hpp>
 #include <spherenet/synth/outdoor_drive.hpp>
 #include <spherenet/synth/outdoor_scene.hpp>
@@ -33,6 +35,7 @@ struct OutdoorDatasetConfig {
   OutdoorDriveConfig drive;
   LidarConfig lidar;
   PreviewConfig preview;
+  DatasetPart part;       ///< a job array's part: sequences q with q % count == index, in <out>/part-<k>-of-<N>
   void validate() const;  ///< throws InputError
 };
 
