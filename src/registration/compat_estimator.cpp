@@ -64,6 +64,10 @@ class Verifier {
   std::shared_ptr<Model> model_;
 };
 
+// Below this many candidates the whole estimate takes a few ms and threads do not pay (on a loaded machine a
+// parallel region can cost more than the work).
+constexpr int kParallelMin = 1000;
+
 // A neighbour in the compatibility graph: candidate index and soft score S_ij.
 struct Edge {
   int j;
@@ -132,7 +136,7 @@ Graph build_graph(const Points& s, const Points& t, float tau, int threads) {
   const float inv_tau2 = 1.f / (tau * tau);
   const Coords cs = columns(s), ct = columns(t);
   // Each row is written by one thread; the pair difference is symmetric, so the graph is too.
-#pragma omp parallel num_threads(threads)
+#pragma omp parallel num_threads(threads) if (g.n >= kParallelMin)
   {
     Eigen::ArrayXf ds, dt, d;
 #pragma omp for schedule(dynamic, 16)
@@ -154,11 +158,12 @@ Graph build_graph(const Points& s, const Points& t, float tau, int threads) {
 }
 
 // Leading eigenvector of the soft compatibility S (non-negative, symmetric) by power iteration from
-// all ones; the norm is summed in index order so the result does not depend on the thread count.
-std::vector<double> leading_eigenvector(const Graph& g, int iterations, int threads) {
+// all ones; sums in index order.
+// Serial: one iteration is ~deg x N multiply-adds (~0.1 M at 1000 candidates), less than what an OpenMP
+// barrier per iteration costs on a loaded machine.
+std::vector<double> leading_eigenvector(const Graph& g, int iterations) {
   std::vector<double> v(static_cast<std::size_t>(g.n), 1.0), next(v.size());
   for (int it = 0; it < iterations; ++it) {
-#pragma omp parallel for num_threads(threads) schedule(static)
     for (int i = 0; i < g.n; ++i) {
       double sum = 0.0;
       for (const Edge& e : g.adj[static_cast<std::size_t>(i)]) sum += e.score * v[static_cast<std::size_t>(e.j)];
@@ -185,7 +190,7 @@ std::vector<int> pick_seeds(const Points& s, const std::vector<double>& score, f
   const int n = static_cast<int>(s.size());
   const Coords cs = columns(s);
   std::vector<char> is_max(static_cast<std::size_t>(n), 0);
-#pragma omp parallel num_threads(threads)
+#pragma omp parallel num_threads(threads) if (n >= kParallelMin)
   {
     Eigen::ArrayXf dist;
 #pragma omp for schedule(dynamic, 16)
@@ -383,7 +388,7 @@ CompatResult estimate_rigid_compat(const Points& source, const Points& target, c
   // 2.-3. Compatibility graph, spectral scores, seeds.
   const float tau = config.compatibility_ratio * inlier_threshold;
   const Graph graph = build_graph(s, t, tau, threads);
-  const std::vector<double> score = leading_eigenvector(graph, config.power_iterations, threads);
+  const std::vector<double> score = leading_eigenvector(graph, config.power_iterations);
   const int max_seeds = std::max(1, static_cast<int>(std::ceil(config.seed_ratio * n)));
   const std::vector<int> seeds = pick_seeds(s, score, config.nms_radius_ratio * inlier_threshold, max_seeds, threads);
   result.num_seeds = static_cast<int>(seeds.size());
@@ -392,7 +397,7 @@ CompatResult estimate_rigid_compat(const Points& source, const Points& target, c
   const Verifier verifier(source, target, correspondences);
   const double min_spread = static_cast<double>(config.min_spread_ratio) * inlier_threshold;
   std::vector<Hypothesis> hyp(seeds.size());
-#pragma omp parallel for num_threads(threads) schedule(dynamic, 1)
+#pragma omp parallel for num_threads(threads) schedule(dynamic, 4) if (n >= kParallelMin)
   for (int k = 0; k < static_cast<int>(seeds.size()); ++k) {
     Hypothesis& h = hyp[static_cast<std::size_t>(k)];
     h.valid = seed_hypothesis(graph, s, t, seeds[static_cast<std::size_t>(k)], tau, min_spread, config, h.T);
