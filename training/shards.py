@@ -116,6 +116,18 @@ class ShardSet:
         return {"anchor": np.concatenate(out_a), "positive": np.concatenate(out_p),
                 "points": np.concatenate(out_x), "pair": np.concatenate(out_i)}
 
+    def gather_meta(self, ids: np.ndarray) -> Dict[str, np.ndarray]:
+        """Only points and pair ids of the samples `ids`, sorted by id as in gather() (what the negative
+        mask of a global batch needs; a distributed rank gathers the grids of its own rows only)."""
+        ids = np.sort(np.asarray(ids, np.int64))
+        shard = np.searchsorted(self.offsets, ids, side="right") - 1
+        out_x, out_i = [], []
+        for s in np.unique(shard):
+            local = ids[shard == s] - self.offsets[s]
+            out_x.append(np.asarray(self.points[s][local], np.float32))
+            out_i.append(np.asarray(self.pair[s][local], np.int64))
+        return {"points": np.concatenate(out_x), "pair": np.concatenate(out_i)}
+
     def epoch_order(self, seed: int, epoch: int) -> np.ndarray:
         """Global ids of this set in a random order across all shards, a pure function of (seed, epoch)
         so that a resumed run sees exactly the batches it would have seen."""

@@ -6,6 +6,7 @@
   /usr/bin/python3 training/train.py --resume runs/w8/last.pth --time-budget 50      # continues exactly
   /usr/bin/python3 training/train.py --export runs/w8/best.pth --to models/spherenet_default.pt
   /usr/bin/python3 training/train.py --smoke --train SHARDS                          # 2 steps + export
+  /usr/bin/python3 -m torch.distributed.run --nproc_per_node 2 training/train.py ...  # data parallel (below)
 
 Model: the registry net (spherenet_models.build) inside model_io.InputNorm, which maps the raw vote sums
 the C++ runtime feeds (each grid sums to points_per_patch) to log1p(x * cells / points_per_patch): mean
@@ -24,9 +25,16 @@ Data order and augmentation are pure functions of (seed, epoch, step), so --resu
 position; the checkpoint also carries model, optimizer, scheduler and RNG states, the arguments and the
 running sums of the epoch's training loss (so that a resumed epoch logs the same mean).
 
+Data parallel (torchrun, distributed.py): W processes, on one machine or several (--nnodes), each take B/W
+rows of every global batch of --batch-size B; BatchNorm statistics and the loss are over the global batch,
+DDP averages the gradients, so a run equals the single-process run at the same B and seed up to the order
+of floating-point sums (tests/test_distributed.py states the tolerance). Only rank 0 prints, logs,
+validates and writes checkpoints; --resume works with any W that divides B.
+
 Checkpoint (torch.save dict): {"format": 1, "model": registry name, "state_dict": InputNorm state
 (keys "net.*"), "input_norm": {...}, "meta": {export metadata}, "grid", "optimizer", "scheduler", "epoch",
-"batch_in_epoch", "batches_per_epoch", "step", "rng", "args", "best", "history", "epoch_train_loss"}.
+"batch_in_epoch", "batches_per_epoch", "step", "rng", "args", "best", "history", "epoch_train_loss",
+"world_size"}.
 Both --export here and export_model.py --checkpoint export it (export_model.export_checkpoint).
 """
 from __future__ import annotations
@@ -46,8 +54,10 @@ import numpy as np
 import torch
 import torch.nn as nn
 import torch.nn.functional as F
+from torch.nn.parallel import DistributedDataParallel
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import distributed  # noqa: E402
 import model_io  # noqa: E402
 import shards as shards_mod  # noqa: E402
 import spherenet_models as sm  # noqa: E402
@@ -108,13 +118,17 @@ def roll_azimuth(x: torch.Tensor, shifts: torch.Tensor) -> torch.Tensor:
     return torch.gather(x, x.dim() - 1, idx)
 
 
-def to_tensors(batch: Dict[str, np.ndarray], augment_rng: Optional[np.random.Generator]):
+def to_tensors(batch: Dict[str, np.ndarray], augment_rng: Optional[np.random.Generator], lo: int = 0,
+               total: Optional[int] = None):
+    """Tensors of a batch, rolled by draws of `augment_rng`. A distributed rank holds rows [lo, lo + len)
+    of a global batch of `total` rows: the draws are made for the global batch (anchors, then positives)
+    and sliced, so every row gets the roll it gets in a single process."""
     a = torch.from_numpy(batch["anchor"])
     p = torch.from_numpy(batch["positive"])
     if augment_rng is not None:
-        n_phi = a.size(-1)
-        a = roll_azimuth(a, torch.from_numpy(augment_rng.integers(0, n_phi, len(a))))
-        p = roll_azimuth(p, torch.from_numpy(augment_rng.integers(0, n_phi, len(p))))
+        n_phi, n = a.size(-1), len(a) if total is None else total
+        a = roll_azimuth(a, torch.from_numpy(augment_rng.integers(0, n_phi, n)[lo:lo + len(a)]))
+        p = roll_azimuth(p, torch.from_numpy(augment_rng.integers(0, n_phi, n)[lo:lo + len(p)]))
     return a, p, torch.from_numpy(batch["points"]), torch.from_numpy(batch["pair"])
 
 
@@ -124,13 +138,16 @@ def step_rng(seed: int, step: int) -> np.random.Generator:
 
 # ----------------------------------------------------------------------------------------- eval
 @torch.no_grad()
-def descriptors(model: nn.Module, data: shards_mod.ShardSet, ids: np.ndarray, chunk: int = 512):
+def descriptors(model: nn.Module, data: shards_mod.ShardSet, ids: np.ndarray, chunk: int = 512,
+                device: Optional[torch.device] = None):
+    """Descriptors of anchors and positives (on the CPU), anchor points and pair ids of samples `ids`."""
     model.eval()
     out_a, out_p, pts, pid = [], [], [], []
     for s in range(0, len(ids), chunk):
         b = data.gather(ids[s:s + chunk])
         a, p, x, i = to_tensors(b, None)
-        d = model(torch.cat([a, p]))
+        batch = torch.cat([a, p])
+        d = model(batch if device is None else batch.to(device)).float().cpu()
         out_a.append(d[:len(a)])
         out_p.append(d[len(a):])
         pts.append(x)
@@ -165,9 +182,10 @@ def top1_within_pair(a: torch.Tensor, p: torch.Tensor, pid: torch.Tensor) -> flo
     return hits / max(n, 1)
 
 
-def evaluate(model: nn.Module, val: shards_mod.ShardSet, ids: np.ndarray, batch: int, args) -> Dict:
+def evaluate(model: nn.Module, val: shards_mod.ShardSet, ids: np.ndarray, batch: int, args,
+             device: Optional[torch.device] = None) -> Dict:
     t0 = time.time()
-    a, p, x, pid = descriptors(model, val, ids)
+    a, p, x, pid = descriptors(model, val, ids, device=device)
     losses, dps, dns = [], [], []
     n = (len(a) // batch) * batch
     perm = torch.from_numpy(np.random.default_rng([7, batch]).permutation(len(a))[:n])
@@ -237,6 +255,7 @@ def session_args(args) -> Tuple[argparse.Namespace, Optional[Dict]]:
                 saved[k] = None
         saved["resume"] = args.resume
         saved["threads"] = args.threads
+        saved["device"] = args.device
         args = argparse.Namespace(**saved)
     for k, v in DEFAULTS.items():
         if getattr(args, k) is None:
@@ -297,13 +316,16 @@ class TrainingRun:
     """One session of a run: data, model, optimiser and position (epoch, batch, step), set up fresh from
     the arguments or restored from the checkpoint, then trained by run()."""
 
-    def __init__(self, args, ckpt: Optional[Dict]):
+    def __init__(self, args, ckpt: Optional[Dict], ctx: Optional[distributed.Context] = None):
         self.args = args
+        self.ctx = ctx or distributed.Context()
         os.makedirs(args.out, exist_ok=True)
         self.train_set, self.val_set = load_data(args)
         self.grid = self.train_set.grid
         if len(self.train_set) < args.batch_size:
             fail(f"{len(self.train_set)} training samples < batch size {args.batch_size}")
+        if args.batch_size % self.ctx.world:
+            fail(f"batch size {args.batch_size} is not a multiple of the {self.ctx.world} processes")
         self.build_model_and_optimizer()
         self.epoch, self.start_batch, self.step = 0, 0, 0
         self.best: Dict = {"val_top1": -1.0}
@@ -325,8 +347,15 @@ class TrainingRun:
         torch.manual_seed(args.seed)
         np.random.seed(args.seed)
         random.seed(args.seed)
-        self.model = build_model(args.model, self.grid, args.input_norm)
+        self.model = build_model(args.model, self.grid, args.input_norm).to(self.ctx.device)
         self.model.net.channels_last = args.channels_last
+        self.forward_model: nn.Module = self.model
+        if self.ctx.distributed:
+            # BatchNorm over the global batch, then DDP (its gradient all-reduce averages over the ranks).
+            distributed.convert_global_bn(self.model)
+            self.forward_model = DistributedDataParallel(
+                self.model, device_ids=[self.ctx.device.index] if self.ctx.device.type == "cuda" else None,
+                broadcast_buffers=False)  # the running statistics are global already, equal on every rank
         self.opt = torch.optim.Adam(self.model.parameters(), lr=args.lr, weight_decay=args.weight_decay)
         self.per_epoch = len(self.train_set) // args.batch_size
         by_epochs = max(1, args.lr_step_epochs * self.per_epoch)
@@ -342,11 +371,17 @@ class TrainingRun:
         # Checkpoints from before the sums were saved restart the epoch mean at the resume point.
         self.epoch_loss = EpochLoss(**ckpt.get("epoch_train_loss", {}))
         set_rng_states(ckpt["rng"])
-        print(f"resumed {self.args.resume}: epoch {self.epoch} batch {self.start_batch} step {self.step}",
-              flush=True)
+        if self.ctx.main:
+            print(f"resumed {self.args.resume}: epoch {self.epoch} batch {self.start_batch} step {self.step}",
+                  flush=True)
 
     def print_setup(self) -> None:
-        m, a = self.model, self.args
+        m, a, c = self.model, self.args, self.ctx
+        if not c.main:
+            return
+        if c.distributed:
+            print(f"data parallel: {c.world} processes ({c.backend}, {c.device.type}), {a.batch_size // c.world} "
+                  f"of every {a.batch_size} samples each", flush=True)
         print(f"model {a.model}: {sm.count_params(m)} params, "
               f"{sm.count_flops(m, m.spec.input_shape(1)) / 1e6:.2f} MFLOP/patch, input {a.input_norm}"
               f"(x*{m.scale:.4g}); train {len(self.train_set)} samples ({self.per_epoch} batches of "
@@ -363,13 +398,18 @@ class TrainingRun:
                 "optimizer": self.opt.state_dict(), "scheduler": self.sched.state_dict(), "epoch": ep,
                 "batch_in_epoch": b, "batches_per_epoch": self.per_epoch, "step": self.step,
                 "rng": rng_states(), "args": vars(self.args), "best": self.best, "history": self.history,
-                "epoch_train_loss": {"sum": self.epoch_loss.sum, "steps": self.epoch_loss.steps}}
+                "epoch_train_loss": {"sum": self.epoch_loss.sum, "steps": self.epoch_loss.steps},
+                "world_size": self.ctx.world}
 
     def save_last(self, ep: int, b: int) -> None:
+        if not self.ctx.main:  # every rank holds the same state; one writes it
+            return
         save_checkpoint(os.path.join(self.args.out, "last.pth"), self.state(ep, b))
         self.last_ckpt = time.time()
 
     def save_best(self, ep: int, b: int, top1: float) -> None:
+        if not self.ctx.main:
+            return
         s = self.state(ep, b)
         s["meta"]["val_top1"] = top1
         s["meta"]["epochs"] = round(ep + b / self.per_epoch, 3)
@@ -377,11 +417,15 @@ class TrainingRun:
 
     # ------------------------------------------------------------------------------ logging
     def log(self, rec: Dict) -> None:
+        if not self.ctx.main:
+            return
         self.history.append(rec)
         with open(self.log_path, "a") as f:
             f.write(json.dumps(rec) + "\n")
 
     def log_progress(self, b: int, w: Window, now: float) -> None:
+        if not self.ctx.main:
+            return
         a, per_epoch = self.args, self.per_epoch
         elapsed = max(now - w.t0, 1e-9)
         sps = w.n * a.batch_size / elapsed
@@ -400,8 +444,11 @@ class TrainingRun:
 
     # ------------------------------------------------------------------------------ validation
     def validate(self, ep: int, b: int, train_stats: Dict) -> None:
-        """Validation record at (epoch ep, batch b); a new best top-1 is saved as best.pth."""
-        v = evaluate(self.model, self.val_set, self.val_ids, self.args.batch_size, self.args)
+        """Validation record at (epoch ep, batch b); a new best top-1 is saved as best.pth. Rank 0 only
+        (the others wait for it at their next collective)."""
+        if not self.ctx.main:
+            return
+        v = evaluate(self.model, self.val_set, self.val_ids, self.args.batch_size, self.args, self.ctx.device)
         self.log({"epoch": ep, "batch": b, "step": self.step, "lr": self.opt.param_groups[0]["lr"],
                   **train_stats, **v})
         print(f"[val] ep {ep} step {self.step}: loss {v['val_loss']:.4f} top1@256 {v['val_top1_256']:.3f} "
@@ -413,20 +460,42 @@ class TrainingRun:
             self.save_best(ep, b, t)
 
     # ------------------------------------------------------------------------------ training step
-    def prepare_batch(self, batch: Dict[str, np.ndarray]):
-        """(anchors, positives, negative mask); the rolls are a pure function of (seed, step)."""
+    def local_batches(self):
+        """(batch index, this rank's samples, points and pair ids of the global batch, first row) of the
+        current epoch from self.start_batch on: the global batch order of one process (a pure function of
+        seed and epoch), sorted within each batch; rank r takes rows [r*B/W, (r+1)*B/W)."""
+        a, c = self.args, self.ctx
+        order = self.train_set.epoch_order(a.seed, self.epoch)
+        n_local = a.batch_size // c.world
+        lo = c.rank * n_local
+        for b in range(self.start_batch, len(order) // a.batch_size):
+            ids = np.sort(order[b * a.batch_size:(b + 1) * a.batch_size])
+            batch = self.train_set.gather(ids[lo:lo + n_local])
+            yield b, batch, (self.train_set.gather_meta(ids) if c.distributed else batch), lo
+
+    def prepare_batch(self, batch: Dict[str, np.ndarray], meta: Optional[Dict[str, np.ndarray]] = None,
+                      lo: int = 0):
+        """(anchors, positives, negative mask of the global batch) on the device; the rolls are a pure
+        function of (seed, step) and the row's place in the global batch."""
         rng = step_rng(self.args.seed, self.step)
-        a, p, x, pid = to_tensors(batch, rng if self.args.augment else None)
-        return a, p, negative_mask(x, pid, self.args.mask_radius)
+        meta = batch if meta is None else meta
+        a, p, _, _ = to_tensors(batch, rng if self.args.augment else None, lo, len(meta["pair"]))
+        mask = negative_mask(torch.from_numpy(meta["points"]), torch.from_numpy(meta["pair"]),
+                             self.args.mask_radius)
+        dev = self.ctx.device
+        return a.to(dev), p.to(dev), mask.to(dev)
 
     def train_step(self, a: torch.Tensor, p: torch.Tensor, mask: torch.Tensor) -> Tuple[float, float, float]:
         """One optimiser step on a batch (anchors and positives in one forward pass, so BatchNorm sees
         both); returns (loss, mean d+, mean hardest d-)."""
         args = self.args
-        with torch.autocast("cpu", dtype=torch.bfloat16, enabled=args.bf16):
-            d = self.model(torch.cat([a, p]))
+        with torch.autocast(self.ctx.device.type, dtype=torch.bfloat16, enabled=args.bf16):
+            d = self.forward_model(torch.cat([a, p]))
         d = d.float()
-        loss, dp, dn = contrastive_loss(d[:len(a)], d[len(a):], mask, args.pos_margin, args.neg_margin,
+        da, dp_ = d[:len(a)], d[len(a):]
+        if self.ctx.distributed:  # the loss over the global batch, the same on every rank
+            da, dp_ = distributed.gather_rows(da), distributed.gather_rows(dp_)
+        loss, dp, dn = contrastive_loss(da, dp_, mask, args.pos_margin, args.neg_margin,
                                         args.symmetric, all_negatives=self.step < args.warmup_steps)
         self.opt.zero_grad(set_to_none=True)
         loss.backward()
@@ -449,7 +518,8 @@ class TrainingRun:
         a = self.args
         if a.max_steps > 0 and self.step >= a.max_steps:
             return f"max steps {a.max_steps}"
-        if a.time_budget > 0 and time.time() - self.t_start > a.time_budget * 60:
+        # The wall clock is rank 0's: every rank must stop at the same step.
+        if a.time_budget > 0 and distributed.agree(time.time() - self.t_start > a.time_budget * 60, self.ctx):
             return f"time budget {a.time_budget} min spent"
         return None
 
@@ -461,9 +531,8 @@ class TrainingRun:
         b = self.start_batch
         stop = None
         t_data = time.time()
-        for b, batch in self.train_set.batches(self.args.seed, self.epoch, self.args.batch_size,
-                                               self.start_batch):
-            a, p, mask = self.prepare_batch(batch)
+        for b, batch, meta, lo in self.local_batches():
+            a, p, mask = self.prepare_batch(batch, meta, lo)
             w.data_s += time.time() - t_data
             loss, dp, dn = self.train_step(a, p, mask)
             w.add(loss, dp, dn)
@@ -501,7 +570,9 @@ class TrainingRun:
         stop = None
         while self.epoch < a.epochs and stop is None:
             stop = self.train_epoch()
-        if stop:
+        if not self.ctx.main:
+            pass
+        elif stop:
             print(f"stopped: {stop} at epoch {self.epoch} step {self.step}; resume with "
                   f"--resume {os.path.join(a.out, 'last.pth')}", flush=True)
         else:
@@ -512,8 +583,15 @@ class TrainingRun:
 
 def train(args) -> int:
     torch.set_num_threads(args.threads)
-    args, ckpt = session_args(args)
-    return TrainingRun(args, ckpt).run()
+    try:
+        ctx = distributed.setup(args.device)
+    except ValueError as e:
+        fail(str(e))
+    try:
+        args, ckpt = session_args(args)
+        return TrainingRun(args, ckpt, ctx).run()
+    finally:
+        distributed.teardown(ctx)
 
 
 # ----------------------------------------------------------------------------------------- CLI
@@ -545,7 +623,9 @@ def parser() -> argparse.ArgumentParser:
     ap.add_argument("--bf16", action="store_true", help="bfloat16 autocast (AVX-512 BF16 CPUs)")
     ap.add_argument("--channels-last", action="store_true")
     ap.add_argument("--seed", type=int, default=1)
-    ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--threads", type=int, default=2, help="CPU threads per process")
+    ap.add_argument("--device", default="auto", choices=("auto", "cpu", "cuda"),
+                    help="auto: CUDA if available (under torchrun: GPU LOCAL_RANK, nccl), else CPU (gloo)")
     ap.add_argument("--time-budget", type=float, help="minutes; stop cleanly with a checkpoint after that")
     ap.add_argument("--ckpt-minutes", type=float, help=f"also save last.pth every N minutes "
                                                        f"(default {DEFAULTS['ckpt_minutes']})")
