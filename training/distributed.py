@@ -122,6 +122,9 @@ class GlobalBatchNorm(nn.Module):
         if not self.training and self.track_running_stats:
             return F.batch_norm(x, self.running_mean, self.running_var, self.weight, self.bias, False, 0.0,
                                 self.eps)
+        out_dtype = x.dtype
+        if x.dtype not in (torch.float32, torch.float64):  # bf16/fp16 under autocast: normalise in float32
+            x = x.float()
         dims = [0] + list(range(2, x.dim()))
         shape = [1, -1] + [1] * (x.dim() - 2)
         count = torch.tensor([x.numel() // x.size(1)], dtype=torch.float64, device=x.device)
@@ -140,7 +143,7 @@ class GlobalBatchNorm(nn.Module):
                 unbiased = var * (n / (n - 1).clamp(min=1.0))
                 self.running_mean.mul_(1.0 - f).add_(mean.to(self.running_mean.dtype), alpha=f)
                 self.running_var.mul_(1.0 - f).add_(unbiased.to(self.running_var.dtype), alpha=f)
-        return y
+        return y.to(out_dtype)
 
 
 def convert_global_bn(module: nn.Module) -> nn.Module:
