@@ -6,6 +6,8 @@
 #include <spherenet/io/cloud_io.hpp>
 #include <spherenet/registration/registrar.hpp>
 #include <spherenet/registration/result_json.hpp>
+#include <spherenet/registration/scale.hpp>
+#include <spherenet/util/json.hpp>
 #include <spherenet/util/timer.hpp>
 
 #include <cstdio>
@@ -25,6 +27,8 @@ struct Options {
   std::string descriptor = "scnn";
   std::string estimator = "ransac", sc2_input = "mutual";
   bool bf16 = false, fp32 = false, no_mutual = false, strict = false, quiet = false;
+  std::string radius = "auto", preset;
+  float radius_value = 0.f;  // --radius as a number (0: auto or --preset)
   std::string gt, output, aligned;
   std::vector<std::string> clouds;  // SOURCE TARGET
 };
@@ -33,6 +37,13 @@ struct Options {
 void declare(cli::Parser& p, Options& o) {
   RegistrarConfig& c = o.config;
   p.positionals(o.clouds, 2, 2, "SOURCE and TARGET");
+  p.section("scale (one number sets every distance default)");
+  p.option("--radius", o.radius, "R|auto",
+           "support radius R of the descriptor (m); the RANSAC threshold, FPFH voxel, ICP and trust distances "
+           "follow it (R/6, R/6, R/12 and R/6, R/6 and R/3: 0.05 m etc. at R = 0.30 m) unless given explicitly. "
+           "auto: from the smaller cloud's extent, the model's own R unless the data is more than 2x off [auto]");
+  p.choice("--preset", o.preset, {"object", "indoor", "outdoor"},
+           "a known scale instead of auto: object R = 0.05 m, indoor 0.30 m, outdoor (LiDAR) 2.0 m");
   p.section("descriptor");
   p.choice("--descriptor", o.descriptor, {"scnn", "fpfh"}, "scnn: the SphereNet model; fpfh: the classic baseline");
   p.option("--model", c.model_path, "FILE", "SphereNet TorchScript model (default: the bundled spherenet_default.pt)");
@@ -94,6 +105,37 @@ void finish(Options& o) {
   if (o.bf16) c.inference.bf16 = true;
   if (o.fp32) c.inference.bf16 = false;
   c.matcher.mutual = !o.no_mutual;
+  if (o.radius != "auto") {
+    if (!o.preset.empty()) throw InputError("--preset and --radius exclude each other");
+    o.radius_value = static_cast<float>(cli::parse_real("--radius", o.radius, cli::between(1e-4, 1e3)));
+  }
+}
+
+// The scale of this run: --radius R, else --preset, else auto from the clouds. Every distance default
+// follows it (apply_radius); a distance flag given explicitly keeps its value.
+ScaleChoice resolve_scale(const Options& o, const PointsD& source, const PointsD& target, float model_radius) {
+  ScaleChoice c;
+  if (o.radius_value > 0.f) {
+    c.radius = o.radius_value;
+    c.reason = "--radius";
+  } else if (!o.preset.empty()) {
+    c.radius = preset_radius(parse_scale_preset(o.preset));
+    c.reason = "--preset " + o.preset;
+  } else {
+    c = choose_radius(source, target, model_radius);
+    c.reason = "auto: " + c.reason;
+  }
+  return c;
+}
+
+RegistrarConfig scaled_config(const Options& o, const cli::Parser& p, float radius) {
+  RegistrarConfig c = o.config;
+  apply_radius(c, radius);
+  if (p.given("--threshold")) c.ransac.inlier_threshold = o.config.ransac.inlier_threshold;
+  if (p.given("--fpfh-voxel")) c.fpfh.voxel_size = o.config.fpfh.voxel_size;
+  if (p.given("--trust-distance")) c.trust.inlier_distance = o.config.trust.inlier_distance;
+  if (p.given("--min-spread")) c.trust.min_spread = o.config.trust.min_spread;
+  return c;
 }
 
 // T re-expressed about the registration offsets: translate(-o_t) T translate(o_s).
@@ -120,7 +162,6 @@ int run(int argc, char** argv) {
   declare(parser, o);
   if (!parser.parse(argc, argv, std::cout)) return kOk;
   finish(o);
-  const RegistrarConfig& config = o.config;
   const bool quiet = o.quiet;
   // Read everything the run needs before the slow part, so a typo fails fast.
   Eigen::Matrix4d T_gt = Eigen::Matrix4d::Identity();
@@ -128,7 +169,7 @@ int run(int argc, char** argv) {
   if (have_gt) T_gt = load_matrix4(o.gt);
   if (!o.output.empty()) cli::check_writable(o.output, "--output");
   if (!o.aligned.empty()) cli::check_writable(o.aligned, "--aligned");
-  if (parser.given("--model") && config.descriptor == DescriptorKind::Fpfh)
+  if (parser.given("--model") && o.config.descriptor == DescriptorKind::Fpfh)
     std::cerr << "spherenet_register: warning: --model is ignored with --descriptor fpfh\n";
 
   Stopwatch total;
@@ -138,7 +179,12 @@ int run(int argc, char** argv) {
     for (const auto& w : cloud->warnings)
       std::cerr << "spherenet_register: warning: " << o.clouds[cloud == &source ? 0 : 1] << ": " << w << "\n";
   const double load_s = total.seconds();
-  const Registrar registrar(config);
+  std::shared_ptr<const ScnnModel> model;
+  if (o.config.descriptor == DescriptorKind::Scnn) model = Registrar::load_model(o.config);
+  const float model_radius = model ? model->info().spheroid.radius : kReferenceRadius;
+  const ScaleChoice scale = resolve_scale(o, source.points, target.points, model_radius);
+  const RegistrarConfig config = scaled_config(o, parser, scale.radius);
+  const Registrar registrar(config, model);
   const RegistrationResult result = registrar.align(source.points, target.points);
 
   std::ostringstream extra;
@@ -151,8 +197,10 @@ int run(int argc, char** argv) {
                           est = in_registration_frame(result.T_target_source, result);
     rre = eval::rotation_error_deg(gt.topLeftCorner<3, 3>(), est.topLeftCorner<3, 3>());
     rte = eval::translation_error(gt.topRightCorner<3, 1>(), est.topRightCorner<3, 1>());
-    extra << std::setprecision(8) << "\"rre_deg\": " << rre << ", \"rte_m\": " << rte;
+    extra << std::setprecision(8) << "\"rre_deg\": " << rre << ", \"rte_m\": " << rte << ", ";
   }
+  extra << std::setprecision(8) << "\"radius_m\": " << scale.radius << ", \"scale_reason\": \""
+        << json_escape(scale.reason) << "\", \"ransac_threshold_m\": " << config.ransac.inlier_threshold;
   if (quiet) {
     if (result.converged) std::cout << matrix_text(result.T_target_source);
   } else {
@@ -163,6 +211,10 @@ int run(int argc, char** argv) {
     std::cout << ")\ndescriptor: " << to_string(config.descriptor);
     if (registrar.model())
       std::cout << " (" << registrar.model()->info().name << ", " << registrar.model()->path() << ")";
+    std::cout << "\nscale: R = " << std::fixed << std::setprecision(3) << scale.radius << " m (" << scale.reason
+              << "); RANSAC threshold " << config.ransac.inlier_threshold << " m";
+    if (config.descriptor == DescriptorKind::Fpfh) std::cout << ", FPFH voxel " << config.fpfh.voxel_size << " m";
+    std::cout << std::defaultfloat;
     std::cout << "\nkeypoints: " << result.num_source_keypoints << " / " << result.num_target_keypoints
               << "   correspondences: " << result.num_correspondences << "   inliers: " << result.num_inliers << " ("
               << std::fixed << std::setprecision(1) << 100.0 * result.inlier_ratio << "%)\n";

@@ -105,25 +105,47 @@ Correspondences ranked_candidates(const DescriptorMatrix& source, const Descript
 
 }  // namespace
 
-Registrar::Registrar(RegistrarConfig config) : config_(std::move(config)) {
+Registrar::Registrar(RegistrarConfig config) : Registrar(std::move(config), nullptr) {}
+
+Registrar::Registrar(RegistrarConfig config, std::shared_ptr<const ScnnModel> model)
+    : config_(std::move(config)), model_(std::move(model)) {
   if (config_.num_keypoints < 0) throw InputError("num_keypoints must be >= 0");
   if (!(config_.ransac.inlier_threshold > 0.f)) throw InputError("RANSAC inlier threshold must be positive");
+  if (!(config_.radius >= 0.f) || !std::isfinite(config_.radius))
+    throw InputError("the support radius must be 0 (the model's) or a positive number of metres");
   if (config_.ransac.max_iterations <= 0) throw InputError("RANSAC iterations must be positive");
   if (config_.estimator != EstimatorKind::Ransac) check_compat_config(config_.compat, config_.ransac.inlier_threshold);
   if (config_.compat_input == CompatInput::TopK && config_.candidates.k < 1)
     throw InputError("SC2 top-k candidates: k must be >= 1");
-  if (config_.descriptor == DescriptorKind::Scnn) {
-    std::string path = config_.model_path.empty() ? default_model_path() : config_.model_path;
-    if (path.empty())
-      throw InputError(
-          "no SCNN model: the default model (models/spherenet_default.pt) is not installed; "
-          "pass a model file or use the fpfh descriptor");
-    model_ = std::make_unique<ScnnModel>(path, config_.inference, config_.num_threads);
-    config_.model_path = path;
+  if (config_.descriptor != DescriptorKind::Scnn) {
+    model_.reset();
+  } else if (model_) {
+    config_.model_path = model_->path();
+  } else {
+    model_ = load_model(config_);
+    config_.model_path = model_->path();
   }
 }
 
 Registrar::~Registrar() = default;
+
+std::shared_ptr<const ScnnModel> Registrar::load_model(const RegistrarConfig& config) {
+  const std::string path = config.model_path.empty() ? default_model_path() : config.model_path;
+  if (path.empty())
+    throw InputError(
+        "no SCNN model: the default model (models/spherenet_default.pt) is not installed; "
+        "pass a model file or use the fpfh descriptor");
+  return std::make_shared<const ScnnModel>(path, config.inference, config.num_threads);
+}
+
+SpheroidConfig Registrar::spheroid_config() const {
+  SpheroidConfig sc = model_ ? model_->info().spheroid : SpheroidConfig{};
+  if (config_.radius > 0.f) {
+    sc.radius = config_.radius;  // the voxelizer normalises by R, so the network sees the same grid layout
+    sc.voxel.radius = config_.radius;
+  }
+  return sc;
+}
 
 Features Registrar::describe(const Points& cloud, std::uint64_t stream) const {
   if (cloud.size() < kMinCloudPoints)
@@ -169,7 +191,7 @@ void Registrar::compute_descriptors(const Points& cloud, const Points& fpfh_surf
     return;
   }
   std::vector<float> grids;
-  compute_spheroids(cloud, f.keypoints, model_->info().spheroid, mix_seed(seed, kPatches), grids, config_.num_threads);
+  compute_spheroids(cloud, f.keypoints, spheroid_config(), mix_seed(seed, kPatches), grids, config_.num_threads);
   f.times.spheroids = watch.seconds();
   watch.reset();
   f.descriptors = model_->describe(grids.data(), static_cast<int>(f.keypoints.size()));

@@ -9,6 +9,7 @@
 #include <spherenet/registration/icp.hpp>
 #include <spherenet/registration/matcher.hpp>
 #include <spherenet/registration/ransac.hpp>
+#include <spherenet/registration/scale.hpp>
 #include <spherenet/types.hpp>
 
 #include <cstdint>
@@ -56,7 +57,10 @@ struct TrustRule {
 
 struct RegistrarConfig {
   DescriptorKind descriptor = DescriptorKind::Scnn;
-  std::string model_path;           ///< SCNN model; empty: the bundled default model
+  std::string model_path;  ///< SCNN model; empty: the bundled default model
+  float radius = 0.f;      ///< support radius R (m) of the SCNN patches: 0 = the model's own (0.30 m for the default
+                           ///< model). The distances below are absolute; apply_radius() (scale.hpp) sets them all
+                           ///< from one R, choose_radius() picks R from the data.
   float keypoint_voxel_size = 0.f;  ///< SCNN: keypoints are sampled on a copy downsampled to this voxel
                                     ///< (0 = on the full cloud); patches always come from the full cloud
   int num_keypoints = 5000;         ///< random keypoints per cloud (all points if fewer)
@@ -137,6 +141,11 @@ class Registrar {
  public:
   /// Loads the model once (SCNN mode); throws InputError for a bad model file or config.
   explicit Registrar(RegistrarConfig config = {});
+  /// With a model loaded beforehand (load_model), e.g. to read its radius before choosing the scale, or to
+  /// share one model among several registrars; ignored in FPFH mode.
+  Registrar(RegistrarConfig config, std::shared_ptr<const ScnnModel> model);
+  /// The SCNN model `config` names (model_path, or the bundled default), loaded with its inference settings.
+  static std::shared_ptr<const ScnnModel> load_model(const RegistrarConfig& config);
   ~Registrar();
   Registrar(const Registrar&) = delete;
   Registrar& operator=(const Registrar&) = delete;
@@ -144,6 +153,8 @@ class Registrar {
   const RegistrarConfig& config() const { return config_; }
   /// The loaded model (nullptr in FPFH mode).
   const ScnnModel* model() const { return model_.get(); }
+  /// The patch/voxel setting the SCNN descriptor runs at: the model's, with config.radius when set.
+  SpheroidConfig spheroid_config() const;
 
   /// (a) keypoints + descriptors of one cloud. `stream` separates the random streams of different
   /// clouds under one seed (e.g. 0 for source, 1 for target). Throws InputError for too few points.
@@ -178,7 +189,7 @@ class Registrar {
   void compute_descriptors(const Points& cloud, const Points& fpfh_surface, std::uint64_t seed, Features& f) const;
 
   RegistrarConfig config_;
-  std::unique_ptr<ScnnModel> model_;
+  std::shared_ptr<const ScnnModel> model_;
 };
 
 }  // namespace spherenet

@@ -1,0 +1,62 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#pragma once
+// One number for the scale of a registration: the descriptor's support radius R. Every distance default of
+// RegistrarConfig is a fixed ratio of it (set for R = 0.30 m, the 3DMatch setting of the paper and of the
+// default model), so objects, rooms and streets differ by R alone:
+//
+//   distance                         ratio    at R = 0.30 m
+//   RANSAC / SC2 inlier threshold    R / 6    0.05 m
+//   FPFH surface voxel               R / 6    0.05 m   (normal radius 2x, feature radius 5x the voxel)
+//   ICP voxel                        R / 12   0.025 m
+//   ICP correspondence distance      R / 6    0.05 m
+//   trust rule inlier distance       R / 6    0.05 m
+//   trust rule minimum spread        R / 3    0.10 m
+//
+// The SCNN keypoint voxel (off by default) and every count or ratio (keypoints, RANSAC iterations, trust
+// counts) do not depend on R.
+#include <spherenet/types.hpp>
+
+#include <string>
+
+namespace spherenet {
+
+struct RegistrarConfig;
+
+/// The radius every distance default of RegistrarConfig is set for.
+constexpr float kReferenceRadius = 0.30f;
+
+/// Sets config.radius = radius (> 0) and every distance in the table above to its ratio of it.
+void apply_radius(RegistrarConfig& config, float radius);
+
+/// Named scales for people who know their data: object (tabletop objects, R = 0.05 m), indoor (rooms,
+/// 3DMatch, R = 0.30 m), outdoor (street LiDAR, KITTI, R = 2.0 m, the paper's KITTI radius).
+enum class ScalePreset { Object, Indoor, Outdoor };
+ScalePreset parse_scale_preset(const std::string& name);  ///< "object" | "indoor" | "outdoor"; InputError otherwise
+std::string to_string(ScalePreset preset);
+float preset_radius(ScalePreset preset);
+
+/// Size of a cloud that outliers and stray far points do not move: the diagonal of the box spanned by the
+/// 5th to 95th percentile of each coordinate (m). 0 for fewer than 2 points.
+double robust_extent(const Points& cloud);
+double robust_extent(const PointsD& cloud);
+
+/// The radius chosen from the data, and why.
+struct ScaleChoice {
+  float radius = kReferenceRadius;  ///< the R to use
+  float estimate = 0.f;             ///< the data's R before snapping to the model's
+  double extent = 0.0;              ///< robust_extent of the cloud that set the scale (the smaller one)
+  bool snapped = false;             ///< estimate within 2x of model_radius: the model's own R is used
+  std::string reason;               ///< one line for people: "smaller cloud's extent 3.6 m -> ..."
+};
+
+/// Auto scale: R grows sub-linearly with the size S (m) of the smaller cloud, R = 0.14 * S^0.6 (an object of
+/// 0.2 m -> 0.05 m, a room view of 3.5 m -> 0.30 m, a LiDAR scan of 80 m -> 1.9 m; the smaller cloud sets the
+/// scale, so an object model against a scene is described at the object's scale). An estimate within a
+/// factor 2 of `model_radius` (the radius the network was trained at) snaps to it: a trained scale is used
+/// unless the data is clearly of another one.
+ScaleChoice choose_radius(const Points& source, const Points& target, float model_radius);
+ScaleChoice choose_radius(const PointsD& source, const PointsD& target, float model_radius);
+/// The same rule on robust_extent() values (m) already known.
+ScaleChoice choose_radius_from_extents(double source_extent, double target_extent, float model_radius);
+
+}  // namespace spherenet

@@ -1,0 +1,113 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#include <spherenet/registration/registrar.hpp>
+#include <spherenet/registration/scale.hpp>
+
+#include <gtest/gtest.h>
+
+#include <random>
+
+using namespace spherenet;
+
+namespace {
+
+// A box-shaped cloud of `n` points spanning `side` metres per axis (uniform), plus `outliers` far points.
+Points box_cloud(float side, int n, int outliers, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<float> u(0.f, side);
+  Points p;
+  for (int i = 0; i < n; ++i) p.emplace_back(u(rng), u(rng), u(rng));
+  for (int i = 0; i < outliers; ++i) p.emplace_back(1000.f + static_cast<float>(i), -500.f, 20.f);
+  return p;
+}
+
+}  // namespace
+
+TEST(Scale, ReferenceRadiusGivesExactlyTheDefaults) {
+  RegistrarConfig c;
+  const RegistrarConfig defaults;
+  apply_radius(c, kReferenceRadius);
+  EXPECT_EQ(c.ransac.inlier_threshold, defaults.ransac.inlier_threshold);
+  EXPECT_EQ(c.fpfh.voxel_size, defaults.fpfh.voxel_size);
+  EXPECT_EQ(c.icp.voxel_size, defaults.icp.voxel_size);
+  EXPECT_EQ(c.icp.max_correspondence_distance, defaults.icp.max_correspondence_distance);
+  EXPECT_EQ(c.trust.inlier_distance, defaults.trust.inlier_distance);
+  EXPECT_EQ(c.trust.min_spread, defaults.trust.min_spread);
+  EXPECT_EQ(c.radius, kReferenceRadius);
+}
+
+TEST(Scale, EveryDistanceFollowsTheRadius) {
+  RegistrarConfig c;
+  apply_radius(c, 2.4f);  // 8x the reference
+  EXPECT_FLOAT_EQ(c.ransac.inlier_threshold, 0.4f);
+  EXPECT_FLOAT_EQ(c.fpfh.voxel_size, 0.4f);
+  EXPECT_FLOAT_EQ(c.icp.voxel_size, 0.2f);
+  EXPECT_FLOAT_EQ(c.icp.max_correspondence_distance, 0.4f);
+  EXPECT_FLOAT_EQ(c.trust.inlier_distance, 0.4f);
+  EXPECT_FLOAT_EQ(c.trust.min_spread, 0.8f);
+  EXPECT_EQ(c.num_keypoints, RegistrarConfig{}.num_keypoints);  // counts do not scale
+  EXPECT_EQ(c.ransac.max_iterations, RegistrarConfig{}.ransac.max_iterations);
+  EXPECT_THROW(apply_radius(c, 0.f), InputError);
+  EXPECT_THROW(apply_radius(c, -1.f), InputError);
+  EXPECT_THROW(apply_radius(c, std::numeric_limits<float>::quiet_NaN()), InputError);
+}
+
+TEST(Scale, PresetsByName) {
+  EXPECT_FLOAT_EQ(preset_radius(parse_scale_preset("object")), 0.05f);
+  EXPECT_FLOAT_EQ(preset_radius(parse_scale_preset("indoor")), kReferenceRadius);
+  EXPECT_FLOAT_EQ(preset_radius(parse_scale_preset("outdoor")), 2.0f);
+  EXPECT_EQ(to_string(ScalePreset::Outdoor), "outdoor");
+  EXPECT_THROW(parse_scale_preset("street"), InputError);
+}
+
+TEST(Scale, RobustExtentIgnoresFarOutliers) {
+  const Points clean = box_cloud(2.f, 20000, 0, 1);
+  const Points dirty = box_cloud(2.f, 20000, 200, 1);  // 1% of points 1 km away
+  const double expected = 0.9 * 2.0 * std::sqrt(3.0);  // 5th..95th percentile box of a uniform 2 m cube
+  EXPECT_NEAR(robust_extent(clean), expected, 0.05);
+  EXPECT_NEAR(robust_extent(dirty), expected, 0.1);
+  EXPECT_EQ(robust_extent(Points{}), 0.0);
+  PointsD d;
+  for (const auto& p : clean) d.push_back(p.cast<double>() + Eigen::Vector3d(5e5, 4e6, 0.0));  // far from the origin
+  EXPECT_NEAR(robust_extent(d), robust_extent(clean), 1e-3);
+}
+
+TEST(Scale, AutoSnapsToTheModelRadiusNearItsScaleAndFollowsTheSmallerCloud) {
+  // A room-sized view: the estimate is near 0.30 m, so the model's own radius is used.
+  const ScaleChoice room = choose_radius_from_extents(3.5, 4.0, 0.30f);
+  EXPECT_TRUE(room.snapped);
+  EXPECT_EQ(room.radius, 0.30f);
+  EXPECT_NEAR(room.estimate, 0.30f, 0.02f);
+  // A 20 cm object against a 4 m scene: the object sets the scale, far below the model's.
+  const ScaleChoice object = choose_radius_from_extents(0.2, 4.0, 0.30f);
+  EXPECT_FALSE(object.snapped);
+  EXPECT_NEAR(object.radius, 0.054f, 0.005f);
+  EXPECT_EQ(object.extent, 0.2);
+  EXPECT_NE(object.reason.find("source"), std::string::npos);
+  // A street LiDAR scan: R of the order of metres.
+  const ScaleChoice street = choose_radius_from_extents(80.0, 90.0, 0.30f);
+  EXPECT_FALSE(street.snapped);
+  EXPECT_GT(street.radius, 1.0f);
+  EXPECT_LT(street.radius, 3.0f);
+  // The estimate grows with size, monotonically.
+  float previous = 0.f;
+  for (double s : {0.05, 0.2, 1.0, 10.0, 100.0}) {
+    const float r = choose_radius_from_extents(s, s, 1e3f).radius;
+    EXPECT_GT(r, previous);
+    previous = r;
+  }
+  // Degenerate clouds fall back to the model's radius.
+  EXPECT_EQ(choose_radius_from_extents(0.0, 3.0, 0.30f).radius, 0.30f);
+  EXPECT_THROW(choose_radius_from_extents(1.0, 1.0, 0.f), InputError);
+}
+
+TEST(Scale, RegistrarDescribesAtTheConfiguredRadius) {
+  RegistrarConfig c;
+  c.descriptor = DescriptorKind::Fpfh;
+  EXPECT_EQ(Registrar(c).spheroid_config().radius, SpheroidConfig{}.radius);
+  c.radius = 0.08f;
+  const Registrar r(c);
+  EXPECT_EQ(r.spheroid_config().radius, 0.08f);
+  EXPECT_EQ(r.spheroid_config().voxel.radius, 0.08f);
+  c.radius = -1.f;
+  EXPECT_THROW(Registrar{c}, InputError);
+}
