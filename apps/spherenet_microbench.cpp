@@ -9,6 +9,7 @@
 #include <spherenet/points/keypoints.hpp>
 #include <spherenet/registration/matcher.hpp>
 #include <spherenet/registration/ransac.hpp>
+#include <spherenet/registration/registrar.hpp>
 #include <spherenet/util/paths.hpp>
 #include <spherenet/util/random.hpp>
 #include <spherenet/util/threads.hpp>
@@ -42,6 +43,7 @@ struct Options {
   std::string compare;  // "fpfh": whole-pipeline comparison instead of the stage table
   std::vector<std::string> pair;
   int runs = 5;
+  bool matching_only = false;
 };
 
 void declare(cli::Parser& p, Options& o) {
@@ -61,6 +63,8 @@ void declare(cli::Parser& p, Options& o) {
            "the paper-size network (~0.1 s a patch) affordable");
   p.option("--repeat", o.repeat, 1, 1000, "repetitions, best time reported");
   p.option("--seed", o.seed, "keypoint seed");
+  p.flag("--matching-only", o.matching_only,
+         "time only the matching and RANSAC stages (needs --target or the default pair)");
   p.section("whole pipeline (what users run)");
   p.choice("--compare", o.compare, {"fpfh"},
            "fpfh: time spherenet_register SOURCE TARGET (default SCNN) against --descriptor fpfh as whole "
@@ -164,37 +168,45 @@ void row(const std::string& stage, int n, double seconds) {
   std::printf("| %-44s | %9.3f | %12.0f |\n", stage.c_str(), seconds, n / seconds);
 }
 
-// Matching and RANSAC on the descriptors of --cloud and --target (default model, default precision):
-// what spherenet_register does after describing both clouds.
-void time_matching(const Options& o, const Points& cloud, const Points& keypoints, const std::string& target_path,
-                   const std::string& model_path, int threads) {
-  const Points target = load_cloud(target_path, 10).points;
-  const Points target_kp = gather(target, random_keypoint_indices(target.size(), o.keypoints, o.seed + 1));
-  InferenceConfig ic;
-  ic.batch_size = o.batch;
-  const ScnnModel model(model_path, ic, threads);
-  std::vector<float> grids;
-  compute_spheroids(cloud, keypoints, model.info().spheroid, 1, grids, threads);
-  const DescriptorMatrix source = model.describe(grids.data(), static_cast<int>(keypoints.size()));
-  compute_spheroids(target, target_kp, model.info().spheroid, 2, grids, threads);
-  const DescriptorMatrix tgt = model.describe(grids.data(), static_cast<int>(target_kp.size()));
-  std::printf("\nmatching %s (%d) against %s (%d keypoints), %s descriptors:\n\n", "--cloud",
-              static_cast<int>(source.rows()), target_path.c_str(), static_cast<int>(tgt.rows()),
-              model.info().name.c_str());
+// Matching and RANSAC of one described pair: what spherenet_register does after describing both clouds.
+void time_pair_stages(const Options& o, const std::string& label, const Features& source, const Features& target,
+                      int threads) {
+  std::printf("\n%s descriptors, %d x %d keypoints:\n\n", label.c_str(), static_cast<int>(source.keypoints.size()),
+              static_cast<int>(target.keypoints.size()));
   std::printf("| %-44s | %9s | %12s |\n|%s|%s|%s|\n", "stage (per pair)", "seconds", "matches",
               std::string(46, '-').c_str(), std::string(11, '-').c_str(), std::string(14, '-').c_str());
   Correspondences gemm, kdtree;
-  const double t_gemm = best_of(o.repeat, [&] { gemm = match_descriptors(source, tgt, {}, threads); });
-  const double t_kd = best_of(o.repeat, [&] { kdtree = kdtree_mutual(source, tgt, threads); });
+  const double t_gemm =
+      best_of(o.repeat, [&] { gemm = match_descriptors(source.descriptors, target.descriptors, {}, threads); });
+  const double t_kd =
+      best_of(o.repeat, [&] { kdtree = kdtree_mutual(source.descriptors, target.descriptors, threads); });
   std::printf("| %-44s | %9.3f | %12zu |\n", "mutual matching, exact blocked GEMM", t_gemm, gemm.size());
   std::printf("| %-44s | %9.3f | %12zu |\n", "mutual matching, exact FLANN kd-tree (before)", t_kd, kdtree.size());
   std::printf("|   -> same correspondences: %-17s |           |              |\n",
               same_pairs(gemm, kdtree) ? "yes" : "NO");
   RansacResult sac;
-  const double t_sac =
-      best_of(o.repeat, [&] { sac = estimate_rigid_ransac(keypoints, target_kp, gemm, RansacConfig{}, 42); });
+  const double t_sac = best_of(
+      o.repeat, [&] { sac = estimate_rigid_ransac(source.keypoints, target.keypoints, gemm, RansacConfig{}, 42); });
   std::printf("| %-44s | %9.3f | %12zu |\n", "RANSAC (PCL, 50k max, 5 cm) + refit", t_sac, sac.inliers.size());
   std::printf("|   -> iterations run: %-23d |           |              |\n", sac.iterations);
+}
+
+// Both descriptors of --cloud and --target through the Registrar, as a registration run makes them.
+void time_matching(const Options& o, const Points& cloud, const std::string& target_path, const std::string& model_path,
+                   int threads) {
+  const Points target = load_cloud(target_path, 10).points;
+  std::printf("\nmatching and RANSAC: --cloud against %s\n", target_path.c_str());
+  for (const DescriptorKind kind : {DescriptorKind::Scnn, DescriptorKind::Fpfh}) {
+    RegistrarConfig rc;
+    rc.descriptor = kind;
+    rc.model_path = model_path;
+    rc.num_keypoints = o.keypoints;
+    rc.num_threads = threads;
+    rc.inference.batch_size = o.batch;
+    const Registrar registrar(rc);
+    const Features a = registrar.describe(cloud, 0), b = registrar.describe(target, 1);
+    time_pair_stages(o, kind == DescriptorKind::Scnn ? registrar.model()->info().name : "FPFH", a, b, threads);
+  }
 }
 
 int run(int argc, char** argv) {
@@ -219,6 +231,11 @@ int run(int argc, char** argv) {
   if (models.empty() && !default_model_path().empty()) models.push_back(default_model_path());
 
   const Points cloud = load_cloud(cloud_path, 10).points;
+  if (o.matching_only) {
+    if (target_path.empty() || models.empty()) throw InputError("--matching-only needs a target cloud and a model");
+    time_matching(o, cloud, target_path, models.front(), threads);
+    return 0;
+  }
   const Points keypoints = gather(cloud, random_keypoint_indices(cloud.size(), n_kp, o.seed));
   const int n = static_cast<int>(keypoints.size());
   std::printf("cloud: %s (%zu points), %d keypoints, %d threads\n\n", cloud_path.c_str(), cloud.size(), n, threads);
@@ -280,7 +297,7 @@ int run(int argc, char** argv) {
       std::printf("|   -> spheroid generator / network time        | %9.3f |              |\n", t_all / t_net);
     }
   }
-  if (!target_path.empty() && !models.empty()) time_matching(o, cloud, keypoints, target_path, models.front(), threads);
+  if (!target_path.empty() && !models.empty()) time_matching(o, cloud, target_path, models.front(), threads);
   return 0;
 }
 

@@ -114,22 +114,25 @@ Nominees nominate(const DescriptorMatrix& a, const DescriptorMatrix& b, int slot
   return out;
 }
 
-// Bound on how far a product score can sit from the exact distance's ranking (both carry float
-// rounding of about dim * eps * (|q|^2 + |d|^2)); generous by a factor of ~4 so it never binds.
+// Bound on how far a product score can sit from the exact distance's ranking. With u = eps / 2 and
+// S = |q|^2 + max |d|^2: the exact float distance is within 2 dim u S of the real one, the product score
+// within 2 (dim + 2) u S, and a row can only beat the nominated best by twice their sum, (8 dim + 8) u S;
+// this is twice that.
 float rounding_margin(float query_norm2, float max_data_norm2, int dim) {
   const float eps = std::numeric_limits<float>::epsilon();
-  return 16.f * static_cast<float>(dim + 2) * eps * (query_norm2 + max_data_norm2) + 1e-30f;
+  return 8.f * static_cast<float>(dim + 2) * eps * (query_norm2 + max_data_norm2) + 1e-30f;
 }
 
-// Exact nearest row of `data` for query row q, decided among the nominees; falls back to a full scan
-// when more rows than the nominee slots are within the rounding margin (near-duplicate descriptors).
-int exact_nearest(const DescriptorMatrix& data, const float* q, const TopK& top, Eigen::Index row, float margin,
-                  float* distance2) {
+// Exact nearest row of `data` for query row q, decided among the nominees. When more rows than the
+// nominee slots are within the rounding margin (near-duplicate descriptors, e.g. the zero rows of
+// keypoints whose feature is undefined), the row is scored again against all data (one matrix-vector
+// product) and every row within the margin of that best is decided by the exact distance.
+int exact_nearest(const DescriptorMatrix& data, const Eigen::VectorXf& data_norm2, const float* q, const TopK& top,
+                  Eigen::Index row, float margin, float* distance2) {
   const int dim = static_cast<int>(data.cols());
   const float* sc = top.score(row);
   const int* ix = top.index(row);
   if (ix[0] < 0) return -1;
-  const float limit = sc[0] + margin;
   int best = -1;
   float best_d2 = kInf;
   auto consider = [&](int j) {
@@ -140,10 +143,14 @@ int exact_nearest(const DescriptorMatrix& data, const float* q, const TopK& top,
     }
   };
   const int last = top.slots() - 1;
-  if (ix[last] >= 0 && sc[last] <= limit) {
-    for (int j = 0; j < static_cast<int>(data.rows()); ++j) consider(j);
+  if (ix[last] >= 0 && sc[last] <= sc[0] + margin) {
+    const Eigen::Map<const Eigen::VectorXf> query(q, dim);
+    const Eigen::VectorXf scores = data_norm2 - 2.f * (data * query);
+    const float limit = scores.minCoeff() + margin;
+    for (int j = 0; j < static_cast<int>(data.rows()); ++j)
+      if (scores(j) <= limit) consider(j);
   } else {
-    for (int k = 0; k <= last && ix[k] >= 0 && sc[k] <= limit; ++k) consider(ix[k]);
+    for (int k = 0; k <= last && ix[k] >= 0 && sc[k] <= sc[0] + margin; ++k) consider(ix[k]);
   }
   *distance2 = best_d2;
   return best;
@@ -152,16 +159,17 @@ int exact_nearest(const DescriptorMatrix& data, const float* q, const TopK& top,
 std::vector<int> resolve_nearest(const DescriptorMatrix& data, const DescriptorMatrix& queries, const TopK& top,
                                  int threads, std::vector<float>* distances) {
   const int dim = static_cast<int>(data.cols());
-  const float max_norm2 = data.rows() > 0 ? data.rowwise().squaredNorm().maxCoeff() : 0.f;
+  const Eigen::VectorXf data_norm2 = data.rowwise().squaredNorm();
+  const float max_norm2 = data.rows() > 0 ? data_norm2.maxCoeff() : 0.f;
   std::vector<int> nn(static_cast<std::size_t>(queries.rows()), -1);
   if (distances) distances->assign(nn.size(), 0.f);
   const long n = static_cast<long>(queries.rows());
-#pragma omp parallel for num_threads(threads) schedule(static)
+#pragma omp parallel for num_threads(threads) schedule(dynamic, 64)
   for (long i = 0; i < n; ++i) {
     const float* q = queries.row(i).data();
     float d2 = 0.f;
     const float margin = rounding_margin(queries.row(i).squaredNorm(), max_norm2, dim);
-    nn[static_cast<std::size_t>(i)] = exact_nearest(data, q, top, i, margin, &d2);
+    nn[static_cast<std::size_t>(i)] = exact_nearest(data, data_norm2, q, top, i, margin, &d2);
     if (distances) (*distances)[static_cast<std::size_t>(i)] = std::sqrt(std::max(d2, 0.f));
   }
   return nn;
