@@ -656,6 +656,8 @@ def smoke(args) -> int:
 
 
 def run(args) -> int:
+    if (args.export or args.smoke) and int(os.environ.get("WORLD_SIZE", "1")) > 1:
+        fail("--export and --smoke run in one process: start them without torchrun")
     if args.export:
         if not args.to:
             print("error: --export needs --to OUT.pt", file=sys.stderr)

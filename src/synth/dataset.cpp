@@ -288,7 +288,6 @@ SceneStats generate_scene(const IndoorDatasetConfig& c, const MeshLibrary& lib, 
 std::vector<SceneStats> generate_indoor_dataset(const IndoorDatasetConfig& c, const ProgressFn& progress) {
   c.validate();
   const DatasetOutput out(part_root(c.out_dir, c.part), progress);
-  out.folder("");  // also a part without items gets its folder (and manifest)
   Stopwatch total;
   const MeshLibrary lib = load_mesh_library(c.mesh_paths);
   out.say("loaded " + std::to_string(lib.meshes.size()) + " meshes (" + std::to_string(lib.total_triangles) +
@@ -296,6 +295,7 @@ std::vector<SceneStats> generate_indoor_dataset(const IndoorDatasetConfig& c, co
   std::vector<SceneStats> all;
   for (int s = 0; s < c.scenes; ++s)
     if (c.part.contains(s)) all.push_back(generate_scene(c, lib, s, out));  // scene s: seed and name from s alone
+  out.folder("");  // a part without scenes has made no folder yet (nothing is created before the work)
   write_manifest(c, all, lib, out.root());
   out.say("done in " + std::to_string(static_cast<int>(total.seconds())) + " s");
   return all;

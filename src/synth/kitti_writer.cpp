@@ -351,11 +351,11 @@ SequenceStats generate_sequence(const OutdoorDatasetConfig& c, int q, const Data
 std::vector<SequenceStats> generate_outdoor_dataset(const OutdoorDatasetConfig& c, const OutdoorProgressFn& progress) {
   c.validate();
   const DatasetOutput out(part_root(c.out_dir, c.part), progress);
-  out.folder("");  // also a part without items gets its folder (and manifest)
   Stopwatch total;
   std::vector<SequenceStats> all;
   for (int q = 0; q < c.sequences; ++q)
     if (c.part.contains(q)) all.push_back(generate_sequence(c, q, out));  // sequence q: seed and name from q alone
+  out.folder("");  // a part without sequences has made no folder yet
   write_manifest(c, all, out.root());
   out.say("done in " + std::to_string(static_cast<int>(total.seconds())) + " s");
   return all;

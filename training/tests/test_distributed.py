@@ -148,6 +148,23 @@ class DistributedTrainTest(unittest.TestCase):
         self.assertLessEqual(max_state_diff(a["state_dict"], b["state_dict"]), ATOL)
 
 
+class LauncherRulesTest(unittest.TestCase):
+    def test_export_and_smoke_refuse_torchrun(self):
+        old = os.environ.get("WORLD_SIZE")
+        os.environ["WORLD_SIZE"] = "2"
+        try:
+            for args in (["--export", "x.pth", "--to", "x.pt"], ["--smoke", "--train", "x"]):
+                err = io.StringIO()
+                with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(err):
+                    self.assertEqual(tr.main(args), 2)
+                self.assertIn("start them without torchrun", err.getvalue())
+        finally:
+            if old is None:
+                del os.environ["WORLD_SIZE"]
+            else:
+                os.environ["WORLD_SIZE"] = old
+
+
 class GlobalBatchNormTest(unittest.TestCase):
     """Single process (world 1 gloo group): GlobalBatchNorm == nn.BatchNorm in value, gradient, running
     statistics and eval mode."""
