@@ -159,8 +159,9 @@ if echo "$near $far" | awk '{ exit !($2 - $8 < 0.1 && $8 - $2 < 0.1 && $5 - $11 
   pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: georeferenced pair: '$far' vs near '$near'"; fi
 # PCL's own console messages do not leak (a degenerate cloud: PCL's RANSAC complains about samples).
 awk 'BEGIN { for (i = 0; i < 500; i++) printf "%f 0 0\n", i * 0.01 }' >"$tmp/line.xyz"
-check "degenerate line" 0 "$reg" "$tmp/line.xyz" "$tmp/line.xyz" --descriptor fpfh
-contains "degenerate line" "trusted: no"
+# Every FPFH of a line is the same: exact matching keeps only the lowest-index ties, too few for a model.
+check "degenerate line" 4 "$reg" "$tmp/line.xyz" "$tmp/line.xyz" --descriptor fpfh
+contains "degenerate line" "no transform found"
 if grep -q "\[pcl::" "$tmp/out"; then fail=$((fail + 1)); echo "FAIL: PCL messages leaked:"; head -3 "$tmp/out"; else
   pass=$((pass + 1)); fi
 
@@ -168,6 +169,24 @@ if grep -q "\[pcl::" "$tmp/out"; then fail=$((fail + 1)); echo "FAIL: PCL messag
 check "microbench compare" 0 "$bin/spherenet_microbench" --compare fpfh "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" \
   --runs 1 --keypoints 500
 contains "microbench compare" "ratio scnn/fpfh"
+
+# Scale: auto keeps the model's R for a room-sized pair; --preset / --radius set R and every distance; an
+# explicit distance flag still wins; bad values fail before any work.
+check "auto scale" 0 "$reg" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --descriptor fpfh --keypoints 500 \
+  --output "$tmp/scale.json"
+contains "auto scale" "scale: R = 0.300 m (auto:"
+contains "auto scale" "RANSAC threshold 0.050 m, FPFH voxel 0.050 m"
+if grep -q '"radius_m": 0.3' "$tmp/scale.json"; then pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: radius in JSON"; fi
+check "preset outdoor" 0 "$reg" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --descriptor fpfh --keypoints 500 \
+  --preset outdoor
+contains "preset outdoor" "scale: R = 2.000 m (--preset outdoor); RANSAC threshold 0.333 m, FPFH voxel 0.333 m"
+check "radius with explicit threshold" 0 "$reg" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --descriptor fpfh \
+  --keypoints 500 --radius 0.6 --threshold 0.07
+contains "radius with explicit threshold" "scale: R = 0.600 m (--radius); RANSAC threshold 0.070 m, FPFH voxel 0.100 m"
+check "bad radius" 2 "$reg" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --radius big
+check "zero radius" 2 "$reg" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --radius 0
+check "radius and preset" 2 "$reg" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --radius 0.1 --preset object
+check "bad preset" 2 "$reg" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --preset street
 
 echo "cli: $pass passed, $fail failed"
 [ "$fail" -eq 0 ]
