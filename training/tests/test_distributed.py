@@ -8,6 +8,9 @@ What "identical" means here (measured on this machine, torch 1.13):
   differently. After 10 Adam steps the largest weight/buffer difference was 3.1e-7 (losses within 5e-7);
   the test allows ATOL = 1e-5. For scale: with per-rank BatchNorm instead of GlobalBatchNorm the
   difference was 1.8e-2, and the first loss already differs by 3.7e-4.
+  Longer runs drift further, like any two runs that sum in another order (scnn-w8, batch 32, 20 steps:
+  6.0e-4 for 2 processes vs 1, 6.1e-4 for one process at 2 threads vs 1; training/README.md), so the test
+  stops at 10 steps of a small net, where the difference is still pure rounding.
 * a 2-process run stopped after 3 steps and resumed by 2 processes is bitwise identical to the
   uninterrupted 2-process run; resumed by 1 process it equals the 1-process run to ATOL.
 * only rank 0 writes: the run folder holds last.pth, best.pth and one log.jsonl with the records of one
