@@ -53,6 +53,7 @@ spherenet_add_test(test_benchmark spherenet-eval)
 spherenet_add_test(test_synth spherenet-synth)
 spherenet_add_test(test_synth_outdoor spherenet-synth spherenet-eval)
 spherenet_add_test(test_training_export spherenet-training)
+spherenet_add_test(test_shard_merge spherenet-training)
 
 # The Python training tools' unit tests (shapes, padding, loss, shards, export round trip), with Debian's
 # python3-torch.

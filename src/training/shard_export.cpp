@@ -119,15 +119,19 @@ class NpyReader {
     if (shape_.empty()) fail("scalar array");
     elem_ = descr == "<f2" ? 2 : 4;
     row_ = std::accumulate(shape_.begin() + 1, shape_.end(), std::size_t{1}, std::multiplies<>());
-    const auto data_at = static_cast<std::uintmax_t>(10 + len);
+    data_at_ = 10 + len;
     std::error_code ec;
-    if (fs::file_size(path, ec) != data_at + shape_[0] * row_ * elem_) fail("file size does not match its shape");
+    if (fs::file_size(path, ec) != data_at_ + shape_[0] * row_ * elem_) fail("file size does not match its shape");
   }
   const std::vector<std::size_t>& shape() const { return shape_; }
   std::size_t rows_left() const { return shape_[0] - done_; }
   /// Next n rows, raw (elements of the file's dtype).
   void read(std::size_t n, void* dst) {
     if (n > rows_left()) fail("fewer rows than its pair ids say");
+    if (!is_.is_open()) {  // resumed after suspend()
+      is_.open(path_, std::ios::binary);
+      is_.seekg(static_cast<std::streamoff>(data_at_ + done_ * row_ * elem_));
+    }
     if (!is_.read(static_cast<char*>(dst), static_cast<std::streamsize>(n * row_ * elem_))) fail("read failed");
     done_ += n;
   }
@@ -136,13 +140,15 @@ class NpyReader {
     read(shape_[0], v.data());
     return v;
   }
+  /// Closes the file (read() reopens it where it stopped): bounds the open files of a many-part merge.
+  void suspend() { is_.close(); }
 
  private:
   [[noreturn]] void fail(const std::string& why) const { throw InputError("--merge: '" + path_ + "': " + why); }
   std::string path_;
   std::ifstream is_;
   std::vector<std::size_t> shape_;
-  std::size_t row_ = 1, elem_ = 4, done_ = 0;
+  std::size_t row_ = 1, elem_ = 4, done_ = 0, data_at_ = 0;
 };
 
 float half_to_float(std::uint16_t h) {  // exact (every float16 is a float32)
@@ -237,6 +243,10 @@ class PartReader {
     pts.resize(n);
     for (std::size_t i = 0; i < n; ++i) pts[i] = Point(xyz[3 * i], xyz[3 * i + 1], xyz[3 * i + 2]);
   }
+  void suspend() {
+    for (auto* r : {anchor_.get(), positive_.get(), points_.get()})
+      if (r) r->suspend();
+  }
 
  private:
   void open_next() {
@@ -253,7 +263,7 @@ class PartReader {
 
 }  // namespace
 
-PatchMergeSummary merge_patch_parts(const std::string& out_dir) {
+PatchMergeSummary merge_patch_parts(const std::string& out_dir, std::size_t max_open_parts) {
   const fs::path out(out_dir);
   std::error_code ec;
   if (!fs::is_directory(out, ec)) throw InputError("--merge: '" + out_dir + "' is not a directory");
@@ -337,6 +347,8 @@ PatchMergeSummary merge_patch_parts(const std::string& out_dir) {
     pp.count = static_cast<int>(r.count);
     pp.grid_size = static_cast<int>(grid);
     readers[r.part].read(r.count, grid, pp.anchors, pp.positives, pp.anchor_points);
+    // Pairs visit the parts round-robin: with more parts than open files allowed, each closes after use.
+    if (parts.size() > max_open_parts) readers[r.part].suspend();
     writer.add(pp, r.pair);
   }
   writer.flush();

@@ -71,7 +71,8 @@ struct PatchMergeSummary {
 };
 
 /// Re-packs <out_dir>/part-<k>-of-<N> (all N present, same parameters) into shards in <out_dir> and removes
-/// the parts. Everything is checked before the first shard is written.
-PatchMergeSummary merge_patch_parts(const std::string& out_dir);
+/// the parts. Everything is checked before the first shard is written. With more than `max_open_parts`
+/// parts, each part's files are closed after every read (3 files per part stay open otherwise).
+PatchMergeSummary merge_patch_parts(const std::string& out_dir, std::size_t max_open_parts = 128);
 
 }  // namespace spherenet
