@@ -44,12 +44,13 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
-def torchrun(args, nproc=2):
+def torchrun(args, log_dir, nproc=2):
     """train.py under torch.distributed.run (torchrun) with nproc local processes. --redirects 1 --tee 1:
     with Python 3.11, torch 1.13's launcher cannot parse its default "0" (an IntFlag change), see
-    training/README.md."""
+    training/README.md; the launcher's log files go to log_dir."""
     cmd = [sys.executable, "-m", "torch.distributed.run", "--nproc_per_node", str(nproc), "--master_addr",
-           "127.0.0.1", "--master_port", str(free_port()), "--redirects", "1", "--tee", "1", TRAIN_PY] + args
+           "127.0.0.1", "--master_port", str(free_port()), "--redirects", "1", "--tee", "1", "--log_dir", log_dir,
+           TRAIN_PY] + args
     env = dict(os.environ, OMP_NUM_THREADS="1")
     r = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, env=env, timeout=300)
     return r.returncode, r.stdout.decode(errors="replace")
@@ -93,12 +94,13 @@ class DistributedTrainTest(unittest.TestCase):
         cls.mixed = os.path.join(root, "mixed")
         cls.rc, cls.out = {}, {}
         cls.rc["one"] = in_process(common + ["--out", cls.one])
-        cls.rc["two"], cls.out["two"] = torchrun(common + ["--out", cls.two])
-        cls.rc["parts"], cls.out["parts"] = torchrun(common + ["--out", cls.parts, "--max-steps", "3"])
+        logs = os.path.join(root, "torchrun_logs")
+        cls.rc["two"], cls.out["two"] = torchrun(common + ["--out", cls.two], logs)
+        cls.rc["parts"], cls.out["parts"] = torchrun(common + ["--out", cls.parts, "--max-steps", "3"], logs)
         shutil.copytree(cls.parts, cls.mixed)
         last = os.path.join(cls.parts, "last.pth")
         cls.rc["parts resumed"], cls.out["parts resumed"] = torchrun(["--resume", last, "--threads", "1",
-                                                                      "--device", "cpu"])
+                                                                      "--device", "cpu"], logs)
         cls.rc["mixed resumed"] = in_process(["--resume", os.path.join(cls.mixed, "last.pth"), "--out", cls.mixed,
                                               "--threads", "1", "--device", "cpu"])
 
