@@ -281,7 +281,8 @@ def count_flops(model: nn.Module, input_shape) -> int:
     model.eval()
     try:
         with torch.no_grad():
-            model(torch.zeros(*input_shape))
+            param = next(model.parameters(), None)  # on the model's device (a CUDA model in training)
+            model(torch.zeros(*input_shape, device=param.device if param is not None else None))
     finally:
         for h in handles:
             h.remove()
