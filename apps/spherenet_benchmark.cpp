@@ -73,6 +73,10 @@ void declare_settings(cli::Parser& p, Options& o) {
            "sc2: at most this many correspondences in the graph (best first; cost grows as N^2)");
   p.option("--sc2-tau-ratio", r.compat.compatibility_ratio, cli::between(0.1, 20.0),
            "sc2: pair compatibility threshold = this x the RANSAC threshold");
+  p.option("--sc2-seed-ratio", r.compat.seed_ratio, cli::between(1e-3, 1.0), "sc2: at most this share become seeds");
+  p.option("--sc2-k1", r.compat.k1, 3, 1000, "sc2: stage-1 consensus size");
+  p.option("--sc2-k2", r.compat.k2, 3, 1000, "sc2: stage-2 consensus size");
+  p.flag("--sc2-local-refit", r.compat.local_refit, "sc2: refit every hypothesis on its own inliers once");
   p.option("--ransac-iterations", r.ransac.max_iterations, 1, 100000000, "RANSAC iterations");
   p.option("--ransac-threshold", r.ransac.inlier_threshold, cli::between(1e-4, 1e3),
            "RANSAC inlier threshold in metres (KITTI: e.g. 0.6)");

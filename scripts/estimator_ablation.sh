@@ -45,7 +45,7 @@ for part in "$@"; do
         run "mini_${v%%:*}_clean" "$d" "$out/cache_mini" --benchmark both --keypoints 5000,1000,500 ${v#*:}
         for n in 1 2 3 4; do
           # shellcheck disable=SC2086
-          run "mini_${v%%:*}_noise$n" "$d" "$out/cache_mini" --benchmark both --keypoints 5000 --noise $n ${v#*:}
+          run "mini_${v%%:*}_noise$n" "$d" "$out/cache_mini" --benchmark 3DMatch --keypoints 5000 --noise $n ${v#*:}
         done
       done ;;
     *) echo "unknown part $part" >&2; exit 2 ;;

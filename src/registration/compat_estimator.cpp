@@ -328,6 +328,23 @@ bool seed_hypothesis(const Graph& g, const Points& s, const Points& t, int seed,
   return weighted_rigid_fit(a, b, w, min_spread, T);
 }
 
+// Least-squares refit of T on the correspondences within `threshold` of it (|T s - t| < threshold in
+// float, as PCL counts); false when fewer than 3 or degenerate.
+bool refit_on_inliers(const Points& source, const Points& target, const Correspondences& list, const Eigen::Matrix4d& T,
+                      float threshold, double min_spread, Eigen::Matrix4d& out) {
+  const Eigen::Matrix4f Tf = T.cast<float>();
+  const float t2 = threshold * threshold;
+  std::vector<Eigen::Vector3d> a, b;
+  for (const Correspondence& c : list) {
+    const Point& p = source[static_cast<std::size_t>(c.source)];
+    const Point& q = target[static_cast<std::size_t>(c.target)];
+    if ((Tf.topLeftCorner<3, 3>() * p + Tf.topRightCorner<3, 1>() - q).squaredNorm() >= t2) continue;
+    a.push_back(p.cast<double>());
+    b.push_back(q.cast<double>());
+  }
+  return weighted_rigid_fit(a, b, std::vector<double>(a.size(), 1.0), min_spread, out);
+}
+
 }  // namespace
 
 void check_compat_config(const CompatConfig& c, float threshold) {
@@ -401,7 +418,17 @@ CompatResult estimate_rigid_compat(const Points& source, const Points& target, c
   for (int k = 0; k < static_cast<int>(seeds.size()); ++k) {
     Hypothesis& h = hyp[static_cast<std::size_t>(k)];
     h.valid = seed_hypothesis(graph, s, t, seeds[static_cast<std::size_t>(k)], tau, min_spread, config, h.T);
-    if (h.valid) h.inliers = verifier.count(h.T, inlier_threshold);
+    if (!h.valid) continue;
+    h.inliers = verifier.count(h.T, inlier_threshold);
+    // Local optimisation: one least-squares refit on the hypothesis' own inliers (a consensus set with a
+    // few outliers biases the weighted fit); kept only if PCL's count grows.
+    if (config.local_refit && h.inliers >= 3) {
+      Eigen::Matrix4d T_lo;
+      if (refit_on_inliers(source, target, correspondences, h.T, inlier_threshold, min_spread, T_lo)) {
+        const std::size_t count = verifier.count(T_lo, inlier_threshold);
+        if (count > h.inliers) h.T = T_lo, h.inliers = count;
+      }
+    }
   }
   const Hypothesis* best = nullptr;
   for (const Hypothesis& h : hyp) {

@@ -47,6 +47,8 @@ struct CompatConfig {
   int power_iterations = 20;         ///< leading eigenvector: at most this many power iterations
   float min_spread_ratio = 0.1f;     ///< collinear-set test: 2nd principal std >= this x inlier_threshold
   int refine_rounds = 10;            ///< least-squares refits of the winner while its inlier set grows
+  bool local_refit = false;          ///< every hypothesis: one least-squares refit on its own inliers, kept
+                                     ///< if PCL's count grows (LO-RANSAC-style; doubles the verification cost)
   bool rank_by_distance = true;      ///< false: the list order is the candidates' priority (the caller
                                      ///< ranked it, e.g. mutual matches first, then by Lowe's ratio)
 };
