@@ -25,6 +25,7 @@ struct Options {
   std::string noise = "none";
   std::string estimator = "ransac", sc2_input = "mutual";
   std::vector<std::string> methods = {"fpfh"};
+  float radius = 0.f;  // --radius: 0 = each model's own R and the default distances
   bool no_kitti_icp = false, no_progress = false;
 };
 
@@ -77,6 +78,10 @@ void declare_settings(cli::Parser& p, Options& o) {
   p.option("--sc2-k1", r.compat.k1, 3, 1000, "sc2: stage-1 consensus size");
   p.option("--sc2-k2", r.compat.k2, 3, 1000, "sc2: stage-2 consensus size");
   p.flag("--sc2-local-refit", r.compat.local_refit, "sc2: refit every hypothesis on its own inliers once");
+  p.option("--radius", o.radius, cli::off_or(1e-4, 1e3),
+           "support radius R (m) for every method; the RANSAC threshold, FPFH voxel, ICP and trust distances follow it "
+           "as in spherenet_register (an explicit --ransac-threshold / --fpfh-voxel wins); 0 = the models' own R and "
+           "the defaults (scripts/radius_sweep.sh sweeps it)");
   p.option("--ransac-iterations", r.ransac.max_iterations, 1, 100000000, "RANSAC iterations");
   p.option("--ransac-threshold", r.ransac.inlier_threshold, cli::between(1e-4, 1e3),
            "RANSAC inlier threshold in metres (KITTI: e.g. 0.6)");
@@ -164,6 +169,13 @@ int run(int argc, char** argv) {
   declare_settings(parser, o);
   declare_general(parser, o);
   if (!parser.parse(argc, argv, std::cout)) return 0;
+  if (o.radius > 0.f) {  // one scale for every distance; the distance flags given explicitly keep their values
+    RegistrarConfig& r = o.config.registrar;
+    const RegistrarConfig given = r;
+    apply_radius(r, o.radius);
+    if (parser.given("--ransac-threshold")) r.ransac.inlier_threshold = given.ransac.inlier_threshold;
+    if (parser.given("--fpfh-voxel")) r.fpfh.voxel_size = given.fpfh.voxel_size;
+  }
   finish(o);
   const BenchmarkConfig& cfg = o.config;
   // A run can take hours: find out now, not at the end, that its results could not be written.

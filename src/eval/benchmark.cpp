@@ -232,6 +232,7 @@ std::string method_key(const MethodSpec& m, const RegistrarConfig& rc) {
     k << "|model=" << fs::absolute(path).string() << "|size=" << fs::file_size(path, ec)
       << "|mtime=" << (ec ? 0 : fs::last_write_time(path, ec).time_since_epoch().count())
       << "|vox=" << rc.keypoint_voxel_size << "|bf16=" << rc.inference.bf16;
+    if (rc.radius > 0.f) k << "|R=" << rc.radius;  // absent for the model's own R, so older caches stay valid
   }
   return k.str();
 }
@@ -537,6 +538,11 @@ BenchmarkReport run_benchmark(const BenchmarkConfig& cfg) {
         for (auto& run : run_setting(grid, Setting{method, kp, noise}, registrar, method_key(method, rc)))
           report.runs.push_back(std::move(run));
     }
+  if (cfg.registrar.radius > 0.f)
+    report.notes.push_back("scale: support radius R = " + std::to_string(cfg.registrar.radius) +
+                           " m for every method (RANSAC threshold " +
+                           std::to_string(cfg.registrar.ransac.inlier_threshold) + " m, FPFH voxel " +
+                           std::to_string(cfg.registrar.fpfh.voxel_size) + " m)");
   // The estimator is not a column of the reports: say it, and how often SC2's hypothesis was kept.
   report.notes.push_back(
       "estimator: " + to_string(cfg.registrar.estimator) +
