@@ -134,6 +134,21 @@ TEST(CompatEstimator, DeterministicAndIndependentOfThreadCount) {
   }
 }
 
+TEST(CompatEstimator, LocalRefitOptionKeepsTheResultAndTheDeterminism) {
+  const Synthetic s = make_low_overlap(2000, 60, 1.5f, 33);
+  CompatConfig cfg;
+  cfg.local_refit = true;
+  const CompatResult a = estimate_rigid_compat(s.source, s.target, s.corr, kThreshold, cfg, 1);
+  const CompatResult b = estimate_rigid_compat(s.source, s.target, s.corr, kThreshold, cfg, 2);
+  const CompatResult plain = estimate_rigid_compat(s.source, s.target, s.corr, kThreshold);
+  ASSERT_TRUE(a.converged);
+  EXPECT_TRUE(close_to(a.T_target_source, s.T));
+  EXPECT_EQ(a.T_target_source, b.T_target_source);
+  EXPECT_EQ(a.inliers, b.inliers);
+  // The refit only ever raises a hypothesis' count.
+  EXPECT_GE(a.best_seed_inliers, plain.best_seed_inliers);
+}
+
 TEST(CompatEstimator, CandidateCapKeepsTheBestByDescriptorDistance) {
   // 30 inliers among 1500; a cap of 200 keeps them when their descriptors are the closest ...
   const Synthetic good = make_low_overlap(1500, 30, 1.5f, 41, 0.2f, 0.6f);
