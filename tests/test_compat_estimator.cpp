@@ -4,6 +4,7 @@
 #include <spherenet/registration/compat_estimator.hpp>
 #include <spherenet/registration/ransac.hpp>
 #include <spherenet/registration/registrar.hpp>
+#include <spherenet/registration/result_json.hpp>
 
 #include <gtest/gtest.h>
 
@@ -364,6 +365,13 @@ TEST(CompatEstimator, TopKInputBuildsTheGraphFromTheCandidateList) {
   // Inliers index the registration's (mutual) correspondences, counted as for RANSAC.
   EXPECT_EQ(r.inliers, registration_inliers(s.source, s.target, r.correspondences, r.T_target_source, kThreshold));
   EXPECT_GE(r.num_inliers, 38);
+  // The JSON records the choice, the winner and SC2's evidence.
+  const std::string json = to_json(r);
+  EXPECT_NE(json.find("\"estimator\": \"sc2\""), std::string::npos) << json;
+  EXPECT_NE(json.find("\"estimator_used\": \"sc2\""), std::string::npos) << json;
+  EXPECT_NE(json.find("\"estimator_fallback\": false"), std::string::npos) << json;
+  EXPECT_NE(json.find("\"sc2_candidates\": " + std::to_string(r.sc2_candidates)), std::string::npos) << json;
+  EXPECT_NE(json.find("\"sc2\": "), std::string::npos) << json;  // stage time
   EXPECT_EQ(parse_compat_input("topk"), CompatInput::TopK);
   EXPECT_THROW(parse_compat_input("all"), InputError);
 }
