@@ -4,7 +4,12 @@
 # x {SCNN default model, FPFH} on a synthetic 3DLoMatch-range set and on 3dmatch-mini (clean + noise 1-4,
 # 5000/1000/500 keypoints). Descriptors are cached (--cache), so each estimator re-run only re-estimates.
 #   scripts/estimator_ablation.sh BUILD_DIR OUT_DIR [tune|synth|mini]...
-# tune: seed-5151 synthetic set (constants are chosen here); synth: seed-4242 set (reported); mini: 3dmatch-mini.
+# tune: seed-5151 synthetic set (constants are chosen here); synth: seed-4242 set (reported; first 100 of its 139
+# 3DLoMatch-range pairs); mini: 3dmatch-mini. The data sets:
+#   spherenet_synth --out data_gen/h11_tune_5151 --seed 5151 --scenes 2 --fragments 20 --prefix synth-tune
+#   spherenet_synth --out data_gen/h11_lomatch_4242 --seed 4242 --scenes 4 --fragments 20 --prefix synth-rep
+# (The reported runs were made one method at a time, out/h11/synth_<estimator>_<method>; each method's numbers
+# do not depend on the other's, so this script's two-method runs give the same tables.)
 set -eu
 root=$(cd "$(dirname "$0")/.." && pwd)
 build=${1:?build dir}
@@ -28,15 +33,20 @@ for part in "$@"; do
     tune)
       d=$root/data_gen/h11_tune_5151
       for v in "ransac:--estimator ransac" "sc2:--estimator sc2" "sc2tau1.5:--estimator sc2 --sc2-tau-ratio 1.5" \
-               "sc2tau3:--estimator sc2 --sc2-tau-ratio 3" "sc2topk:--estimator sc2 --sc2-input topk --sc2-k 3"; do
+               "sc2tau3:--estimator sc2 --sc2-tau-ratio 3" "sc2topk:--estimator sc2 --sc2-input topk --sc2-k 3" \
+               "sc2lo:--estimator sc2 --sc2-local-refit"; do
         # shellcheck disable=SC2086
         run "tune_${v%%:*}" "$d" "$out/cache_tune" --benchmark 3DLoMatch --keypoints 5000 ${v#*:}
-      done ;;
+      done
+      # Diagnostic: IR at the RANSAC threshold, so num_gt_inliers = mutual matches within 5 cm of the GT pose.
+      run diag_tune_sc2_tau005 "$d" "$out/cache_tune" --benchmark 3DLoMatch --keypoints 5000 --estimator sc2 --tau1 0.05 ;;
     synth)
       d=$root/data_gen/h11_lomatch_4242
       for v in "${variants[@]}"; do
         # shellcheck disable=SC2086
-        run "synth_${v%%:*}" "$d" "$out/cache_synth" --benchmark 3DLoMatch --keypoints 5000,1000,500 ${v#*:}
+        run "synth_${v%%:*}" "$d" "$out/cache_synth" --benchmark 3DLoMatch --max-pairs 100 --keypoints 5000 ${v#*:}
+        # shellcheck disable=SC2086
+        run "synthkp_${v%%:*}" "$d" "$out/cache_synth" --benchmark 3DLoMatch --max-pairs 100 --keypoints 1000,500 ${v#*:}
       done ;;
     mini)
       d=$root/../shared/benchmarks/3dmatch-mini
