@@ -26,7 +26,8 @@ import time
 import torch
 
 METHODS = [("SCNN auto", ["--descriptor", "scnn"]), ("SCNN --preset object", ["--descriptor", "scnn", "--preset", "object"]),
-           ("FPFH auto", ["--descriptor", "fpfh"]), ("FPFH --preset object", ["--descriptor", "fpfh", "--preset", "object"])]
+           ("FPFH auto", ["--descriptor", "fpfh"]), ("FPFH --preset object", ["--descriptor", "fpfh", "--preset", "object"]),
+           ("SCNN auto --icp", ["--descriptor", "scnn", "--icp"]), ("FPFH auto --icp", ["--descriptor", "fpfh", "--icp"])]
 
 
 def read_ply_xyz(path: str) -> torch.Tensor:
@@ -75,11 +76,13 @@ def read_conf(path: str) -> dict:
     return poses
 
 
-def fraction_within(a: torch.Tensor, b: torch.Tensor, dist: float) -> float:
-    """Fraction of the points of a with a point of b within dist (chunked exact search)."""
+def fraction_within(a: torch.Tensor, b: torch.Tensor, dist: float, samples: int = 4000) -> float:
+    """Fraction of the points of a with a point of b within dist: exact search for an evenly strided sample
+    of `samples` points of a (the fraction to about +-1%)."""
+    a = a[::max(1, a.shape[0] // samples)]
     hits = 0
-    for k in range(0, a.shape[0], 2048):
-        d = torch.cdist(a[k:k + 2048].float(), b.float())
+    for k in range(0, a.shape[0], 1024):
+        d = torch.cdist(a[k:k + 1024].float(), b.float())
         hits += int((d.min(dim=1).values <= dist).sum())
     return hits / max(1, a.shape[0])
 
@@ -97,6 +100,7 @@ def main() -> int:
     ap.add_argument("--min-overlap", type=float, default=0.3)
     ap.add_argument("--overlap-distance", type=float, default=0.002, help="m")
     ap.add_argument("--threads", type=int, default=0)
+    ap.add_argument("--methods", default="", help="comma-separated method labels to run (default: all)")
     args = ap.parse_args()
     torch.set_num_threads(max(1, os.cpu_count() or 1))
     reg = os.path.join(args.build, "spherenet_register")
@@ -128,6 +132,8 @@ def main() -> int:
             with open(gt, "w") as f:
                 f.write("\n".join(" ".join(f"{v:.12g}" for v in row) for row in T.tolist()) + "\n")
             for label, flags in METHODS:
+                if args.methods and label not in args.methods.split(","):
+                    continue
                 out = os.path.join(tmp, "r.json")
                 cmd = [reg, os.path.join(data, src), os.path.join(data, tgt), "--gt", gt, "--output", out, *flags]
                 if args.threads:

@@ -80,14 +80,13 @@ TEST(Scale, AutoSnapsToTheModelRadiusNearItsScaleAndFollowsTheSmallerCloud) {
   // A 20 cm object against a 4 m scene: the object sets the scale, far below the model's.
   const ScaleChoice object = choose_radius_from_extents(0.2, 4.0, 0.30f);
   EXPECT_FALSE(object.snapped);
-  EXPECT_NEAR(object.radius, 0.054f, 0.005f);
+  EXPECT_NEAR(object.radius, 0.029f, 0.003f);
   EXPECT_EQ(object.extent, 0.2);
   EXPECT_NE(object.reason.find("source"), std::string::npos);
-  // A street LiDAR scan: R of the order of metres.
-  const ScaleChoice street = choose_radius_from_extents(80.0, 90.0, 0.30f);
+  // A street LiDAR scan (the synthetic one spans 42 m): the paper's KITTI radius, 2 m.
+  const ScaleChoice street = choose_radius_from_extents(42.0, 45.0, 0.30f);
   EXPECT_FALSE(street.snapped);
-  EXPECT_GT(street.radius, 1.0f);
-  EXPECT_LT(street.radius, 3.0f);
+  EXPECT_NEAR(street.radius, 2.0f, 0.1f);
   // The estimate grows with size, monotonically.
   float previous = 0.f;
   for (double s : {0.05, 0.2, 1.0, 10.0, 100.0}) {

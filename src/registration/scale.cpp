@@ -10,9 +10,13 @@
 namespace spherenet {
 namespace {
 
-// R = kAutoGain * S^kAutoPower (S, R in metres); see choose_radius.
-constexpr double kAutoGain = 0.14;
-constexpr double kAutoPower = 0.6;
+// R = kAutoGain * S^kAutoPower (S, R in metres), through two anchors on synthetic data only: the median
+// extent of our indoor validation fragments (3.8 m) -> 0.30 m, the radius the default model was trained
+// at, and a synthetic 64-beam LiDAR scan (42 m) -> 2.0 m, the paper's KITTI radius. (A first rule,
+// 0.14 S^0.6, gave 1.3 m there, and a synthetic street sequence registered 29% / 7% (SCNN / FPFH) at 1.3 m
+// against 50% / 79% at 2.0 m.)
+constexpr double kAutoGain = 0.104;
+constexpr double kAutoPower = 0.8;
 constexpr double kSnapFactor = 2.0;
 // Sampling the percentiles from at most this many points keeps the estimate O(1) per cloud.
 constexpr std::size_t kExtentSamples = 200000;

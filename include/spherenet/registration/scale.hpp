@@ -49,11 +49,11 @@ struct ScaleChoice {
   std::string reason;               ///< one line for people: "smaller cloud's extent 3.6 m -> ..."
 };
 
-/// Auto scale: R grows sub-linearly with the size S (m) of the smaller cloud, R = 0.14 * S^0.6 (an object of
-/// 0.2 m -> 0.05 m, a room view of 3.5 m -> 0.30 m, a LiDAR scan of 80 m -> 1.9 m; the smaller cloud sets the
-/// scale, so an object model against a scene is described at the object's scale). An estimate within a
-/// factor 2 of `model_radius` (the radius the network was trained at) snaps to it: a trained scale is used
-/// unless the data is clearly of another one.
+/// Auto scale: R grows sub-linearly with the size S (m) of the smaller cloud, R = 0.104 * S^0.8 (a 0.2 m
+/// object -> 0.029 m, a 3.8 m room view -> 0.30 m, a 42 m LiDAR scan -> 2.0 m; constants from synthetic
+/// data, see scale.cpp). The smaller cloud sets the scale, so an object model against a scene is described
+/// at the object's scale. An estimate within a factor 2 of `model_radius` (the radius the network was
+/// trained at) snaps to it: a trained scale is used unless the data is clearly of another one.
 ScaleChoice choose_radius(const Points& source, const Points& target, float model_radius);
 ScaleChoice choose_radius(const PointsD& source, const PointsD& target, float model_radius);
 /// The same rule on robust_extent() values (m) already known.
