@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #include "cli_args.hpp"
 
+#include <spherenet/registration/registrar.hpp>
+
 #include <spherenet/util/paths.hpp>
 #include <spherenet/util/text.hpp>
 
@@ -347,6 +349,23 @@ ShardOf parse_shard(const std::string& what, const std::string& text) {
   if (s.index >= s.count)
     throw InputError(what + ": " + printable(text) + ": K must be below N (parts are numbered 0 to N-1)");
   return s;
+}
+
+}  // namespace spherenet::cli
+
+namespace spherenet::cli {
+
+void declare_estimator_flags(Parser& p, RegistrarConfig& c, std::string& estimator, std::string& sc2_input) {
+  p.choice("--estimator", estimator, {"ransac", "sc2", "both"},
+           "ransac: PCL RANSAC; sc2: compatibility-guided (SC2-PCR-style, RANSAC as fallback); both: the one with "
+           "more inliers");
+  p.choice("--sc2-input", sc2_input, {"mutual", "topk"},
+           "sc2: graph from the mutual matches, or from the top-k candidates of both directions");
+  p.option("--sc2-k", c.candidates.k, 1, 64, "sc2 --sc2-input topk: nearest neighbours per keypoint and direction");
+  p.option("--sc2-max-candidates", c.compat.max_candidates, 3, 20000,
+           "sc2: at most this many correspondences in the graph (best first; cost grows as N^2)");
+  p.option("--sc2-tau-ratio", c.compat.compatibility_ratio, between(0.1, 20.0),
+           "sc2: pair compatibility threshold = this x the RANSAC threshold");
 }
 
 }  // namespace spherenet::cli

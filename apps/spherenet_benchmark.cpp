@@ -64,16 +64,7 @@ void declare_settings(cli::Parser& p, Options& o) {
   BenchmarkConfig& c = o.config;
   RegistrarConfig& r = c.registrar;
   p.section("registration and metrics");
-  p.choice("--estimator", o.estimator, {"ransac", "sc2", "both"},
-           "estimator after matching: PCL RANSAC, compatibility-guided SC2 (RANSAC fallback), or both (more inliers "
-           "wins); descriptor caches are shared across estimators");
-  p.choice("--sc2-input", o.sc2_input, {"mutual", "topk"},
-           "sc2: graph from the mutual matches, or from the top-k candidates of both directions");
-  p.option("--sc2-k", r.candidates.k, 1, 64, "sc2 --sc2-input topk: nearest neighbours per keypoint and direction");
-  p.option("--sc2-max-candidates", r.compat.max_candidates, 3, 20000,
-           "sc2: at most this many correspondences in the graph (best first; cost grows as N^2)");
-  p.option("--sc2-tau-ratio", r.compat.compatibility_ratio, cli::between(0.1, 20.0),
-           "sc2: pair compatibility threshold = this x the RANSAC threshold");
+  cli::declare_estimator_flags(p, r, o.estimator, o.sc2_input);  // descriptor caches are shared across estimators
   p.option("--sc2-seed-ratio", r.compat.seed_ratio, cli::between(1e-3, 1.0), "sc2: at most this share become seeds");
   p.option("--sc2-k1", r.compat.k1, 3, 1000, "sc2: stage-1 consensus size");
   p.option("--sc2-k2", r.compat.k2, 3, 1000, "sc2: stage-2 consensus size");

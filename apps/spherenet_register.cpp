@@ -57,16 +57,7 @@ void declare(cli::Parser& p, Options& o) {
   p.flag("--fp32", o.fp32, "network in float32");
   p.section("matching and estimation");
   p.flag("--no-mutual", o.no_mutual, "keep every nearest neighbour, not only mutual ones");
-  p.choice("--estimator", o.estimator, {"ransac", "sc2", "both"},
-           "ransac: PCL RANSAC; sc2: compatibility-guided (SC2-PCR-style, RANSAC as fallback); both: the one with "
-           "more inliers");
-  p.choice("--sc2-input", o.sc2_input, {"mutual", "topk"},
-           "sc2: graph from the mutual matches, or from the top-k candidates of both directions");
-  p.option("--sc2-k", c.candidates.k, 1, 64, "sc2 --sc2-input topk: nearest neighbours per keypoint and direction");
-  p.option("--sc2-max-candidates", c.compat.max_candidates, 3, 20000,
-           "sc2: at most this many correspondences in the graph (best first; cost grows as N^2)");
-  p.option("--sc2-tau-ratio", c.compat.compatibility_ratio, cli::between(0.1, 20.0),
-           "sc2: pair compatibility threshold = this x the RANSAC threshold");
+  cli::declare_estimator_flags(p, c, o.estimator, o.sc2_input);
   p.option("--iterations", c.ransac.max_iterations, 1, 100000000, "RANSAC iterations cap");
   p.option("--threshold", c.ransac.inlier_threshold, cli::between(1e-4, 1e3), "RANSAC inlier threshold (m)");
   p.flag("--icp", c.refine_icp, "refine with point-to-plane ICP on the full clouds");
