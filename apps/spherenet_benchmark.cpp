@@ -74,6 +74,9 @@ void declare_settings(cli::Parser& p, Options& o) {
            "as in spherenet_register (an explicit --ransac-threshold / --fpfh-voxel wins); 0 = the models' own R and "
            "the defaults (scripts/radius_sweep.sh sweeps it)");
   p.option("--ransac-iterations", r.ransac.max_iterations, 1, 100000000, "RANSAC iterations");
+  p.option("--ransac-min-sample-distance", r.ransac.min_sample_distance, cli::off_or(1e-4, 1e3),
+           "RANSAC degenerate-sample rule: sample points at least this far apart in source and target (m); 0 = "
+           "PCL's rule (farther than the correspondences' mean principal std)");
   p.option("--ransac-threshold", r.ransac.inlier_threshold, cli::between(1e-4, 1e3),
            "RANSAC inlier threshold in metres (KITTI: e.g. 0.6)");
   p.option("--fpfh-voxel", r.fpfh.voxel_size, cli::between(1e-4, 1e3),

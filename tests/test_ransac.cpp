@@ -82,3 +82,35 @@ TEST(Ransac, FitRigidIsExactOnNoiseFreePairs) {
   const Points dst = test::transform_points(src, T);
   EXPECT_LT((fit_rigid(src, dst) - T).norm(), 1e-5);
 }
+
+// min_sample_distance replaces PCL's degenerate-sample rule (every pair of a sample farther apart than the
+// mean principal std of all source points, ~1.2 m in this 4 m scene): true matches packed into a 0.3 m
+// overlap are sampled together and give the model; coincident samples are still refused.
+TEST(Ransac, MinSampleDistanceSamplesInliersOfASmallOverlap) {
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<float> scene(0.f, 4.f), patch(0.f, 0.3f);
+  const Eigen::Matrix3f R = Eigen::AngleAxisf(0.4f, Eigen::Vector3f(0.3f, 1.f, 0.2f).normalized()).toRotationMatrix();
+  const Eigen::Vector3f t(0.5f, -0.2f, 0.3f);
+  Points src, dst;
+  Correspondences corr;
+  for (int i = 0; i < 600; ++i) {
+    const bool inlier = i < 60;  // 10% inliers, all inside one 0.3 m cube
+    const Point s = inlier ? Point(1.f + patch(rng), 2.f + patch(rng), 1.5f + patch(rng))
+                           : Point(scene(rng), scene(rng), scene(rng));
+    src.push_back(s);
+    dst.push_back(inlier ? Point(R * s + t) : Point(scene(rng), scene(rng), scene(rng)));
+    corr.push_back({i, i, 0.f});
+  }
+  RansacConfig own_rule;
+  own_rule.max_iterations = 20000;
+  own_rule.refine = false;  // the sampling alone
+  own_rule.min_sample_distance = 0.05f;
+  const RansacResult r = estimate_rigid_ransac(src, dst, corr, own_rule, 5);
+  ASSERT_TRUE(r.converged);
+  EXPECT_GE(r.inliers.size(), 55u);
+  EXPECT_LT((r.T_target_source.topLeftCorner<3, 3>().cast<float>() - R).norm(), 0.02f);
+  EXPECT_EQ(r.T_target_source, estimate_rigid_ransac(src, dst, corr, own_rule, 5).T_target_source);  // seeded
+  // All sources at one point: no sample passes the rule, so there is no model.
+  const Points same(600, Point(1.f, 1.f, 1.f));
+  EXPECT_FALSE(estimate_rigid_ransac(same, dst, corr, own_rule, 5).converged);
+}

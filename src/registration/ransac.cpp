@@ -16,13 +16,38 @@ namespace {
 
 using Cloud = pcl::PointCloud<pcl::PointXYZ>;
 
-// PCL seeds its sample generator with a constant (or the clock); we want the user's seed.
+// PCL seeds its sample generator with a constant (or the clock); we want the user's seed. With a
+// min_sample_distance the degenerate-sample test is ours (see RansacConfig), on both sides of the match.
 class SeededRegistrationModel : public pcl::SampleConsensusModelRegistration<pcl::PointXYZ> {
  public:
-  SeededRegistrationModel(const Cloud::ConstPtr& cloud, const pcl::Indices& indices, std::uint64_t seed)
-      : pcl::SampleConsensusModelRegistration<pcl::PointXYZ>(cloud, indices, false) {
+  SeededRegistrationModel(const Cloud::ConstPtr& cloud, const pcl::Indices& indices, std::uint64_t seed,
+                          const Points& src, const Points& dst, float min_sample_distance)
+      : pcl::SampleConsensusModelRegistration<pcl::PointXYZ>(cloud, indices, false),
+        src_(src),
+        dst_(dst),
+        min_d2_(min_sample_distance * min_sample_distance),
+        own_rule_(min_sample_distance > 0.f) {
     rng_alg_.seed(static_cast<unsigned>(seed ^ (seed >> 32)));
   }
+
+  bool isSampleGood(const pcl::Indices& samples) const override {
+    if (!own_rule_) return pcl::SampleConsensusModelRegistration<pcl::PointXYZ>::isSampleGood(samples);
+    if (samples.size() != 3) return false;
+    for (const Points* side : {&src_, &dst_}) {
+      const Point& a = (*side)[static_cast<std::size_t>(samples[0])];
+      const Point& b = (*side)[static_cast<std::size_t>(samples[1])];
+      const Point& c = (*side)[static_cast<std::size_t>(samples[2])];
+      if ((a - b).squaredNorm() <= min_d2_ || (a - c).squaredNorm() <= min_d2_ || (b - c).squaredNorm() <= min_d2_)
+        return false;
+    }
+    return true;
+  }
+
+ private:
+  const Points& src_;
+  const Points& dst_;
+  float min_d2_;
+  bool own_rule_;
 };
 
 // Exposes the number of iterations PCL actually ran (its adaptive stop usually ends well before the cap).
@@ -83,7 +108,7 @@ RansacResult estimate_rigid_ransac(const Points& source, const Points& target, c
   pcl::Indices indices(correspondences.size());
   std::iota(indices.begin(), indices.end(), 0);
   pcl::SampleConsensusModelRegistration<pcl::PointXYZ>::Ptr model(
-      new SeededRegistrationModel(src_cloud, indices, seed));
+      new SeededRegistrationModel(src_cloud, indices, seed, src, dst, config.min_sample_distance));
   model->setInputTarget(dst_cloud, indices);
   CountingRansac sac(model, config.inlier_threshold);
   sac.setMaxIterations(config.max_iterations);

@@ -12,6 +12,11 @@ struct RansacConfig {
   float inlier_threshold = 0.05f;  ///< metres; a correspondence is an inlier if |T s - t| <= this
   double confidence = 0.999;       ///< early stop once this probability of an all-inlier sample is reached
   bool refine = true;              ///< least-squares refit on the inliers (repeated while the set grows)
+  /// Degenerate-sample rule. <= 0: PCL's own (every pair of the 3 source points farther apart than the mean
+  /// principal standard deviation of all source points, ~0.7 m for a room fragment: triples inside a small
+  /// overlap are never drawn). > 0: every pair of the sample farther apart than this in the source and in
+  /// the target (m).
+  float min_sample_distance = 0.f;
 };
 
 struct RansacResult {
