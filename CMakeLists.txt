@@ -46,7 +46,7 @@ spherenet_add_module(NAME core TARGET spherenet
     src/registration/compat_estimator.cpp src/registration/icp.cpp src/registration/matcher.cpp src/registration/ransac.cpp
     src/registration/registrar.cpp src/registration/result_json.cpp src/registration/scale.cpp
     src/util/json.cpp src/util/npy.cpp src/util/paths.cpp src/util/png.cpp src/util/text.cpp
-    src/util/threads.cpp
+    src/util/job_part.cpp src/util/threads.cpp
   PRIVATE_LINKS spherenet_pcl_deps spherenet_torch_deps ZLIB::ZLIB OpenMP::OpenMP_CXX ${CMAKE_DL_LIBS}
   ALLOWED io points features registration util)
 add_library(spherenet::spherenet ALIAS spherenet)

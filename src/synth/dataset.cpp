@@ -30,7 +30,7 @@ void IndoorDatasetConfig::validate() const {
   fusion.validate();
   overlap.validate();
   preview.validate();
-  part.validate();
+  part.validate("dataset");
 }
 
 namespace {

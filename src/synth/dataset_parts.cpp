@@ -17,16 +17,8 @@ namespace spherenet::synth {
 
 namespace fs = std::filesystem;
 
-void DatasetPart::validate() const {
-  if (count < 0 || count > 1000000) throw InputError("dataset: part count must be in [0, 1000000]");
-  if (active() && (index < 0 || index >= count))
-    throw InputError("dataset: part index must be in [0, " + std::to_string(count - 1) + "]");
-}
-
 std::string part_root(const std::string& out_dir, const DatasetPart& part) {
-  part.validate();
-  if (!part.active()) return out_dir;
-  return (fs::path(out_dir) / ("part-" + std::to_string(part.index) + "-of-" + std::to_string(part.count))).string();
+  return part_folder(out_dir, part, "dataset");
 }
 
 namespace {

@@ -27,7 +27,7 @@ void OutdoorDatasetConfig::validate() const {
   drive.validate();
   lidar.validate();
   preview.validate();
-  part.validate();
+  part.validate("dataset");
 }
 
 Eigen::Isometry3d kitti_T_cam_velo() {

@@ -55,16 +55,8 @@ void ShardWriter::flush() {
 
 // ---------------------------------------------------------------- parts and index
 
-void ExportPart::validate() const {
-  if (count < 0 || count > 1000000) throw InputError("export: part count must be in [0, 1000000]");
-  if (active() && (index < 0 || index >= count))
-    throw InputError("export: part index must be in [0, " + std::to_string(count - 1) + "]");
-}
-
 std::string export_root(const std::string& out_dir, const ExportPart& part) {
-  part.validate();
-  if (!part.active()) return out_dir;
-  return (fs::path(out_dir) / ("part-" + std::to_string(part.index) + "-of-" + std::to_string(part.count))).string();
+  return part_folder(out_dir, part, "export");
 }
 
 namespace {

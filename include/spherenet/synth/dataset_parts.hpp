@@ -7,19 +7,14 @@
 // and writes them in the ordinary layout under <out>/part-<k>-of-<N>/, with a manifest.json that lists only
 // its items. merge_dataset_parts(<out>) moves the files of all N parts into <out> and writes the manifest of
 // the whole dataset; the result is byte-identical to one unsharded run with the same flags.
+#include <spherenet/util/job_part.hpp>
+
 #include <string>
 
 namespace spherenet::synth {
 
-/// Which part of a job array a run makes; count 0 (the default) = the whole dataset, no part folder.
-struct DatasetPart {
-  int index = 0;
-  int count = 0;
-  bool active() const { return count > 0; }
-  /// Whether item `i` (global index) belongs to this part (always, when not active).
-  bool contains(int i) const { return !active() || i % count == index; }
-  void validate() const;  ///< throws InputError
-};
+/// Which part of a job array a run makes (util/job_part.hpp).
+using DatasetPart = JobPart;
 
 /// Where a run writes: `out_dir` itself, or <out_dir>/part-<k>-of-<N> for a part.
 std::string part_root(const std::string& out_dir, const DatasetPart& part);

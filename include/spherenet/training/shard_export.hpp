@@ -12,6 +12,7 @@
 // names the part and the shard size). merge_patch_parts(<out>) re-packs the pairs of all parts in global
 // order into shards of the same size: byte-identical to one run without parts.
 #include <spherenet/training/patch_pairs.hpp>
+#include <spherenet/util/job_part.hpp>
 
 #include <cstddef>
 #include <cstdint>
@@ -41,16 +42,8 @@ class ShardWriter {
   std::vector<std::pair<std::string, std::size_t>> shards_;
 };
 
-/// Which part of a job array an export makes; count 0 (the default) = all pairs, no part folder.
-struct ExportPart {
-  int index = 0;
-  int count = 0;
-  bool active() const { return count > 0; }
-  bool contains(std::size_t pair) const {
-    return !active() || pair % static_cast<std::size_t>(count) == static_cast<std::size_t>(index);
-  }
-  void validate() const;  ///< throws InputError
-};
+/// Which part of a job array an export makes (util/job_part.hpp).
+using ExportPart = JobPart;
 
 /// `out_dir` itself, or <out_dir>/part-<k>-of-<N> for a part.
 std::string export_root(const std::string& out_dir, const ExportPart& part);
