@@ -25,9 +25,13 @@ namespace {
 
 const char* kAbout =
     R"(Writes training shards for the spherical CNN: for every ground-truth pair of a dataset in the 3DMatch
-layout (fragments/<scene>/cloud_bin_N.ply + gt_result/<benchmark>/<scene>/gt.log), anchors in the overlap
-and their corresponding points in the other fragment, both voxelised by the library's own spheroid
-generator (the code inference uses). Output, per shard of --shard-size samples:
+layout (fragments/<scene>/cloud_bin_N.ply + gt_result/<benchmark>/<scene>/gt.log) or the KITTI odometry
+layout (sequences/SS/velodyne/NNNNNN.bin + poses/SS.txt, e.g. spherenet_synth --mode outdoor; pairs: every
+--pair-stride-th scan with each later scan --pair-distance apart, poses used as they are), anchors in the
+overlap and their corresponding points in the other fragment, both voxelised by the library's own spheroid
+generator (the code inference uses). Every distance of the cut (match distance, anchor spacing, the
+augmentation's noise and density) is set for R = 0.30 m and scales with --radius. Output, per shard of
+--shard-size samples:
   shard_NNNNN_anchor.npy, shard_NNNNN_positive.npy   float16 [N, C, N_r, N_theta, N_phi]
   shard_NNNNN_points.npy                              float32 [N, 3] anchor positions (target frame)
   shard_NNNNN_pair.npy                                int32   [N] pair id (samples of a pair are contiguous)
@@ -39,7 +43,11 @@ to one run without --shard.)";
 
 struct Options {
   std::string dataset, out;
+  std::string layout = "auto";
   std::vector<std::string> benchmarks = {"3DMatch", "3DLoMatch"};
+  std::vector<int> kitti_sequences;  // empty: every sequence found
+  std::pair<double, double> pair_distance = {5.0, 15.0};
+  int pair_stride = 1;
   PatchPairConfig pairs;
   bool msf = false;
   int shard_size = 4096;
@@ -51,12 +59,23 @@ struct Options {
 };
 
 void declare(cli::Parser& p, Options& o) {
-  p.option("--dataset", o.dataset, "DIR", "dataset root (3DMatch layout; required)");
-  p.list("--benchmark", o.benchmarks, "LIST", "gt lists to read: 3DMatch, 3DLoMatch or both");
+  p.option("--dataset", o.dataset, "DIR", "dataset root (3DMatch or KITTI layout; required)");
+  p.choice("--layout", o.layout, {"auto", "3dmatch", "kitti"},
+           "layout of --dataset (auto: kitti if it has poses/ and sequences/)");
+  p.list("--benchmark", o.benchmarks, "LIST", "3DMatch layout: gt lists to read, 3DMatch, 3DLoMatch or both");
+  p.list("--kitti-sequences", o.kitti_sequences, 0, 99, "KITTI layout: sequences (default: every one found)");
+  p.option("--pair-distance", o.pair_distance, cli::between(0.0, 1e4),
+           "KITTI layout: MIN,MAX sensor distance of a pair (m)");
+  p.option("--pair-stride", o.pair_stride, 1, 1000000, "KITTI layout: first scans of pairs every N scans");
   p.option("--out", o.out, "DIR", "output folder (created; required)");
   p.option("--patches-per-pair", o.pairs.patches_per_pair, 1, 1000000, "anchors per pair");
   p.option("--shard-size", o.shard_size, 1, 100000000, "samples per shard");
-  p.option("--radius", o.pairs.spheroid.radius, cli::between(1e-4, 1e3), "patch radius (m)");
+  p.option("--radius", o.pairs.spheroid.radius, cli::between(1e-4, 1e3),
+           "patch radius (m); the cut's distances scale with it (R / 12 match distance, R / 3 anchor spacing)");
+  p.option("--match-distance", o.pairs.match_distance, cli::between(1e-6, 1e3),
+           "an anchor needs a point of the other fragment this close under the GT pose (m; default R / 12)");
+  p.option("--anchor-spacing", o.pairs.min_anchor_spacing, cli::between(0.0, 1e4),
+           "anchors of a pair at least this far apart (m; default R / 3)");
   p.option("--points", o.pairs.spheroid.points_per_patch, 1, 1000000, "points per patch");
   p.flag("--msf", o.msf, "multiscale-fusion grids (3 x 5 x 20 x 40) instead of 1 x 15 x 20 x 40");
   p.option("--augment", o.pairs.augment.probability, cli::between(0.0, 1.0),
@@ -97,9 +116,18 @@ int run(int argc, char** argv) {
   if (o.dataset.empty() || o.out.empty()) throw InputError("--dataset and --out are required (see --help)");
   for (const std::string& bench : o.benchmarks)
     if (bench != "3DMatch" && bench != "3DLoMatch") throw InputError("--benchmark: unknown '" + bench + "'");
+  if (o.pair_distance.first > o.pair_distance.second) throw InputError("--pair-distance: MIN must not exceed MAX");
   const std::string& root = o.dataset;
   const fs::path out = export_root(o.out, part);
   PatchPairConfig& cfg = o.pairs;
+  {  // distances follow R; an explicit flag wins
+    const PatchPairConfig given = cfg;
+    scale_patch_distances(cfg, given.spheroid.radius);
+    if (parser.given("--match-distance")) cfg.match_distance = given.match_distance;
+    if (parser.given("--anchor-spacing")) cfg.min_anchor_spacing = given.min_anchor_spacing;
+  }
+  const bool kitti = o.layout == "kitti" || (o.layout == "auto" && fs::is_directory(fs::path(root) / "poses") &&
+                                             fs::is_directory(fs::path(root) / "sequences"));
   cfg.spheroid.voxel.msf = o.msf;
   VoxelConfig vc = cfg.spheroid.voxel;
   vc.radius = cfg.spheroid.radius;
@@ -113,13 +141,34 @@ int run(int argc, char** argv) {
 
   std::vector<eval::GtPair> pairs;
   std::vector<eval::Fragment> fragments;
-  for (const std::string& bench : o.benchmarks) {
-    if (!fs::exists(fs::path(root) / "gt_result" / bench)) continue;
-    const eval::Dataset d = eval::load_3dmatch(root, bench);
-    for (const auto& p : d.pairs) pairs.push_back(p);
-    for (const auto& f : d.fragments) fragments.push_back(f);
+  std::ostringstream pair_rule;  // for index.json
+  if (kitti) {
+    std::vector<int> seqs = o.kitti_sequences.empty() ? eval::kitti_sequences_in(root) : o.kitti_sequences;
+    if (seqs.empty()) throw InputError("no KITTI sequences (poses/SS.txt + sequences/SS/) under '" + root + "'");
+    const eval::Dataset d =
+        eval::load_kitti_span(root, seqs, o.pair_distance.first, o.pair_distance.second, o.pair_stride);
+    pairs = d.pairs;
+    fragments = d.fragments;
+    benchmarks = "KITTI";
+    pair_rule << "  \"layout\": \"kitti\", \"sequences\": [";
+    for (std::size_t i = 0; i < seqs.size(); ++i) pair_rule << (i ? ", " : "") << seqs[i];
+    pair_rule << "], \"pair_distance\": [" << o.pair_distance.first << ", " << o.pair_distance.second
+              << "], \"pair_stride\": " << o.pair_stride << ",\n";
+    if (pairs.empty()) {
+      std::ostringstream msg;
+      msg << "no scan pairs " << o.pair_distance.first << ".." << o.pair_distance.second << " m apart in '" << root
+          << "'";
+      throw InputError(msg.str());
+    }
+  } else {
+    for (const std::string& bench : o.benchmarks) {
+      if (!fs::exists(fs::path(root) / "gt_result" / bench)) continue;
+      const eval::Dataset d = eval::load_3dmatch(root, bench);
+      for (const auto& p : d.pairs) pairs.push_back(p);
+      for (const auto& f : d.fragments) fragments.push_back(f);
+    }
+    if (pairs.empty()) throw InputError("no gt pairs found under '" + root + "/gt_result' for " + benchmarks);
   }
-  if (pairs.empty()) throw InputError("no gt pairs found under '" + root + "/gt_result' for " + benchmarks);
   std::map<std::pair<std::string, int>, std::string> fragment_path;
   for (const auto& f : fragments)
     if (f.exists) fragment_path[{f.scene, f.id}] = f.path;
@@ -172,7 +221,8 @@ int run(int argc, char** argv) {
 
   std::ostringstream head;
   head << "{\n  \"format\": 1,\n  \"dataset\": \"" << json_escape(root) << "\",\n  \"benchmarks\": \""
-       << json_escape(benchmarks) << "\",\n  \"seed\": " << seed << ",\n  \"grid\": {\"channels\": " << vc.channels()
+       << json_escape(benchmarks) << "\",\n"
+       << pair_rule.str() << "  \"seed\": " << seed << ",\n  \"grid\": {\"channels\": " << vc.channels()
        << ", \"n_r\": " << vc.n_r << ", \"n_theta\": " << vc.n_theta << ", \"n_phi\": " << vc.n_phi
        << ", \"msf\": " << (vc.msf ? "true" : "false") << ", \"radius\": " << vc.radius
        << ", \"points_per_patch\": " << cfg.spheroid.points_per_patch << "},\n"
@@ -182,7 +232,11 @@ int run(int argc, char** argv) {
        << ", \"gaussian_sigma_max\": " << cfg.augment.gaussian_sigma_max
        << ", \"depth_sigma_max\": " << cfg.augment.depth_sigma_max
        << ", \"outlier_ratio_max\": " << cfg.augment.outlier_ratio_max
-       << ", \"density_voxel_max\": " << cfg.augment.density_voxel_max << "},\n";
+       << ", \"density_voxel_max\": " << cfg.augment.density_voxel_max;
+  if (kitti)  // new keys only where the layout is new, so 3DMatch-layout index files stay as they were
+    head << ", \"sigma_min\": " << cfg.augment.sigma_min << ", \"outlier_sigma\": " << cfg.augment.outlier_sigma
+         << ", \"density_voxel_min\": " << cfg.augment.density_voxel_min;
+  head << "},\n";
   write_shard_index((out / "index.json").string(), head.str(), part, static_cast<std::size_t>(shard_size),
                     {used_pairs, skipped, samples}, writer.shards());
   std::cout << "wrote " << samples << " samples from " << used_pairs << " pairs in " << writer.shards().size()

@@ -68,6 +68,19 @@ run "patches merge" "$pat" --merge --out "$tmp/pat3"
 same_tree "patches 3 parts + merge == whole" "$tmp/pat" "$tmp/pat3"
 if [ "$(ls "$tmp/pat" | grep -c '_anchor.npy')" -ge 3 ]; then ok; else bad "patches: expected several shards"; fi
 
+# --- patches from the outdoor sequences (KITTI layout, found by --layout auto): whole vs 2 parts
+kpat_flags=(--dataset "$tmp/outdoor" --radius 2.0 --pair-distance 0,5 --patches-per-pair 3 --points 64 --shard-size 5
+            --augment 0.5 --seed 5)
+run "kitti patches whole" "$pat" --out "$tmp/kpat" "${kpat_flags[@]}" --threads 1
+for k in 1 0; do run "kitti patches part $k/2" "$pat" --out "$tmp/kpat2" "${kpat_flags[@]}" --shard $k/2 --threads 2; done
+run "kitti patches merge" "$pat" --merge --out "$tmp/kpat2"
+same_tree "kitti patches 2 parts + merge == whole" "$tmp/kpat" "$tmp/kpat2"
+if grep -q '"layout": "kitti", "sequences": \[4, 5, 6\]' "$tmp/kpat/index.json"; then ok; else
+  bad "kitti patches: index.json lacks the layout and sequences"
+fi
+expect_error "kitti patches: no pair in range" "no scan pairs" "$pat" --out "$tmp/none" --dataset "$tmp/outdoor" \
+  --pair-distance 500,600
+
 # --- bad --shard values: exit 2 naming the flag, nothing written
 for v in 3/3 1/0 a/2 1 -1/2 1/2/3 " 1/2" 2/ /2 x; do
   expect_error "synth --shard '$v'" "--shard" "$syn" --out "$tmp/none" "${in_flags[@]}" --seed 9 --shard "$v"

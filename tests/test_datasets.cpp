@@ -160,6 +160,34 @@ TEST(Datasets, KittiPairsAtLeastTenMetresApart) {
   fs::remove_all(root);
 }
 
+TEST(Datasets, KittiSpanPairsEveryScanWithinTheDistanceRange) {
+  // 12 frames 1 m apart along z. Span 2..3 m, stride 4: first scans 0, 4, 8; each with the later scans 2
+  // or 3 m away: (0,2) (0,3) (4,6) (4,7) (8,10) (8,11).
+  const fs::path root = temp_dir("kitti_span");
+  std::string poses;
+  for (int k = 0; k < 12; ++k) poses += "1 0 0 0 0 1 0 0 0 0 1 " + std::to_string(k) + "\n";
+  for (const char* seq : {"03", "07"}) {
+    write(root / "poses" / (std::string(seq) + ".txt"), poses);
+    write(root / "sequences" / seq / "calib.txt", "Tr: 1 0 0 0 0 1 0 0 0 0 1 0\n");
+  }
+  write(root / "poses/notes.txt", "not a sequence\n");
+  write(root / "poses/05.txt", poses);  // no sequences/05: not listed
+  EXPECT_EQ(kitti_sequences_in(root.string()), (std::vector<int>{3, 7}));
+  EXPECT_TRUE(kitti_sequences_in((root / "nothing").string()).empty());
+  const Dataset ds = load_kitti_span(root.string(), {7}, 2.0, 3.0, 4);
+  std::vector<std::pair<int, int>> got;
+  for (const auto& p : ds.pairs) got.emplace_back(p.target, p.source);
+  EXPECT_EQ(got, (std::vector<std::pair<int, int>>{{0, 2}, {0, 3}, {4, 6}, {4, 7}, {8, 10}, {8, 11}}));
+  EXPECT_NEAR(ds.pairs[1].T_gt(2, 3), 3.0, 1e-12);  // scan 3 seen from scan 0
+  EXPECT_EQ(ds.pairs[0].scene, "07");
+  EXPECT_EQ(ds.fragments.size(), 9u);  // 0 2 3 4 6 7 8 10 11
+  EXPECT_EQ(load_kitti_span(root.string(), {3, 7}, 0.0, 100.0, 1).pairs.size(), 2u * 66u);
+  EXPECT_THROW(load_kitti_span(root.string(), {7}, 3.0, 2.0, 1), InputError);
+  EXPECT_THROW(load_kitti_span(root.string(), {7}, 0.0, 1.0, 0), InputError);
+  EXPECT_THROW(load_kitti_span(root.string(), {9}, 0.0, 1.0, 1), InputError);
+  fs::remove_all(root);
+}
+
 TEST(Datasets, SeparateGtRootWithOverlap) {
   // Fragments from 3dmatch-mini, GT of the whole redkitchen scene from the shared GT folder: the pairs
   // whose fragments are not in mini are listed as missing, the 14 mini pairs are complete.

@@ -60,6 +60,50 @@ TEST(TrainingExport, PositivesCorrespondToAnchorsUnderTheGroundTruth) {
   EXPECT_LT(sample_patch_pairs(target, source, wrong, cfg, 9, 2).count, 5);
 }
 
+TEST(TrainingExport, DistancesScaleWithTheRadius) {
+  PatchPairConfig at_reference;
+  scale_patch_distances(at_reference, 0.30f);  // the defaults are set for R = 0.30 m: unchanged
+  const PatchPairConfig defaults;
+  EXPECT_EQ(at_reference.match_distance, defaults.match_distance);
+  EXPECT_EQ(at_reference.min_anchor_spacing, defaults.min_anchor_spacing);
+  EXPECT_EQ(at_reference.augment.gaussian_sigma_max, defaults.augment.gaussian_sigma_max);
+  EXPECT_EQ(at_reference.augment.density_voxel_min, defaults.augment.density_voxel_min);
+  PatchPairConfig street;
+  scale_patch_distances(street, 2.0f);
+  EXPECT_FLOAT_EQ(street.spheroid.radius, 2.0f);
+  EXPECT_NEAR(street.match_distance, 0.025 * 2.0 / 0.3, 1e-6);
+  EXPECT_NEAR(street.min_anchor_spacing, 0.10 * 2.0 / 0.3, 1e-6);
+  EXPECT_NEAR(street.augment.depth_sigma_max, 0.03 * 2.0 / 0.3, 1e-6);  // float ratio
+  EXPECT_NEAR(street.augment.outlier_sigma, 0.5 * 2.0 / 0.3, 1e-5);
+  EXPECT_NEAR(street.augment.sigma_min, 0.002 * 2.0 / 0.3, 1e-7);
+  EXPECT_EQ(street.patches_per_pair, defaults.patches_per_pair);  // counts do not scale
+
+  // The same scene 20x larger cut at 20x the radius gives the same grids: the cut is scale-free.
+  std::mt19937_64 rng(5);
+  const Eigen::Matrix4d T = test::random_rigid(rng, 1.0);
+  const Points target = surface(1, 20000), source = test::transform_points(surface(2, 20000), T.inverse());
+  auto scaled = [](Points pts, float k) {
+    for (auto& p : pts) p *= k;
+    return pts;
+  };
+  Eigen::Matrix4d T_big = T;
+  T_big.topRightCorner<3, 1>() *= 20.0;
+  PatchPairConfig small_cfg, big_cfg;
+  small_cfg.patches_per_pair = big_cfg.patches_per_pair = 12;
+  scale_patch_distances(big_cfg, 6.0f);
+  const PatchPairs small = sample_patch_pairs(target, source, T, small_cfg, 4, 1);
+  const PatchPairs big = sample_patch_pairs(scaled(target, 20.f), scaled(source, 20.f), T_big, big_cfg, 4, 1);
+  ASSERT_EQ(small.count, 12);
+  ASSERT_EQ(big.count, small.count);
+  for (int k = 0; k < small.count; ++k) EXPECT_LT((big.anchor_points[k] - 20.f * small.anchor_points[k]).norm(), 1e-3f);
+  double diff = 0.0, total = 0.0;
+  for (std::size_t i = 0; i < small.anchors.size(); ++i) {
+    diff += std::abs(big.anchors[i] - small.anchors[i]);
+    total += small.anchors[i];
+  }
+  EXPECT_LT(diff / total, 0.01);  // float rounding may move a rare vote to the next bin
+}
+
 TEST(TrainingExport, AugmentationIsSeededAndOptional) {
   const Points cloud = surface(3, 5000);
   Augmentation off;

@@ -5,6 +5,7 @@
 #include <Eigen/LU>
 
 #include <algorithm>
+#include <cctype>
 #include <cstdint>
 #include <cstdio>
 #include <filesystem>
@@ -272,6 +273,50 @@ std::vector<Eigen::Matrix4d> read_kitti_poses(const fs::path& file) {
   return out;
 }
 
+std::string kitti_sequence_name(int seq) {
+  std::ostringstream sn;
+  sn << std::setw(2) << std::setfill('0') << seq;
+  return sn.str();
+}
+
+/// Velodyne-to-world poses of one sequence (world = the first camera frame): camera poses times Tr.
+std::vector<Eigen::Matrix4d> kitti_velodyne_poses(const std::string& root, const std::string& scene) {
+  const fs::path pose_file = fs::path(root) / "poses" / (scene + ".txt");
+  if (!fs::exists(pose_file)) throw InputError(pose_file.string() + ": missing (KITTI odometry poses)");
+  const Eigen::Matrix4d Tr = read_kitti_tr(fs::path(root) / "sequences" / scene / "calib.txt");
+  std::vector<Eigen::Matrix4d> P;
+  for (const auto& Tc : read_kitti_poses(pose_file)) P.push_back(Tc * Tr);
+  return P;
+}
+
+/// Adds the pair (target a, source b) of a sequence and its two scans.
+void add_kitti_pair(Dataset& ds, const std::string& root, const std::string& scene,
+                    const std::vector<Eigen::Matrix4d>& P, int a, int b) {
+  GtPair p;
+  p.benchmark = "KITTI";
+  p.scene = scene;
+  p.target = a;
+  p.source = b;
+  p.num_fragments = static_cast<int>(P.size());
+  p.T_gt = P[static_cast<std::size_t>(a)].inverse() * P[static_cast<std::size_t>(b)];
+  ds.pairs.push_back(p);
+  for (int id : {a, b}) {
+    char name[32];
+    std::snprintf(name, sizeof(name), "%06d.bin", id);
+    Fragment f;
+    f.scene = scene;
+    f.id = id;
+    f.path = (fs::path(root) / "sequences" / scene / "velodyne" / name).string();
+    f.exists = fs::exists(f.path);
+    ds.add_fragment(std::move(f));
+  }
+}
+
+double sensor_distance(const std::vector<Eigen::Matrix4d>& P, int a, int b) {
+  return (P[static_cast<std::size_t>(a)].topRightCorner<3, 1>() - P[static_cast<std::size_t>(b)].topRightCorner<3, 1>())
+      .norm();
+}
+
 }  // namespace
 
 Dataset load_kitti(const std::string& root, const std::vector<int>& sequences, double min_distance) {
@@ -279,22 +324,14 @@ Dataset load_kitti(const std::string& root, const std::vector<int>& sequences, d
   ds.name = "KITTI";
   ds.root = root;
   for (int seq : sequences) {
-    std::ostringstream sn;
-    sn << std::setw(2) << std::setfill('0') << seq;
-    const std::string scene = sn.str();
-    const fs::path seq_dir = fs::path(root) / "sequences" / scene;
-    const fs::path pose_file = fs::path(root) / "poses" / (scene + ".txt");
-    if (!fs::exists(pose_file)) throw InputError(pose_file.string() + ": missing (KITTI odometry poses)");
-    const Eigen::Matrix4d Tr = read_kitti_tr(seq_dir / "calib.txt");
-    std::vector<Eigen::Matrix4d> P;  // velodyne-to-world (world = first camera frame)
-    for (const auto& Tc : read_kitti_poses(pose_file)) P.push_back(Tc * Tr);
-    const int n = int(P.size());
-    auto dist = [&](int a, int b) { return (P[a].topRightCorner<3, 1>() - P[b].topRightCorner<3, 1>()).norm(); };
+    const std::string scene = kitti_sequence_name(seq);
+    const std::vector<Eigen::Matrix4d> P = kitti_velodyne_poses(root, scene);
+    const int n = static_cast<int>(P.size());
     int a = 0;
     while (a < n) {
       int far = -1;
       for (int k = a; k < std::min(n, a + 100); ++k)
-        if (dist(a, k) > min_distance) {
+        if (sensor_distance(P, a, k) > min_distance) {
           far = k;
           break;
         }
@@ -303,31 +340,48 @@ Dataset load_kitti(const std::string& root, const std::vector<int>& sequences, d
         continue;
       }
       const int b = far - 1;
-      if (b > a) {
-        GtPair p;
-        p.benchmark = "KITTI";
-        p.scene = scene;
-        p.target = a;
-        p.source = b;
-        p.num_fragments = n;
-        p.T_gt = P[a].inverse() * P[b];
-        ds.pairs.push_back(p);
-        for (int id : {a, b}) {
-          char name[32];
-          std::snprintf(name, sizeof(name), "%06d.bin", id);
-          Fragment f;
-          f.scene = scene;
-          f.id = id;
-          f.path = (seq_dir / "velodyne" / name).string();
-          f.exists = fs::exists(f.path);
-          ds.add_fragment(std::move(f));
-        }
-      }
+      if (b > a) add_kitti_pair(ds, root, scene, P, a, b);
       a = b + 1;
     }
   }
   note_missing(ds);
   return ds;
+}
+
+Dataset load_kitti_span(const std::string& root, const std::vector<int>& sequences, double min_distance,
+                        double max_distance, int stride) {
+  if (!(min_distance >= 0.0 && max_distance >= min_distance) || stride < 1)
+    throw InputError("KITTI pair span: need 0 <= min <= max distance and stride >= 1");
+  Dataset ds;
+  ds.name = "KITTI";
+  ds.root = root;
+  for (int seq : sequences) {
+    const std::string scene = kitti_sequence_name(seq);
+    const std::vector<Eigen::Matrix4d> P = kitti_velodyne_poses(root, scene);
+    const int n = static_cast<int>(P.size());
+    for (int a = 0; a < n; a += stride)
+      for (int b = a + 1; b < n; ++b) {
+        const double d = sensor_distance(P, a, b);
+        if (d >= min_distance && d <= max_distance) add_kitti_pair(ds, root, scene, P, a, b);
+      }
+  }
+  note_missing(ds);
+  return ds;
+}
+
+std::vector<int> kitti_sequences_in(const std::string& root) {
+  std::vector<int> out;
+  const fs::path poses = fs::path(root) / "poses";
+  if (!fs::is_directory(poses)) return out;
+  for (const auto& e : fs::directory_iterator(poses)) {
+    const std::string stem = e.path().stem().string();
+    if (e.path().extension() != ".txt" || stem.size() != 2 || !std::isdigit(static_cast<unsigned char>(stem[0])) ||
+        !std::isdigit(static_cast<unsigned char>(stem[1])))
+      continue;
+    if (fs::is_directory(fs::path(root) / "sequences" / stem)) out.push_back(std::stoi(stem));
+  }
+  std::sort(out.begin(), out.end());
+  return out;
 }
 
 }  // namespace spherenet::eval

@@ -3,6 +3,7 @@
 
 #include <spherenet/eval/noise.hpp>
 #include <spherenet/points/voxel_grid.hpp>
+#include <spherenet/registration/scale.hpp>
 #include <spherenet/util/random.hpp>
 
 #include <flann/flann.hpp>
@@ -18,18 +19,33 @@ Points augment_fragment(const Points& cloud, const Augmentation& augment, std::u
   const double kind = rng.uniform();
   if (kind < 0.4) {
     noise.type = eval::NoiseType::Gaussian;
-    noise.intensity = 0.002 + rng.uniform() * std::max(0.0, augment.gaussian_sigma_max - 0.002);
+    noise.intensity = augment.sigma_min + rng.uniform() * std::max(0.0, augment.gaussian_sigma_max - augment.sigma_min);
   } else if (kind < 0.7) {
     noise.type = eval::NoiseType::Depth;
-    noise.intensity = 0.002 + rng.uniform() * std::max(0.0, augment.depth_sigma_max - 0.002);
+    noise.intensity = augment.sigma_min + rng.uniform() * std::max(0.0, augment.depth_sigma_max - augment.sigma_min);
   } else {
     noise.type = eval::NoiseType::Outliers;
     noise.intensity = rng.uniform() * augment.outlier_ratio_max;
+    noise.outlier_sigma = augment.outlier_sigma;
   }
   Points out = noise.intensity > 0.0 ? eval::apply_noise(cloud, noise, rng.next()) : cloud;
   const float voxel = static_cast<float>(rng.uniform()) * augment.density_voxel_max;
-  if (voxel > 0.005f) out = voxel_downsample(out, voxel);
+  if (voxel > augment.density_voxel_min) out = voxel_downsample(out, voxel);
   return out;
+}
+
+void scale_patch_distances(PatchPairConfig& config, float radius) {
+  const PatchPairConfig defaults;
+  const float k = radius / kReferenceRadius;
+  config.spheroid.radius = radius;
+  config.match_distance = defaults.match_distance * k;
+  config.min_anchor_spacing = defaults.min_anchor_spacing * k;
+  config.augment.gaussian_sigma_max = defaults.augment.gaussian_sigma_max * k;
+  config.augment.depth_sigma_max = defaults.augment.depth_sigma_max * k;
+  config.augment.density_voxel_max = defaults.augment.density_voxel_max * k;
+  config.augment.sigma_min = defaults.augment.sigma_min * k;
+  config.augment.outlier_sigma = defaults.augment.outlier_sigma * k;
+  config.augment.density_voxel_min = defaults.augment.density_voxel_min * k;
 }
 
 PatchPairs sample_patch_pairs(const Points& target, const Points& source, const Eigen::Matrix4d& T_target_source,

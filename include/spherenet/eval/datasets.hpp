@@ -103,4 +103,13 @@ Dataset load_eth(const std::string& root, const std::vector<std::string>& scenes
 /// runner (the pose files are too coarse), see BenchmarkConfig::kitti_refine_icp.
 Dataset load_kitti(const std::string& root, const std::vector<int>& sequences = {8, 9, 10}, double min_distance = 10.0);
 
+/// KITTI-layout pairs for training: for every `stride`-th scan a, every later scan b whose sensor lies
+/// min_distance..max_distance (m) from a's; T_gt from the pose files as they are (exact for spherenet_synth;
+/// real KITTI poses are coarse, see load_kitti).
+Dataset load_kitti_span(const std::string& root, const std::vector<int>& sequences, double min_distance,
+                        double max_distance, int stride = 1);
+
+/// The sequence numbers under <root> that have poses/SS.txt and sequences/SS/ (sorted; empty if none).
+std::vector<int> kitti_sequences_in(const std::string& root);
+
 }  // namespace spherenet::eval

@@ -19,8 +19,11 @@ struct Augmentation {
   double probability = 0.0;          ///< 0 = off
   double gaussian_sigma_max = 0.03;  ///< metres, sigma ~ U(0.002, max), clipped at 1 sigma... as 3DMatch-noise 1
   double depth_sigma_max = 0.03;     ///< metres, along the ray from the fragment origin
-  double outlier_ratio_max = 0.05;   ///< share of points displaced by N(0, 0.5^2)
+  double outlier_ratio_max = 0.05;   ///< share of points displaced by N(0, outlier_sigma^2)
+  double outlier_sigma = 0.5;        ///< metres
   float density_voxel_max = 0.03f;   ///< metres, voxel ~ U(0, max) (0: keep full density)
+  double sigma_min = 0.002;          ///< metres, the smallest noise sigma drawn
+  float density_voxel_min = 0.005f;  ///< metres, a smaller drawn voxel keeps full density
 };
 
 struct PatchPairConfig {
@@ -41,6 +44,11 @@ struct PatchPairs {
   std::vector<float> positives;  ///< count x grid_size
   Points anchor_points;          ///< keypoints in the target frame
 };
+
+/// Sets config.spheroid.radius = radius and every distance above (match distance, anchor spacing, the
+/// augmentation's noise sigmas and density voxel) to its default's ratio of R = 0.30 m, the radius the
+/// defaults are set for (registration/scale.hpp), so data at another scale is cut alike relative to R.
+void scale_patch_distances(PatchPairConfig& config, float radius);
 
 /// Draws anchors among target points that have a source point within match_distance under
 /// T_target_source, takes that nearest source point as the positive keypoint, and cuts both patches
