@@ -352,7 +352,7 @@ void check_compat_config(const CompatConfig& c, float threshold) {
     throw InputError("compat estimator: inlier threshold must be positive");
   if (c.max_candidates < 3 || c.k1 < 3 || c.k2 < 3 || !(c.compatibility_ratio > 0.f) || !(c.nms_radius_ratio >= 0.f) ||
       !(c.seed_ratio > 0.0 && c.seed_ratio <= 1.0) || c.power_iterations < 1 || !(c.min_spread_ratio >= 0.f) ||
-      c.refine_rounds < 0)
+      c.refine_rounds < 0 || c.keep_hypotheses < 0)
     throw InputError(
         "compat estimator: invalid configuration (max_candidates, k1, k2 >= 3; ratios > 0; seed_ratio in (0, 1])");
 }
@@ -429,6 +429,12 @@ CompatResult estimate_rigid_compat(const Points& source, const Points& target, c
         if (count > h.inliers) h.T = T_lo, h.inliers = count;
       }
     }
+  }
+  if (config.keep_hypotheses > 0) {
+    PosePool pool(config.keep_hypotheses);
+    for (const Hypothesis& h : hyp)  // seed order: deterministic for any thread count
+      if (h.valid) pool.add(h.T, static_cast<int>(h.inliers), 1);
+    result.hypotheses = pool.sorted();
   }
   const Hypothesis* best = nullptr;
   for (const Hypothesis& h : hyp) {

@@ -30,6 +30,23 @@ class SeededRegistrationModel : public pcl::SampleConsensusModelRegistration<pcl
     rng_alg_.seed(static_cast<unsigned>(seed ^ (seed >> 32)));
   }
 
+  // Every sample model RANSAC scores passes through here: offered to the pool / log when they are set.
+  std::size_t countWithinDistance(const Eigen::VectorXf& coefficients, const double threshold) const override {
+    const std::size_t count =
+        pcl::SampleConsensusModelRegistration<pcl::PointXYZ>::countWithinDistance(coefficients, threshold);
+    if ((pool_ != nullptr && static_cast<int>(count) > pool_->entry_count()) || log_ != nullptr) {
+      const Eigen::Matrix4d T =
+          Eigen::Map<const Eigen::Matrix<float, 4, 4, Eigen::RowMajor>>(coefficients.data()).cast<double>();
+      if (pool_ != nullptr) pool_->add(T, static_cast<int>(count), 0);
+      if (log_ != nullptr) log_->push_back({T, static_cast<int>(count), -1.0, 0});
+    }
+    return count;
+  }
+  void record(PosePool* pool, std::vector<PoseCandidate>* log) {
+    pool_ = pool;
+    log_ = log;
+  }
+
   bool isSampleGood(const pcl::Indices& samples) const override {
     if (!own_rule_) return pcl::SampleConsensusModelRegistration<pcl::PointXYZ>::isSampleGood(samples);
     if (samples.size() != 3) return false;
@@ -48,6 +65,8 @@ class SeededRegistrationModel : public pcl::SampleConsensusModelRegistration<pcl
   const Points& dst_;
   float min_d2_;
   bool own_rule_;
+  PosePool* pool_ = nullptr;  // RANSAC is serial here (PCL's default), so no lock is needed
+  std::vector<PoseCandidate>* log_ = nullptr;
 };
 
 // Exposes the number of iterations PCL actually ran (its adaptive stop usually ends well before the cap).
@@ -107,13 +126,19 @@ RansacResult estimate_rigid_ransac(const Points& source, const Points& target, c
   }
   pcl::Indices indices(correspondences.size());
   std::iota(indices.begin(), indices.end(), 0);
-  pcl::SampleConsensusModelRegistration<pcl::PointXYZ>::Ptr model(
+  std::shared_ptr<SeededRegistrationModel> seeded(
       new SeededRegistrationModel(src_cloud, indices, seed, src, dst, config.min_sample_distance));
+  PosePool pool(config.keep_hypotheses);
+  seeded->record(config.keep_hypotheses > 0 ? &pool : nullptr, config.hypothesis_log);
+  pcl::SampleConsensusModelRegistration<pcl::PointXYZ>::Ptr model = seeded;
   model->setInputTarget(dst_cloud, indices);
   CountingRansac sac(model, config.inlier_threshold);
   sac.setMaxIterations(config.max_iterations);
   sac.setProbability(config.confidence);
-  if (!sac.computeModel()) return result;  // PCL found no model: report failure, never its identity
+  const bool found = sac.computeModel();
+  seeded->record(nullptr, nullptr);
+  result.hypotheses = pool.sorted();
+  if (!found) return result;  // PCL found no model: report failure, never its identity
   result.iterations = sac.iterations_run();
   Eigen::VectorXf coeffs;
   sac.getModelCoefficients(coeffs);

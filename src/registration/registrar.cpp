@@ -52,6 +52,59 @@ void judge_trust(const Points& source, const Points& target, const TrustRule& ru
               r.inlier_spread >= rule.min_spread;
 }
 
+// Cloud-level verification (RegistrarConfig::verify): the final transforms of the estimators that ran and
+// their best top_k distinct raw hypotheses, each refit on its inliers, compete by surface overlap
+// (choose_by_overlap). The inlier-count choice already in `r` is replaced when another candidate wins.
+void verify_by_overlap(const Features& source, const Features& target, const RansacResult& sac, const CompatResult& sc2,
+                       const VerifyConfig& vc, float threshold, RegistrationResult& r) {
+  Stopwatch watch;
+  std::vector<PoseCandidate> candidates;
+  std::vector<std::vector<int>> inliers;
+  // The count-based choice first, so that it wins every tie.
+  if (r.converged) {
+    candidates.push_back({r.T_target_source, r.num_inliers, -1.0, r.estimator == EstimatorKind::Sc2 ? 1 : 0});
+    inliers.push_back(r.inliers);
+  }
+  const auto add_final = [&](bool converged, const Eigen::Matrix4d& T, const std::vector<int>& in, int tag) {
+    if (converged && !(r.converged && T == r.T_target_source)) {
+      candidates.push_back({T, static_cast<int>(in.size()), -1.0, tag});
+      inliers.push_back(in);
+    }
+  };
+  add_final(sac.converged, sac.T_target_source, sac.inliers, 0);
+  add_final(sc2.converged, sc2.T_target_source, sc2.inliers, 1);
+  for (const std::vector<PoseCandidate>* pool : {&sac.hypotheses, &sc2.hypotheses})
+    for (const PoseCandidate& h : *pool) {
+      Eigen::Matrix4d T = h.T;
+      std::vector<int> in =
+          refine_on_inliers(source.keypoints, target.keypoints, r.correspondences, threshold, vc.refine_rounds, T);
+      if (in.size() < 3) continue;
+      candidates.push_back({T, static_cast<int>(in.size()), -1.0, h.source});
+      inliers.push_back(std::move(in));
+    }
+  r.verify_candidates = static_cast<int>(candidates.size());
+  if (candidates.empty()) {
+    r.times.verify = watch.seconds();
+    return;
+  }
+  const Points& src = source.surface.empty() ? source.keypoints : source.surface;
+  const Points& dst = target.surface.empty() ? target.keypoints : target.surface;
+  const SurfaceOverlap overlap(src, dst, vc.distance_ratio * threshold, vc.max_source_points);
+  const int k = choose_by_overlap(candidates, overlap, vc.min_inlier_share, vc.overlap_only);
+  const PoseCandidate& best = candidates[static_cast<std::size_t>(k)];
+  r.verify_overlap = best.overlap;
+  r.verify_changed = r.converged ? k != 0 : true;
+  if (r.verify_changed) {
+    r.converged = true;
+    r.T_target_source = best.T;
+    r.inliers = std::move(inliers[static_cast<std::size_t>(k)]);
+    r.num_inliers = static_cast<int>(r.inliers.size());
+    r.inlier_ratio = r.num_correspondences > 0 ? static_cast<double>(r.num_inliers) / r.num_correspondences : 0.0;
+    r.estimator = best.source == 1 ? EstimatorKind::Sc2 : EstimatorKind::Ransac;
+  }
+  r.times.verify = watch.seconds();
+}
+
 }  // namespace
 
 DescriptorKind parse_descriptor_kind(const std::string& name) {
@@ -115,6 +168,7 @@ Registrar::Registrar(RegistrarConfig config, std::shared_ptr<const ScnnModel> mo
     throw InputError("the support radius must be 0 (the model's) or a positive number of metres");
   if (config_.ransac.max_iterations <= 0) throw InputError("RANSAC iterations must be positive");
   if (config_.estimator != EstimatorKind::Ransac) check_compat_config(config_.compat, config_.ransac.inlier_threshold);
+  check_verify_config(config_.verify);
   if (config_.compat_input == CompatInput::TopK && config_.candidates.k < 1)
     throw InputError("SC2 top-k candidates: k must be >= 1");
   if (config_.descriptor != DescriptorKind::Scnn) {
@@ -165,7 +219,12 @@ Features Registrar::describe(const Points& cloud, std::uint64_t stream) const {
   f.keypoints = gather(base, random_keypoint_indices(base.size(), config_.num_keypoints, mix_seed(seed, kKeypoints)));
   f.times.keypoints = watch.seconds();
   compute_descriptors(cloud, base, seed, f);
+  if (config_.verify.top_k > 0) f.surface = verification_surface(cloud);
   return f;
+}
+
+Points Registrar::verification_surface(const Points& cloud) const {
+  return spherenet::verification_surface(cloud, config_.verify, config_.ransac.inlier_threshold);
 }
 
 Features Registrar::describe_at(const Points& cloud, Points keypoints, std::uint64_t stream) const {
@@ -179,6 +238,7 @@ Features Registrar::describe_at(const Points& cloud, Points keypoints, std::uint
       fpfh && config_.fpfh.voxel_size > 0.f ? voxel_downsample(cloud, config_.fpfh.voxel_size) : Points();
   compute_descriptors(cloud, fpfh && config_.fpfh.voxel_size > 0.f ? surface : cloud, mix_seed(config_.seed, stream),
                       f);
+  if (config_.verify.top_k > 0) f.surface = verification_surface(cloud);
   return f;
 }
 
@@ -209,11 +269,14 @@ RegistrationResult Registrar::align(const Features& source, const Features& targ
   const EstimatorKind kind = config_.estimator;
   const float threshold = config_.ransac.inlier_threshold;
   r.estimator_requested = kind;
+  const bool verify = config_.verify.top_k > 0;
   CompatResult sc2;
   if (kind != EstimatorKind::Ransac) {
+    CompatConfig cc = config_.compat;
+    if (verify) cc.keep_hypotheses = config_.verify.top_k;
     if (config_.compat_input == CompatInput::Mutual) {
       watch.reset();
-      sc2 = estimate_rigid_compat(source.keypoints, target.keypoints, r.correspondences, threshold, config_.compat,
+      sc2 = estimate_rigid_compat(source.keypoints, target.keypoints, r.correspondences, threshold, cc,
                                   config_.num_threads);
       r.times.sc2 = watch.seconds();
     } else {
@@ -222,7 +285,6 @@ RegistrationResult Registrar::align(const Features& source, const Features& targ
           ranked_candidates(source.descriptors, target.descriptors, config_.candidates, config_.num_threads);
       r.times.matching += watch.seconds();
       watch.reset();
-      CompatConfig cc = config_.compat;
       cc.rank_by_distance = false;
       // Graph from the candidates, verification over the registration's correspondences (as RANSAC's).
       sc2 = estimate_rigid_compat(source.keypoints, target.keypoints, candidates, r.correspondences, threshold, cc,
@@ -237,7 +299,9 @@ RegistrationResult Registrar::align(const Features& source, const Features& targ
   r.estimator_fallback = kind == EstimatorKind::Sc2 && !sc2.converged;
   if (kind != EstimatorKind::Sc2 || r.estimator_fallback) {
     watch.reset();
-    sac = estimate_rigid_ransac(source.keypoints, target.keypoints, r.correspondences, config_.ransac,
+    RansacConfig rc = config_.ransac;
+    if (verify) rc.keep_hypotheses = config_.verify.top_k;
+    sac = estimate_rigid_ransac(source.keypoints, target.keypoints, r.correspondences, rc,
                                 mix_seed(config_.seed, kRansac));
     r.times.ransac = watch.seconds();
     r.ransac_iterations = sac.iterations;
@@ -259,6 +323,7 @@ RegistrationResult Registrar::align(const Features& source, const Features& targ
     r.num_inliers = static_cast<int>(r.inliers.size());
     r.inlier_ratio = r.num_correspondences > 0 ? static_cast<double>(r.num_inliers) / r.num_correspondences : 0.0;
   }
+  if (verify) verify_by_overlap(source, target, sac, sc2, config_.verify, threshold, r);
   judge_trust(source.keypoints, target.keypoints, config_.trust, r);
   return r;
 }

@@ -31,6 +31,7 @@
 //
 // No random numbers are drawn: the result depends only on the input (and is the same for any thread count;
 // the OpenMP loops write per-item results and every reduction runs in a fixed order).
+#include <spherenet/registration/pose_verifier.hpp>
 #include <spherenet/types.hpp>
 
 #include <vector>
@@ -51,6 +52,8 @@ struct CompatConfig {
                                      ///< if PCL's count grows (LO-RANSAC-style; doubles the verification cost)
   bool rank_by_distance = true;      ///< false: the list order is the candidates' priority (the caller
                                      ///< ranked it, e.g. mutual matches first, then by Lowe's ratio)
+  int keep_hypotheses = 0;           ///< > 0: CompatResult::hypotheses keeps the best this many distinct seed
+                                     ///< hypotheses by inlier count (PosePool, 5 deg / 0.10 m)
 };
 
 struct CompatResult {
@@ -59,8 +62,10 @@ struct CompatResult {
   std::vector<int> inliers;  ///< indices into the full correspondence list (ascending), |T s - t| < threshold
   int num_candidates = 0;    ///< correspondences in the graph (<= max_candidates)
   int num_seeds = 0;
-  int num_hypotheses = 0;     ///< seeds whose consensus set gave a non-degenerate fit
-  int best_seed_inliers = 0;  ///< the winning hypothesis' count before the refit
+  int num_hypotheses = 0;                 ///< seeds whose consensus set gave a non-degenerate fit
+  int best_seed_inliers = 0;              ///< the winning hypothesis' count before the refit
+  std::vector<PoseCandidate> hypotheses;  ///< keep_hypotheses > 0: seed fits (not refit), most inliers
+                                          ///< first; source tag 1
 };
 
 /// Throws InputError for a threshold or configuration no estimation can use (non-positive threshold, caps

@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #pragma once
+#include <spherenet/registration/pose_verifier.hpp>
 #include <spherenet/types.hpp>
 
 #include <cstdint>
@@ -17,6 +18,11 @@ struct RansacConfig {
   /// overlap are never drawn). > 0: every pair of the sample farther apart than this in the source and in
   /// the target (m).
   float min_sample_distance = 0.f;
+  /// > 0: RansacResult::hypotheses keeps the best this many distinct sampled models by PCL's inlier count
+  /// (PosePool, 5 deg / 0.10 m), for a later verification (RegistrarConfig::verify). 0: none kept.
+  int keep_hypotheses = 0;
+  /// Diagnostics: when set, every scored sample model is appended here with its count (not the refit).
+  std::vector<PoseCandidate>* hypothesis_log = nullptr;
 };
 
 struct RansacResult {
@@ -24,6 +30,8 @@ struct RansacResult {
   Eigen::Matrix4d T_target_source = Eigen::Matrix4d::Identity();
   std::vector<int> inliers;  ///< indices into the correspondence list
   int iterations = 0;
+  std::vector<PoseCandidate> hypotheses;  ///< keep_hypotheses > 0: sampled models, most inliers first (raw,
+                                          ///< not refit); source tag 0
 };
 
 /// Correspondence RANSAC (PCL SampleConsensusModelRegistration + RandomSampleConsensus, seeded) over

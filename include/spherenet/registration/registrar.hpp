@@ -8,6 +8,7 @@
 #include <spherenet/registration/compat_estimator.hpp>
 #include <spherenet/registration/icp.hpp>
 #include <spherenet/registration/matcher.hpp>
+#include <spherenet/registration/pose_verifier.hpp>
 #include <spherenet/registration/ransac.hpp>
 #include <spherenet/registration/scale.hpp>
 #include <spherenet/types.hpp>
@@ -75,6 +76,8 @@ struct RegistrarConfig {
   CompatConfig compat;                              ///< the SC2 estimator's settings
   CompatInput compat_input = CompatInput::Mutual;   ///< the SC2 estimator's correspondences
   CandidateConfig candidates;                       ///< TopK: neighbours per keypoint and direction
+  VerifyConfig verify;                              ///< cloud-level verification (pose_verifier.hpp), off
+                                                    ///< by default (top_k = 0)
   bool refine_icp = false;                          ///< point-to-plane ICP on the full clouds after RANSAC
   IcpConfig icp;
   TrustRule trust;
@@ -95,15 +98,18 @@ struct StageTimes {
   FeatureTimes source, target;  ///< zero when align() was given precomputed features
   double matching = 0.0;
   double ransac = 0.0;
-  double sc2 = 0.0;  ///< the compatibility-guided estimator (0 when it did not run)
+  double sc2 = 0.0;     ///< the compatibility-guided estimator (0 when it did not run)
+  double verify = 0.0;  ///< cloud-level verification (0 when off)
   double icp = 0.0;
-  double total() const { return source.total() + target.total() + matching + ransac + sc2 + icp; }
+  double total() const { return source.total() + target.total() + matching + ransac + sc2 + verify + icp; }
 };
 
 /// Keypoints and their descriptors for one cloud; reusable across many registrations.
 struct Features {
   Points keypoints;
   DescriptorMatrix descriptors;  ///< one L2-normalised row per keypoint
+  Points surface;  ///< the cloud voxel-downsampled for cloud-level verification (verification_surface); filled by
+                   ///< describe() only when RegistrarConfig::verify is on. Empty: align() uses the keypoints.
   FeatureTimes times;
 };
 
@@ -127,6 +133,9 @@ struct RegistrationResult {
   int sc2_verified_inliers = -1;     ///< RANSAC threshold (-1: not run or not converged)
   int sc2_hypotheses = 0;            ///< SC2: seeds that gave a hypothesis
   int sc2_candidates = 0;            ///< SC2: correspondences its graph was built on (after the cap)
+  int verify_candidates = 0;         ///< verification on: hypotheses that competed by surface overlap
+  double verify_overlap = -1.0;      ///< verification on: the kept transform's surface overlap (share)
+  bool verify_changed = false;       ///< verification on: it kept another transform than the inlier count would
   bool icp_refined = false;          ///< ICP ran and converged; T_target_source is its result
   double icp_fitness = 0.0;          ///< ICP: mean squared distance of the final correspondences (m^2)
   double icp_rmse = 0.0;             ///< ICP: sqrt(icp_fitness) (m)
@@ -155,6 +164,9 @@ class Registrar {
   const ScnnModel* model() const { return model_.get(); }
   /// The patch/voxel setting the SCNN descriptor runs at: the model's, with config.radius when set.
   SpheroidConfig spheroid_config() const;
+
+  /// The verification surface of a cloud (RegistrarConfig::verify's voxel), as describe() stores it.
+  Points verification_surface(const Points& cloud) const;
 
   /// (a) keypoints + descriptors of one cloud. `stream` separates the random streams of different
   /// clouds under one seed (e.g. 0 for source, 1 for target). Throws InputError for too few points.
