@@ -366,6 +366,21 @@ void declare_estimator_flags(Parser& p, RegistrarConfig& c, std::string& estimat
            "sc2: at most this many correspondences in the graph (best first; cost grows as N^2)");
   p.option("--sc2-tau-ratio", c.compat.compatibility_ratio, between(0.1, 20.0),
            "sc2: pair compatibility threshold = this x the RANSAC threshold");
+  p.option("--verify-top-k", c.verify.top_k, 0, 10000,
+           "cloud-level verification: each estimator's best K distinct hypotheses (and its result), refit, compete "
+           "by surface overlap (0: off, the inlier count decides)");
+  p.option("--verify-distance-ratio", c.verify.distance_ratio, between(0.1, 20.0),
+           "verification: overlap distance = this x the RANSAC threshold");
+  p.option("--verify-voxel-ratio", c.verify.voxel_ratio, between(0.0, 20.0),
+           "verification: surfaces voxel-downsampled at this x the RANSAC threshold (0: full clouds)");
+  p.option("--verify-min-variation", c.verify.min_variation, between(0.0, 1.0),
+           "verification: only points whose surface variation is at least this score (0: all; planes ~0)");
+  p.option("--verify-min-inlier-share", c.verify.min_inlier_share, between(0.0, 1.0),
+           "verification: a hypothesis needs at least this x the best one's inlier count");
+  p.option("--verify-max-points", c.verify.max_source_points, 1, 1000000,
+           "verification: source surface samples scored per hypothesis");
+  p.flag("--verify-overlap-only", c.verify.overlap_only,
+         "verification: score by the surface overlap alone (default: overlap x inlier count)");
 }
 
 }  // namespace spherenet::cli

@@ -143,7 +143,7 @@ struct RegistrarConfig;
 namespace spherenet::cli {
 
 /// The estimator flags spherenet_register and spherenet_benchmark share (--estimator, --sc2-input, --sc2-k,
-/// --sc2-max-candidates, --sc2-tau-ratio), bound to `config` and to the two choice texts.
+/// --sc2-max-candidates, --sc2-tau-ratio, --verify-*), bound to `config` and to the two choice texts.
 void declare_estimator_flags(Parser& p, RegistrarConfig& config, std::string& estimator, std::string& sc2_input);
 
 }  // namespace spherenet::cli

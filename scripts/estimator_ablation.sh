@@ -3,7 +3,9 @@
 # The estimator ablation of README "Low overlap: estimator ablation" (issue 11): {ransac, sc2, both, sc2 top-k}
 # x {SCNN default model, FPFH} on a synthetic 3DLoMatch-range set and on 3dmatch-mini (clean + noise 1-4,
 # 5000/1000/500 keypoints). Descriptors are cached (--cache), so each estimator re-run only re-estimates.
-#   scripts/estimator_ablation.sh BUILD_DIR OUT_DIR [tune|synth|mini]...
+#   scripts/estimator_ablation.sh BUILD_DIR OUT_DIR [tune|synth|mini|vtune|vsynth|vmini]...
+# v*: the cloud-level verification (--verify-top-k) against the same estimators without it, on the same
+# sets (THREADS=1 for the runs of README's verification tables; the default 2 for the older ones).
 # tune: seed-5151 synthetic set (constants are chosen here); synth: seed-4242 set (reported; first 100 of its 139
 # 3DLoMatch-range pairs); mini: 3dmatch-mini. The data sets:
 #   spherenet_synth --out data_gen/h11_tune_5151 --seed 5151 --scenes 2 --fragments 20 --prefix synth-tune
@@ -17,9 +19,14 @@ out=${2:?out dir}
 shift 2
 bench="$build/spherenet_benchmark"
 methods="scnn,fpfh"
-common=(--methods "$methods" --seed 42 --threads 2 --no-progress)
+common=(--methods "$methods" --seed 42 --threads "${THREADS:-2}" --no-progress)
 variants=("ransac:--estimator ransac" "sc2:--estimator sc2" "both:--estimator both"
           "sc2topk:--estimator sc2 --sc2-input topk --sc2-k 3")
+# Verification runs: baselines re-run in the same session (timings comparable), then each estimator with
+# --verify-top-k (RANSAC: its best 10 distinct sampled models; SC2 and both: 5 per estimator).
+vvariants=("v_ransac:--estimator ransac" "v_sc2:--estimator sc2" "v_both:--estimator both"
+           "v_ransacv10:--estimator ransac --verify-top-k 10" "v_sc2v5:--estimator sc2 --verify-top-k 5"
+           "v_bothv5:--estimator both --verify-top-k 5")
 run() {  # name dataset cache args...
   local name=$1 dataset=$2 cache=$3
   shift 3
@@ -57,6 +64,26 @@ for part in "$@"; do
           # shellcheck disable=SC2086
           run "mini_${v%%:*}_noise$n" "$d" "$out/cache_mini" --benchmark 3DMatch --keypoints 5000 --noise $n ${v#*:}
         done
+      done ;;
+    vtune)
+      d=$root/data_gen/h11_tune_5151
+      for v in "${vvariants[@]}" "v_sc2v10:--estimator sc2 --verify-top-k 10" "v_sc2v20:--estimator sc2 --verify-top-k 20" \
+               "v_sc2v5ov:--estimator sc2 --verify-top-k 5 --verify-overlap-only" \
+               "v_sc2v5all:--estimator sc2 --verify-top-k 5 --verify-min-variation 0"; do
+        # shellcheck disable=SC2086
+        run "tune_${v%%:*}" "$d" "$out/cache_tune" --benchmark 3DLoMatch --keypoints 5000 ${v#*:}
+      done ;;
+    vsynth)
+      d=$root/data_gen/h11_lomatch_4242
+      for v in "${vvariants[@]}"; do
+        # shellcheck disable=SC2086
+        run "synth_${v%%:*}" "$d" "$out/cache_synth" --benchmark 3DLoMatch --max-pairs 100 --keypoints 5000 ${v#*:}
+      done ;;
+    vmini)
+      d=$root/../shared/benchmarks/3dmatch-mini
+      for v in "${vvariants[@]}"; do
+        # shellcheck disable=SC2086
+        run "mini_${v%%:*}_clean" "$d" "$out/cache_mini" --benchmark both --keypoints 5000,1000,500 ${v#*:}
       done ;;
     *) echo "unknown part $part" >&2; exit 2 ;;
   esac

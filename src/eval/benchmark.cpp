@@ -167,6 +167,9 @@ class FragmentDescriber {
       }
       if (!file.empty()) write_cache(file, ckey, *entry);
     }
+    // Cloud-level verification needs the fragment's surface, which the descriptor cache does not hold.
+    if (reg_.config().verify.top_k > 0 && entry->features.surface.empty())
+      entry->features.surface = reg_.verification_surface(load_input(f));
     stats.seconds_describe += entry->seconds;  // cache hits report the time it took when computed
     ++stats.fragments_described;
     return *(memory_[key] = std::move(entry));
@@ -400,7 +403,7 @@ PairMetrics evaluate_pair(const Grid& g, const Dataset& d, const GtPair& p, cons
   const RegistrationResult r = registrar.align(src.features, tgt.features);
   pm.seconds_align = w.seconds();
   pm.seconds_match = r.times.matching;
-  pm.seconds_ransac = r.times.ransac + r.times.sc2;  // the estimation, whichever estimator ran
+  pm.seconds_ransac = r.times.ransac + r.times.sc2 + r.times.verify;  // the estimation, whichever estimator ran
   if (r.estimator == EstimatorKind::Sc2) ++run.sc2_wins;
   if (r.estimator_fallback) ++run.sc2_fallbacks;
   // Rotated benchmark: GT and Info follow the per-fragment rotations (identity otherwise).
@@ -552,7 +555,14 @@ BenchmarkReport run_benchmark(const BenchmarkConfig& cfg) {
                  (cfg.registrar.compat_input == CompatInput::TopK ? " k=" + std::to_string(cfg.registrar.candidates.k)
                                                                   : std::string()) +
                  ", cap " + std::to_string(cfg.registrar.compat.max_candidates) + ", tau ratio " +
-                 std::to_string(cfg.registrar.compat.compatibility_ratio) + ")"));
+                 std::to_string(cfg.registrar.compat.compatibility_ratio) + ")") +
+      (cfg.registrar.verify.top_k > 0
+           ? "; cloud-level verification: top " + std::to_string(cfg.registrar.verify.top_k) +
+                 " distinct hypotheses per estimator by surface overlap (distance ratio " +
+                 std::to_string(cfg.registrar.verify.distance_ratio) + ", min variation " +
+                 std::to_string(cfg.registrar.verify.min_variation) + ", min inlier share " +
+                 std::to_string(cfg.registrar.verify.min_inlier_share) + ")"
+           : std::string()));
   if (cfg.registrar.estimator != EstimatorKind::Ransac)
     for (const auto& run : report.runs) {
       const int evaluated = static_cast<int>(
