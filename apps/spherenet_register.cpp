@@ -3,6 +3,7 @@
 #include "cli_args.hpp"
 
 #include <spherenet/eval/metrics.hpp>
+#include <spherenet/features/scnn_model.hpp>
 #include <spherenet/io/cloud_io.hpp>
 #include <spherenet/registration/registrar.hpp>
 #include <spherenet/registration/result_json.hpp>
@@ -46,7 +47,9 @@ void declare(cli::Parser& p, Options& o) {
            "a known scale instead of auto: object R = 0.05 m, indoor 0.30 m, outdoor (LiDAR) 2.0 m");
   p.section("descriptor");
   p.choice("--descriptor", o.descriptor, {"scnn", "fpfh"}, "scnn: the SphereNet model; fpfh: the classic baseline");
-  p.option("--model", c.model_path, "FILE", "SphereNet TorchScript model (default: the bundled spherenet_default.pt)");
+  p.option("--model", c.model_path, "FILE",
+           "SphereNet TorchScript model (default: the bundled model trained nearest the run's scale: "
+           "spherenet_default.pt, indoor R 0.30 m, or spherenet_outdoor.pt, street LiDAR R 2.0 m)");
   p.option("--keypoints", c.num_keypoints, 1, 10000000, "random keypoints per cloud (all points if fewer)");
   p.option("--voxel", c.keypoint_voxel_size, cli::off_or(1e-4, 1e3),
            "scnn: sample keypoints on a copy downsampled to this voxel (m); 0 = on the full cloud");
@@ -119,6 +122,22 @@ ScaleChoice resolve_scale(const Options& o, const PointsD& source, const PointsD
   return c;
 }
 
+// With no --model, the bundled model trained nearest the run's scale (auto: the data's R estimate; the
+// indoor default or the outdoor model); the scale is then resolved against that model's R.
+std::string choose_bundled_model(const Options& o, const PointsD& source, const PointsD& target) {
+  const std::vector<std::string> paths = bundled_model_paths();
+  if (paths.size() < 2) return "";  // only the default (or none: loading says so)
+  std::vector<float> radii;
+  for (const auto& path : paths) radii.push_back(read_model_info(path).spheroid.radius);
+  float wanted = o.radius_value;
+  if (!(wanted > 0.f) && !o.preset.empty()) wanted = preset_radius(parse_scale_preset(o.preset));
+  if (!(wanted > 0.f)) {
+    const ScaleChoice c = choose_radius(source, target, radii.front());
+    wanted = c.extent > 0.0 ? c.estimate : radii.front();
+  }
+  return paths[static_cast<std::size_t>(nearest_model_radius(wanted, radii))];
+}
+
 RegistrarConfig scaled_config(const Options& o, const cli::Parser& p, float radius) {
   RegistrarConfig c = o.config;
   apply_radius(c, radius);
@@ -171,7 +190,10 @@ int run(int argc, char** argv) {
       std::cerr << "spherenet_register: warning: " << o.clouds[cloud == &source ? 0 : 1] << ": " << w << "\n";
   const double load_s = total.seconds();
   std::shared_ptr<const ScnnModel> model;
-  if (o.config.descriptor == DescriptorKind::Scnn) model = Registrar::load_model(o.config);
+  if (o.config.descriptor == DescriptorKind::Scnn) {
+    if (!parser.given("--model")) o.config.model_path = choose_bundled_model(o, source.points, target.points);
+    model = Registrar::load_model(o.config);
+  }
   const float model_radius = model ? model->info().spheroid.radius : kReferenceRadius;
   const ScaleChoice scale = resolve_scale(o, source.points, target.points, model_radius);
   const RegistrarConfig config = scaled_config(o, parser, scale.radius);

@@ -183,6 +183,25 @@ contains "preset outdoor" "scale: R = 2.000 m (--preset outdoor); RANSAC thresho
 check "radius with explicit threshold" 0 "$reg" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --descriptor fpfh \
   --keypoints 500 --radius 0.6 --threshold 0.07
 contains "radius with explicit threshold" "scale: R = 0.600 m (--radius); RANSAC threshold 0.070 m, FPFH voxel 0.100 m"
+# With no --model the bundled model trained nearest the run's scale is used: a model dir with an indoor
+# (R 0.3) and an outdoor (R 2.0) fixture; the exit code of random weights does not matter here.
+if [ -f "$fixtures/tiny_scnn_r2.pt" ]; then
+  mkdir -p "$tmp/models"
+  cp "$fixtures/tiny_scnn.pt" "$tmp/models/spherenet_default.pt"
+  cp "$fixtures/tiny_scnn_r2.pt" "$tmp/models/spherenet_outdoor.pt"
+  for want in "outdoor:spherenet_outdoor.pt:R = 2.000 m" "indoor:spherenet_default.pt:R = 0.300 m"; do
+    IFS=: read -r preset file scale <<<"$want"
+    SPHERENET_MODEL_DIR=$tmp/models "$reg" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --keypoints 100 \
+      --preset "$preset" >"$tmp/out" 2>&1
+    contains "bundled model for --preset $preset" "$tmp/models/$file"
+    contains "bundled model for --preset $preset" "$scale"
+  done
+  SPHERENET_MODEL_DIR=$tmp/models "$reg" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --keypoints 100 >"$tmp/out" 2>&1
+  contains "bundled model for auto (a room)" "$tmp/models/spherenet_default.pt"
+  SPHERENET_MODEL_DIR=$tmp/models "$reg" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --keypoints 100 \
+    --model "$fixtures/tiny_scnn.pt" --preset outdoor >"$tmp/out" 2>&1
+  contains "--model wins over the bundled choice" "$fixtures/tiny_scnn.pt"
+fi
 check "bad radius" 2 "$reg" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --radius big
 check "zero radius" 2 "$reg" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --radius 0
 check "radius and preset" 2 "$reg" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --radius 0.1 --preset object

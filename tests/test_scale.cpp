@@ -99,6 +99,17 @@ TEST(Scale, AutoSnapsToTheModelRadiusNearItsScaleAndFollowsTheSmallerCloud) {
   EXPECT_THROW(choose_radius_from_extents(1.0, 1.0, 0.f), InputError);
 }
 
+TEST(Scale, NearestModelRadiusInLogScale) {
+  const std::vector<float> bundled = {0.30f, 2.0f};
+  EXPECT_EQ(nearest_model_radius(0.026f, bundled), 0);  // an object: the indoor model
+  EXPECT_EQ(nearest_model_radius(0.30f, bundled), 0);
+  EXPECT_EQ(nearest_model_radius(0.70f, bundled), 0);  // below the geometric mean 0.775 m
+  EXPECT_EQ(nearest_model_radius(0.85f, bundled), 1);
+  EXPECT_EQ(nearest_model_radius(6.0f, bundled), 1);
+  EXPECT_EQ(nearest_model_radius(1.0f, {0.5f, 2.0f}), 0);  // a tie: the first
+  EXPECT_EQ(nearest_model_radius(1.0f, {}), -1);
+}
+
 TEST(Scale, RegistrarDescribesAtTheConfiguredRadius) {
   RegistrarConfig c;
   c.descriptor = DescriptorKind::Fpfh;

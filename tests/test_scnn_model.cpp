@@ -217,6 +217,38 @@ TEST(ScnnModel, RejectsMetadataThatDoesNotFitTheNetwork) {
   expect_input_error(fixture("tiny_scnn_badbins.pt"), "forward");
 }
 
+TEST(ScnnModel, MetadataAloneReadsWithoutLoadingAndRejectsWhatTheLoaderRejects) {
+  const ModelInfo info = read_model_info(fixture("tiny_scnn.pt"));
+  const ScnnModel m(fixture("tiny_scnn.pt"), fp32());
+  EXPECT_EQ(info.name, m.info().name);
+  EXPECT_EQ(info.spheroid.radius, m.info().spheroid.radius);
+  EXPECT_EQ(info.descriptor_dim, m.info().descriptor_dim);
+  EXPECT_TRUE(read_model_info(fixture("tiny_scnn_msf.pt")).spheroid.voxel.msf);
+  auto expect_error = [](const std::string& path, const std::string& text) {
+    try {
+      read_model_info(path);
+      ADD_FAILURE() << path << ": no error";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(text), std::string::npos) << e.what();
+    }
+  };
+  expect_error(fixture("no_such_model.pt"), "not found");
+  expect_error(fixture("tiny_scnn_nometa.pt"), "spherenet.json");
+  expect_error(fixture("tiny_scnn_badjson.pt"), "JSON");
+  const std::string garbage = test::fixture_dir() + "/garbage_meta_model.pt";
+  std::ofstream(garbage, std::ios::binary) << std::string(3000, 'x');
+  expect_error(garbage, "TorchScript");
+}
+
+TEST(ScnnModel, BundledModelsAreFilesAndTheDefaultComesFirst) {
+  const std::vector<std::string> paths = bundled_model_paths();
+  for (const auto& p : paths) EXPECT_TRUE(test::exists(p)) << p;
+  if (!default_model_path().empty()) {
+    ASSERT_FALSE(paths.empty());
+    EXPECT_EQ(paths.front(), default_model_path());
+  }
+}
+
 TEST(ScnnModel, DefaultModelPathIsEmptyOrAFile) {
   const std::string p = default_model_path();
   if (!p.empty()) {

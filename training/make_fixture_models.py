@@ -6,6 +6,7 @@
 Writes (all from one seed, through export_model.export, i.e. the code path real models take):
   tiny_scnn.pt            plain grid 1 x 15 x 20 x 40, descriptor 32
   tiny_scnn_msf.pt        MSF grid 3 x 5 x 20 x 40, descriptor 32
+  tiny_scnn_r2.pt         tiny_scnn.pt with radius 2.0 (an "outdoor" model for choosing bundled models by scale)
   tiny_scnn_nometa.pt     valid TorchScript without spherenet.json
   tiny_scnn_baddim.pt     metadata says descriptor_dim 16, the network gives 32
   tiny_scnn_badbins.pt    metadata says n_r 9: the radial axis does not collapse to 1 -> forward fails
@@ -85,6 +86,7 @@ def main() -> None:
         write_parity(out(stem + ".pt"), out(stem + "_parity.bin"), model.spec.input_shape(1), gen)
         if msf:
             continue
+        ex.export(model, dict(meta_common, radius=2.0), out("tiny_scnn_r2.pt"))
         ex.export(model, dict(meta_common), out("tiny_scnn_nometa.pt"), with_metadata=False)
         ex.export(model, dict(meta_common, descriptor_dim=16), out("tiny_scnn_baddim.pt"), validate=False)
         ex.export(model, dict(meta_common, n_r=9), out("tiny_scnn_badbins.pt"), validate=False)

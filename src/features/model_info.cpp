@@ -84,14 +84,23 @@ bool cpu_has_fast_bf16() {
 #endif
 }
 
-std::string default_model_path() {
-  // $SPHERENET_MODEL_DIR first (a user's own default), then the data roots of find_data_file().
+std::string bundled_model_path(const std::string& file) {
+  // $SPHERENET_MODEL_DIR first (a user's own models), then the data roots of find_data_file().
   if (const char* env = std::getenv("SPHERENET_MODEL_DIR"); env != nullptr && *env != '\0') {
-    const std::filesystem::path p = std::filesystem::path(env) / "spherenet_default.pt";
+    const std::filesystem::path p = std::filesystem::path(env) / file;
     std::error_code ec;
     if (std::filesystem::is_regular_file(p, ec)) return p.string();
   }
-  return find_data_file("models/spherenet_default.pt");
+  return find_data_file("models/" + file);
+}
+
+std::string default_model_path() { return bundled_model_path(kDefaultModelFile); }
+
+std::vector<std::string> bundled_model_paths() {
+  std::vector<std::string> out;
+  for (const char* file : {kDefaultModelFile, kOutdoorModelFile})
+    if (std::string path = bundled_model_path(file); !path.empty()) out.push_back(path);
+  return out;
 }
 
 }  // namespace spherenet

@@ -17,12 +17,16 @@ ScnnModel::~ScnnModel() = default;
 DescriptorMatrix ScnnModel::describe(const float*, int) const {
   throw std::logic_error("ScnnModel::describe without libtorch");
 }
+ModelInfo read_model_info(const std::string&) {
+  throw InputError("this spherenet was built without libtorch (SPHERENET_WITH_TORCH=OFF): no scnn model can be read");
+}
 }  // namespace spherenet
 #else
 
 #include <omp.h>
 
 #include <ATen/Parallel.h>
+#include <caffe2/serialize/inline_container.h>
 #include <torch/script.h>
 
 #include <cctype>
@@ -61,6 +65,28 @@ class ThreadScope {
 };
 
 }  // namespace
+
+ModelInfo read_model_info(const std::string& path) {
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec)) throw InputError("model file not found: " + path);
+  std::string json;
+  try {
+    caffe2::serialize::PyTorchStreamReader archive(path);
+    const std::string record = std::string("extra/") + kMetadataFile;
+    if (archive.hasRecord(record)) {
+      auto [data, size] = archive.getRecord(record);
+      json.assign(static_cast<const char*>(data.get()), size);
+    }
+  } catch (const std::exception& e) {
+    std::string what = e.what();
+    throw InputError("model file " + path +
+                     " is not a readable TorchScript archive: " + what.substr(0, what.find('\n')));
+  }
+  if (json.empty())
+    throw InputError("model file " + path + " has no " + kMetadataFile +
+                     " metadata (export it with training/export_model.py)");
+  return parse_model_info(json, path);
+}
 
 struct ScnnModel::Impl {
   torch::jit::script::Module module;

@@ -100,6 +100,19 @@ ScaleChoice choose_radius(const PointsD& source, const PointsD& target, float mo
   return choose_radius_from_extents(robust_extent(source), robust_extent(target), model_radius);
 }
 
+int nearest_model_radius(float radius, const std::vector<float>& model_radii) {
+  int best = -1;
+  double best_gap = 0.0;
+  for (std::size_t i = 0; i < model_radii.size(); ++i) {
+    const double gap = std::abs(std::log(static_cast<double>(radius) / model_radii[i]));
+    if (best < 0 || gap < best_gap) {
+      best = static_cast<int>(i);
+      best_gap = gap;
+    }
+  }
+  return best;
+}
+
 ScaleChoice choose_radius_from_extents(double es, double et, float model_radius) {
   if (!(model_radius > 0.f)) throw InputError("choose_radius: the model radius must be positive");
   ScaleChoice c;

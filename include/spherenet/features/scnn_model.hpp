@@ -10,6 +10,7 @@
 
 #include <memory>
 #include <string>
+#include <vector>
 
 namespace spherenet {
 
@@ -61,9 +62,23 @@ inline constexpr const char* kModelMetadataFile = "spherenet.json";
 /// Validates the metadata JSON of model file `path` (named in errors); InputError for anything wrong.
 ModelInfo parse_model_info(const std::string& json, const std::string& path);
 
-/// The bundled default model, spherenet_default.pt, looked up in $SPHERENET_MODEL_DIR, then as
-/// models/spherenet_default.pt by find_data_file() (beside the library; no compiled-in path); empty
-/// string if none is present.
+/// The metadata of model file `path` without loading the network (reads only the archive's metadata
+/// record: cheap). Same errors as ScnnModel's constructor for a missing, unreadable or metadata-less file.
+ModelInfo read_model_info(const std::string& path);
+
+/// The bundled models: the default (indoor scans, R = 0.30 m; also used for objects) and the outdoor model
+/// (street LiDAR, R = 2.0 m). models/README.md has their cards.
+inline constexpr const char* kDefaultModelFile = "spherenet_default.pt";
+inline constexpr const char* kOutdoorModelFile = "spherenet_outdoor.pt";
+
+/// Bundled model `file` looked up in $SPHERENET_MODEL_DIR, then as models/<file> by find_data_file()
+/// (beside the library; no compiled-in path); empty string if none is present.
+std::string bundled_model_path(const std::string& file);
+
+/// The bundled default model (kDefaultModelFile); empty string if absent.
 std::string default_model_path();
+
+/// Paths of the bundled models present, the default first (for choosing one by scale).
+std::vector<std::string> bundled_model_paths();
 
 }  // namespace spherenet

@@ -17,6 +17,7 @@
 #include <spherenet/types.hpp>
 
 #include <string>
+#include <vector>
 
 namespace spherenet {
 
@@ -56,6 +57,11 @@ struct ScaleChoice {
 /// trained at) snaps to it: a trained scale is used unless the data is clearly of another one.
 ScaleChoice choose_radius(const Points& source, const Points& target, float model_radius);
 ScaleChoice choose_radius(const PointsD& source, const PointsD& target, float model_radius);
+/// Which of several models suits a radius: the index of the trained radius nearest to `radius` in log
+/// scale (ties: the first); -1 for an empty list. Used to pick a bundled model (indoor 0.30 m, outdoor
+/// 2.0 m) for the run's scale before snapping to it.
+int nearest_model_radius(float radius, const std::vector<float>& model_radii);
+
 /// The same rule on robust_extent() values (m) already known.
 ScaleChoice choose_radius_from_extents(double source_extent, double target_extent, float model_radius);
 
