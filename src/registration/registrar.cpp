@@ -219,7 +219,11 @@ Features Registrar::describe(const Points& cloud, std::uint64_t stream) const {
   f.keypoints = gather(base, random_keypoint_indices(base.size(), config_.num_keypoints, mix_seed(seed, kKeypoints)));
   f.times.keypoints = watch.seconds();
   compute_descriptors(cloud, base, seed, f);
-  if (config_.verify.top_k > 0) f.surface = verification_surface(cloud);
+  if (config_.verify.top_k > 0) {
+    watch.reset();
+    f.surface = verification_surface(cloud);
+    f.times.downsample += watch.seconds();
+  }
   return f;
 }
 
@@ -238,7 +242,11 @@ Features Registrar::describe_at(const Points& cloud, Points keypoints, std::uint
       fpfh && config_.fpfh.voxel_size > 0.f ? voxel_downsample(cloud, config_.fpfh.voxel_size) : Points();
   compute_descriptors(cloud, fpfh && config_.fpfh.voxel_size > 0.f ? surface : cloud, mix_seed(config_.seed, stream),
                       f);
-  if (config_.verify.top_k > 0) f.surface = verification_surface(cloud);
+  if (config_.verify.top_k > 0) {
+    Stopwatch watch;
+    f.surface = verification_surface(cloud);
+    f.times.downsample += watch.seconds();
+  }
   return f;
 }
 

@@ -85,7 +85,7 @@ struct RegistrarConfig {
 
 /// Seconds spent describing one cloud, by stage (a stage the descriptor does not run stays 0).
 struct FeatureTimes {
-  double downsample = 0.0;  ///< voxel grid for keypoint sampling / the FPFH surface
+  double downsample = 0.0;  ///< voxel grid for keypoint sampling / the FPFH surface / the verification surface
   double keypoints = 0.0;
   double fpfh = 0.0;       ///< FPFH: normals + histograms
   double spheroids = 0.0;  ///< SCNN: patches + LRF + spherical voxels
