@@ -3,7 +3,7 @@
 # The estimator ablation of README "Low overlap: estimator ablation" (issue 11): {ransac, sc2, both, sc2 top-k}
 # x {SCNN default model, FPFH} on a synthetic 3DLoMatch-range set and on 3dmatch-mini (clean + noise 1-4,
 # 5000/1000/500 keypoints). Descriptors are cached (--cache), so each estimator re-run only re-estimates.
-#   scripts/estimator_ablation.sh BUILD_DIR OUT_DIR [tune|synth|mini|vtune|vsynth|vmini]...
+#   scripts/estimator_ablation.sh BUILD_DIR OUT_DIR [tune|synth|mini|vtune|vsynth|vmini|vnoise]...
 # v*: the cloud-level verification (--verify-top-k) against the same estimators without it, on the same
 # sets (THREADS=1 for the runs of README's verification tables; the default 2 for the older ones).
 # tune: seed-5151 synthetic set (constants are chosen here); synth: seed-4242 set (reported; first 100 of its 139
@@ -84,6 +84,14 @@ for part in "$@"; do
       for v in "${vvariants[@]}"; do
         # shellcheck disable=SC2086
         run "mini_${v%%:*}_clean" "$d" "$out/cache_mini" --benchmark both --keypoints 5000,1000,500 ${v#*:}
+      done ;;
+    vnoise)
+      d=$root/../shared/benchmarks/3dmatch-mini
+      for v in "${vvariants[@]}"; do
+        for n in 1 2 3 4; do
+          # shellcheck disable=SC2086
+          run "mini_${v%%:*}_noise$n" "$d" "$out/cache_mini" --benchmark 3DMatch --keypoints 5000 --noise $n ${v#*:}
+        done
       done ;;
     *) echo "unknown part $part" >&2; exit 2 ;;
   esac
