@@ -379,6 +379,11 @@ void declare_estimator_flags(Parser& p, RegistrarConfig& c, std::string& estimat
            "verification: a hypothesis needs at least this x the best one's inlier count");
   p.option("--verify-max-points", c.verify.max_source_points, 1, 1000000,
            "verification: source surface samples scored per hypothesis");
+  p.option("--verify-candidates", c.verify.candidate_k, 0, 64,
+           "verification: count each hypothesis' inliers over the top-K candidates of both directions (one more "
+           "matching pass; 0: over the mutual matches)");
+  p.flag("--verify-inliers-only", c.verify.inliers_only,
+         "verification: score by the inlier count alone (with --verify-candidates: over the candidates)");
   p.flag("--verify-overlap-only", c.verify.overlap_only,
          "verification: score by the surface overlap alone (default: overlap x inlier count)");
 }

@@ -3,7 +3,7 @@
 # The estimator ablation of README "Low overlap: estimator ablation" (issue 11): {ransac, sc2, both, sc2 top-k}
 # x {SCNN default model, FPFH} on a synthetic 3DLoMatch-range set and on 3dmatch-mini (clean + noise 1-4,
 # 5000/1000/500 keypoints). Descriptors are cached (--cache), so each estimator re-run only re-estimates.
-#   scripts/estimator_ablation.sh BUILD_DIR OUT_DIR [tune|synth|mini|vtune|vsynth|vmini|vnoise]...
+#   scripts/estimator_ablation.sh BUILD_DIR OUT_DIR [tune|synth|mini|vtune|vsynth|vsynthkp|vmini|vnoise|ctune|csynth]...
 # v*: the cloud-level verification (--verify-top-k) against the same estimators without it, on the same
 # sets (THREADS=1 for the runs of README's verification tables; the default 2 for the older ones).
 # tune: seed-5151 synthetic set (constants are chosen here); synth: seed-4242 set (reported; first 100 of its 139
@@ -27,6 +27,9 @@ variants=("ransac:--estimator ransac" "sc2:--estimator sc2" "both:--estimator bo
 vvariants=("v_ransac:--estimator ransac" "v_sc2:--estimator sc2" "v_both:--estimator both"
            "v_ransacv10:--estimator ransac --verify-top-k 10" "v_sc2v5:--estimator sc2 --verify-top-k 5"
            "v_bothv5:--estimator both --verify-top-k 5")
+# Inliers re-counted over the top-3 candidates of both directions (a second matching pass).
+cvariants=("v_sc2v10c3i:--estimator sc2 --verify-top-k 10 --verify-candidates 3 --verify-inliers-only"
+           "v_bothv10c3i:--estimator both --verify-top-k 10 --verify-candidates 3 --verify-inliers-only")
 run() {  # name dataset cache args...
   local name=$1 dataset=$2 cache=$3
   shift 3
@@ -69,7 +72,16 @@ for part in "$@"; do
       d=$root/data_gen/h11_tune_5151
       for v in "${vvariants[@]}" "v_sc2v10:--estimator sc2 --verify-top-k 10" "v_sc2v20:--estimator sc2 --verify-top-k 20" \
                "v_sc2v5ov:--estimator sc2 --verify-top-k 5 --verify-overlap-only" \
-               "v_sc2v5all:--estimator sc2 --verify-top-k 5 --verify-min-variation 0"; do
+               "v_sc2v5all:--estimator sc2 --verify-top-k 5 --verify-min-variation 0" \
+               "v_sc2v10c3i:--estimator sc2 --verify-top-k 10 --verify-candidates 3 --verify-inliers-only" \
+               "v_bothv10c3i:--estimator both --verify-top-k 10 --verify-candidates 3 --verify-inliers-only" \
+               "v_ransacv10c3i:--estimator ransac --verify-top-k 10 --verify-candidates 3 --verify-inliers-only"; do
+        # shellcheck disable=SC2086
+        run "tune_${v%%:*}" "$d" "$out/cache_tune" --benchmark 3DLoMatch --keypoints 5000 ${v#*:}
+      done ;;
+    ctune)  # the candidate-count variants alone on the tuning set
+      d=$root/data_gen/h11_tune_5151
+      for v in "${cvariants[@]}" "v_ransacv10c3i:--estimator ransac --verify-top-k 10 --verify-candidates 3 --verify-inliers-only"; do
         # shellcheck disable=SC2086
         run "tune_${v%%:*}" "$d" "$out/cache_tune" --benchmark 3DLoMatch --keypoints 5000 ${v#*:}
       done ;;
@@ -78,6 +90,27 @@ for part in "$@"; do
       for v in "${vvariants[@]}"; do
         # shellcheck disable=SC2086
         run "synth_${v%%:*}" "$d" "$out/cache_synth" --benchmark 3DLoMatch --max-pairs 100 --keypoints 5000 ${v#*:}
+      done ;;
+    vsynthkp)
+      d=$root/data_gen/h11_lomatch_4242
+      for v in "${vvariants[@]}"; do
+        # shellcheck disable=SC2086
+        run "synthkp_${v%%:*}" "$d" "$out/cache_synth" --benchmark 3DLoMatch --max-pairs 100 --keypoints 1000,500 ${v#*:}
+      done ;;
+    csynth)  # the candidate-count variants on the report set and 3dmatch-mini (clean, noise 1-4)
+      d=$root/data_gen/h11_lomatch_4242
+      for v in "${cvariants[@]}"; do
+        # shellcheck disable=SC2086
+        run "synth_${v%%:*}" "$d" "$out/cache_synth" --benchmark 3DLoMatch --max-pairs 100 --keypoints 5000 ${v#*:}
+      done
+      d=$root/../shared/benchmarks/3dmatch-mini
+      for v in "${cvariants[@]}"; do
+        # shellcheck disable=SC2086
+        run "mini_${v%%:*}_clean" "$d" "$out/cache_mini" --benchmark both --keypoints 5000,1000,500 ${v#*:}
+        for n in 1 2 3 4; do
+          # shellcheck disable=SC2086
+          run "mini_${v%%:*}_noise$n" "$d" "$out/cache_mini" --benchmark 3DMatch --keypoints 5000 --noise $n ${v#*:}
+        done
       done ;;
     vmini)
       d=$root/../shared/benchmarks/3dmatch-mini

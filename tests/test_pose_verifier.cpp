@@ -193,6 +193,35 @@ TEST(PoseVerifier, SurfaceOverlapMeasuresTheShareOnTheTarget) {
   EXPECT_THROW(SurfaceOverlap(src, dst, 0.f), InputError);
 }
 
+TEST(PoseVerifier, ScoreModesAndSupportCounts) {
+  // A: more inliers, laid beside the target; B: fewer inliers, on the target.
+  const Points cloud = boxes(10, 3);
+  VerifyConfig vc;
+  vc.min_variation = 0.f;
+  const Points surface = verification_surface(cloud, vc, kThreshold);
+  const SurfaceOverlap ov(surface, surface, kThreshold);
+  const Eigen::Matrix4d far = motion(0, {20.0, 0, 0}), on = Eigen::Matrix4d::Identity();
+  const std::vector<PoseCandidate> both = {{far, 60, -1.0, 0}, {on, 40, -1.0, 1}};
+  std::vector<PoseCandidate> c = both;
+  EXPECT_EQ(choose_by_overlap(c, ov, 0.25), 1);  // overlap x inliers
+  EXPECT_GT(c[1].overlap, 0.97);
+  EXPECT_LT(c[0].overlap, 0.01);
+  c = both;
+  EXPECT_EQ(choose_by_overlap(c, ov, 0.25, true), 1);  // overlap alone
+  c = both;
+  EXPECT_EQ(choose_by_overlap(c, ov, 0.25, false, true), 0);  // inliers alone
+  const std::vector<int> support = {10, 50};                  // e.g. counted over a candidate list
+  c = both;
+  EXPECT_EQ(choose_by_overlap(c, ov, 0.25, false, true, &support), 1);
+  c = both;
+  EXPECT_EQ(choose_by_overlap(c, ov, 0.9), 0);  // B has under 90% of A's inliers: out
+  c = both;
+  const std::vector<int> wrong_size = {1};
+  EXPECT_THROW(choose_by_overlap(c, ov, 0.25, false, false, &wrong_size), std::invalid_argument);
+  std::vector<PoseCandidate> none;
+  EXPECT_EQ(choose_by_overlap(none, ov, 0.25), -1);
+}
+
 TEST(PoseVerifier, StructureFilterDropsPlanes) {
   // A 2 x 2 m plane (1 cm grid) and a 30 cm cube of clutter above it: with min_variation only the clutter
   // survives.
@@ -257,6 +286,24 @@ TEST(PoseVerifier, MinInlierShareGuardsAgainstUnsupportedPoses) {
   EXPECT_FALSE(r.verify_changed);
 }
 
+TEST(PoseVerifier, CandidateCountsUseTheTopKList) {
+  // With --verify-candidates the score's count runs over the top-3 candidates of both directions (here the
+  // mutual pairs plus random neighbours): overlap x count still keeps the true motion; the count alone keeps
+  // the wrong one, which has more matches in any list.
+  TwoMotions s = two_motions(40, 60, 200, 11);
+  for (bool inliers_only : {false, true}) {
+    RegistrarConfig rc = config(EstimatorKind::Sc2, 10);
+    rc.verify.candidate_k = 3;
+    rc.verify.inliers_only = inliers_only;
+    const Registrar reg(rc);
+    s.source.surface = reg.verification_surface(s.cloud_source);
+    s.target.surface = reg.verification_surface(s.cloud_target);
+    const RegistrationResult r = reg.align(s.source, s.target);
+    ASSERT_TRUE(r.converged);
+    EXPECT_TRUE(close_to(r.T_target_source, inliers_only ? s.T_wrong : s.T_true)) << inliers_only;
+  }
+}
+
 TEST(PoseVerifier, DeterministicForASeedAndAnyThreadCount) {
   TwoMotions s = two_motions(40, 60, 200, 21);
   std::vector<Eigen::Matrix4d> results;
@@ -289,7 +336,8 @@ TEST(PoseVerifier, BadSettingsAreErrors) {
   for (auto bad :
        {+[](VerifyConfig& c) { c.top_k = -1; }, +[](VerifyConfig& c) { c.distance_ratio = 0.f; },
         +[](VerifyConfig& c) { c.max_source_points = 0; }, +[](VerifyConfig& c) { c.min_inlier_share = 1.5; },
-        +[](VerifyConfig& c) { c.voxel_ratio = -1.f; }}) {
+        +[](VerifyConfig& c) { c.voxel_ratio = -1.f; }, +[](VerifyConfig& c) { c.candidate_k = 65; },
+        +[](VerifyConfig& c) { c.overlap_only = c.inliers_only = true; }}) {
     VerifyConfig c;
     bad(c);
     EXPECT_THROW(check_verify_config(c), InputError);

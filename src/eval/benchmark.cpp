@@ -561,7 +561,14 @@ BenchmarkReport run_benchmark(const BenchmarkConfig& cfg) {
                  " distinct hypotheses per estimator by surface overlap (distance ratio " +
                  std::to_string(cfg.registrar.verify.distance_ratio) + ", min variation " +
                  std::to_string(cfg.registrar.verify.min_variation) + ", min inlier share " +
-                 std::to_string(cfg.registrar.verify.min_inlier_share) + ")"
+                 std::to_string(cfg.registrar.verify.min_inlier_share) +
+                 (cfg.registrar.verify.candidate_k > 0
+                      ? ", inliers over the top-" + std::to_string(cfg.registrar.verify.candidate_k) + " candidates"
+                      : std::string()) +
+                 (cfg.registrar.verify.inliers_only   ? ", score: inliers alone"
+                  : cfg.registrar.verify.overlap_only ? ", score: overlap alone"
+                                                      : ", score: overlap x inliers") +
+                 ")"
            : std::string()));
   if (cfg.registrar.estimator != EstimatorKind::Ransac)
     for (const auto& run : report.runs) {

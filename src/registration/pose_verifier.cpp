@@ -21,11 +21,12 @@ void check_verify_config(const VerifyConfig& c) {
   if (c.top_k < 0 || !(c.distance_ratio > 0.f) || !std::isfinite(c.distance_ratio) || !(c.voxel_ratio >= 0.f) ||
       !std::isfinite(c.voxel_ratio) || c.max_source_points < 1 ||
       !(c.min_inlier_share >= 0.0 && c.min_inlier_share <= 1.0) || !(c.same_rotation_deg >= 0.0) ||
-      !(c.same_translation >= 0.0) || c.refine_rounds < 0)
+      !(c.same_translation >= 0.0) || c.refine_rounds < 0 || c.candidate_k < 0 || c.candidate_k > 64 ||
+      (c.overlap_only && c.inliers_only))
     throw InputError(
         "verification: invalid configuration (top_k >= 0, distance ratio > 0, voxel ratio >= 0, max source points >= "
         "1, "
-        "min inlier share in [0, 1])");
+        "min inlier share in [0, 1], candidate k in [0, 64], not both overlap-only and inliers-only)");
 }
 
 // ------------------------------------------------------------------ PosePool
@@ -227,12 +228,20 @@ std::vector<int> refine_on_inliers(const Points& source, const Points& target, c
 }
 
 int choose_by_overlap(std::vector<PoseCandidate>& candidates, const SurfaceOverlap& overlap, double min_inlier_share,
-                      bool overlap_only) {
+                      bool overlap_only, bool inliers_only, const std::vector<int>* support) {
   if (candidates.empty()) return -1;
   int most = 0;
   for (const PoseCandidate& c : candidates) most = std::max(most, c.inliers);
   const double floor = min_inlier_share * most;
-  const auto score = [&](const PoseCandidate& c) { return overlap_only ? c.overlap : c.overlap * c.inliers; };
+  if (support != nullptr && support->size() != candidates.size())
+    throw std::invalid_argument("choose_by_overlap: one support count per candidate");
+  const auto count = [&](std::size_t k) {
+    return static_cast<double>(support != nullptr ? (*support)[k] : candidates[k].inliers);
+  };
+  const auto score = [&](std::size_t k) {
+    const PoseCandidate& c = candidates[k];
+    return overlap_only ? c.overlap : inliers_only ? count(k) : c.overlap * count(k);
+  };
   int best = -1;
   for (std::size_t k = 0; k < candidates.size(); ++k) {
     PoseCandidate& c = candidates[k];
@@ -243,7 +252,7 @@ int choose_by_overlap(std::vector<PoseCandidate>& candidates, const SurfaceOverl
       continue;
     }
     const PoseCandidate& b = candidates[static_cast<std::size_t>(best)];
-    const double sc = score(c), sb = score(b);
+    const double sc = score(k), sb = score(static_cast<std::size_t>(best));
     if (sc > sb || (sc == sb && c.inliers > b.inliers)) best = static_cast<int>(k);
   }
   return best;

@@ -52,11 +52,14 @@ void judge_trust(const Points& source, const Points& target, const TrustRule& ru
               r.inlier_spread >= rule.min_spread;
 }
 
+Correspondences ranked_candidates(const DescriptorMatrix& source, const DescriptorMatrix& target,
+                                  const CandidateConfig& config, int threads);
+
 // Cloud-level verification (RegistrarConfig::verify): the final transforms of the estimators that ran and
 // their best top_k distinct raw hypotheses, each refit on its inliers, compete by surface overlap
 // (choose_by_overlap). The inlier-count choice already in `r` is replaced when another candidate wins.
 void verify_by_overlap(const Features& source, const Features& target, const RansacResult& sac, const CompatResult& sc2,
-                       const VerifyConfig& vc, float threshold, RegistrationResult& r) {
+                       const VerifyConfig& vc, float threshold, int threads, RegistrationResult& r) {
   Stopwatch watch;
   std::vector<PoseCandidate> candidates;
   std::vector<std::vector<int>> inliers;
@@ -90,7 +93,26 @@ void verify_by_overlap(const Features& source, const Features& target, const Ran
   const Points& src = source.surface.empty() ? source.keypoints : source.surface;
   const Points& dst = target.surface.empty() ? target.keypoints : target.surface;
   const SurfaceOverlap overlap(src, dst, vc.distance_ratio * threshold, vc.max_source_points);
-  const int k = choose_by_overlap(candidates, overlap, vc.min_inlier_share, vc.overlap_only);
+  // Optional richer support: each candidate's inliers over the top-k candidates of both directions.
+  std::vector<int> support;
+  if (vc.candidate_k > 0) {
+    CandidateConfig cc;
+    cc.k = vc.candidate_k;
+    const Correspondences list = ranked_candidates(source.descriptors, target.descriptors, cc, threads);
+    const float t2 = threshold * threshold;
+    for (const PoseCandidate& c : candidates) {
+      const Eigen::Matrix3f R = c.T.topLeftCorner<3, 3>().cast<float>();
+      const Eigen::Vector3f t = c.T.topRightCorner<3, 1>().cast<float>();
+      int n = 0;
+      for (const Correspondence& m : list) {
+        const Point q = R * source.keypoints[static_cast<std::size_t>(m.source)] + t;
+        if ((q - target.keypoints[static_cast<std::size_t>(m.target)]).squaredNorm() < t2) ++n;
+      }
+      support.push_back(n);
+    }
+  }
+  const int k = choose_by_overlap(candidates, overlap, vc.min_inlier_share, vc.overlap_only, vc.inliers_only,
+                                  vc.candidate_k > 0 ? &support : nullptr);
   const PoseCandidate& best = candidates[static_cast<std::size_t>(k)];
   r.verify_overlap = best.overlap;
   r.verify_changed = r.converged ? k != 0 : true;
@@ -331,7 +353,7 @@ RegistrationResult Registrar::align(const Features& source, const Features& targ
     r.num_inliers = static_cast<int>(r.inliers.size());
     r.inlier_ratio = r.num_correspondences > 0 ? static_cast<double>(r.num_inliers) / r.num_correspondences : 0.0;
   }
-  if (verify) verify_by_overlap(source, target, sac, sc2, config_.verify, threshold, r);
+  if (verify) verify_by_overlap(source, target, sac, sc2, config_.verify, threshold, config_.num_threads, r);
   judge_trust(source.keypoints, target.keypoints, config_.trust, r);
   return r;
 }

@@ -39,9 +39,12 @@ struct VerifyConfig {
   int max_source_points = 3000;         ///< source samples scored per hypothesis (evenly strided)
   double min_inlier_share = 0.25;       ///< a candidate needs at least this x the best candidate's inlier count
   bool overlap_only = false;            ///< score = the overlap alone (default: overlap x inliers)
-  double same_rotation_deg = 5.0;       ///< PosePool: poses closer than this (and same_translation) are one
-  double same_translation = 0.10;       ///< m
-  int refine_rounds = 10;               ///< least-squares refits of each candidate on its inliers
+  bool inliers_only = false;            ///< score = the inlier count alone (useful with candidate_k)
+  int candidate_k = 0;             ///< > 0: the score's inlier count is over the top-k candidates of both directions
+                                   ///< (match_candidates) instead of the mutual matches; 0: the mutual matches
+  double same_rotation_deg = 5.0;  ///< PosePool: poses closer than this (and same_translation) are one
+  double same_translation = 0.10;  ///< m
+  int refine_rounds = 10;          ///< least-squares refits of each candidate on its inliers
 };
 
 /// Throws InputError for settings no verification can use (negative top_k, non-positive ratios, ...).
@@ -106,7 +109,9 @@ std::vector<int> refine_on_inliers(const Points& source, const Points& target, c
 
 /// Index of the chosen candidate (see the file comment) after scoring every candidate's overlap; -1 for an
 /// empty list.
+/// `support` (optional, one per candidate): the inlier count the score uses (e.g. over a candidate list);
+/// min_inlier_share always applies to PoseCandidate::inliers.
 int choose_by_overlap(std::vector<PoseCandidate>& candidates, const SurfaceOverlap& overlap, double min_inlier_share,
-                      bool overlap_only = false);
+                      bool overlap_only = false, bool inliers_only = false, const std::vector<int>* support = nullptr);
 
 }  // namespace spherenet
