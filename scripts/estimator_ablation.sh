@@ -3,7 +3,7 @@
 # The estimator ablation of README "Low overlap: estimator ablation" (issue 11): {ransac, sc2, both, sc2 top-k}
 # x {SCNN default model, FPFH} on a synthetic 3DLoMatch-range set and on 3dmatch-mini (clean + noise 1-4,
 # 5000/1000/500 keypoints). Descriptors are cached (--cache), so each estimator re-run only re-estimates.
-#   scripts/estimator_ablation.sh BUILD_DIR OUT_DIR [tune|synth|mini|vtune|vsynth|vsynthkp|vmini|vnoise|ctune|csynth]...
+#   scripts/estimator_ablation.sh BUILD_DIR OUT_DIR [tune|synth|mini|vtune|vsynth|vsynthkp|vmini|vnoise|ctune|csynth|csynthkp]...
 # v*: the cloud-level verification (--verify-top-k) against the same estimators without it, on the same
 # sets (THREADS=1 for the runs of README's verification tables; the default 2 for the older ones).
 # tune: seed-5151 synthetic set (constants are chosen here); synth: seed-4242 set (reported; first 100 of its 139
@@ -78,6 +78,12 @@ for part in "$@"; do
                "v_ransacv10c3i:--estimator ransac --verify-top-k 10 --verify-candidates 3 --verify-inliers-only"; do
         # shellcheck disable=SC2086
         run "tune_${v%%:*}" "$d" "$out/cache_tune" --benchmark 3DLoMatch --keypoints 5000 ${v#*:}
+      done ;;
+    csynthkp)  # the candidate-count variants at 1000 / 500 keypoints on the report set
+      d=$root/data_gen/h11_lomatch_4242
+      for v in "${cvariants[@]}"; do
+        # shellcheck disable=SC2086
+        run "synthkp_${v%%:*}" "$d" "$out/cache_synth" --benchmark 3DLoMatch --max-pairs 100 --keypoints 1000,500 ${v#*:}
       done ;;
     ctune)  # the candidate-count variants alone on the tuning set
       d=$root/data_gen/h11_tune_5151
