@@ -166,8 +166,9 @@ int run(int argc, char** argv) {
   if (o.radius > 0.f) {  // one scale for every distance; the distance flags given explicitly keep their values
     RegistrarConfig& r = o.config.registrar;
     const RegistrarConfig given = r;
-    apply_radius(r, o.radius);
+    apply_scale(r, o.radius);
     if (parser.given("--ransac-threshold")) r.ransac.inlier_threshold = given.ransac.inlier_threshold;
+    if (parser.given("--verify-top-k")) r.verify.top_k = given.verify.top_k;
     if (parser.given("--fpfh-voxel")) r.fpfh.voxel_size = given.fpfh.voxel_size;
   }
   finish(o);

@@ -140,8 +140,9 @@ std::string choose_bundled_model(const Options& o, const PointsD& source, const 
 
 RegistrarConfig scaled_config(const Options& o, const cli::Parser& p, float radius) {
   RegistrarConfig c = o.config;
-  apply_radius(c, radius);
+  apply_scale(c, radius);
   if (p.given("--threshold")) c.ransac.inlier_threshold = o.config.ransac.inlier_threshold;
+  if (p.given("--verify-top-k")) c.verify.top_k = o.config.verify.top_k;
   if (p.given("--fpfh-voxel")) c.fpfh.voxel_size = o.config.fpfh.voxel_size;
   if (p.given("--trust-distance")) c.trust.inlier_distance = o.config.trust.inlier_distance;
   if (p.given("--min-spread")) c.trust.min_spread = o.config.trust.min_spread;
@@ -227,6 +228,7 @@ int run(int argc, char** argv) {
     std::cout << "\nscale: R = " << std::fixed << std::setprecision(3) << scale.radius << " m (" << scale.reason
               << "); RANSAC threshold " << config.ransac.inlier_threshold << " m";
     if (config.descriptor == DescriptorKind::Fpfh) std::cout << ", FPFH voxel " << config.fpfh.voxel_size << " m";
+    if (config.verify.top_k > 0) std::cout << "; verification of the best " << config.verify.top_k << " poses";
     std::cout << std::defaultfloat;
     std::cout << "\nkeypoints: " << result.num_source_keypoints << " / " << result.num_target_keypoints
               << "   correspondences: " << result.num_correspondences << "   inliers: " << result.num_inliers << " ("

@@ -8,7 +8,10 @@ with spherenet_register as users run it, for each method: SCNN and FPFH, each wi
 with --preset object. A pair is registered when RRE < 5 deg and RTE < 5% of the object size (the diagonal of
 the merged reconstruction's bounding box). Prints a markdown table; --out keeps the per-pair CSV.
 
-usage: scripts/bunny_eval.py [--build build] [--data ../shared/data/stanford_bunny] [--out DIR]
+usage: scripts/bunny_eval.py [--build build] [--data ../shared/data/stanford_bunny] [--out DIR] [--models A.pt,B.pt]
+
+--models adds "SCNN auto <model>" rows: the automatic scale with that model file (--model), for the model card's
+model x domain table.
 """
 from __future__ import annotations
 
@@ -101,7 +104,12 @@ def main() -> int:
     ap.add_argument("--overlap-distance", type=float, default=0.002, help="m")
     ap.add_argument("--threads", type=int, default=0)
     ap.add_argument("--methods", default="", help="comma-separated method labels to run (default: all)")
+    ap.add_argument("--models", default="", help="comma-separated model files: one 'SCNN auto <name>' row each")
     args = ap.parse_args()
+    methods = [m for m in METHODS if not args.methods or m[0] in args.methods.split(",")]
+    for model in filter(None, args.models.split(",")):
+        name = os.path.splitext(os.path.basename(model))[0]
+        methods.append((f"SCNN auto {name}", ["--descriptor", "scnn", "--model", os.path.abspath(model)]))
     torch.set_num_threads(max(1, os.cpu_count() or 1))
     reg = os.path.join(args.build, "spherenet_register")
     data = os.path.join(args.data, "data")
@@ -131,9 +139,7 @@ def main() -> int:
             gt = os.path.join(tmp, "gt.txt")
             with open(gt, "w") as f:
                 f.write("\n".join(" ".join(f"{v:.12g}" for v in row) for row in T.tolist()) + "\n")
-            for label, flags in METHODS:
-                if args.methods and label not in args.methods.split(","):
-                    continue
+            for label, flags in methods:
                 out = os.path.join(tmp, "r.json")
                 cmd = [reg, os.path.join(data, src), os.path.join(data, tgt), "--gt", gt, "--output", out, *flags]
                 if args.threads:
@@ -160,7 +166,7 @@ def main() -> int:
     print(f"| method | R (m) | registered (RRE < 5 deg, RTE < {rte_limit * 1000:.0f} mm) | RR % | trusted | "
           f"trusted and wrong | median RRE (deg) | median s/pair |")
     print("|---|---|---|---|---|---|---|---|")
-    for label, _ in METHODS:
+    for label, _ in methods:
         rs = [r for r in rows if r["method"] == label]
         if not rs:
             continue

@@ -28,9 +28,12 @@ run() {  # name dataset sequences args...
     --out "$out/$name" "$@" >"$out/$name.log" 2>&1 || { echo "FAILED $name" >&2; tail -5 "$out/$name.log" >&2; }
   grep -E "KITTI +kp=" "$out/$name.log" >&2 || true
 }
-# R = 2.0 m (the outdoor preset): RANSAC threshold and FPFH voxel R / 6 = 0.33 m
+# R = 2.0 m (the outdoor preset): RANSAC threshold and FPFH voxel R / 6 = 0.33 m, and at street scale the
+# cloud-level verification of the best 10 poses (kStreetVerifyTopK); the same without it.
 run r2_777 "$root/data_gen/outdoor_test_777" 0 --radius 2.0
 run r2_778 "$root/data_gen/outdoor_test_778" 0,1,2 --radius 2.0
+run r2_noverify_777 "$root/data_gen/outdoor_test_777" 0 --radius 2.0 --verify-top-k 0
+run r2_noverify_778 "$root/data_gen/outdoor_test_778" 0,1,2 --radius 2.0 --verify-top-k 0
 # FPFH at issue 12's outdoor setting (0.3 m voxel, 0.6 m threshold) for the FPFH row
 methods=fpfh
 run fpfh_03_06_777 "$root/data_gen/outdoor_test_777" 0 --fpfh-voxel 0.3 --ransac-threshold 0.6

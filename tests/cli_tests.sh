@@ -179,7 +179,10 @@ contains "auto scale" "RANSAC threshold 0.050 m, FPFH voxel 0.050 m"
 if grep -q '"radius_m": 0.3' "$tmp/scale.json"; then pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: radius in JSON"; fi
 check "preset outdoor" 0 "$reg" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --descriptor fpfh --keypoints 500 \
   --preset outdoor
-contains "preset outdoor" "scale: R = 2.000 m (--preset outdoor); RANSAC threshold 0.333 m, FPFH voxel 0.333 m"
+contains "preset outdoor" "scale: R = 2.000 m (--preset outdoor); RANSAC threshold 0.333 m, FPFH voxel 0.333 m; verification of the best 10 poses"
+check "preset outdoor, verification off" 0 "$reg" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --descriptor fpfh \
+  --keypoints 500 --preset outdoor --verify-top-k 0
+if grep -q "verification of the best" "$tmp/out"; then fail=$((fail + 1)); echo "FAIL: --verify-top-k 0 kept verification"; else pass=$((pass + 1)); fi
 check "radius with explicit threshold" 0 "$reg" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --descriptor fpfh \
   --keypoints 500 --radius 0.6 --threshold 0.07
 contains "radius with explicit threshold" "scale: R = 0.600 m (--radius); RANSAC threshold 0.070 m, FPFH voxel 0.100 m"

@@ -32,6 +32,7 @@ TEST(Scale, ReferenceRadiusGivesExactlyTheDefaults) {
   EXPECT_EQ(c.icp.max_correspondence_distance, defaults.icp.max_correspondence_distance);
   EXPECT_EQ(c.trust.inlier_distance, defaults.trust.inlier_distance);
   EXPECT_EQ(c.trust.min_spread, defaults.trust.min_spread);
+  EXPECT_EQ(c.verify.same_translation, defaults.verify.same_translation);
   EXPECT_EQ(c.radius, kReferenceRadius);
 }
 
@@ -44,11 +45,26 @@ TEST(Scale, EveryDistanceFollowsTheRadius) {
   EXPECT_FLOAT_EQ(c.icp.max_correspondence_distance, 0.4f);
   EXPECT_FLOAT_EQ(c.trust.inlier_distance, 0.4f);
   EXPECT_FLOAT_EQ(c.trust.min_spread, 0.8f);
-  EXPECT_EQ(c.num_keypoints, RegistrarConfig{}.num_keypoints);  // counts do not scale
+  EXPECT_NEAR(c.verify.same_translation, 0.8, 1e-6);
+  EXPECT_EQ(c.verify.same_rotation_deg, RegistrarConfig{}.verify.same_rotation_deg);  // angles do not scale
+  EXPECT_EQ(c.num_keypoints, RegistrarConfig{}.num_keypoints);                        // counts do not scale
   EXPECT_EQ(c.ransac.max_iterations, RegistrarConfig{}.ransac.max_iterations);
   EXPECT_THROW(apply_radius(c, 0.f), InputError);
   EXPECT_THROW(apply_radius(c, -1.f), InputError);
   EXPECT_THROW(apply_radius(c, std::numeric_limits<float>::quiet_NaN()), InputError);
+}
+
+TEST(Scale, StreetScaleTurnsOnVerification) {
+  RegistrarConfig room, street, edge;
+  apply_scale(room, 0.6f);
+  EXPECT_EQ(room.verify.top_k, 0);
+  apply_scale(street, 2.0f);
+  EXPECT_EQ(street.verify.top_k, kStreetVerifyTopK);
+  EXPECT_FLOAT_EQ(street.ransac.inlier_threshold, 2.0f / 6.f);  // and every distance, as apply_radius
+  apply_scale(edge, kStreetRadius);
+  EXPECT_EQ(edge.verify.top_k, kStreetVerifyTopK);
+  EXPECT_EQ(nearest_model_radius(kStreetRadius * 1.001f, {0.30f, 2.0f}), 1);  // the same border as the models'
+  EXPECT_EQ(nearest_model_radius(kStreetRadius * 0.999f, {0.30f, 2.0f}), 0);
 }
 
 TEST(Scale, PresetsByName) {

@@ -62,6 +62,12 @@ void apply_radius(RegistrarConfig& config, float radius) {
   config.icp.max_correspondence_distance = IcpConfig{}.max_correspondence_distance * s;
   config.trust.inlier_distance = TrustRule{}.inlier_distance * s;
   config.trust.min_spread = TrustRule{}.min_spread * s;
+  config.verify.same_translation = VerifyConfig{}.same_translation * s;
+}
+
+void apply_scale(RegistrarConfig& config, float radius) {
+  apply_radius(config, radius);
+  if (radius >= kStreetRadius) config.verify.top_k = kStreetVerifyTopK;
 }
 
 ScalePreset parse_scale_preset(const std::string& name) {

@@ -11,6 +11,8 @@
 //   ICP correspondence distance      R / 6    0.05 m
 //   trust rule inlier distance       R / 6    0.05 m
 //   trust rule minimum spread        R / 3    0.10 m
+//   verification: poses one apart    R / 3    0.10 m   (the other verification distances are ratios of the
+//                                                      inlier threshold)
 //
 // The SCNN keypoint voxel (off by default) and every count or ratio (keypoints, RANSAC iterations, trust
 // counts) do not depend on R.
@@ -28,6 +30,20 @@ constexpr float kReferenceRadius = 0.30f;
 
 /// Sets config.radius = radius (> 0) and every distance in the table above to its ratio of it.
 void apply_radius(RegistrarConfig& config, float radius);
+
+/// Street scale starts where the outdoor model's R (2.0 m) is nearer than the indoor one's (0.30 m) in log
+/// scale: sqrt(0.30 x 2.0) m.
+constexpr float kStreetRadius = 0.7746f;
+/// Cloud-level verification (VerifyConfig::top_k) at street scale: streets repeat along their axis (facades,
+/// parked cars, poles), so a pose slid along the street can hold as many correspondence inliers as the true
+/// one; re-ranking the best 10 by surface overlap fixed 5 of 8 SCNN and 3 of 6 FPFH failures on the
+/// synthetic street validation sequences (seed 301; README "Scale"). Indoors it costs ~0.5 s a pair for
+/// mixed results (README "Low overlap"), so it stays off there.
+constexpr int kStreetVerifyTopK = 10;
+
+/// apply_radius(), then the defaults of the radius' domain: at street scale (radius >= kStreetRadius)
+/// verify.top_k = kStreetVerifyTopK. What the apps call; an explicit flag still wins.
+void apply_scale(RegistrarConfig& config, float radius);
 
 /// Named scales for people who know their data: object (tabletop objects, R = 0.05 m), indoor (rooms,
 /// 3DMatch, R = 0.30 m), outdoor (street LiDAR, KITTI, R = 2.0 m, the paper's KITTI radius).
