@@ -44,7 +44,8 @@ void declare(cli::Parser& p, Options& o) {
            "follow it (R/6, R/6, R/12 and R/6, R/6 and R/3: 0.05 m etc. at R = 0.30 m) unless given explicitly. "
            "auto: from the smaller cloud's extent, the model's own R unless the data is more than 2x off [auto]");
   p.choice("--preset", o.preset, {"object", "indoor", "outdoor"},
-           "a known scale instead of auto: object R = 0.05 m, indoor 0.30 m, outdoor (LiDAR) 2.0 m");
+           "a known scale instead of auto: object R = the auto estimate kept within 0.02-0.10 m, indoor 0.30 m, "
+           "outdoor (LiDAR) 2.0 m");
   p.section("descriptor");
   p.choice("--descriptor", o.descriptor, {"scnn", "fpfh"}, "scnn: the SphereNet model; fpfh: the classic baseline");
   p.option("--model", c.model_path, "FILE",
@@ -113,8 +114,7 @@ ScaleChoice resolve_scale(const Options& o, const PointsD& source, const PointsD
     c.radius = o.radius_value;
     c.reason = "--radius";
   } else if (!o.preset.empty()) {
-    c.radius = preset_radius(parse_scale_preset(o.preset));
-    c.reason = "--preset " + o.preset;
+    c = preset_scale(parse_scale_preset(o.preset), source, target);
   } else {
     c = choose_radius(source, target, model_radius);
     c.reason = "auto: " + c.reason;
@@ -130,7 +130,7 @@ std::string choose_bundled_model(const Options& o, const PointsD& source, const 
   std::vector<float> radii;
   for (const auto& path : paths) radii.push_back(read_model_info(path).spheroid.radius);
   float wanted = o.radius_value;
-  if (!(wanted > 0.f) && !o.preset.empty()) wanted = preset_radius(parse_scale_preset(o.preset));
+  if (!(wanted > 0.f) && !o.preset.empty()) wanted = preset_scale(parse_scale_preset(o.preset), source, target).radius;
   if (!(wanted > 0.f)) {
     const ScaleChoice c = choose_radius(source, target, radii.front());
     wanted = c.extent > 0.0 ? c.estimate : radii.front();

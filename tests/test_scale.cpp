@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <random>
 
 using namespace spherenet;
@@ -65,6 +66,25 @@ TEST(Scale, StreetScaleTurnsOnVerification) {
   EXPECT_EQ(edge.verify.top_k, kStreetVerifyTopK);
   EXPECT_EQ(nearest_model_radius(kStreetRadius * 1.001f, {0.30f, 2.0f}), 1);  // the same border as the models'
   EXPECT_EQ(nearest_model_radius(kStreetRadius * 0.999f, {0.30f, 2.0f}), 0);
+}
+
+TEST(Scale, ObjectPresetFollowsTheObjectWithinItsRange) {
+  auto cube = [](float side) {
+    PointsD d;
+    for (const auto& p : box_cloud(side, 5000, 0, 3)) d.push_back(p.cast<double>());
+    return d;
+  };
+  const PointsD bunny_sized = cube(0.15f), scene = cube(3.f), crumb = cube(0.01f), hall = cube(30.f);
+  const ScaleChoice object = preset_scale(ScalePreset::Object, bunny_sized, scene);  // the smaller cloud decides
+  EXPECT_NEAR(object.radius, 0.104 * std::pow(0.9 * 0.15 * std::sqrt(3.0), 0.8), 1e-3);
+  EXPECT_GT(object.radius, kObjectRadiusMin);
+  EXPECT_LT(object.radius, kObjectRadiusMax);
+  EXPECT_NE(object.reason.find("--preset object"), std::string::npos);
+  EXPECT_EQ(preset_scale(ScalePreset::Object, crumb, crumb).radius, kObjectRadiusMin);
+  EXPECT_EQ(preset_scale(ScalePreset::Object, scene, scene).radius, kObjectRadiusMax);
+  EXPECT_EQ(preset_scale(ScalePreset::Object, PointsD{}, PointsD{}).radius, preset_radius(ScalePreset::Object));
+  EXPECT_EQ(preset_scale(ScalePreset::Indoor, hall, hall).radius, kReferenceRadius);  // fixed presets stay fixed
+  EXPECT_EQ(preset_scale(ScalePreset::Outdoor, crumb, crumb).radius, 2.0f);
 }
 
 TEST(Scale, PresetsByName) {

@@ -317,15 +317,25 @@ double sensor_distance(const std::vector<Eigen::Matrix4d>& P, int a, int b) {
       .norm();
 }
 
-}  // namespace
-
-Dataset load_kitti(const std::string& root, const std::vector<int>& sequences, double min_distance) {
+// The pairs that choose(P, add) picks in each sequence (add(a, b) adds one), as a Dataset.
+template <typename Choose>
+Dataset kitti_dataset(const std::string& root, const std::vector<int>& sequences, Choose choose) {
   Dataset ds;
   ds.name = "KITTI";
   ds.root = root;
   for (int seq : sequences) {
     const std::string scene = kitti_sequence_name(seq);
     const std::vector<Eigen::Matrix4d> P = kitti_velodyne_poses(root, scene);
+    choose(P, [&](int a, int b) { add_kitti_pair(ds, root, scene, P, a, b); });
+  }
+  note_missing(ds);
+  return ds;
+}
+
+}  // namespace
+
+Dataset load_kitti(const std::string& root, const std::vector<int>& sequences, double min_distance) {
+  return kitti_dataset(root, sequences, [&](const std::vector<Eigen::Matrix4d>& P, auto add) {
     const int n = static_cast<int>(P.size());
     int a = 0;
     while (a < n) {
@@ -340,33 +350,24 @@ Dataset load_kitti(const std::string& root, const std::vector<int>& sequences, d
         continue;
       }
       const int b = far - 1;
-      if (b > a) add_kitti_pair(ds, root, scene, P, a, b);
+      if (b > a) add(a, b);
       a = b + 1;
     }
-  }
-  note_missing(ds);
-  return ds;
+  });
 }
 
 Dataset load_kitti_span(const std::string& root, const std::vector<int>& sequences, double min_distance,
                         double max_distance, int stride) {
   if (!(min_distance >= 0.0 && max_distance >= min_distance) || stride < 1)
     throw InputError("KITTI pair span: need 0 <= min <= max distance and stride >= 1");
-  Dataset ds;
-  ds.name = "KITTI";
-  ds.root = root;
-  for (int seq : sequences) {
-    const std::string scene = kitti_sequence_name(seq);
-    const std::vector<Eigen::Matrix4d> P = kitti_velodyne_poses(root, scene);
+  return kitti_dataset(root, sequences, [&](const std::vector<Eigen::Matrix4d>& P, auto add) {
     const int n = static_cast<int>(P.size());
     for (int a = 0; a < n; a += stride)
       for (int b = a + 1; b < n; ++b) {
         const double d = sensor_distance(P, a, b);
-        if (d >= min_distance && d <= max_distance) add_kitti_pair(ds, root, scene, P, a, b);
+        if (d >= min_distance && d <= max_distance) add(a, b);
       }
-  }
-  note_missing(ds);
-  return ds;
+  });
 }
 
 std::vector<int> kitti_sequences_in(const std::string& root) {

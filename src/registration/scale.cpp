@@ -119,6 +119,23 @@ int nearest_model_radius(float radius, const std::vector<float>& model_radii) {
   return best;
 }
 
+ScaleChoice preset_scale(ScalePreset preset, const PointsD& source, const PointsD& target) {
+  ScaleChoice c;
+  c.radius = preset_radius(preset);
+  c.reason = "--preset " + to_string(preset);
+  if (preset != ScalePreset::Object) return c;
+  // The estimate before any snapping: a model radius no estimate can be within 2x of.
+  const ScaleChoice a = choose_radius(source, target, 1e30f);
+  if (!(a.extent > 0.0)) return c;
+  c.extent = a.extent;
+  c.estimate = a.estimate;
+  c.radius = std::clamp(a.estimate, kObjectRadiusMin, kObjectRadiusMax);
+  c.reason += ": the smaller cloud spans " + format_metres(a.extent) + " -> R " + format_metres(c.radius) +
+              " (auto estimate kept within " + format_metres(kObjectRadiusMin) + "-" + format_metres(kObjectRadiusMax) +
+              ")";
+  return c;
+}
+
 ScaleChoice choose_radius_from_extents(double es, double et, float model_radius) {
   if (!(model_radius > 0.f)) throw InputError("choose_radius: the model radius must be positive");
   ScaleChoice c;

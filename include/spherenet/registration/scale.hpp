@@ -34,23 +34,29 @@ void apply_radius(RegistrarConfig& config, float radius);
 /// Street scale starts where the outdoor model's R (2.0 m) is nearer than the indoor one's (0.30 m) in log
 /// scale: sqrt(0.30 x 2.0) m.
 constexpr float kStreetRadius = 0.7746f;
-/// Cloud-level verification (VerifyConfig::top_k) at street scale: streets repeat along their axis (facades,
-/// parked cars, poles), so a pose slid along the street can hold as many correspondence inliers as the true
-/// one; re-ranking the best 10 by surface overlap fixed 5 of 8 SCNN and 3 of 6 FPFH failures on the
-/// synthetic street validation sequences (seed 301; README "Scale"). Indoors it costs ~0.5 s a pair for
-/// mixed results (README "Low overlap"), so it stays off there.
+/// Cloud-level verification (VerifyConfig::top_k) at street scale: a LiDAR scan's beam rings on the road are
+/// the same in every scan's frame and streets repeat along their axis, so a pose near "no motion" can hold as
+/// many correspondence inliers as the true one; re-ranking the best 10 by surface overlap raised the synthetic
+/// street validation sequences (seed 301, 37 pairs) from 29 to 34 registered (SCNN outdoor model) and from 31
+/// to 34 (FPFH); README "Scale". Indoors it costs ~0.5 s a pair for mixed results (README "Low overlap"), so
+/// it stays off there.
 constexpr int kStreetVerifyTopK = 10;
 
 /// apply_radius(), then the defaults of the radius' domain: at street scale (radius >= kStreetRadius)
 /// verify.top_k = kStreetVerifyTopK. What the apps call; an explicit flag still wins.
 void apply_scale(RegistrarConfig& config, float radius);
 
-/// Named scales for people who know their data: object (tabletop objects, R = 0.05 m), indoor (rooms,
-/// 3DMatch, R = 0.30 m), outdoor (street LiDAR, KITTI, R = 2.0 m, the paper's KITTI radius).
+/// Named scales for people who know their data: object (tabletop objects, R = 0.05 m nominal), indoor (rooms,
+/// 3DMatch, R = 0.30 m), outdoor (street LiDAR, KITTI, R = 2.0 m, the paper's KITTI radius). Objects span a
+/// decade of sizes (a 0.25 m bunny wants ~0.03 m, a milk carton in a scene 0.08 m), so the object preset
+/// takes the auto estimate kept inside kObjectRadiusRange (preset_scale); preset_radius(Object) is its
+/// nominal value.
 enum class ScalePreset { Object, Indoor, Outdoor };
 ScalePreset parse_scale_preset(const std::string& name);  ///< "object" | "indoor" | "outdoor"; InputError otherwise
 std::string to_string(ScalePreset preset);
 float preset_radius(ScalePreset preset);
+/// R range of --preset object (m).
+constexpr float kObjectRadiusMin = 0.02f, kObjectRadiusMax = 0.10f;
 
 /// Size of a cloud that outliers and stray far points do not move: the diagonal of the box spanned by the
 /// 5th to 95th percentile of each coordinate (m). 0 for fewer than 2 points.
@@ -77,6 +83,11 @@ ScaleChoice choose_radius(const PointsD& source, const PointsD& target, float mo
 /// scale (ties: the first); -1 for an empty list. Used to pick a bundled model (indoor 0.30 m, outdoor
 /// 2.0 m) for the run's scale before snapping to it.
 int nearest_model_radius(float radius, const std::vector<float>& model_radii);
+
+/// The radius of a preset for these clouds: indoor / outdoor their fixed R; object the auto estimate
+/// (choose_radius with no snapping) clamped to kObjectRadiusMin..Max, preset_radius(Object) for clouds
+/// with no extent. reason names the preset.
+ScaleChoice preset_scale(ScalePreset preset, const PointsD& source, const PointsD& target);
 
 /// The same rule on robust_extent() values (m) already known.
 ScaleChoice choose_radius_from_extents(double source_extent, double target_extent, float model_radius);
