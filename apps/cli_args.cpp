@@ -368,7 +368,7 @@ void declare_estimator_flags(Parser& p, RegistrarConfig& c, std::string& estimat
            "sc2: pair compatibility threshold = this x the RANSAC threshold");
   p.option("--verify-top-k", c.verify.top_k, 0, 10000,
            "cloud-level verification: each estimator's best K distinct hypotheses (and its result), refit, compete "
-           "by surface overlap (0: off, the inlier count decides)");
+           "by surface overlap (0: off, the inlier count decides; default 0, and 10 at street scale R >= 0.78 m)");
   p.option("--verify-distance-ratio", c.verify.distance_ratio, between(0.1, 20.0),
            "verification: overlap distance = this x the RANSAC threshold");
   p.option("--verify-voxel-ratio", c.verify.voxel_ratio, between(0.0, 20.0),
