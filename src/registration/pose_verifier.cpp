@@ -192,20 +192,26 @@ Points verification_surface(const Points& cloud, const VerifyConfig& config, flo
   return kept;
 }
 
+std::vector<int> correspondence_inliers(const Points& source, const Points& target,
+                                        const Correspondences& correspondences, const Eigen::Matrix4d& T,
+                                        float threshold) {
+  const float t2 = threshold * threshold;
+  const Eigen::Matrix3f R = T.topLeftCorner<3, 3>().cast<float>();
+  const Eigen::Vector3f t = T.topRightCorner<3, 1>().cast<float>();
+  std::vector<int> in;
+  for (std::size_t i = 0; i < correspondences.size(); ++i) {
+    const Correspondence& c = correspondences[i];
+    if ((R * source[static_cast<std::size_t>(c.source)] + t - target[static_cast<std::size_t>(c.target)])
+            .squaredNorm() < t2)
+      in.push_back(static_cast<int>(i));
+  }
+  return in;
+}
+
 std::vector<int> refine_on_inliers(const Points& source, const Points& target, const Correspondences& correspondences,
                                    float threshold, int rounds, Eigen::Matrix4d& T) {
-  const float t2 = threshold * threshold;
   const auto inliers_of = [&](const Eigen::Matrix4d& M) {
-    const Eigen::Matrix3f R = M.topLeftCorner<3, 3>().cast<float>();
-    const Eigen::Vector3f t = M.topRightCorner<3, 1>().cast<float>();
-    std::vector<int> in;
-    for (std::size_t i = 0; i < correspondences.size(); ++i) {
-      const Correspondence& c = correspondences[i];
-      if ((R * source[static_cast<std::size_t>(c.source)] + t - target[static_cast<std::size_t>(c.target)])
-              .squaredNorm() < t2)
-        in.push_back(static_cast<int>(i));
-    }
-    return in;
+    return correspondence_inliers(source, target, correspondences, M, threshold);
   };
   std::vector<int> inliers = inliers_of(T);
   for (int round = 0; round < rounds && inliers.size() >= 3; ++round) {

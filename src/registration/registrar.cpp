@@ -99,17 +99,9 @@ void verify_by_overlap(const Features& source, const Features& target, const Ran
     CandidateConfig cc;
     cc.k = vc.candidate_k;
     const Correspondences list = ranked_candidates(source.descriptors, target.descriptors, cc, threads);
-    const float t2 = threshold * threshold;
-    for (const PoseCandidate& c : candidates) {
-      const Eigen::Matrix3f R = c.T.topLeftCorner<3, 3>().cast<float>();
-      const Eigen::Vector3f t = c.T.topRightCorner<3, 1>().cast<float>();
-      int n = 0;
-      for (const Correspondence& m : list) {
-        const Point q = R * source.keypoints[static_cast<std::size_t>(m.source)] + t;
-        if ((q - target.keypoints[static_cast<std::size_t>(m.target)]).squaredNorm() < t2) ++n;
-      }
-      support.push_back(n);
-    }
+    for (const PoseCandidate& c : candidates)
+      support.push_back(
+          static_cast<int>(correspondence_inliers(source.keypoints, target.keypoints, list, c.T, threshold).size()));
   }
   const int k = choose_by_overlap(candidates, overlap, vc.min_inlier_share, vc.overlap_only, vc.inliers_only,
                                   vc.candidate_k > 0 ? &support : nullptr);

@@ -104,6 +104,11 @@ Points verification_surface(const Points& cloud, const VerifyConfig& config, flo
 
 /// Least-squares refit of T on the correspondences within `threshold` of it, repeated while the inlier set
 /// grows (at most `rounds`); returns the inliers (indices into `correspondences`) of the final T.
+/// Indices of the correspondences that T_target_source maps closer than `threshold` (strictly).
+std::vector<int> correspondence_inliers(const Points& source, const Points& target,
+                                        const Correspondences& correspondences, const Eigen::Matrix4d& T,
+                                        float threshold);
+
 std::vector<int> refine_on_inliers(const Points& source, const Points& target, const Correspondences& correspondences,
                                    float threshold, int rounds, Eigen::Matrix4d& T);
 
