@@ -52,6 +52,15 @@ void judge_trust(const Points& source, const Points& target, const TrustRule& ru
               r.inlier_spread >= rule.min_spread;
 }
 
+// describe()/describe_at(): the surface the verification scores against, only when it is on (its time
+// counts as downsampling).
+void add_verification_surface(const Points& cloud, const RegistrarConfig& config, Features& f) {
+  if (config.verify.top_k <= 0) return;
+  Stopwatch watch;
+  f.surface = verification_surface(cloud, config.verify, config.ransac.inlier_threshold);
+  f.times.downsample += watch.seconds();
+}
+
 Correspondences ranked_candidates(const DescriptorMatrix& source, const DescriptorMatrix& target,
                                   const CandidateConfig& config, int threads);
 
@@ -233,11 +242,7 @@ Features Registrar::describe(const Points& cloud, std::uint64_t stream) const {
   f.keypoints = gather(base, random_keypoint_indices(base.size(), config_.num_keypoints, mix_seed(seed, kKeypoints)));
   f.times.keypoints = watch.seconds();
   compute_descriptors(cloud, base, seed, f);
-  if (config_.verify.top_k > 0) {
-    watch.reset();
-    f.surface = verification_surface(cloud);
-    f.times.downsample += watch.seconds();
-  }
+  add_verification_surface(cloud, config_, f);
   return f;
 }
 
@@ -256,11 +261,7 @@ Features Registrar::describe_at(const Points& cloud, Points keypoints, std::uint
       fpfh && config_.fpfh.voxel_size > 0.f ? voxel_downsample(cloud, config_.fpfh.voxel_size) : Points();
   compute_descriptors(cloud, fpfh && config_.fpfh.voxel_size > 0.f ? surface : cloud, mix_seed(config_.seed, stream),
                       f);
-  if (config_.verify.top_k > 0) {
-    Stopwatch watch;
-    f.surface = verification_surface(cloud);
-    f.times.downsample += watch.seconds();
-  }
+  add_verification_surface(cloud, config_, f);
   return f;
 }
 
