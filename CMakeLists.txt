@@ -39,11 +39,12 @@ include(SpherenetModules)
 spherenet_add_module(NAME core TARGET spherenet
   SOURCES
     src/io/cloud_io.cpp src/io/field_reader.cpp src/io/pcd_reader.cpp src/io/ply_reader.cpp
-    src/points/keypoints.cpp src/points/voxel_grid.cpp
+    src/points/cell_index.cpp src/points/keypoints.cpp src/points/voxel_grid.cpp
     src/features/fpfh.cpp src/features/lrf.cpp src/features/model_info.cpp src/features/patch_extractor.cpp
     src/features/scnn_model.cpp
     src/features/spherical_voxelizer.cpp src/features/spheroid_generator.cpp
-    src/registration/compat_estimator.cpp src/registration/icp.cpp src/registration/matcher.cpp
+    src/registration/compat_estimator.cpp src/registration/compat_graph.cpp src/registration/icp.cpp
+    src/registration/mac_estimator.cpp src/registration/matcher.cpp
     src/registration/pose_verifier.cpp src/registration/ransac.cpp
     src/registration/registrar.cpp src/registration/result_json.cpp src/registration/scale.cpp
     src/util/json.cpp src/util/npy.cpp src/util/paths.cpp src/util/png.cpp src/util/text.cpp

@@ -356,9 +356,10 @@ ShardOf parse_shard(const std::string& what, const std::string& text) {
 namespace spherenet::cli {
 
 void declare_estimator_flags(Parser& p, RegistrarConfig& c, std::string& estimator, std::string& sc2_input) {
-  p.choice("--estimator", estimator, {"ransac", "sc2", "both"},
-           "ransac: PCL RANSAC; sc2: compatibility-guided (SC2-PCR-style, RANSAC as fallback); both: the one with "
-           "more inliers");
+  p.choice("--estimator", estimator, {"ransac", "sc2", "both", "mac", "all"},
+           "ransac: PCL RANSAC; sc2: compatibility-guided (SC2-PCR-style, RANSAC as fallback); both: ransac and sc2, "
+           "the one with more inliers; mac: maximal cliques (MAC-style, RANSAC as fallback); all: ransac, sc2 and mac, "
+           "the most inliers");
   p.choice("--sc2-input", sc2_input, {"mutual", "topk"},
            "sc2: graph from the mutual matches, or from the top-k candidates of both directions");
   p.option("--sc2-k", c.candidates.k, 1, 64, "sc2 --sc2-input topk: nearest neighbours per keypoint and direction");
@@ -366,6 +367,14 @@ void declare_estimator_flags(Parser& p, RegistrarConfig& c, std::string& estimat
            "sc2: at most this many correspondences in the graph (best first; cost grows as N^2)");
   p.option("--sc2-tau-ratio", c.compat.compatibility_ratio, between(0.1, 20.0),
            "sc2: pair compatibility threshold = this x the RANSAC threshold");
+  p.option("--mac-max-candidates", c.mac.max_candidates, 3, 20000,
+           "mac: at most this many correspondences in the graph (best first)");
+  p.option("--mac-min-common", c.mac.min_common, 0, 100000,
+           "mac: an edge needs at least this many candidates compatible with both ends (0: first-order graph)");
+  p.option("--mac-max-calls", c.mac.max_calls_per_node, 1, 100000000,
+           "mac: Bron-Kerbosch calls per outer vertex (bounds the clique enumeration)");
+  p.option("--mac-max-hypotheses", c.mac.max_hypotheses, 1, 1000000,
+           "mac: node-guided cliques fitted and verified, heaviest first");
   p.option("--verify-top-k", c.verify.top_k, 0, 10000,
            "cloud-level verification: each estimator's best K distinct hypotheses (and its result), refit, compete "
            "by surface overlap (0: off, the inlier count decides; default 0, and 10 at street scale R >= 0.78 m)");

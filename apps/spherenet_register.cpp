@@ -234,10 +234,15 @@ int run(int argc, char** argv) {
               << "   correspondences: " << result.num_correspondences << "   inliers: " << result.num_inliers << " ("
               << std::fixed << std::setprecision(1) << 100.0 * result.inlier_ratio << "%)\n";
     std::cout << "estimator: " << to_string(result.estimator)
-              << (result.estimator_fallback ? " (sc2 found no hypothesis: RANSAC fallback)" : "");
+              << (result.estimator_fallback
+                      ? " (" + to_string(config.estimator) + " found no hypothesis: RANSAC fallback)"
+                      : std::string());
     if (config.estimator == EstimatorKind::Both)
       std::cout << " (inliers: sc2 " << result.sc2_verified_inliers << ", ransac " << result.ransac_verified_inliers
                 << ")";
+    if (config.estimator == EstimatorKind::All)
+      std::cout << " (inliers: sc2 " << result.sc2_verified_inliers << ", mac " << result.mac_verified_inliers
+                << ", ransac " << result.ransac_verified_inliers << ")";
     std::cout << "\n";
     if (result.converged) {
       std::cout << "T_target_source" << (result.icp_refined ? " (ICP refined)" : "") << ":\n"

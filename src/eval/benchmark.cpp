@@ -403,8 +403,10 @@ PairMetrics evaluate_pair(const Grid& g, const Dataset& d, const GtPair& p, cons
   const RegistrationResult r = registrar.align(src.features, tgt.features);
   pm.seconds_align = w.seconds();
   pm.seconds_match = r.times.matching;
-  pm.seconds_ransac = r.times.ransac + r.times.sc2 + r.times.verify;  // the estimation, whichever estimator ran
+  // The estimation, whichever estimators ran.
+  pm.seconds_ransac = r.times.ransac + r.times.sc2 + r.times.mac + r.times.verify;
   if (r.estimator == EstimatorKind::Sc2) ++run.sc2_wins;
+  if (r.estimator == EstimatorKind::Mac) ++run.mac_wins;
   if (r.estimator_fallback) ++run.sc2_fallbacks;
   // Rotated benchmark: GT and Info follow the per-fragment rotations (identity otherwise).
   Eigen::Matrix4d T_gt = p.T_gt;
@@ -555,7 +557,14 @@ BenchmarkReport run_benchmark(const BenchmarkConfig& cfg) {
                  (cfg.registrar.compat_input == CompatInput::TopK ? " k=" + std::to_string(cfg.registrar.candidates.k)
                                                                   : std::string()) +
                  ", cap " + std::to_string(cfg.registrar.compat.max_candidates) + ", tau ratio " +
-                 std::to_string(cfg.registrar.compat.compatibility_ratio) + ")") +
+                 std::to_string(cfg.registrar.compat.compatibility_ratio) +
+                 (cfg.registrar.estimator == EstimatorKind::Mac || cfg.registrar.estimator == EstimatorKind::All
+                      ? "; MAC cap " + std::to_string(cfg.registrar.mac.max_candidates) + ", min common " +
+                            std::to_string(cfg.registrar.mac.min_common) + ", calls per node " +
+                            std::to_string(cfg.registrar.mac.max_calls_per_node) + ", hypotheses " +
+                            std::to_string(cfg.registrar.mac.max_hypotheses)
+                      : std::string()) +
+                 ")") +
       (cfg.registrar.verify.top_k > 0
            ? "; cloud-level verification: top " + std::to_string(cfg.registrar.verify.top_k) +
                  " distinct hypotheses per estimator by surface overlap (distance ratio " +
@@ -577,6 +586,7 @@ BenchmarkReport run_benchmark(const BenchmarkConfig& cfg) {
       report.notes.push_back(run.method + " " + run.benchmark + " kp=" + std::to_string(run.keypoints) + " " +
                              run.noise.label() + ": SC2 hypothesis kept on " + std::to_string(run.sc2_wins) + " of " +
                              std::to_string(evaluated) + " pairs" +
+                             (run.mac_wins ? ", MAC's on " + std::to_string(run.mac_wins) : "") +
                              (run.sc2_fallbacks ? ", RANSAC fallback on " + std::to_string(run.sc2_fallbacks) : ""));
     }
   report.seconds_total = total.seconds();

@@ -3,13 +3,7 @@
 
 #include <spherenet/util/threads.hpp>
 
-#include "util/pcl_quiet.hpp"
-
-#include <pcl/point_types.h>
-#include <pcl/sample_consensus/sac_model_registration.h>
-
-#include <Eigen/Eigenvalues>
-#include <Eigen/SVD>
+#include "registration/compat_graph.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -20,142 +14,17 @@
 namespace spherenet {
 namespace {
 
-using Cloud = pcl::PointCloud<pcl::PointXYZ>;
-using Model = pcl::SampleConsensusModelRegistration<pcl::PointXYZ>;
-
-// PCL's registration model over the whole correspondence list: row i of both clouds is correspondence i.
-// Its countWithinDistance / selectWithinDistance are the verification count of every estimator.
-class Verifier {
- public:
-  Verifier(const Points& source, const Points& target, const Correspondences& correspondences) {
-    Cloud::Ptr src(new Cloud), dst(new Cloud);
-    src->reserve(correspondences.size());
-    dst->reserve(correspondences.size());
-    for (const Correspondence& c : correspondences) {
-      pcl::PointXYZ ps, pd;
-      ps.getVector3fMap() = source.at(static_cast<std::size_t>(c.source));
-      pd.getVector3fMap() = target.at(static_cast<std::size_t>(c.target));
-      src->push_back(ps);
-      dst->push_back(pd);
-    }
-    pcl::Indices indices(correspondences.size());
-    std::iota(indices.begin(), indices.end(), 0);
-    model_.reset(new Model(src, indices, false));
-    model_->setInputTarget(dst, indices);
-  }
-
-  static Eigen::VectorXf coefficients(const Eigen::Matrix4d& T) {
-    Eigen::VectorXf c(16);
-    for (int r = 0; r < 4; ++r)
-      for (int k = 0; k < 4; ++k) c(4 * r + k) = static_cast<float>(T(r, k));
-    return c;
-  }
-  /// Thread-safe (PCL's count is const and only reads the clouds).
-  std::size_t count(const Eigen::Matrix4d& T, float threshold) const {
-    return model_->countWithinDistance(coefficients(T), threshold);
-  }
-  std::vector<int> select(const Eigen::Matrix4d& T, float threshold) const {
-    pcl::Indices in;
-    model_->selectWithinDistance(coefficients(T), threshold, in);
-    return std::vector<int>(in.begin(), in.end());
-  }
-
- private:
-  std::shared_ptr<Model> model_;
-};
-
-// Below this many candidates the whole estimate takes a few ms and threads do not pay (on a loaded machine a
-// parallel region can cost more than the work).
-constexpr int kParallelMin = 1000;
-
-// A neighbour in the compatibility graph: candidate index and soft score S_ij.
-struct Edge {
-  int j;
-  float score;
-};
-
-// The candidates' compatibility graph: bit rows of C (for SC2 popcounts) and adjacency lists with S.
-struct Graph {
-  int n = 0;
-  int words = 0;                       // 64-bit words per bit row
-  std::vector<std::uint64_t> bits;     // n x words
-  std::vector<std::vector<Edge>> adj;  // ascending j
-  const std::uint64_t* row(int i) const { return bits.data() + static_cast<std::size_t>(i) * words; }
-  bool compatible(int i, int j) const { return (row(i)[j >> 6] >> (j & 63)) & 1u; }
-};
-
-// Candidates compatible with both i and j (the SC2 entry of a compatible pair). The build targets baseline
-// x86-64 (see CMakeLists.txt), whose popcount is a bit-trick sequence: use the POPCNT instruction where the
-// CPU has it (the count is the same either way).
-#if defined(__GNUC__) && (defined(__x86_64__) || defined(__i386__))
-__attribute__((target("popcnt"))) int common_words_popcnt(const std::uint64_t* a, const std::uint64_t* b, int words) {
-  int s = 0;
-  for (int w = 0; w < words; ++w) s += __builtin_popcountll(a[w] & b[w]);
-  return s;
-}
-const bool kHavePopcnt = __builtin_cpu_supports("popcnt");
-#else
-constexpr bool kHavePopcnt = false;
-int common_words_popcnt(const std::uint64_t*, const std::uint64_t*, int) { return 0; }
-#endif
-
-int common_neighbours(const Graph& g, int i, int j) {
-  const std::uint64_t* a = g.row(i);
-  const std::uint64_t* b = g.row(j);
-  if (kHavePopcnt) return common_words_popcnt(a, b, g.words);
-  int s = 0;
-  for (int w = 0; w < g.words; ++w) s += __builtin_popcountll(a[w] & b[w]);
-  return s;
-}
-
-float pair_difference(const Points& s, const Points& t, int i, int j) {
-  return std::abs((s[i] - s[j]).norm() - (t[i] - t[j]).norm());
-}
-
-// Coordinates as columns (x, y, z) for the row-wise distance computations.
-using Coords = Eigen::Array<float, Eigen::Dynamic, 3>;
-Coords columns(const Points& p) {
-  Coords c(static_cast<Eigen::Index>(p.size()), 3);
-  for (std::size_t i = 0; i < p.size(); ++i) c.row(static_cast<Eigen::Index>(i)) = p[i].transpose().array();
-  return c;
-}
-
-// Distances from point i to every point (Eigen's packet sqrt; IEEE-exact, so the (i, j) and (j, i)
-// entries are the same float).
-void distances_from(const Coords& c, int i, Eigen::ArrayXf& out) {
-  const Eigen::Index k = i;
-  out = ((c.col(0) - c(k, 0)).square() + (c.col(1) - c(k, 1)).square() + (c.col(2) - c(k, 2)).square()).sqrt();
-}
-
-Graph build_graph(const Points& s, const Points& t, float tau, int threads) {
-  Graph g;
-  g.n = static_cast<int>(s.size());
-  g.words = (g.n + 63) / 64;
-  g.bits.assign(static_cast<std::size_t>(g.n) * g.words, 0u);
-  g.adj.resize(static_cast<std::size_t>(g.n));
-  const float inv_tau2 = 1.f / (tau * tau);
-  const Coords cs = columns(s), ct = columns(t);
-  // Each row is written by one thread; the pair difference is symmetric, so the graph is too.
-#pragma omp parallel num_threads(threads) if (g.n >= kParallelMin)
-  {
-    Eigen::ArrayXf ds, dt, d;
-#pragma omp for schedule(dynamic, 16)
-    for (int i = 0; i < g.n; ++i) {
-      distances_from(cs, i, ds);
-      distances_from(ct, i, dt);
-      d = (ds - dt).abs();
-      std::uint64_t* bits = g.bits.data() + static_cast<std::size_t>(i) * g.words;
-      std::vector<Edge>& adj = g.adj[static_cast<std::size_t>(i)];
-      for (int j = 0; j < g.n; ++j) {
-        const float dij = d(j);
-        if (j == i || !(dij < tau)) continue;
-        bits[j >> 6] |= std::uint64_t{1} << (j & 63);
-        adj.push_back({j, 1.f - dij * dij * inv_tau2});
-      }
-    }
-  }
-  return g;
-}
+using detail::build_graph;
+using detail::columns;
+using detail::common_neighbours;
+using detail::Coords;
+using detail::distances_from;
+using detail::Edge;
+using detail::Graph;
+using detail::kParallelMin;
+using detail::pair_difference;
+using detail::Verifier;
+using detail::weighted_rigid_fit;
 
 // Leading eigenvector of the soft compatibility S (non-negative, symmetric) by power iteration from
 // all ones; sums in index order.
@@ -226,44 +95,6 @@ std::vector<int> top_by(std::vector<std::pair<int, int>> value_index, int keep) 
   out.reserve(value_index.size());
   for (const auto& [value, index] : value_index) out.push_back(index);
   return out;
-}
-
-// Weighted least-squares rigid motion a -> b (Kabsch/Umeyama without scale) in double. False when fewer
-// than 3 weighted points or when the weighted source points are (nearly) collinear: their second
-// principal standard deviation below `min_spread`, where the rotation about the line is not fixed.
-bool weighted_rigid_fit(const std::vector<Eigen::Vector3d>& a, const std::vector<Eigen::Vector3d>& b,
-                        const std::vector<double>& w, double min_spread, Eigen::Matrix4d& T) {
-  double total = 0.0;
-  int positive = 0;
-  Eigen::Vector3d ca = Eigen::Vector3d::Zero(), cb = Eigen::Vector3d::Zero();
-  for (std::size_t i = 0; i < a.size(); ++i) {
-    if (!(w[i] > 0.0)) continue;
-    total += w[i];
-    ca += w[i] * a[i];
-    cb += w[i] * b[i];
-    ++positive;
-  }
-  if (positive < 3 || !(total > 0.0)) return false;
-  ca /= total;
-  cb /= total;
-  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero(), H = Eigen::Matrix3d::Zero();
-  for (std::size_t i = 0; i < a.size(); ++i) {
-    if (!(w[i] > 0.0)) continue;
-    const Eigen::Vector3d da = a[i] - ca, db = b[i] - cb;
-    cov += w[i] * da * da.transpose();
-    H += w[i] * da * db.transpose();
-  }
-  cov /= total;
-  const Eigen::Vector3d ev = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(cov, Eigen::EigenvaluesOnly).eigenvalues();
-  if (!(std::sqrt(std::max(0.0, ev(1))) >= min_spread)) return false;
-  const Eigen::JacobiSVD<Eigen::Matrix3d> svd(H, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  Eigen::Matrix3d D = Eigen::Matrix3d::Identity();
-  if ((svd.matrixV() * svd.matrixU().transpose()).determinant() < 0.0) D(2, 2) = -1.0;
-  const Eigen::Matrix3d R = svd.matrixV() * D * svd.matrixU().transpose();
-  T = Eigen::Matrix4d::Identity();
-  T.topLeftCorner<3, 3>() = R;
-  T.topRightCorner<3, 1>() = cb - R * ca;
-  return T.allFinite();
 }
 
 // Local spectral weights of a consensus set: leading eigenvector of (S_local + I), max-normalised.
@@ -376,29 +207,14 @@ CompatResult estimate_rigid_compat(const Points& source, const Points& target, c
   check_compat_config(config, inlier_threshold);
   CompatResult result;
   for (const Correspondences* list : {&candidates, &correspondences})
-    for (const Correspondence& c : *list)
-      if (c.source < 0 || c.target < 0 || static_cast<std::size_t>(c.source) >= source.size() ||
-          static_cast<std::size_t>(c.target) >= target.size())
-        throw std::out_of_range("compat estimator: correspondence index outside the keypoints");
+    detail::check_indices(source, target, *list, "compat estimator");
   if (candidates.size() < 3 || correspondences.size() < 3) return result;
   const PclQuiet quiet;
   const int threads = resolve_threads(num_threads);
 
   // 1. Candidates: the best by descriptor distance (ties in list order), or the list's first ones.
-  std::vector<int> order(candidates.size());
-  std::iota(order.begin(), order.end(), 0);
-  if (config.rank_by_distance)
-    std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
-      return candidates[static_cast<std::size_t>(a)].descriptor_distance <
-             candidates[static_cast<std::size_t>(b)].descriptor_distance;
-    });
-  if (static_cast<int>(order.size()) > config.max_candidates)
-    order.resize(static_cast<std::size_t>(config.max_candidates));
   Points s, t;
-  for (int k : order) {
-    s.push_back(source[static_cast<std::size_t>(candidates[static_cast<std::size_t>(k)].source)]);
-    t.push_back(target[static_cast<std::size_t>(candidates[static_cast<std::size_t>(k)].target)]);
-  }
+  detail::cap_candidates(source, target, candidates, config.max_candidates, config.rank_by_distance, s, t);
   const int n = static_cast<int>(s.size());
   result.num_candidates = n;
 
@@ -447,23 +263,8 @@ CompatResult estimate_rigid_compat(const Points& source, const Points& target, c
 
   // 6. Least-squares refit on the inliers while the set grows (a degenerate inlier set keeps the fit).
   Eigen::Matrix4d T = best->T;
-  std::vector<int> inliers = verifier.select(T, inlier_threshold);
-  for (int round = 0; round < config.refine_rounds; ++round) {
-    std::vector<Eigen::Vector3d> a, b;
-    for (int i : inliers) {
-      const Correspondence& c = correspondences[static_cast<std::size_t>(i)];
-      a.push_back(source[static_cast<std::size_t>(c.source)].cast<double>());
-      b.push_back(target[static_cast<std::size_t>(c.target)].cast<double>());
-    }
-    Eigen::Matrix4d T_fit;
-    if (!weighted_rigid_fit(a, b, std::vector<double>(a.size(), 1.0), min_spread, T_fit)) break;
-    std::vector<int> refit = verifier.select(T_fit, inlier_threshold);
-    if (refit.size() < inliers.size()) break;
-    const bool grew = refit.size() > inliers.size();
-    T = T_fit;
-    inliers.swap(refit);
-    if (!grew) break;
-  }
+  std::vector<int> inliers = detail::refit_winner(verifier, source, target, correspondences, inlier_threshold,
+                                                  min_spread, config.refine_rounds, T);
   if (inliers.size() < 3) return result;
   result.converged = true;
   result.T_target_source = T;

@@ -67,14 +67,20 @@ Correspondences ranked_candidates(const DescriptorMatrix& source, const Descript
 // Cloud-level verification (RegistrarConfig::verify): the final transforms of the estimators that ran and
 // their best top_k distinct raw hypotheses, each refit on its inliers, compete by surface overlap
 // (choose_by_overlap). The inlier-count choice already in `r` is replaced when another candidate wins.
+EstimatorKind kind_of_tag(int tag) {
+  return tag == 1 ? EstimatorKind::Sc2 : tag == 2 ? EstimatorKind::Mac : EstimatorKind::Ransac;
+}
+int tag_of(EstimatorKind kind) { return kind == EstimatorKind::Sc2 ? 1 : kind == EstimatorKind::Mac ? 2 : 0; }
+
 void verify_by_overlap(const Features& source, const Features& target, const RansacResult& sac, const CompatResult& sc2,
-                       const VerifyConfig& vc, float threshold, int threads, RegistrationResult& r) {
+                       const MacResult& mac, const VerifyConfig& vc, float threshold, int threads,
+                       RegistrationResult& r) {
   Stopwatch watch;
   std::vector<PoseCandidate> candidates;
   std::vector<std::vector<int>> inliers;
   // The count-based choice first, so that it wins every tie.
   if (r.converged) {
-    candidates.push_back({r.T_target_source, r.num_inliers, -1.0, r.estimator == EstimatorKind::Sc2 ? 1 : 0});
+    candidates.push_back({r.T_target_source, r.num_inliers, -1.0, tag_of(r.estimator)});
     inliers.push_back(r.inliers);
   }
   const auto add_final = [&](bool converged, const Eigen::Matrix4d& T, const std::vector<int>& in, int tag) {
@@ -85,7 +91,8 @@ void verify_by_overlap(const Features& source, const Features& target, const Ran
   };
   add_final(sac.converged, sac.T_target_source, sac.inliers, 0);
   add_final(sc2.converged, sc2.T_target_source, sc2.inliers, 1);
-  for (const std::vector<PoseCandidate>* pool : {&sac.hypotheses, &sc2.hypotheses})
+  add_final(mac.converged, mac.T_target_source, mac.inliers, 2);
+  for (const std::vector<PoseCandidate>* pool : {&sac.hypotheses, &sc2.hypotheses, &mac.hypotheses})
     for (const PoseCandidate& h : *pool) {
       Eigen::Matrix4d T = h.T;
       std::vector<int> in =
@@ -116,6 +123,7 @@ void verify_by_overlap(const Features& source, const Features& target, const Ran
                                   vc.candidate_k > 0 ? &support : nullptr);
   const PoseCandidate& best = candidates[static_cast<std::size_t>(k)];
   r.verify_overlap = best.overlap;
+  if (!support.empty()) r.verify_support = support[static_cast<std::size_t>(k)];
   r.verify_changed = r.converged ? k != 0 : true;
   if (r.verify_changed) {
     r.converged = true;
@@ -123,7 +131,7 @@ void verify_by_overlap(const Features& source, const Features& target, const Ran
     r.inliers = std::move(inliers[static_cast<std::size_t>(k)]);
     r.num_inliers = static_cast<int>(r.inliers.size());
     r.inlier_ratio = r.num_correspondences > 0 ? static_cast<double>(r.num_inliers) / r.num_correspondences : 0.0;
-    r.estimator = best.source == 1 ? EstimatorKind::Sc2 : EstimatorKind::Ransac;
+    r.estimator = kind_of_tag(best.source);
   }
   r.times.verify = watch.seconds();
 }
@@ -142,7 +150,9 @@ EstimatorKind parse_estimator_kind(const std::string& name) {
   if (name == "ransac") return EstimatorKind::Ransac;
   if (name == "sc2") return EstimatorKind::Sc2;
   if (name == "both") return EstimatorKind::Both;
-  throw InputError("unknown estimator '" + name + "' (expected ransac, sc2 or both)");
+  if (name == "mac") return EstimatorKind::Mac;
+  if (name == "all") return EstimatorKind::All;
+  throw InputError("unknown estimator '" + name + "' (expected ransac, sc2, both, mac or all)");
 }
 
 std::string to_string(EstimatorKind kind) {
@@ -150,6 +160,8 @@ std::string to_string(EstimatorKind kind) {
     case EstimatorKind::Ransac: return "ransac";
     case EstimatorKind::Sc2: return "sc2";
     case EstimatorKind::Both: return "both";
+    case EstimatorKind::Mac: return "mac";
+    case EstimatorKind::All: return "all";
   }
   return "?";
 }
@@ -190,7 +202,11 @@ Registrar::Registrar(RegistrarConfig config, std::shared_ptr<const ScnnModel> mo
   if (!(config_.radius >= 0.f) || !std::isfinite(config_.radius))
     throw InputError("the support radius must be 0 (the model's) or a positive number of metres");
   if (config_.ransac.max_iterations <= 0) throw InputError("RANSAC iterations must be positive");
-  if (config_.estimator != EstimatorKind::Ransac) check_compat_config(config_.compat, config_.ransac.inlier_threshold);
+  if (config_.estimator == EstimatorKind::Sc2 || config_.estimator == EstimatorKind::Both ||
+      config_.estimator == EstimatorKind::All)
+    check_compat_config(config_.compat, config_.ransac.inlier_threshold);
+  if (config_.estimator == EstimatorKind::Mac || config_.estimator == EstimatorKind::All)
+    check_mac_config(config_.mac, config_.ransac.inlier_threshold);
   check_verify_config(config_.verify);
   if (config_.compat_input == CompatInput::TopK && config_.candidates.k < 1)
     throw InputError("SC2 top-k candidates: k must be >= 1");
@@ -293,34 +309,53 @@ RegistrationResult Registrar::align(const Features& source, const Features& targ
   const float threshold = config_.ransac.inlier_threshold;
   r.estimator_requested = kind;
   const bool verify = config_.verify.top_k > 0;
+  const bool run_sc2 = kind == EstimatorKind::Sc2 || kind == EstimatorKind::Both || kind == EstimatorKind::All;
+  const bool run_mac = kind == EstimatorKind::Mac || kind == EstimatorKind::All;
+  // TopK input: the graph estimators' candidates (one matching pass shared by SC2 and MAC).
+  Correspondences topk;
+  if ((run_sc2 || run_mac) && config_.compat_input == CompatInput::TopK) {
+    watch.reset();
+    topk = ranked_candidates(source.descriptors, target.descriptors, config_.candidates, config_.num_threads);
+    r.times.matching += watch.seconds();
+  }
+  const bool use_topk = config_.compat_input == CompatInput::TopK;
   CompatResult sc2;
-  if (kind != EstimatorKind::Ransac) {
+  if (run_sc2) {
     CompatConfig cc = config_.compat;
     if (verify) cc.keep_hypotheses = config_.verify.top_k;
-    if (config_.compat_input == CompatInput::Mutual) {
-      watch.reset();
-      sc2 = estimate_rigid_compat(source.keypoints, target.keypoints, r.correspondences, threshold, cc,
-                                  config_.num_threads);
-      r.times.sc2 = watch.seconds();
-    } else {
-      watch.reset();
-      const Correspondences candidates =
-          ranked_candidates(source.descriptors, target.descriptors, config_.candidates, config_.num_threads);
-      r.times.matching += watch.seconds();
-      watch.reset();
+    watch.reset();
+    if (use_topk) {
       cc.rank_by_distance = false;
       // Graph from the candidates, verification over the registration's correspondences (as RANSAC's).
-      sc2 = estimate_rigid_compat(source.keypoints, target.keypoints, candidates, r.correspondences, threshold, cc,
+      sc2 = estimate_rigid_compat(source.keypoints, target.keypoints, topk, r.correspondences, threshold, cc,
                                   config_.num_threads);
-      r.times.sc2 = watch.seconds();
+    } else {
+      sc2 = estimate_rigid_compat(source.keypoints, target.keypoints, r.correspondences, threshold, cc,
+                                  config_.num_threads);
     }
+    r.times.sc2 = watch.seconds();
     r.sc2_hypotheses = sc2.num_hypotheses;
     r.sc2_candidates = sc2.num_candidates;
     if (sc2.converged) r.sc2_verified_inliers = static_cast<int>(sc2.inliers.size());
   }
+  MacResult mac;
+  if (run_mac) {
+    MacConfig mc = config_.mac;
+    if (verify) mc.keep_hypotheses = config_.verify.top_k;
+    if (use_topk) mc.rank_by_distance = false;
+    watch.reset();
+    mac = estimate_rigid_mac(source.keypoints, target.keypoints, use_topk ? topk : r.correspondences, r.correspondences,
+                             threshold, mc, config_.num_threads);
+    r.times.mac = watch.seconds();
+    r.mac_candidates = mac.num_candidates;
+    r.mac_cliques = mac.num_cliques;
+    r.mac_hypotheses = mac.num_hypotheses;
+    if (mac.converged) r.mac_verified_inliers = static_cast<int>(mac.inliers.size());
+  }
   RansacResult sac;
-  r.estimator_fallback = kind == EstimatorKind::Sc2 && !sc2.converged;
-  if (kind != EstimatorKind::Sc2 || r.estimator_fallback) {
+  r.estimator_fallback =
+      (kind == EstimatorKind::Sc2 && !sc2.converged) || (kind == EstimatorKind::Mac && !mac.converged);
+  if ((kind != EstimatorKind::Sc2 && kind != EstimatorKind::Mac) || r.estimator_fallback) {
     watch.reset();
     RansacConfig rc = config_.ransac;
     if (verify) rc.keep_hypotheses = config_.verify.top_k;
@@ -329,24 +364,34 @@ RegistrationResult Registrar::align(const Features& source, const Features& targ
     r.times.ransac = watch.seconds();
     r.ransac_iterations = sac.iterations;
   }
-  // Both: the two final transforms compared by one count (PCL's, as SC2's inliers already are).
-  if (kind == EstimatorKind::Both && sac.converged)
+  // Both / All: the final transforms compared by one count (PCL's, as SC2's and MAC's inliers already are).
+  const bool compare = kind == EstimatorKind::Both || kind == EstimatorKind::All;
+  if (compare && sac.converged)
     r.ransac_verified_inliers = static_cast<int>(
         registration_inliers(source.keypoints, target.keypoints, r.correspondences, sac.T_target_source, threshold)
             .size());
-  const bool use_sc2 =
-      sc2.converged &&
-      (kind == EstimatorKind::Sc2 ||
-       (kind == EstimatorKind::Both && (!sac.converged || r.sc2_verified_inliers > r.ransac_verified_inliers)));
-  r.estimator = use_sc2 ? EstimatorKind::Sc2 : EstimatorKind::Ransac;
-  r.converged = use_sc2 || sac.converged;
+  // The kept estimator: the requested one, or for Both / All the most inliers (ties: RANSAC, then SC2, MAC).
+  EstimatorKind use = EstimatorKind::Ransac;
+  bool found = sac.converged;
+  if (kind == EstimatorKind::Sc2 && sc2.converged) use = EstimatorKind::Sc2, found = true;
+  if (kind == EstimatorKind::Mac && mac.converged) use = EstimatorKind::Mac, found = true;
+  if (compare) {
+    int best = sac.converged ? r.ransac_verified_inliers : -1;
+    if (sc2.converged && r.sc2_verified_inliers > best) use = EstimatorKind::Sc2, best = r.sc2_verified_inliers;
+    if (mac.converged && r.mac_verified_inliers > best) use = EstimatorKind::Mac, best = r.mac_verified_inliers;
+    found = best >= 0;
+  }
+  r.estimator = use;
+  r.converged = found;
   if (r.converged) {
-    r.T_target_source = use_sc2 ? sc2.T_target_source : sac.T_target_source;
-    r.inliers = use_sc2 ? sc2.inliers : sac.inliers;
+    r.T_target_source = use == EstimatorKind::Sc2   ? sc2.T_target_source
+                        : use == EstimatorKind::Mac ? mac.T_target_source
+                                                    : sac.T_target_source;
+    r.inliers = use == EstimatorKind::Sc2 ? sc2.inliers : use == EstimatorKind::Mac ? mac.inliers : sac.inliers;
     r.num_inliers = static_cast<int>(r.inliers.size());
     r.inlier_ratio = r.num_correspondences > 0 ? static_cast<double>(r.num_inliers) / r.num_correspondences : 0.0;
   }
-  if (verify) verify_by_overlap(source, target, sac, sc2, config_.verify, threshold, config_.num_threads, r);
+  if (verify) verify_by_overlap(source, target, sac, sc2, mac, config_.verify, threshold, config_.num_threads, r);
   judge_trust(source.keypoints, target.keypoints, config_.trust, r);
   return r;
 }

@@ -21,6 +21,8 @@ std::vector<std::pair<std::string, double>> stage_time_list(const StageTimes& t)
   out.emplace_back("matching", t.matching);
   out.emplace_back("ransac", t.ransac);
   if (t.sc2 > 0.0) out.emplace_back("sc2", t.sc2);
+  if (t.mac > 0.0) out.emplace_back("mac", t.mac);
+  if (t.verify > 0.0) out.emplace_back("verify", t.verify);
   if (t.icp > 0.0) out.emplace_back("icp", t.icp);
   return out;
 }
@@ -52,11 +54,21 @@ std::string to_json(const RegistrationResult& r, const std::string& extra) {
   os << "  \"estimator\": \"" << to_string(r.estimator_requested) << "\",\n";
   os << "  \"estimator_used\": \"" << to_string(r.estimator) << "\",\n";
   os << "  \"estimator_fallback\": " << (r.estimator_fallback ? "true" : "false") << ",\n";
-  if (r.estimator_requested != EstimatorKind::Ransac)
+  const EstimatorKind k = r.estimator_requested;
+  if (k == EstimatorKind::Sc2 || k == EstimatorKind::Both || k == EstimatorKind::All)
     os << "  \"sc2_candidates\": " << r.sc2_candidates << ",\n  \"sc2_hypotheses\": " << r.sc2_hypotheses
        << ",\n  \"sc2_verified_inliers\": " << r.sc2_verified_inliers << ",\n";
-  if (r.estimator_requested == EstimatorKind::Both)
+  if (k == EstimatorKind::Mac || k == EstimatorKind::All)
+    os << "  \"mac_candidates\": " << r.mac_candidates << ",\n  \"mac_cliques\": " << r.mac_cliques
+       << ",\n  \"mac_hypotheses\": " << r.mac_hypotheses << ",\n  \"mac_verified_inliers\": " << r.mac_verified_inliers
+       << ",\n";
+  if (k == EstimatorKind::Both || k == EstimatorKind::All)
     os << "  \"ransac_verified_inliers\": " << r.ransac_verified_inliers << ",\n";
+  // Cloud-level verification's evidence for the kept transform (only when it ran).
+  if (r.verify_candidates > 0)
+    os << "  \"verification\": {\"candidates\": " << r.verify_candidates << ", \"overlap\": " << r.verify_overlap
+       << ", \"inliers\": " << r.num_inliers << ", \"support\": " << r.verify_support
+       << ", \"changed\": " << (r.verify_changed ? "true" : "false") << "},\n";
   os << "  \"ransac_iterations\": " << r.ransac_iterations << ",\n";
   os << "  \"icp_refined\": " << (r.icp_refined ? "true" : "false") << ",\n";
   if (r.icp_refined) os << "  \"icp_fitness\": " << r.icp_fitness << ",\n  \"icp_rmse\": " << r.icp_rmse << ",\n";

@@ -83,6 +83,7 @@ struct RunResult {
   double seconds_ransac = 0.0;  ///< mean seconds per pair of the estimation (RANSAC and/or SC2, see estimator)
   std::string estimator;        ///< RegistrarConfig::estimator of the run ("ransac", "sc2", "both")
   int sc2_wins = 0;             ///< evaluated pairs whose transform is the SC2 hypothesis
+  int mac_wins = 0;             ///< evaluated pairs whose transform is the MAC hypothesis
   int sc2_fallbacks = 0;        ///< sc2: pairs where it found no hypothesis and RANSAC's result was used
 };
 

@@ -7,6 +7,7 @@
 #include <spherenet/features/scnn_model.hpp>
 #include <spherenet/registration/compat_estimator.hpp>
 #include <spherenet/registration/icp.hpp>
+#include <spherenet/registration/mac_estimator.hpp>
 #include <spherenet/registration/matcher.hpp>
 #include <spherenet/registration/pose_verifier.hpp>
 #include <spherenet/registration/ransac.hpp>
@@ -28,9 +29,12 @@ std::string to_string(DescriptorKind kind);
 /// Which estimator turns the correspondences into a transform. Ransac: PCL correspondence RANSAC (+ refit).
 /// Sc2: the compatibility-guided SC2-PCR-style estimator (compat_estimator.hpp), falling back to RANSAC
 /// when it finds no hypothesis. Both: run both and keep the hypothesis with more inliers at the RANSAC
-/// threshold, both counted by PCL's SampleConsensusModelRegistration (ties: RANSAC's).
-enum class EstimatorKind { Ransac, Sc2, Both };
-EstimatorKind parse_estimator_kind(const std::string& name);  ///< "ransac" | "sc2" | "both"; InputError otherwise
+/// threshold, both counted by PCL's SampleConsensusModelRegistration (ties: RANSAC's). Mac: the maximal-clique
+/// estimator (mac_estimator.hpp), RANSAC as its fallback. All: RANSAC, SC2 and MAC, the most inliers by the
+/// same count (ties: RANSAC, then SC2).
+enum class EstimatorKind { Ransac, Sc2, Both, Mac, All };
+/// "ransac" | "sc2" | "both" | "mac" | "all"; InputError otherwise
+EstimatorKind parse_estimator_kind(const std::string& name);
 std::string to_string(EstimatorKind kind);
 
 /// What the SC2 estimator's graph is built from. Mutual: the mutual nearest neighbours (the registration's
@@ -74,7 +78,8 @@ struct RegistrarConfig {
   EstimatorKind estimator = EstimatorKind::Ransac;  ///< see EstimatorKind; ransac.inlier_threshold is the
                                                     ///< verification threshold of every estimator
   CompatConfig compat;                              ///< the SC2 estimator's settings
-  CompatInput compat_input = CompatInput::Mutual;   ///< the SC2 estimator's correspondences
+  MacConfig mac;                                    ///< the MAC estimator's settings
+  CompatInput compat_input = CompatInput::Mutual;   ///< the SC2 and MAC estimators' correspondences
   CandidateConfig candidates;                       ///< TopK: neighbours per keypoint and direction
   VerifyConfig verify;                              ///< cloud-level verification (pose_verifier.hpp), off
                                                     ///< by default (top_k = 0)
@@ -99,9 +104,10 @@ struct StageTimes {
   double matching = 0.0;
   double ransac = 0.0;
   double sc2 = 0.0;     ///< the compatibility-guided estimator (0 when it did not run)
+  double mac = 0.0;     ///< the maximal-clique estimator (0 when it did not run)
   double verify = 0.0;  ///< cloud-level verification (0 when off)
   double icp = 0.0;
-  double total() const { return source.total() + target.total() + matching + ransac + sc2 + verify + icp; }
+  double total() const { return source.total() + target.total() + matching + ransac + sc2 + mac + verify + icp; }
 };
 
 /// Keypoints and their descriptors for one cloud; reusable across many registrations.
@@ -127,18 +133,24 @@ struct RegistrationResult {
   double inlier_spread = 0.0;       ///< smallest principal std (m) of those inliers' target keypoints
   int ransac_iterations = 0;        ///< iterations RANSAC ran (its confidence test stops it before the cap)
   EstimatorKind estimator_requested = EstimatorKind::Ransac;  ///< RegistrarConfig::estimator
-  EstimatorKind estimator = EstimatorKind::Ransac;            ///< whose hypothesis this is (Ransac or Sc2)
-  bool estimator_fallback = false;   ///< Sc2 requested, found no hypothesis, RANSAC's result used instead
-  int ransac_verified_inliers = -1;  ///< Both: PCL's count of RANSAC's / SC2's final transform at the
-  int sc2_verified_inliers = -1;     ///< RANSAC threshold (-1: not run or not converged)
-  int sc2_hypotheses = 0;            ///< SC2: seeds that gave a hypothesis
-  int sc2_candidates = 0;            ///< SC2: correspondences its graph was built on (after the cap)
-  int verify_candidates = 0;         ///< verification on: hypotheses that competed by surface overlap
-  double verify_overlap = -1.0;      ///< verification on: the kept transform's surface overlap (share)
-  bool verify_changed = false;       ///< verification on: it kept another transform than the inlier count would
-  bool icp_refined = false;          ///< ICP ran and converged; T_target_source is its result
-  double icp_fitness = 0.0;          ///< ICP: mean squared distance of the final correspondences (m^2)
-  double icp_rmse = 0.0;             ///< ICP: sqrt(icp_fitness) (m)
+  EstimatorKind estimator = EstimatorKind::Ransac;            ///< whose hypothesis this is (Ransac, Sc2 or Mac)
+  bool estimator_fallback = false;   ///< Sc2 / Mac requested, found no hypothesis, RANSAC's result used instead
+  int ransac_verified_inliers = -1;  ///< Both / All: PCL's count of RANSAC's / SC2's / MAC's final transform at
+  int sc2_verified_inliers = -1;     ///< the RANSAC threshold (-1: not run or not converged)
+  int mac_verified_inliers = -1;
+  int mac_candidates = 0;        ///< MAC: correspondences in its graph
+  long mac_cliques = 0;          ///< MAC: maximal cliques found
+  int mac_hypotheses = 0;        ///< MAC: selected cliques that gave a transform
+  int sc2_hypotheses = 0;        ///< SC2: seeds that gave a hypothesis
+  int sc2_candidates = 0;        ///< SC2: correspondences its graph was built on (after the cap)
+  int verify_candidates = 0;     ///< verification on: hypotheses that competed by surface overlap
+  double verify_overlap = -1.0;  ///< verification on: the kept transform's surface overlap (share)
+  int verify_support = -1;       ///< verification with candidate_k: the kept transform's inliers over the
+                                 ///< top-k candidates (-1: not counted)
+  bool verify_changed = false;   ///< verification on: it kept another transform than the inlier count would
+  bool icp_refined = false;      ///< ICP ran and converged; T_target_source is its result
+  double icp_fitness = 0.0;      ///< ICP: mean squared distance of the final correspondences (m^2)
+  double icp_rmse = 0.0;         ///< ICP: sqrt(icp_fitness) (m)
   Eigen::Vector3d source_offset = Eigen::Vector3d::Zero();  ///< frames the clouds were registered in:
   Eigen::Vector3d target_offset = Eigen::Vector3d::Zero();  ///< original point = offset + point (see align)
   Correspondences correspondences;                          ///< mutual matches (source/target keypoint indices)

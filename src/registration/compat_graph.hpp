@@ -1,0 +1,94 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#pragma once
+// Internal (not installed): the pieces the correspondence-graph estimators share. compat_estimator.cpp
+// (SC2-PCR-style seeds) and mac_estimator.cpp (maximal cliques) both build the same pairwise distance
+// compatibility graph over a capped candidate list, fit hypotheses by weighted Kabsch and verify them by
+// PCL's SampleConsensusModelRegistration count over all correspondences, then refit the winner.
+#include <spherenet/types.hpp>
+
+#include "util/pcl_quiet.hpp"
+
+#include <pcl/point_types.h>
+#include <pcl/sample_consensus/sac_model_registration.h>
+
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+namespace spherenet::detail {
+
+// Below this many candidates an estimate takes a few ms and threads do not pay (on a loaded machine a
+// parallel region can cost more than the work).
+constexpr int kParallelMin = 1000;
+
+// PCL's registration model over the whole correspondence list: row i of both clouds is correspondence i.
+// Its countWithinDistance / selectWithinDistance are the verification count of every estimator.
+class Verifier {
+ public:
+  Verifier(const Points& source, const Points& target, const Correspondences& correspondences);
+  /// Thread-safe (PCL's count is const and only reads the clouds).
+  std::size_t count(const Eigen::Matrix4d& T, float threshold) const;
+  std::vector<int> select(const Eigen::Matrix4d& T, float threshold) const;
+
+ private:
+  using Model = pcl::SampleConsensusModelRegistration<pcl::PointXYZ>;
+  std::shared_ptr<Model> model_;
+};
+
+// A neighbour in the compatibility graph: candidate index and soft score S_ij.
+struct Edge {
+  int j;
+  float score;
+};
+
+// The candidates' compatibility graph: C_ij = 1 if | |s_i - s_j| - |t_i - t_j| | < tau (bit rows, for SC2
+// popcounts) and adjacency lists with the soft score S_ij = 1 - d_ij^2 / tau^2 (ascending j). Symmetric.
+struct Graph {
+  int n = 0;
+  int words = 0;                       // 64-bit words per bit row
+  std::vector<std::uint64_t> bits;     // n x words
+  std::vector<std::vector<Edge>> adj;  // ascending j
+  const std::uint64_t* row(int i) const { return bits.data() + static_cast<std::size_t>(i) * words; }
+  bool compatible(int i, int j) const { return (row(i)[j >> 6] >> (j & 63)) & 1u; }
+};
+
+/// Coordinates as columns (x, y, z) for row-wise distance computations.
+using Coords = Eigen::Array<float, Eigen::Dynamic, 3>;
+Coords columns(const Points& p);
+/// Distances from point i to every point (Eigen's packet sqrt; IEEE-exact, so the (i, j) and (j, i)
+/// entries are the same float).
+void distances_from(const Coords& c, int i, Eigen::ArrayXf& out);
+
+/// The compatibility graph of the candidates s[i] <-> t[i] at `tau` (rows in parallel above kParallelMin).
+Graph build_graph(const Points& s, const Points& t, float tau, int threads);
+
+/// Candidates compatible with both i and j (the SC2 entry of a compatible pair; POPCNT where the CPU has it).
+int common_neighbours(const Graph& g, int i, int j);
+/// Set bits of a[0..words) & b[0..words).
+int common_bits(const std::uint64_t* a, const std::uint64_t* b, int words);
+
+/// | |s_i - s_j| - |t_i - t_j| |.
+float pair_difference(const Points& s, const Points& t, int i, int j);
+
+/// Weighted least-squares rigid motion a -> b (Kabsch/Umeyama without scale) in double. False when fewer
+/// than 3 weighted points or when the weighted source points are (nearly) collinear: their second
+/// principal standard deviation below `min_spread`, where the rotation about the line is not fixed.
+bool weighted_rigid_fit(const std::vector<Eigen::Vector3d>& a, const std::vector<Eigen::Vector3d>& b,
+                        const std::vector<double>& w, double min_spread, Eigen::Matrix4d& T);
+
+/// Throws std::out_of_range when a correspondence of a list indexes outside its keypoint set.
+void check_indices(const Points& source, const Points& target, const Correspondences& list, const char* who);
+
+/// The capped candidate list: indices into `candidates` of the best `max_candidates` by descriptor distance
+/// (ties in list order), or the list's first ones when !rank_by_distance; their source / target keypoints.
+std::vector<int> cap_candidates(const Points& source, const Points& target, const Correspondences& candidates,
+                                int max_candidates, bool rank_by_distance, Points& s, Points& t);
+
+/// The winner's least-squares refit on its inliers over the verification list, repeated while the inlier
+/// set grows (at most `rounds`; a degenerate inlier set keeps the fit). Returns the final inliers (PCL's
+/// count) and sets T to the final transform.
+std::vector<int> refit_winner(const Verifier& verifier, const Points& source, const Points& target,
+                              const Correspondences& correspondences, float threshold, double min_spread, int rounds,
+                              Eigen::Matrix4d& T);
+
+}  // namespace spherenet::detail

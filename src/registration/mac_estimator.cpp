@@ -1,0 +1,380 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#include <spherenet/registration/mac_estimator.hpp>
+
+#include <spherenet/util/threads.hpp>
+
+#include "registration/compat_graph.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <numeric>
+#include <tuple>
+
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
+namespace spherenet {
+namespace {
+
+using detail::Graph;
+
+// The clique graph in search order: vertex v here is candidate label[v] (decreasing degree), bit rows of
+// its neighbours and the dense second-order edge weights.
+struct CliqueGraph {
+  int n = 0;
+  int words = 0;
+  std::vector<int> label;           // search vertex -> candidate index
+  std::vector<std::uint64_t> bits;  // n x words
+  std::vector<float> w;             // n x n, 0 off the edges
+  long edges = 0;
+  const std::uint64_t* row(int v) const { return bits.data() + static_cast<std::size_t>(v) * words; }
+  float weight(int a, int b) const { return w[static_cast<std::size_t>(a) * n + b]; }
+};
+
+CliqueGraph clique_graph(const Graph& g, int min_common, int threads) {
+  const int n = g.n;
+  // Second-order weights and the kept edges, per candidate row (each row written by one thread).
+  std::vector<std::vector<std::pair<int, float>>> keep(static_cast<std::size_t>(n));
+#pragma omp parallel for num_threads(threads) schedule(dynamic, 16) if (n >= detail::kParallelMin)
+  for (int i = 0; i < n; ++i)
+    for (const detail::Edge& e : g.adj[static_cast<std::size_t>(i)]) {
+      const int common = detail::common_neighbours(g, i, e.j);
+      if (common < min_common) continue;
+      keep[static_cast<std::size_t>(i)].emplace_back(e.j, e.score * static_cast<float>(common));
+    }
+  CliqueGraph c;
+  c.n = n;
+  c.words = (n + 63) / 64;
+  c.label.resize(static_cast<std::size_t>(n));
+  std::iota(c.label.begin(), c.label.end(), 0);
+  std::stable_sort(c.label.begin(), c.label.end(), [&](int a, int b) {
+    return keep[static_cast<std::size_t>(a)].size() > keep[static_cast<std::size_t>(b)].size();
+  });
+  std::vector<int> vertex(static_cast<std::size_t>(n));
+  for (int v = 0; v < n; ++v) vertex[static_cast<std::size_t>(c.label[static_cast<std::size_t>(v)])] = v;
+  c.bits.assign(static_cast<std::size_t>(n) * c.words, 0u);
+  c.w.assign(static_cast<std::size_t>(n) * n, 0.f);
+  for (int i = 0; i < n; ++i) {
+    const int a = vertex[static_cast<std::size_t>(i)];
+    for (const auto& [j, weight] : keep[static_cast<std::size_t>(i)]) {
+      const int b = vertex[static_cast<std::size_t>(j)];
+      c.bits[static_cast<std::size_t>(a) * c.words + (b >> 6)] |= std::uint64_t{1} << (b & 63);
+      c.w[static_cast<std::size_t>(a) * n + b] = weight;
+      ++c.edges;
+    }
+  }
+  c.edges /= 2;
+  return c;
+}
+
+// Degeneracy order: repeatedly remove a vertex of least remaining degree (ties: the lower vertex).
+std::vector<int> degeneracy_order(const CliqueGraph& c) {
+  const int n = c.n;
+  std::vector<int> degree(static_cast<std::size_t>(n));
+  for (int v = 0; v < n; ++v) {
+    int d = 0;
+    for (int k = 0; k < c.words; ++k) d += __builtin_popcountll(c.row(v)[k]);
+    degree[static_cast<std::size_t>(v)] = d;
+  }
+  // Bucket queue by degree; within a bucket the lowest vertex first (std::set-free: scan from the lowest
+  // non-empty bucket, buckets kept as sorted vectors would cost more than this at n <= a few thousand).
+  std::vector<char> removed(static_cast<std::size_t>(n), 0);
+  std::vector<int> order;
+  order.reserve(static_cast<std::size_t>(n));
+  for (int step = 0; step < n; ++step) {
+    int best = -1;
+    for (int v = 0; v < n; ++v)
+      if (!removed[static_cast<std::size_t>(v)] &&
+          (best < 0 || degree[static_cast<std::size_t>(v)] < degree[static_cast<std::size_t>(best)]))
+        best = v;
+    removed[static_cast<std::size_t>(best)] = 1;
+    order.push_back(best);
+    const std::uint64_t* r = c.row(best);
+    for (int k = 0; k < c.words; ++k)
+      for (std::uint64_t m = r[k]; m; m &= m - 1) {
+        const int u = 64 * k + __builtin_ctzll(m);
+        if (!removed[static_cast<std::size_t>(u)]) --degree[static_cast<std::size_t>(u)];
+      }
+  }
+  return order;
+}
+
+// A clique and the key that orders it: heavier first, then the outer position and the order found.
+struct Clique {
+  double weight = 0.0;
+  int outer = 0;
+  int seq = 0;
+  std::vector<int> members;  // search vertices, ascending
+};
+bool heavier(const Clique& a, const Clique& b) {
+  if (a.weight != b.weight) return a.weight > b.weight;
+  return std::tie(a.outer, a.seq) < std::tie(b.outer, b.seq);
+}
+
+// One thread's node-guided selection: per vertex, the heaviest clique seen that contains it.
+struct Selection {
+  std::vector<Clique> store;  // every clique that was the best of some vertex when found
+  std::vector<int> best;      // vertex -> index into store, -1 none
+  long cliques = 0;
+  int truncated = 0;
+  explicit Selection(int n) : best(static_cast<std::size_t>(n), -1) {}
+  void offer(Clique&& c) {
+    ++cliques;
+    const int index = static_cast<int>(store.size());
+    bool kept = false;
+    for (int v : c.members) {
+      int& b = best[static_cast<std::size_t>(v)];
+      if (b < 0 || heavier(c, store[static_cast<std::size_t>(b)])) {
+        b = index;
+        kept = true;
+      }
+    }
+    if (kept) store.push_back(std::move(c));
+  }
+};
+
+// Bron-Kerbosch with pivoting below one outer vertex, at most `budget` calls.
+class Search {
+ public:
+  Search(const CliqueGraph& c, int min_size, long budget, Selection& sel)
+      : c_(c), min_size_(min_size), budget_(budget), sel_(sel) {}
+
+  // Maximal cliques containing `v` whose other members are in P (later neighbours), none in X (earlier).
+  void run(int outer, int v, const std::vector<std::uint64_t>& P, const std::vector<std::uint64_t>& X) {
+    outer_ = outer;
+    seq_ = 0;
+    calls_ = 0;
+    truncated_ = false;
+    R_.assign(1, v);
+    level(0).assign(P.begin(), P.end());
+    level(0).insert(level(0).end(), X.begin(), X.end());
+    expand(0);
+    if (truncated_) ++sel_.truncated;
+  }
+
+ private:
+  // Level d holds P (words) then X (words); the next level's sets are written into level(d + 1).
+  std::vector<std::uint64_t>& level(int d) {
+    while (static_cast<int>(levels_.size()) <= d) levels_.emplace_back(2 * static_cast<std::size_t>(c_.words));
+    return levels_[static_cast<std::size_t>(d)];
+  }
+
+  void report() {
+    Clique q;
+    q.members = R_;
+    std::sort(q.members.begin(), q.members.end());
+    double w = 0.0;  // fixed summation order: members ascending
+    for (std::size_t a = 0; a < q.members.size(); ++a)
+      for (std::size_t b = a + 1; b < q.members.size(); ++b) w += c_.weight(q.members[a], q.members[b]);
+    q.weight = w;
+    q.outer = outer_;
+    q.seq = seq_++;
+    sel_.offer(std::move(q));
+  }
+
+  void expand(int d) {
+    if (++calls_ > budget_) {
+      truncated_ = true;
+      return;
+    }
+    const int words = c_.words;
+    std::uint64_t* P = level(d).data();
+    std::uint64_t* X = P + words;
+    int p_count = 0, x_count = 0;
+    for (int k = 0; k < words; ++k) p_count += __builtin_popcountll(P[k]), x_count += __builtin_popcountll(X[k]);
+    if (p_count == 0) {
+      if (x_count == 0 && static_cast<int>(R_.size()) >= min_size_) report();
+      return;
+    }
+    if (static_cast<int>(R_.size()) + p_count < min_size_) return;  // no clique of the reported size below
+    // Pivot: the vertex of P u X with the most neighbours in P (ties: the lower vertex).
+    int pivot = -1, pivot_count = -1;
+    for (int k = 0; k < words; ++k)
+      for (std::uint64_t m = P[k] | X[k]; m; m &= m - 1) {
+        const int u = 64 * k + __builtin_ctzll(m);
+        const int cnt = detail::common_bits(P, c_.row(u), words);
+        if (cnt > pivot_count) pivot = u, pivot_count = cnt;
+      }
+    const std::uint64_t* Nu = c_.row(pivot);
+    std::vector<int> branch;
+    for (int k = 0; k < words; ++k)
+      for (std::uint64_t m = P[k] & ~Nu[k]; m; m &= m - 1) branch.push_back(64 * k + __builtin_ctzll(m));
+    for (int v : branch) {
+      if (truncated_) return;
+      const std::uint64_t* Nv = c_.row(v);
+      std::vector<std::uint64_t>& next = level(d + 1);
+      P = level(d).data();  // level() may have reallocated the outer vector (not the rows)
+      X = P + words;
+      for (int k = 0; k < words; ++k) {
+        next[static_cast<std::size_t>(k)] = P[k] & Nv[k];
+        next[static_cast<std::size_t>(words + k)] = X[k] & Nv[k];
+      }
+      R_.push_back(v);
+      expand(d + 1);
+      R_.pop_back();
+      P = level(d).data();
+      X = P + words;
+      P[v >> 6] &= ~(std::uint64_t{1} << (v & 63));
+      X[v >> 6] |= std::uint64_t{1} << (v & 63);
+    }
+  }
+
+  const CliqueGraph& c_;
+  int min_size_;
+  long budget_;
+  Selection& sel_;
+  std::vector<std::vector<std::uint64_t>> levels_;
+  std::vector<int> R_;
+  int outer_ = 0, seq_ = 0;
+  long calls_ = 0;
+  bool truncated_ = false;
+};
+
+struct Hypothesis {
+  bool valid = false;
+  Eigen::Matrix4d T = Eigen::Matrix4d::Identity();
+  std::size_t inliers = 0;
+};
+
+}  // namespace
+
+void check_mac_config(const MacConfig& c, float threshold) {
+  if (!(threshold > 0.f) || !std::isfinite(threshold))
+    throw InputError("mac estimator: inlier threshold must be positive");
+  if (c.max_candidates < 3 || !(c.compatibility_ratio > 0.f) || !std::isfinite(c.compatibility_ratio) ||
+      c.min_common < 0 || c.min_clique_size < 3 || c.max_calls_per_node < 1 || c.max_hypotheses < 1 ||
+      !(c.min_spread_ratio >= 0.f) || c.refine_rounds < 0 || c.keep_hypotheses < 0)
+    throw InputError(
+        "mac estimator: invalid configuration (max_candidates, min_clique_size >= 3; ratio > 0; min_common >= 0; "
+        "call and hypothesis caps >= 1)");
+}
+
+MacResult estimate_rigid_mac(const Points& source, const Points& target, const Correspondences& correspondences,
+                             float inlier_threshold, const MacConfig& config, int num_threads) {
+  return estimate_rigid_mac(source, target, correspondences, correspondences, inlier_threshold, config, num_threads);
+}
+
+MacResult estimate_rigid_mac(const Points& source, const Points& target, const Correspondences& candidates,
+                             const Correspondences& correspondences, float inlier_threshold, const MacConfig& config,
+                             int num_threads) {
+  check_mac_config(config, inlier_threshold);
+  MacResult result;
+  for (const Correspondences* list : {&candidates, &correspondences})
+    detail::check_indices(source, target, *list, "mac estimator");
+  if (candidates.size() < 3 || correspondences.size() < 3) return result;
+  const PclQuiet quiet;
+  const int threads = resolve_threads(num_threads);
+
+  // 1.-2. Candidates and the compatibility graph (SC2's), then the second-order clique graph.
+  Points s, t;
+  detail::cap_candidates(source, target, candidates, config.max_candidates, config.rank_by_distance, s, t);
+  const int n = static_cast<int>(s.size());
+  result.num_candidates = n;
+  const float tau = config.compatibility_ratio * inlier_threshold;
+  const CliqueGraph cg = clique_graph(detail::build_graph(s, t, tau, threads), config.min_common, threads);
+  result.num_edges = cg.edges;
+
+  // 3.-4. Maximal cliques below each outer vertex (degeneracy order), node-guided selection per thread.
+  const std::vector<int> order = degeneracy_order(cg);
+  std::vector<int> position(static_cast<std::size_t>(n));
+  for (int k = 0; k < n; ++k) position[static_cast<std::size_t>(order[static_cast<std::size_t>(k)])] = k;
+  const bool parallel = n >= detail::kParallelMin && threads > 1;
+  const int teams = parallel ? threads : 1;
+  std::vector<Selection> selections(static_cast<std::size_t>(teams), Selection(n));
+#pragma omp parallel num_threads(teams) if (parallel)
+  {
+#ifdef _OPENMP
+    Selection& sel = selections[static_cast<std::size_t>(omp_get_thread_num())];
+#else
+    Selection& sel = selections[0];
+#endif
+    Search search(cg, config.min_clique_size, config.max_calls_per_node, sel);
+    std::vector<std::uint64_t> P(static_cast<std::size_t>(cg.words)), X(static_cast<std::size_t>(cg.words));
+#pragma omp for schedule(dynamic, 8)
+    for (int k = 0; k < n; ++k) {
+      const int v = order[static_cast<std::size_t>(k)];
+      std::fill(P.begin(), P.end(), 0u);
+      std::fill(X.begin(), X.end(), 0u);
+      const std::uint64_t* r = cg.row(v);
+      for (int w = 0; w < cg.words; ++w)
+        for (std::uint64_t m = r[w]; m; m &= m - 1) {
+          const int u = 64 * w + __builtin_ctzll(m);
+          (position[static_cast<std::size_t>(u)] > k ? P : X)[static_cast<std::size_t>(u >> 6)] |= std::uint64_t{1}
+                                                                                                   << (u & 63);
+        }
+      search.run(k, v, P, X);
+    }
+  }
+  // Merge: per vertex the heaviest clique over all threads (the key is a total order), then the distinct ones.
+  std::vector<const Clique*> chosen;
+  for (int v = 0; v < n; ++v) {
+    const Clique* best = nullptr;
+    for (const Selection& sel : selections) {
+      const int b = sel.best[static_cast<std::size_t>(v)];
+      if (b >= 0 && (best == nullptr || heavier(sel.store[static_cast<std::size_t>(b)], *best)))
+        best = &sel.store[static_cast<std::size_t>(b)];
+    }
+    if (best != nullptr) chosen.push_back(best);
+  }
+  for (const Selection& sel : selections) {
+    result.num_cliques += sel.cliques;
+    result.truncated_nodes += sel.truncated;
+  }
+  std::sort(chosen.begin(), chosen.end(), [](const Clique* a, const Clique* b) { return heavier(*a, *b); });
+  chosen.erase(std::unique(chosen.begin(), chosen.end()), chosen.end());  // the same clique: the same object
+  result.num_selected = static_cast<int>(chosen.size());
+  if (static_cast<int>(chosen.size()) > config.max_hypotheses)
+    chosen.resize(static_cast<std::size_t>(config.max_hypotheses));
+
+  // 4.-5. A weighted fit per clique, verified over all correspondences by PCL's count.
+  const detail::Verifier verifier(source, target, correspondences);
+  const double min_spread = static_cast<double>(config.min_spread_ratio) * inlier_threshold;
+  std::vector<Hypothesis> hyp(chosen.size());
+#pragma omp parallel for num_threads(threads) schedule(dynamic, 8) if (parallel)
+  for (int k = 0; k < static_cast<int>(chosen.size()); ++k) {
+    const std::vector<int>& members = chosen[static_cast<std::size_t>(k)]->members;
+    std::vector<Eigen::Vector3d> a, b;
+    std::vector<double> w;
+    for (int v : members) {
+      double sum = 0.0;
+      for (int u : members) sum += cg.weight(v, u);
+      const std::size_t i = static_cast<std::size_t>(cg.label[static_cast<std::size_t>(v)]);
+      a.push_back(s[i].cast<double>());
+      b.push_back(t[i].cast<double>());
+      w.push_back(sum);
+    }
+    Hypothesis& h = hyp[static_cast<std::size_t>(k)];
+    h.valid = detail::weighted_rigid_fit(a, b, w, min_spread, h.T);
+    if (h.valid) h.inliers = verifier.count(h.T, inlier_threshold);
+  }
+  if (config.keep_hypotheses > 0) {
+    PosePool pool(config.keep_hypotheses);
+    for (const Hypothesis& h : hyp)  // heaviest clique first: deterministic for any thread count
+      if (h.valid) pool.add(h.T, static_cast<int>(h.inliers), 2);
+    result.hypotheses = pool.sorted();
+  }
+  int best = -1;
+  for (int k = 0; k < static_cast<int>(hyp.size()); ++k) {
+    const Hypothesis& h = hyp[static_cast<std::size_t>(k)];
+    if (!h.valid) continue;
+    ++result.num_hypotheses;
+    if (best < 0 || h.inliers > hyp[static_cast<std::size_t>(best)].inliers) best = k;  // ties: the heavier
+  }
+  if (best < 0 || hyp[static_cast<std::size_t>(best)].inliers < 3) return result;
+  result.best_clique_inliers = static_cast<int>(hyp[static_cast<std::size_t>(best)].inliers);
+  result.best_clique_size = static_cast<int>(chosen[static_cast<std::size_t>(best)]->members.size());
+
+  // 6. Least-squares refit on the inliers while the set grows.
+  Eigen::Matrix4d T = hyp[static_cast<std::size_t>(best)].T;
+  std::vector<int> inliers = detail::refit_winner(verifier, source, target, correspondences, inlier_threshold,
+                                                  min_spread, config.refine_rounds, T);
+  if (inliers.size() < 3) return result;
+  result.converged = true;
+  result.T_target_source = T;
+  result.inliers = std::move(inliers);
+  return result;
+}
+
+}  // namespace spherenet

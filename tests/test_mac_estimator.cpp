@@ -1,0 +1,343 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// The maximal-clique (MAC-style) estimator: low inlier ratios where RANSAC fails, the clique enumeration
+// against brute force, its bound, determinism over thread counts, degenerate inputs, and the Registrar's
+// mac / all estimators with the verification evidence in the result JSON.
+#include <spherenet/registration/compat_estimator.hpp>
+#include <spherenet/registration/mac_estimator.hpp>
+#include <spherenet/registration/ransac.hpp>
+#include <spherenet/registration/registrar.hpp>
+#include <spherenet/registration/result_json.hpp>
+
+#include <gtest/gtest.h>
+
+#include "low_overlap_helpers.hpp"
+#include "test_helpers.hpp"
+
+#include <algorithm>
+#include <cstdio>
+#include <random>
+
+using namespace spherenet;
+
+namespace {
+
+constexpr float kThreshold = 0.05f;  // the default RANSAC threshold
+using test::as_features;
+using test::close_to;
+using test::make_low_overlap;
+using test::rotation_error_deg;
+using test::Synthetic;
+using test::transformed;
+using test::translation_error;
+
+RegistrarConfig registrar_config(EstimatorKind kind, int threads = 2) {
+  RegistrarConfig rc;
+  rc.descriptor = DescriptorKind::Fpfh;  // no model to load; align(Features) only matches and estimates
+  rc.estimator = kind;
+  rc.num_threads = threads;
+  rc.trust.min_inlier_ratio = 0.02;  // the pairs below have 3% true correspondences
+  return rc;
+}
+
+}  // namespace
+
+TEST(MacEstimator, RecoversTheTransformAtNinetySevenPercentOutliersWhereRansacFails) {
+  // 1000 correspondences, 30 true (3%) in a 1 m overlap region of a 4 m scene (the SC2 test's data).
+  int ransac_runs = 0, ransac_found = 0;
+  for (std::uint64_t seed : {11u, 12u, 13u, 14u}) {
+    SCOPED_TRACE(seed);
+    const Synthetic s = make_low_overlap(1000, 30, 1.0f, seed);
+    const MacResult m = estimate_rigid_mac(s.source, s.target, s.corr, kThreshold, MacConfig{}, 2);
+    ASSERT_TRUE(m.converged);
+    EXPECT_LT(rotation_error_deg(m.T_target_source, s.T), 0.5);
+    EXPECT_LT(translation_error(m.T_target_source, s.T), 0.01);
+    const auto true_inliers = std::count_if(m.inliers.begin(), m.inliers.end(), [&](int i) { return i < s.inliers; });
+    EXPECT_GE(true_inliers, 28);
+    EXPECT_LE(m.inliers.size(), 34u);
+    EXPECT_EQ(m.num_candidates, 1000);
+    EXPECT_GT(m.num_cliques, 0);
+    EXPECT_GT(m.num_hypotheses, 0);
+    EXPECT_GE(m.best_clique_size, 3);
+    // The same correspondences through PCL RANSAC with its default 50k iterations, three seeds each.
+    RansacConfig rc;
+    ASSERT_EQ(rc.max_iterations, 50000);
+    for (std::uint64_t ransac_seed : {1u, 2u, 3u}) {
+      const RansacResult r = estimate_rigid_ransac(s.source, s.target, s.corr, rc, ransac_seed);
+      ++ransac_runs;
+      if (r.converged && close_to(r.T_target_source, s.T)) ++ransac_found;
+    }
+  }
+  // MAC 4 of 4; RANSAC fails in most runs.
+  EXPECT_LE(2 * ransac_found, ransac_runs) << "RANSAC found the pose in " << ransac_found << " of " << ransac_runs;
+  std::printf("RANSAC 50k found the pose in %d of %d runs\n", ransac_found, ransac_runs);
+}
+
+TEST(MacEstimator, FindsEveryMaximalCliqueOfASmallGraph) {
+  // 18 correspondences, a dense-ish mixture: the count of maximal cliques (>= 3) equals brute force over
+  // all 2^18 subsets of the same compatibility rule (| |s_i - s_j| - |t_i - t_j| | < 2 x threshold).
+  std::mt19937_64 rng(5);
+  const Eigen::Matrix4d T = test::random_rigid(rng, 0.5);
+  std::uniform_real_distribution<float> u(-0.4f, 0.4f);
+  Synthetic s;
+  const int n = 18;
+  for (int i = 0; i < n; ++i) {
+    const Point p(u(rng), u(rng), u(rng));
+    s.source.push_back(p);
+    // Half exact, half perturbed by up to 0.15 m: many partial compatibilities.
+    const Point noise = i % 2 ? Point(Point(u(rng), u(rng), u(rng)) * 0.375f) : Point(Point::Zero());
+    s.target.push_back(transformed(T, p) + noise);
+    s.corr.push_back({i, i, 0.f});
+  }
+  const float tau = 2.f * kThreshold;
+  std::vector<std::uint32_t> adj(n, 0u);
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j)
+      if (i != j && std::abs((s.source[i] - s.source[j]).norm() - (s.target[i] - s.target[j]).norm()) < tau)
+        adj[i] |= 1u << j;
+  long brute = 0;
+  for (std::uint32_t set = 1; set < (1u << n); ++set) {
+    if (__builtin_popcount(set) < 3) continue;
+    bool clique = true;
+    for (int i = 0; i < n && clique; ++i)
+      if ((set >> i & 1u) && (adj[i] | 1u << i) != ((adj[i] | 1u << i) | set)) clique = false;
+    if (!clique) continue;
+    bool maximal = true;
+    for (int v = 0; v < n && maximal; ++v)
+      if (!(set >> v & 1u) && (adj[v] & set) == set) maximal = false;
+    brute += maximal;
+  }
+  ASSERT_GT(brute, 3);
+  const MacResult m = estimate_rigid_mac(s.source, s.target, s.corr, kThreshold);
+  EXPECT_EQ(m.num_cliques, brute);
+  EXPECT_EQ(m.truncated_nodes, 0);
+  EXPECT_GT(m.num_selected, 0);
+  EXPECT_LE(m.num_selected, n);
+}
+
+TEST(MacEstimator, DeterministicAndIndependentOfThreadCount) {
+  const Synthetic s = make_low_overlap(2000, 60, 1.5f, 31);
+  MacConfig cfg;
+  cfg.max_candidates = 2000;  // above the parallel threshold
+  cfg.keep_hypotheses = 5;
+  const MacResult a = estimate_rigid_mac(s.source, s.target, s.corr, kThreshold, cfg, 1);
+  ASSERT_TRUE(a.converged);
+  EXPECT_TRUE(close_to(a.T_target_source, s.T));
+  for (int threads : {2, 3, 2}) {
+    SCOPED_TRACE(threads);
+    const MacResult b = estimate_rigid_mac(s.source, s.target, s.corr, kThreshold, cfg, threads);
+    EXPECT_EQ(a.T_target_source, b.T_target_source);  // bit-identical
+    EXPECT_EQ(a.inliers, b.inliers);
+    EXPECT_EQ(a.num_cliques, b.num_cliques);
+    EXPECT_EQ(a.num_selected, b.num_selected);
+    EXPECT_EQ(a.num_hypotheses, b.num_hypotheses);
+    EXPECT_EQ(a.truncated_nodes, b.truncated_nodes);
+    EXPECT_EQ(a.best_clique_size, b.best_clique_size);
+    ASSERT_EQ(a.hypotheses.size(), b.hypotheses.size());
+    for (std::size_t k = 0; k < a.hypotheses.size(); ++k) {
+      EXPECT_EQ(a.hypotheses[k].T, b.hypotheses[k].T);
+      EXPECT_EQ(a.hypotheses[k].source, 2);
+    }
+  }
+}
+
+TEST(MacEstimator, EnumerationBoundStopsDenseSearchesAndStillGivesAResult) {
+  // Half of 600 correspondences agree: a dense inlier graph with noise has very many maximal cliques.
+  const Synthetic s = make_low_overlap(600, 300, 1.0f, 35);
+  MacConfig tight;
+  tight.max_calls_per_node = 5;
+  const MacResult t = estimate_rigid_mac(s.source, s.target, s.corr, kThreshold, tight);
+  const MacResult d = estimate_rigid_mac(s.source, s.target, s.corr, kThreshold);
+  EXPECT_GT(t.truncated_nodes, 0);
+  EXPECT_LE(t.num_cliques, d.num_cliques);
+  ASSERT_TRUE(t.converged);
+  EXPECT_TRUE(close_to(t.T_target_source, s.T));
+  ASSERT_TRUE(d.converged);
+  EXPECT_TRUE(close_to(d.T_target_source, s.T));
+  // The hypothesis cap: only the heaviest clique is fitted.
+  MacConfig one;
+  one.max_hypotheses = 1;
+  const MacResult o = estimate_rigid_mac(s.source, s.target, s.corr, kThreshold, one);
+  EXPECT_LE(o.num_hypotheses, 1);
+  EXPECT_GE(o.num_selected, 1);
+}
+
+TEST(MacEstimator, TwoConsistentMotionsGiveOneOfThem) {
+  std::mt19937_64 rng(51);
+  const Eigen::Matrix4d A = test::random_rigid(rng, 1.0), B = test::random_rigid(rng, 1.0);
+  const auto make = [&](int na, int nb) {
+    Synthetic s;
+    std::uniform_real_distribution<float> u(-1.f, 1.f);
+    for (int i = 0; i < na + nb; ++i) {
+      const Point p(u(rng), u(rng), u(rng));
+      s.source.push_back(p);
+      s.target.push_back(transformed(i < na ? A : B, p));
+      s.corr.push_back({i, i, 0.f});
+    }
+    return s;
+  };
+  {
+    const Synthetic s = make(150, 150);  // a tie: either motion is a right answer
+    const MacResult m = estimate_rigid_mac(s.source, s.target, s.corr, kThreshold);
+    ASSERT_TRUE(m.converged);
+    const bool is_a = close_to(m.T_target_source, A), is_b = close_to(m.T_target_source, B);
+    EXPECT_TRUE(is_a != is_b);
+    EXPECT_GE(m.inliers.size(), 150u);
+    for (int i : m.inliers) EXPECT_EQ(i < 150, is_a) << "inlier " << i << " belongs to the other motion";
+  }
+  {
+    const Synthetic s = make(120, 180);  // B has more support: B wins
+    const MacResult m = estimate_rigid_mac(s.source, s.target, s.corr, kThreshold);
+    ASSERT_TRUE(m.converged);
+    EXPECT_TRUE(close_to(m.T_target_source, B));
+    EXPECT_GE(m.inliers.size(), 180u);
+  }
+}
+
+TEST(MacEstimator, CollinearCorrespondencesGiveNoTransform) {
+  std::mt19937_64 rng(61);
+  const Eigen::Matrix4d T = test::random_rigid(rng, 1.0);
+  Synthetic s;
+  std::uniform_real_distribution<float> u(-2.f, 2.f);
+  const Point dir = Point(1.f, 2.f, -0.5f).normalized();
+  for (int i = 0; i < 300; ++i) {
+    const Point p = dir * u(rng) + Point(0.3f, -0.2f, 0.1f);
+    s.source.push_back(p);
+    s.target.push_back(transformed(T, p));
+    s.corr.push_back({i, i, 0.f});
+  }
+  const MacResult m = estimate_rigid_mac(s.source, s.target, s.corr, kThreshold);
+  EXPECT_FALSE(m.converged);
+  EXPECT_EQ(m.num_hypotheses, 0);
+  EXPECT_GT(m.num_cliques, 0);  // the whole line is one clique; it fixes no rotation about itself
+  EXPECT_TRUE(m.T_target_source.isIdentity());
+}
+
+TEST(MacEstimator, TooFewOrNoCorrespondences) {
+  const Synthetic s = make_low_overlap(10, 10, 1.5f, 71);
+  for (std::size_t n : {0u, 1u, 2u}) {
+    const Correspondences few(s.corr.begin(), s.corr.begin() + static_cast<long>(n));
+    const MacResult m = estimate_rigid_mac(s.source, s.target, few, kThreshold);
+    EXPECT_FALSE(m.converged) << n;
+    EXPECT_TRUE(m.inliers.empty());
+    EXPECT_TRUE(m.T_target_source.isIdentity());
+  }
+  EXPECT_FALSE(estimate_rigid_mac({}, {}, {}, kThreshold).converged);
+  const Correspondences three(s.corr.begin(), s.corr.begin() + 3);
+  const MacResult m = estimate_rigid_mac(s.source, s.target, three, kThreshold);
+  ASSERT_TRUE(m.converged);
+  EXPECT_EQ(m.inliers.size(), 3u);
+  EXPECT_EQ(m.num_cliques, 1);
+  // Three pure outliers: no 3-clique, no transform.
+  const Synthetic o = make_low_overlap(3, 0, 1.5f, 72);
+  EXPECT_FALSE(estimate_rigid_mac(o.source, o.target, o.corr, kThreshold).converged);
+}
+
+TEST(MacEstimator, BadIndicesAndSettingsAreErrors) {
+  const Synthetic s = make_low_overlap(10, 10, 1.5f, 81);
+  Correspondences bad = s.corr;
+  bad[3].target = 10;
+  EXPECT_THROW(estimate_rigid_mac(s.source, s.target, bad, kThreshold), std::out_of_range);
+  bad[3] = {-1, 0, 0.f};
+  EXPECT_THROW(estimate_rigid_mac(s.source, s.target, bad, kThreshold), std::out_of_range);
+  EXPECT_THROW(estimate_rigid_mac(s.source, s.target, s.corr, 0.f), InputError);
+  for (int k = 0; k < 5; ++k) {
+    MacConfig cfg;
+    if (k == 0) cfg.min_clique_size = 2;
+    if (k == 1) cfg.max_calls_per_node = 0;
+    if (k == 2) cfg.max_hypotheses = 0;
+    if (k == 3) cfg.min_common = -1;
+    if (k == 4) cfg.compatibility_ratio = 0.f;
+    EXPECT_THROW(check_mac_config(cfg, kThreshold), InputError) << k;
+  }
+  RegistrarConfig rc = registrar_config(EstimatorKind::Mac);
+  rc.mac.max_candidates = 2;
+  EXPECT_THROW(Registrar{rc}, InputError);
+  rc.estimator = EstimatorKind::Ransac;  // MAC settings are checked only when MAC runs
+  EXPECT_NO_THROW(Registrar{rc});
+  EXPECT_EQ(parse_estimator_kind("all"), EstimatorKind::All);
+  EXPECT_EQ(to_string(EstimatorKind::Mac), "mac");
+  EXPECT_EQ(to_string(EstimatorKind::All), "all");
+}
+
+TEST(MacEstimator, RegistrarMacAndAllRecordTheWinnerAndItsEvidence) {
+  // The SC2 Registrar test's pair: 1300 correspondences, 40 true, RANSAC misses it.
+  const Synthetic s = make_low_overlap(1300, 40, 1.0f, 91);
+  const auto [src, tgt] = as_features(s, 92);
+  const RegistrationResult ransac = Registrar(registrar_config(EstimatorKind::Ransac)).align(src, tgt);
+  EXPECT_FALSE(ransac.converged && close_to(ransac.T_target_source, s.T));
+
+  const RegistrationResult mac = Registrar(registrar_config(EstimatorKind::Mac)).align(src, tgt);
+  ASSERT_TRUE(mac.converged);
+  EXPECT_EQ(mac.estimator_requested, EstimatorKind::Mac);
+  EXPECT_EQ(mac.estimator, EstimatorKind::Mac);
+  EXPECT_FALSE(mac.estimator_fallback);
+  EXPECT_EQ(mac.ransac_iterations, 0);
+  EXPECT_TRUE(close_to(mac.T_target_source, s.T));
+  EXPECT_GE(mac.num_inliers, 38);
+  EXPECT_TRUE(mac.trusted);
+  EXPECT_GT(mac.times.mac, 0.0);
+  EXPECT_EQ(mac.mac_verified_inliers, mac.num_inliers);
+  EXPECT_EQ(mac.inliers,
+            registration_inliers(s.source, s.target, mac.correspondences, mac.T_target_source, kThreshold));
+
+  const RegistrationResult all = Registrar(registrar_config(EstimatorKind::All)).align(src, tgt);
+  ASSERT_TRUE(all.converged);
+  EXPECT_TRUE(close_to(all.T_target_source, s.T));
+  EXPECT_GT(all.ransac_iterations, 0);
+  EXPECT_GE(all.sc2_verified_inliers, 0);
+  EXPECT_GE(all.mac_verified_inliers, 0);
+  // The kept one has the most inliers; ties go to RANSAC, then SC2.
+  const int most = std::max({all.ransac_verified_inliers, all.sc2_verified_inliers, all.mac_verified_inliers});
+  EXPECT_EQ(all.num_inliers, most);
+  if (all.estimator == EstimatorKind::Mac) {
+    EXPECT_GT(all.mac_verified_inliers, all.sc2_verified_inliers);
+    EXPECT_GT(all.mac_verified_inliers, all.ransac_verified_inliers);
+  }
+  const std::string json = to_json(all);
+  EXPECT_NE(json.find("\"estimator\": \"all\""), std::string::npos) << json;
+  EXPECT_NE(json.find("\"mac_cliques\": " + std::to_string(all.mac_cliques)), std::string::npos) << json;
+  EXPECT_NE(json.find("\"mac_verified_inliers\": "), std::string::npos) << json;
+  EXPECT_NE(json.find("\"sc2_verified_inliers\": "), std::string::npos) << json;
+  EXPECT_NE(json.find("\"ransac_verified_inliers\": "), std::string::npos) << json;
+  EXPECT_EQ(json.find("\"verification\""), std::string::npos) << json;  // verification off
+
+  // Verification on (top 5, inliers over the top-2 candidates): the JSON carries its evidence.
+  RegistrarConfig vc = registrar_config(EstimatorKind::All);
+  vc.verify.top_k = 5;
+  vc.verify.candidate_k = 2;
+  vc.verify.inliers_only = true;
+  const RegistrationResult v = Registrar(vc).align(src, tgt);
+  ASSERT_TRUE(v.converged);
+  EXPECT_TRUE(close_to(v.T_target_source, s.T));
+  EXPECT_GT(v.verify_candidates, 1);
+  EXPECT_GE(v.verify_support, v.num_inliers);  // the mutual matches are among the top-2 candidates
+  const std::string vj = to_json(v);
+  EXPECT_NE(vj.find("\"verification\": {\"candidates\": " + std::to_string(v.verify_candidates) + ", \"overlap\": "),
+            std::string::npos)
+      << vj;
+  EXPECT_NE(
+      vj.find("\"inliers\": " + std::to_string(v.num_inliers) + ", \"support\": " + std::to_string(v.verify_support)),
+      std::string::npos)
+      << vj;
+  EXPECT_NE(vj.find("\"verify\": "), std::string::npos) << vj;  // stage time
+}
+
+TEST(MacEstimator, RegistrarMacFallsBackToRansacWithoutAClique) {
+  // Collinear matches: MAC fits nothing, RANSAC's result (or its failure) is reported as a fallback.
+  std::mt19937_64 rng(62);
+  const Eigen::Matrix4d T = test::random_rigid(rng, 1.0);
+  Synthetic s;
+  std::uniform_real_distribution<float> u(-2.f, 2.f);
+  for (int i = 0; i < 200; ++i) {
+    const Point p = Point(1.f, 0.f, 0.f) * u(rng);
+    s.source.push_back(p);
+    s.target.push_back(transformed(T, p));
+    s.corr.push_back({i, i, 0.f});
+  }
+  const auto [src, tgt] = as_features(s, 63);
+  const RegistrationResult r = Registrar(registrar_config(EstimatorKind::Mac)).align(src, tgt);
+  EXPECT_TRUE(r.estimator_fallback);
+  EXPECT_EQ(r.estimator, EstimatorKind::Ransac);
+  EXPECT_EQ(r.mac_verified_inliers, -1);
+  EXPECT_FALSE(r.trusted);
+}
