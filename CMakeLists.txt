@@ -52,6 +52,10 @@ spherenet_add_module(NAME core TARGET spherenet
   PRIVATE_LINKS spherenet_pcl_deps spherenet_torch_deps ZLIB::ZLIB OpenMP::OpenMP_CXX ${CMAKE_DL_LIBS}
   ALLOWED io points features registration util)
 add_library(spherenet::spherenet ALIAS spherenet)
+# The patch front end's inner loops: without errno and FP-trap semantics the compiler may use vector
+# square roots and branch-free divisions. Neither flag changes any computed value (no fast-math).
+set_source_files_properties(src/features/spherical_voxelizer.cpp src/features/lrf.cpp src/points/cell_index.cpp
+  PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math")
 # eval: metrics, dataset readers, 3DMatch-noise, the benchmark runner and its reports.
 spherenet_add_module(NAME eval TARGET spherenet-eval
   SOURCES src/eval/benchmark.cpp src/eval/datasets.cpp src/eval/metrics.cpp src/eval/noise.cpp src/eval/plot.cpp

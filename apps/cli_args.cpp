@@ -355,6 +355,16 @@ ShardOf parse_shard(const std::string& what, const std::string& text) {
 
 namespace spherenet::cli {
 
+void declare_front_end_flag(Parser& p, std::string& value) {
+  p.choice("--front-end", value, {"reference", "fast"},
+           "SCNN patch front end: reference = kd-tree search, mt19937 sampling, libm angles (the grids of v0.1); "
+           "fast = cell-grid search, SplitMix64 sampling, polynomial angles (same rules, another random sample; "
+           "~2x faster)");
+}
+
+FrontEnd front_end_of(const std::string& value) { return value == "fast" ? FrontEnd::Fast : FrontEnd::Reference; }
+std::string front_end_name(FrontEnd front_end) { return front_end == FrontEnd::Fast ? "fast" : "reference"; }
+
 void declare_estimator_flags(Parser& p, RegistrarConfig& c, std::string& estimator, std::string& sc2_input) {
   p.choice("--estimator", estimator, {"ransac", "sc2", "both", "mac", "all"},
            "ransac: PCL RANSAC; sc2: compatibility-guided (SC2-PCR-style, RANSAC as fallback); both: ransac and sc2, "

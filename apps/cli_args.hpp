@@ -5,6 +5,7 @@
 // the bound variables' values at declaration time). Numbers are parsed over their full range and
 // checked: "--keypoints 4294967297" or "--threshold inf" is an error naming the flag, never a silent
 // wrap or a NaN. Errors are InputError; run_app() maps them to exit code 2 with the "<app>: " prefix.
+#include <spherenet/features/spheroid_generator.hpp>
 #include <spherenet/types.hpp>
 
 #include <cstdint>
@@ -145,5 +146,11 @@ namespace spherenet::cli {
 /// The estimator flags spherenet_register and spherenet_benchmark share (--estimator, --sc2-input, --sc2-k,
 /// --sc2-max-candidates, --sc2-tau-ratio, --verify-*), bound to `config` and to the two choice texts.
 void declare_estimator_flags(Parser& p, RegistrarConfig& config, std::string& estimator, std::string& sc2_input);
+
+/// --front-end reference|fast (the SCNN patch front end, spheroid_generator.hpp) into `value`;
+/// front_end_of() turns the parsed value into the enum.
+void declare_front_end_flag(Parser& p, std::string& value);
+FrontEnd front_end_of(const std::string& value);
+std::string front_end_name(FrontEnd front_end);
 
 }  // namespace spherenet::cli

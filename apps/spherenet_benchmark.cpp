@@ -24,6 +24,7 @@ struct Options {
   std::string benchmark = "3DMatch";
   std::string noise = "none";
   std::string estimator = "ransac", sc2_input = "mutual";
+  std::string front_end = cli::front_end_name(kDefaultFrontEnd);
   std::vector<std::string> methods = {"fpfh"};
   float radius = 0.f;  // --radius: 0 = each model's own R and the default distances
   bool no_kitti_icp = false, no_progress = false;
@@ -65,6 +66,7 @@ void declare_settings(cli::Parser& p, Options& o) {
   RegistrarConfig& r = c.registrar;
   p.section("registration and metrics");
   cli::declare_estimator_flags(p, r, o.estimator, o.sc2_input);  // descriptor caches are shared across estimators
+  cli::declare_front_end_flag(p, o.front_end);
   p.option("--sc2-seed-ratio", r.compat.seed_ratio, cli::between(1e-3, 1.0), "sc2: at most this share become seeds");
   p.option("--sc2-k1", r.compat.k1, 3, 1000, "sc2: stage-1 consensus size");
   p.option("--sc2-k2", r.compat.k2, 3, 1000, "sc2: stage-2 consensus size");
@@ -120,6 +122,7 @@ void finish(Options& o) {
       o.benchmark == "both" ? std::vector<std::string>{"3DMatch", "3DLoMatch"} : std::vector<std::string>{o.benchmark};
   c.noise_type = parse_flag("--noise", o.noise, parse_noise_type);
   c.registrar.estimator = parse_estimator_kind(o.estimator);
+  c.registrar.front_end = cli::front_end_of(o.front_end);
   c.registrar.compat_input = parse_compat_input(o.sc2_input);
   for (const auto& m : o.methods) c.methods.push_back(parse_flag("--methods", m, parse_method));
   if (c.noise_type == NoiseType::None && !c.noise_levels.empty()) throw InputError("--noise-levels needs --noise 1-4");

@@ -43,6 +43,8 @@ struct Options {
   std::string compare;  // "fpfh": whole-pipeline comparison instead of the stage table
   std::vector<std::string> pair;
   int runs = 5;
+  std::string variants;  // --compare: ';'-separated extra spherenet_register arguments, one SCNN pipeline each
+  std::string front_end = cli::front_end_name(kDefaultFrontEnd);
   bool matching_only = false;
 };
 
@@ -70,6 +72,11 @@ void declare(cli::Parser& p, Options& o) {
            "fpfh: time spherenet_register SOURCE TARGET (default SCNN) against --descriptor fpfh as whole "
            "processes, interleaved A B A B, and print medians and their ratio");
   p.option("--runs", o.runs, 1, 100, "runs of each pipeline for --compare");
+  p.option("--scnn-variants", o.variants, "'ARGS;ARGS'",
+           "--compare: time several SCNN pipelines, each with these extra spherenet_register arguments (e.g. "
+           "'--front-end reference;--front-end fast'), interleaved with FPFH (default: one, the default settings)");
+  p.section("stages");
+  cli::declare_front_end_flag(p, o.front_end);
   p.positionals(o.pair, 0, 2, "SOURCE TARGET (for --compare)");
 }
 
@@ -92,14 +99,31 @@ int compare_pipelines(const Options& o, const std::string& self) {
   if (!std::filesystem::exists(reg)) throw InputError("spherenet_register not found beside this program: " + reg);
   std::string base = "'" + reg + "' '" + o.pair[0] + "' '" + o.pair[1] + "' --keypoints " + std::to_string(o.keypoints);
   if (o.threads > 0) base += " --threads " + std::to_string(o.threads);
-  std::vector<double> scnn, fpfh;
-  for (int r = 0; r < o.runs; ++r) {
-    scnn.push_back(time_process(base));
-    fpfh.push_back(time_process(base + " --descriptor fpfh"));
-    std::printf("run %d: scnn %.2f s, fpfh %.2f s\n", r + 1, scnn.back(), fpfh.back());
+  std::vector<std::string> variants;
+  for (std::size_t start = 0; start <= o.variants.size();) {
+    const std::size_t end = std::min(o.variants.find(';', start), o.variants.size());
+    variants.push_back(o.variants.substr(start, end - start));
+    start = end + 1;
   }
-  const double s = median(scnn), f = median(fpfh);
-  std::printf("median of %d interleaved runs: scnn %.2f s, fpfh %.2f s, ratio scnn/fpfh %.2f\n", o.runs, s, f, s / f);
+  std::vector<std::vector<double>> scnn(variants.size());
+  std::vector<double> fpfh;
+  for (int r = 0; r < o.runs; ++r) {
+    std::printf("run %d:", r + 1);
+    for (std::size_t v = 0; v < variants.size(); ++v) {
+      scnn[v].push_back(time_process(base + " " + variants[v]));
+      std::printf(" scnn%s %.2f s,", variants.size() > 1 ? ("[" + std::to_string(v + 1) + "]").c_str() : "",
+                  scnn[v].back());
+    }
+    fpfh.push_back(time_process(base + " --descriptor fpfh"));
+    std::printf(" fpfh %.2f s\n", fpfh.back());
+    std::fflush(stdout);
+  }
+  const double f = median(fpfh);
+  for (std::size_t v = 0; v < variants.size(); ++v) {
+    const double s = median(scnn[v]);
+    std::printf("median of %d interleaved runs: scnn%s %.2f s, fpfh %.2f s, ratio scnn/fpfh %.2f\n", o.runs,
+                variants[v].empty() ? "" : (" [" + variants[v] + "]").c_str(), s, f, s / f);
+  }
   return 0;
 }
 
@@ -270,6 +294,11 @@ int run(int argc, char** argv) {
   row("LRF + spherical voxelization", n, t_vox);
   const double t_all = best_of(repeat, [&] { compute_spheroids(cloud, keypoints, sc, 1, grids, threads); });
   row("spheroid generator (all of the above)", n, t_all);
+  SpheroidConfig fast = sc;
+  fast.front_end = FrontEnd::Fast;
+  std::vector<float> fast_grids;
+  const double t_fast = best_of(repeat, [&] { compute_spheroids(cloud, keypoints, fast, 1, fast_grids, threads); });
+  row("spheroid generator, fast front end", n, t_fast);
 
   for (const std::string& path : models) {
     // The precision a registration run uses by default (bf16 where the CPU has it), or both with --bf16.
@@ -281,6 +310,7 @@ int run(int argc, char** argv) {
       ic.bf16 = bf16;
       const ScnnModel model(path, ic, threads);
       SpheroidConfig msc = model.info().spheroid;
+      msc.front_end = cli::front_end_of(o.front_end);
       std::vector<float> mgrids;
       compute_spheroids(cloud, keypoints, msc, 1, mgrids, threads);
       const int net_n = o.net_patches > 0 ? std::min(n, o.net_patches) : n;
@@ -294,7 +324,8 @@ int run(int argc, char** argv) {
       if (model.info().flops_per_patch > 0.0)
         std::printf("|   -> achieved GFLOP/s (%.1f MFLOP/patch)       | %9.1f |              |\n",
                     model.info().flops_per_patch * 1e-6, model.info().flops_per_patch * n / t_net * 1e-9);
-      std::printf("|   -> spheroid generator / network time        | %9.3f |              |\n", t_all / t_net);
+      std::printf("|   -> spheroid generator / network time        | %9.3f |              |\n",
+                  (msc.front_end == FrontEnd::Fast ? t_fast : t_all) / t_net);
     }
   }
   if (!target_path.empty() && !models.empty()) time_matching(o, cloud, target_path, models.front(), threads);

@@ -50,6 +50,7 @@ struct Options {
   int pair_stride = 1;
   PatchPairConfig pairs;
   bool msf = false;
+  std::string front_end = cli::front_end_name(kDefaultFrontEnd);  // the grids inference will see
   int shard_size = 4096;
   int max_pairs = 0;
   std::uint64_t seed = 1;
@@ -78,6 +79,7 @@ void declare(cli::Parser& p, Options& o) {
            "anchors of a pair at least this far apart (m; default R / 3)");
   p.option("--points", o.pairs.spheroid.points_per_patch, 1, 1000000, "points per patch");
   p.flag("--msf", o.msf, "multiscale-fusion grids (3 x 5 x 20 x 40) instead of 1 x 15 x 20 x 40");
+  cli::declare_front_end_flag(p, o.front_end);
   p.option("--augment", o.pairs.augment.probability, cli::between(0.0, 1.0),
            "probability of augmenting each fragment (noise, outliers, density)");
   p.option("--max-pairs", o.max_pairs, 0, 2000000000, "stop after N pairs (0: all)");
@@ -129,6 +131,7 @@ int run(int argc, char** argv) {
   const bool kitti = o.layout == "kitti" || (o.layout == "auto" && fs::is_directory(fs::path(root) / "poses") &&
                                              fs::is_directory(fs::path(root) / "sequences"));
   cfg.spheroid.voxel.msf = o.msf;
+  cfg.spheroid.front_end = cli::front_end_of(o.front_end);
   VoxelConfig vc = cfg.spheroid.voxel;
   vc.radius = cfg.spheroid.radius;
   vc.validate();

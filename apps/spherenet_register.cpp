@@ -27,6 +27,7 @@ struct Options {
   RegistrarConfig config;
   std::string descriptor = "scnn";
   std::string estimator = "ransac", sc2_input = "mutual";
+  std::string front_end = cli::front_end_name(kDefaultFrontEnd);
   bool bf16 = false, fp32 = false, no_mutual = false, strict = false, quiet = false;
   std::string radius = "auto", preset;
   float radius_value = 0.f;  // --radius as a number (0: auto or --preset)
@@ -62,6 +63,7 @@ void declare(cli::Parser& p, Options& o) {
   p.section("matching and estimation");
   p.flag("--no-mutual", o.no_mutual, "keep every nearest neighbour, not only mutual ones");
   cli::declare_estimator_flags(p, c, o.estimator, o.sc2_input);
+  cli::declare_front_end_flag(p, o.front_end);
   p.option("--iterations", c.ransac.max_iterations, 1, 100000000, "RANSAC iterations cap");
   p.option("--threshold", c.ransac.inlier_threshold, cli::between(1e-4, 1e3), "RANSAC inlier threshold (m)");
   p.flag("--icp", c.refine_icp, "refine with point-to-plane ICP on the full clouds");
@@ -95,6 +97,7 @@ void finish(Options& o) {
   RegistrarConfig& c = o.config;
   c.descriptor = parse_descriptor_kind(o.descriptor);
   c.estimator = parse_estimator_kind(o.estimator);
+  c.front_end = cli::front_end_of(o.front_end);
   c.compat_input = parse_compat_input(o.sc2_input);
   if (o.bf16 && o.fp32) throw InputError("--bf16 and --fp32 exclude each other");
   if (o.bf16) c.inference.bf16 = true;

@@ -14,9 +14,14 @@ Checkpoints read by --checkpoint (formats in model_io.py):
   * a plain one: {"format": 1, "model": "<registry name, see spherenet_models.MODELS>", "state_dict":
     {...}, "meta": {optional metadata overrides, e.g. "radius": 0.3, "trained_on": "3DMatch train"}}
 
+Registry nets are written in their inference form (inference_form.py: the same function with Conv2d
+layers only, channels-last, ~2x faster on CPUs with bf16 matrix units); metadata "inference_form" says so
+and "inference_flops_per_patch" counts the folded layers' dense work (flops_per_patch stays the net's own).
+
 CLI:
   /usr/bin/python3 training/export_model.py --checkpoint ckpt.pth --out models/spherenet_default.pt
   /usr/bin/python3 training/export_model.py --random scnn-w8 --seed 0 --out /tmp/w8.pt   # untrained
+  /usr/bin/python3 training/export_model.py --from-model old.pt --out new.pt  # re-export a file's weights
 """
 from __future__ import annotations
 
@@ -29,6 +34,7 @@ from typing import Dict, Optional
 import torch
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import inference_form  # noqa: E402
 import model_io  # noqa: E402
 import spherenet_models as sm  # noqa: E402
 
@@ -45,14 +51,23 @@ def default_meta(model: torch.nn.Module) -> Dict:
 
 
 def export(model: torch.nn.Module, meta: Optional[Dict], path: str, validate: bool = True,
-           with_metadata: bool = True) -> torch.jit.ScriptModule:
-    """Scripts `model` (eval mode) and saves it to `path` with `meta` as spherenet.json.
+           with_metadata: bool = True, fast_form: bool = True) -> torch.jit.ScriptModule:
+    """Scripts `model` (eval mode; registry nets in their inference form unless fast_form=False) and saves
+    it to `path` with `meta` as spherenet.json.
 
     `meta` None -> default_meta(model); a dict is merged over default_meta when the model has a spec.
     validate=False / with_metadata=False exist only to make broken fixtures for the C++ tests."""
     model = model.eval()
     full = default_meta(model) if hasattr(model, "spec") else {}
     full.update(meta or {})
+    written = inference_form.to_inference_form(model) if fast_form else model
+    if written is not model:
+        full["inference_form"] = inference_form.FORM
+        # The net's own input shape: a broken-fixture's metadata may not fit it.
+        full["inference_flops_per_patch"] = sm.count_flops(written, model.spec.input_shape(1))
+    else:
+        full.pop("inference_form", None)
+        full.pop("inference_flops_per_patch", None)
     for k, v in full.items():
         if isinstance(v, (dict, list, tuple)) or v is None:
             raise ValueError(f"metadata key '{k}': only numbers, strings and bools are allowed")
@@ -61,10 +76,10 @@ def export(model: torch.nn.Module, meta: Optional[Dict], path: str, validate: bo
         if missing:
             raise ValueError(f"metadata lacks {missing}")
         with torch.no_grad():
-            out = model(torch.zeros(*input_shape(full)))
+            out = written(torch.zeros(*input_shape(full)))
         if out.shape != (1, full["descriptor_dim"]):
             raise ValueError(f"model output {tuple(out.shape)} != (1, {full['descriptor_dim']})")
-    scripted = torch.jit.script(model)
+    scripted = torch.jit.script(written)
     extra = {METADATA_FILE: json.dumps(full, sort_keys=True)} if with_metadata else {}
     d = os.path.dirname(os.path.abspath(path))
     os.makedirs(d, exist_ok=True)
@@ -108,6 +123,30 @@ def export_checkpoint(path: str, out: str, trained_on: Optional[str] = None) -> 
     return read_meta(out)
 
 
+def model_from_file(path: str):
+    """The eager model (InputNorm-wrapped when the file has the wrapper) and metadata of an exported
+    registry model in its training form, e.g. to re-export it in the inference form."""
+    try:
+        meta = read_meta(path)
+        ts = torch.jit.load(path, map_location="cpu")
+    except Exception as e:  # noqa: BLE001 - an unreadable file is the user's input error
+        raise model_io.InputError(f"cannot read model file {path}: {str(e).splitlines()[0]}") from e
+    if meta.get("inference_form"):
+        raise model_io.InputError(f"{path} is already in inference form {meta['inference_form']}")
+    if meta.get("name") not in sm.MODELS:
+        raise model_io.InputError(f"{path}: model name {meta.get('name')!r} is not a registry model")
+    state = ts.state_dict()
+    net = sm.build(meta["name"])
+    if any(k.startswith("net.") for k in state):
+        mode = "log1p" if ts.log else ("linear" if ts.mul else "none")
+        model = model_io.InputNorm(net, float(ts.scale), mode)
+        model.spec = net.spec
+    else:
+        model = net
+    model.load_state_dict(state)
+    return model.eval(), meta
+
+
 def read_any_checkpoint(path: str) -> Dict:
     """A format-1 checkpoint of either kind (formats in the docstring)."""
     ckpt = model_io.read_checkpoint(path)
@@ -121,6 +160,8 @@ def parser() -> argparse.ArgumentParser:
     src = ap.add_mutually_exclusive_group(required=True)
     src.add_argument("--checkpoint", help="training checkpoint (format in this file's docstring)")
     src.add_argument("--random", metavar="MODEL", help="export an untrained registry model")
+    src.add_argument("--from-model", metavar="FILE",
+                     help="re-export an exported model's weights and metadata (in the inference form)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", required=True)
     ap.add_argument("--radius", type=float, help="override the patch radius (metres)")
@@ -129,6 +170,12 @@ def parser() -> argparse.ArgumentParser:
 
 
 def run(args) -> int:
+    if args.from_model:
+        model, meta = model_from_file(args.from_model)
+        export(model, meta, args.out)
+        check_export(model, meta, args.out)
+        print(json.dumps(read_meta(args.out), sort_keys=True))
+        return 0
     if args.checkpoint:
         ckpt = read_any_checkpoint(args.checkpoint)
         if model_io.is_train_checkpoint(ckpt):

@@ -236,6 +236,7 @@ std::string method_key(const MethodSpec& m, const RegistrarConfig& rc) {
       << "|mtime=" << (ec ? 0 : fs::last_write_time(path, ec).time_since_epoch().count())
       << "|vox=" << rc.keypoint_voxel_size << "|bf16=" << rc.inference.bf16;
     if (rc.radius > 0.f) k << "|R=" << rc.radius;  // absent for the model's own R, so older caches stay valid
+    if (rc.front_end == FrontEnd::Fast) k << "|front_end=fast";  // likewise absent for the reference
   }
   return k.str();
 }

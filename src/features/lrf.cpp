@@ -3,38 +3,110 @@
 
 #include <Eigen/Eigenvalues>
 
+#include <algorithm>
 #include <cmath>
 
 namespace spherenet {
 
-Eigen::Vector3f lrf_z_axis(const Points& cloud, const std::vector<int>& support, const Point& keypoint, float radius) {
-  // One pass accumulates the weighted covariance and the weighted first moment; the sign test
-  // sum_j w_j (q_j . z) is then z . (sum_j w_j q_j), no second pass needed.
-  // Only the lower triangle is accumulated: it is all SelfAdjointEigenSolver reads. Each entry is the
-  // same product (w q_i) q_j a full outer product would add, so the result is bit for bit the same.
+namespace {
+
+// Neighbours are read in blocks: first the float part (offsets, distances, weights) into a small
+// buffer, then the double sums. Split this way the sums keep their registers (in one loop the SSE2
+// register file spilled them, and every add went through memory); the operations and their order are
+// exactly those of a single loop, so the result is bit for bit the same.
+constexpr int kBlock = 64;
+
+struct LrfSums {
   double m00 = 0.0, m10 = 0.0, m11 = 0.0, m20 = 0.0, m21 = 0.0, m22 = 0.0;
   Eigen::Vector3d moment = Eigen::Vector3d::Zero();
   double weight_sum = 0.0;
   int used = 0;
-  for (int idx : support) {
-    const Eigen::Vector3f qf = cloud[static_cast<std::size_t>(idx)] - keypoint;
-    const float d = qf.norm();
-    if (d > radius) continue;
-    const double w = radius - d;  // paper eq. 3: nearer points weigh more
-    const double qx = qf.x(), qy = qf.y(), qz = qf.z();
-    const double wx = w * qx, wy = w * qy, wz = w * qz;
-    m00 += qx * wx;
-    m10 += qx * wy;
-    m11 += qy * wy;
-    m20 += qx * wz;
-    m21 += qy * wz;
-    m22 += qz * wz;
-    moment.x() += wx;
-    moment.y() += wy;
-    moment.z() += wz;
-    weight_sum += w;
-    ++used;
+};
+
+inline void add_neighbour(LrfSums& s, double w, double qx, double qy, double qz) {
+  const double wx = w * qx, wy = w * qy, wz = w * qz;
+  s.m00 += qx * wx;
+  s.m10 += qx * wy;
+  s.m11 += qy * wy;
+  s.m20 += qx * wz;
+  s.m21 += qy * wz;
+  s.m22 += qz * wz;
+  s.moment.x() += wx;
+  s.moment.y() += wy;
+  s.moment.z() += wz;
+  s.weight_sum += w;
+}
+
+// The same sums over four interleaved lanes (the compiler keeps them in vector registers), added into
+// s at the end of the block. Padding entries have w = 0 and add exact zeros.
+constexpr int kLanes = 4;
+void add_block_in_lanes(LrfSums& s, int kept, float* w_f, float* qx_f, float* qy_f, float* qz_f) {
+  const int padded = (kept + kLanes - 1) / kLanes * kLanes;
+  for (int k = kept; k < padded; ++k) w_f[k] = qx_f[k] = qy_f[k] = qz_f[k] = 0.f;
+  double a[10][kLanes] = {};
+  for (int k = 0; k < padded; k += kLanes)
+    for (int l = 0; l < kLanes; ++l) {
+      const double w = w_f[k + l], qx = qx_f[k + l], qy = qy_f[k + l], qz = qz_f[k + l];
+      const double wx = w * qx, wy = w * qy, wz = w * qz;
+      a[0][l] += qx * wx;
+      a[1][l] += qx * wy;
+      a[2][l] += qy * wy;
+      a[3][l] += qx * wz;
+      a[4][l] += qy * wz;
+      a[5][l] += qz * wz;
+      a[6][l] += wx;
+      a[7][l] += wy;
+      a[8][l] += wz;
+      a[9][l] += w;
+    }
+  double t[10];
+  for (int i = 0; i < 10; ++i) t[i] = (a[i][0] + a[i][1]) + (a[i][2] + a[i][3]);
+  s.m00 += t[0];
+  s.m10 += t[1];
+  s.m11 += t[2];
+  s.m20 += t[3];
+  s.m21 += t[4];
+  s.m22 += t[5];
+  s.moment += Eigen::Vector3d(t[6], t[7], t[8]);
+  s.weight_sum += t[9];
+}
+
+}  // namespace
+
+Eigen::Vector3f lrf_z_axis(const Points& cloud, const std::vector<int>& support, const Point& keypoint, float radius,
+                           LrfSummation summation) {
+  // One pass accumulates the weighted covariance and the weighted first moment; the sign test
+  // sum_j w_j (q_j . z) is then z . (sum_j w_j q_j), no second pass needed.
+  // Only the lower triangle is accumulated: it is all SelfAdjointEigenSolver reads. Each entry is the
+  // same product (w q_i) q_j a full outer product would add, so the result is bit for bit the same.
+  LrfSums s;
+  float qx_f[kBlock + kLanes], qy_f[kBlock + kLanes], qz_f[kBlock + kLanes], w_f[kBlock + kLanes];
+  const std::size_t n = support.size();
+  for (std::size_t first = 0; first < n; first += kBlock) {
+    const int count = static_cast<int>(std::min<std::size_t>(kBlock, n - first));
+    int kept = 0;
+    for (int k = 0; k < count; ++k) {
+      const Eigen::Vector3f qf =
+          cloud[static_cast<std::size_t>(support[first + static_cast<std::size_t>(k)])] - keypoint;
+      const float d = qf.norm();
+      if (d > radius) continue;
+      qx_f[kept] = qf.x();
+      qy_f[kept] = qf.y();
+      qz_f[kept] = qf.z();
+      w_f[kept] = radius - d;  // paper eq. 3: nearer points weigh more
+      ++kept;
+    }
+    if (summation == LrfSummation::Sequential) {
+      for (int k = 0; k < kept; ++k) add_neighbour(s, w_f[k], qx_f[k], qy_f[k], qz_f[k]);
+    } else {
+      add_block_in_lanes(s, kept, w_f, qx_f, qy_f, qz_f);
+    }
+    s.used += kept;
   }
+  const double m00 = s.m00, m10 = s.m10, m11 = s.m11, m20 = s.m20, m21 = s.m21, m22 = s.m22;
+  const Eigen::Vector3d& moment = s.moment;
+  const double weight_sum = s.weight_sum;
+  const int used = s.used;
   if (used < 3 || weight_sum <= 0.0) return Eigen::Vector3f::UnitZ();
   Eigen::Matrix3d M;
   M << m00, m10, m20, m10, m11, m21, m20, m21, m22;

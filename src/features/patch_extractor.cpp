@@ -6,6 +6,8 @@
 #include <algorithm>
 #include <random>
 
+#include <spherenet/util/random.hpp>
+
 namespace spherenet {
 
 struct PatchExtractor::Index {
@@ -26,12 +28,14 @@ PatchExtractor::PatchExtractor(const Points& cloud, PatchConfig config) : cloud_
 
 PatchExtractor::~PatchExtractor() = default;
 
-void sample_patch_indices(const std::vector<int>& neighbours, int count, int must_keep, std::uint64_t seed,
-                          std::vector<int>& out) {
+namespace {
+
+// The sampling rule of sample_patch_indices; draw(bound) returns a uniform integer in [0, bound).
+template <class Draw>
+void sample_with(const std::vector<int>& neighbours, int count, int must_keep, Draw&& draw, std::vector<int>& out) {
   out.clear();
   const std::size_t n = neighbours.size();
   if (n == 0 || count <= 0) return;
-  std::mt19937_64 rng(seed);
   const std::size_t want = static_cast<std::size_t>(count);
   if (n > want) {
     // Random subset without replacement; the keypoint's own point is placed first so it is always kept.
@@ -44,7 +48,7 @@ void sample_patch_indices(const std::vector<int>& neighbours, int count, int mus
         start = 1;
       }
     }
-    for (std::size_t i = start; i < want; ++i) std::swap(out[i], out[i + rng() % (n - i)]);
+    for (std::size_t i = start; i < want; ++i) std::swap(out[i], out[i + draw(n - i)]);
     out.resize(want);
     return;
   }
@@ -55,9 +59,31 @@ void sample_patch_indices(const std::vector<int>& neighbours, int count, int mus
   for (std::size_t c = 0; c < copies; ++c) out.insert(out.end(), neighbours.begin(), neighbours.end());
   std::vector<int> pool(neighbours.begin(), neighbours.end());
   for (std::size_t i = 0; i < rest; ++i) {
-    std::swap(pool[i], pool[i + rng() % (n - i)]);
+    std::swap(pool[i], pool[i + draw(n - i)]);
     out.push_back(pool[i]);
   }
+}
+
+}  // namespace
+
+void sample_patch_indices(const std::vector<int>& neighbours, int count, int must_keep, std::uint64_t seed,
+                          std::vector<int>& out) {
+  std::mt19937_64 rng(seed);
+  sample_with(
+      neighbours, count, must_keep, [&](std::size_t bound) { return static_cast<std::size_t>(rng() % bound); }, out);
+}
+
+void sample_patch_indices_fast(const std::vector<int>& neighbours, int count, int must_keep, std::uint64_t seed,
+                               std::vector<int>& out) {
+  // SplitMix64 and a multiply-shift range reduction (Lemire): no 64-bit division per draw, and the
+  // generator's state is one word (mt19937_64 seeds 312 of them for every patch).
+  Rng rng(seed);
+  sample_with(
+      neighbours, count, must_keep,
+      [&](std::size_t bound) {
+        return static_cast<std::size_t>((static_cast<unsigned __int128>(rng.next()) * bound) >> 64);
+      },
+      out);
 }
 
 namespace {

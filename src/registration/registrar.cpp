@@ -234,6 +234,7 @@ std::shared_ptr<const ScnnModel> Registrar::load_model(const RegistrarConfig& co
 SpheroidConfig Registrar::spheroid_config() const {
   SpheroidConfig sc = model_ ? model_->info().spheroid : SpheroidConfig{};
   if (config_.radius > 0.f) {
+  sc.front_end = config_.front_end;
     sc.radius = config_.radius;  // the voxelizer normalises by R, so the network sees the same grid layout
     sc.voxel.radius = config_.radius;
   }
@@ -344,7 +345,7 @@ RegistrationResult Registrar::align(const Features& source, const Features& targ
     if (verify) mc.keep_hypotheses = config_.verify.top_k;
     if (use_topk) mc.rank_by_distance = false;
     watch.reset();
-    mac = estimate_rigid_mac(source.keypoints, target.keypoints, use_topk ? topk : r.correspondences, r.correspondences,
+    mac = estimate_rigid_mac(source.keypoints, target.keypoints, use_topk ? topk : r.correspondences, verification,
                              threshold, mc, config_.num_threads);
     r.times.mac = watch.seconds();
     r.mac_candidates = mac.num_candidates;
@@ -358,6 +359,11 @@ RegistrationResult Registrar::align(const Features& source, const Features& targ
   if ((kind != EstimatorKind::Sc2 && kind != EstimatorKind::Mac) || r.estimator_fallback) {
     watch.reset();
     RansacConfig rc = config_.ransac;
+    if (vk > 0 && mac.converged) {  // the result speaks about the mutual matches, as every estimator's does
+      mac.inliers =
+          registration_inliers(source.keypoints, target.keypoints, r.correspondences, mac.T_target_source, threshold);
+      if (mac.inliers.size() < 3) mac.converged = false;
+    }
     if (verify) rc.keep_hypotheses = config_.verify.top_k;
     sac = estimate_rigid_ransac(source.keypoints, target.keypoints, r.correspondences, rc,
                                 mix_seed(config_.seed, kRansac));

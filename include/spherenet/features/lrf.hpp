@@ -14,7 +14,11 @@ namespace spherenet {
 /// positive side, SHOT-style; translation invariant, unlike the reference code's origin-facing rule);
 /// when that sum is ~0, the count of points above/below decides, then the eigen solver's sign.
 /// Returns +Z for fewer than 3 usable neighbours.
-Eigen::Vector3f lrf_z_axis(const Points& cloud, const std::vector<int>& support, const Point& keypoint, float radius);
+/// Summation order of the sums above: Sequential adds neighbour after neighbour (the reference grids'
+/// bits); Lanes adds four interleaved partial sums (vectorised, ~2x faster; differs in the last bits).
+enum class LrfSummation { Sequential, Lanes };
+Eigen::Vector3f lrf_z_axis(const Points& cloud, const std::vector<int>& support, const Point& keypoint, float radius,
+                           LrfSummation summation = LrfSummation::Sequential);
 
 /// A rotation R with R * z = +Z, well defined at both poles (z = +Z -> identity, z = -Z -> 180 deg
 /// about X), otherwise the shortest-arc (Rodrigues) rotation.

@@ -49,4 +49,9 @@ class PatchExtractor {
 void sample_patch_indices(const std::vector<int>& neighbours, int count, int must_keep, std::uint64_t seed,
                           std::vector<int>& out);
 
+/// The same rule drawing from the project's Rng (SplitMix64) instead of std::mt19937_64: several
+/// times cheaper per patch, but another random subset for the same seed (the fast front end's).
+void sample_patch_indices_fast(const std::vector<int>& neighbours, int count, int must_keep, std::uint64_t seed,
+                               std::vector<int>& out);
+
 }  // namespace spherenet

@@ -39,7 +39,11 @@ struct VoxelConfig {
 
 class SphericalVoxelizer {
  public:
-  explicit SphericalVoxelizer(VoxelConfig config = {});
+  /// How the polar and azimuth angles are computed: Libm = std::acos / std::atan2 (the reference
+  /// grids); Polynomial = a branch-free polynomial atan, within 2e-7 rad of them (~1e-6 of a bin) and
+  /// several times cheaper, but not the same bits.
+  enum class Angles { Libm, Polynomial };
+  explicit SphericalVoxelizer(VoxelConfig config = {}, Angles angles = Angles::Libm);
   const VoxelConfig& config() const { return config_; }
 
   /// Votes `local` points (already in the LRF, keypoint at the origin) into `out`, which must hold
@@ -51,8 +55,15 @@ class SphericalVoxelizer {
   std::vector<float> voxelize(const Points& local) const;
 
  private:
-  void vote(const Point& q, float* grid) const;
+  struct Spherical {
+    float r, theta, phi;  ///< phi in [0, 2 pi); 0 when on_axis
+    bool on_axis;         ///< azimuth undefined (the point is on the LRF's z axis)
+  };
+  Spherical spherical(const Point& q) const;
+  static void polynomial_block(const Point* q, std::size_t count, Spherical* out);  // count <= 64
+  void vote(const Spherical& s, float* grid) const;
   VoxelConfig config_;
+  Angles angles_;
 };
 
 }  // namespace spherenet

@@ -3,6 +3,7 @@
 // The paper's "spheroid generator": patch -> point transform layer (LRF) -> spherical voxel grid, for
 // many keypoints at once (OpenMP over keypoints). This is the one code path shared by inference and by
 // training-data export, so the network always sees grids made the same way.
+#include <spherenet/features/lrf.hpp>
 #include <spherenet/features/spherical_voxelizer.hpp>
 #include <spherenet/types.hpp>
 
@@ -11,10 +12,23 @@
 
 namespace spherenet {
 
+/// How patches are found and voxelised. Both follow the same rules (every point within R feeds the LRF,
+/// a uniform random sample of points_per_patch is voxelised, the keypoint's nearest point always in it),
+/// so the network sees the same kind of grid; they differ in which random sample a seed picks and in
+/// the last bits of the angles.
+enum class FrontEnd {
+  Reference,  ///< FLANN kd-tree radius search, mt19937_64 sampling, libm angles: the grids of v0.1
+  Fast,       ///< cell-grid ball query (CellIndex), SplitMix64 sampling, polynomial angles
+};
+
+/// The front end registration and training export use unless told otherwise.
+constexpr FrontEnd kDefaultFrontEnd = FrontEnd::Reference;
+
 struct SpheroidConfig {
-  float radius = 0.30f;         ///< patch radius R in metres; also the voxel grid radius
-  int points_per_patch = 2048;  ///< fixed patch sample size (see PatchExtractor)
-  VoxelConfig voxel;            ///< bins and MSF; voxel.radius is replaced by `radius`
+  float radius = 0.30f;                   ///< patch radius R in metres; also the voxel grid radius
+  int points_per_patch = 2048;            ///< fixed patch sample size (see PatchExtractor)
+  VoxelConfig voxel;                      ///< bins and MSF; voxel.radius is replaced by `radius`
+  FrontEnd front_end = kDefaultFrontEnd;  ///< a run-time choice, not a property of the model
 };
 
 struct Patch;
@@ -24,7 +38,7 @@ class SphericalVoxelizer;
 /// rotated into it, voted into `out` (voxelizer.config().grid_size() floats). `local` and `scratch`
 /// are caller-owned buffers reused across patches. An empty sample leaves `out` untouched.
 void voxelize_patch(const Points& cloud, const Patch& patch, const Point& keypoint, const SphericalVoxelizer& voxelizer,
-                    Points& local, float* scratch, float* out);
+                    Points& local, float* scratch, float* out, LrfSummation summation = LrfSummation::Sequential);
 
 /// Fills `grids` with keypoints.size() x grid_size floats (layout in spherical_voxelizer.hpp). The
 /// patch of keypoint k is sampled with seed mix_seed(seed, k), so output does not depend on threads.

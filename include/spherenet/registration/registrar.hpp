@@ -5,6 +5,7 @@
 //   FPFH: PCL) -> mutual matching -> correspondence RANSAC -> [ICP] -> RegistrationResult
 #include <spherenet/features/fpfh.hpp>
 #include <spherenet/features/scnn_model.hpp>
+#include <spherenet/features/spheroid_generator.hpp>
 #include <spherenet/registration/compat_estimator.hpp>
 #include <spherenet/registration/icp.hpp>
 #include <spherenet/registration/mac_estimator.hpp>
@@ -66,13 +67,14 @@ struct RegistrarConfig {
   float radius = 0.f;      ///< support radius R (m) of the SCNN patches: 0 = the model's own (0.30 m for the default
                            ///< model). The distances below are absolute; apply_radius() (scale.hpp) sets them all
                            ///< from one R, choose_radius() picks R from the data.
-  float keypoint_voxel_size = 0.f;  ///< SCNN: keypoints are sampled on a copy downsampled to this voxel
-                                    ///< (0 = on the full cloud); patches always come from the full cloud
-  int num_keypoints = 5000;         ///< random keypoints per cloud (all points if fewer)
-  std::uint64_t seed = 42;          ///< keypoints, patch sampling and RANSAC all derive from it
-  int num_threads = 0;              ///< OpenMP and libtorch threads; <= 0: resolve_threads (OMP_NUM_THREADS/all)
-  FpfhConfig fpfh;                  ///< FPFH mode: keypoints are drawn from the fpfh.voxel_size cloud
-  InferenceConfig inference;        ///< network batch size and precision
+  float keypoint_voxel_size = 0.f;        ///< SCNN: keypoints are sampled on a copy downsampled to this voxel
+                                          ///< (0 = on the full cloud); patches always come from the full cloud
+  int num_keypoints = 5000;               ///< random keypoints per cloud (all points if fewer)
+  std::uint64_t seed = 42;                ///< keypoints, patch sampling and RANSAC all derive from it
+  int num_threads = 0;                    ///< OpenMP and libtorch threads; <= 0: resolve_threads (OMP_NUM_THREADS/all)
+  FpfhConfig fpfh;                        ///< FPFH mode: keypoints are drawn from the fpfh.voxel_size cloud
+  InferenceConfig inference;              ///< network batch size and precision
+  FrontEnd front_end = kDefaultFrontEnd;  ///< SCNN patch front end (spheroid_generator.hpp)
   MatcherConfig matcher;
   RansacConfig ransac;
   EstimatorKind estimator = EstimatorKind::Ransac;  ///< see EstimatorKind; ransac.inlier_threshold is the

@@ -1,0 +1,112 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#include <spherenet/points/cell_index.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numeric>
+#include <unordered_map>
+
+namespace spherenet {
+
+namespace {
+
+struct CellKey {
+  std::int32_t x, y, z;
+};
+
+std::uint64_t pack(const CellKey& k) {
+  // 21 bits per axis (offset so that negatives pack): +-1e6 cells, far more than any cloud needs.
+  constexpr std::int64_t kOffset = 1 << 20;
+  return (static_cast<std::uint64_t>(k.x + kOffset) << 42) | (static_cast<std::uint64_t>(k.y + kOffset) << 21) |
+         static_cast<std::uint64_t>(k.z + kOffset);
+}
+
+constexpr float kMaxCellCoordinate = static_cast<float>((1 << 20) - 2);
+
+}  // namespace
+
+struct CellIndex::Table {
+  std::unordered_map<std::uint64_t, std::pair<int, int>> runs;  // packed cell -> [begin, end) in sorted order
+  CellKey key(const Point& p, float inv_cell) const {
+    return {static_cast<std::int32_t>(std::floor(p.x() * inv_cell)),
+            static_cast<std::int32_t>(std::floor(p.y() * inv_cell)),
+            static_cast<std::int32_t>(std::floor(p.z() * inv_cell))};
+  }
+};
+
+CellIndex::CellIndex(const Points& cloud, float cell) : cell_(cell), table_(std::make_unique<Table>()) {
+  if (cloud.empty()) throw InputError("CellIndex: empty cloud");
+  if (!(cell > 0.f) || !std::isfinite(cell)) throw InputError("CellIndex: cell edge must be positive");
+  const float inv = 1.f / cell;
+  std::vector<std::uint64_t> keys(cloud.size());
+  for (std::size_t i = 0; i < cloud.size(); ++i) {
+    const Point& p = cloud[i];
+    if (!(std::abs(p.x() * inv) < kMaxCellCoordinate && std::abs(p.y() * inv) < kMaxCellCoordinate &&
+          std::abs(p.z() * inv) < kMaxCellCoordinate))
+      throw InputError("CellIndex: the cloud spans too many cells of this size (or has non-finite points)");
+    keys[i] = pack(table_->key(p, inv));
+  }
+  original_.resize(cloud.size());
+  std::iota(original_.begin(), original_.end(), 0);
+  // Stable: inside a cell the points keep their input order, so the index is a function of the cloud.
+  std::stable_sort(original_.begin(), original_.end(), [&](int a, int b) { return keys[a] < keys[b]; });
+  sorted_.resize(cloud.size());
+  xs_.resize(cloud.size());
+  ys_.resize(cloud.size());
+  zs_.resize(cloud.size());
+  for (std::size_t i = 0; i < cloud.size(); ++i) {
+    const Point& p = cloud[static_cast<std::size_t>(original_[i])];
+    sorted_[i] = p;
+    xs_[i] = p.x();
+    ys_[i] = p.y();
+    zs_[i] = p.z();
+  }
+  for (std::size_t i = 0; i < cloud.size();) {
+    const std::uint64_t k = keys[static_cast<std::size_t>(original_[i])];
+    std::size_t j = i + 1;
+    while (j < cloud.size() && keys[static_cast<std::size_t>(original_[j])] == k) ++j;
+    table_->runs.emplace(k, std::make_pair(static_cast<int>(i), static_cast<int>(j)));
+    i = j;
+  }
+}
+
+CellIndex::~CellIndex() = default;
+
+void CellIndex::ball(const Point& q, float radius, std::vector<int>& ids, std::vector<float>& squared_distances) const {
+  ids.clear();
+  squared_distances.clear();
+  if (!(radius > 0.f)) return;
+  const float inv = 1.f / cell_;
+  const float r2 = radius * radius;
+  const CellKey lo = table_->key(q - Point::Constant(radius), inv);
+  const CellKey hi = table_->key(q + Point::Constant(radius), inv);
+  const float qx = q.x(), qy = q.y(), qz = q.z();
+  for (std::int32_t cx = lo.x; cx <= hi.x; ++cx)
+    for (std::int32_t cy = lo.y; cy <= hi.y; ++cy)
+      for (std::int32_t cz = lo.z; cz <= hi.z; ++cz) {
+        const auto it = table_->runs.find(pack({cx, cy, cz}));
+        if (it == table_->runs.end()) continue;
+        const auto [begin, end] = it->second;
+        // Distances of a chunk first (a loop the compiler vectorises), then the ones inside kept.
+        constexpr int kChunk = 256;
+        float d2[kChunk];
+        for (int first = begin; first < end; first += kChunk) {
+          const int count = std::min(kChunk, end - first);
+          const float* x = xs_.data() + first;
+          const float* y = ys_.data() + first;
+          const float* z = zs_.data() + first;
+          for (int i = 0; i < count; ++i) {
+            const float dx = x[i] - qx, dy = y[i] - qy, dz = z[i] - qz;
+            d2[i] = dx * dx + dy * dy + dz * dz;
+          }
+          for (int i = 0; i < count; ++i)
+            if (d2[i] < r2) {
+              ids.push_back(first + i);
+              squared_distances.push_back(d2[i]);
+            }
+        }
+      }
+}
+
+}  // namespace spherenet
