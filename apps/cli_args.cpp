@@ -385,6 +385,9 @@ void declare_estimator_flags(Parser& p, RegistrarConfig& c, std::string& estimat
            "mac: Bron-Kerbosch calls per outer vertex (bounds the clique enumeration)");
   p.option("--mac-max-hypotheses", c.mac.max_hypotheses, 1, 1000000,
            "mac: node-guided cliques fitted and verified, heaviest first");
+  p.option("--mac-verify-candidates", c.mac_verify_candidates, 0, 64,
+           "mac: verify its clique fits over the top-K candidates of both directions (one more matching pass; 0: "
+           "over the mutual matches)");
   p.option("--verify-top-k", c.verify.top_k, 0, 10000,
            "cloud-level verification: each estimator's best K distinct hypotheses (and its result), refit, compete "
            "by surface overlap (0: off, the inlier count decides; default 0, and 10 at street scale R >= 0.78 m)");

@@ -3,7 +3,8 @@
 # The estimator ablation of README "Low overlap: estimator ablation" (issue 11): {ransac, sc2, both, sc2 top-k}
 # x {SCNN default model, FPFH} on a synthetic 3DLoMatch-range set and on 3dmatch-mini (clean + noise 1-4,
 # 5000/1000/500 keypoints). Descriptors are cached (--cache), so each estimator re-run only re-estimates.
-#   scripts/estimator_ablation.sh BUILD_DIR OUT_DIR [tune|synth|mini|vtune|vsynth|vsynthkp|vmini|vnoise|ctune|csynth|csynthkp]...
+#   scripts/estimator_ablation.sh BUILD_DIR OUT_DIR [tune|synth|mini|vtune|vsynth|vsynthkp|vmini|vnoise|ctune|csynth|csynthkp|
+#                                                    mtune|msynth|msynthkp|mmini]...
 # v*: the cloud-level verification (--verify-top-k) against the same estimators without it, on the same
 # sets (THREADS=1 for the runs of README's verification tables; the default 2 for the older ones).
 # tune: seed-5151 synthetic set (constants are chosen here); synth: seed-4242 set (reported; first 100 of its 139
@@ -30,6 +31,19 @@ vvariants=("v_ransac:--estimator ransac" "v_sc2:--estimator sc2" "v_both:--estim
 # Inliers re-counted over the top-3 candidates of both directions (a second matching pass).
 cvariants=("v_sc2v10c3i:--estimator sc2 --verify-top-k 10 --verify-candidates 3 --verify-inliers-only"
            "v_bothv10c3i:--estimator both --verify-top-k 10 --verify-candidates 3 --verify-inliers-only")
+# Maximal cliques (MAC) and all three estimators, without and with the best verification; baselines re-run in
+# the same session (m* parts, THREADS=1).
+mvariants=("m_ransac:--estimator ransac" "m_bothv10c3i:--estimator both --verify-top-k 10 --verify-candidates 3 --verify-inliers-only"
+           "m_mac:--estimator mac" "m_macv10c3i:--estimator mac --verify-top-k 10 --verify-candidates 3 --verify-inliers-only"
+           "m_all:--estimator all" "m_allv10c3i:--estimator all --verify-top-k 10 --verify-candidates 3 --verify-inliers-only"
+           "m_macc3:--estimator mac --mac-verify-candidates 3")
+# MONLY="m_mac m_macv10c3i": only these of mvariants (the machine is shared; a full m* part is ~1 h per set).
+mselected() {
+  local v
+  for v in "${mvariants[@]}"; do
+    if [ -z "${MONLY:-}" ] || [[ " $MONLY " == *" ${v%%:*} "* ]]; then printf '%s\n' "$v"; fi
+  done
+}
 run() {  # name dataset cache args...
   local name=$1 dataset=$2 cache=$3
   shift 3
@@ -127,6 +141,38 @@ for part in "$@"; do
     vnoise)
       d=$root/../shared/benchmarks/3dmatch-mini
       for v in "${vvariants[@]}"; do
+        for n in 1 2 3 4; do
+          # shellcheck disable=SC2086
+          run "mini_${v%%:*}_noise$n" "$d" "$out/cache_mini" --benchmark 3DMatch --keypoints 5000 --noise $n ${v#*:}
+        done
+      done ;;
+    mtune)
+      d=$root/data_gen/h11_tune_5151
+      mapfile -t sel < <(mselected)
+      for v in "${sel[@]}"; do
+        # shellcheck disable=SC2086
+        run "tune_${v%%:*}" "$d" "$out/cache_tune" --benchmark 3DLoMatch --keypoints 5000 ${v#*:}
+      done ;;
+    msynth)
+      d=$root/data_gen/h11_lomatch_4242
+      mapfile -t sel < <(mselected)
+      for v in "${sel[@]}"; do
+        # shellcheck disable=SC2086
+        run "synth_${v%%:*}" "$d" "$out/cache_synth" --benchmark 3DLoMatch --max-pairs 100 --keypoints 5000 ${v#*:}
+      done ;;
+    msynthkp)
+      d=$root/data_gen/h11_lomatch_4242
+      mapfile -t sel < <(mselected)
+      for v in "${sel[@]}"; do
+        # shellcheck disable=SC2086
+        run "synthkp_${v%%:*}" "$d" "$out/cache_synth" --benchmark 3DLoMatch --max-pairs 100 --keypoints 1000,500 ${v#*:}
+      done ;;
+    mmini)
+      d=$root/../shared/benchmarks/3dmatch-mini
+      mapfile -t sel < <(mselected)
+      for v in "${sel[@]}"; do
+        # shellcheck disable=SC2086
+        run "mini_${v%%:*}_clean" "$d" "$out/cache_mini" --benchmark both --keypoints 5000,1000,500 ${v#*:}
         for n in 1 2 3 4; do
           # shellcheck disable=SC2086
           run "mini_${v%%:*}_noise$n" "$d" "$out/cache_mini" --benchmark 3DMatch --keypoints 5000 --noise $n ${v#*:}

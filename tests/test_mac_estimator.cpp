@@ -341,3 +341,20 @@ TEST(MacEstimator, RegistrarMacFallsBackToRansacWithoutAClique) {
   EXPECT_EQ(r.mac_verified_inliers, -1);
   EXPECT_FALSE(r.trusted);
 }
+
+TEST(MacEstimator, RegistrarCanVerifyCliquesOverTheCandidateList) {
+  const Synthetic s = make_low_overlap(1300, 40, 1.0f, 91);
+  const auto [src, tgt] = as_features(s, 92);
+  RegistrarConfig rc = registrar_config(EstimatorKind::Mac);
+  rc.mac_verify_candidates = 2;
+  const RegistrationResult r = Registrar(rc).align(src, tgt);
+  ASSERT_TRUE(r.converged);
+  EXPECT_EQ(r.estimator, EstimatorKind::Mac);
+  EXPECT_TRUE(close_to(r.T_target_source, s.T));
+  // The inliers still index the mutual matches and are PCL's count over them.
+  EXPECT_EQ(r.num_correspondences, 1300);
+  EXPECT_EQ(r.inliers, registration_inliers(s.source, s.target, r.correspondences, r.T_target_source, kThreshold));
+  EXPECT_EQ(r.mac_verified_inliers, r.num_inliers);
+  rc.mac_verify_candidates = -1;
+  EXPECT_THROW(Registrar{rc}, InputError);
+}

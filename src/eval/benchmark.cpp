@@ -563,7 +563,11 @@ BenchmarkReport run_benchmark(const BenchmarkConfig& cfg) {
                       ? "; MAC cap " + std::to_string(cfg.registrar.mac.max_candidates) + ", min common " +
                             std::to_string(cfg.registrar.mac.min_common) + ", calls per node " +
                             std::to_string(cfg.registrar.mac.max_calls_per_node) + ", hypotheses " +
-                            std::to_string(cfg.registrar.mac.max_hypotheses)
+                            std::to_string(cfg.registrar.mac.max_hypotheses) +
+                            (cfg.registrar.mac_verify_candidates > 0
+                                 ? ", verified over the top-" + std::to_string(cfg.registrar.mac_verify_candidates) +
+                                       " candidates"
+                                 : std::string())
                       : std::string()) +
                  ")") +
       (cfg.registrar.verify.top_k > 0

@@ -207,6 +207,7 @@ Registrar::Registrar(RegistrarConfig config, std::shared_ptr<const ScnnModel> mo
     check_compat_config(config_.compat, config_.ransac.inlier_threshold);
   if (config_.estimator == EstimatorKind::Mac || config_.estimator == EstimatorKind::All)
     check_mac_config(config_.mac, config_.ransac.inlier_threshold);
+  if (config_.mac_verify_candidates < 0) throw InputError("MAC verification candidates: k must be >= 0");
   check_verify_config(config_.verify);
   if (config_.compat_input == CompatInput::TopK && config_.candidates.k < 1)
     throw InputError("SC2 top-k candidates: k must be >= 1");
@@ -233,8 +234,8 @@ std::shared_ptr<const ScnnModel> Registrar::load_model(const RegistrarConfig& co
 
 SpheroidConfig Registrar::spheroid_config() const {
   SpheroidConfig sc = model_ ? model_->info().spheroid : SpheroidConfig{};
-  if (config_.radius > 0.f) {
   sc.front_end = config_.front_end;
+  if (config_.radius > 0.f) {
     sc.radius = config_.radius;  // the voxelizer normalises by R, so the network sees the same grid layout
     sc.voxel.radius = config_.radius;
   }
@@ -344,9 +345,25 @@ RegistrationResult Registrar::align(const Features& source, const Features& targ
     MacConfig mc = config_.mac;
     if (verify) mc.keep_hypotheses = config_.verify.top_k;
     if (use_topk) mc.rank_by_distance = false;
+    // Optional verification list: the top-k candidates of both directions (the top-k input's when the same k).
+    Correspondences support;
+    const int vk = config_.mac_verify_candidates;
+    if (vk > 0 && !(use_topk && config_.candidates.k == vk)) {
+      watch.reset();
+      CandidateConfig cc;
+      cc.k = vk;
+      support = ranked_candidates(source.descriptors, target.descriptors, cc, config_.num_threads);
+      r.times.matching += watch.seconds();
+    }
+    const Correspondences& verification = vk <= 0 ? r.correspondences : support.empty() ? topk : support;
     watch.reset();
     mac = estimate_rigid_mac(source.keypoints, target.keypoints, use_topk ? topk : r.correspondences, verification,
                              threshold, mc, config_.num_threads);
+    if (vk > 0 && mac.converged) {  // the result speaks about the mutual matches, as every estimator's does
+      mac.inliers =
+          registration_inliers(source.keypoints, target.keypoints, r.correspondences, mac.T_target_source, threshold);
+      if (mac.inliers.size() < 3) mac.converged = false;
+    }
     r.times.mac = watch.seconds();
     r.mac_candidates = mac.num_candidates;
     r.mac_cliques = mac.num_cliques;
@@ -359,11 +376,6 @@ RegistrationResult Registrar::align(const Features& source, const Features& targ
   if ((kind != EstimatorKind::Sc2 && kind != EstimatorKind::Mac) || r.estimator_fallback) {
     watch.reset();
     RansacConfig rc = config_.ransac;
-    if (vk > 0 && mac.converged) {  // the result speaks about the mutual matches, as every estimator's does
-      mac.inliers =
-          registration_inliers(source.keypoints, target.keypoints, r.correspondences, mac.T_target_source, threshold);
-      if (mac.inliers.size() < 3) mac.converged = false;
-    }
     if (verify) rc.keep_hypotheses = config_.verify.top_k;
     sac = estimate_rigid_ransac(source.keypoints, target.keypoints, r.correspondences, rc,
                                 mix_seed(config_.seed, kRansac));

@@ -81,11 +81,15 @@ struct RegistrarConfig {
                                                     ///< verification threshold of every estimator
   CompatConfig compat;                              ///< the SC2 estimator's settings
   MacConfig mac;                                    ///< the MAC estimator's settings
-  CompatInput compat_input = CompatInput::Mutual;   ///< the SC2 and MAC estimators' correspondences
-  CandidateConfig candidates;                       ///< TopK: neighbours per keypoint and direction
-  VerifyConfig verify;                              ///< cloud-level verification (pose_verifier.hpp), off
-                                                    ///< by default (top_k = 0)
-  bool refine_icp = false;                          ///< point-to-plane ICP on the full clouds after RANSAC
+  int mac_verify_candidates = 0;  ///< > 0: MAC's clique fits are verified (and the winner refit) over the top-k
+                                  ///< candidates of both directions (match_candidates, one more matching pass)
+                                  ///< instead of the mutual matches; its inliers are then re-counted over the
+                                  ///< mutual matches (fewer than 3: no MAC result). 0: the mutual matches
+  CompatInput compat_input = CompatInput::Mutual;  ///< the SC2 and MAC estimators' correspondences
+  CandidateConfig candidates;                      ///< TopK: neighbours per keypoint and direction
+  VerifyConfig verify;                             ///< cloud-level verification (pose_verifier.hpp), off
+                                                   ///< by default (top_k = 0)
+  bool refine_icp = false;                         ///< point-to-plane ICP on the full clouds after RANSAC
   IcpConfig icp;
   TrustRule trust;
 };
