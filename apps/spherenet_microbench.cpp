@@ -317,13 +317,19 @@ int run(int argc, char** argv) {
       // First call as a registration run makes it (no warm-up), then the best of the repeats.
       const double t_first = best_of(1, [&] { model.describe(mgrids.data(), net_n); }) * n / net_n;
       const double t_net = best_of(repeat, [&] { model.describe(mgrids.data(), net_n); }) * n / net_n;
-      const std::string name = "network " + model.info().name + (bf16 ? " bf16" : " fp32") +
+      const std::string name = "network " + model.info().name +
+                               (model.info().inference_form.empty() ? " (training form)" : " (inference form)") +
+                               (bf16 ? " bf16" : " fp32") +
                                (net_n < n ? " (from " + std::to_string(net_n) + " patches)" : "");
       row(name + ", first call", n, t_first);
       row(name, n, t_net);
       if (model.info().flops_per_patch > 0.0)
         std::printf("|   -> achieved GFLOP/s (%.1f MFLOP/patch)       | %9.1f |              |\n",
                     model.info().flops_per_patch * 1e-6, model.info().flops_per_patch * n / t_net * 1e-9);
+      if (model.info().inference_flops_per_patch > 0.0)
+        std::printf("|   -> %s form, dense GFLOP/s (%.1f MFLOP) | %9.1f |              |\n",
+                    model.info().inference_form.c_str(), model.info().inference_flops_per_patch * 1e-6,
+                    model.info().inference_flops_per_patch * n / t_net * 1e-9);
       std::printf("|   -> spheroid generator / network time        | %9.3f |              |\n",
                   (msc.front_end == FrontEnd::Fast ? t_fast : t_all) / t_net);
     }

@@ -105,6 +105,8 @@ def main() -> int:
     ap.add_argument("--threads", type=int, default=0)
     ap.add_argument("--methods", default="", help="comma-separated method labels to run (default: all)")
     ap.add_argument("--models", default="", help="comma-separated model files: one 'SCNN auto <name>' row each")
+    ap.add_argument("--extra", default="", help="more spherenet_register arguments for the SCNN rows, e.g. "
+                                                 "'--front-end reference'")
     args = ap.parse_args()
     methods = [m for m in METHODS if not args.methods or m[0] in args.methods.split(",")]
     for model in filter(None, args.models.split(",")):
@@ -144,6 +146,8 @@ def main() -> int:
                 cmd = [reg, os.path.join(data, src), os.path.join(data, tgt), "--gt", gt, "--output", out, *flags]
                 if args.threads:
                     cmd += ["--threads", str(args.threads)]
+                if args.extra and "scnn" in flags:
+                    cmd += args.extra.split()
                 t0 = time.time()
                 p = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
                 seconds = time.time() - t0

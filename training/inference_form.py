@@ -40,17 +40,7 @@ class FlatConv(nn.Module):
         self.phi_lo, self.phi_hi, self.theta_lo, self.theta_hi = phi_lo, phi_hi, theta_lo, theta_hi
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        if self.phi_lo + self.phi_hi > 0:
-            n_phi = x.size(-1)
-            parts: List[torch.Tensor] = []
-            if self.phi_lo > 0:
-                parts.append(x.narrow(-1, n_phi - self.phi_lo, self.phi_lo))
-            parts.append(x)
-            if self.phi_hi > 0:
-                parts.append(x.narrow(-1, 0, self.phi_hi))
-            x = torch.cat(parts, dim=-1)
-        if self.theta_lo + self.theta_hi > 0:
-            x = F.pad(x, [0, 0, self.theta_lo, self.theta_hi])
+        x = sm.spherical_pad(x, self.phi_lo, self.phi_hi, self.theta_lo, self.theta_hi)
         return self.relu(self.bn(self.conv(x)))
 
 

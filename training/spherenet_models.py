@@ -59,6 +59,23 @@ import grid_layout
 
 
 # ----------------------------------------------------------------------------------------- layers
+def spherical_pad(x: torch.Tensor, phi_lo: int, phi_hi: int, theta_lo: int, theta_hi: int) -> torch.Tensor:
+    """Spherical integrity padding of the last two axes (theta, phi): phi wraps around (a copy of the
+    other end), theta gets zeros."""
+    if phi_lo + phi_hi > 0:
+        n_phi = x.size(-1)
+        parts: List[torch.Tensor] = []
+        if phi_lo > 0:
+            parts.append(x.narrow(-1, n_phi - phi_lo, phi_lo))
+        parts.append(x)
+        if phi_hi > 0:
+            parts.append(x.narrow(-1, 0, phi_hi))
+        x = torch.cat(parts, dim=-1)
+    if theta_lo + theta_hi > 0:
+        x = F.pad(x, [0, 0, theta_lo, theta_hi])
+    return x
+
+
 class SphericalConv(nn.Module):
     """Spherical integrity padding + Conv2d (over theta, phi) or Conv3d (over r, theta, phi).
 
@@ -90,17 +107,7 @@ class SphericalConv(nn.Module):
         self.relu = nn.ReLU(inplace=True) if relu else nn.Identity()
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        if self.phi_lo + self.phi_hi > 0:
-            n_phi = x.size(-1)
-            parts: List[torch.Tensor] = []
-            if self.phi_lo > 0:
-                parts.append(x.narrow(-1, n_phi - self.phi_lo, self.phi_lo))
-            parts.append(x)
-            if self.phi_hi > 0:
-                parts.append(x.narrow(-1, 0, self.phi_hi))
-            x = torch.cat(parts, dim=-1)
-        if self.theta_lo + self.theta_hi > 0:
-            x = F.pad(x, [0, 0, self.theta_lo, self.theta_hi])
+        x = spherical_pad(x, self.phi_lo, self.phi_hi, self.theta_lo, self.theta_hi)
         return self.relu(self.bn(self.conv(x)))
 
 

@@ -69,6 +69,12 @@ ModelInfo parse_model_info(const std::string& json, const std::string& path) {
   if (const auto it = obj.find("flops_per_patch"); it != obj.end() && it->second.kind == JsonValue::kNumber &&
                                                    std::isfinite(it->second.number) && it->second.number > 0.0)
     info.flops_per_patch = it->second.number;  // informational (benchmarks report GFLOP/s); never required
+  if (const auto it = obj.find("inference_form"); it != obj.end() && it->second.kind == JsonValue::kString)
+    info.inference_form = it->second.text;
+  if (const auto it = obj.find("inference_flops_per_patch"); it != obj.end() && it->second.kind == JsonValue::kNumber &&
+                                                             std::isfinite(it->second.number) &&
+                                                             it->second.number > 0.0)
+    info.inference_flops_per_patch = it->second.number;
   return info;
 }
 

@@ -27,6 +27,8 @@ ModelInfo read_model_info(const std::string&) {
 
 #include <ATen/Parallel.h>
 #include <caffe2/serialize/inline_container.h>
+#include <torch/csrc/jit/runtime/graph_executor.h>
+#include <torch/csrc/jit/runtime/interpreter.h>
 #include <torch/script.h>
 
 #include <cctype>
@@ -94,6 +96,11 @@ struct ScnnModel::Impl {
   int grid_size = 0;
   int threads = 1;
   bool bf16 = false;
+  // The frozen forward graph compiled once for the plain interpreter. Module::forward would go through
+  // libtorch's profiling executor, which profiles the first calls of every new input shape (the dry
+  // run's batch of 1, full batches, the last partial batch) and re-optimises: seconds of first-call
+  // cost, for no gain on a frozen CPU graph. Per model, so no global executor setting is touched.
+  std::unique_ptr<torch::jit::Code> code;
   mutable std::mutex mutex;  // describe() calls are serialised: one forward at a time
 
   // Runs the network on `b` patches; returns a contiguous float32 [b][D] tensor.
@@ -103,9 +110,9 @@ struct ScnnModel::Impl {
     // from_blob does not copy; the network never writes to its input (in-place ReLUs act on conv outputs).
     torch::Tensor x = torch::from_blob(const_cast<float*>(grids), shape, torch::kFloat32);
     if (bf16) x = x.to(torch::kBFloat16);
-    std::vector<torch::jit::IValue> inputs{x};
-    torch::Tensor y = const_cast<torch::jit::script::Module&>(module).forward(inputs).toTensor();
-    return y.to(torch::kFloat32).contiguous();
+    torch::jit::Stack stack{module._ivalue(), x};
+    torch::jit::InterpreterState(*code).run(stack);
+    return stack.back().toTensor().to(torch::kFloat32).contiguous();
   }
 };
 
@@ -145,6 +152,15 @@ ScnnModel::ScnnModel(const std::string& path, InferenceConfig config, int num_th
   try {
     impl_->module = torch::jit::freeze(impl_->module);
   } catch (const std::exception&) {
+  }
+  try {
+    const std::shared_ptr<torch::jit::Graph> graph = impl_->module.get_method("forward").graph()->copy();
+    torch::jit::runRequiredPasses(graph);
+    impl_->code = std::make_unique<torch::jit::Code>(graph, "forward");
+  } catch (const std::exception& e) {
+    std::string what = e.what();
+    throw InputError("model file " + path +
+                     ": its forward method cannot be compiled: " + what.substr(0, what.find('\n')));
   }
 
   // Dry run on one all-zero patch: catches bins that do not fit the network and wrong output widths

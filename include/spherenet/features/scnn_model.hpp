@@ -19,6 +19,11 @@ struct ModelInfo {
   SpheroidConfig spheroid;  ///< radius, points per patch, bins, MSF
   int descriptor_dim = 0;
   double flops_per_patch = 0.0;  ///< optional metadata key: network cost per patch (0 when absent)
+  /// Optional: "flat2d-cl" for files in the Conv2d-only inference form (training/inference_form.py, ~2x
+  /// faster on CPUs with bf16 matrix units); empty for a training-form file (re-export it with
+  /// training/export_model.py --from-model). inference_flops_per_patch: that form's dense work.
+  std::string inference_form;
+  double inference_flops_per_patch = 0.0;
 };
 
 /// True when the CPU has native bfloat16 arithmetic (AVX-512 BF16 or AMX-BF16); there bf16 inference
