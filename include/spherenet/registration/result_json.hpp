@@ -15,7 +15,7 @@ std::vector<std::pair<std::string, double>> stage_time_list(const StageTimes& ti
 /// keypoint/correspondence/inlier counts, inlier_ratio, estimator (requested), estimator_used (whose
 /// hypothesis won), estimator_fallback, the SC2 / MAC / Both / All verification counts, the cloud-level
 /// verification's evidence when it ran ("verification": candidates that competed, the kept transform's surface
-/// overlap (-1: not scored, e.g. inliers-only), its mutual inliers, its support over the top-k candidates (-1: not
+/// overlap (computed in every score mode), its mutual inliers, its support over the top-k candidates (-1: not
 /// counted), whether it replaced the count's choice), ransac_iterations, icp_refined (+ fitness,
 /// RMSE) and stage times in seconds. `extra` is inserted verbatim as additional members (e.g. "\"rre_deg\": 1.2"), may
 /// be empty.
