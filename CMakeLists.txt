@@ -81,7 +81,11 @@ set_target_properties(spherenet-synth PROPERTIES EXPORT_NAME synth)
 set_target_properties(spherenet-training PROPERTIES EXPORT_NAME training)
 
 # The data files beside the build tree's library, where find_data_file() looks (the install's layout).
-file(COPY models/ DESTINATION ${CMAKE_BINARY_DIR}/share/spherenet/models FILES_MATCHING PATTERN "*.pt" PATTERN "*.md")
+# configure_file (not file(COPY)): CMake re-runs when a model file changes, so a build never keeps a stale copy.
+file(GLOB spherenet_model_files RELATIVE ${CMAKE_CURRENT_SOURCE_DIR}/models models/*.pt models/*.md)
+foreach(f IN LISTS spherenet_model_files)
+  configure_file(models/${f} ${CMAKE_BINARY_DIR}/share/spherenet/models/${f} COPYONLY)
+endforeach()
 file(COPY examples/ DESTINATION ${CMAKE_BINARY_DIR}/share/spherenet/examples)
 
 # ---------------------------------------------------------------- apps

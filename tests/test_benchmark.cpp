@@ -89,8 +89,9 @@ TEST(Benchmark, DefaultModelFloorsOnThreeDMatchMini) {
   const Summary& m = run_of(rep, "3DMatch").summary.pooled;
   const Summary& lo = run_of(rep, "3DLoMatch").summary.pooled;
   // Floors = the values measured for the shipped model (seed 42, 5000 keypoints; README / models/README.md)
-  // minus two pairs (IR: minus about a quarter). Measured: 3DMatch FMR 1.000, IR 0.382, RR 1.000 (10/10);
-  // 3DLoMatch FMR 0.857, IR 0.111, RR 0.857 (6/7).
+  // minus two pairs (IR: minus about a quarter). README (scene means) with the default fast front end
+  // and inference-form file: 3DMatch FMR 1.000, IR 0.383, RR 1.000 (10/10); 3DLoMatch FMR 0.714, IR 0.106,
+  // RR 0.857 (6/7); with the v0.1 front end and network form 3DLoMatch FMR was 0.857, IR 0.112.
   EXPECT_GE(m.rr_official, 0.80);  // 1.000 - 2/10
   EXPECT_GE(m.fmr, 0.85);          // 1.000 - 2/14
   EXPECT_GE(m.inlier_ratio, 0.28);

@@ -219,7 +219,9 @@ TEST(Spheroids, ReferenceFrontEndKeepsItsGridsBitForBit) {
   }
   const LoadedCloud c = load_cloud(path);
   const Points keypoints = gather(c.points, random_keypoint_indices(c.points.size(), 300, 42));
+  SpheroidConfig reference;
+  reference.front_end = FrontEnd::Reference;
   std::vector<float> grids;
-  compute_spheroids(c.points, keypoints, SpheroidConfig{}, 42, grids, 2);
+  compute_spheroids(c.points, keypoints, reference, 42, grids, 2);
   EXPECT_EQ(fnv1a(grids), 0x0a5720ad4ad4fb15ull) << std::hex << fnv1a(grids);
 }
