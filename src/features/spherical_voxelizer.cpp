@@ -34,25 +34,6 @@ inline float atan_unit(float t) {
   return (reduced ? 0.785398163f : 0.f) + (u + u * p);
 }
 
-// atan2(rho, z) for rho >= 0: the polar angle in [0, pi] (acos(z / r) without the cancellation near the poles).
-inline float polar_angle(float rho, float z) {
-  const float az = std::abs(z);
-  const float hi = std::max(rho, az);
-  if (hi == 0.f) return 0.f;
-  float a = atan_unit(std::min(rho, az) / hi);
-  if (rho > az) a = kHalfPi - a;
-  return z < 0.f ? kPi - a : a;
-}
-
-// atan2(y, x) mapped to [0, 2 pi]; (x, y) must not be (0, 0).
-inline float azimuth(float y, float x) {
-  const float ax = std::abs(x), ay = std::abs(y);
-  float a = atan_unit(std::min(ax, ay) / std::max(ax, ay));
-  if (ay > ax) a = kHalfPi - a;
-  if (x < 0.f) a = kPi - a;
-  return y < 0.f ? kTwoPi - a : a;
-}
-
 // Two-bin linear interpolation along a clamped axis: u is the coordinate in units of the bin step,
 // measured from the first bin centre. Outside the first/last centre the edge bin takes everything.
 struct AxisVote {
@@ -90,11 +71,6 @@ SphericalVoxelizer::Spherical SphericalVoxelizer::spherical(const Point& q) cons
   // On the z axis the azimuth is undefined (vote() spreads it evenly).
   s.on_axis = rho <= 1e-7f * std::max(s.r, 1e-12f);
   s.phi = 0.f;
-  if (angles_ == Angles::Polynomial) {
-    s.theta = polar_angle(rho, q.z());
-    if (!s.on_axis) s.phi = azimuth(q.y(), q.x());
-    return s;
-  }
   s.theta = s.r > 0.f ? std::acos(std::clamp(q.z() / s.r, -1.f, 1.f)) : 0.f;
   if (!s.on_axis) {
     s.phi = std::atan2(q.y(), q.x());
@@ -132,7 +108,9 @@ void SphericalVoxelizer::vote(const Spherical& s, float* grid) const {
 }
 
 // Polynomial angles for a block of points as straight-line array code (no calls, selects instead of
-// branches), which the compiler vectorises; the same formulas as spherical().
+// branches), which the compiler vectorises; r, rho and the axis rule are spherical()'s. The polar angle is
+// atan2(rho, z) in [0, pi] (acos(z / r) without its cancellation near the poles), the azimuth atan2(y, x)
+// mapped to [0, 2 pi], both through atan_unit on min / max of the two legs.
 void SphericalVoxelizer::polynomial_block(const Point* q, std::size_t count, Spherical* out) {
   constexpr std::size_t kMax = 64;
   float x[kMax], y[kMax], z[kMax], r[kMax], rho[kMax], theta[kMax], phi[kMax];
