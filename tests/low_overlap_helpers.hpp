@@ -48,6 +48,35 @@ inline Synthetic make_low_overlap(int n, int inliers, float region, std::uint64_
   return s;
 }
 
+// Degenerate inputs. Every correspondence agrees with motion A (the first na) or motion B (the next nb),
+// no outliers, points in a 2 m box.
+inline Synthetic make_two_motions(std::mt19937_64& rng, const Eigen::Matrix4d& A, const Eigen::Matrix4d& B, int na,
+                                  int nb) {
+  Synthetic s;
+  std::uniform_real_distribution<float> u(-1.f, 1.f);
+  for (int i = 0; i < na + nb; ++i) {
+    const Point p(u(rng), u(rng), u(rng));
+    s.source.push_back(p);
+    s.target.push_back(transformed(i < na ? A : B, p));
+    s.corr.push_back({i, i, 0.f});
+  }
+  return s;
+}
+
+// n exact correspondences under T, all on one line (the rotation about it is not determined).
+inline Synthetic make_collinear(std::mt19937_64& rng, const Eigen::Matrix4d& T, int n) {
+  Synthetic s;
+  std::uniform_real_distribution<float> u(-2.f, 2.f);
+  const Point dir = Point(1.f, 2.f, -0.5f).normalized();
+  for (int i = 0; i < n; ++i) {
+    const Point p = dir * u(rng) + Point(0.3f, -0.2f, 0.1f);
+    s.source.push_back(p);
+    s.target.push_back(transformed(T, p));
+    s.corr.push_back({i, i, 0.f});
+  }
+  return s;
+}
+
 inline double rotation_error_deg(const Eigen::Matrix4d& a, const Eigen::Matrix4d& b) {
   const Eigen::Matrix3d d = a.topLeftCorner<3, 3>().transpose() * b.topLeftCorner<3, 3>();
   return Eigen::AngleAxisd(d).angle() * 180.0 / M_PI;

@@ -131,17 +131,7 @@ TEST(CompatEstimator, TwoConsistentMotionsGiveOneOfThem) {
   // Every correspondence agrees with motion A (first group) or motion B (second group), no outliers.
   std::mt19937_64 rng(51);
   const Eigen::Matrix4d A = test::random_rigid(rng, 1.0), B = test::random_rigid(rng, 1.0);
-  const auto make = [&](int na, int nb) {
-    Synthetic s;
-    std::uniform_real_distribution<float> u(-1.f, 1.f);
-    for (int i = 0; i < na + nb; ++i) {
-      const Point p(u(rng), u(rng), u(rng));
-      s.source.push_back(p);
-      s.target.push_back(transformed(i < na ? A : B, p));
-      s.corr.push_back({i, i, 0.f});
-    }
-    return s;
-  };
+  const auto make = [&](int na, int nb) { return test::make_two_motions(rng, A, B, na, nb); };
   {
     const Synthetic s = make(150, 150);  // a tie: either motion is a right answer
     const CompatResult c = estimate_rigid_compat(s.source, s.target, s.corr, kThreshold);
@@ -164,15 +154,7 @@ TEST(CompatEstimator, CollinearCorrespondencesGiveNoTransform) {
   // All points on one line: the rotation about it is not determined, so no hypothesis is fitted.
   std::mt19937_64 rng(61);
   const Eigen::Matrix4d T = test::random_rigid(rng, 1.0);
-  Synthetic s;
-  std::uniform_real_distribution<float> u(-2.f, 2.f);
-  const Point dir = Point(1.f, 2.f, -0.5f).normalized();
-  for (int i = 0; i < 300; ++i) {
-    const Point p = dir * u(rng) + Point(0.3f, -0.2f, 0.1f);
-    s.source.push_back(p);
-    s.target.push_back(transformed(T, p));
-    s.corr.push_back({i, i, 0.f});
-  }
+  const Synthetic s = test::make_collinear(rng, T, 300);
   const CompatResult c = estimate_rigid_compat(s.source, s.target, s.corr, kThreshold);
   EXPECT_FALSE(c.converged);
   EXPECT_EQ(c.num_hypotheses, 0);
