@@ -44,7 +44,9 @@ CellIndex::CellIndex(const Points& cloud, float cell) : cell_(cell), table_(std:
     const Point& p = cloud[i];
     if (!(std::abs(p.x() * inv) < kMaxCellCoordinate && std::abs(p.y() * inv) < kMaxCellCoordinate &&
           std::abs(p.z() * inv) < kMaxCellCoordinate))
-      throw InputError("CellIndex: the cloud spans too many cells of this size (or has non-finite points)");
+      throw InputError(
+          "CellIndex: a point lies more than ~1e6 cells of this size from the origin (or is not finite); the "
+          "reference patch front end (FrontEnd::Reference, --front-end reference) has no such limit");
     keys[i] = pack(table_->key(p, inv));
   }
   original_.resize(cloud.size());
