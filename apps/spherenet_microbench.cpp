@@ -233,6 +233,27 @@ void time_matching(const Options& o, const Points& cloud, const std::string& tar
   }
 }
 
+// A/B of InferenceConfig::native_input_norm: the same network with the input normalisation done by
+// libtorch's bf16 ops, timed in this process, and how far its descriptors are from the native path's.
+void time_libtorch_input_norm(const std::string& path, InferenceConfig ic, int threads, const std::vector<float>& grids,
+                              int n, int net_n, int repeat, double t_native, const ScnnModel& native) {
+  ic.native_input_norm = false;
+  const ScnnModel legacy(path, ic, threads);
+  // Interleaved (native, libtorch, native, ...), best of each: a shared machine's load hits both alike.
+  double t = 1e300;
+  for (int r = 0; r < repeat; ++r) {
+    t_native = std::min(t_native, best_of(1, [&] { native.describe(grids.data(), net_n); }) * n / net_n);
+    t = std::min(t, best_of(1, [&] { legacy.describe(grids.data(), net_n); }) * n / net_n);
+  }
+  row("   native input normalisation (interleaved)", n, t_native);
+  row("   input normalised by libtorch ops (interleaved)", n, t);
+  const DescriptorMatrix a = native.describe(grids.data(), net_n), b = legacy.describe(grids.data(), net_n);
+  int rows_differ = 0;
+  for (int i = 0; i < net_n; ++i) rows_differ += (a.row(i) != b.row(i)) ? 1 : 0;
+  std::printf("|   -> native / libtorch input normalisation    | %9.3f | %d of %d rows differ, max |d| %.2g |\n",
+              t_native / t, rows_differ, net_n, static_cast<double>((a - b).cwiseAbs().maxCoeff()));
+}
+
 int run(int argc, char** argv) {
   Options o;
   cli::Parser parser("spherenet_microbench", "[options]",
@@ -332,6 +353,7 @@ int run(int argc, char** argv) {
                     model.info().inference_flops_per_patch * n / t_net * 1e-9);
       std::printf("|   -> spheroid generator / network time        | %9.3f |              |\n",
                   (msc.front_end == FrontEnd::Fast ? t_fast : t_all) / t_net);
+      if (bf16) time_libtorch_input_norm(path, ic, threads, mgrids, n, net_n, repeat, t_net, model);
     }
   }
   if (!target_path.empty() && !models.empty()) time_matching(o, cloud, target_path, models.front(), threads);

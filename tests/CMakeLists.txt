@@ -8,7 +8,8 @@ set(SPHERENET_FIXTURE_DIR ${CMAKE_BINARY_DIR}/fixtures)
 # Random-weight TorchScript fixtures for the runtime tests (not shipped models), made with Debian's
 # python3-torch by the same export code the training uses.
 set(SPHERENET_FIXTURE_NAMES tiny_scnn.pt tiny_scnn_msf.pt tiny_scnn_parity.bin tiny_scnn_msf_parity.bin
-  tiny_scnn_r2.pt tiny_scnn_nometa.pt tiny_scnn_baddim.pt tiny_scnn_badbins.pt tiny_scnn_badjson.pt tiny_scnn_badvalue.pt)
+  tiny_scnn_r2.pt tiny_scnn_nometa.pt tiny_scnn_baddim.pt tiny_scnn_badbins.pt tiny_scnn_badjson.pt tiny_scnn_badvalue.pt
+  tiny_scnn_log1p.pt tiny_scnn_linear.pt)
 list(TRANSFORM SPHERENET_FIXTURE_NAMES PREPEND ${SPHERENET_FIXTURE_DIR}/ OUTPUT_VARIABLE SPHERENET_FIXTURES)
 add_custom_command(OUTPUT ${SPHERENET_FIXTURES}
   COMMAND ${CMAKE_COMMAND} -E make_directory ${SPHERENET_FIXTURE_DIR}

@@ -175,6 +175,43 @@ TEST(ScnnModel, Bf16StaysCloseToFp32) {
   }
 }
 
+// bf16: the native input normalisation (a table filled by libtorch's own bf16 ops) must hand the network
+// exactly the input those ops hand it inside the graph, for both InputNorm modes, over several batches
+// and threads, for vote sums of every size (empty cells, tiny, typical, a whole patch in one cell).
+TEST(ScnnModel, NativeInputNormalisationIsBitIdenticalToLibtorchOps) {
+  for (const char* file : {"tiny_scnn_log1p.pt", "tiny_scnn_linear.pt"}) {
+    InferenceConfig native;
+    native.bf16 = true;
+    native.batch_size = 7;
+    InferenceConfig ops = native;
+    ops.native_input_norm = false;
+    const ScnnModel a(fixture(file), native, 2), b(fixture(file), ops, 2);
+    EXPECT_TRUE(a.native_input_norm()) << file;
+    EXPECT_FALSE(b.native_input_norm()) << file;
+    const int n = 20;
+    auto g = random_grids(n, grid_size(a), 11);
+    std::mt19937_64 rng(12);
+    for (float& v : g) {
+      const auto r = rng() % 100;
+      if (r == 0)
+        v = 2048.f;  // every point of a patch in one cell
+      else if (r == 1)
+        v = 1e-40f;  // a float (and bf16) denormal
+      else if (r == 2)
+        v *= 300.f;
+    }
+    const DescriptorMatrix da = a.describe(g.data(), n), db = b.describe(g.data(), n);
+    EXPECT_EQ(max_abs_diff(da, db), 0.f) << file;
+    const ScnnModel full(fixture(file), fp32());  // and both are the model's function (bf16-close to fp32)
+    const DescriptorMatrix df = full.describe(g.data(), n);
+    for (int i = 0; i < n; ++i) EXPECT_GT(df.row(i).dot(da.row(i)), 0.99f) << file << " row " << i;
+  }
+  InferenceConfig bf16;
+  bf16.bf16 = true;
+  EXPECT_FALSE(ScnnModel(fixture("tiny_scnn.pt"), bf16).native_input_norm());  // no wrapper: nothing to take
+  EXPECT_FALSE(ScnnModel(fixture("tiny_scnn_log1p.pt"), fp32()).native_input_norm());
+}
+
 TEST(ScnnModel, ConcurrentCallsAreSerialisedAndCorrect) {
   const ScnnModel m(fixture("tiny_scnn.pt"), fp32());
   const auto g = random_grids(20, grid_size(m), 6);

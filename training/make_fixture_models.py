@@ -12,6 +12,9 @@ Writes (all from one seed, through export_model.export, i.e. the code path real 
   tiny_scnn_badbins.pt    metadata says n_r 9: the radial axis does not collapse to 1 -> forward fails
   tiny_scnn_badjson.pt    spherenet.json is not valid JSON
   tiny_scnn_badvalue.pt   spherenet.json has n_phi 0 and a negative radius
+  tiny_scnn_log1p.pt, tiny_scnn_linear.pt
+                          tiny_scnn.pt inside model_io.InputNorm (log1p(x * 12000 / 2048), x * 2), the
+                          wrapper trained models carry
   tiny_scnn_parity.bin, tiny_scnn_msf_parity.bin
       parity data: int32 little-endian [num_patches, grid_size, descriptor_dim], then float32
       grids [num_patches][grid_size], then float32 descriptors [num_patches][descriptor_dim] computed
@@ -26,6 +29,7 @@ import torch
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import export_model as ex  # noqa: E402
+import model_io  # noqa: E402
 import spherenet_models as sm  # noqa: E402
 
 L2, L3 = sm.L2, sm.L3
@@ -86,6 +90,10 @@ def main() -> None:
         write_parity(out(stem + ".pt"), out(stem + "_parity.bin"), model.spec.input_shape(1), gen)
         if msf:
             continue
+        for mode, scale in (("log1p", 12000.0 / 2048.0), ("linear", 2.0)):
+            wrapped = model_io.InputNorm(model, scale, mode)
+            wrapped.spec = model.spec
+            ex.export(wrapped, dict(meta_common), out(f"tiny_scnn_{mode}.pt"))
         ex.export(model, dict(meta_common, radius=2.0), out("tiny_scnn_r2.pt"))
         ex.export(model, dict(meta_common), out("tiny_scnn_nometa.pt"), with_metadata=False)
         ex.export(model, dict(meta_common, descriptor_dim=16), out("tiny_scnn_baddim.pt"), validate=False)

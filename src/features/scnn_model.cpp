@@ -17,6 +17,7 @@ ScnnModel::~ScnnModel() = default;
 DescriptorMatrix ScnnModel::describe(const float*, int) const {
   throw std::logic_error("ScnnModel::describe without libtorch");
 }
+bool ScnnModel::native_input_norm() const { return false; }
 ModelInfo read_model_info(const std::string&) {
   throw InputError("this spherenet was built without libtorch (SPHERENET_WITH_TORCH=OFF): no scnn model can be read");
 }
@@ -34,11 +35,16 @@ ModelInfo read_model_info(const std::string&) {
 #include <cctype>
 #include <cmath>
 #include <cstdlib>
+#include <cstdint>
+#include <cstring>
 #include <filesystem>
+#include <limits>
 #include <map>
 #include <mutex>
+#include <numeric>
 #include <sstream>
 #include <stdexcept>
+#include <vector>
 
 namespace spherenet {
 namespace {
@@ -65,6 +71,57 @@ class ThreadScope {
   int previous_omp_;
   int previous_;
 };
+
+// The model file's input normalisation (training/model_io.py InputNorm: x -> log1p(x * scale)), done
+// here for bf16 inference instead of by three libtorch passes over the whole batch (cast, multiply,
+// log1p: a fifth to a quarter of the compact networks' time, training/bench_network_overheads.py).
+// After the input's rounding to bf16, the result of those bf16 ops depends only on its 16 bits: a table
+// of all 65,536 answers, computed at load by the very ops the graph runs (aten::mul by the scalar, then
+// aten::log1p, in bf16), maps every cell in one lookup, so the network sees the same input bit for bit.
+class InputNormalisation {
+ public:
+  InputNormalisation() = default;
+  InputNormalisation(bool mul, double scale, bool log) : table_(1u << 16) {
+    std::vector<std::int16_t> bits(table_.size());
+    std::iota(bits.begin(), bits.end(), std::numeric_limits<std::int16_t>::min());
+    torch::Tensor t = torch::from_blob(bits.data(), {static_cast<int64_t>(bits.size())}, torch::kInt16)
+                          .view(torch::kBFloat16);  // every bf16 bit pattern once
+    if (mul) t = torch::mul(t, scale);
+    if (log) t = torch::log1p(t);
+    t = t.contiguous();
+    const auto* out = t.data_ptr<c10::BFloat16>();
+    for (std::size_t i = 0; i < bits.size(); ++i) table_[static_cast<std::uint16_t>(bits[i])] = out[i].x;
+  }
+  bool active() const { return !table_.empty(); }
+
+  void to_bf16(const float* in, std::size_t n, c10::BFloat16* out, int threads) const {
+    const std::uint16_t* table = table_.data();
+    const auto count = static_cast<std::int64_t>(n);
+#pragma omp parallel for num_threads(threads) schedule(static)
+    for (std::int64_t i = 0; i < count; ++i)
+      out[i] = c10::BFloat16(table[bf16_bits(in[i])], c10::BFloat16::from_bits());
+  }
+
+ private:
+  // c10::BFloat16's float -> bf16 rounding (nearest even; NaN -> the canonical quiet NaN), inlined.
+  static std::uint16_t bf16_bits(float f) {
+    std::uint32_t u;
+    std::memcpy(&u, &f, sizeof u);
+    if ((u & 0x7fffffffu) > 0x7f800000u) return 0x7fc0;
+    return static_cast<std::uint16_t>((u + 0x7fffu + ((u >> 16) & 1u)) >> 16);
+  }
+  std::vector<std::uint16_t> table_;  // bf16 bits of the input -> bf16 bits of the normalised input
+};
+
+// Takes an InputNorm's steps out of `module` (its flags set false before freezing) when it has them.
+InputNormalisation take_input_normalisation(torch::jit::script::Module& module) {
+  if (!module.hasattr("mul") || !module.hasattr("log") || !module.hasattr("scale") || !module.hasattr("net")) return {};
+  const c10::IValue mul = module.attr("mul"), log = module.attr("log"), scale = module.attr("scale");
+  if (!mul.isBool() || !log.isBool() || !scale.isDouble()) return {};
+  module.setattr("mul", false);
+  module.setattr("log", false);
+  return {mul.toBool(), scale.toDouble(), log.toBool()};
+}
 
 }  // namespace
 
@@ -101,15 +158,23 @@ struct ScnnModel::Impl {
   // run's batch of 1, full batches, the last partial batch) and re-optimises: seconds of first-call
   // cost, for no gain on a frozen CPU graph. Per model, so no global executor setting is touched.
   std::unique_ptr<torch::jit::Code> code;
-  mutable std::mutex mutex;  // describe() calls are serialised: one forward at a time
+  InputNormalisation input_norm;  // bf16: the file's input normalisation, done in forward() below
+  mutable std::mutex mutex;       // describe() calls are serialised: one forward at a time
 
   // Runs the network on `b` patches; returns a contiguous float32 [b][D] tensor.
   torch::Tensor forward(const float* grids, int64_t b) const {
     std::vector<int64_t> shape{b};
     shape.insert(shape.end(), patch_shape.begin(), patch_shape.end());
     // from_blob does not copy; the network never writes to its input (in-place ReLUs act on conv outputs).
-    torch::Tensor x = torch::from_blob(const_cast<float*>(grids), shape, torch::kFloat32);
-    if (bf16) x = x.to(torch::kBFloat16);
+    torch::Tensor x;
+    if (bf16 && input_norm.active()) {
+      x = torch::empty(shape, torch::kBFloat16);
+      input_norm.to_bf16(grids, static_cast<std::size_t>(b) * static_cast<std::size_t>(grid_size),
+                         x.data_ptr<c10::BFloat16>(), threads);
+    } else {
+      x = torch::from_blob(const_cast<float*>(grids), shape, torch::kFloat32);
+      if (bf16) x = x.to(torch::kBFloat16);
+    }
     torch::jit::Stack stack{module._ivalue(), x};
     torch::jit::InterpreterState(*code).run(stack);
     return stack.back().toTensor().to(torch::kFloat32).contiguous();
@@ -146,7 +211,10 @@ ScnnModel::ScnnModel(const std::string& path, InferenceConfig config, int num_th
   impl_->module.eval();
   // bf16: the module's parameters and buffers and each input batch are converted to bfloat16 (CPU
   // autocast was no faster in training/bench_models.py, and a converted module freezes to bf16 constants).
-  if (impl_->bf16) impl_->module.to(torch::kBFloat16);
+  if (impl_->bf16) {
+    impl_->module.to(torch::kBFloat16);
+    if (config_.native_input_norm) impl_->input_norm = take_input_normalisation(impl_->module);
+  }
   // Freezing inlines the weights and folds eval-mode BatchNorm into the convolutions (fewer passes over
   // the activations; results agree to ~1e-7). A module that cannot be frozen runs as it is.
   try {
@@ -187,6 +255,8 @@ ScnnModel::ScnnModel(const std::string& path, InferenceConfig config, int num_th
 }
 
 ScnnModel::~ScnnModel() = default;
+
+bool ScnnModel::native_input_norm() const { return impl_->input_norm.active(); }
 
 DescriptorMatrix ScnnModel::describe(const float* grids, int num_patches) const {
   if (num_patches < 0) throw std::invalid_argument("ScnnModel::describe: negative patch count");

@@ -34,6 +34,9 @@ bool cpu_has_fast_bf16();
 struct InferenceConfig {
   int batch_size = 256;
   bool bf16 = cpu_has_fast_bf16();  ///< network in bfloat16 (default where the CPU has it); output stays float32
+  /// bf16 only: the model file's input normalisation (log1p(x * scale)) computed here in one pass, with the
+  /// same bf16 roundings as the file's own ops, instead of by libtorch's cast + multiply + log1p passes.
+  bool native_input_norm = true;
 };
 
 class ScnnModel {
@@ -48,6 +51,9 @@ class ScnnModel {
 
   const ModelInfo& info() const { return info_; }
   const std::string& path() const { return path_; }
+  /// True when this model's input normalisation runs natively (InferenceConfig::native_input_norm, bf16,
+  /// and a file whose network sits in the InputNorm wrapper that training/train.py exports).
+  bool native_input_norm() const;
 
   /// Descriptors for `num_patches` grids laid out back to back (num_patches x grid_size floats), in
   /// batches of config.batch_size; rows are L2-normalised. Thread-safe (calls are serialised).
