@@ -383,6 +383,12 @@ void declare_estimator_flags(Parser& p, RegistrarConfig& c, std::string& estimat
            "mac: an edge needs at least this many candidates compatible with both ends (0: first-order graph)");
   p.option("--mac-max-calls", c.mac.max_calls_per_node, 1, 100000000,
            "mac: Bron-Kerbosch calls per outer vertex (bounds the clique enumeration)");
+  p.option("--mac-max-work", c.mac.max_work_per_node, 0, 2000000000,
+           "mac: also stop an outer vertex's search once its pivot scans compared this many 64-bit words (bounds "
+           "the cost on dense graphs; 0: no bound)");
+  p.option("--mac-prescreen-share", c.mac.prescreen_share, between(0.0, 1.0),
+           "mac --mac-verify-candidates: count a clique fit over the candidates only if its mutual-match count is at "
+           "least this x the best fit's (0: every fit)");
   p.option("--mac-max-hypotheses", c.mac.max_hypotheses, 1, 1000000,
            "mac: node-guided cliques fitted and verified, heaviest first");
   p.option("--mac-verify-candidates", c.mac_verify_candidates, 0, 64,

@@ -161,6 +161,91 @@ TEST(MacEstimator, EnumerationBoundStopsDenseSearchesAndStillGivesAResult) {
   EXPECT_GE(o.num_selected, 1);
 }
 
+TEST(MacEstimator, WorkBoundCutsDenseSearchesAndKeepsThePose) {
+  // The work bound stops an outer vertex once its pivot scans compared max_work_per_node 64-bit words: on a
+  // dense pair it truncates more vertices than the call bound alone and still gives the pose.
+  const Synthetic s = make_low_overlap(600, 300, 1.0f, 35);
+  MacConfig unbounded;
+  unbounded.max_work_per_node = 0;
+  const MacResult d = estimate_rigid_mac(s.source, s.target, s.corr, kThreshold, unbounded);
+  ASSERT_TRUE(d.converged);
+  // The default bound (10000 words) already cuts this graph's searches.
+  const MacResult b = estimate_rigid_mac(s.source, s.target, s.corr, kThreshold);
+  EXPECT_GT(b.truncated_nodes, d.truncated_nodes);
+  ASSERT_TRUE(b.converged);
+  EXPECT_TRUE(close_to(b.T_target_source, s.T));
+  MacConfig work;
+  work.max_work_per_node = 200;
+  const MacResult w = estimate_rigid_mac(s.source, s.target, s.corr, kThreshold, work);
+  EXPECT_GT(w.truncated_nodes, d.truncated_nodes);
+  EXPECT_LT(w.num_cliques, d.num_cliques);
+  EXPECT_EQ(w.num_edges, d.num_edges);
+  ASSERT_TRUE(w.converged);
+  EXPECT_TRUE(close_to(w.T_target_source, s.T));
+  EXPECT_GE(w.inliers.size(), 290u);
+  // A clean inlier set is one large clique: a search stopped inside it completes its path and reports it.
+  const Synthetic clean = make_low_overlap(300, 300, 1.0f, 37);
+  const MacResult c = estimate_rigid_mac(clean.source, clean.target, clean.corr, kThreshold, work);
+  EXPECT_GT(c.truncated_nodes, 0);
+  EXPECT_GE(c.num_cliques, 1);
+  ASSERT_TRUE(c.converged);
+  EXPECT_TRUE(close_to(c.T_target_source, clean.T));
+  EXPECT_GE(c.inliers.size(), 295u);
+  // A bound no search reaches changes nothing.
+  work.max_work_per_node = 2000000000;
+  const MacResult u = estimate_rigid_mac(s.source, s.target, s.corr, kThreshold, work);
+  EXPECT_EQ(u.num_cliques, d.num_cliques);
+  EXPECT_EQ(u.truncated_nodes, d.truncated_nodes);
+  EXPECT_EQ(u.T_target_source, d.T_target_source);
+  // On a dense graph above the parallel threshold: bit-identical for any thread count.
+  const Synthetic big = make_low_overlap(1500, 700, 1.0f, 36);
+  MacConfig bounded;
+  bounded.max_candidates = 1500;
+  bounded.max_work_per_node = 2000;
+  const MacResult a = estimate_rigid_mac(big.source, big.target, big.corr, kThreshold, bounded, 1);
+  ASSERT_TRUE(a.converged);
+  EXPECT_TRUE(close_to(a.T_target_source, big.T));
+  EXPECT_GT(a.truncated_nodes, 0);
+  for (int threads : {2, 3}) {
+    SCOPED_TRACE(threads);
+    const MacResult b = estimate_rigid_mac(big.source, big.target, big.corr, kThreshold, bounded, threads);
+    EXPECT_EQ(a.T_target_source, b.T_target_source);
+    EXPECT_EQ(a.inliers, b.inliers);
+    EXPECT_EQ(a.num_cliques, b.num_cliques);
+    EXPECT_EQ(a.truncated_nodes, b.truncated_nodes);
+    EXPECT_EQ(a.num_selected, b.num_selected);
+  }
+}
+
+TEST(MacEstimator, PrescreenCountsOnlyTheStrongFitsOverTheVerificationList) {
+  // Graph and first count over the 1000 correspondences, verification over a longer list (the same plus
+  // 2000 random ones): without the prescreen every fit is counted over the long list, with it only those
+  // with at least the share of the best first count; the pose is the same.
+  const Synthetic s = make_low_overlap(1000, 30, 1.0f, 12);
+  Correspondences longer = s.corr;
+  std::mt19937_64 rng(3);
+  std::uniform_int_distribution<int> pick(0, static_cast<int>(s.source.size()) - 1);
+  for (int k = 0; k < 2000; ++k) longer.push_back({pick(rng), pick(rng), 1.f});
+  MacConfig every;
+  every.prescreen_share = 0.f;
+  const MacResult all = estimate_rigid_mac(s.source, s.target, s.corr, longer, kThreshold, every);
+  ASSERT_TRUE(all.converged);
+  EXPECT_TRUE(close_to(all.T_target_source, s.T));
+  EXPECT_EQ(all.num_verified, all.num_hypotheses);
+  MacConfig pre;
+  pre.prescreen_share = 0.5f;
+  const MacResult p = estimate_rigid_mac(s.source, s.target, s.corr, longer, kThreshold, pre);
+  ASSERT_TRUE(p.converged);
+  EXPECT_TRUE(close_to(p.T_target_source, s.T));
+  EXPECT_EQ(p.num_hypotheses, all.num_hypotheses);
+  EXPECT_GE(p.num_verified, 1);
+  EXPECT_LT(4 * p.num_verified, p.num_hypotheses);
+  EXPECT_EQ(p.inliers, all.inliers);
+  // One list (the graph's is the verification list): nothing to prescreen.
+  const MacResult one = estimate_rigid_mac(s.source, s.target, s.corr, kThreshold, pre);
+  EXPECT_EQ(one.num_verified, one.num_hypotheses);
+}
+
 TEST(MacEstimator, TwoConsistentMotionsGiveOneOfThem) {
   std::mt19937_64 rng(51);
   const Eigen::Matrix4d A = test::random_rigid(rng, 1.0), B = test::random_rigid(rng, 1.0);
@@ -222,8 +307,11 @@ TEST(MacEstimator, BadIndicesAndSettingsAreErrors) {
   bad[3] = {-1, 0, 0.f};
   EXPECT_THROW(estimate_rigid_mac(s.source, s.target, bad, kThreshold), std::out_of_range);
   EXPECT_THROW(estimate_rigid_mac(s.source, s.target, s.corr, 0.f), InputError);
-  for (int k = 0; k < 5; ++k) {
+  for (int k = 0; k < 8; ++k) {
     MacConfig cfg;
+    if (k == 5) cfg.max_work_per_node = -1;
+    if (k == 6) cfg.prescreen_share = 1.5f;
+    if (k == 7) cfg.prescreen_share = -0.1f;
     if (k == 0) cfg.min_clique_size = 2;
     if (k == 1) cfg.max_calls_per_node = 0;
     if (k == 2) cfg.max_hypotheses = 0;

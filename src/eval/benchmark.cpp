@@ -562,11 +562,15 @@ BenchmarkReport run_benchmark(const BenchmarkConfig& cfg) {
                  (cfg.registrar.estimator == EstimatorKind::Mac || cfg.registrar.estimator == EstimatorKind::All
                       ? "; MAC cap " + std::to_string(cfg.registrar.mac.max_candidates) + ", min common " +
                             std::to_string(cfg.registrar.mac.min_common) + ", calls per node " +
-                            std::to_string(cfg.registrar.mac.max_calls_per_node) + ", hypotheses " +
-                            std::to_string(cfg.registrar.mac.max_hypotheses) +
+                            std::to_string(cfg.registrar.mac.max_calls_per_node) +
+                            (cfg.registrar.mac.max_work_per_node > 0
+                                 ? ", work per node " + std::to_string(cfg.registrar.mac.max_work_per_node)
+                                 : std::string()) +
+                            ", hypotheses " + std::to_string(cfg.registrar.mac.max_hypotheses) +
                             (cfg.registrar.mac_verify_candidates > 0
                                  ? ", verified over the top-" + std::to_string(cfg.registrar.mac_verify_candidates) +
-                                       " candidates"
+                                       " candidates (prescreen share " +
+                                       std::to_string(cfg.registrar.mac.prescreen_share) + ")"
                                  : std::string())
                       : std::string()) +
                  ")") +

@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <memory>
 #include <numeric>
 #include <tuple>
 
@@ -27,11 +28,16 @@ struct CliqueGraph {
   int words = 0;
   std::vector<int> label;           // search vertex -> candidate index
   std::vector<std::uint64_t> bits;  // n x words
-  std::vector<float> w;             // n x n, 0 off the edges
+  std::vector<std::int32_t> w;      // n x n fixed-point weights (kWeightScale), 0 off the edges
   long edges = 0;
   const std::uint64_t* row(int v) const { return bits.data() + static_cast<std::size_t>(v) * words; }
-  float weight(int a, int b) const { return w[static_cast<std::size_t>(a) * n + b]; }
+  std::int64_t weight(int a, int b) const { return w[static_cast<std::size_t>(a) * n + b]; }
 };
+
+// Edge weights in fixed point: integer sums are exact, so a clique's weight does not depend on the order its
+// members were found in and can be summed incrementally along the search path (w <= max_candidates, so a
+// weight fits 31 bits and a clique of up to 20000 members 63).
+constexpr float kWeightScale = 65536.f;
 
 CliqueGraph clique_graph(const Graph& g, int min_common, int threads) {
   const int n = g.n;
@@ -55,13 +61,13 @@ CliqueGraph clique_graph(const Graph& g, int min_common, int threads) {
   std::vector<int> vertex(static_cast<std::size_t>(n));
   for (int v = 0; v < n; ++v) vertex[static_cast<std::size_t>(c.label[static_cast<std::size_t>(v)])] = v;
   c.bits.assign(static_cast<std::size_t>(n) * c.words, 0u);
-  c.w.assign(static_cast<std::size_t>(n) * n, 0.f);
+  c.w.assign(static_cast<std::size_t>(n) * n, 0);
   for (int i = 0; i < n; ++i) {
     const int a = vertex[static_cast<std::size_t>(i)];
     for (const auto& [j, weight] : keep[static_cast<std::size_t>(i)]) {
       const int b = vertex[static_cast<std::size_t>(j)];
       c.bits[static_cast<std::size_t>(a) * c.words + (b >> 6)] |= std::uint64_t{1} << (b & 63);
-      c.w[static_cast<std::size_t>(a) * n + b] = weight;
+      c.w[static_cast<std::size_t>(a) * n + b] = static_cast<std::int32_t>(std::lround(weight * kWeightScale));
       ++c.edges;
     }
   }
@@ -103,7 +109,7 @@ std::vector<int> degeneracy_order(const CliqueGraph& c) {
 
 // A clique and the key that orders it: heavier first, then the outer position and the order found.
 struct Clique {
-  double weight = 0.0;
+  std::int64_t weight = 0;  // fixed point (kWeightScale): the sum over the clique's edges
   int outer = 0;
   int seq = 0;
   std::vector<int> members;  // search vertices, ascending
@@ -120,34 +126,50 @@ struct Selection {
   long cliques = 0;
   int truncated = 0;
   explicit Selection(int n) : best(static_cast<std::size_t>(n), -1) {}
-  void offer(Clique&& c) {
+  // `members` in the order found; a kept clique stores them ascending.
+  void offer(std::int64_t weight, int outer, int seq, const std::vector<int>& members) {
     ++cliques;
     const int index = static_cast<int>(store.size());
     bool kept = false;
-    for (int v : c.members) {
+    for (int v : members) {
       int& b = best[static_cast<std::size_t>(v)];
-      if (b < 0 || heavier(c, store[static_cast<std::size_t>(b)])) {
+      if (b < 0 || outweighs(weight, outer, seq, store[static_cast<std::size_t>(b)])) {
         b = index;
         kept = true;
       }
     }
-    if (kept) store.push_back(std::move(c));
+    if (!kept) return;
+    Clique c;
+    c.weight = weight;
+    c.outer = outer;
+    c.seq = seq;
+    c.members = members;
+    std::sort(c.members.begin(), c.members.end());
+    store.push_back(std::move(c));
+  }
+
+ private:
+  static bool outweighs(std::int64_t weight, int outer, int seq, const Clique& b) {
+    if (weight != b.weight) return weight > b.weight;
+    return std::tie(outer, seq) < std::tie(b.outer, b.seq);
   }
 };
 
 // Bron-Kerbosch with pivoting below one outer vertex, at most `budget` calls.
 class Search {
  public:
-  Search(const CliqueGraph& c, int min_size, long budget, Selection& sel)
-      : c_(c), min_size_(min_size), budget_(budget), sel_(sel) {}
+  Search(const CliqueGraph& c, int min_size, long budget, long work_budget, Selection& sel)
+      : c_(c), min_size_(min_size), budget_(budget), work_budget_(work_budget > 0 ? work_budget : -1), sel_(sel) {}
 
   // Maximal cliques containing `v` whose other members are in P (later neighbours), none in X (earlier).
   void run(int outer, int v, const std::vector<std::uint64_t>& P, const std::vector<std::uint64_t>& X) {
     outer_ = outer;
     seq_ = 0;
     calls_ = 0;
+    work_ = 0;
     truncated_ = false;
     R_.assign(1, v);
+    weight_.assign(1, 0);
     level(0).assign(P.begin(), P.end());
     level(0).insert(level(0).end(), X.begin(), X.end());
     expand(0);
@@ -161,18 +183,41 @@ class Search {
     return levels_[static_cast<std::size_t>(d)];
   }
 
-  void report() {
-    Clique q;
-    q.members = R_;
-    std::sort(q.members.begin(), q.members.end());
-    double w = 0.0;  // fixed summation order: members ascending
-    for (std::size_t a = 0; a < q.members.size(); ++a)
-      for (std::size_t b = a + 1; b < q.members.size(); ++b) w += c_.weight(q.members[a], q.members[b]);
-    q.weight = w;
-    q.outer = outer_;
-    q.seq = seq_++;
-    sel_.offer(std::move(q));
+  // The work bound's end of a search: no more branches, the current path is completed greedily (always the
+  // lowest vertex of P, i.e. the best-connected one) to a leaf, reported if maximal. So a search stopped
+  // deep inside one large clique (a clean inlier set) still reports it; costs words per added vertex.
+  void finish(int d) {
+    const int words = c_.words;
+    std::vector<std::uint64_t>& path = level(d + 1);
+    const std::uint64_t* from = level(d).data();
+    std::copy(from, from + 2 * words, path.begin());
+    std::uint64_t* P = path.data();
+    std::uint64_t* X = P + words;
+    const std::size_t depth = R_.size();
+    for (;;) {
+      int v = -1;
+      for (int k = 0; k < words && v < 0; ++k)
+        if (P[k] != 0) v = 64 * k + __builtin_ctzll(P[k]);
+      if (v < 0) break;
+      const std::uint64_t* Nv = c_.row(v);
+      for (int k = 0; k < words; ++k) {
+        P[k] &= Nv[k];
+        X[k] &= Nv[k];
+      }
+      std::int64_t added = 0;
+      for (int u : R_) added += c_.weight(u, v);
+      weight_.push_back(weight_.back() + added);
+      R_.push_back(v);
+    }
+    bool maximal = true;
+    for (int k = 0; k < words && maximal; ++k) maximal = X[k] == 0;
+    if (maximal && static_cast<int>(R_.size()) >= min_size_) report();
+    R_.resize(depth);
+    weight_.resize(depth);
   }
+
+  // R's weight is kept along the path (weight_.back()), so a maximal clique costs O(|R|) to offer.
+  void report() { sel_.offer(weight_.back(), outer_, seq_++, R_); }
 
   void expand(int d) {
     if (++calls_ > budget_) {
@@ -189,13 +234,26 @@ class Search {
       return;
     }
     if (static_cast<int>(R_.size()) + p_count < min_size_) return;  // no clique of the reported size below
-    // Pivot: the vertex of P u X with the most neighbours in P (ties: the lower vertex).
+    if (work_budget_ > 0 && work_ > work_budget_) {
+      truncated_ = true;
+      finish(d);
+      return;
+    }
+    // Pivot: the vertex of P u X with the most neighbours in P (ties: the lower vertex). Only P's span of
+    // words can hold common bits, and no vertex has more than |P| neighbours in P (a later one would not
+    // replace it), so both shortcuts pick the same pivot as the full scan.
+    int lo = 0, hi = words - 1;
+    while (P[lo] == 0) ++lo;
+    while (P[hi] == 0) --hi;
+    const int span = hi - lo + 1;
     int pivot = -1, pivot_count = -1;
-    for (int k = 0; k < words; ++k)
+    for (int k = 0; k < words && pivot_count < p_count; ++k)
       for (std::uint64_t m = P[k] | X[k]; m; m &= m - 1) {
         const int u = 64 * k + __builtin_ctzll(m);
-        const int cnt = detail::common_bits(P, c_.row(u), words);
+        const int cnt = detail::common_bits(P + lo, c_.row(u) + lo, span);
+        work_ += span;
         if (cnt > pivot_count) pivot = u, pivot_count = cnt;
+        if (pivot_count == p_count) break;
       }
     const std::uint64_t* Nu = c_.row(pivot);
     std::vector<int> branch;
@@ -211,9 +269,13 @@ class Search {
         next[static_cast<std::size_t>(k)] = P[k] & Nv[k];
         next[static_cast<std::size_t>(words + k)] = X[k] & Nv[k];
       }
+      std::int64_t added = 0;
+      for (int u : R_) added += c_.weight(u, v);
+      weight_.push_back(weight_.back() + added);
       R_.push_back(v);
       expand(d + 1);
       R_.pop_back();
+      weight_.pop_back();
       P = level(d).data();
       X = P + words;
       P[v >> 6] &= ~(std::uint64_t{1} << (v & 63));
@@ -224,16 +286,20 @@ class Search {
   const CliqueGraph& c_;
   int min_size_;
   long budget_;
+  long work_budget_;  // -1: no bound
   Selection& sel_;
   std::vector<std::vector<std::uint64_t>> levels_;
   std::vector<int> R_;
+  std::vector<std::int64_t> weight_;  // weight_[k]: the weight of R_'s first k + 1 members
   int outer_ = 0, seq_ = 0;
   long calls_ = 0;
+  long work_ = 0;  // 64-bit words the pivot scans compared below this outer vertex
   bool truncated_ = false;
 };
 
 struct Hypothesis {
   bool valid = false;
+  bool screened_out = false;  // below the prescreen share: never counted over the verification list
   Eigen::Matrix4d T = Eigen::Matrix4d::Identity();
   std::size_t inliers = 0;
 };
@@ -244,11 +310,12 @@ void check_mac_config(const MacConfig& c, float threshold) {
   if (!(threshold > 0.f) || !std::isfinite(threshold))
     throw InputError("mac estimator: inlier threshold must be positive");
   if (c.max_candidates < 3 || !(c.compatibility_ratio > 0.f) || !std::isfinite(c.compatibility_ratio) ||
-      c.min_common < 0 || c.min_clique_size < 3 || c.max_calls_per_node < 1 || c.max_hypotheses < 1 ||
-      !(c.min_spread_ratio >= 0.f) || c.refine_rounds < 0 || c.keep_hypotheses < 0)
+      c.min_common < 0 || c.min_clique_size < 3 || c.max_calls_per_node < 1 || c.max_work_per_node < 0 ||
+      c.max_hypotheses < 1 || !(c.min_spread_ratio >= 0.f) || c.refine_rounds < 0 || c.keep_hypotheses < 0 ||
+      !(c.prescreen_share >= 0.f) || !(c.prescreen_share <= 1.f))
     throw InputError(
         "mac estimator: invalid configuration (max_candidates, min_clique_size >= 3; ratio > 0; min_common >= 0; "
-        "call and hypothesis caps >= 1)");
+        "call and hypothesis caps >= 1; work bound >= 0; prescreen share in [0, 1])");
 }
 
 MacResult estimate_rigid_mac(const Points& source, const Points& target, const Correspondences& correspondences,
@@ -290,7 +357,7 @@ MacResult estimate_rigid_mac(const Points& source, const Points& target, const C
 #else
     Selection& sel = selections[0];
 #endif
-    Search search(cg, config.min_clique_size, config.max_calls_per_node, sel);
+    Search search(cg, config.min_clique_size, config.max_calls_per_node, config.max_work_per_node, sel);
     std::vector<std::uint64_t> P(static_cast<std::size_t>(cg.words)), X(static_cast<std::size_t>(cg.words));
 #pragma omp for schedule(dynamic, 8)
     for (int k = 0; k < n; ++k) {
@@ -328,8 +395,13 @@ MacResult estimate_rigid_mac(const Points& source, const Points& target, const C
   if (static_cast<int>(chosen.size()) > config.max_hypotheses)
     chosen.resize(static_cast<std::size_t>(config.max_hypotheses));
 
-  // 4.-5. A weighted fit per clique, verified over all correspondences by PCL's count.
+  // 4.-5. A weighted fit per clique, verified over all correspondences by PCL's count. With a separate
+  // verification list and a prescreen share, every fit is first counted over the graph's own list and only
+  // those with at least that share of the best such count are counted over the (longer) verification list.
   const detail::Verifier verifier(source, target, correspondences);
+  const bool prescreen = config.prescreen_share > 0.f && &candidates != &correspondences;
+  std::unique_ptr<detail::Verifier> graph_verifier;
+  if (prescreen) graph_verifier = std::make_unique<detail::Verifier>(source, target, candidates);
   const double min_spread = static_cast<double>(config.min_spread_ratio) * inlier_threshold;
   std::vector<Hypothesis> hyp(chosen.size());
 #pragma omp parallel for num_threads(threads) schedule(dynamic, 8) if (parallel)
@@ -338,21 +410,43 @@ MacResult estimate_rigid_mac(const Points& source, const Points& target, const C
     std::vector<Eigen::Vector3d> a, b;
     std::vector<double> w;
     for (int v : members) {
-      double sum = 0.0;
+      std::int64_t sum = 0;
       for (int u : members) sum += cg.weight(v, u);
       const std::size_t i = static_cast<std::size_t>(cg.label[static_cast<std::size_t>(v)]);
       a.push_back(s[i].cast<double>());
       b.push_back(t[i].cast<double>());
-      w.push_back(sum);
+      w.push_back(static_cast<double>(sum) / kWeightScale);
     }
     Hypothesis& h = hyp[static_cast<std::size_t>(k)];
     h.valid = detail::weighted_rigid_fit(a, b, w, min_spread, h.T);
-    if (h.valid) h.inliers = verifier.count(h.T, inlier_threshold);
+    if (h.valid) h.inliers = (prescreen ? *graph_verifier : verifier).count(h.T, inlier_threshold);
+  }
+  result.num_verified = 0;
+  if (prescreen) {
+    std::size_t most = 0;
+    for (const Hypothesis& h : hyp)
+      if (h.valid) most = std::max(most, h.inliers);
+    const double floor = static_cast<double>(config.prescreen_share) * static_cast<double>(most);
+    std::vector<int> kept;
+    for (int k = 0; k < static_cast<int>(hyp.size()); ++k) {
+      Hypothesis& h = hyp[static_cast<std::size_t>(k)];
+      if (!h.valid) continue;
+      if (static_cast<double>(h.inliers) >= floor)
+        kept.push_back(k);
+      else
+        h.screened_out = true;
+    }
+#pragma omp parallel for num_threads(threads) schedule(dynamic, 8) if (parallel)
+    for (int q = 0; q < static_cast<int>(kept.size()); ++q) {
+      Hypothesis& h = hyp[static_cast<std::size_t>(kept[static_cast<std::size_t>(q)])];
+      h.inliers = verifier.count(h.T, inlier_threshold);
+    }
+    result.num_verified = static_cast<int>(kept.size());
   }
   if (config.keep_hypotheses > 0) {
     PosePool pool(config.keep_hypotheses);
     for (const Hypothesis& h : hyp)  // heaviest clique first: deterministic for any thread count
-      if (h.valid) pool.add(h.T, static_cast<int>(h.inliers), 2);
+      if (h.valid && !h.screened_out) pool.add(h.T, static_cast<int>(h.inliers), 2);
     result.hypotheses = pool.sorted();
   }
   int best = -1;
@@ -360,6 +454,8 @@ MacResult estimate_rigid_mac(const Points& source, const Points& target, const C
     const Hypothesis& h = hyp[static_cast<std::size_t>(k)];
     if (!h.valid) continue;
     ++result.num_hypotheses;
+    if (!prescreen) ++result.num_verified;
+    if (h.screened_out) continue;
     if (best < 0 || h.inliers > hyp[static_cast<std::size_t>(best)].inliers) best = k;  // ties: the heavier
   }
   if (best < 0 || hyp[static_cast<std::size_t>(best)].inliers < 3) return result;

@@ -18,14 +18,19 @@
 //      decreasing degree so that each level tries the best-connected candidates first. Cliques smaller than
 //      min_clique_size are not reported. BOUND: the search below one outer vertex makes at most
 //      max_calls_per_node recursive calls and then stops that vertex (counted in
-//      MacResult::truncated_nodes); the enumeration is at most n x max_calls_per_node calls.
+//      MacResult::truncated_nodes); the enumeration is at most n x max_calls_per_node calls. A call's pivot
+//      scan costs |P u X| x (P's span in 64-bit words), which on dense graphs (3DMatch pairs: half of all
+//      pairs compatible) makes a call bound alone expensive, so max_work_per_node also stops a vertex once
+//      its pivot scans compared that many words (counted as truncated too).
 //   4. node-guided selection: every candidate keeps the clique of largest weight (sum of w_ij over its
 //      edges) among the cliques that contain it; the distinct kept cliques, heaviest first, at most
 //      max_hypotheses of them, each give a weighted Kabsch fit (node weight = the sum of its edge weights
 //      inside the clique; collinear cliques give none).
 //   5. verification: PCL's SampleConsensusModelRegistration::countWithinDistance over ALL correspondences
 //      (or a separate verification list) at inlier_threshold, the count RANSAC and SC2 use; most inliers
-//      wins (ties: the heavier clique); the winner is refit on its inliers while the set grows.
+//      wins (ties: the heavier clique); the winner is refit on its inliers while the set grows. With a
+//      separate list, prescreen_share > 0 first counts every fit over the graph's own list and counts only
+//      the fits with at least that share of the best one's count over the verification list.
 //
 // No random numbers: the outer vertices run in parallel (OpenMP), each one's search is sequential and its
 // cliques carry a key (outer position, order found) that breaks every weight tie, so the result is the
@@ -43,7 +48,15 @@ struct MacConfig {
   int min_common = 0;                ///< edge kept only if at least this many candidates are compatible with both
   int min_clique_size = 3;           ///< smaller maximal cliques are not reported
   int max_calls_per_node = 1000;     ///< Bron-Kerbosch calls per outer vertex (the enumeration bound)
+  int max_work_per_node = 10000;     ///< > 0: also stop an outer vertex once its pivot scans compared this many
+                                     ///< 64-bit words (a call on a dense graph costs |P u X| x |P|/64 words,
+                                     ///< so a call bound alone lets dense graphs cost far more; 0: no bound;
+                                     ///< 10000 chosen on the seed-5151 tuning set: no pair lost there)
   int max_hypotheses = 1000;         ///< selected cliques fitted and verified, heaviest first
+  float prescreen_share = 0.25f;     ///< > 0 with a separate verification list: a fit is counted over that list
+                                     ///< only if its count over the graph's own list is at least this x the best
+                                     ///< fit's there (0: every fit is counted over the verification list;
+                                     ///< 0.25 chosen on the tuning set: 0.5 lost FPFH pairs there)
   float min_spread_ratio = 0.1f;     ///< collinear-clique test: 2nd principal std >= this x inlier_threshold
   int refine_rounds = 10;            ///< least-squares refits of the winner while its inlier set grows
   bool rank_by_distance = true;      ///< false: the list order is the candidates' priority
@@ -61,6 +74,7 @@ struct MacResult {
   int truncated_nodes = 0;      ///< outer vertices whose search hit max_calls_per_node
   int num_selected = 0;         ///< distinct cliques kept by the node-guided selection (before max_hypotheses)
   int num_hypotheses = 0;       ///< fitted cliques that gave a non-degenerate transform
+  int num_verified = 0;         ///< of those, counted over the verification list (all but the prescreened-out)
   int best_clique_size = 0;     ///< the winning clique's size
   int best_clique_inliers = 0;  ///< the winning clique fit's count before the refit
   std::vector<PoseCandidate> hypotheses;  ///< keep_hypotheses > 0: clique fits (not refit), most inliers first
