@@ -389,6 +389,9 @@ void declare_estimator_flags(Parser& p, RegistrarConfig& c, std::string& estimat
   p.option("--mac-prescreen-share", c.mac.prescreen_share, between(0.0, 1.0),
            "mac --mac-verify-candidates: count a clique fit over the candidates only if its mutual-match count is at "
            "least this x the best fit's (0: every fit)");
+  p.option("--mac-coverage-cell", c.mac.coverage_cell, between(0.0, 1000.0),
+           "mac: choose the clique fit whose inliers occupy the most distinct source cells of this size (m; ties: "
+           "the inlier count) instead of the most inliers (0: the count)");
   p.option("--mac-max-hypotheses", c.mac.max_hypotheses, 1, 1000000,
            "mac: node-guided cliques fitted and verified, heaviest first");
   p.option("--mac-verify-candidates", c.mac_verify_candidates, 0, 64,

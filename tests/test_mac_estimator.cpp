@@ -15,6 +15,7 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <limits>
 #include <random>
 
 using namespace spherenet;
@@ -246,6 +247,40 @@ TEST(MacEstimator, PrescreenCountsOnlyTheStrongFitsOverTheVerificationList) {
   EXPECT_EQ(one.num_verified, one.num_hypotheses);
 }
 
+TEST(MacEstimator, CoverageScorePrefersSpreadSupportOverAPackedCluster) {
+  // 60 exact matches of a wrong motion A packed into an 8 cm cube (one repeated object), 40 of the true
+  // motion B spread over a 2 m box, 200 random outliers: the count keeps A, the coverage score (10 cm cells
+  // holding an inlier) keeps B.
+  std::mt19937_64 rng(71);
+  const Eigen::Matrix4d A = test::random_rigid(rng, 1.0), B = test::random_rigid(rng, 1.0);
+  std::uniform_real_distribution<float> box(-1.f, 1.f), small(0.f, 0.08f), wide(-2.f, 2.f);
+  Synthetic s;
+  auto add = [&](const Point& p, const Point& q) {
+    s.corr.push_back({static_cast<int>(s.source.size()), static_cast<int>(s.target.size()), 0.5f});
+    s.source.push_back(p);
+    s.target.push_back(q);
+  };
+  for (int i = 0; i < 60; ++i) {
+    const Point p = Point(1.f, 1.f, 1.f) + Point(small(rng), small(rng), small(rng));
+    add(p, transformed(A, p));
+  }
+  for (int i = 0; i < 40; ++i) {
+    const Point p(box(rng), box(rng), box(rng));
+    add(p, transformed(B, p));
+  }
+  for (int i = 0; i < 200; ++i) add(Point(wide(rng), wide(rng), wide(rng)), Point(wide(rng), wide(rng), wide(rng)));
+  const MacResult count = estimate_rigid_mac(s.source, s.target, s.corr, kThreshold);
+  ASSERT_TRUE(count.converged);
+  EXPECT_TRUE(close_to(count.T_target_source, A));
+  MacConfig cover;
+  cover.coverage_cell = 0.1f;
+  const MacResult c = estimate_rigid_mac(s.source, s.target, s.corr, kThreshold, cover);
+  ASSERT_TRUE(c.converged);
+  EXPECT_TRUE(close_to(c.T_target_source, B));
+  EXPECT_GE(c.inliers.size(), 40u);
+  EXPECT_LT(c.inliers.size(), count.inliers.size());
+}
+
 TEST(MacEstimator, TwoConsistentMotionsGiveOneOfThem) {
   std::mt19937_64 rng(51);
   const Eigen::Matrix4d A = test::random_rigid(rng, 1.0), B = test::random_rigid(rng, 1.0);
@@ -307,8 +342,10 @@ TEST(MacEstimator, BadIndicesAndSettingsAreErrors) {
   bad[3] = {-1, 0, 0.f};
   EXPECT_THROW(estimate_rigid_mac(s.source, s.target, bad, kThreshold), std::out_of_range);
   EXPECT_THROW(estimate_rigid_mac(s.source, s.target, s.corr, 0.f), InputError);
-  for (int k = 0; k < 8; ++k) {
+  for (int k = 0; k < 10; ++k) {
     MacConfig cfg;
+    if (k == 8) cfg.coverage_cell = -0.1f;
+    if (k == 9) cfg.coverage_cell = std::numeric_limits<float>::infinity();
     if (k == 5) cfg.max_work_per_node = -1;
     if (k == 6) cfg.prescreen_share = 1.5f;
     if (k == 7) cfg.prescreen_share = -0.1f;

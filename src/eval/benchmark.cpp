@@ -566,6 +566,9 @@ BenchmarkReport run_benchmark(const BenchmarkConfig& cfg) {
                             (cfg.registrar.mac.max_work_per_node > 0
                                  ? ", work per node " + std::to_string(cfg.registrar.mac.max_work_per_node)
                                  : std::string()) +
+                            (cfg.registrar.mac.coverage_cell > 0.f
+                                 ? ", score = inlier cells of " + std::to_string(cfg.registrar.mac.coverage_cell) + " m"
+                                 : std::string()) +
                             ", hypotheses " + std::to_string(cfg.registrar.mac.max_hypotheses) +
                             (cfg.registrar.mac_verify_candidates > 0
                                  ? ", verified over the top-" + std::to_string(cfg.registrar.mac_verify_candidates) +

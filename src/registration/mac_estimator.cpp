@@ -300,6 +300,7 @@ class Search {
 struct Hypothesis {
   bool valid = false;
   bool screened_out = false;  // below the prescreen share: never counted over the verification list
+  int coverage = 0;           // coverage_cell > 0: distinct source cells holding an inlier
   Eigen::Matrix4d T = Eigen::Matrix4d::Identity();
   std::size_t inliers = 0;
 };
@@ -312,7 +313,8 @@ void check_mac_config(const MacConfig& c, float threshold) {
   if (c.max_candidates < 3 || !(c.compatibility_ratio > 0.f) || !std::isfinite(c.compatibility_ratio) ||
       c.min_common < 0 || c.min_clique_size < 3 || c.max_calls_per_node < 1 || c.max_work_per_node < 0 ||
       c.max_hypotheses < 1 || !(c.min_spread_ratio >= 0.f) || c.refine_rounds < 0 || c.keep_hypotheses < 0 ||
-      !(c.prescreen_share >= 0.f) || !(c.prescreen_share <= 1.f))
+      !(c.prescreen_share >= 0.f) || !(c.prescreen_share <= 1.f) || !(c.coverage_cell >= 0.f) ||
+      !std::isfinite(c.coverage_cell))
     throw InputError(
         "mac estimator: invalid configuration (max_candidates, min_clique_size >= 3; ratio > 0; min_common >= 0; "
         "call and hypothesis caps >= 1; work bound >= 0; prescreen share in [0, 1])");
@@ -443,6 +445,25 @@ MacResult estimate_rigid_mac(const Points& source, const Points& target, const C
     }
     result.num_verified = static_cast<int>(kept.size());
   }
+  if (config.coverage_cell > 0.f) {
+    // Coverage score: distinct source cells holding an inlier of the verification list.
+    const double cell = config.coverage_cell;
+#pragma omp parallel for num_threads(threads) schedule(dynamic, 8) if (parallel)
+    for (int k = 0; k < static_cast<int>(hyp.size()); ++k) {
+      Hypothesis& h = hyp[static_cast<std::size_t>(k)];
+      if (!h.valid || h.screened_out) continue;
+      std::vector<std::int64_t> keys;
+      for (int i : verifier.select(h.T, inlier_threshold)) {
+        const Point& p = source[static_cast<std::size_t>(correspondences[static_cast<std::size_t>(i)].source)];
+        std::int64_t key = 0;
+        for (int axis = 0; axis < 3; ++axis)
+          key = (key << 21) | ((static_cast<std::int64_t>(std::floor(p[axis] / cell)) + (1 << 20)) & ((1 << 21) - 1));
+        keys.push_back(key);
+      }
+      std::sort(keys.begin(), keys.end());
+      h.coverage = static_cast<int>(std::unique(keys.begin(), keys.end()) - keys.begin());
+    }
+  }
   if (config.keep_hypotheses > 0) {
     PosePool pool(config.keep_hypotheses);
     for (const Hypothesis& h : hyp)  // heaviest clique first: deterministic for any thread count
@@ -456,7 +477,12 @@ MacResult estimate_rigid_mac(const Points& source, const Points& target, const C
     ++result.num_hypotheses;
     if (!prescreen) ++result.num_verified;
     if (h.screened_out) continue;
-    if (best < 0 || h.inliers > hyp[static_cast<std::size_t>(best)].inliers) best = k;  // ties: the heavier
+    if (best < 0) {
+      best = k;
+      continue;
+    }
+    const Hypothesis& b = hyp[static_cast<std::size_t>(best)];
+    if (h.coverage != b.coverage ? h.coverage > b.coverage : h.inliers > b.inliers) best = k;  // ties: the heavier
   }
   if (best < 0 || hyp[static_cast<std::size_t>(best)].inliers < 3) return result;
   result.best_clique_inliers = static_cast<int>(hyp[static_cast<std::size_t>(best)].inliers);

@@ -57,6 +57,10 @@ struct MacConfig {
                                      ///< only if its count over the graph's own list is at least this x the best
                                      ///< fit's there (0: every fit is counted over the verification list;
                                      ///< 0.25 chosen on the tuning set: 0.5 lost FPFH pairs there)
+  float coverage_cell = 0.f;         ///< > 0: the winning fit is the one whose inliers (over the verification
+                                     ///< list) occupy the most distinct source cells of this size (m), ties by
+                                     ///< the count: a cluster of inliers on one repeated object counts once
+                                     ///< per cell (0: the inlier count decides)
   float min_spread_ratio = 0.1f;     ///< collinear-clique test: 2nd principal std >= this x inlier_threshold
   int refine_rounds = 10;            ///< least-squares refits of the winner while its inlier set grows
   bool rank_by_distance = true;      ///< false: the list order is the candidates' priority
