@@ -13,6 +13,18 @@
 
 using namespace spherenet;
 
+namespace {
+// The same pairs in the same order with bit-identical distances.
+void expect_identical(const Correspondences& a, const Correspondences& b) {
+  ASSERT_EQ(a.size(), b.size());
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    EXPECT_EQ(a[i].source, b[i].source) << i;
+    EXPECT_EQ(a[i].target, b[i].target) << i;
+    EXPECT_EQ(a[i].descriptor_distance, b[i].descriptor_distance) << i;
+  }
+}
+}  // namespace
+
 TEST(Matcher, MutualFilterKeepsOnlyReciprocalNearestNeighbours) {
   DescriptorMatrix src(3, 2), tgt(2, 2);
   src << 0.f, 0.f,  // s0 -> t0, and t0's nearest is s0: kept
@@ -124,6 +136,13 @@ TEST(Matcher, NearTiesAndDuplicatesAreDecidedExactly) {
   ASSERT_EQ(all.size(), nn.size());
   for (std::size_t i = 0; i < nn.size(); ++i) EXPECT_EQ(all[i].target, nn[i]) << i;
   EXPECT_EQ(all[60].target, 10);  // the lowest of the 41 identical rows
+  // The candidate pass's mutual list equals match_descriptors' on these tied rows too.
+  const auto mutual = match_descriptors(src, tgt, {}, 2);
+  for (int k = 1; k <= 3; ++k) {
+    Correspondences same_pass;
+    match_candidates(src, tgt, CandidateConfig{k}, 2, &same_pass);
+    expect_identical(same_pass, mutual);
+  }
 }
 
 TEST(Matcher, ResultDoesNotDependOnThreads) {
@@ -149,6 +168,12 @@ TEST(Matcher, MutualMatchesEqualBruteForceOnRealFpfhDescriptors) {
   const auto got = match_descriptors(da, db, {}, 2);
   EXPECT_GT(got.size(), 100u);
   expect_same_matches(got, brute_force_mutual(da, db));
+  // The candidate pass's own mutual list is the same list (pairs, order, distances) for k = 1..3.
+  for (int k = 1; k <= 3; ++k) {
+    Correspondences same_pass;
+    match_candidates(da, db, CandidateConfig{k}, 2, &same_pass);
+    expect_identical(same_pass, got);
+  }
 }
 
 TEST(Matcher, CandidatesHoldTheKNearestOfBothDirectionsAndFlagTheMutualOnes) {
@@ -158,6 +183,15 @@ TEST(Matcher, CandidatesHoldTheKNearestOfBothDirectionsAndFlagTheMutualOnes) {
   std::size_t flagged = 0;
   for (const auto& c : cand) flagged += c.mutual;
   EXPECT_EQ(flagged, mutual.size());
+  // The optional mutual list of the same pass is match_descriptors' exactly (the Registrar takes both from
+  // one pass when MAC verifies over the top-k candidates); k > 3 is refused.
+  for (int k = 1; k <= 3; ++k) {
+    Correspondences same_pass;
+    match_candidates(src, tgt, CandidateConfig{k}, 1, &same_pass);
+    expect_identical(same_pass, mutual);
+  }
+  Correspondences none;
+  EXPECT_THROW(match_candidates(src, tgt, CandidateConfig{4}, 1, &none), InputError);
   for (const auto& m : mutual) {
     const auto it = std::find_if(cand.begin(), cand.end(), [&](const Candidate& c) {
       return c.match.source == m.source && c.match.target == m.target;

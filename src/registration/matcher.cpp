@@ -222,16 +222,26 @@ Correspondences match_descriptors(const DescriptorMatrix& source, const Descript
 }
 
 std::vector<Candidate> match_candidates(const DescriptorMatrix& source, const DescriptorMatrix& target,
-                                        const CandidateConfig& config, int num_threads) {
+                                        const CandidateConfig& config, int num_threads, Correspondences* mutual) {
   check_widths(source, target, "match_candidates");
   if (config.k < 1) throw InputError("match_candidates: k must be >= 1");
+  if (mutual != nullptr && config.k + 1 > kTrackNearest)
+    throw InputError("match_candidates: the mutual matches come with k <= " + std::to_string(kTrackNearest - 1));
   std::vector<Candidate> out;
+  if (mutual != nullptr) mutual->clear();
   if (source.rows() == 0 || target.rows() == 0) return out;
   const int threads = resolve_threads(num_threads);
   const int dim = static_cast<int>(source.cols());
   const Nominees nominees = nominate(source, target, std::max(config.k + 1, kTrackNearest), threads);
-  const std::vector<int> s2t = resolve_nearest(target, source, nominees.a_to_b, threads, nullptr);
+  std::vector<float> dist;
+  const std::vector<int> s2t = resolve_nearest(target, source, nominees.a_to_b, threads, mutual ? &dist : nullptr);
   const std::vector<int> t2s = resolve_nearest(source, target, nominees.b_to_a, threads, nullptr);
+  if (mutual != nullptr)  // match_descriptors' loop over the same nominees (k + 1 <= kTrackNearest)
+    for (std::size_t s = 0; s < s2t.size(); ++s) {
+      const int t = s2t[s];
+      if (t >= 0 && t2s[static_cast<std::size_t>(t)] == static_cast<int>(s))
+        mutual->push_back({static_cast<int>(s), t, dist[s]});
+    }
 
   // One row's nominees by exact distance: (distance, other index), ascending.
   auto ranked = [&](const DescriptorMatrix& rows, const DescriptorMatrix& others, const TopK& top, Eigen::Index r) {

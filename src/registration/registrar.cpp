@@ -177,9 +177,7 @@ std::string to_string(CompatInput input) { return input == CompatInput::Mutual ?
 namespace {
 
 // TopK input: candidates ranked mutual first, then by ratio, distance and indices (a total order).
-Correspondences ranked_candidates(const DescriptorMatrix& source, const DescriptorMatrix& target,
-                                  const CandidateConfig& config, int threads) {
-  std::vector<Candidate> c = match_candidates(source, target, config, threads);
+Correspondences ranked(std::vector<Candidate> c) {
   std::sort(c.begin(), c.end(), [](const Candidate& a, const Candidate& b) {
     if (a.mutual != b.mutual) return a.mutual;
     if (a.ratio != b.ratio) return a.ratio < b.ratio;
@@ -189,6 +187,11 @@ Correspondences ranked_candidates(const DescriptorMatrix& source, const Descript
     return a.match.target < b.match.target;
   });
   return to_correspondences(c);
+}
+
+Correspondences ranked_candidates(const DescriptorMatrix& source, const DescriptorMatrix& target,
+                                  const CandidateConfig& config, int threads) {
+  return ranked(match_candidates(source, target, config, threads));
 }
 
 }  // namespace
@@ -304,10 +307,22 @@ RegistrationResult Registrar::align(const Features& source, const Features& targ
   r.num_source_keypoints = static_cast<int>(source.keypoints.size());
   r.num_target_keypoints = static_cast<int>(target.keypoints.size());
   Stopwatch watch;
-  r.correspondences = match_descriptors(source.descriptors, target.descriptors, config_.matcher, config_.num_threads);
+  const EstimatorKind kind = config_.estimator;
+  // MAC verified over the top-k candidates (k <= 3, mutual input): one candidate pass gives both lists (its
+  // mutual matches are match_descriptors' exactly; test_matching checks it), so a second pass is saved.
+  const int vk = config_.mac_verify_candidates;
+  const bool shared_pass = (kind == EstimatorKind::Mac || kind == EstimatorKind::All) && vk >= 1 && vk <= 3 &&
+                           config_.compat_input == CompatInput::Mutual && config_.matcher.mutual;
+  std::vector<Candidate> shared;
+  if (shared_pass) {
+    CandidateConfig cc;
+    cc.k = vk;
+    shared = match_candidates(source.descriptors, target.descriptors, cc, config_.num_threads, &r.correspondences);
+  } else {
+    r.correspondences = match_descriptors(source.descriptors, target.descriptors, config_.matcher, config_.num_threads);
+  }
   r.num_correspondences = static_cast<int>(r.correspondences.size());
   r.times.matching = watch.seconds();
-  const EstimatorKind kind = config_.estimator;
   const float threshold = config_.ransac.inlier_threshold;
   r.estimator_requested = kind;
   const bool verify = config_.verify.top_k > 0;
@@ -347,8 +362,11 @@ RegistrationResult Registrar::align(const Features& source, const Features& targ
     if (use_topk) mc.rank_by_distance = false;
     // Optional verification list: the top-k candidates of both directions (the top-k input's when the same k).
     Correspondences support;
-    const int vk = config_.mac_verify_candidates;
-    if (vk > 0 && !(use_topk && config_.candidates.k == vk)) {
+    if (shared_pass) {
+      watch.reset();
+      support = ranked(std::move(shared));
+      r.times.matching += watch.seconds();
+    } else if (vk > 0 && !(use_topk && config_.candidates.k == vk)) {
       watch.reset();
       CandidateConfig cc;
       cc.k = vk;

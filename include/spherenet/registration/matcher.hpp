@@ -44,8 +44,12 @@ struct Candidate {
 
 /// Candidates for k >= 1 (k = 1: the nearest neighbours of both directions, the mutual ones flagged).
 /// Ranks and ratios come from the exact distances of each row's k + 1 best by the blocked product.
+/// `mutual` (optional, k <= 3): also the mutual matches exactly as match_descriptors returns them with
+/// mutual = true (from the same product; a flagged list can miss a pair whose exact nearest neighbour was
+/// decided by the full scan of near-tied rows, outside the row's nominees).
 std::vector<Candidate> match_candidates(const DescriptorMatrix& source, const DescriptorMatrix& target,
-                                        const CandidateConfig& config = {}, int num_threads = 0);
+                                        const CandidateConfig& config = {}, int num_threads = 0,
+                                        Correspondences* mutual = nullptr);
 
 /// The correspondences of a candidate list, in its order (for estimators that take Correspondences).
 Correspondences to_correspondences(const std::vector<Candidate>& candidates);
