@@ -1,9 +1,12 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 // Synthetic low-overlap correspondence sets shared by the graph-estimator tests (SC2, MAC).
+#include <spherenet/registration/ransac.hpp>
 #include <spherenet/registration/registrar.hpp>
 
 #include "test_helpers.hpp"
+
+#include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
 #include <cmath>
@@ -86,6 +89,20 @@ inline double translation_error(const Eigen::Matrix4d& a, const Eigen::Matrix4d&
 }
 inline bool close_to(const Eigen::Matrix4d& est, const Eigen::Matrix4d& T) {
   return rotation_error_deg(est, T) < 1.0 && translation_error(est, T) < 0.02;
+}
+
+// The baseline the graph estimators are held against: PCL RANSAC with its default 50k iterations over the
+// same correspondences, three seeds; how many of the runs found the pose.
+inline int ransac_runs_finding_the_pose(const Synthetic& s, int* runs) {
+  const RansacConfig rc;
+  EXPECT_EQ(rc.max_iterations, 50000);
+  int found = 0;
+  for (std::uint64_t seed : {1u, 2u, 3u}) {
+    const RansacResult r = estimate_rigid_ransac(s.source, s.target, s.corr, rc, seed);
+    ++*runs;
+    if (r.converged && close_to(r.T_target_source, s.T)) ++found;
+  }
+  return found;
 }
 
 // Features whose mutual matches are exactly (i, i): row i of both descriptor matrices is the same random

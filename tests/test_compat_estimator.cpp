@@ -52,13 +52,7 @@ TEST(CompatEstimator, RecoversTheTransformAtNinetySevenPercentOutliersWhereRansa
     EXPECT_GT(c.num_hypotheses, 0);
 
     // The same correspondences through PCL RANSAC with its default 50k iterations, three seeds each.
-    RansacConfig rc;
-    ASSERT_EQ(rc.max_iterations, 50000);
-    for (std::uint64_t ransac_seed : {1u, 2u, 3u}) {
-      const RansacResult r = estimate_rigid_ransac(s.source, s.target, s.corr, rc, ransac_seed);
-      ++ransac_runs;
-      if (r.converged && close_to(r.T_target_source, s.T)) ++ransac_found;
-    }
+    ransac_found += test::ransac_runs_finding_the_pose(s, &ransac_runs);
   }
   // SC2 4 of 4; RANSAC fails in most runs (measured: 3 of 12 found).
   EXPECT_LE(2 * ransac_found, ransac_runs) << "RANSAC found the pose in " << ransac_found << " of " << ransac_runs;

@@ -60,13 +60,7 @@ TEST(MacEstimator, RecoversTheTransformAtNinetySevenPercentOutliersWhereRansacFa
     EXPECT_GT(m.num_hypotheses, 0);
     EXPECT_GE(m.best_clique_size, 3);
     // The same correspondences through PCL RANSAC with its default 50k iterations, three seeds each.
-    RansacConfig rc;
-    ASSERT_EQ(rc.max_iterations, 50000);
-    for (std::uint64_t ransac_seed : {1u, 2u, 3u}) {
-      const RansacResult r = estimate_rigid_ransac(s.source, s.target, s.corr, rc, ransac_seed);
-      ++ransac_runs;
-      if (r.converged && close_to(r.T_target_source, s.T)) ++ransac_found;
-    }
+    ransac_found += test::ransac_runs_finding_the_pose(s, &ransac_runs);
   }
   // MAC 4 of 4; RANSAC fails in most runs.
   EXPECT_LE(2 * ransac_found, ransac_runs) << "RANSAC found the pose in " << ransac_found << " of " << ransac_runs;

@@ -206,15 +206,13 @@ CompatResult estimate_rigid_compat(const Points& source, const Points& target, c
                                    const CompatConfig& config, int num_threads) {
   check_compat_config(config, inlier_threshold);
   CompatResult result;
-  for (const Correspondences* list : {&candidates, &correspondences})
-    detail::check_indices(source, target, *list, "compat estimator");
-  if (candidates.size() < 3 || correspondences.size() < 3) return result;
-  const PclQuiet quiet;
-  const int threads = resolve_threads(num_threads);
-
   // 1. Candidates: the best by descriptor distance (ties in list order), or the list's first ones.
   Points s, t;
-  detail::cap_candidates(source, target, candidates, config.max_candidates, config.rank_by_distance, s, t);
+  if (!detail::prepare_candidates(source, target, candidates, correspondences, config.max_candidates,
+                                  config.rank_by_distance, "compat estimator", s, t))
+    return result;
+  const PclQuiet quiet;
+  const int threads = resolve_threads(num_threads);
   const int n = static_cast<int>(s.size());
   result.num_candidates = n;
 

@@ -154,6 +154,8 @@ bool weighted_rigid_fit(const std::vector<Eigen::Vector3d>& a, const std::vector
   return T.allFinite();
 }
 
+namespace {
+
 void check_indices(const Points& source, const Points& target, const Correspondences& list, const char* who) {
   for (const Correspondence& c : list)
     if (c.source < 0 || c.target < 0 || static_cast<std::size_t>(c.source) >= source.size() ||
@@ -161,8 +163,13 @@ void check_indices(const Points& source, const Points& target, const Corresponde
       throw std::out_of_range(std::string(who) + ": correspondence index outside the keypoints");
 }
 
-std::vector<int> cap_candidates(const Points& source, const Points& target, const Correspondences& candidates,
-                                int max_candidates, bool rank_by_distance, Points& s, Points& t) {
+}  // namespace
+
+bool prepare_candidates(const Points& source, const Points& target, const Correspondences& candidates,
+                        const Correspondences& correspondences, int max_candidates, bool rank_by_distance,
+                        const char* who, Points& s, Points& t) {
+  for (const Correspondences* list : {&candidates, &correspondences}) check_indices(source, target, *list, who);
+  if (candidates.size() < 3 || correspondences.size() < 3) return false;
   std::vector<int> order(candidates.size());
   std::iota(order.begin(), order.end(), 0);
   if (rank_by_distance)
@@ -177,7 +184,7 @@ std::vector<int> cap_candidates(const Points& source, const Points& target, cons
     s.push_back(source[static_cast<std::size_t>(candidates[static_cast<std::size_t>(k)].source)]);
     t.push_back(target[static_cast<std::size_t>(candidates[static_cast<std::size_t>(k)].target)]);
   }
-  return order;
+  return true;
 }
 
 std::vector<int> refit_winner(const Verifier& verifier, const Points& source, const Points& target,

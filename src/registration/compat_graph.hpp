@@ -76,13 +76,14 @@ float pair_difference(const Points& s, const Points& t, int i, int j);
 bool weighted_rigid_fit(const std::vector<Eigen::Vector3d>& a, const std::vector<Eigen::Vector3d>& b,
                         const std::vector<double>& w, double min_spread, Eigen::Matrix4d& T);
 
-/// Throws std::out_of_range when a correspondence of a list indexes outside its keypoint set.
-void check_indices(const Points& source, const Points& target, const Correspondences& list, const char* who);
-
-/// The capped candidate list: indices into `candidates` of the best `max_candidates` by descriptor distance
-/// (ties in list order), or the list's first ones when !rank_by_distance; their source / target keypoints.
-std::vector<int> cap_candidates(const Points& source, const Points& target, const Correspondences& candidates,
-                                int max_candidates, bool rank_by_distance, Points& s, Points& t);
+/// The graph estimators' common start: throws std::out_of_range (naming `who`) when a correspondence of
+/// either list indexes outside its keypoint set; false when either list has fewer than 3 correspondences
+/// (no pose to fit); else fills s / t with the keypoints of the capped candidate list: the best
+/// `max_candidates` by descriptor distance (ties in list order), or the list's first ones when
+/// !rank_by_distance.
+bool prepare_candidates(const Points& source, const Points& target, const Correspondences& candidates,
+                        const Correspondences& correspondences, int max_candidates, bool rank_by_distance,
+                        const char* who, Points& s, Points& t);
 
 /// The winner's least-squares refit on its inliers over the verification list, repeated while the inlier
 /// set grows (at most `rounds`; a degenerate inlier set keeps the fit). Returns the final inliers (PCL's

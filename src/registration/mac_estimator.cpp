@@ -330,15 +330,13 @@ MacResult estimate_rigid_mac(const Points& source, const Points& target, const C
                              int num_threads) {
   check_mac_config(config, inlier_threshold);
   MacResult result;
-  for (const Correspondences* list : {&candidates, &correspondences})
-    detail::check_indices(source, target, *list, "mac estimator");
-  if (candidates.size() < 3 || correspondences.size() < 3) return result;
+  // 1.-2. Candidates (as SC2's) and the compatibility graph (SC2's), then the second-order clique graph.
+  Points s, t;
+  if (!detail::prepare_candidates(source, target, candidates, correspondences, config.max_candidates,
+                                  config.rank_by_distance, "mac estimator", s, t))
+    return result;
   const PclQuiet quiet;
   const int threads = resolve_threads(num_threads);
-
-  // 1.-2. Candidates and the compatibility graph (SC2's), then the second-order clique graph.
-  Points s, t;
-  detail::cap_candidates(source, target, candidates, config.max_candidates, config.rank_by_distance, s, t);
   const int n = static_cast<int>(s.size());
   result.num_candidates = n;
   const float tau = config.compatibility_ratio * inlier_threshold;
