@@ -359,7 +359,7 @@ void declare_front_end_flag(Parser& p, std::string& value) {
   p.choice("--front-end", value, {"reference", "fast"},
            "SCNN patch front end: reference = kd-tree search, mt19937 sampling, libm angles (the grids of v0.1); "
            "fast = cell-grid search, SplitMix64 sampling, polynomial angles (same rules, another random sample; "
-           "1.1x faster on a quiet machine, 2x on a loaded one)");
+           "as fast on a quiet machine, 2x faster on a loaded one: README \"Speed\")");
 }
 
 FrontEnd front_end_of(const std::string& value) { return value == "fast" ? FrontEnd::Fast : FrontEnd::Reference; }
