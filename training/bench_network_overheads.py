@@ -90,6 +90,17 @@ def _median_seconds(fns: dict, rounds: int, calls: int, per: float) -> dict:
     return {k: sorted(v)[len(v) // 2] for k, v in times.items()}
 
 
+def _plain_stack_gflops(batch: int, rounds: int) -> float:
+    """What oneDNN reaches here on a conv stack without the net's small shapes and copies (the peak)."""
+    layers = [nn.Conv2d(128, 128, 3, padding=1) for _ in range(4)]
+    stack = _frozen_bf16(nn.Sequential(*layers).to(memory_format=torch.channels_last))
+    x = torch.rand(batch, 128, 20, 40).to(torch.bfloat16).contiguous(memory_format=torch.channels_last)
+    flops = 4 * 2 * 128 * 128 * 9 * 20 * 40 * batch
+    with torch.inference_mode():
+        t = _median_seconds({"stack": lambda: stack(x)}, rounds, 2, 1.0)["stack"]
+    return flops / t * 1e-9
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--model", default="scnn-w8", choices=sorted(sm.MODELS))
@@ -122,8 +133,12 @@ def main() -> None:
             "scale, log1p (fp32), bf16 cast": lambda: torch.log1p(torch.mul(x, scale)).to(torch.bfloat16),
             "bf16 cast alone": lambda: x.to(torch.bfloat16),
         }, args.rounds, 4, per)
+    flops = sm.count_flops(flat, spec.input_shape(1)) * 5000
     for k, v in net_times.items():
-        print(f"  network {k:10s} {v:7.3f} s / 5000 patches ({v / net_times['flat']:.2f}x flat)")
+        print(f"  network {k:10s} {v:7.3f} s / 5000 patches ({v / net_times['flat']:.2f}x flat, "
+              f"{flops / v * 1e-9:.0f} GFLOP/s of the form's dense work)")
+    print(f"  peak: a plain channels-last bf16 stack of 3x3 convs, 128 -> 128 channels on 20 x 40 maps: "
+          f"{_plain_stack_gflops(args.batch, args.rounds):.0f} GFLOP/s")
     for k, v in norm_times.items():
         print(f"  input {k:32s} {v:7.3f} s / 5000 patches")
 
