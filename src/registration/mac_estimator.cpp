@@ -204,10 +204,7 @@ class Search {
         P[k] &= Nv[k];
         X[k] &= Nv[k];
       }
-      std::int64_t added = 0;
-      for (int u : R_) added += c_.weight(u, v);
-      weight_.push_back(weight_.back() + added);
-      R_.push_back(v);
+      push(v);
     }
     bool maximal = true;
     for (int k = 0; k < words && maximal; ++k) maximal = X[k] == 0;
@@ -218,6 +215,14 @@ class Search {
 
   // R's weight is kept along the path (weight_.back()), so a maximal clique costs O(|R|) to offer.
   void report() { sel_.offer(weight_.back(), outer_, seq_++, R_); }
+
+  // Adds v to R, its weight to R's (the edges from v to every member).
+  void push(int v) {
+    std::int64_t added = 0;
+    for (int u : R_) added += c_.weight(u, v);
+    weight_.push_back(weight_.back() + added);
+    R_.push_back(v);
+  }
 
   void expand(int d) {
     if (++calls_ > budget_) {
@@ -269,10 +274,7 @@ class Search {
         next[static_cast<std::size_t>(k)] = P[k] & Nv[k];
         next[static_cast<std::size_t>(words + k)] = X[k] & Nv[k];
       }
-      std::int64_t added = 0;
-      for (int u : R_) added += c_.weight(u, v);
-      weight_.push_back(weight_.back() + added);
-      R_.push_back(v);
+      push(v);
       expand(d + 1);
       R_.pop_back();
       weight_.pop_back();
@@ -317,7 +319,7 @@ void check_mac_config(const MacConfig& c, float threshold) {
       !std::isfinite(c.coverage_cell))
     throw InputError(
         "mac estimator: invalid configuration (max_candidates, min_clique_size >= 3; ratio > 0; min_common >= 0; "
-        "call and hypothesis caps >= 1; work bound >= 0; prescreen share in [0, 1])");
+        "call and hypothesis caps >= 1; work bound >= 0; prescreen share in [0, 1]; coverage cell >= 0 and finite)");
 }
 
 MacResult estimate_rigid_mac(const Points& source, const Points& target, const Correspondences& correspondences,
