@@ -21,9 +21,9 @@ enum class FrontEnd {
   Fast,       ///< cell-grid ball query (CellIndex), SplitMix64 sampling, polynomial angles
 };
 
-/// The front end registration and training export use unless told otherwise: Fast (1.1x cheaper on a quiet
-/// machine, 2x on a loaded one, the same accuracy on 3dmatch-mini, the synthetic validation set, streets and
-/// the bunny: README "Speed"); Reference reproduces the grids every v0.1 number was measured with.
+/// The front end registration and training export use unless told otherwise: Fast (as cheap as Reference on
+/// a quiet machine, 2x cheaper on a loaded one, the same accuracy on 3dmatch-mini, the synthetic validation
+/// set, streets and the bunny: README "Speed"); Reference reproduces the grids every v0.1 number was measured with.
 constexpr FrontEnd kDefaultFrontEnd = FrontEnd::Fast;
 
 struct SpheroidConfig {
