@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // spherenet_benchmark: the paper's evaluation on a dataset in its official layout.
-//   flags -> BenchmarkConfig -> run_benchmark -> pairs.csv, summary.md, summary.json, plots
+//   flags -> BenchmarkConfig -> run_benchmark -> pairs.csv, summary.md, summary.json, plots, estimates/*/est.log
 #include "cli_args.hpp"
 
 #include <spherenet/eval/benchmark.hpp>
@@ -153,7 +153,7 @@ void print_summary(const BenchmarkReport& report, const BenchmarkConfig& cfg) {
   }
   if (!report.missing_pairs.empty())
     std::printf("%zu pair(s) not evaluated (missing files), listed in summary.md\n", report.missing_pairs.size());
-  std::printf("wrote %s/{pairs.csv,summary.md,summary.json,*.png}\n", cfg.out_dir.c_str());
+  std::printf("wrote %s/{pairs.csv,summary.md,summary.json,*.png,estimates/}\n", cfg.out_dir.c_str());
 }
 
 int run(int argc, char** argv) {

@@ -11,6 +11,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -75,6 +76,25 @@ TEST(Benchmark, FpfhFloorsOnThreeDMatchMini) {
   int lines = 0;
   for (std::string l; std::getline(csv, l);) ++lines;
   EXPECT_EQ(lines, 1 + 14 + 7);
+  // The estimates in the official log format, one est.log per run and scene: every converged pair, the
+  // transform the metrics were computed from.
+  for (const RunResult& run : rep.runs) {
+    const fs::path log =
+        fs::path(cfg.out_dir) / "estimates" / ("fpfh_kp5000_none_" + run.benchmark) / "7-scenes-redkitchen" / "est.log";
+    ASSERT_TRUE(fs::exists(log)) << log;
+    const std::vector<LogEntry> entries = read_log_file(log.string(), 4);
+    std::size_t converged = 0;
+    for (const PairMetrics& p : run.pairs) {
+      if (!p.converged) continue;
+      ++converged;
+      const auto e =
+          std::find_if(entries.begin(), entries.end(), [&](const LogEntry& x) { return x.i == p.i && x.j == p.j; });
+      ASSERT_NE(e, entries.end()) << run.benchmark << " " << p.i << " " << p.j;
+      EXPECT_EQ(e->n, p.num_fragments);
+      EXPECT_LT((e->matrix - p.T_est).cwiseAbs().maxCoeff(), 1e-6);
+    }
+    EXPECT_EQ(entries.size(), converged);
+  }
   fs::remove_all(cfg.out_dir);
 }
 

@@ -383,6 +383,7 @@ PairMetrics pair_header(const GtPair& p) {
   pm.scene = p.scene;
   pm.i = p.target;
   pm.j = p.source;
+  pm.num_fragments = p.num_fragments;
   pm.consecutive = p.consecutive();
   pm.has_info = p.has_info;
   pm.overlap = p.overlap;

@@ -82,7 +82,9 @@ void score_pair(PairMetrics& pm, const Points& source_keypoints, const Points& t
   pm.rr_error = -1.0;
   pm.rre_deg = pm.rte = -1.0;
   pm.kitti_ok = false;
+  pm.T_est = Eigen::Matrix4d::Identity();
   if (!converged) return;  // an unconverged RANSAC has no estimate: a failure for every recall
+  pm.T_est = T_est;
   pm.rre_deg = rotation_error_deg(T_gt.topLeftCorner<3, 3>(), T_est.topLeftCorner<3, 3>());
   pm.rte = translation_error(T_gt.topRightCorner<3, 1>(), T_est.topRightCorner<3, 1>());
   pm.kitti_ok = kitti_success(pm.rte, pm.rre_deg, th);

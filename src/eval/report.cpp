@@ -8,6 +8,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -349,6 +350,44 @@ void ensure_writable_dir(const std::string& dir, const std::string& what) {
   if (!can_create_file(probe.string())) throw InputError(what + ": cannot write into folder '" + dir + "'");
 }
 
+namespace {
+
+// Folder name of one run setting: method, keypoints, noise, rotation and benchmark, in file-name characters.
+std::string run_folder(const RunResult& r) {
+  std::string name = r.method + "_kp" + std::to_string(r.keypoints) + "_" + r.noise.label() +
+                     (r.rotated ? "_rotated" : "") + "_" + r.benchmark;
+  for (char& c : name)
+    if (!std::isalnum(static_cast<unsigned char>(c)) && c != '-' && c != '_' && c != '.') c = '-';
+  return name;
+}
+
+void write_estimates(const BenchmarkReport& rep, const fs::path& dir) {
+  for (const auto& r : rep.runs) {
+    std::map<std::string, std::ostringstream> scenes;
+    for (const auto& p : r.pairs) {
+      std::ostringstream& out = scenes[p.scene];
+      if (!p.evaluated || !p.converged) continue;  // no estimate: the official evaluation counts it as a failure
+      out << p.i << "\t" << p.j << "\t" << p.num_fragments << "\n";
+      char row[160];
+      for (int k = 0; k < 4; ++k) {
+        std::snprintf(row, sizeof(row), "%.10e\t%.10e\t%.10e\t%.10e\n", p.T_est(k, 0), p.T_est(k, 1), p.T_est(k, 2),
+                      p.T_est(k, 3));
+        out << row;
+      }
+    }
+    for (const auto& [scene, text] : scenes) {
+      const fs::path folder = dir / "estimates" / run_folder(r) / scene;
+      std::error_code ec;
+      fs::create_directories(folder, ec);
+      std::ofstream out(folder / "est.log");
+      if (!out) throw InputError("cannot write " + (folder / "est.log").string());
+      out << text.str();
+    }
+  }
+}
+
+}  // namespace
+
 void write_report(const BenchmarkReport& rep, const BenchmarkConfig& cfg) {
   if (cfg.out_dir.empty()) return;
   const fs::path dir(cfg.out_dir);
@@ -356,6 +395,7 @@ void write_report(const BenchmarkReport& rep, const BenchmarkConfig& cfg) {
   fs::create_directories(dir, ec);
   if (!fs::is_directory(dir)) throw InputError("cannot create output folder " + cfg.out_dir);
   write_csv(rep, dir / "pairs.csv");
+  write_estimates(rep, dir);
   {
     std::ofstream md(dir / "summary.md");
     if (!md) throw InputError("cannot write " + (dir / "summary.md").string());

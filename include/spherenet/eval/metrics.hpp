@@ -55,6 +55,7 @@ bool kitti_success(double rte, double rre_deg, const MetricThresholds& th = {});
 struct PairMetrics {
   std::string scene;
   int i = -1, j = -1;        ///< gt.log ids: target i, source j
+  int num_fragments = 0;     ///< N of the gt.log header (written back into estimates/)
   bool consecutive = false;  ///< j - i <= 1: excluded from the official RR
   bool has_info = false;
   double overlap = -1.0;   ///< from gt_overlap.log; < 0 unknown
@@ -69,6 +70,7 @@ struct PairMetrics {
   bool registered = false;  ///< official criterion (any pair with Info; "official RR" counts the
                             ///< non-consecutive ones)
   double rre_deg = -1.0, rte = -1.0;
+  Eigen::Matrix4d T_est = Eigen::Matrix4d::Identity();  ///< the estimate (source -> target), when converged
   bool kitti_ok = false;
   int ransac_inliers = 0;  ///< the estimator's own evidence (what the trust rule sees)
   double ransac_inlier_ratio = 0.0;
