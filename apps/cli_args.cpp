@@ -379,6 +379,8 @@ void declare_estimator_flags(Parser& p, RegistrarConfig& c, std::string& estimat
            "sc2: pair compatibility threshold = this x the RANSAC threshold");
   p.option("--mac-max-candidates", c.mac.max_candidates, 3, 20000,
            "mac: at most this many correspondences in the graph (best first)");
+  p.option("--mac-tau-ratio", c.mac.compatibility_ratio, between(0.1, 20.0),
+           "mac: pair compatibility threshold = this x the RANSAC threshold");
   p.option("--mac-min-common", c.mac.min_common, 0, 100000,
            "mac: an edge needs at least this many candidates compatible with both ends (0: first-order graph)");
   p.option("--mac-max-calls", c.mac.max_calls_per_node, 1, 100000000,

@@ -307,6 +307,27 @@ struct Hypothesis {
   std::size_t inliers = 0;
 };
 
+// The choice rule: more distinct source cells (when counted), then more inliers.
+bool chosen_before(const Hypothesis& h, const Hypothesis& b) {
+  return h.coverage != b.coverage ? h.coverage > b.coverage : h.inliers > b.inliers;
+}
+
+// Coverage score: distinct source cells of size `cell` holding the source keypoint of an inlier.
+int source_cells(const Points& source, const Correspondences& correspondences, const std::vector<int>& inliers,
+                 double cell) {
+  std::vector<std::int64_t> keys;
+  keys.reserve(inliers.size());
+  for (int i : inliers) {
+    const Point& p = source[static_cast<std::size_t>(correspondences[static_cast<std::size_t>(i)].source)];
+    std::int64_t key = 0;
+    for (int axis = 0; axis < 3; ++axis)
+      key = (key << 21) | ((static_cast<std::int64_t>(std::floor(p[axis] / cell)) + (1 << 20)) & ((1 << 21) - 1));
+    keys.push_back(key);
+  }
+  std::sort(keys.begin(), keys.end());
+  return static_cast<int>(std::unique(keys.begin(), keys.end()) - keys.begin());
+}
+
 }  // namespace
 
 void check_mac_config(const MacConfig& c, float threshold) {
@@ -446,22 +467,12 @@ MacResult estimate_rigid_mac(const Points& source, const Points& target, const C
     result.num_verified = static_cast<int>(kept.size());
   }
   if (config.coverage_cell > 0.f) {
-    // Coverage score: distinct source cells holding an inlier of the verification list.
-    const double cell = config.coverage_cell;
 #pragma omp parallel for num_threads(threads) schedule(dynamic, 8) if (parallel)
     for (int k = 0; k < static_cast<int>(hyp.size()); ++k) {
       Hypothesis& h = hyp[static_cast<std::size_t>(k)];
-      if (!h.valid || h.screened_out) continue;
-      std::vector<std::int64_t> keys;
-      for (int i : verifier.select(h.T, inlier_threshold)) {
-        const Point& p = source[static_cast<std::size_t>(correspondences[static_cast<std::size_t>(i)].source)];
-        std::int64_t key = 0;
-        for (int axis = 0; axis < 3; ++axis)
-          key = (key << 21) | ((static_cast<std::int64_t>(std::floor(p[axis] / cell)) + (1 << 20)) & ((1 << 21) - 1));
-        keys.push_back(key);
-      }
-      std::sort(keys.begin(), keys.end());
-      h.coverage = static_cast<int>(std::unique(keys.begin(), keys.end()) - keys.begin());
+      if (h.valid && !h.screened_out)
+        h.coverage =
+            source_cells(source, correspondences, verifier.select(h.T, inlier_threshold), config.coverage_cell);
     }
   }
   if (config.keep_hypotheses > 0) {
@@ -481,8 +492,7 @@ MacResult estimate_rigid_mac(const Points& source, const Points& target, const C
       best = k;
       continue;
     }
-    const Hypothesis& b = hyp[static_cast<std::size_t>(best)];
-    if (h.coverage != b.coverage ? h.coverage > b.coverage : h.inliers > b.inliers) best = k;  // ties: the heavier
+    if (chosen_before(h, hyp[static_cast<std::size_t>(best)])) best = k;  // ties: the heavier
   }
   if (best < 0 || hyp[static_cast<std::size_t>(best)].inliers < 3) return result;
   result.best_clique_inliers = static_cast<int>(hyp[static_cast<std::size_t>(best)].inliers);
