@@ -221,22 +221,24 @@ TEST(MacEstimator, PrescreenCountsOnlyTheStrongFitsOverTheVerificationList) {
   std::mt19937_64 rng(3);
   std::uniform_int_distribution<int> pick(0, static_cast<int>(s.source.size()) - 1);
   for (int k = 0; k < 2000; ++k) longer.push_back({pick(rng), pick(rng), 1.f});
-  MacConfig every;
-  every.prescreen_share = 0.f;
-  const MacResult all = estimate_rigid_mac(s.source, s.target, s.corr, longer, kThreshold, every);
-  ASSERT_TRUE(all.converged);
-  EXPECT_TRUE(close_to(all.T_target_source, s.T));
+  const auto with_share = [&](float share) {
+    MacConfig c;
+    c.prescreen_share = share;
+    const MacResult r = estimate_rigid_mac(s.source, s.target, s.corr, longer, kThreshold, c);
+    EXPECT_TRUE(r.converged) << "share " << share;
+    EXPECT_TRUE(close_to(r.T_target_source, s.T)) << "share " << share;
+    return r;
+  };
+  const MacResult all = with_share(0.f);
   EXPECT_EQ(all.num_verified, all.num_hypotheses);
-  MacConfig pre;
-  pre.prescreen_share = 0.5f;
-  const MacResult p = estimate_rigid_mac(s.source, s.target, s.corr, longer, kThreshold, pre);
-  ASSERT_TRUE(p.converged);
-  EXPECT_TRUE(close_to(p.T_target_source, s.T));
+  const MacResult p = with_share(0.5f);
   EXPECT_EQ(p.num_hypotheses, all.num_hypotheses);
   EXPECT_GE(p.num_verified, 1);
   EXPECT_LT(4 * p.num_verified, p.num_hypotheses);
   EXPECT_EQ(p.inliers, all.inliers);
   // One list (the graph's is the verification list): nothing to prescreen.
+  MacConfig pre;
+  pre.prescreen_share = 0.5f;
   const MacResult one = estimate_rigid_mac(s.source, s.target, s.corr, kThreshold, pre);
   EXPECT_EQ(one.num_verified, one.num_hypotheses);
 }
