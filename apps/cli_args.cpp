@@ -391,6 +391,9 @@ void declare_estimator_flags(Parser& p, RegistrarConfig& c, std::string& estimat
   p.option("--mac-prescreen-share", c.mac.prescreen_share, between(0.0, 1.0),
            "mac --mac-verify-candidates: count a clique fit over the candidates only if its mutual-match count is at "
            "least this x the best fit's (0: every fit)");
+  p.option("--mac-max-verified", c.mac.max_verified, 0, 1000000,
+           "mac --mac-verify-candidates: count at most this many clique fits (the best by their mutual-match count) "
+           "over the candidates (0: every fit above the prescreen share)");
   p.option("--mac-coverage-cell", c.mac.coverage_cell, between(0.0, 1000.0),
            "mac: choose the clique fit whose inliers occupy the most distinct source cells of this size (m; ties: "
            "the inlier count) instead of the most inliers (0: the count)");

@@ -224,6 +224,7 @@ TEST(MacEstimator, PrescreenCountsOnlyTheStrongFitsOverTheVerificationList) {
   const auto with_share = [&](float share) {
     MacConfig c;
     c.prescreen_share = share;
+    c.max_verified = 0;  // every fit above the share
     const MacResult r = estimate_rigid_mac(s.source, s.target, s.corr, longer, kThreshold, c);
     EXPECT_TRUE(r.converged) << "share " << share;
     EXPECT_TRUE(close_to(r.T_target_source, s.T)) << "share " << share;
@@ -236,6 +237,15 @@ TEST(MacEstimator, PrescreenCountsOnlyTheStrongFitsOverTheVerificationList) {
   EXPECT_GE(p.num_verified, 1);
   EXPECT_LT(4 * p.num_verified, p.num_hypotheses);
   EXPECT_EQ(p.inliers, all.inliers);
+  // A cap on the fits counted over the long list: the strongest first counts, the same pose.
+  MacConfig capped;
+  capped.prescreen_share = 0.f;
+  capped.max_verified = 3;
+  const MacResult c = estimate_rigid_mac(s.source, s.target, s.corr, longer, kThreshold, capped);
+  ASSERT_TRUE(c.converged);
+  EXPECT_TRUE(close_to(c.T_target_source, s.T));
+  EXPECT_EQ(c.num_verified, 3);
+  EXPECT_EQ(c.inliers, all.inliers);
   // One list (the graph's is the verification list): nothing to prescreen.
   MacConfig pre;
   pre.prescreen_share = 0.5f;
@@ -338,8 +348,9 @@ TEST(MacEstimator, BadIndicesAndSettingsAreErrors) {
   bad[3] = {-1, 0, 0.f};
   EXPECT_THROW(estimate_rigid_mac(s.source, s.target, bad, kThreshold), std::out_of_range);
   EXPECT_THROW(estimate_rigid_mac(s.source, s.target, s.corr, 0.f), InputError);
-  for (int k = 0; k < 10; ++k) {
+  for (int k = 0; k < 11; ++k) {
     MacConfig cfg;
+    if (k == 10) cfg.max_verified = -1;
     if (k == 8) cfg.coverage_cell = -0.1f;
     if (k == 9) cfg.coverage_cell = std::numeric_limits<float>::infinity();
     if (k == 5) cfg.max_work_per_node = -1;

@@ -336,11 +336,13 @@ void check_mac_config(const MacConfig& c, float threshold) {
   if (c.max_candidates < 3 || !(c.compatibility_ratio > 0.f) || !std::isfinite(c.compatibility_ratio) ||
       c.min_common < 0 || c.min_clique_size < 3 || c.max_calls_per_node < 1 || c.max_work_per_node < 0 ||
       c.max_hypotheses < 1 || !(c.min_spread_ratio >= 0.f) || c.refine_rounds < 0 || c.keep_hypotheses < 0 ||
-      !(c.prescreen_share >= 0.f) || !(c.prescreen_share <= 1.f) || !(c.coverage_cell >= 0.f) ||
+      c.max_verified < 0 || !(c.prescreen_share >= 0.f) || !(c.prescreen_share <= 1.f) || !(c.coverage_cell >= 0.f) ||
       !std::isfinite(c.coverage_cell))
     throw InputError(
         "mac estimator: invalid configuration (max_candidates, min_clique_size >= 3; ratio > 0; min_common >= 0; "
-        "call and hypothesis caps >= 1; work bound >= 0; prescreen share in [0, 1]; coverage cell >= 0 and finite)");
+        "call and hypothesis caps >= 1; work bound, verified cap >= 0; prescreen share in [0, 1]; coverage cell >= 0 "
+        "and "
+        "finite)");
 }
 
 MacResult estimate_rigid_mac(const Points& source, const Points& target, const Correspondences& correspondences,
@@ -422,7 +424,7 @@ MacResult estimate_rigid_mac(const Points& source, const Points& target, const C
   // verification list and a prescreen share, every fit is first counted over the graph's own list and only
   // those with at least that share of the best such count are counted over the (longer) verification list.
   const detail::Verifier verifier(source, target, correspondences);
-  const bool prescreen = config.prescreen_share > 0.f && &candidates != &correspondences;
+  const bool prescreen = (config.prescreen_share > 0.f || config.max_verified > 0) && &candidates != &correspondences;
   std::unique_ptr<detail::Verifier> graph_verifier;
   if (prescreen) graph_verifier = std::make_unique<detail::Verifier>(source, target, candidates);
   const double min_spread = static_cast<double>(config.min_spread_ratio) * inlier_threshold;
@@ -458,6 +460,17 @@ MacResult estimate_rigid_mac(const Points& source, const Points& target, const C
         kept.push_back(k);
       else
         h.screened_out = true;
+    }
+    if (config.max_verified > 0 && static_cast<int>(kept.size()) > config.max_verified) {
+      // Dense graphs (high-overlap pairs) pass hundreds of near-identical fits: only the strongest by the
+      // first count go on to the long list (ties: the heavier clique, the earlier index).
+      std::stable_sort(kept.begin(), kept.end(), [&](int a, int b) {
+        return hyp[static_cast<std::size_t>(a)].inliers > hyp[static_cast<std::size_t>(b)].inliers;
+      });
+      for (std::size_t q = static_cast<std::size_t>(config.max_verified); q < kept.size(); ++q)
+        hyp[static_cast<std::size_t>(kept[q])].screened_out = true;
+      kept.resize(static_cast<std::size_t>(config.max_verified));
+      std::sort(kept.begin(), kept.end());
     }
 #pragma omp parallel for num_threads(threads) schedule(dynamic, 8) if (parallel)
     for (int q = 0; q < static_cast<int>(kept.size()); ++q) {

@@ -30,7 +30,8 @@
 //      (or a separate verification list) at inlier_threshold, the count RANSAC and SC2 use; most inliers
 //      wins (ties: the heavier clique); the winner is refit on its inliers while the set grows. With a
 //      separate list, prescreen_share > 0 first counts every fit over the graph's own list and counts only
-//      the fits with at least that share of the best one's count over the verification list.
+//      the fits with at least that share of the best one's count over the verification list, and of those at
+//      most max_verified (the best by that first count).
 //
 // No random numbers: the outer vertices run in parallel (OpenMP), each one's search is sequential and its
 // cliques carry a key (outer position, order found) that breaks every weight tie, so the result is the
@@ -57,15 +58,20 @@ struct MacConfig {
                                      ///< only if its count over the graph's own list is at least this x the best
                                      ///< fit's there (0: every fit is counted over the verification list;
                                      ///< 0.25 chosen on the tuning set: 0.5 lost FPFH pairs there)
-  float coverage_cell = 0.f;         ///< > 0: the winning fit is the one whose inliers (over the verification
-                                     ///< list) occupy the most distinct source cells of this size (m), ties by
-                                     ///< the count: a cluster of inliers on one repeated object counts once
-                                     ///< per cell (0: the inlier count decides)
-  float min_spread_ratio = 0.1f;     ///< collinear-clique test: 2nd principal std >= this x inlier_threshold
-  int refine_rounds = 10;            ///< least-squares refits of the winner while its inlier set grows
-  bool rank_by_distance = true;      ///< false: the list order is the candidates' priority
-  int keep_hypotheses = 0;           ///< > 0: MacResult::hypotheses keeps the best this many distinct clique fits
-                                     ///< by inlier count (PosePool, 5 deg / 0.10 m), source tag 2
+  int max_verified =
+      100;  ///< > 0 with a separate verification list: at most this many fits (the best by the graph-list
+            ///< count) are counted over the verification list (0: every one above the
+            ///< share; dense 3DMatch graphs pass 300+; 100 chosen on the tuning set: no
+            ///< pair lost there, 20 lost 4)
+  float coverage_cell = 0.f;      ///< > 0: the winning fit is the one whose inliers (over the verification
+                                  ///< list) occupy the most distinct source cells of this size (m), ties by
+                                  ///< the count: a cluster of inliers on one repeated object counts once
+                                  ///< per cell (0: the inlier count decides)
+  float min_spread_ratio = 0.1f;  ///< collinear-clique test: 2nd principal std >= this x inlier_threshold
+  int refine_rounds = 10;         ///< least-squares refits of the winner while its inlier set grows
+  bool rank_by_distance = true;   ///< false: the list order is the candidates' priority
+  int keep_hypotheses = 0;        ///< > 0: MacResult::hypotheses keeps the best this many distinct clique fits
+                                  ///< by inlier count (PosePool, 5 deg / 0.10 m), source tag 2
 };
 
 struct MacResult {
