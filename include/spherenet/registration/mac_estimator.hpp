@@ -58,20 +58,19 @@ struct MacConfig {
                                      ///< only if its count over the graph's own list is at least this x the best
                                      ///< fit's there (0: every fit is counted over the verification list;
                                      ///< 0.25 chosen on the tuning set: 0.5 lost FPFH pairs there)
-  int max_verified =
-      100;  ///< > 0 with a separate verification list: at most this many fits (the best by the graph-list
-            ///< count) are counted over the verification list (0: every one above the
-            ///< share; dense 3DMatch graphs pass 300+; 100 chosen on the tuning set: no
-            ///< pair lost there, 20 lost 4)
-  float coverage_cell = 0.f;      ///< > 0: the winning fit is the one whose inliers (over the verification
-                                  ///< list) occupy the most distinct source cells of this size (m), ties by
-                                  ///< the count: a cluster of inliers on one repeated object counts once
-                                  ///< per cell (0: the inlier count decides)
-  float min_spread_ratio = 0.1f;  ///< collinear-clique test: 2nd principal std >= this x inlier_threshold
-  int refine_rounds = 10;         ///< least-squares refits of the winner while its inlier set grows
-  bool rank_by_distance = true;   ///< false: the list order is the candidates' priority
-  int keep_hypotheses = 0;        ///< > 0: MacResult::hypotheses keeps the best this many distinct clique fits
-                                  ///< by inlier count (PosePool, 5 deg / 0.10 m), source tag 2
+  int max_verified = 100;            ///< > 0 with a separate verification list: at most this many fits (the
+                                     ///< best by the graph-list count) are counted over it (0: every one above
+                                     ///< the share; dense 3DMatch graphs pass 300+; 100 chosen on the tuning
+                                     ///< set: no pair lost there; 20: SCNN 51 / FPFH 48 of 52 / 50)
+  float coverage_cell = 0.f;         ///< > 0: the winning fit is the one whose inliers (over the verification
+                                     ///< list) occupy the most distinct source cells of this size (m), ties by
+                                     ///< the count: a cluster of inliers on one repeated object counts once
+                                     ///< per cell (0: the inlier count decides)
+  float min_spread_ratio = 0.1f;     ///< collinear-clique test: 2nd principal std >= this x inlier_threshold
+  int refine_rounds = 10;            ///< least-squares refits of the winner while its inlier set grows
+  bool rank_by_distance = true;      ///< false: the list order is the candidates' priority
+  int keep_hypotheses = 0;           ///< > 0: MacResult::hypotheses keeps the best this many distinct clique fits
+                                     ///< by inlier count (PosePool, 5 deg / 0.10 m), source tag 2
 };
 
 struct MacResult {
