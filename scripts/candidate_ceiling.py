@@ -14,7 +14,8 @@ over the mutual matches could fix (a pose needs 3 true matches, and in practice 
 
 Only numpy is needed (Debian: python3-numpy). Pairs are taken in gt.log order, scenes sorted, the first
 --max-pairs per benchmark, as spherenet_benchmark --max-pairs takes them. Consecutive pairs (j - i <= 1) are
-left out of the tables, as the official RR leaves them out.
+left out of the tables, as the official RR leaves them out. A run column shows "-" where the run did not
+evaluate that setting (method, keypoints, noise, benchmark).
 """
 import argparse
 import csv
@@ -107,16 +108,22 @@ def pair_counts(ps, ds, pt, dt, T, threshold, k):
     return len(mutual), int(true(mutual, st[mutual, 0]).sum()), len(keys), int(true(src, tgt).sum())
 
 
+def noise_number(label):
+    """The paper's noise type of a cache key's noise label ("none" -> 0, "noise2(a=0.05)" -> 2)."""
+    return 0 if label == "none" else int(label[len("noise")])
+
+
 def registered_by(run_dirs):
-    """run name -> {(method, kp, noise label, benchmark, scene, i, j): registered}."""
+    """run name -> {(method, kp, noise type, benchmark, scene, i, j): registered}."""
     out = {}
     for d in run_dirs:
         reg = {}
         with open(os.path.join(d, "pairs.csv")) as f:
             for p in csv.DictReader(f):
                 if p["evaluated"] == "1":
-                    reg[(p["method"], int(p["keypoints"]), p["benchmark"], p["scene"], int(p["i"]), int(p["j"]))] = (
-                        p["registered"] == "1")
+                    key = (p["method"], int(p["keypoints"]), int(p["noise"]), p["benchmark"], p["scene"], int(p["i"]),
+                           int(p["j"]))
+                    reg[key] = p["registered"] == "1"
         out[os.path.basename(os.path.normpath(d))] = reg
     return out
 
@@ -177,8 +184,8 @@ def main():
                 continue
             cells = []
             for name, reg in runs.items():
-                got = sum(reg.get((method, kp, args.benchmark, r["scene"], r["i"], r["j"]), False) for r in b)
-                cells.append(str(got))
+                keys = [(method, kp, noise_number(noise), args.benchmark, r["scene"], r["i"], r["j"]) for r in b]
+                cells.append(str(sum(reg[k] for k in keys if k in reg)) if any(k in reg for k in keys) else "-")
             label = "%d-%d" % (lo, hi) if hi is not None else ">= %d" % lo
             print("| %s | %d | %d | %s |" % (label, len(b), np.median([r["true_candidates"] for r in b]),
                                              " | ".join(cells) or "-"))
