@@ -120,8 +120,8 @@ Points read_keypoint_file(const std::string& path, const Points& cloud) {
 std::string find_keypoint_file(const std::string& dir, const std::string& scene, int id) {
   if (dir.empty()) return "";
   const std::string n = "cloud_bin_" + std::to_string(id);
-  for (const fs::path base : {fs::path(dir) / scene, fs::path(dir)})
-    for (const std::string name : {n + ".keypts.bin", n + "_keypoints.txt", n + "Keypoints.txt"})
+  for (const fs::path& base : {fs::path(dir) / scene, fs::path(dir)})
+    for (const std::string& name : {n + ".keypts.bin", n + "_keypoints.txt", n + "Keypoints.txt"})
       if (fs::exists(base / name)) return (base / name).string();
   return "";
 }
