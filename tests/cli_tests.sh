@@ -131,6 +131,31 @@ check "benchmark unwritable out" 2 timeout 20 "$bench" --dataset "$mini" --out /
 contains "benchmark unwritable out" "--out: cannot create folder"
 if [ ! -e "$tmp/b" ]; then pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: rejected flags created --out"; fi
 
+# scripts/candidate_ceiling.py reads the benchmark's descriptor cache: its mutual matches and their true ones
+# (within 5 cm under the GT) are the benchmark's own (pairs.csv num_correspondences, and num_gt_inliers at --tau1
+# 0.05; a near-tied row may move one mutual match), and its run column sums to the run's registered pairs.
+check "benchmark for the ceiling" 0 "$bench" --dataset "$mini" --methods fpfh --benchmark 3DLoMatch --keypoints 1000 \
+  --tau1 0.05 --cache "$tmp/cc_cache" --out "$tmp/cc_run" --no-progress
+check "candidate_ceiling" 0 /usr/bin/python3 "$src/scripts/candidate_ceiling.py" --dataset "$mini" --cache "$tmp/cc_cache" \
+  --runs "$tmp/cc_run" --csv "$tmp/cc.csv"
+cp "$tmp/out" "$tmp/cc.md"
+check "candidate_ceiling agrees with the benchmark" 0 /usr/bin/python3 - "$tmp" <<'PY'
+import csv, sys
+tmp = sys.argv[1]
+ours = {(r["scene"], r["i"], r["j"]): r for r in csv.DictReader(open(tmp + "/cc.csv"))}
+bench = [p for p in csv.DictReader(open(tmp + "/cc_run/pairs.csv")) if p["evaluated"] == "1"]
+assert len(bench) == 7 and len(ours) == 7, (len(bench), len(ours))
+for p in bench:
+    r = ours[(p["scene"], p["i"], p["j"])]
+    assert abs(int(r["mutual"]) - int(p["num_correspondences"])) <= 2, (p["i"], p["j"], r["mutual"], p["num_correspondences"])
+    assert abs(int(r["true_mutual"]) - int(p["num_gt_inliers"])) <= 1, (p["i"], p["j"], r["true_mutual"], p["num_gt_inliers"])
+    assert int(r["true_candidates"]) >= int(r["true_mutual"])
+rows = [l.split("|") for l in open(tmp + "/cc.md") if l.startswith("| ") and l.split("|")[1].strip()[0].isdigit() or l.startswith("| >=")]
+assert sum(int(c[2]) for c in rows) == 7, rows
+registered = sum(p["registered"] == "1" for p in bench if p["consecutive"] == "0")
+assert sum(int(c[4]) for c in rows) == registered, (rows, registered)
+PY
+
 # A georeferenced copy of the demo pair (+500 km, +4000 km, as UTM; text files in double) gives the RRE/RTE
 # of the same pair near the origin (within 0.1 deg / 1 cm); float storage alone gave RRE 174 deg before.
 /usr/bin/python3 - "$ex" "$tmp" <<'PY'
