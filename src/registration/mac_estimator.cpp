@@ -340,9 +340,8 @@ void check_mac_config(const MacConfig& c, float threshold) {
       !std::isfinite(c.coverage_cell))
     throw InputError(
         "mac estimator: invalid configuration (max_candidates, min_clique_size >= 3; ratio > 0; min_common >= 0; "
-        "call and hypothesis caps >= 1; work bound, verified cap >= 0; prescreen share in [0, 1]; coverage cell >= 0 "
-        "and "
-        "finite)");
+        "call and hypothesis caps >= 1; work bound, verified cap >= 0; prescreen share in [0, 1]; "
+        "coverage cell >= 0 and finite)");
 }
 
 MacResult estimate_rigid_mac(const Points& source, const Points& target, const Correspondences& correspondences,
@@ -421,8 +420,9 @@ MacResult estimate_rigid_mac(const Points& source, const Points& target, const C
     chosen.resize(static_cast<std::size_t>(config.max_hypotheses));
 
   // 4.-5. A weighted fit per clique, verified over all correspondences by PCL's count. With a separate
-  // verification list and a prescreen share, every fit is first counted over the graph's own list and only
-  // those with at least that share of the best such count are counted over the (longer) verification list.
+  // verification list and a prescreen share or a verified cap, every fit is first counted over the graph's own
+  // list and only those with at least that share of the best such count, and of those at most max_verified,
+  // are counted over the (longer) verification list.
   const detail::Verifier verifier(source, target, correspondences);
   const bool prescreen = (config.prescreen_share > 0.f || config.max_verified > 0) && &candidates != &correspondences;
   std::unique_ptr<detail::Verifier> graph_verifier;
