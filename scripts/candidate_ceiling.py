@@ -71,6 +71,8 @@ def read_gt_log(path):
 
 def gt_pairs(root, benchmark, max_pairs):
     gt_dir = os.path.join(root, "gt_result", benchmark)
+    if not os.path.isdir(gt_dir):
+        sys.exit("candidate_ceiling: no %s ground truth at %s (expected the 3DMatch layout)" % (benchmark, gt_dir))
     pairs = []
     for scene in sorted(os.listdir(gt_dir)):
         log = os.path.join(gt_dir, scene, "gt.log")
@@ -118,6 +120,8 @@ def registered_by(run_dirs):
     out = {}
     for d in run_dirs:
         reg = {}
+        if not os.path.isfile(os.path.join(d, "pairs.csv")):
+            sys.exit("candidate_ceiling: %s has no pairs.csv (not a spherenet_benchmark --out folder)" % d)
         with open(os.path.join(d, "pairs.csv")) as f:
             for p in csv.DictReader(f):
                 if p["evaluated"] == "1":
@@ -164,6 +168,8 @@ def main():
                              candidates=n_cand, true_candidates=true_cand))
             print("  %s %s %d %d: mutual %d (true %d), top-%d candidates %d (true %d)" % (
                 method, scene, i, j, n_mutual, true_mutual, args.k, n_cand, true_cand), file=sys.stderr)
+    if not rows:
+        sys.exit("candidate_ceiling: no pair of %s has both fragments in %s" % (args.benchmark, args.cache))
     if args.csv:
         with open(args.csv, "w", newline="") as f:
             w = csv.DictWriter(f, fieldnames=list(rows[0].keys()))

@@ -139,6 +139,11 @@ check "benchmark for the ceiling" 0 "$bench" --dataset "$mini" --methods fpfh --
 check "candidate_ceiling" 0 /usr/bin/python3 "$src/scripts/candidate_ceiling.py" --dataset "$mini" --cache "$tmp/cc_cache" \
   --runs "$tmp/cc_run" --csv "$tmp/cc.csv"
 cp "$tmp/out" "$tmp/cc.md"
+check "candidate_ceiling without GT" 1 /usr/bin/python3 "$src/scripts/candidate_ceiling.py" --dataset "$tmp/none" --cache "$tmp/cc_cache"
+contains "candidate_ceiling without GT" "no 3DLoMatch ground truth"
+check "candidate_ceiling run without pairs.csv" 1 /usr/bin/python3 "$src/scripts/candidate_ceiling.py" --dataset "$mini" \
+  --cache "$tmp/cc_cache" --runs "$tmp/cc_cache"
+contains "candidate_ceiling run without pairs.csv" "has no pairs.csv"
 check "candidate_ceiling agrees with the benchmark" 0 /usr/bin/python3 - "$tmp" <<'PY'
 import csv, sys
 tmp = sys.argv[1]
@@ -150,7 +155,9 @@ for p in bench:
     assert abs(int(r["mutual"]) - int(p["num_correspondences"])) <= 2, (p["i"], p["j"], r["mutual"], p["num_correspondences"])
     assert abs(int(r["true_mutual"]) - int(p["num_gt_inliers"])) <= 1, (p["i"], p["j"], r["true_mutual"], p["num_gt_inliers"])
     assert int(r["true_candidates"]) >= int(r["true_mutual"])
-rows = [l.split("|") for l in open(tmp + "/cc.md") if l.startswith("| ") and l.split("|")[1].strip()[0].isdigit() or l.startswith("| >=")]
+# the table's bin rows: first cell "0-2", ..., ">= 25" (not the header or the separator)
+cells = [l.split("|") for l in open(tmp + "/cc.md") if l.startswith("|")]
+rows = [c for c in cells if c[1].strip()[:1].isdigit() or c[1].strip().startswith(">=")]
 assert sum(int(c[2]) for c in rows) == 7, rows
 registered = sum(p["registered"] == "1" for p in bench if p["consecutive"] == "0")
 assert sum(int(c[4]) for c in rows) == registered, (rows, registered)
