@@ -367,9 +367,9 @@ std::string front_end_name(FrontEnd front_end) { return front_end == FrontEnd::F
 
 void declare_estimator_flags(Parser& p, RegistrarConfig& c, std::string& estimator, std::string& sc2_input) {
   p.choice("--estimator", estimator, {"ransac", "sc2", "both", "mac", "all"},
-           "ransac: PCL RANSAC; sc2: compatibility-guided (SC2-PCR-style, RANSAC as fallback); both: ransac and sc2, "
-           "the one with more inliers; mac: maximal cliques (MAC-style, RANSAC as fallback); all: ransac, sc2 and mac, "
-           "the most inliers");
+           "mac: maximal cliques (MAC-style) verified over the --mac-verify-candidates, RANSAC as fallback; ransac: "
+           "PCL RANSAC alone; sc2: compatibility-guided (SC2-PCR-style, RANSAC as fallback); both: ransac and sc2, "
+           "the one with more inliers; all: ransac, sc2 and mac, the most inliers");
   p.choice("--sc2-input", sc2_input, {"mutual", "topk"},
            "sc2: graph from the mutual matches, or from the top-k candidates of both directions");
   p.option("--sc2-k", c.candidates.k, 1, 64, "sc2 --sc2-input topk: nearest neighbours per keypoint and direction");
@@ -400,8 +400,8 @@ void declare_estimator_flags(Parser& p, RegistrarConfig& c, std::string& estimat
   p.option("--mac-max-hypotheses", c.mac.max_hypotheses, 1, 1000000,
            "mac: node-guided cliques fitted and verified, heaviest first");
   p.option("--mac-verify-candidates", c.mac_verify_candidates, 0, 64,
-           "mac: verify its clique fits over the top-K candidates of both directions (one more matching pass; 0: "
-           "over the mutual matches)");
+           "mac: verify its clique fits over the top-K candidates of both directions (K <= 3: taken from the "
+           "mutual matching's own pass, more: one more pass; 0: over the mutual matches, plain MAC)");
   p.option("--verify-top-k", c.verify.top_k, 0, 10000,
            "cloud-level verification: each estimator's best K distinct hypotheses (and its result), refit, compete "
            "by surface overlap (0: off, the inlier count decides; default 0, and 10 at street scale R >= 0.78 m)");

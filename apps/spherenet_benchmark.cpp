@@ -23,7 +23,7 @@ struct Options {
   std::string dataset_type = "3dmatch";
   std::string benchmark = "3DMatch";
   std::string noise = "none";
-  std::string estimator = "ransac", sc2_input = "mutual";
+  std::string estimator = to_string(RegistrarConfig{}.estimator), sc2_input = "mutual";
   std::string front_end = cli::front_end_name(kDefaultFrontEnd);
   std::vector<std::string> methods = {"fpfh"};
   float radius = 0.f;  // --radius: 0 = each model's own R and the default distances
@@ -80,7 +80,7 @@ void declare_settings(cli::Parser& p, Options& o) {
            "RANSAC degenerate-sample rule: sample points at least this far apart in source and target (m); 0 = "
            "PCL's rule (farther than the correspondences' mean principal std)");
   p.option("--ransac-threshold", r.ransac.inlier_threshold, cli::between(1e-4, 1e3),
-           "RANSAC inlier threshold in metres (KITTI: e.g. 0.6)");
+           "inlier threshold (m) of the estimators' verification (RANSAC, SC2, MAC; KITTI: e.g. 0.6)");
   p.option("--fpfh-voxel", r.fpfh.voxel_size, cli::between(1e-4, 1e3),
            "FPFH surface voxel in metres (KITTI: e.g. 0.3)");
   p.option("--scnn-voxel", r.keypoint_voxel_size, cli::off_or(1e-4, 1e3),
@@ -172,6 +172,7 @@ int run(int argc, char** argv) {
     apply_scale(r, o.radius);
     if (parser.given("--ransac-threshold")) r.ransac.inlier_threshold = given.ransac.inlier_threshold;
     if (parser.given("--verify-top-k")) r.verify.top_k = given.verify.top_k;
+    if (!parser.given("--estimator")) o.estimator = to_string(r.estimator);  // the scale's; finish() parses it
     if (parser.given("--fpfh-voxel")) r.fpfh.voxel_size = given.fpfh.voxel_size;
   }
   finish(o);

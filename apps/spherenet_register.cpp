@@ -26,7 +26,7 @@ enum ExitCode { kOk = 0, kInternal = 1, kBadInput = 2, kUntrusted = 3, kNoTransf
 struct Options {
   RegistrarConfig config;
   std::string descriptor = "scnn";
-  std::string estimator = "ransac", sc2_input = "mutual";
+  std::string estimator = to_string(RegistrarConfig{}.estimator), sc2_input = "mutual";
   std::string front_end = cli::front_end_name(kDefaultFrontEnd);
   bool bf16 = false, fp32 = false, no_mutual = false, strict = false, quiet = false;
   std::string radius = "auto", preset;
@@ -64,8 +64,9 @@ void declare(cli::Parser& p, Options& o) {
   p.flag("--no-mutual", o.no_mutual, "keep every nearest neighbour, not only mutual ones");
   cli::declare_estimator_flags(p, c, o.estimator, o.sc2_input);
   cli::declare_front_end_flag(p, o.front_end);
-  p.option("--iterations", c.ransac.max_iterations, 1, 100000000, "RANSAC iterations cap");
-  p.option("--threshold", c.ransac.inlier_threshold, cli::between(1e-4, 1e3), "RANSAC inlier threshold (m)");
+  p.option("--iterations", c.ransac.max_iterations, 1, 100000000, "RANSAC iterations cap (RANSAC, or the fallback)");
+  p.option("--threshold", c.ransac.inlier_threshold, cli::between(1e-4, 1e3),
+           "inlier threshold (m) of the estimators' verification (RANSAC, SC2, MAC)");
   p.flag("--icp", c.refine_icp, "refine with point-to-plane ICP on the full clouds");
   p.option("--min-inliers", c.trust.min_inliers, 3, 100000000,
            "trust rule: at least N matches within --trust-distance of the estimate");
@@ -146,6 +147,7 @@ RegistrarConfig scaled_config(const Options& o, const cli::Parser& p, float radi
   apply_scale(c, radius);
   if (p.given("--threshold")) c.ransac.inlier_threshold = o.config.ransac.inlier_threshold;
   if (p.given("--verify-top-k")) c.verify.top_k = o.config.verify.top_k;
+  if (p.given("--estimator")) c.estimator = o.config.estimator;
   if (p.given("--fpfh-voxel")) c.fpfh.voxel_size = o.config.fpfh.voxel_size;
   if (p.given("--trust-distance")) c.trust.inlier_distance = o.config.trust.inlier_distance;
   if (p.given("--min-spread")) c.trust.min_spread = o.config.trust.min_spread;

@@ -107,6 +107,8 @@ def main() -> int:
     ap.add_argument("--models", default="", help="comma-separated model files: one 'SCNN auto <name>' row each")
     ap.add_argument("--extra", default="", help="more spherenet_register arguments for the SCNN rows, e.g. "
                                                  "'--front-end reference'")
+    ap.add_argument("--extra-all", default="", help="more spherenet_register arguments for every row, e.g. "
+                                                     "'--estimator ransac'")
     args = ap.parse_args()
     methods = [m for m in METHODS if not args.methods or m[0] in args.methods.split(",")]
     for model in filter(None, args.models.split(",")):
@@ -148,6 +150,7 @@ def main() -> int:
                     cmd += ["--threads", str(args.threads)]
                 if args.extra and "scnn" in flags:
                     cmd += args.extra.split()
+                cmd += args.extra_all.split()
                 t0 = time.time()
                 p = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
                 seconds = time.time() - t0

@@ -34,8 +34,8 @@ cvariants=("v_sc2v10c3i:--estimator sc2 --verify-top-k 10 --verify-candidates 3 
 # Maximal cliques (MAC) and all three estimators, without and with the best verification; baselines re-run in
 # the same session (m* parts, THREADS=1).
 mvariants=("m_ransac:--estimator ransac" "m_bothv10c3i:--estimator both --verify-top-k 10 --verify-candidates 3 --verify-inliers-only"
-           "m_mac:--estimator mac" "m_macv10c3i:--estimator mac --verify-top-k 10 --verify-candidates 3 --verify-inliers-only"
-           "m_all:--estimator all" "m_allv10c3i:--estimator all --verify-top-k 10 --verify-candidates 3 --verify-inliers-only"
+           "m_mac:--estimator mac --mac-verify-candidates 0" "m_macv10c3i:--estimator mac --mac-verify-candidates 0 --verify-top-k 10 --verify-candidates 3 --verify-inliers-only"
+           "m_all:--estimator all --mac-verify-candidates 0" "m_allv10c3i:--estimator all --mac-verify-candidates 0 --verify-top-k 10 --verify-candidates 3 --verify-inliers-only"
            "m_macc3:--estimator mac --mac-verify-candidates 3"
            "m_macc3cov:--estimator mac --mac-verify-candidates 3 --mac-coverage-cell 0.1")
 # MONLY="m_mac m_macv10c3i": only these of mvariants (the machine is shared; a full m* part is ~1 h per set).

@@ -8,7 +8,8 @@
 #   spherenet_synth --mode outdoor --out data_gen/outdoor_test_777 --scans 180 --seed 777
 #   spherenet_synth --mode outdoor --out data_gen/outdoor_test_778 --sequences 3 --scans 180 --seed 778
 # Default models: models/spherenet_default.pt (indoor) and models/spherenet_outdoor.pt.
-# EXTRA='ARGS': more spherenet_benchmark arguments for every run (e.g. '--front-end reference').
+# EXTRA='ARGS': more spherenet_benchmark arguments for every run (e.g. '--front-end reference'); THREADS=N
+# threads per run (default 2).
 set -eu
 root=$(cd "$(dirname "$0")/.." && pwd)
 build=${1:?build dir}
@@ -25,7 +26,7 @@ run() {  # name dataset sequences args...
   shift 3
   echo "== $name" >&2
   "$build/spherenet_benchmark" --dataset "$dataset" --dataset-type kitti --kitti-sequences "$seqs" --no-kitti-icp \
-    --methods "$methods" --keypoints 5000 --seed 42 --threads 2 --no-progress --cache "$out/cache" \
+    --methods "$methods" --keypoints 5000 --seed 42 --threads "${THREADS:-2}" --no-progress --cache "$out/cache" \
     --out "$out/$name" ${EXTRA:-} "$@" >"$out/$name.log" 2>&1 || { echo "FAILED $name" >&2; tail -5 "$out/$name.log" >&2; }
   grep -E "KITTI +kp=" "$out/$name.log" >&2 || true
 }

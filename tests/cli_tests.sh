@@ -136,6 +136,12 @@ if [ ! -e "$tmp/b" ]; then pass=$((pass + 1)); else fail=$((fail + 1)); echo "FA
 # 0.05; a near-tied row may move one mutual match), and its run column sums to the run's registered pairs.
 check "benchmark for the ceiling" 0 "$bench" --dataset "$mini" --methods fpfh --benchmark 3DLoMatch --keypoints 1000 \
   --tau1 0.05 --cache "$tmp/cc_cache" --out "$tmp/cc_run" --no-progress
+# The run's estimator is the default (MAC over the top-3 candidates) indoors, RANSAC at street scale unless given.
+if grep -q "^\* estimator: mac (" "$tmp/cc_run/summary.md"; then pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: benchmark default estimator"; fi
+check "benchmark street scale" 0 "$bench" --dataset "$mini" --methods fpfh --benchmark 3DLoMatch --keypoints 250 \
+  --max-pairs 1 --radius 2.0 --out "$tmp/street_run" --no-progress
+if grep -q "^\* estimator: ransac;" "$tmp/street_run/summary.md"; then pass=$((pass + 1)); else
+  fail=$((fail + 1)); echo "FAIL: benchmark street estimator"; grep estimator "$tmp/street_run/summary.md"; fi
 check "candidate_ceiling" 0 /usr/bin/python3 "$src/scripts/candidate_ceiling.py" --dataset "$mini" --cache "$tmp/cc_cache" \
   --runs "$tmp/cc_run" --csv "$tmp/cc.csv"
 cp "$tmp/out" "$tmp/cc.md"
@@ -208,10 +214,18 @@ check "auto scale" 0 "$reg" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --descri
   --output "$tmp/scale.json"
 contains "auto scale" "scale: R = 0.300 m (auto:"
 contains "auto scale" "RANSAC threshold 0.050 m, FPFH voxel 0.050 m"
+contains "auto scale" "estimator: mac$"  # the default (issue 11): MAC over the top-3 candidates, no fallback here
+check "estimator ransac" 0 "$reg" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --descriptor fpfh --keypoints 500 \
+  --estimator ransac
+contains "estimator ransac" "estimator: ransac$"
 if grep -q '"radius_m": 0.3' "$tmp/scale.json"; then pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: radius in JSON"; fi
 check "preset outdoor" 0 "$reg" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --descriptor fpfh --keypoints 500 \
   --preset outdoor
 contains "preset outdoor" "scale: R = 2.000 m (--preset outdoor); RANSAC threshold 0.333 m, FPFH voxel 0.333 m; verification of the best 10 poses"
+contains "preset outdoor" "estimator: ransac$"  # street scale: RANSAC with the verification
+check "preset outdoor, estimator given" 0 "$reg" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --descriptor fpfh \
+  --keypoints 500 --preset outdoor --estimator mac
+contains "preset outdoor, estimator given" "estimator: .*mac"  # MAC, or its RANSAC fallback named as such
 check "preset outdoor, verification off" 0 "$reg" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --descriptor fpfh \
   --keypoints 500 --preset outdoor --verify-top-k 0
 if grep -q "verification of the best" "$tmp/out"; then fail=$((fail + 1)); echo "FAIL: --verify-top-k 0 kept verification"; else pass=$((pass + 1)); fi

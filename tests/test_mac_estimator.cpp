@@ -35,6 +35,7 @@ RegistrarConfig registrar_config(EstimatorKind kind, int threads = 2) {
   RegistrarConfig rc;
   rc.descriptor = DescriptorKind::Fpfh;  // no model to load; align(Features) only matches and estimates
   rc.estimator = kind;
+  rc.mac_verify_candidates = 0;  // plain MAC over the mutual matches; the default (3) has its own test
   rc.num_threads = threads;
   rc.trust.min_inlier_ratio = 0.02;  // the pairs below have 3% true correspondences
   return rc;
@@ -434,6 +435,31 @@ TEST(MacEstimator, RegistrarMacAndAllRecordTheWinnerAndItsEvidence) {
       std::string::npos)
       << vj;
   EXPECT_NE(vj.find("\"verify\": "), std::string::npos) << vj;  // stage time
+}
+
+TEST(MacEstimator, TheDefaultIsMacVerifiedOverTheTopThreeCandidates) {
+  // Issue 11: the default estimator is MAC with its clique fits counted over the top-3 candidates of both
+  // directions, RANSAC its fallback. On the pair RANSAC misses, the default configuration finds the pose.
+  const RegistrarConfig defaults;
+  EXPECT_EQ(defaults.estimator, EstimatorKind::Mac);
+  EXPECT_EQ(defaults.mac_verify_candidates, 3);
+  const Synthetic s = make_low_overlap(1300, 40, 1.0f, 91);
+  const auto [src, tgt] = as_features(s, 92);
+  RegistrarConfig rc = defaults;
+  rc.descriptor = DescriptorKind::Fpfh;  // no model to load
+  rc.num_threads = 2;
+  rc.trust.min_inlier_ratio = 0.02;
+  const RegistrationResult r = Registrar(rc).align(src, tgt);
+  ASSERT_TRUE(r.converged);
+  EXPECT_EQ(r.estimator_requested, EstimatorKind::Mac);
+  EXPECT_EQ(r.estimator, EstimatorKind::Mac);
+  EXPECT_TRUE(close_to(r.T_target_source, s.T));
+  EXPECT_TRUE(r.trusted);
+  EXPECT_EQ(r.num_correspondences, 1300);  // the inliers index the mutual matches
+  EXPECT_EQ(r.inliers, registration_inliers(s.source, s.target, r.correspondences, r.T_target_source, kThreshold));
+  rc.estimator = EstimatorKind::Ransac;
+  const RegistrationResult ransac = Registrar(rc).align(src, tgt);
+  EXPECT_FALSE(ransac.converged && close_to(ransac.T_target_source, s.T));
 }
 
 TEST(MacEstimator, RegistrarMacFallsBackToRansacWithoutAClique) {

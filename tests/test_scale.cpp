@@ -55,15 +55,18 @@ TEST(Scale, EveryDistanceFollowsTheRadius) {
   EXPECT_THROW(apply_radius(c, std::numeric_limits<float>::quiet_NaN()), InputError);
 }
 
-TEST(Scale, StreetScaleTurnsOnVerification) {
+TEST(Scale, StreetScaleTurnsOnVerificationWithRansac) {
   RegistrarConfig room, street, edge;
   apply_scale(room, 0.6f);
   EXPECT_EQ(room.verify.top_k, 0);
+  EXPECT_EQ(room.estimator, EstimatorKind::Mac);  // the default below street scale
   apply_scale(street, 2.0f);
   EXPECT_EQ(street.verify.top_k, kStreetVerifyTopK);
+  EXPECT_EQ(street.estimator, EstimatorKind::Ransac);
   EXPECT_FLOAT_EQ(street.ransac.inlier_threshold, 2.0f / 6.f);  // and every distance, as apply_radius
   apply_scale(edge, kStreetRadius);
   EXPECT_EQ(edge.verify.top_k, kStreetVerifyTopK);
+  EXPECT_EQ(edge.estimator, EstimatorKind::Ransac);
   EXPECT_EQ(nearest_model_radius(kStreetRadius * 1.001f, {0.30f, 2.0f}), 1);  // the same border as the models'
   EXPECT_EQ(nearest_model_radius(kStreetRadius * 0.999f, {0.30f, 2.0f}), 0);
 }

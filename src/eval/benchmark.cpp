@@ -574,7 +574,8 @@ BenchmarkReport run_benchmark(const BenchmarkConfig& cfg) {
                             (cfg.registrar.mac_verify_candidates > 0
                                  ? ", verified over the top-" + std::to_string(cfg.registrar.mac_verify_candidates) +
                                        " candidates (prescreen share " +
-                                       std::to_string(cfg.registrar.mac.prescreen_share) + ")"
+                                       std::to_string(cfg.registrar.mac.prescreen_share) + ", verified cap " +
+                                       std::to_string(cfg.registrar.mac.max_verified) + ")"
                                  : std::string())
                       : std::string()) +
                  ")") +

@@ -67,7 +67,10 @@ void apply_radius(RegistrarConfig& config, float radius) {
 
 void apply_scale(RegistrarConfig& config, float radius) {
   apply_radius(config, radius);
-  if (radius >= kStreetRadius) config.verify.top_k = kStreetVerifyTopK;
+  if (radius >= kStreetRadius) {
+    config.verify.top_k = kStreetVerifyTopK;
+    config.estimator = EstimatorKind::Ransac;
+  }
 }
 
 ScalePreset parse_scale_preset(const std::string& name) {

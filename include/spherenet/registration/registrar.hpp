@@ -2,7 +2,8 @@
 #pragma once
 // The pipeline: a thin object over the modules, configured by one plain struct.
 //   cloud -> [voxel grid] -> keypoints -> descriptors (SCNN: patches/LRF/spherical voxels/TorchScript;
-//   FPFH: PCL) -> mutual matching -> correspondence RANSAC -> [ICP] -> RegistrationResult
+//   FPFH: PCL) -> mutual matching (+ top-3 candidates) -> maximal-clique estimator verified by PCL's
+//   correspondence model, PCL RANSAC its fallback (or RANSAC / SC2) -> [ICP] -> RegistrationResult
 #include <spherenet/features/fpfh.hpp>
 #include <spherenet/features/scnn_model.hpp>
 #include <spherenet/features/spheroid_generator.hpp>
@@ -77,14 +78,18 @@ struct RegistrarConfig {
   FrontEnd front_end = kDefaultFrontEnd;  ///< SCNN patch front end (spheroid_generator.hpp)
   MatcherConfig matcher;
   RansacConfig ransac;
-  EstimatorKind estimator = EstimatorKind::Ransac;  ///< see EstimatorKind; ransac.inlier_threshold is the
-                                                    ///< verification threshold of every estimator
-  CompatConfig compat;                              ///< the SC2 estimator's settings
-  MacConfig mac;                                    ///< the MAC estimator's settings
-  int mac_verify_candidates = 0;  ///< > 0: MAC's clique fits are verified (and the winner refit) over the top-k
-                                  ///< candidates of both directions (match_candidates, one more matching pass)
-                                  ///< instead of the mutual matches; its inliers are then re-counted over the
-                                  ///< mutual matches (fewer than 3: no MAC result). 0: the mutual matches
+  /// see EstimatorKind; ransac.inlier_threshold is the verification threshold of every estimator. Default: MAC
+  /// verified over the top-3 candidates (RANSAC its fallback): on four synthetic low-overlap sets it registered
+  /// 6-26 points more than RANSAC and more real pairs of 3dmatch-mini and the bunny scans, at a fraction of
+  /// RANSAC's cost (README "Low overlap", issue 11). apply_scale() sets RANSAC at street scale.
+  EstimatorKind estimator = EstimatorKind::Mac;
+  CompatConfig compat;            ///< the SC2 estimator's settings
+  MacConfig mac;                  ///< the MAC estimator's settings
+  int mac_verify_candidates = 3;  ///< > 0: MAC's clique fits are verified (and the winner refit) over the top-k
+                                  ///< candidates of both directions (match_candidates; for k <= 3 the same pass
+                                  ///< as the mutual matching) instead of the mutual matches; its inliers are then
+                                  ///< re-counted over the mutual matches (fewer than 3: no MAC result). 0: the
+                                  ///< mutual matches
   CompatInput compat_input = CompatInput::Mutual;  ///< the SC2 and MAC estimators' correspondences
   CandidateConfig candidates;                      ///< TopK: neighbours per keypoint and direction
   VerifyConfig verify;                             ///< cloud-level verification (pose_verifier.hpp), off
@@ -126,7 +131,8 @@ struct Features {
 };
 
 struct RegistrationResult {
-  bool converged = false;  ///< RANSAC found a model; if false, T_target_source is not a result
+  /// the estimator (or its RANSAC fallback) found a model; if false, T_target_source is not a result
+  bool converged = false;
   Eigen::Matrix4d T_target_source = Eigen::Matrix4d::Identity();  ///< maps source points into the target frame
   int num_source_keypoints = 0;
   int num_target_keypoints = 0;

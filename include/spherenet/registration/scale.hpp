@@ -43,7 +43,10 @@ constexpr float kStreetRadius = 0.7746f;
 constexpr int kStreetVerifyTopK = 10;
 
 /// apply_radius(), then the defaults of the radius' domain: at street scale (radius >= kStreetRadius)
-/// verify.top_k = kStreetVerifyTopK. What the apps call; an explicit flag still wins.
+/// verify.top_k = kStreetVerifyTopK and the estimator is PCL RANSAC, not the default MAC over the top-3
+/// candidates: on the street validation sequences (seed 301, 37 pairs, 5000 keypoints, R = 2.0 m, verification
+/// of the best 10) RANSAC registered 34 (SCNN outdoor model) / 34 (FPFH) pairs, MAC 31 / 34 (README "Scale").
+/// What the apps call; an explicit flag still wins.
 void apply_scale(RegistrarConfig& config, float radius);
 
 /// Named scales for people who know their data: object (tabletop objects, R = 0.05 m nominal), indoor (rooms,
