@@ -376,11 +376,11 @@ void declare_estimator_flags(Parser& p, RegistrarConfig& c, std::string& estimat
   p.option("--sc2-max-candidates", c.compat.max_candidates, 3, 20000,
            "sc2: at most this many correspondences in the graph (best first; cost grows as N^2)");
   p.option("--sc2-tau-ratio", c.compat.compatibility_ratio, between(0.1, 20.0),
-           "sc2: pair compatibility threshold = this x the RANSAC threshold");
+           "sc2: pair compatibility threshold = this x the inlier threshold");
   p.option("--mac-max-candidates", c.mac.max_candidates, 3, 20000,
            "mac: at most this many correspondences in the graph (best first)");
   p.option("--mac-tau-ratio", c.mac.compatibility_ratio, between(0.1, 20.0),
-           "mac: pair compatibility threshold = this x the RANSAC threshold");
+           "mac: pair compatibility threshold = this x the inlier threshold");
   p.option("--mac-min-common", c.mac.min_common, 0, 100000,
            "mac: an edge needs at least this many candidates compatible with both ends (0: first-order graph)");
   p.option("--mac-max-calls", c.mac.max_calls_per_node, 1, 100000000,
@@ -406,9 +406,9 @@ void declare_estimator_flags(Parser& p, RegistrarConfig& c, std::string& estimat
            "cloud-level verification: each estimator's best K distinct hypotheses (and its result), refit, compete "
            "by surface overlap (0: off, the inlier count decides; default 0, and 10 at street scale R >= 0.78 m)");
   p.option("--verify-distance-ratio", c.verify.distance_ratio, between(0.1, 20.0),
-           "verification: overlap distance = this x the RANSAC threshold");
+           "verification: overlap distance = this x the inlier threshold");
   p.option("--verify-voxel-ratio", c.verify.voxel_ratio, between(0.0, 20.0),
-           "verification: surfaces voxel-downsampled at this x the RANSAC threshold (0: full clouds)");
+           "verification: surfaces voxel-downsampled at this x the inlier threshold (0: full clouds)");
   p.option("--verify-min-variation", c.verify.min_variation, between(0.0, 1.0),
            "verification: only points whose surface variation is at least this score (0: all; planes ~0)");
   p.option("--verify-min-inlier-share", c.verify.min_inlier_share, between(0.0, 1.0),

@@ -72,7 +72,7 @@ void declare_settings(cli::Parser& p, Options& o) {
   p.option("--sc2-k2", r.compat.k2, 3, 1000, "sc2: stage-2 consensus size");
   p.flag("--sc2-local-refit", r.compat.local_refit, "sc2: refit every hypothesis on its own inliers once");
   p.option("--radius", o.radius, cli::off_or(1e-4, 1e3),
-           "support radius R (m) for every method; the RANSAC threshold, FPFH voxel, ICP and trust distances follow it "
+           "support radius R (m) for every method; the inlier threshold, FPFH voxel, ICP and trust distances follow it "
            "as in spherenet_register (an explicit --ransac-threshold / --fpfh-voxel wins); 0 = the models' own R and "
            "the defaults (scripts/radius_sweep.sh sweeps it)");
   p.option("--ransac-iterations", r.ransac.max_iterations, 1, 100000000, "RANSAC iterations");

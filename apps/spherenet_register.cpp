@@ -41,7 +41,7 @@ void declare(cli::Parser& p, Options& o) {
   p.positionals(o.clouds, 2, 2, "SOURCE and TARGET");
   p.section("scale (one number sets every distance default)");
   p.option("--radius", o.radius, "R|auto",
-           "support radius R of the descriptor (m); the RANSAC threshold, FPFH voxel, ICP and trust distances "
+           "support radius R of the descriptor (m); the inlier threshold, FPFH voxel, ICP and trust distances "
            "follow it (R/6, R/6, R/12 and R/6, R/6 and R/3: 0.05 m etc. at R = 0.30 m) unless given explicitly. "
            "auto: from the smaller cloud's extent, the model's own R unless the data is more than 2x off [auto]");
   p.choice("--preset", o.preset, {"object", "indoor", "outdoor"},
@@ -231,7 +231,7 @@ int run(int argc, char** argv) {
     if (registrar.model())
       std::cout << " (" << registrar.model()->info().name << ", " << registrar.model()->path() << ")";
     std::cout << "\nscale: R = " << std::fixed << std::setprecision(3) << scale.radius << " m (" << scale.reason
-              << "); RANSAC threshold " << config.ransac.inlier_threshold << " m";
+              << "); inlier threshold " << config.ransac.inlier_threshold << " m";
     if (config.descriptor == DescriptorKind::Fpfh) std::cout << ", FPFH voxel " << config.fpfh.voxel_size << " m";
     if (config.verify.top_k > 0) std::cout << "; verification of the best " << config.verify.top_k << " poses";
     std::cout << std::defaultfloat;

@@ -213,7 +213,7 @@ contains "microbench compare" "ratio scnn/fpfh"
 check "auto scale" 0 "$reg" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --descriptor fpfh --keypoints 500 \
   --output "$tmp/scale.json"
 contains "auto scale" "scale: R = 0.300 m (auto:"
-contains "auto scale" "RANSAC threshold 0.050 m, FPFH voxel 0.050 m"
+contains "auto scale" "inlier threshold 0.050 m, FPFH voxel 0.050 m"
 contains "auto scale" "estimator: mac$"  # the default (issue 11): MAC over the top-3 candidates, no fallback here
 check "estimator ransac" 0 "$reg" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --descriptor fpfh --keypoints 500 \
   --estimator ransac
@@ -221,7 +221,7 @@ contains "estimator ransac" "estimator: ransac$"
 if grep -q '"radius_m": 0.3' "$tmp/scale.json"; then pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: radius in JSON"; fi
 check "preset outdoor" 0 "$reg" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --descriptor fpfh --keypoints 500 \
   --preset outdoor
-contains "preset outdoor" "scale: R = 2.000 m (--preset outdoor); RANSAC threshold 0.333 m, FPFH voxel 0.333 m; verification of the best 10 poses"
+contains "preset outdoor" "scale: R = 2.000 m (--preset outdoor); inlier threshold 0.333 m, FPFH voxel 0.333 m; verification of the best 10 poses"
 contains "preset outdoor" "estimator: ransac$"  # street scale: RANSAC with the verification
 check "preset outdoor, estimator given" 0 "$reg" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --descriptor fpfh \
   --keypoints 500 --preset outdoor --estimator mac
@@ -231,7 +231,7 @@ check "preset outdoor, verification off" 0 "$reg" "$ex/cloud_bin_6.ply" "$ex/clo
 if grep -q "verification of the best" "$tmp/out"; then fail=$((fail + 1)); echo "FAIL: --verify-top-k 0 kept verification"; else pass=$((pass + 1)); fi
 check "radius with explicit threshold" 0 "$reg" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --descriptor fpfh \
   --keypoints 500 --radius 0.6 --threshold 0.07
-contains "radius with explicit threshold" "scale: R = 0.600 m (--radius); RANSAC threshold 0.070 m, FPFH voxel 0.100 m"
+contains "radius with explicit threshold" "scale: R = 0.600 m (--radius); inlier threshold 0.070 m, FPFH voxel 0.100 m"
 # With no --model the bundled model trained nearest the run's scale is used: a model dir with an indoor
 # (R 0.3) and an outdoor (R 2.0) fixture; the exit code of random weights does not matter here.
 if [ -f "$fixtures/tiny_scnn_r2.pt" ]; then

@@ -547,7 +547,7 @@ BenchmarkReport run_benchmark(const BenchmarkConfig& cfg) {
     }
   if (cfg.registrar.radius > 0.f)
     report.notes.push_back("scale: support radius R = " + std::to_string(cfg.registrar.radius) +
-                           " m for every method (RANSAC threshold " +
+                           " m for every method (inlier threshold " +
                            std::to_string(cfg.registrar.ransac.inlier_threshold) + " m, FPFH voxel " +
                            std::to_string(cfg.registrar.fpfh.voxel_size) + " m)");
   // The estimator is not a column of the reports: say it, and how often SC2's hypothesis was kept.
