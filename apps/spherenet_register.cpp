@@ -260,7 +260,8 @@ int run(int argc, char** argv) {
                 << "%, >= " << rule.min_spread << " m)\n";
       if (have_gt) std::cout << std::setprecision(3) << "RRE: " << rre << " deg   RTE: " << rte << " m\n";
     } else {
-      std::cout << "no transform found (" << to_string(config.estimator) << " found no consistent model)\n";
+      std::cout << "no transform found (" << to_string(config.estimator)
+                << (result.estimator_fallback ? " and its RANSAC fallback" : "") << " found no consistent model)\n";
     }
     std::cout << std::setprecision(3) << "times (s): load " << load_s;
     for (const auto& [name, s] : stage_time_list(result.times)) std::cout << ", " << name << " " << s;

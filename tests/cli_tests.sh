@@ -199,7 +199,7 @@ if echo "$near $far" | awk '{ exit !($2 - $8 < 0.1 && $8 - $2 < 0.1 && $5 - $11 
 awk 'BEGIN { for (i = 0; i < 500; i++) printf "%f 0 0\n", i * 0.01 }' >"$tmp/line.xyz"
 # Every FPFH of a line is the same: exact matching keeps only the lowest-index ties, too few for a model.
 check "degenerate line" 4 "$reg" "$tmp/line.xyz" "$tmp/line.xyz" --descriptor fpfh
-contains "degenerate line" "no transform found"
+contains "degenerate line" "no transform found (mac and its RANSAC fallback found no consistent model)"
 if grep -q "\[pcl::" "$tmp/out"; then fail=$((fail + 1)); echo "FAIL: PCL messages leaked:"; head -3 "$tmp/out"; else
   pass=$((pass + 1)); fi
 
