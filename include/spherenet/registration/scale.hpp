@@ -5,7 +5,7 @@
 // default model), so objects, rooms and streets differ by R alone:
 //
 //   distance                         ratio    at R = 0.30 m
-//   RANSAC / SC2 inlier threshold    R / 6    0.05 m
+//   estimators' inlier threshold     R / 6    0.05 m   (RANSAC, SC2, MAC)
 //   FPFH surface voxel               R / 6    0.05 m   (normal radius 2x, feature radius 5x the voxel)
 //   ICP voxel                        R / 12   0.025 m
 //   ICP correspondence distance      R / 6    0.05 m
