@@ -72,8 +72,10 @@ void declare_settings(cli::Parser& p, Options& o) {
   p.option("--sc2-k2", r.compat.k2, 3, 1000, "sc2: stage-2 consensus size");
   p.flag("--sc2-local-refit", r.compat.local_refit, "sc2: refit every hypothesis on its own inliers once");
   p.option("--radius", o.radius, cli::off_or(1e-4, 1e3),
-           "support radius R (m) for every method; the inlier threshold, FPFH voxel, ICP and trust distances follow it "
-           "as in spherenet_register (an explicit --ransac-threshold / --fpfh-voxel wins); 0 = the models' own R and "
+           "support radius R (m) for every method; the inlier threshold, FPFH and SCNN keypoint voxels, ICP and trust "
+           "distances follow it "
+           "as in spherenet_register (an explicit --ransac-threshold / --fpfh-voxel / --scnn-voxel wins); 0 = the "
+           "models' own R and "
            "the defaults (scripts/radius_sweep.sh sweeps it)");
   p.option("--ransac-iterations", r.ransac.max_iterations, 1, 100000000, "RANSAC iterations");
   p.option("--ransac-min-sample-distance", r.ransac.min_sample_distance, cli::off_or(1e-4, 1e3),
@@ -84,7 +86,10 @@ void declare_settings(cli::Parser& p, Options& o) {
   p.option("--fpfh-voxel", r.fpfh.voxel_size, cli::between(1e-4, 1e3),
            "FPFH surface voxel in metres (KITTI: e.g. 0.3)");
   p.option("--scnn-voxel", r.keypoint_voxel_size, cli::off_or(1e-4, 1e3),
-           "SCNN: downsample before sampling keypoints (0 = off)");
+           "SCNN: sample keypoints on a copy downsampled to this voxel (m; R/6 with --radius; 0 = on the full cloud)");
+  p.option("--scnn-voxel-min-points", r.keypoint_voxel_min_points, 0, 1000000,
+           "SCNN: a voxel of that copy needs this many points (0: from the cloud's density, up to 3, so stray points "
+           "are not keypoints; 1: every voxel)");
   p.option("--tau1", c.thresholds.inlier_distance, cli::positive(100.0), "inlier distance of IR/FMR in metres");
   // FMR counts IR > tau2: at tau2 = 1 no pair could pass, so the range stops short of it.
   p.option("--tau2", c.thresholds.inlier_ratio, cli::between(0.0, 0.99), "inlier-ratio threshold of FMR");
@@ -174,6 +179,7 @@ int run(int argc, char** argv) {
     if (parser.given("--verify-top-k")) r.verify.top_k = given.verify.top_k;
     if (!parser.given("--estimator")) o.estimator = to_string(r.estimator);  // the scale's; finish() parses it
     if (parser.given("--fpfh-voxel")) r.fpfh.voxel_size = given.fpfh.voxel_size;
+    if (parser.given("--scnn-voxel")) r.keypoint_voxel_size = given.keypoint_voxel_size;
   }
   finish(o);
   const BenchmarkConfig& cfg = o.config;

@@ -41,8 +41,9 @@ void declare(cli::Parser& p, Options& o) {
   p.positionals(o.clouds, 2, 2, "SOURCE and TARGET");
   p.section("scale (one number sets every distance default)");
   p.option("--radius", o.radius, "R|auto",
-           "support radius R of the descriptor (m); the inlier threshold, FPFH voxel, ICP and trust distances "
-           "follow it (R/6, R/6, R/12 and R/6, R/6 and R/3: 0.05 m etc. at R = 0.30 m) unless given explicitly. "
+           "support radius R of the descriptor (m); the inlier threshold, FPFH and keypoint voxels, ICP and trust "
+           "distances follow it (R/6, R/6, R/6, R/12 and R/6, R/6 and R/3: 0.05 m etc. at R = 0.30 m) unless given "
+           "explicitly. "
            "auto: from the smaller cloud's extent, the model's own R unless the data is more than 2x off [auto]");
   p.choice("--preset", o.preset, {"object", "indoor", "outdoor"},
            "a known scale instead of auto: object R = the auto estimate kept within 0.02-0.10 m, indoor 0.30 m, "
@@ -54,7 +55,10 @@ void declare(cli::Parser& p, Options& o) {
            "spherenet_default.pt, indoor R 0.30 m, or spherenet_outdoor.pt, street LiDAR R 2.0 m)");
   p.option("--keypoints", c.num_keypoints, 1, 10000000, "random keypoints per cloud (all points if fewer)");
   p.option("--voxel", c.keypoint_voxel_size, cli::off_or(1e-4, 1e3),
-           "scnn: sample keypoints on a copy downsampled to this voxel (m); 0 = on the full cloud");
+           "scnn: sample keypoints on a copy downsampled to this voxel (m) [R/6]; 0 = on the full cloud");
+  p.option("--voxel-min-points", c.keypoint_voxel_min_points, 0, 1000000,
+           "scnn: a voxel of that copy needs this many points (0: from the cloud's density, up to 3, so stray "
+           "points are not keypoints; 1: every voxel)");
   p.option("--fpfh-voxel", c.fpfh.voxel_size, cli::between(1e-4, 1e3),
            "fpfh: voxel of the surface (m); radii are 2x (normals) and 5x (FPFH) this");
   p.option("--batch", c.inference.batch_size, 1, 65536, "network batch size");
@@ -149,6 +153,7 @@ RegistrarConfig scaled_config(const Options& o, const cli::Parser& p, float radi
   if (p.given("--verify-top-k")) c.verify.top_k = o.config.verify.top_k;
   if (p.given("--estimator")) c.estimator = o.config.estimator;
   if (p.given("--fpfh-voxel")) c.fpfh.voxel_size = o.config.fpfh.voxel_size;
+  if (p.given("--voxel")) c.keypoint_voxel_size = o.config.keypoint_voxel_size;
   if (p.given("--trust-distance")) c.trust.inlier_distance = o.config.trust.inlier_distance;
   if (p.given("--min-spread")) c.trust.min_spread = o.config.trust.min_spread;
   return c;
@@ -233,6 +238,12 @@ int run(int argc, char** argv) {
     std::cout << "\nscale: R = " << std::fixed << std::setprecision(3) << scale.radius << " m (" << scale.reason
               << "); inlier threshold " << config.ransac.inlier_threshold << " m";
     if (config.descriptor == DescriptorKind::Fpfh) std::cout << ", FPFH voxel " << config.fpfh.voxel_size << " m";
+    if (config.descriptor == DescriptorKind::Scnn) {
+      if (config.keypoint_voxel_size > 0.f)
+        std::cout << ", keypoints from a " << config.keypoint_voxel_size << " m voxel copy";
+      else
+        std::cout << ", keypoints from the full cloud";
+    }
     if (config.verify.top_k > 0) std::cout << "; verification of the best " << config.verify.top_k << " poses";
     std::cout << std::defaultfloat;
     std::cout << "\nkeypoints: " << result.num_source_keypoints << " / " << result.num_target_keypoints

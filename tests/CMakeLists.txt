@@ -41,6 +41,7 @@ spherenet_add_test(test_io spherenet spherenet_pcl_deps)  # writes PCD/PLY with 
 spherenet_add_test(test_lrf spherenet)
 spherenet_add_test(test_voxelizer spherenet)
 spherenet_add_test(test_patches spherenet)
+spherenet_add_test(test_voxel_grid spherenet)
 spherenet_add_test(test_front_end spherenet)
 spherenet_add_test(test_matching spherenet)
 spherenet_add_test(test_ransac spherenet)

@@ -232,6 +232,13 @@ if grep -q "verification of the best" "$tmp/out"; then fail=$((fail + 1)); echo 
 check "radius with explicit threshold" 0 "$reg" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --descriptor fpfh \
   --keypoints 500 --radius 0.6 --threshold 0.07
 contains "radius with explicit threshold" "scale: R = 0.600 m (--radius); inlier threshold 0.070 m, FPFH voxel 0.100 m"
+# SCNN keypoints come from a voxel copy at R/6 that follows --radius; --voxel wins, 0 = the full cloud.
+check "scnn keypoint voxel" 0 "$reg" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --keypoints 300 --radius 0.6
+contains "scnn keypoint voxel" "keypoints from a 0.100 m voxel copy"
+check "scnn full-cloud keypoints" 0 "$reg" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --keypoints 300 --voxel 0 \
+  --voxel-min-points 1
+contains "scnn full-cloud keypoints" "keypoints from the full cloud"
+check "scnn bad voxel min points" 2 "$reg" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --voxel-min-points -2
 # With no --model the bundled model trained nearest the run's scale is used: a model dir with an indoor
 # (R 0.3) and an outdoor (R 2.0) fixture; the exit code of random weights does not matter here.
 if [ -f "$fixtures/tiny_scnn_r2.pt" ]; then

@@ -29,6 +29,7 @@ TEST(Scale, ReferenceRadiusGivesExactlyTheDefaults) {
   apply_radius(c, kReferenceRadius);
   EXPECT_EQ(c.ransac.inlier_threshold, defaults.ransac.inlier_threshold);
   EXPECT_EQ(c.fpfh.voxel_size, defaults.fpfh.voxel_size);
+  EXPECT_EQ(c.keypoint_voxel_size, defaults.keypoint_voxel_size);
   EXPECT_EQ(c.icp.voxel_size, defaults.icp.voxel_size);
   EXPECT_EQ(c.icp.max_correspondence_distance, defaults.icp.max_correspondence_distance);
   EXPECT_EQ(c.trust.inlier_distance, defaults.trust.inlier_distance);
@@ -42,6 +43,7 @@ TEST(Scale, EveryDistanceFollowsTheRadius) {
   apply_radius(c, 2.4f);  // 8x the reference
   EXPECT_FLOAT_EQ(c.ransac.inlier_threshold, 0.4f);
   EXPECT_FLOAT_EQ(c.fpfh.voxel_size, 0.4f);
+  EXPECT_FLOAT_EQ(c.keypoint_voxel_size, 0.4f);
   EXPECT_FLOAT_EQ(c.icp.voxel_size, 0.2f);
   EXPECT_FLOAT_EQ(c.icp.max_correspondence_distance, 0.4f);
   EXPECT_FLOAT_EQ(c.trust.inlier_distance, 0.4f);
@@ -49,6 +51,7 @@ TEST(Scale, EveryDistanceFollowsTheRadius) {
   EXPECT_NEAR(c.verify.same_translation, 0.8, 1e-6);
   EXPECT_EQ(c.verify.same_rotation_deg, RegistrarConfig{}.verify.same_rotation_deg);  // angles do not scale
   EXPECT_EQ(c.num_keypoints, RegistrarConfig{}.num_keypoints);                        // counts do not scale
+  EXPECT_EQ(c.keypoint_voxel_min_points, RegistrarConfig{}.keypoint_voxel_min_points);
   EXPECT_EQ(c.ransac.max_iterations, RegistrarConfig{}.ransac.max_iterations);
   EXPECT_THROW(apply_radius(c, 0.f), InputError);
   EXPECT_THROW(apply_radius(c, -1.f), InputError);

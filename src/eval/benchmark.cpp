@@ -235,6 +235,9 @@ std::string method_key(const MethodSpec& m, const RegistrarConfig& rc) {
     k << "|model=" << fs::absolute(path).string() << "|size=" << fs::file_size(path, ec)
       << "|mtime=" << (ec ? 0 : fs::last_write_time(path, ec).time_since_epoch().count())
       << "|vox=" << rc.keypoint_voxel_size << "|bf16=" << rc.inference.bf16;
+    // every voxel (1) was the only rule before the stray filter: absent then, so those caches stay valid
+    if (rc.keypoint_voxel_size > 0.f && rc.keypoint_voxel_min_points != 1)
+      k << "|vmin=" << rc.keypoint_voxel_min_points;
     if (rc.radius > 0.f) k << "|R=" << rc.radius;  // absent for the model's own R, so older caches stay valid
     if (rc.front_end == FrontEnd::Fast) k << "|front_end=fast";  // likewise absent for the reference
   }

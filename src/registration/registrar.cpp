@@ -256,7 +256,9 @@ Features Registrar::describe(const Points& cloud, std::uint64_t stream) const {
   // --voxel cloud but always cuts patches from the full-resolution cloud.
   const bool fpfh = config_.descriptor == DescriptorKind::Fpfh;
   const float voxel = fpfh ? config_.fpfh.voxel_size : config_.keypoint_voxel_size;
-  const Points downsampled = voxel > 0.f ? voxel_downsample(cloud, voxel) : Points();
+  const Points downsampled = voxel <= 0.f ? Points()
+                             : fpfh       ? voxel_downsample(cloud, voxel)
+                                    : voxel_downsample_surface(cloud, voxel, config_.keypoint_voxel_min_points).points;
   const Points& base = voxel > 0.f ? downsampled : cloud;
   f.times.downsample = watch.seconds();
   watch.reset();

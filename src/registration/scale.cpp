@@ -58,6 +58,7 @@ void apply_radius(RegistrarConfig& config, float radius) {
   config.radius = radius;
   config.ransac.inlier_threshold = RansacConfig{}.inlier_threshold * s;
   config.fpfh.voxel_size = FpfhConfig{}.voxel_size * s;
+  config.keypoint_voxel_size = RegistrarConfig{}.keypoint_voxel_size * s;
   config.icp.voxel_size = IcpConfig{}.voxel_size * s;
   config.icp.max_correspondence_distance = IcpConfig{}.max_correspondence_distance * s;
   config.trust.inlier_distance = TrustRule{}.inlier_distance * s;

@@ -68,8 +68,13 @@ struct RegistrarConfig {
   float radius = 0.f;      ///< support radius R (m) of the SCNN patches: 0 = the model's own (0.30 m for the default
                            ///< model). The distances below are absolute; apply_radius() (scale.hpp) sets them all
                            ///< from one R, choose_radius() picks R from the data.
-  float keypoint_voxel_size = 0.f;        ///< SCNN: keypoints are sampled on a copy downsampled to this voxel
-                                          ///< (0 = on the full cloud); patches always come from the full cloud
+  /// SCNN: keypoints are sampled on a copy of the cloud downsampled to this voxel (R / 6; 0 = on the full cloud),
+  /// so they spread over the surface instead of crowding where the sensor was close; patches always come from the
+  /// full cloud. Voxels of stray points are left out (keypoint_voxel_min_points). On synthetic low-overlap sets
+  /// this registered more pairs than the full cloud (README "Low overlap").
+  float keypoint_voxel_size = 0.05f;
+  int keypoint_voxel_min_points = 0;      ///< a voxel of the keypoint copy needs this many points (0: from the cloud's
+                                          ///< density, stray_voxel_min_points in voxel_grid.hpp; 1: every voxel)
   int num_keypoints = 5000;               ///< random keypoints per cloud (all points if fewer)
   std::uint64_t seed = 42;                ///< keypoints, patch sampling and RANSAC all derive from it
   int num_threads = 0;                    ///< OpenMP and libtorch threads; <= 0: resolve_threads (OMP_NUM_THREADS/all)

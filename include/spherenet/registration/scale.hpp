@@ -7,6 +7,7 @@
 //   distance                         ratio    at R = 0.30 m
 //   estimators' inlier threshold     R / 6    0.05 m   (RANSAC, SC2, MAC)
 //   FPFH surface voxel               R / 6    0.05 m   (normal radius 2x, feature radius 5x the voxel)
+//   SCNN keypoint voxel              R / 6    0.05 m   (keypoints are drawn from this voxel copy)
 //   ICP voxel                        R / 12   0.025 m
 //   ICP correspondence distance      R / 6    0.05 m
 //   trust rule inlier distance       R / 6    0.05 m
@@ -14,8 +15,8 @@
 //   verification: poses one apart    R / 3    0.10 m   (the other verification distances are ratios of the
 //                                                      inlier threshold)
 //
-// The SCNN keypoint voxel (off by default) and every count or ratio (keypoints, RANSAC iterations, trust
-// counts) do not depend on R.
+// Every count or ratio (keypoints, RANSAC iterations, trust counts, the keypoint voxels' minimum points) does
+// not depend on R.
 #include <spherenet/types.hpp>
 
 #include <string>

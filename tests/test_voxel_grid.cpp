@@ -1,0 +1,90 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// Voxel-grid downsampling, and the keypoint copy that leaves out the voxels of stray points.
+#include <spherenet/points/voxel_grid.hpp>
+#include <spherenet/util/random.hpp>
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+using namespace spherenet;
+
+namespace {
+
+// A 1 m x 1 m plane z = 0 sampled every `spacing` m (cell centres, so no point sits on a voxel border).
+Points plane(float spacing) {
+  Points p;
+  const int n = static_cast<int>(std::lround(1.0 / spacing));
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) p.emplace_back((i + 0.5f) * spacing, (j + 0.5f) * spacing, 0.f);
+  return p;
+}
+
+// The paper's Noise 3: `ratio` of the points, chosen by stride, displaced by N(0, sigma^2) per coordinate.
+Points with_outliers(Points p, double ratio, double sigma, std::uint64_t seed) {
+  Rng rng(seed);
+  const auto stride = static_cast<std::size_t>(std::lround(1.0 / ratio));
+  for (std::size_t i = 0; i < p.size(); i += stride)
+    for (int k = 0; k < 3; ++k) p[i][k] += static_cast<float>(sigma * rng.normal());
+  return p;
+}
+
+std::size_t off_plane(const Points& p) {
+  std::size_t n = 0;
+  for (const auto& q : p) n += std::abs(q.z()) > 0.01f;
+  return n;
+}
+
+}  // namespace
+
+TEST(VoxelGrid, OneCentroidPerOccupiedVoxelInVoxelOrder) {
+  const Points p = {{0.01f, 0.01f, 0.01f}, {0.2f, 0.f, 0.f}, {0.03f, 0.03f, 0.03f}, {-0.01f, 0.f, 0.f}};
+  const Points out = voxel_downsample(p, 0.05f);
+  ASSERT_EQ(out.size(), 3u);
+  EXPECT_FLOAT_EQ(out[0].x(), -0.01f);  // voxel (-1, 0, 0) first
+  EXPECT_TRUE(out[1].isApprox(Point(0.02f, 0.02f, 0.02f)));
+  EXPECT_FLOAT_EQ(out[2].x(), 0.2f);
+  EXPECT_EQ(voxel_downsample(p, 0.f).size(), p.size());  // <= 0 copies
+  EXPECT_THROW(voxel_downsample(p, std::nanf("")), InputError);
+}
+
+TEST(VoxelGrid, StrayVoxelThresholdIsHalfTheTypicalOccupancyWithinOneToThree) {
+  EXPECT_EQ(stray_voxel_min_points(0), 1);
+  EXPECT_EQ(stray_voxel_min_points(1), 1);
+  EXPECT_EQ(stray_voxel_min_points(3), 1);
+  EXPECT_EQ(stray_voxel_min_points(4), 2);
+  EXPECT_EQ(stray_voxel_min_points(5), 2);
+  EXPECT_EQ(stray_voxel_min_points(6), 3);
+  EXPECT_EQ(stray_voxel_min_points(1000), 3);
+}
+
+TEST(VoxelGrid, StrayPointsOfADenseCloudAreNotKeypointVoxels) {
+  // 1 cm spacing, 5 cm voxels: 25 points per surface voxel; 5% of the points thrown 0.5 m (Noise 3).
+  const Points clean = plane(0.01f);
+  const Points noisy = with_outliers(clean, 0.05, 0.5, 7);
+  const Points every = voxel_downsample(noisy, 0.05f);
+  // Why the filter exists: alone in their voxels, the strays are most of the plain voxel copy.
+  EXPECT_GT(off_plane(every), every.size() / 2);
+  const SurfaceVoxels s = voxel_downsample_surface(noisy, 0.05f);
+  EXPECT_GE(s.typical_occupancy, 20u);
+  EXPECT_EQ(s.min_points, 3);
+  EXPECT_EQ(s.points.size() + s.dropped_voxels, every.size());
+  EXPECT_EQ(off_plane(s.points), 0u);
+  EXPECT_EQ(s.points.size(), 400u);  // every surface voxel kept (each lost at most 5 of its 25 points)
+  // min_points 1 is the plain copy; an explicit count is used as given.
+  const SurfaceVoxels all = voxel_downsample_surface(noisy, 0.05f, 1);
+  EXPECT_EQ(all.points, every);
+  EXPECT_EQ(voxel_downsample_surface(noisy, 0.05f, 30).points.size(), 0u);
+  EXPECT_THROW(voxel_downsample_surface(noisy, 0.05f, -1), InputError);
+}
+
+TEST(VoxelGrid, ACloudAtTheGridsResolutionKeepsEveryVoxel) {
+  // One point per voxel (a cloud already voxelised at 5 cm, or a sparse scan): nothing to tell strays by.
+  const Points sparse = with_outliers(plane(0.05f), 0.05, 0.5, 7);
+  const SurfaceVoxels s = voxel_downsample_surface(sparse, 0.05f);
+  EXPECT_EQ(s.typical_occupancy, 1u);
+  EXPECT_EQ(s.min_points, 1);
+  EXPECT_EQ(s.dropped_voxels, 0u);
+  EXPECT_EQ(s.points, voxel_downsample(sparse, 0.05f));
+  EXPECT_TRUE(voxel_downsample_surface(Points{}, 0.05f).points.empty());
+}
