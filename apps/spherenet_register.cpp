@@ -53,7 +53,7 @@ void declare(cli::Parser& p, Options& o) {
   p.option("--model", c.model_path, "FILE",
            "SphereNet TorchScript model (default: the bundled model trained nearest the run's scale: "
            "spherenet_default.pt, indoor R 0.30 m, or spherenet_outdoor.pt, street LiDAR R 2.0 m)");
-  p.option("--keypoints", c.num_keypoints, 1, 10000000, "random keypoints per cloud (all points if fewer)");
+  p.option("--keypoints", c.num_keypoints, 1, 10000000, "random keypoints per cloud, drawn from the voxel copy (all of it if fewer)");
   p.option("--voxel", c.keypoint_voxel_size, cli::off_or(1e-4, 1e3),
            "scnn: sample keypoints on a copy downsampled to this voxel (m) [R/6]; 0 = on the full cloud");
   p.option("--voxel-min-points", c.keypoint_voxel_min_points, 0, 1000000,

@@ -4,8 +4,9 @@
 #  1. stages (spherenet_microbench, best of 2): both patch front ends; the network in its training form
 #     (the v0.1 file, taken from git history) and in the bundled inference form; matching and RANSAC;
 #  2. whole spherenet_register processes, interleaved with FPFH (A B C FPFH, 5 runs, medians):
-#     v0.1 (--front-end reference, training-form network), reference front end + bundled network,
-#     and the defaults; at 5000 keypoints, then the defaults at 2500 and 1000.
+#     v0.1 (--front-end reference, training-form network, keypoints from the full cloud), reference front end
+#     + bundled network, the fast front end (issue 10's defaults, still the full cloud), and the defaults
+#     (keypoints from the R/6 voxel copy); at 5000 keypoints, then the defaults at 2500 and 1000.
 # usage: scripts/speed_report.sh [OUT_DIR=out/speed]
 set -eu
 root=$(cd "$(dirname "$0")/.." && pwd)
@@ -23,7 +24,7 @@ export OMP_WAIT_POLICY=${OMP_WAIT_POLICY:-PASSIVE}  # spinning OpenMP threads di
 "$mb" --cloud "$frag/cloud_bin_0.ply" --repeat 2 --model "$v01_model,$bundled" >"$out/stages.txt" 2>&1
 # Explicit flags (what the defaults are), so that the output says what ran.
 "$mb" --compare fpfh "$frag/cloud_bin_1.ply" "$frag/cloud_bin_0.ply" --runs 5 \
-  --scnn-variants "--front-end reference --model $v01_model;--front-end reference --model $bundled;--front-end fast --model $bundled" \
+  --scnn-variants "--front-end reference --model $v01_model --voxel 0;--front-end reference --model $bundled --voxel 0;--front-end fast --model $bundled --voxel 0;--front-end fast --model $bundled" \
   >"$out/compare_5000.txt" 2>&1
 for kp in 2500 1000; do
   "$mb" --compare fpfh "$frag/cloud_bin_1.ply" "$frag/cloud_bin_0.ply" --runs 5 --keypoints "$kp" \
