@@ -8,6 +8,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include "test_helpers.hpp"
 
 using namespace spherenet;
@@ -124,6 +126,29 @@ TEST(Registration, ScnnPathRunsWithAFixtureModel) {
   EXPECT_EQ(r.num_source_keypoints, 300);
 }
 
+TEST(Registration, ScnnKeypointsComeFromTheVoxelCopyWithoutStrayPoints) {
+  const std::string model = test::fixture_dir() + "/tiny_scnn.pt";
+  if (!test::exists(model)) SPHERENET_MISSING_DATA("fixture model missing: " << model);
+  // A 1 m plane at 1 cm spacing (25 points per 5 cm voxel, 400 voxels) with 5% of its points thrown 0.5 m.
+  Points cloud;
+  for (int i = 0; i < 100; ++i)
+    for (int j = 0; j < 100; ++j) cloud.emplace_back((i + 0.5f) * 0.01f, (j + 0.5f) * 0.01f, 0.f);
+  Rng rng(5);
+  for (std::size_t i = 0; i < cloud.size(); i += 20)
+    for (int k = 0; k < 3; ++k) cloud[i][k] += static_cast<float>(0.5 * rng.normal());
+  RegistrarConfig cfg;
+  cfg.model_path = model;
+  cfg.num_keypoints = 100000;  // every point of the sampling cloud
+  ASSERT_FLOAT_EQ(cfg.keypoint_voxel_size, 0.05f);  // the default: R / 6 at R = 0.30 m
+  const Features f = Registrar(cfg).describe(cloud, 0);
+  EXPECT_EQ(f.keypoints.size(), 400u);  // one per surface voxel, none for the stray points
+  for (const auto& k : f.keypoints) ASSERT_LT(std::abs(k.z()), 0.01f);
+  cfg.keypoint_voxel_min_points = 1;  // every voxel: the strays are keypoints too
+  EXPECT_GT(Registrar(cfg).describe(cloud, 0).keypoints.size(), 800u);
+  cfg.keypoint_voxel_size = 0.f;  // the full cloud
+  EXPECT_EQ(Registrar(cfg).describe(cloud, 0).keypoints.size(), cloud.size());
+}
+
 TEST(Registration, BadConfigurationIsAnInputError) {
   RegistrarConfig cfg;
   cfg.model_path = "/nonexistent/model.pt";
@@ -133,6 +158,15 @@ TEST(Registration, BadConfigurationIsAnInputError) {
   fp.ransac.inlier_threshold = 0.f;
   EXPECT_THROW(Registrar{fp}, InputError);
   EXPECT_THROW(parse_descriptor_kind("shot"), InputError);
+  RegistrarConfig bad_voxel = fp;
+  bad_voxel.ransac.inlier_threshold = 0.05f;
+  bad_voxel.keypoint_voxel_size = std::nanf("");
+  EXPECT_THROW(Registrar{bad_voxel}, InputError);
+  bad_voxel.keypoint_voxel_size = -0.05f;
+  EXPECT_THROW(Registrar{bad_voxel}, InputError);
+  bad_voxel.keypoint_voxel_size = 0.05f;
+  bad_voxel.keypoint_voxel_min_points = -1;
+  EXPECT_THROW(Registrar{bad_voxel}, InputError);
   RegistrarConfig ok;
   ok.descriptor = DescriptorKind::Fpfh;
   EXPECT_THROW(Registrar(ok).describe(Points(3, Point::Zero())), InputError);

@@ -205,6 +205,10 @@ Registrar::Registrar(RegistrarConfig config, std::shared_ptr<const ScnnModel> mo
   if (!(config_.radius >= 0.f) || !std::isfinite(config_.radius))
     throw InputError("the support radius must be 0 (the model's) or a positive number of metres");
   if (config_.ransac.max_iterations <= 0) throw InputError("RANSAC iterations must be positive");
+  if (!(config_.keypoint_voxel_size >= 0.f) || !std::isfinite(config_.keypoint_voxel_size))
+    throw InputError("the keypoint voxel must be 0 (the full cloud) or a positive number of metres");
+  if (config_.keypoint_voxel_min_points < 0)
+    throw InputError("the keypoint voxel's minimum points must be >= 0 (0: from the cloud's density)");
   if (config_.estimator == EstimatorKind::Sc2 || config_.estimator == EstimatorKind::Both ||
       config_.estimator == EstimatorKind::All)
     check_compat_config(config_.compat, config_.ransac.inlier_threshold);
