@@ -73,10 +73,8 @@ void declare_settings(cli::Parser& p, Options& o) {
   p.flag("--sc2-local-refit", r.compat.local_refit, "sc2: refit every hypothesis on its own inliers once");
   p.option("--radius", o.radius, cli::off_or(1e-4, 1e3),
            "support radius R (m) for every method; the inlier threshold, FPFH and SCNN keypoint voxels, ICP and trust "
-           "distances follow it "
-           "as in spherenet_register (an explicit --ransac-threshold / --fpfh-voxel / --scnn-voxel wins); 0 = the "
-           "models' own R and "
-           "the defaults (scripts/radius_sweep.sh sweeps it)");
+           "distances follow it as in spherenet_register (an explicit --ransac-threshold / --fpfh-voxel / --scnn-voxel "
+           "wins); 0 = the models' own R and the defaults (scripts/radius_sweep.sh sweeps it)");
   p.option("--ransac-iterations", r.ransac.max_iterations, 1, 100000000, "RANSAC iterations");
   p.option("--ransac-min-sample-distance", r.ransac.min_sample_distance, cli::off_or(1e-4, 1e3),
            "RANSAC degenerate-sample rule: sample points at least this far apart in source and target (m); 0 = "

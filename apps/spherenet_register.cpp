@@ -43,8 +43,8 @@ void declare(cli::Parser& p, Options& o) {
   p.option("--radius", o.radius, "R|auto",
            "support radius R of the descriptor (m); the inlier threshold, FPFH and keypoint voxels, ICP and trust "
            "distances follow it (R/6, R/6, R/6, R/12 and R/6, R/6 and R/3: 0.05 m etc. at R = 0.30 m) unless given "
-           "explicitly. "
-           "auto: from the smaller cloud's extent, the model's own R unless the data is more than 2x off [auto]");
+           "explicitly. auto: from the smaller cloud's extent, the model's own R unless the data is more than 2x off "
+           "[auto]");
   p.choice("--preset", o.preset, {"object", "indoor", "outdoor"},
            "a known scale instead of auto: object R = the auto estimate kept within 0.02-0.10 m, indoor 0.30 m, "
            "outdoor (LiDAR) 2.0 m");
@@ -53,7 +53,8 @@ void declare(cli::Parser& p, Options& o) {
   p.option("--model", c.model_path, "FILE",
            "SphereNet TorchScript model (default: the bundled model trained nearest the run's scale: "
            "spherenet_default.pt, indoor R 0.30 m, or spherenet_outdoor.pt, street LiDAR R 2.0 m)");
-  p.option("--keypoints", c.num_keypoints, 1, 10000000, "random keypoints per cloud, drawn from the voxel copy (all of it if fewer)");
+  p.option("--keypoints", c.num_keypoints, 1, 10000000,
+           "random keypoints per cloud, drawn from the voxel copy (all of it if fewer)");
   p.option("--voxel", c.keypoint_voxel_size, cli::off_or(1e-4, 1e3),
            "scnn: sample keypoints on a copy downsampled to this voxel (m) [R/6]; 0 = on the full cloud");
   p.option("--voxel-min-points", c.keypoint_voxel_min_points, 0, 1000000,

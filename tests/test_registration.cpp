@@ -138,7 +138,7 @@ TEST(Registration, ScnnKeypointsComeFromTheVoxelCopyWithoutStrayPoints) {
     for (int k = 0; k < 3; ++k) cloud[i][k] += static_cast<float>(0.5 * rng.normal());
   RegistrarConfig cfg;
   cfg.model_path = model;
-  cfg.num_keypoints = 100000;  // every point of the sampling cloud
+  cfg.num_keypoints = 100000;                       // every point of the sampling cloud
   ASSERT_FLOAT_EQ(cfg.keypoint_voxel_size, 0.05f);  // the default: R / 6 at R = 0.30 m
   const Features f = Registrar(cfg).describe(cloud, 0);
   EXPECT_EQ(f.keypoints.size(), 400u);  // one per surface voxel, none for the stray points

@@ -73,13 +73,13 @@ struct RegistrarConfig {
   /// full cloud. Voxels of stray points are left out (keypoint_voxel_min_points). On synthetic low-overlap sets
   /// this registered more pairs than the full cloud (README "Low overlap").
   float keypoint_voxel_size = 0.05f;
-  int keypoint_voxel_min_points = 0;      ///< a voxel of the keypoint copy needs this many points (0: from the cloud's
-                                          ///< density, stray_voxel_min_points in voxel_grid.hpp; 1: every voxel)
-  int num_keypoints = 5000;               ///< random keypoints per cloud, drawn from the voxel copy (all of it if fewer)
-  std::uint64_t seed = 42;                ///< keypoints, patch sampling and RANSAC all derive from it
-  int num_threads = 0;                    ///< OpenMP and libtorch threads; <= 0: resolve_threads (OMP_NUM_THREADS/all)
-  FpfhConfig fpfh;                        ///< FPFH mode: keypoints are drawn from the fpfh.voxel_size cloud
-  InferenceConfig inference;              ///< network batch size and precision
+  int keypoint_voxel_min_points = 0;  ///< a voxel of the keypoint copy needs this many points (0: from the cloud's
+                                      ///< density, stray_voxel_min_points in voxel_grid.hpp; 1: every voxel)
+  int num_keypoints = 5000;           ///< random keypoints per cloud, drawn from the voxel copy (all of it if fewer)
+  std::uint64_t seed = 42;            ///< keypoints, patch sampling and RANSAC all derive from it
+  int num_threads = 0;                ///< OpenMP and libtorch threads; <= 0: resolve_threads (OMP_NUM_THREADS/all)
+  FpfhConfig fpfh;                    ///< FPFH mode: keypoints are drawn from the fpfh.voxel_size cloud
+  InferenceConfig inference;          ///< network batch size and precision
   FrontEnd front_end = kDefaultFrontEnd;  ///< SCNN patch front end (spheroid_generator.hpp)
   MatcherConfig matcher;
   RansacConfig ransac;
