@@ -2,8 +2,10 @@
 #pragma once
 // Shared helpers for the GoogleTest suite: paths to real data and fixtures, synthetic shapes.
 #include <spherenet/types.hpp>
+#include <spherenet/util/random.hpp>
 
 #include <Eigen/Geometry>
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -98,6 +100,21 @@ inline Points transform_points(const Points& pts, const Eigen::Matrix4d& T) {
   const Eigen::Matrix4f Tf = T.cast<float>();
   for (const auto& p : pts) out.push_back(Tf.topLeftCorner<3, 3>() * p + Tf.topRightCorner<3, 1>());
   return out;
+}
+
+/// A 1 m x 1 m plane z = 0 sampled every `spacing` m at cell centres (no point on a 5 cm voxel border), with
+/// every round(1 / stray_ratio)-th point displaced by N(0, sigma^2) per coordinate (the paper's Noise 3 shape).
+inline Points plane_with_strays(float spacing, double stray_ratio, double sigma, std::uint64_t seed) {
+  Points p;
+  const int n = static_cast<int>(std::lround(1.0 / spacing));
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j) p.emplace_back((i + 0.5f) * spacing, (j + 0.5f) * spacing, 0.f);
+  if (stray_ratio <= 0.0) return p;
+  Rng rng(seed);
+  const auto stride = static_cast<std::size_t>(std::lround(1.0 / stray_ratio));
+  for (std::size_t i = 0; i < p.size(); i += stride)
+    for (int k = 0; k < 3; ++k) p[i][k] += static_cast<float>(sigma * rng.normal());
+  return p;
 }
 
 }  // namespace spherenet::test

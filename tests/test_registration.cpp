@@ -130,12 +130,7 @@ TEST(Registration, ScnnKeypointsComeFromTheVoxelCopyWithoutStrayPoints) {
   const std::string model = test::fixture_dir() + "/tiny_scnn.pt";
   if (!test::exists(model)) SPHERENET_MISSING_DATA("fixture model missing: " << model);
   // A 1 m plane at 1 cm spacing (25 points per 5 cm voxel, 400 voxels) with 5% of its points thrown 0.5 m.
-  Points cloud;
-  for (int i = 0; i < 100; ++i)
-    for (int j = 0; j < 100; ++j) cloud.emplace_back((i + 0.5f) * 0.01f, (j + 0.5f) * 0.01f, 0.f);
-  Rng rng(5);
-  for (std::size_t i = 0; i < cloud.size(); i += 20)
-    for (int k = 0; k < 3; ++k) cloud[i][k] += static_cast<float>(0.5 * rng.normal());
+  const Points cloud = test::plane_with_strays(0.01f, 0.05, 0.5, 5);
   RegistrarConfig cfg;
   cfg.model_path = model;
   cfg.num_keypoints = 100000;                       // every point of the sampling cloud

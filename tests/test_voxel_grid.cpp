@@ -1,33 +1,16 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // Voxel-grid downsampling, and the keypoint copy that leaves out the voxels of stray points.
 #include <spherenet/points/voxel_grid.hpp>
-#include <spherenet/util/random.hpp>
 
 #include <gtest/gtest.h>
 
 #include <cmath>
 
+#include "test_helpers.hpp"
+
 using namespace spherenet;
 
 namespace {
-
-// A 1 m x 1 m plane z = 0 sampled every `spacing` m (cell centres, so no point sits on a voxel border).
-Points plane(float spacing) {
-  Points p;
-  const int n = static_cast<int>(std::lround(1.0 / spacing));
-  for (int i = 0; i < n; ++i)
-    for (int j = 0; j < n; ++j) p.emplace_back((i + 0.5f) * spacing, (j + 0.5f) * spacing, 0.f);
-  return p;
-}
-
-// The paper's Noise 3: `ratio` of the points, chosen by stride, displaced by N(0, sigma^2) per coordinate.
-Points with_outliers(Points p, double ratio, double sigma, std::uint64_t seed) {
-  Rng rng(seed);
-  const auto stride = static_cast<std::size_t>(std::lround(1.0 / ratio));
-  for (std::size_t i = 0; i < p.size(); i += stride)
-    for (int k = 0; k < 3; ++k) p[i][k] += static_cast<float>(sigma * rng.normal());
-  return p;
-}
 
 std::size_t off_plane(const Points& p) {
   std::size_t n = 0;
@@ -60,8 +43,7 @@ TEST(VoxelGrid, StrayVoxelThresholdIsHalfTheTypicalOccupancyWithinOneToThree) {
 
 TEST(VoxelGrid, StrayPointsOfADenseCloudAreNotKeypointVoxels) {
   // 1 cm spacing, 5 cm voxels: 25 points per surface voxel; 5% of the points thrown 0.5 m (Noise 3).
-  const Points clean = plane(0.01f);
-  const Points noisy = with_outliers(clean, 0.05, 0.5, 7);
+  const Points noisy = test::plane_with_strays(0.01f, 0.05, 0.5, 7);
   const Points every = voxel_downsample(noisy, 0.05f);
   // Why the filter exists: alone in their voxels, the strays are most of the plain voxel copy.
   EXPECT_GT(off_plane(every), every.size() / 2);
@@ -80,7 +62,7 @@ TEST(VoxelGrid, StrayPointsOfADenseCloudAreNotKeypointVoxels) {
 
 TEST(VoxelGrid, ACloudAtTheGridsResolutionKeepsEveryVoxel) {
   // One point per voxel (a cloud already voxelised at 5 cm, or a sparse scan): nothing to tell strays by.
-  const Points sparse = with_outliers(plane(0.05f), 0.05, 0.5, 7);
+  const Points sparse = test::plane_with_strays(0.05f, 0.05, 0.5, 7);
   const SurfaceVoxels s = voxel_downsample_surface(sparse, 0.05f);
   EXPECT_EQ(s.typical_occupancy, 1u);
   EXPECT_EQ(s.min_points, 1);

@@ -256,8 +256,8 @@ Features Registrar::describe(const Points& cloud, std::uint64_t stream) const {
   Features f;
   Stopwatch watch;
   const std::uint64_t seed = mix_seed(config_.seed, stream);
-  // FPFH samples keypoints on (and describes) its 5 cm surface; SCNN samples on the optional
-  // --voxel cloud but always cuts patches from the full-resolution cloud.
+  // FPFH samples keypoints on (and describes) its 5 cm surface; SCNN samples on its voxel copy without stray
+  // voxels (keypoint_voxel_size, R / 6; 0: the full cloud) but always cuts patches from the full-resolution cloud.
   const bool fpfh = config_.descriptor == DescriptorKind::Fpfh;
   const float voxel = fpfh ? config_.fpfh.voxel_size : config_.keypoint_voxel_size;
   const Points downsampled = voxel <= 0.f ? Points()
