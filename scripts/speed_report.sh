@@ -3,7 +3,7 @@
 # Speed evidence (issue 10), everything from this build in one go, on the full-resolution 3dmatch-mini pair:
 #  1. stages (spherenet_microbench, best of 2): both patch front ends; the network in its training form
 #     (the v0.1 file, taken from git history) and in the bundled inference form; matching and RANSAC;
-#  2. whole spherenet_register processes, interleaved with FPFH (A B C FPFH, 5 runs, medians):
+#  2. whole spherenet_register processes, interleaved with FPFH (A B C D FPFH, 5 runs, medians):
 #     v0.1 (--front-end reference, training-form network, keypoints from the full cloud), reference front end
 #     + bundled network, the fast front end (issue 10's defaults, still the full cloud), and the defaults
 #     (keypoints from the R/6 voxel copy); at 5000 keypoints, then the defaults at 2500 and 1000.
