@@ -262,7 +262,11 @@ int run(int argc, char** argv) {
                 << ", ransac " << result.ransac_verified_inliers << ")";
     std::cout << "\n";
     if (result.converged) {
-      std::cout << "T_target_source" << (result.icp_refined ? " (ICP refined)" : "") << ":\n"
+      std::cout << "T_target_source"
+                << (result.icp_refined ? " (ICP refined)"
+                    : result.polished  ? " (refit on the matches within the trust distance)"
+                                       : "")
+                << ":\n"
                 << matrix_text(result.T_target_source);
       const TrustRule& rule = config.trust;
       std::cout << "trusted: " << (result.trusted ? "yes" : "no") << " (" << result.trust_inliers << " matches within "

@@ -79,6 +79,15 @@ check "strict untrusted" 3 "$reg" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --
   --min-inliers 1000000
 check "quiet" 0 "$reg" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --descriptor fpfh --quiet
 if [ "$(wc -l <"$tmp/out")" -eq 4 ]; then pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: --quiet prints 4 lines"; fi
+# A threshold looser than the trust distance: the pose is refit on the matches within it (JSON says so too).
+check "loose threshold" 0 "$reg" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --descriptor fpfh --threshold 0.3 \
+  --output "$tmp/loose.json"
+contains "loose threshold" "refit on the matches within the trust distance"
+if grep -q '"polished": true' "$tmp/loose.json" && grep -q '"polished": false' "$tmp/r.json"; then
+  pass=$((pass + 1))
+else
+  fail=$((fail + 1)); echo "FAIL: JSON polished flag"
+fi
 if [ -f "$fixtures/tiny_scnn.pt" ]; then
   check "scnn fixture" 0 "$reg" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --model "$fixtures/tiny_scnn.pt" --keypoints 200
   contains "scnn fixture" "descriptor: scnn"

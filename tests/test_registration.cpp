@@ -228,6 +228,58 @@ TEST(Registration, TrustIsIndependentOfTheRansacThreshold) {
   }
 }
 
+// A loose threshold's least-squares fit averages in every match within it: here 140 exact matches and 60
+// off by 15-25 cm, all towards +x, so the fit over the 0.3 m inliers is ~4 cm off and the trust rule would
+// judge a pose the exact matches do not support. The polish refits on the matches within the trust distance.
+TEST(Registration, ALooseThresholdsPoseIsRefitOnTheMatchesWithinTheTrustDistance) {
+  Rng rng(11);
+  std::mt19937_64 engine(11);
+  const Eigen::Matrix4d T = test::random_rigid(engine, 1.0);
+  Features source, target;
+  const int exact = 140, loose = 60, n = exact + loose;
+  for (int i = 0; i < n; ++i) {
+    const Point s(float(rng.uniform(-1, 1)), float(rng.uniform(-1, 1)), float(rng.uniform(-0.5, 0.5)));
+    Point t = (T.topLeftCorner<3, 3>() * s.cast<double>() + T.topRightCorner<3, 1>()).cast<float>();
+    if (i >= exact) {  // a 15-25 cm offset in the +x half-space
+      Point d(float(rng.uniform(0.3, 1)), float(rng.uniform(-1, 1)), float(rng.uniform(-1, 1)));
+      t += d.normalized() * float(rng.uniform(0.15, 0.25));
+    }
+    source.keypoints.push_back(s);
+    target.keypoints.push_back(t);
+  }
+  source.descriptors.resize(n, 32);  // shared random unit rows: the mutual matches are exactly (i, i)
+  for (int i = 0; i < n; ++i) {
+    for (int k = 0; k < 32; ++k) source.descriptors(i, k) = float(rng.normal());
+    source.descriptors.row(i).normalize();
+  }
+  target.descriptors = source.descriptors;
+  const auto translation_error = [&](const RegistrationResult& r) {
+    return (r.T_target_source.topRightCorner<3, 1>() - T.topRightCorner<3, 1>()).norm();
+  };
+  for (EstimatorKind kind : {EstimatorKind::Mac, EstimatorKind::Ransac}) {
+    RegistrarConfig cfg;
+    cfg.descriptor = DescriptorKind::Fpfh;  // no model; align(Features) only matches and estimates
+    cfg.estimator = kind;
+    cfg.num_threads = 1;
+    cfg.ransac.inlier_threshold = 0.3f;
+    cfg.polish_at_trust_distance = false;
+    const RegistrationResult plain = Registrar(cfg).align(source, target);
+    ASSERT_TRUE(plain.converged) << to_string(kind);
+    EXPECT_GT(translation_error(plain), 0.02) << to_string(kind) << ": the loose fit is biased";
+    EXPECT_FALSE(plain.polished);
+    cfg.polish_at_trust_distance = true;
+    const RegistrationResult r = Registrar(cfg).align(source, target);
+    ASSERT_TRUE(r.converged) << to_string(kind);
+    EXPECT_TRUE(r.polished) << to_string(kind);
+    EXPECT_LT(translation_error(r), 0.002) << to_string(kind);
+    EXPECT_EQ(r.trust_inliers, exact) << to_string(kind);
+    EXPECT_GT(r.trust_inliers, plain.trust_inliers) << to_string(kind);
+    EXPECT_EQ(r.num_inliers, n) << to_string(kind) << ": the 0.3 m inliers of the refit pose";
+    cfg.ransac.inlier_threshold = 0.05f;  // = the trust distance: nothing to polish
+    EXPECT_FALSE(Registrar(cfg).align(source, target).polished) << to_string(kind);
+  }
+}
+
 // A georeferenced copy of a real pair (UTM-like +500 km, +4000 km) gives the same estimate as the pair
 // itself, through Registrar::align(PointsD, PointsD) (float storage alone quantised y to 0.25 m).
 TEST(Registration, GeoreferencedPairGivesTheSameResult) {

@@ -19,6 +19,9 @@ namespace {
 // Fewer points than this cannot give 3 non-degenerate correspondences worth a RANSAC.
 constexpr std::size_t kMinCloudPoints = 10;
 
+// Least-squares rounds of polish_at_trust_distance (it stops as soon as its inlier set stops growing).
+constexpr int kPolishRounds = 10;
+
 // Distinct random streams derived from the one user seed.
 enum Stream : std::uint64_t { kKeypoints = 1, kPatches = 2, kRansac = 3 };
 
@@ -50,6 +53,27 @@ void judge_trust(const Points& source, const Points& target, const TrustRule& ru
   }
   r.trusted = r.trust_inliers >= rule.min_inliers && r.trust_inlier_ratio >= rule.min_inlier_ratio &&
               r.inlier_spread >= rule.min_spread;
+}
+
+// RegistrarConfig::polish_at_trust_distance: a threshold looser than the trust distance lets the fit average
+// correspondences that are off by up to the threshold; the pose is refit on the tight set (while it grows) and
+// its inliers at the threshold re-counted.
+void polish_at_trust_distance(const Points& source, const Points& target, const RegistrarConfig& config,
+                              RegistrationResult& r) {
+  const float threshold = config.ransac.inlier_threshold;
+  const float tight = config.trust.inlier_distance;
+  if (!r.converged || !(tight < threshold)) return;
+  if (correspondence_inliers(source, target, r.correspondences, r.T_target_source, tight).size() <
+      static_cast<std::size_t>(std::max(3, config.trust.min_inliers)))
+    return;
+  Eigen::Matrix4d T = r.T_target_source;
+  refine_on_inliers(source, target, r.correspondences, tight, kPolishRounds, T);
+  if (T == r.T_target_source) return;
+  r.T_target_source = T;
+  r.polished = true;
+  r.inliers = registration_inliers(source, target, r.correspondences, T, threshold);  // as the estimators count
+  r.num_inliers = static_cast<int>(r.inliers.size());
+  r.inlier_ratio = r.num_correspondences > 0 ? static_cast<double>(r.num_inliers) / r.num_correspondences : 0.0;
 }
 
 // describe()/describe_at(): the surface the verification scores against, only when it is on (its time
@@ -434,6 +458,7 @@ RegistrationResult Registrar::align(const Features& source, const Features& targ
     r.inlier_ratio = r.num_correspondences > 0 ? static_cast<double>(r.num_inliers) / r.num_correspondences : 0.0;
   }
   if (verify) verify_by_overlap(source, target, sac, sc2, mac, config_.verify, threshold, config_.num_threads, r);
+  if (config_.polish_at_trust_distance) polish_at_trust_distance(source.keypoints, target.keypoints, config_, r);
   judge_trust(source.keypoints, target.keypoints, config_.trust, r);
   return r;
 }

@@ -70,6 +70,7 @@ std::string to_json(const RegistrationResult& r, const std::string& extra) {
        << ", \"inliers\": " << r.num_inliers << ", \"support\": " << r.verify_support
        << ", \"changed\": " << (r.verify_changed ? "true" : "false") << "},\n";
   os << "  \"ransac_iterations\": " << r.ransac_iterations << ",\n";
+  os << "  \"polished\": " << (r.polished ? "true" : "false") << ",\n";
   os << "  \"icp_refined\": " << (r.icp_refined ? "true" : "false") << ",\n";
   if (r.icp_refined) os << "  \"icp_fitness\": " << r.icp_fitness << ",\n  \"icp_rmse\": " << r.icp_rmse << ",\n";
   if (!extra.empty()) os << "  " << extra << ",\n";

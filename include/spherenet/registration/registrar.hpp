@@ -102,6 +102,12 @@ struct RegistrarConfig {
   bool refine_icp = false;                         ///< point-to-plane ICP on the full clouds after RANSAC
   IcpConfig icp;
   TrustRule trust;
+  /// Only with an inlier threshold looser than trust.inlier_distance: the kept pose is refit by least squares on
+  /// the correspondences within the trust distance while their count grows (at least trust.min_inliers of them
+  /// to start), so that the pose the trust rule judges is not a loose fit's average. Why: at a 0.3 m threshold
+  /// the fit over everything within 0.3 m left 6-8 deg near misses with 50-110 matches within 5 cm, and the
+  /// trust rule trusted them (README "Trust rule"). false: the estimator's pose as it is.
+  bool polish_at_trust_distance = true;
 };
 
 /// Seconds spent describing one cloud, by stage (a stage the descriptor does not run stays 0).
@@ -165,6 +171,7 @@ struct RegistrationResult {
   int verify_support = -1;       ///< verification with candidate_k: the kept transform's inliers over the
                                  ///< top-k candidates (-1: not counted)
   bool verify_changed = false;   ///< verification on: it kept another transform than the inlier count would
+  bool polished = false;         ///< polish_at_trust_distance moved the pose (num_inliers is the new pose's)
   bool icp_refined = false;      ///< ICP ran and converged; T_target_source is its result
   double icp_fitness = 0.0;      ///< ICP: mean squared distance of the final correspondences (m^2)
   double icp_rmse = 0.0;         ///< ICP: sqrt(icp_fitness) (m)
