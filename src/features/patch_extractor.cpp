@@ -4,6 +4,7 @@
 #include <flann/flann.hpp>
 
 #include <algorithm>
+#include <limits>
 #include <random>
 
 #include <spherenet/util/random.hpp>
@@ -115,21 +116,26 @@ class NeighbourSink : public flann::ResultSet<float> {
 
 }  // namespace
 
+int nearest_neighbour(const std::vector<int>& neighbours, const std::vector<float>& squared_distances) {
+  int nearest = -1;
+  float best = std::numeric_limits<float>::max();
+  for (std::size_t i = 0; i < neighbours.size(); ++i) {
+    const float d2 = squared_distances[i];
+    if (d2 < best || (d2 == best && neighbours[i] < nearest)) {
+      best = d2;
+      nearest = neighbours[i];
+    }
+  }
+  return nearest;
+}
+
 void PatchExtractor::extract(const Point& keypoint, std::uint64_t seed, Patch& out) const {
   NeighbourSink sink(config_.radius * config_.radius, out.neighbours, out.squared_distances);
   index_->tree.findNeighbors(sink, keypoint.data(), flann::SearchParams(flann::FLANN_CHECKS_UNLIMITED, 0.f, false));
   // FLANN's result order is fixed by the (deterministically built) tree and the query, so the sample
   // is reproducible without sorting the neighbours (a sort cost more than the search itself).
-  int nearest = -1;
-  float best = std::numeric_limits<float>::max();
-  for (std::size_t i = 0; i < out.neighbours.size(); ++i) {
-    const float d2 = out.squared_distances[i];
-    if (d2 < best || (d2 == best && out.neighbours[i] < nearest)) {
-      best = d2;
-      nearest = out.neighbours[i];
-    }
-  }
-  sample_patch_indices(out.neighbours, config_.points_per_patch, nearest, seed, out.sampled);
+  sample_patch_indices(out.neighbours, config_.points_per_patch, nearest_neighbour(out.neighbours, out.squared_distances),
+                       seed, out.sampled);
 }
 
 }  // namespace spherenet

@@ -9,7 +9,6 @@
 
 #include <omp.h>
 
-#include <limits>
 
 namespace spherenet {
 
@@ -76,14 +75,8 @@ void compute_spheroids(const Points& cloud, const Points& keypoints, const Spher
       index.sorted(), keypoints, voxelizer, LrfSummation::Lanes, threads,
       [&](long k, Patch& patch) {
         index.ball(keypoints[static_cast<std::size_t>(k)], config.radius, patch.neighbours, patch.squared_distances);
-        int nearest = -1;
-        float best = std::numeric_limits<float>::max();
-        for (std::size_t i = 0; i < patch.neighbours.size(); ++i)
-          if (patch.squared_distances[i] < best) {
-            best = patch.squared_distances[i];
-            nearest = patch.neighbours[i];
-          }
-        sample_patch_indices_fast(patch.neighbours, config.points_per_patch, nearest,
+        sample_patch_indices_fast(patch.neighbours, config.points_per_patch,
+                                  nearest_neighbour(patch.neighbours, patch.squared_distances),
                                   mix_seed(seed, static_cast<std::uint64_t>(k)), patch.sampled);
       },
       grids);

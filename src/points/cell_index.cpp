@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #include <spherenet/points/cell_index.hpp>
 
+#include <spherenet/points/cell_key.hpp>
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -11,28 +13,12 @@ namespace spherenet {
 
 namespace {
 
-struct CellKey {
-  std::int32_t x, y, z;
-};
-
-std::uint64_t pack(const CellKey& k) {
-  // 21 bits per axis (offset so that negatives pack): +-1e6 cells, far more than any cloud needs.
-  constexpr std::int64_t kOffset = 1 << 20;
-  return (static_cast<std::uint64_t>(k.x + kOffset) << 42) | (static_cast<std::uint64_t>(k.y + kOffset) << 21) |
-         static_cast<std::uint64_t>(k.z + kOffset);
-}
-
 constexpr float kMaxCellCoordinate = static_cast<float>((1 << 20) - 2);
 
 }  // namespace
 
 struct CellIndex::Table {
   std::unordered_map<std::uint64_t, std::pair<int, int>> runs;  // packed cell -> [begin, end) in sorted order
-  CellKey key(const Point& p, float inv_cell) const {
-    return {static_cast<std::int32_t>(std::floor(p.x() * inv_cell)),
-            static_cast<std::int32_t>(std::floor(p.y() * inv_cell)),
-            static_cast<std::int32_t>(std::floor(p.z() * inv_cell))};
-  }
 };
 
 CellIndex::CellIndex(const Points& cloud, float cell) : cell_(cell), table_(std::make_unique<Table>()) {
@@ -47,7 +33,7 @@ CellIndex::CellIndex(const Points& cloud, float cell) : cell_(cell), table_(std:
       throw InputError(
           "CellIndex: a point lies more than ~1e6 cells of this size from the origin (or is not finite); the "
           "reference patch front end (FrontEnd::Reference, --front-end reference) has no such limit");
-    keys[i] = pack(table_->key(p, inv));
+    keys[i] = pack(cell_key(p, inv));
   }
   original_.resize(cloud.size());
   std::iota(original_.begin(), original_.end(), 0);
@@ -81,8 +67,8 @@ void CellIndex::ball(const Point& q, float radius, std::vector<int>& ids, std::v
   if (!(radius > 0.f)) return;
   const float inv = 1.f / cell_;
   const float r2 = radius * radius;
-  const CellKey lo = table_->key(q - Point::Constant(radius), inv);
-  const CellKey hi = table_->key(q + Point::Constant(radius), inv);
+  const CellKey lo = cell_key(q - Point::Constant(radius), inv);
+  const CellKey hi = cell_key(q + Point::Constant(radius), inv);
   const float qx = q.x(), qy = q.y(), qz = q.z();
   for (std::int32_t cx = lo.x; cx <= hi.x; ++cx)
     for (std::int32_t cy = lo.y; cy <= hi.y; ++cy)

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #include <spherenet/registration/mac_estimator.hpp>
 
+#include <spherenet/points/cell_key.hpp>
 #include <spherenet/util/threads.hpp>
 
 #include "registration/compat_graph.hpp"
@@ -315,15 +316,12 @@ bool chosen_before(const Hypothesis& h, const Hypothesis& b) {
 // Coverage score: distinct source cells of size `cell` holding the source keypoint of an inlier.
 int source_cells(const Points& source, const Correspondences& correspondences, const std::vector<int>& inliers,
                  double cell) {
-  std::vector<std::int64_t> keys;
+  const float inv_cell = static_cast<float>(1.0 / cell);
+  std::vector<std::uint64_t> keys;
   keys.reserve(inliers.size());
-  for (int i : inliers) {
-    const Point& p = source[static_cast<std::size_t>(correspondences[static_cast<std::size_t>(i)].source)];
-    std::int64_t key = 0;
-    for (int axis = 0; axis < 3; ++axis)
-      key = (key << 21) | ((static_cast<std::int64_t>(std::floor(p[axis] / cell)) + (1 << 20)) & ((1 << 21) - 1));
-    keys.push_back(key);
-  }
+  for (int i : inliers)
+    keys.push_back(
+        pack(cell_key(source[static_cast<std::size_t>(correspondences[static_cast<std::size_t>(i)].source)], inv_cell)));
   std::sort(keys.begin(), keys.end());
   return static_cast<int>(std::unique(keys.begin(), keys.end()) - keys.begin());
 }

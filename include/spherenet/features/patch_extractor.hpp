@@ -44,6 +44,10 @@ class PatchExtractor {
   std::unique_ptr<Index> index_;
 };
 
+/// The neighbour nearest to the query (ties: the smaller index; -1 when there is none): the point every patch
+/// sample keeps, for both front ends.
+int nearest_neighbour(const std::vector<int>& neighbours, const std::vector<float>& squared_distances);
+
 /// The sampling rule alone (exposed for tests): picks `count` entries of `neighbours` as above;
 /// `must_keep` (an element of neighbours, or -1) is guaranteed to be in the result.
 void sample_patch_indices(const std::vector<int>& neighbours, int count, int must_keep, std::uint64_t seed,
