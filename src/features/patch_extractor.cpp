@@ -134,8 +134,8 @@ void PatchExtractor::extract(const Point& keypoint, std::uint64_t seed, Patch& o
   index_->tree.findNeighbors(sink, keypoint.data(), flann::SearchParams(flann::FLANN_CHECKS_UNLIMITED, 0.f, false));
   // FLANN's result order is fixed by the (deterministically built) tree and the query, so the sample
   // is reproducible without sorting the neighbours (a sort cost more than the search itself).
-  sample_patch_indices(out.neighbours, config_.points_per_patch, nearest_neighbour(out.neighbours, out.squared_distances),
-                       seed, out.sampled);
+  sample_patch_indices(out.neighbours, config_.points_per_patch,
+                       nearest_neighbour(out.neighbours, out.squared_distances), seed, out.sampled);
 }
 
 }  // namespace spherenet

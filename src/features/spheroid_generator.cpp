@@ -9,7 +9,6 @@
 
 #include <omp.h>
 
-
 namespace spherenet {
 
 void voxelize_patch(const Points& cloud, const Patch& patch, const Point& keypoint, const SphericalVoxelizer& voxelizer,

@@ -320,8 +320,8 @@ int source_cells(const Points& source, const Correspondences& correspondences, c
   std::vector<std::uint64_t> keys;
   keys.reserve(inliers.size());
   for (int i : inliers)
-    keys.push_back(
-        pack(cell_key(source[static_cast<std::size_t>(correspondences[static_cast<std::size_t>(i)].source)], inv_cell)));
+    keys.push_back(pack(
+        cell_key(source[static_cast<std::size_t>(correspondences[static_cast<std::size_t>(i)].source)], inv_cell)));
   std::sort(keys.begin(), keys.end());
   return static_cast<int>(std::unique(keys.begin(), keys.end()) - keys.begin());
 }
