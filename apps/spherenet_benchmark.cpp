@@ -116,6 +116,7 @@ auto parse_flag(const std::string& flag, const std::string& text, Parse parse) {
 }
 
 // Cross-flag rules and the texts that become enums or method specs.
+// The choice flags (strings) into the config; check_config comes after the scale (run()).
 void finish(Options& o) {
   BenchmarkConfig& c = o.config;
   if (c.dataset_dir.empty()) throw InputError("--dataset is required (see --help)");
@@ -134,7 +135,6 @@ void finish(Options& o) {
       throw InputError("--noise-levels: noise 3 levels are ratios of the points, at most 1");
   c.kitti_refine_icp = !o.no_kitti_icp;
   c.progress = !o.no_progress;
-  check_config(c);  // the library's own rules, so that whatever they add fails here, before any work
 }
 
 std::string percent(double v) {
@@ -169,17 +169,18 @@ int run(int argc, char** argv) {
   declare_settings(parser, o);
   declare_general(parser, o);
   if (!parser.parse(argc, argv, std::cout)) return 0;
-  if (o.radius > 0.f) {  // one scale for every distance; the distance flags given explicitly keep their values
+  finish(o);
+  if (o.radius > 0.f) {  // one scale for every distance; the flags given explicitly keep their values
     RegistrarConfig& r = o.config.registrar;
     const RegistrarConfig given = r;
     apply_scale(r, o.radius);
     if (parser.given("--ransac-threshold")) r.ransac.inlier_threshold = given.ransac.inlier_threshold;
     if (parser.given("--verify-top-k")) r.verify.top_k = given.verify.top_k;
-    if (!parser.given("--estimator")) o.estimator = to_string(r.estimator);  // the scale's; finish() parses it
+    if (parser.given("--estimator")) r.estimator = given.estimator;
     if (parser.given("--fpfh-voxel")) r.fpfh.voxel_size = given.fpfh.voxel_size;
     if (parser.given("--scnn-voxel")) r.keypoint_voxel_size = given.keypoint_voxel_size;
   }
-  finish(o);
+  check_config(o.config);  // the library's own rules, so that whatever they add fails here, before any work
   const BenchmarkConfig& cfg = o.config;
   // A run can take hours: find out now, not at the end, that its results could not be written.
   ensure_writable_dir(cfg.out_dir, "--out");

@@ -553,6 +553,23 @@ BenchmarkReport run_benchmark(const BenchmarkConfig& cfg) {
                            " m for every method (inlier threshold " +
                            std::to_string(cfg.registrar.ransac.inlier_threshold) + " m, FPFH voxel " +
                            std::to_string(cfg.registrar.fpfh.voxel_size) + " m)");
+  // Neither are the SCNN keypoint copy and the pose refit at the trust distance.
+  const RegistrarConfig& reg = cfg.registrar;
+  if (std::any_of(cfg.methods.begin(), cfg.methods.end(),
+                  [](const MethodSpec& m) { return m.kind == DescriptorKind::Scnn; }))
+    report.notes.push_back(
+        reg.keypoint_voxel_size > 0.f
+            ? "SCNN keypoints: from a " + std::to_string(reg.keypoint_voxel_size) + " m voxel copy of each cloud (" +
+                  (reg.keypoint_voxel_min_points > 0
+                       ? "voxels of >= " + std::to_string(reg.keypoint_voxel_min_points) + " points"
+                       : std::string("without stray-point voxels: min points from the cloud's density")) +
+                  "), patches from the full cloud"
+            : std::string("SCNN keypoints: from the full cloud"));
+  if (reg.polish_at_trust_distance && reg.trust.inlier_distance < reg.ransac.inlier_threshold)
+    report.notes.push_back("poses refit on the matches within the trust distance " +
+                           std::to_string(reg.trust.inlier_distance) + " m (looser than the inlier threshold " +
+                           std::to_string(reg.ransac.inlier_threshold) +
+                           " m) when >= " + std::to_string(reg.trust.min_inliers) + " of them");
   // The estimator is not a column of the reports: say it, and how often SC2's hypothesis was kept.
   report.notes.push_back(
       "estimator: " + to_string(cfg.registrar.estimator) +
