@@ -90,8 +90,9 @@ void declare(cli::Parser& p, Options& o) {
   p.option("--aligned", o.aligned, "FILE.ply", "write SOURCE transformed into TARGET's frame");
   p.flag("--strict", o.strict, "exit 3 when the result is not trusted");
   p.flag("--quiet", o.quiet, "print only the 4x4 matrix");
-  p.epilog(R"(Clouds: .pcd (ascii/binary/binary_compressed), .ply (ascii/binary), .xyz/.txt (x y z per line),
-.bin (KITTI float32 x y z intensity). Units: metres.
+  p.epilog(R"(Clouds: .pcd (ascii/binary/binary_compressed), .ply (ascii/binary), .xyz/.txt/.csv (x y z per line,
+separated by spaces, ',' or ';'; a first line of column names is skipped), .bin (KITTI float32 x y z intensity).
+Units: metres.
 
 exit codes: 0 result, 2 bad input or arguments, 3 untrusted result (--strict), 4 no transform found,
 1 internal error.

@@ -101,6 +101,22 @@ TEST_F(IoTest, XyzTextAndKittiBin) {
   EXPECT_EQ(l.points[2], Point(4, 5, 6));
   write("bad.xyz", "0 0 0\n1 two 3\n");
   expect_input_error(path("bad.xyz"), "line 2");
+  // CSV-style exports: ',' or ';' between values (spaces around them allowed), a first line of column names,
+  // '//' comments (CloudCompare's header); a line with both spaces and commas between values is refused.
+  write("c.txt", "//X,Y,Z,R,G,B\nx, y, z\n1.5,2,3,255,0,0\n4 ; 5 ; 6\n7\t8\t9\n");
+  const LoadedCloud c = load_cloud(path("c.txt"));
+  ASSERT_EQ(c.points.size(), 3u);
+  EXPECT_EQ(c.points[0], Point(1.5f, 2, 3));
+  EXPECT_EQ(c.points[1], Point(4, 5, 6));
+  EXPECT_EQ(c.points[2], Point(7, 8, 9));
+  ASSERT_EQ(c.warnings.size(), 1u);
+  EXPECT_NE(c.warnings[0].find("line 2: taken as a column header"), std::string::npos);
+  write("decimal_commas.xyz", "1,5 2,5 3,5\n");
+  expect_input_error(path("decimal_commas.xyz"), "decimal commas");
+  write("late_header.xyz", "0 0 0\nx y z\n");  // only the first line may be names
+  expect_input_error(path("late_header.xyz"), "line 2: 'x' is not a number");
+  write("short.csv", "1,2\n");  // .csv reads as text too
+  expect_input_error(path("short.csv"), "expected x y z");
 
   const float scan[8] = {1.f, 2.f, 3.f, 0.5f, -1.f, -2.f, -3.f, 0.1f};
   std::ofstream(path("s.bin"), std::ios::binary).write(reinterpret_cast<const char*>(scan), sizeof(scan));

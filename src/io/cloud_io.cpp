@@ -26,26 +26,72 @@ std::string lower_extension(const std::string& path) {
   throw InputError("cannot load '" + path + "': " + why);
 }
 
+// The values of one text line: separated by whitespace, or by ',' / ';' (CSV exports; spaces around them
+// allowed). A line that separates by both (e.g. decimal commas "1,5 2,5 3,5") is refused, not guessed.
+bool split_values(const std::string& line, std::vector<std::string>& out) {
+  out.clear();
+  bool delimited = false, spaced = false;
+  std::string token;
+  bool after_delimiter = false;
+  for (std::size_t i = 0; i <= line.size(); ++i) {
+    const char c = i < line.size() ? line[i] : '\n';
+    if (c == ',' || c == ';') {
+      delimited = true;
+      out.push_back(token);
+      token.clear();
+      after_delimiter = true;
+    } else if (c == ' ' || c == '\t' || c == '\r' || c == '\n') {
+      if (token.empty()) continue;
+      // a space is a separator unless a delimiter follows it (spaces around delimiters are padding)
+      const auto next = line.find_first_not_of(" \t\r", i);
+      if (next != std::string::npos && (line[next] == ',' || line[next] == ';')) continue;
+      if (next != std::string::npos) spaced = true;
+      out.push_back(token);
+      token.clear();
+      after_delimiter = false;
+    } else {
+      token += c;
+      after_delimiter = false;
+    }
+  }
+  if (!token.empty() || after_delimiter) out.push_back(token);
+  return !(delimited && spaced);
+}
+
 RawCloud load_xyz_text(const std::string& path) {
   std::ifstream in(path);
   if (!in) fail(path, "cannot open");
   io_detail::CloudBuilder cloud(0);
+  std::vector<std::string> warnings;
   std::string line;
+  std::vector<std::string> tok;
   std::size_t line_no = 0;
+  bool first_values = true;
   while (std::getline(in, line)) {
     ++line_no;
     const auto first = line.find_first_not_of(" \t\r");
-    if (first == std::string::npos || line[first] == '#') continue;
-    std::istringstream ls(line);
-    std::string tok[3];
-    if (!(ls >> tok[0] >> tok[1] >> tok[2])) fail(path, "line " + std::to_string(line_no) + ": expected x y z");
+    if (first == std::string::npos || line[first] == '#' || line.compare(first, 2, "//") == 0) continue;
+    const std::string where = "line " + std::to_string(line_no) + ": ";
+    if (!split_values(line, tok)) fail(path, where + "mixes spaces and ','/';' between values (decimal commas?)");
+    if (tok.size() < 3) fail(path, where + "expected x y z");
     double v[3];
+    bool numeric[3];
     for (int k = 0; k < 3; ++k)
-      if (!io_detail::parse_number(tok[k].data(), tok[k].data() + tok[k].size(), v[k]))
-        fail(path, "line " + std::to_string(line_no) + ": '" + io_detail::printable(tok[k]) + "' is not a number");
+      numeric[k] = io_detail::parse_number(tok[k].data(), tok[k].data() + tok[k].size(), v[k]);
+    // A first line of names ("x y z", "X,Y,Z,R,G,B") is a column header, as spreadsheet exports write.
+    if (first_values && !numeric[0] && !numeric[1] && !numeric[2]) {
+      warnings.push_back(where + "taken as a column header");
+      first_values = false;
+      continue;
+    }
+    first_values = false;
+    for (int k = 0; k < 3; ++k)
+      if (!numeric[k]) fail(path, where + "'" + io_detail::printable(tok[k]) + "' is not a number");
     cloud.add(v[0], v[1], v[2]);
   }
-  return cloud.finish();
+  RawCloud out = cloud.finish();
+  out.warnings.insert(out.warnings.begin(), warnings.begin(), warnings.end());
+  return out;
 }
 
 RawCloud load_kitti_bin(const std::string& path, std::uintmax_t size) {
@@ -75,12 +121,12 @@ RawCloud read_cloud(const std::string& path, std::size_t min_points) {
     out = io_detail::read_pcd(path, io_detail::read_file_bytes(path));
   else if (ext == ".ply")
     out = io_detail::read_ply(path, io_detail::read_file_bytes(path));
-  else if (ext == ".xyz" || ext == ".txt")
+  else if (ext == ".xyz" || ext == ".txt" || ext == ".csv")
     out = load_xyz_text(path);
   else if (ext == ".bin")
     out = load_kitti_bin(path, size);
   else
-    fail(path, "unknown extension '" + ext + "' (supported: .pcd .ply .xyz .txt .bin)");
+    fail(path, "unknown extension '" + ext + "' (supported: .pcd .ply .xyz .txt .csv .bin)");
   if (out.points.size() < min_points)
     fail(path, std::to_string(out.points.size()) + " finite points (" + std::to_string(out.dropped_nonfinite) +
                    " non-finite dropped), need at least " + std::to_string(min_points));

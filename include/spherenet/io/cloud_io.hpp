@@ -4,7 +4,8 @@
 //   .pcd (ascii, binary, binary_compressed) and .ply (ascii, binary little/big endian): our own readers
 //   (validated headers, counts checked against the file size before allocating), x/y/z of any numeric
 //   type (float, double, integers),
-//   .xyz / .txt (whitespace separated x y z [extra columns ignored]),
+//   .xyz / .txt / .csv (x y z [extra columns ignored], separated by whitespace or by ',' / ';'; '#' and '//' lines
+//   are comments, a first line of column names is skipped with a warning),
 //   .bin (KITTI velodyne: float32 x, y, z, intensity).
 // Coordinates are read in double. A cloud far from the origin (georeferenced, e.g. UTM) is returned
 // relative to `offset` so that float32 keeps millimetres; the original point is offset + point.
