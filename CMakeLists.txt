@@ -38,7 +38,7 @@ include(SpherenetModules)
 # core: everything a robot needs to register two clouds.
 spherenet_add_module(NAME core TARGET spherenet
   SOURCES
-    src/io/cloud_io.cpp src/io/field_reader.cpp src/io/pcd_reader.cpp src/io/ply_reader.cpp
+    src/io/cloud_io.cpp src/io/field_reader.cpp src/io/pcd_reader.cpp src/io/ply_reader.cpp src/io/las_reader.cpp
     src/points/cell_index.cpp src/points/keypoints.cpp src/points/voxel_grid.cpp
     src/features/fpfh.cpp src/features/lrf.cpp src/features/model_info.cpp src/features/patch_extractor.cpp
     src/features/scnn_model.cpp

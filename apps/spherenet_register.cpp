@@ -90,7 +90,8 @@ void declare(cli::Parser& p, Options& o) {
   p.option("--aligned", o.aligned, "FILE.ply", "write SOURCE transformed into TARGET's frame");
   p.flag("--strict", o.strict, "exit 3 when the result is not trusted");
   p.flag("--quiet", o.quiet, "print only the 4x4 matrix");
-  p.epilog(R"(Clouds: .pcd (ascii/binary/binary_compressed), .ply (ascii/binary), .xyz/.txt/.csv (x y z per line,
+  p.epilog(
+      R"(Clouds: .pcd (ascii/binary/binary_compressed), .ply (ascii/binary), .las (1.0-1.4), .xyz/.txt/.csv (x y z per line,
 separated by spaces, ',' or ';'; a first line of column names is skipped), .bin (KITTI float32 x y z intensity).
 Units: metres.
 

@@ -11,7 +11,7 @@ seconds=${1:-60}
 shift || true
 build=${SPHERENET_FUZZ_BUILD_DIR:-$root/build-fuzz}
 targets=("$@")
-[ ${#targets[@]} -gt 0 ] || targets=(fuzz_pcd fuzz_ply fuzz_xyz fuzz_kitti_bin fuzz_matrix4 fuzz_3dmatch_gt
+[ ${#targets[@]} -gt 0 ] || targets=(fuzz_pcd fuzz_ply fuzz_las fuzz_xyz fuzz_kitti_bin fuzz_matrix4 fuzz_3dmatch_gt
                                       fuzz_kitti_poses fuzz_model_metadata fuzz_cli)
 if [ ! -f "$build/CMakeCache.txt" ]; then
   CC=clang-14 CXX=clang++-14 cmake -S "$root" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \

@@ -10,6 +10,8 @@
 #include <pcl/point_types.h>
 
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
@@ -40,6 +42,34 @@ class IoTest : public ::testing::Test {
 
   fs::path dir_;
 };
+
+// A LAS file as LiDAR tools write it: public header of LAS 1.<minor> (227 / 375 bytes), no VLRs, point
+// records of `record` bytes starting with X, Y, Z as int32 (coordinate = offset + int x scale).
+std::string las_bytes(int minor, int format, int record, double scale, const Eigen::Vector3d& offset,
+                      const std::vector<Eigen::Vector3d>& points, std::uint64_t declared, bool legacy_count = true) {
+  const std::size_t header = minor == 4 ? 375 : 227;
+  std::string b(header, '\0');
+  const auto put = [&](std::size_t at, const auto& v) { std::memcpy(&b[at], &v, sizeof(v)); };
+  b.replace(0, 4, "LASF");
+  b[24] = 1;
+  b[25] = static_cast<char>(minor);
+  put(94, static_cast<std::uint16_t>(header));
+  put(96, static_cast<std::uint32_t>(header));
+  b[104] = static_cast<char>(format);
+  put(105, static_cast<std::uint16_t>(record));
+  put(107, static_cast<std::uint32_t>(legacy_count ? declared : 0));
+  for (int k = 0; k < 3; ++k) put(131 + 8 * k, scale), put(155 + 8 * k, offset[k]);
+  if (minor == 4) put(247, declared);
+  for (const auto& p : points) {
+    std::string rec(static_cast<std::size_t>(record), '\0');
+    for (int k = 0; k < 3; ++k) {
+      const auto q = static_cast<std::int32_t>(std::llround((p[k] - offset[k]) / scale));
+      std::memcpy(&rec[4 * static_cast<std::size_t>(k)], &q, 4);
+    }
+    b += rec;
+  }
+  return b;
+}
 
 // The message must name the file and the reason.
 void expect_input_error(const std::string& file, const std::string& reason_part) {
@@ -340,6 +370,44 @@ TEST_F(IoTest, FarCloudsAreRecentred) {
   const LoadedCloud h = load_cloud(path("huge.xyz"));
   EXPECT_EQ(h.points.size(), 1u);
   EXPECT_EQ(h.dropped_nonfinite, 1u);
+}
+
+// LAS 1.2 (format 1, local) and 1.4 (format 6, UTM-sized coordinates, 64-bit count only): the scaled
+// integers come back in double, relative to the offset load_cloud picks; broken files fail with the reason.
+TEST_F(IoTest, LasPointsInEveryVersionAndTheirErrors) {
+  const std::vector<Eigen::Vector3d> local = {{1.001, -2.002, 3.003}, {4, 5, 6}, {-7.5, 8.25, -9}};
+  std::ofstream(path("a.las"), std::ios::binary) << las_bytes(2, 1, 28, 0.001, {0, 0, 0}, local, 3);
+  const LoadedCloud a = load_cloud(path("a.las"));
+  ASSERT_EQ(a.points.size(), 3u);
+  EXPECT_TRUE(a.points[0].isApprox(Point(1.001f, -2.002f, 3.003f)));
+  EXPECT_TRUE(a.points[2].isApprox(Point(-7.5f, 8.25f, -9.f)));
+  std::vector<Eigen::Vector3d> utm;
+  for (const auto& p : local) utm.push_back(p + Eigen::Vector3d(500000, 4000000, 100));
+  std::ofstream(path("utm.las"), std::ios::binary)
+      << las_bytes(4, 6, 30, 0.0001, {500000, 4000000, 0}, utm, 3, /*legacy_count=*/false);
+  const RawCloud raw = read_cloud(path("utm.las"));
+  ASSERT_EQ(raw.points.size(), 3u);
+  EXPECT_NEAR(raw.points[0].x(), 500001.001, 1e-6);
+  EXPECT_NEAR(raw.points[0].y(), 3999997.998, 1e-6);
+  const LoadedCloud u = load_cloud(path("utm.las"));
+  EXPECT_FALSE(u.offset.isZero());
+  EXPECT_NEAR(u.points[1].x() + u.offset.x(), 500004.0, 1e-3);
+
+  std::ofstream(path("c.laz"), std::ios::binary) << las_bytes(2, 0x80 | 1, 28, 0.001, {0, 0, 0}, local, 3);
+  expect_input_error(path("c.laz"), "LAZ-compressed");
+  std::ofstream(path("bomb.las"), std::ios::binary) << las_bytes(2, 0, 20, 0.001, {0, 0, 0}, local, 1000000000);
+  expect_input_error(path("bomb.las"), "1000000000 points declared, the file holds 3");
+  std::ofstream(path("scale.las"), std::ios::binary) << las_bytes(2, 0, 20, 0.0, {0, 0, 0}, {}, 0);
+  expect_input_error(path("scale.las"), "scale / offset");
+  std::ofstream(path("short.las"), std::ios::binary) << las_bytes(2, 0, 8, 0.001, {0, 0, 0}, {}, 0);
+  expect_input_error(path("short.las"), "point record length 8");
+  std::ofstream(path("v2.las"), std::ios::binary)
+      << las_bytes(2, 0, 20, 0.001, {0, 0, 0}, local, 3).replace(24, 1, 1, '\2');
+  expect_input_error(path("v2.las"), "version 2.2");
+  write("text.las", "x y z\n1 2 3\n");
+  expect_input_error(path("text.las"), "no LASF header");
+  std::ofstream(path("empty.las"), std::ios::binary) << las_bytes(2, 0, 20, 0.001, {0, 0, 0}, {}, 0);
+  expect_input_error(path("empty.las"), "0 finite points");
 }
 
 // gt/--gt matrices must be rigid: a transposed or scaled matrix gave meaningless RRE/RTE.

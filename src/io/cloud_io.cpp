@@ -123,10 +123,12 @@ RawCloud read_cloud(const std::string& path, std::size_t min_points) {
     out = io_detail::read_ply(path, io_detail::read_file_bytes(path));
   else if (ext == ".xyz" || ext == ".txt" || ext == ".csv")
     out = load_xyz_text(path);
+  else if (ext == ".las" || ext == ".laz")  // a .laz file fails with the reason (compressed points)
+    out = io_detail::read_las(path, io_detail::read_file_bytes(path));
   else if (ext == ".bin")
     out = load_kitti_bin(path, size);
   else
-    fail(path, "unknown extension '" + ext + "' (supported: .pcd .ply .xyz .txt .csv .bin)");
+    fail(path, "unknown extension '" + ext + "' (supported: .pcd .ply .las .xyz .txt .csv .bin)");
   if (out.points.size() < min_points)
     fail(path, std::to_string(out.points.size()) + " finite points (" + std::to_string(out.dropped_nonfinite) +
                    " non-finite dropped), need at least " + std::to_string(min_points));

@@ -6,6 +6,7 @@
 //   type (float, double, integers),
 //   .xyz / .txt / .csv (x y z [extra columns ignored], separated by whitespace or by ',' / ';'; '#' and '//' lines
 //   are comments, a first line of column names is skipped with a warning),
+//   .las (ASPRS LAS 1.0-1.4, any point format: the scaled int32 X, Y, Z; .laz is refused with the reason),
 //   .bin (KITTI velodyne: float32 x, y, z, intensity).
 // Coordinates are read in double. A cloud far from the origin (georeferenced, e.g. UTM) is returned
 // relative to `offset` so that float32 keeps millimetres; the original point is offset + point.
