@@ -85,6 +85,9 @@ void declare_settings(cli::Parser& p, Options& o) {
            "FPFH surface voxel in metres (KITTI: e.g. 0.3)");
   p.option("--scnn-voxel", r.keypoint_voxel_size, cli::off_or(1e-4, 1e3),
            "SCNN: sample keypoints on a copy downsampled to this voxel (m; R/6 with --radius; 0 = on the full cloud)");
+  p.option("--fpfh-voxel-min-points", r.fpfh.surface_min_points, 0, 1000000,
+           "FPFH: a voxel of its surface needs this many points (1: every voxel, the classic baseline; 0: the SCNN "
+           "copy's rule, from the cloud's density, so stray points are left out)");
   p.option("--scnn-voxel-min-points", r.keypoint_voxel_min_points, 0, 1000000,
            "SCNN: a voxel of that copy needs this many points (0: from the cloud's density, up to 3, so stray points "
            "are not keypoints; 1: every voxel)");

@@ -62,6 +62,9 @@ void declare(cli::Parser& p, Options& o) {
            "points are not keypoints; 1: every voxel)");
   p.option("--fpfh-voxel", c.fpfh.voxel_size, cli::between(1e-4, 1e3),
            "fpfh: voxel of the surface (m); radii are 2x (normals) and 5x (FPFH) this");
+  p.option("--fpfh-voxel-min-points", c.fpfh.surface_min_points, 0, 1000000,
+           "fpfh: a voxel of the surface needs this many points (1: every voxel, the classic baseline; 0: from the "
+           "cloud's density, so stray points are left out)");
   p.option("--batch", c.inference.batch_size, 1, 65536, "network batch size");
   p.flag("--bf16", o.bf16, "network in bfloat16 (default where the CPU has native bf16: AVX-512 BF16 or AMX)");
   p.flag("--fp32", o.fp32, "network in float32");
@@ -240,7 +243,9 @@ int run(int argc, char** argv) {
       std::cout << " (" << registrar.model()->info().name << ", " << registrar.model()->path() << ")";
     std::cout << "\nscale: R = " << std::fixed << std::setprecision(3) << scale.radius << " m (" << scale.reason
               << "); inlier threshold " << config.ransac.inlier_threshold << " m";
-    if (config.descriptor == DescriptorKind::Fpfh) std::cout << ", FPFH voxel " << config.fpfh.voxel_size << " m";
+    if (config.descriptor == DescriptorKind::Fpfh)
+      std::cout << ", FPFH voxel " << config.fpfh.voxel_size << " m"
+                << (config.fpfh.surface_min_points != 1 ? " without stray-point voxels" : "");
     if (config.descriptor == DescriptorKind::Scnn) {
       if (config.keypoint_voxel_size > 0.f)
         std::cout << ", keypoints from a " << config.keypoint_voxel_size << " m voxel copy";

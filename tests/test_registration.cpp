@@ -144,6 +144,20 @@ TEST(Registration, ScnnKeypointsComeFromTheVoxelCopyWithoutStrayPoints) {
   EXPECT_EQ(Registrar(cfg).describe(cloud, 0).keypoints.size(), cloud.size());
 }
 
+// FPFH's surface (and so its keypoints) keeps every voxel by default, the classic baseline; with
+// surface_min_points = 0 it leaves out the voxels of stray points as the SCNN copy does.
+TEST(Registration, FpfhSurfaceLeavesOutStrayVoxelsOnlyWhenAsked) {
+  const Points cloud = test::plane_with_strays(0.01f, 0.05, 0.5, 5);
+  RegistrarConfig cfg;
+  cfg.descriptor = DescriptorKind::Fpfh;
+  cfg.num_keypoints = 100000;
+  EXPECT_GT(Registrar(cfg).describe(cloud, 0).keypoints.size(), 800u);  // the strays' voxels too
+  cfg.fpfh.surface_min_points = 0;
+  const Features f = Registrar(cfg).describe(cloud, 0);
+  EXPECT_EQ(f.keypoints.size(), 400u);
+  for (const auto& k : f.keypoints) ASSERT_LT(std::abs(k.z()), 0.01f);
+}
+
 TEST(Registration, BadConfigurationIsAnInputError) {
   RegistrarConfig cfg;
   cfg.model_path = "/nonexistent/model.pt";
@@ -161,6 +175,9 @@ TEST(Registration, BadConfigurationIsAnInputError) {
   EXPECT_THROW(Registrar{bad_voxel}, InputError);
   bad_voxel.keypoint_voxel_size = 0.05f;
   bad_voxel.keypoint_voxel_min_points = -1;
+  EXPECT_THROW(Registrar{bad_voxel}, InputError);
+  bad_voxel.keypoint_voxel_min_points = 0;
+  bad_voxel.fpfh.surface_min_points = -1;
   EXPECT_THROW(Registrar{bad_voxel}, InputError);
   RegistrarConfig ok;
   ok.descriptor = DescriptorKind::Fpfh;

@@ -229,6 +229,7 @@ std::string method_key(const MethodSpec& m, const RegistrarConfig& rc) {
   k << to_string(m.kind);
   if (m.kind == DescriptorKind::Fpfh) {
     k << "|v=" << rc.fpfh.voxel_size << "|n=" << rc.fpfh.normal_radius_factor << "|f=" << rc.fpfh.feature_radius_factor;
+    if (rc.fpfh.surface_min_points != 1) k << "|vmin=" << rc.fpfh.surface_min_points;  // absent: older caches stay
   } else {
     const std::string path = m.model_path.empty() ? default_model_path() : m.model_path;
     std::error_code ec;
@@ -553,8 +554,16 @@ BenchmarkReport run_benchmark(const BenchmarkConfig& cfg) {
                            " m for every method (inlier threshold " +
                            std::to_string(cfg.registrar.ransac.inlier_threshold) + " m, FPFH voxel " +
                            std::to_string(cfg.registrar.fpfh.voxel_size) + " m)");
-  // Neither are the SCNN keypoint copy and the pose refit at the trust distance.
+  // Neither are the SCNN keypoint copy, FPFH's surface rule and the pose refit at the trust distance.
   const RegistrarConfig& reg = cfg.registrar;
+  if (reg.fpfh.surface_min_points != 1 && std::any_of(cfg.methods.begin(), cfg.methods.end(), [](const MethodSpec& m) {
+        return m.kind == DescriptorKind::Fpfh;
+      }))
+    report.notes.push_back("FPFH surface: voxels of " +
+                           (reg.fpfh.surface_min_points > 0
+                                ? ">= " + std::to_string(reg.fpfh.surface_min_points) + " points"
+                                : std::string("stray points left out (min points from "
+                                              "the cloud's density)")));
   if (std::any_of(cfg.methods.begin(), cfg.methods.end(),
                   [](const MethodSpec& m) { return m.kind == DescriptorKind::Scnn; }))
     report.notes.push_back(

@@ -233,6 +233,8 @@ Registrar::Registrar(RegistrarConfig config, std::shared_ptr<const ScnnModel> mo
     throw InputError("the keypoint voxel must be 0 (the full cloud) or a positive number of metres");
   if (config_.keypoint_voxel_min_points < 0)
     throw InputError("the keypoint voxel's minimum points must be >= 0 (0: from the cloud's density)");
+  if (config_.fpfh.surface_min_points < 0)
+    throw InputError("the FPFH surface voxel's minimum points must be >= 0 (0: from the cloud's density)");
   if (config_.estimator == EstimatorKind::Sc2 || config_.estimator == EstimatorKind::Both ||
       config_.estimator == EstimatorKind::All)
     check_compat_config(config_.compat, config_.ransac.inlier_threshold);
@@ -284,9 +286,10 @@ Features Registrar::describe(const Points& cloud, std::uint64_t stream) const {
   // voxels (keypoint_voxel_size, R / 6; 0: the full cloud) but always cuts patches from the full-resolution cloud.
   const bool fpfh = config_.descriptor == DescriptorKind::Fpfh;
   const float voxel = fpfh ? config_.fpfh.voxel_size : config_.keypoint_voxel_size;
-  const Points downsampled = voxel <= 0.f ? Points()
-                             : fpfh       ? voxel_downsample(cloud, voxel)
-                                    : voxel_downsample_surface(cloud, voxel, config_.keypoint_voxel_min_points).points;
+  const int min_points = fpfh ? config_.fpfh.surface_min_points : config_.keypoint_voxel_min_points;
+  const Points downsampled = voxel <= 0.f      ? Points()
+                             : min_points == 1 ? voxel_downsample(cloud, voxel)
+                                               : voxel_downsample_surface(cloud, voxel, min_points).points;
   const Points& base = voxel > 0.f ? downsampled : cloud;
   f.times.downsample = watch.seconds();
   watch.reset();

@@ -9,6 +9,9 @@ namespace spherenet {
 /// downsampled at 5 cm, normal radius 2x and feature radius 5x that voxel.
 struct FpfhConfig {
   float voxel_size = 0.05f;  ///< the search surface is downsampled to this (<= 0: use the cloud as is)
+  /// a voxel of that surface needs this many points: 1 (default) every voxel, the classic baseline; 0 the SCNN
+  /// keypoint copy's rule (stray_voxel_min_points in voxel_grid.hpp: voxels of stray points are left out)
+  int surface_min_points = 1;
   float normal_radius_factor = 2.f;
   float feature_radius_factor = 5.f;
   float normal_radius() const { return normal_radius_factor * voxel_size; }
