@@ -239,4 +239,5 @@ TEST(Datasets, EmptyGtLogIsNotedAndNonRigidMatricesAreRejected) {
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("gt.log:5: pair 0 2"), std::string::npos) << e.what();
   }
+  fs::remove_all(root);
 }

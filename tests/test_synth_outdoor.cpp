@@ -401,4 +401,5 @@ TEST(SynthOutdoor, BadParametersAreClearInputErrors) {
                  return x;
                }()),
                InputError);
+  fs::remove_all(c.out_dir);
 }

@@ -147,4 +147,5 @@ TEST(TrainingExport, NpyHeaderAndPayload) {
     }
   }
   EXPECT_THROW(write_npy((dir / "bad.npy").string(), data, {4, 2}, false), InputError);
+  std::filesystem::remove_all(dir);
 }
