@@ -79,6 +79,28 @@ check "strict untrusted" 3 "$reg" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --
   --min-inliers 1000000
 check "quiet" 0 "$reg" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --descriptor fpfh --quiet
 if [ "$(wc -l <"$tmp/out")" -eq 4 ]; then pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: --quiet prints 4 lines"; fi
+# The source as a LAS 1.4 file (point format 6, 0.1 mm integers about a header offset, as LiDAR tools write it):
+# the same registration as from the PLY.
+/usr/bin/python3 - "$ex/cloud_bin_6.ply" "$tmp/src.las" <<'PY'
+import struct, sys
+data = open(sys.argv[1], "rb").read()
+body = data[data.index(b"end_header\n") + 11:]
+n = len(body) // 12
+pts = struct.unpack("<%df" % (3 * n), body[:12 * n])
+offset, scale = (-1.0, 2.0, 0.5), 0.0001
+h = bytearray(375)
+h[0:4] = b"LASF"; h[24] = 1; h[25] = 4
+struct.pack_into("<HIIBHI", h, 94, 375, 375, 0, 6, 30, 0)
+struct.pack_into("<3d3d", h, 131, scale, scale, scale, *offset)
+struct.pack_into("<Q", h, 247, n)
+rec = bytearray(30 * n)
+for i in range(n):
+    struct.pack_into("<3i", rec, 30 * i, *(round((pts[3 * i + k] - offset[k]) / scale) for k in range(3)))
+open(sys.argv[2], "wb").write(bytes(h) + bytes(rec))
+PY
+check "las source" 0 "$reg" "$tmp/src.las" "$ex/cloud_bin_5.ply" --descriptor fpfh --gt "$ex/T_5_6.txt" --strict
+contains "las source" "15953 points"
+contains "las source" "trusted: yes"
 # A threshold looser than the trust distance: the pose is refit on the matches within it (JSON says so too).
 check "loose threshold" 0 "$reg" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --descriptor fpfh --threshold 0.3 \
   --output "$tmp/loose.json"
