@@ -132,7 +132,7 @@ TEST_F(IoTest, XyzTextAndKittiBin) {
   write("bad.xyz", "0 0 0\n1 two 3\n");
   expect_input_error(path("bad.xyz"), "line 2");
   // CSV-style exports: ',' or ';' between values (spaces around them allowed), a first line of column names,
-  // '//' comments (CloudCompare's header); a line with both spaces and commas between values is refused.
+  // '//' comments (CloudCompare's header); x, y or z with a space inside (decimal commas) is refused.
   write("c.txt", "//X,Y,Z,R,G,B\nx, y, z\n1.5,2,3,255,0,0\n4 ; 5 ; 6\n7\t8\t9\n");
   const LoadedCloud c = load_cloud(path("c.txt"));
   ASSERT_EQ(c.points.size(), 3u);
@@ -141,6 +141,8 @@ TEST_F(IoTest, XyzTextAndKittiBin) {
   EXPECT_EQ(c.points[2], Point(7, 8, 9));
   ASSERT_EQ(c.warnings.size(), 1u);
   EXPECT_NE(c.warnings[0].find("line 2: taken as a column header"), std::string::npos);
+  write("label.csv", "1,2,3,Ground Points\n");  // columns after z may hold spaces
+  EXPECT_EQ(load_cloud(path("label.csv")).points.at(0), Point(1, 2, 3));
   write("decimal_commas.xyz", "1,5 2,5 3,5\n");
   expect_input_error(path("decimal_commas.xyz"), "decimal commas");
   write("late_header.xyz", "0 0 0\nx y z\n");  // only the first line may be names

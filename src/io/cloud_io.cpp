@@ -26,36 +26,28 @@ std::string lower_extension(const std::string& path) {
   throw InputError("cannot load '" + path + "': " + why);
 }
 
-// The values of one text line: separated by whitespace, or by ',' / ';' (CSV exports; spaces around them
-// allowed). A line that separates by both (e.g. decimal commas "1,5 2,5 3,5") is refused, not guessed.
+// The values of one text line: separated by ',' / ';' if the line has one (CSV exports; spaces around values
+// allowed), else by whitespace. x, y or z with a space inside (decimal commas: "1,5 2,5 3,5") is refused, not
+// guessed; later columns may hold anything.
 bool split_values(const std::string& line, std::vector<std::string>& out) {
   out.clear();
-  bool delimited = false, spaced = false;
-  std::string token;
-  bool after_delimiter = false;
-  for (std::size_t i = 0; i <= line.size(); ++i) {
-    const char c = i < line.size() ? line[i] : '\n';
-    if (c == ',' || c == ';') {
-      delimited = true;
-      out.push_back(token);
-      token.clear();
-      after_delimiter = true;
-    } else if (c == ' ' || c == '\t' || c == '\r' || c == '\n') {
-      if (token.empty()) continue;
-      // a space is a separator unless a delimiter follows it (spaces around delimiters are padding)
-      const auto next = line.find_first_not_of(" \t\r", i);
-      if (next != std::string::npos && (line[next] == ',' || line[next] == ';')) continue;
-      if (next != std::string::npos) spaced = true;
-      out.push_back(token);
-      token.clear();
-      after_delimiter = false;
-    } else {
-      token += c;
-      after_delimiter = false;
-    }
+  constexpr const char* kSpace = " \t\r";
+  if (line.find_first_of(",;") == std::string::npos) {
+    std::istringstream words(line);
+    for (std::string w; words >> w;) out.push_back(w);
+    return true;
   }
-  if (!token.empty() || after_delimiter) out.push_back(token);
-  return !(delimited && spaced);
+  for (std::size_t begin = 0;;) {
+    const std::size_t end = line.find_first_of(",;", begin);
+    std::string value = line.substr(begin, end == std::string::npos ? std::string::npos : end - begin);
+    const std::size_t first = value.find_first_not_of(kSpace);
+    value =
+        first == std::string::npos ? std::string() : value.substr(first, value.find_last_not_of(kSpace) - first + 1);
+    if (out.size() < 3 && value.find_first_of(kSpace) != std::string::npos) return false;
+    out.push_back(value);
+    if (end == std::string::npos) return true;
+    begin = end + 1;
+  }
 }
 
 RawCloud load_xyz_text(const std::string& path) {
