@@ -174,13 +174,15 @@ check "benchmark street scale" 0 "$bench" --dataset "$mini" --methods fpfh --ben
 if grep -q "^\* estimator: ransac;" "$tmp/street_run/summary.md"; then pass=$((pass + 1)); else
   fail=$((fail + 1)); echo "FAIL: benchmark street estimator"; grep estimator "$tmp/street_run/summary.md"; fi
 # Flags given with --radius keep their values (estimator, threshold); the notes name what is not a column:
-# the SCNN keypoint copy (R / 6) and the pose refit at the trust distance (R / 6 < the given 1.0 m threshold).
+# the SCNN keypoint copy (R / 6), FPFH's surface rule when not the default, and the pose refit at the trust
+# distance (R / 6 < the given 1.0 m threshold).
 street_methods=fpfh
 [ -f "$fixtures/tiny_scnn.pt" ] && street_methods="fpfh,scnn:$fixtures/tiny_scnn.pt"
 check "benchmark street scale, given flags" 0 "$bench" --dataset "$mini" --methods "$street_methods" \
   --benchmark 3DLoMatch --keypoints 250 --max-pairs 1 --radius 2.0 --estimator mac --ransac-threshold 1.0 \
-  --out "$tmp/street_given" --no-progress
-for note in "^\* estimator: mac (" "^\* poses refit on the matches within the trust distance 0.333333 m"; do
+  --fpfh-voxel-min-points 0 --out "$tmp/street_given" --no-progress
+for note in "^\* estimator: mac (" "^\* poses refit on the matches within the trust distance 0.333333 m" \
+  "^\* FPFH surface: voxels of stray points left out"; do
   if grep -q "$note" "$tmp/street_given/summary.md"; then pass=$((pass + 1)); else
     fail=$((fail + 1)); echo "FAIL: benchmark note $note"; grep "^\*" "$tmp/street_given/summary.md"; fi
 done

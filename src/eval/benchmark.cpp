@@ -556,16 +556,15 @@ BenchmarkReport run_benchmark(const BenchmarkConfig& cfg) {
                            std::to_string(cfg.registrar.fpfh.voxel_size) + " m)");
   // Neither are the SCNN keypoint copy, FPFH's surface rule and the pose refit at the trust distance.
   const RegistrarConfig& reg = cfg.registrar;
-  if (reg.fpfh.surface_min_points != 1 && std::any_of(cfg.methods.begin(), cfg.methods.end(), [](const MethodSpec& m) {
-        return m.kind == DescriptorKind::Fpfh;
-      }))
+  const auto method_of_kind = [&](DescriptorKind kind) {
+    return std::any_of(cfg.methods.begin(), cfg.methods.end(), [&](const MethodSpec& m) { return m.kind == kind; });
+  };
+  if (reg.fpfh.surface_min_points != 1 && method_of_kind(DescriptorKind::Fpfh))
     report.notes.push_back("FPFH surface: voxels of " +
                            (reg.fpfh.surface_min_points > 0
                                 ? ">= " + std::to_string(reg.fpfh.surface_min_points) + " points"
-                                : std::string("stray points left out (min points from "
-                                              "the cloud's density)")));
-  if (std::any_of(cfg.methods.begin(), cfg.methods.end(),
-                  [](const MethodSpec& m) { return m.kind == DescriptorKind::Scnn; }))
+                                : std::string("stray points left out (min points from the cloud's density)")));
+  if (method_of_kind(DescriptorKind::Scnn))
     report.notes.push_back(
         reg.keypoint_voxel_size > 0.f
             ? "SCNN keypoints: from a " + std::to_string(reg.keypoint_voxel_size) + " m voxel copy of each cloud (" +

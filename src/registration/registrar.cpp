@@ -282,8 +282,9 @@ Features Registrar::describe(const Points& cloud, std::uint64_t stream) const {
   Features f;
   Stopwatch watch;
   const std::uint64_t seed = mix_seed(config_.seed, stream);
-  // FPFH samples keypoints on (and describes) its 5 cm surface; SCNN samples on its voxel copy without stray
-  // voxels (keypoint_voxel_size, R / 6; 0: the full cloud) but always cuts patches from the full-resolution cloud.
+  // FPFH samples keypoints on (and describes) its 5 cm surface (every voxel unless fpfh.surface_min_points says
+  // otherwise); SCNN samples on its voxel copy without stray voxels (keypoint_voxel_size, R / 6; 0: the full
+  // cloud) but always cuts patches from the full-resolution cloud. 1 = every voxel: the plain grid, no occupancy.
   const bool fpfh = config_.descriptor == DescriptorKind::Fpfh;
   const float voxel = fpfh ? config_.fpfh.voxel_size : config_.keypoint_voxel_size;
   const int min_points = fpfh ? config_.fpfh.surface_min_points : config_.keypoint_voxel_min_points;
