@@ -422,6 +422,18 @@ void declare_estimator_flags(Parser& p, RegistrarConfig& c, std::string& estimat
          "verification: score by the inlier count alone (with --verify-candidates: over the candidates)");
   p.flag("--verify-overlap-only", c.verify.overlap_only,
          "verification: score by the surface overlap alone (default: overlap x inlier count)");
+  p.option("--free-space-top-k", c.free_space.top_k, 0, 10000,
+           "free-space re-ranking, wherever --verify-top-k is 0: each estimator's best K distinct hypotheses (and "
+           "its result), refit, compete by support x (1 - share laid into the other sensor's seen-through space)^"
+           "power; each cloud's sensor is taken at its file's origin (0: off, the inlier count decides)");
+  p.option("--free-space-margin", c.free_space.margin_ratio, between(0.01, 100.0),
+           "free space: a point is in it when nearer to the sensor than the surface by this x the inlier threshold");
+  p.option("--free-space-bin", c.free_space.bin_deg, between(0.01, 90.0),
+           "free space: direction bins of each cloud's range image (degrees)");
+  p.option("--free-space-min-keypoints", c.free_space.min_keypoints, 0, 100000000,
+           "free space: each cloud needs at least this many keypoints, else the count decides");
+  p.option("--free-space-power", c.free_space.power, between(0.0, 100.0),
+           "free space: score = support x (1 - violating share)^this");
 }
 
 }  // namespace spherenet::cli

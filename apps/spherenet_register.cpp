@@ -84,6 +84,9 @@ void declare(cli::Parser& p, Options& o) {
            "trust rule: the match distance it counts at (m; independent of --threshold)");
   p.option("--min-spread", c.trust.min_spread, cli::between(0.0, 1e3),
            "trust rule: smallest principal std of the matches (m; collinear/coplanar sets fail)");
+  p.option("--max-free-space-share", c.trust.max_free_space_share, cli::between(0.0, 1.0),
+           "trust rule (opt-in; 1 = off): where the free-space re-ranking ran, the pose's share in the other "
+           "sensor's free space at most this");
   p.section("general");
   p.option("--seed", c.seed, "seed for keypoints, patches and RANSAC");
   p.option("--threads", c.num_threads, 0, 4096, "CPU threads (0: OMP_NUM_THREADS or all cores)");
@@ -252,7 +255,14 @@ int run(int argc, char** argv) {
       else
         std::cout << ", keypoints from the full cloud";
     }
-    if (config.verify.top_k > 0) std::cout << "; verification of the best " << config.verify.top_k << " poses";
+    if (config.verify.top_k > 0)
+      std::cout << "; verification of the best " << config.verify.top_k << " poses";
+    else if (config.free_space.top_k > 0)
+      std::cout << "; free-space check of the best " << config.free_space.top_k << " poses"
+                << (result.free_space_candidates > 0
+                        ? ""
+                        : " (not run: under " + std::to_string(config.free_space.min_keypoints) +
+                              " keypoints, a sensor far from its file's origin, or no hypothesis)");
     std::cout << std::defaultfloat;
     std::cout << "\nkeypoints: " << result.num_source_keypoints << " / " << result.num_target_keypoints
               << "   correspondences: " << result.num_correspondences << "   inliers: " << result.num_inliers << " ("
@@ -280,7 +290,11 @@ int run(int argc, char** argv) {
                 << std::setprecision(3) << rule.inlier_distance << " m = " << std::setprecision(1)
                 << 100.0 * result.trust_inlier_ratio << "%, spread " << std::setprecision(3) << result.inlier_spread
                 << " m; rule: >= " << rule.min_inliers << ", >= " << std::defaultfloat << 100.0 * rule.min_inlier_ratio
-                << "%, >= " << rule.min_spread << " m)\n";
+                << "%, >= " << rule.min_spread << " m";
+      if (result.free_space_share >= 0.0 && rule.max_free_space_share < 1.0)
+        std::cout << "; free space " << std::setprecision(3) << result.free_space_share
+                  << " <= " << rule.max_free_space_share;
+      std::cout << ")\n";
       if (have_gt) std::cout << std::setprecision(3) << "RRE: " << rre << " deg   RTE: " << rte << " m\n";
     } else {
       std::cout << "no transform found (" << to_string(config.estimator)

@@ -74,6 +74,14 @@ contains "fpfh demo" "trusted: yes"
 contains "fpfh demo" "RRE:"
 if grep -q '"T_target_source"' "$tmp/r.json" && [ -s "$tmp/aligned.ply" ]; then pass=$((pass + 1)); else
   fail=$((fail + 1)); echo "FAIL: JSON or aligned cloud missing"; fi
+# Indoors the best hypotheses are re-ranked by free space (the JSON's evidence); --free-space-top-k 0 turns it off.
+contains "fpfh demo" "free-space check of the best 10 poses"
+check "free space off" 0 "$reg" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --descriptor fpfh --free-space-top-k 0 \
+  --output "$tmp/nofs.json"
+if grep -q '"free_space": {"candidates": [1-9]' "$tmp/r.json" && ! grep -q '"free_space"' "$tmp/nofs.json" &&
+  ! grep -q "free-space check" "$tmp/out"; then pass=$((pass + 1)); else
+  fail=$((fail + 1)); echo "FAIL: free-space evidence in the JSON / --free-space-top-k 0"; fi
+check "bad free-space margin" 2 "$reg" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --free-space-margin 0
 # An impossible trust rule: --strict turns the untrusted result into exit code 3.
 check "strict untrusted" 3 "$reg" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --descriptor fpfh --strict \
   --min-inliers 1000000
@@ -195,6 +203,10 @@ if [ -f "$fixtures/tiny_scnn.pt" ]; then
 fi
 if grep -q "poses refit" "$tmp/street_run/summary.md"; then fail=$((fail + 1)); echo "FAIL: refit note at R / 6"; else
   pass=$((pass + 1)); fi
+# The free-space re-ranking is named where it runs (indoors), not at street scale (the verification runs there).
+if grep -q "^\* free-space re-ranking of the best 10" "$tmp/cc_run/summary.md" &&
+  ! grep -q "free-space" "$tmp/street_run/summary.md"; then pass=$((pass + 1)); else
+  fail=$((fail + 1)); echo "FAIL: benchmark free-space note"; fi
 check "candidate_ceiling" 0 /usr/bin/python3 "$src/scripts/candidate_ceiling.py" --dataset "$mini" --cache "$tmp/cc_cache" \
   --runs "$tmp/cc_run" --csv "$tmp/cc.csv"
 cp "$tmp/out" "$tmp/cc.md"

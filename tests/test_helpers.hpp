@@ -94,6 +94,18 @@ inline Eigen::Matrix4d random_rigid(std::mt19937_64& rng, double max_translation
   return T;
 }
 
+/// A turn of `yaw_deg` about z, then the translation t.
+inline Eigen::Matrix4d yaw_motion(double yaw_deg, const Eigen::Vector3d& t) {
+  Eigen::Matrix4d T = Eigen::Matrix4d::Identity();
+  T.topLeftCorner<3, 3>() = Eigen::AngleAxisd(yaw_deg * M_PI / 180.0, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  T.topRightCorner<3, 1>() = t;
+  return T;
+}
+
+inline Point transform_point(const Eigen::Matrix4d& T, const Point& p) {
+  return T.topLeftCorner<3, 3>().cast<float>() * p + T.topRightCorner<3, 1>().cast<float>();
+}
+
 inline Points transform_points(const Points& pts, const Eigen::Matrix4d& T) {
   Points out;
   out.reserve(pts.size());

@@ -15,25 +15,16 @@
 #include <random>
 
 using namespace spherenet;
+using spherenet::test::transform_point;
+using spherenet::test::yaw_motion;
 
 namespace {
 
 constexpr float kThreshold = 0.05f;
 
-Eigen::Matrix4d motion(double yaw_deg, const Eigen::Vector3d& t) {
-  Eigen::Matrix4d T = Eigen::Matrix4d::Identity();
-  T.topLeftCorner<3, 3>() = Eigen::AngleAxisd(yaw_deg * M_PI / 180.0, Eigen::Vector3d::UnitZ()).toRotationMatrix();
-  T.topRightCorner<3, 1>() = t;
-  return T;
-}
-
-Point apply(const Eigen::Matrix4d& T, const Point& p) {
-  return T.topLeftCorner<3, 3>().cast<float>() * p + T.topRightCorner<3, 1>().cast<float>();
-}
-
 Points transformed(const Points& pts, const Eigen::Matrix4d& T) {
   Points out;
-  for (const Point& p : pts) out.push_back(apply(T, p));
+  for (const Point& p : pts) out.push_back(transform_point(T, p));
   return out;
 }
 
@@ -68,8 +59,8 @@ struct TwoMotions {
 
 TwoMotions two_motions(int n_true, int n_wrong, int n_out, std::uint64_t seed) {
   TwoMotions s;
-  s.T_true = motion(30.0, {0.4, -0.2, 0.1});
-  s.T_wrong = motion(200.0, {2.5, 1.0, 0.0});  // lays the source mostly beside the target
+  s.T_true = yaw_motion(30.0, {0.4, -0.2, 0.1});
+  s.T_wrong = yaw_motion(200.0, {2.5, 1.0, 0.0});  // lays the source mostly beside the target
   s.cloud_source = boxes(12, seed);
   s.cloud_target = transformed(s.cloud_source, s.T_true);
   std::mt19937_64 rng(seed + 1);
@@ -82,9 +73,9 @@ TwoMotions two_motions(int n_true, int n_wrong, int n_out, std::uint64_t seed) {
     s.source.keypoints.push_back(p);
     const Point noisy(noise(rng), noise(rng), noise(rng));
     if (i < n_true)
-      s.target.keypoints.push_back(apply(s.T_true, p) + noisy);
+      s.target.keypoints.push_back(transform_point(s.T_true, p) + noisy);
     else if (i < n_true + n_wrong)
-      s.target.keypoints.push_back(apply(s.T_wrong, p) + noisy);
+      s.target.keypoints.push_back(transform_point(s.T_wrong, p) + noisy);
     else
       s.target.keypoints.push_back(Point(box(rng), box(rng), box(rng)));
   }
@@ -109,6 +100,7 @@ RegistrarConfig config(EstimatorKind kind, int top_k, int threads = 1) {
   rc.estimator = kind;
   rc.num_threads = threads;
   rc.verify.top_k = top_k;
+  rc.free_space.top_k = 0;  // the count alone when the verification is off (test_free_space covers the re-ranking)
   return rc;
 }
 
@@ -116,8 +108,8 @@ RegistrarConfig config(EstimatorKind kind, int top_k, int threads = 1) {
 
 TEST(PoseVerifier, PoolKeepsTheBestDistinctPoses) {
   PosePool pool(2, 5.0, 0.10);
-  const Eigen::Matrix4d a = motion(0, {0, 0, 0}), a2 = motion(2, {0.03, 0, 0}), b = motion(90, {1, 0, 0}),
-                        c = motion(180, {0, 2, 0});
+  const Eigen::Matrix4d a = yaw_motion(0, {0, 0, 0}), a2 = yaw_motion(2, {0.03, 0, 0}), b = yaw_motion(90, {1, 0, 0}),
+                        c = yaw_motion(180, {0, 2, 0});
   pool.add(a, 10);
   pool.add(a2, 12);  // same cluster as a, better: replaces it
   ASSERT_EQ(pool.sorted().size(), 1u);
@@ -177,7 +169,7 @@ TEST(PoseVerifier, EstimatorsKeepTheirBestDistinctHypotheses) {
 
 TEST(PoseVerifier, SurfaceOverlapMeasuresTheShareOnTheTarget) {
   const Points cloud = boxes(10, 3);
-  const Eigen::Matrix4d T = motion(40, {0.3, 0.1, 0});
+  const Eigen::Matrix4d T = yaw_motion(40, {0.3, 0.1, 0});
   VerifyConfig vc;
   vc.min_variation = 0.f;  // every surface point
   const Points src = verification_surface(cloud, vc, kThreshold);
@@ -186,8 +178,8 @@ TEST(PoseVerifier, SurfaceOverlapMeasuresTheShareOnTheTarget) {
   const SurfaceOverlap ov(src, dst, kThreshold, 3000);
   EXPECT_EQ(ov.num_samples(), std::min<int>(3000, static_cast<int>(src.size())));
   EXPECT_GT(ov.fraction(T), 0.97);
-  EXPECT_LT(ov.fraction(motion(40, {20.0, 0, 0})), 0.01);  // laid far beside the target
-  EXPECT_LT(ov.fraction(motion(200, {2.5, 1.0, 0})), 0.5 * ov.fraction(T));
+  EXPECT_LT(ov.fraction(yaw_motion(40, {20.0, 0, 0})), 0.01);  // laid far beside the target
+  EXPECT_LT(ov.fraction(yaw_motion(200, {2.5, 1.0, 0})), 0.5 * ov.fraction(T));
   const SurfaceOverlap empty(src, Points(), kThreshold);
   EXPECT_EQ(empty.fraction(T), 0.0);
   EXPECT_THROW(SurfaceOverlap(src, dst, 0.f), InputError);
@@ -200,7 +192,7 @@ TEST(PoseVerifier, ScoreModesAndSupportCounts) {
   vc.min_variation = 0.f;
   const Points surface = verification_surface(cloud, vc, kThreshold);
   const SurfaceOverlap ov(surface, surface, kThreshold);
-  const Eigen::Matrix4d far = motion(0, {20.0, 0, 0}), on = Eigen::Matrix4d::Identity();
+  const Eigen::Matrix4d far = yaw_motion(0, {20.0, 0, 0}), on = Eigen::Matrix4d::Identity();
   const std::vector<PoseCandidate> both = {{far, 60, -1.0, 0}, {on, 40, -1.0, 1}};
   std::vector<PoseCandidate> c = both;
   EXPECT_EQ(choose_by_overlap(c, ov, 0.25), 1);  // overlap x inliers

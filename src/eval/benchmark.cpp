@@ -425,6 +425,7 @@ PairMetrics evaluate_pair(const Grid& g, const Dataset& d, const GtPair& p, cons
   pm.trusted = r.trusted;
   pm.trust_inliers = r.trust_inliers;
   pm.inlier_spread = r.inlier_spread;
+  pm.free_space_share = r.free_space_share;
   return pm;
 }
 
@@ -554,7 +555,8 @@ BenchmarkReport run_benchmark(const BenchmarkConfig& cfg) {
                            " m for every method (inlier threshold " +
                            std::to_string(cfg.registrar.ransac.inlier_threshold) + " m, FPFH voxel " +
                            std::to_string(cfg.registrar.fpfh.voxel_size) + " m)");
-  // Neither are the SCNN keypoint copy, FPFH's surface rule and the pose refit at the trust distance.
+  // Neither are the SCNN keypoint copy, FPFH's surface rule, the free-space re-ranking and the pose refit at the
+  // trust distance.
   const RegistrarConfig& reg = cfg.registrar;
   const auto method_of_kind = [&](DescriptorKind kind) {
     return std::any_of(cfg.methods.begin(), cfg.methods.end(), [&](const MethodSpec& m) { return m.kind == kind; });
@@ -573,6 +575,12 @@ BenchmarkReport run_benchmark(const BenchmarkConfig& cfg) {
                        : std::string("without stray-point voxels: min points from the cloud's density")) +
                   "), patches from the full cloud"
             : std::string("SCNN keypoints: from the full cloud"));
+  if (reg.verify.top_k <= 0 && reg.free_space.top_k > 0)
+    report.notes.push_back("free-space re-ranking of the best " + std::to_string(reg.free_space.top_k) +
+                           " hypotheses per estimator (each fragment's sensor at its frame origin; fragments of >= " +
+                           std::to_string(reg.free_space.min_keypoints) + " keypoints; margin " +
+                           std::to_string(reg.free_space.margin_ratio) + " x the inlier threshold, power " +
+                           std::to_string(reg.free_space.power) + ")");
   if (reg.polish_at_trust_distance && reg.trust.inlier_distance < reg.ransac.inlier_threshold)
     report.notes.push_back("poses refit on the matches within the trust distance " +
                            std::to_string(reg.trust.inlier_distance) + " m (looser than the inlier threshold " +

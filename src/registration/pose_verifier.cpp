@@ -14,6 +14,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <limits>
 
 namespace spherenet {
 
@@ -164,6 +165,86 @@ double SurfaceOverlap::fraction(const Eigen::Matrix4d& T) const {
   std::size_t on = 0;
   for (const Point& p : samples_) on += grid_->on(R * p + t) ? 1u : 0u;
   return static_cast<double>(on) / static_cast<double>(samples_.size());
+}
+
+// ------------------------------------------------------------------ FreeSpace
+
+void check_free_space_config(const FreeSpaceConfig& c) {
+  if (c.top_k < 0 || !(c.margin_ratio > 0.f) || !std::isfinite(c.margin_ratio) || !(c.bin_deg >= 0.01f) ||
+      !(c.bin_deg <= 90.f) || c.min_keypoints < 0 || !(c.power >= 0.0) || !std::isfinite(c.power) ||
+      !(c.min_inlier_share >= 0.0 && c.min_inlier_share <= 1.0))
+    throw InputError(
+        "free-space re-ranking: invalid configuration (top_k >= 0, margin ratio > 0, bin in [0.01, 90] deg, "
+        "min keypoints >= 0, power >= 0, min inlier share in [0, 1])");
+}
+
+FreeSpace::FreeSpace(const Points& cloud, const Eigen::Vector3f& viewpoint, float bin_deg, float margin)
+    : viewpoint_(viewpoint), bin_rad_(bin_deg * static_cast<float>(M_PI / 180.0)), margin_(margin) {
+  nu_ = static_cast<int>(std::ceil(2.0 * M_PI / bin_rad_));
+  nv_ = static_cast<int>(std::ceil(M_PI / bin_rad_)) + 1;
+  nearest_.assign(static_cast<std::size_t>(nu_) * nv_, std::numeric_limits<float>::infinity());
+  for (const Point& p : cloud) {
+    float r = 0.f;
+    const int b = bin_of(p, r);
+    if (b >= 0) nearest_[static_cast<std::size_t>(b)] = std::min(nearest_[static_cast<std::size_t>(b)], r);
+  }
+}
+
+int FreeSpace::bin_of(const Eigen::Vector3f& p, float& range) const {
+  const Eigen::Vector3f d = p - viewpoint_;
+  range = d.norm();
+  if (!(range > 1e-6f) || !std::isfinite(range)) return -1;
+  const float az = std::atan2(d.y(), d.x()) + static_cast<float>(M_PI);
+  const float el = std::asin(std::clamp(d.z() / range, -1.f, 1.f)) + static_cast<float>(M_PI / 2);
+  const int u = std::min(nu_ - 1, std::max(0, static_cast<int>(az / bin_rad_)));
+  const int v = std::min(nv_ - 1, std::max(0, static_cast<int>(el / bin_rad_)));
+  return v * nu_ + u;
+}
+
+FreeSpace::Count FreeSpace::count(const Points& points, const Eigen::Matrix4d& T) const {
+  Count c;
+  const Eigen::Matrix3f R = T.topLeftCorner<3, 3>().cast<float>();
+  const Eigen::Vector3f t = T.topRightCorner<3, 1>().cast<float>();
+  for (const Point& p : points) {
+    float r = 0.f;
+    const int b = bin_of(R * p + t, r);
+    if (b < 0) continue;
+    const float near = nearest_[static_cast<std::size_t>(b)];
+    if (!std::isfinite(near)) continue;
+    ++c.known;
+    if (r < near - margin_) ++c.violating;
+  }
+  return c;
+}
+
+double free_space_share(const FreeSpace& source_space, const FreeSpace& target_space, const Points& source,
+                        const Points& target, const Eigen::Matrix4d& T_target_source) {
+  const FreeSpace::Count a = target_space.count(source, T_target_source);
+  const FreeSpace::Count b = source_space.count(target, T_target_source.inverse());
+  const long known = a.known + b.known;
+  return known > 0 ? static_cast<double>(a.violating + b.violating) / static_cast<double>(known) : 0.0;
+}
+
+int choose_by_free_space(const std::vector<PoseCandidate>& candidates, const std::vector<int>& support,
+                         double min_inlier_share, double power) {
+  if (support.size() != candidates.size())
+    throw std::invalid_argument("choose_by_free_space: one support count per candidate");
+  int most = 0;
+  for (const PoseCandidate& c : candidates) most = std::max(most, c.inliers);
+  const double floor = min_inlier_share * most;
+  int best = -1;
+  double best_score = 0.0;
+  for (std::size_t k = 0; k < candidates.size(); ++k) {
+    const PoseCandidate& c = candidates[k];
+    if (static_cast<double>(c.inliers) < floor) continue;
+    const double score = support[k] * std::pow(1.0 - std::clamp(c.free_space, 0.0, 1.0), power);
+    if (best < 0 || score > best_score ||
+        (score == best_score && c.inliers > candidates[static_cast<std::size_t>(best)].inliers)) {
+      best = static_cast<int>(k);
+      best_score = score;
+    }
+  }
+  return best;
 }
 
 // ------------------------------------------------------------------ helpers

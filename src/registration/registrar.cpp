@@ -52,7 +52,7 @@ void judge_trust(const Points& source, const Points& target, const TrustRule& ru
     r.inlier_spread = std::sqrt(std::max(0.0, smallest));
   }
   r.trusted = r.trust_inliers >= rule.min_inliers && r.trust_inlier_ratio >= rule.min_inlier_ratio &&
-              r.inlier_spread >= rule.min_spread;
+              r.inlier_spread >= rule.min_spread && !(r.free_space_share > rule.max_free_space_share);
 }
 
 // RegistrarConfig::polish_at_trust_distance: a threshold looser than the trust distance lets the fit average
@@ -96,22 +96,24 @@ EstimatorKind kind_of_tag(int tag) {
 }
 int tag_of(EstimatorKind kind) { return kind == EstimatorKind::Sc2 ? 1 : kind == EstimatorKind::Mac ? 2 : 0; }
 
-void verify_by_overlap(const Features& source, const Features& target, const RansacResult& sac, const CompatResult& sc2,
-                       const MacResult& mac, const VerifyConfig& vc, float threshold, int threads,
-                       RegistrationResult& r) {
-  Stopwatch watch;
-  std::vector<PoseCandidate> candidates;
-  std::vector<std::vector<int>> inliers;
-  // The count-based choice first, so that it wins every tie.
-  if (r.converged) {
-    candidates.push_back({r.T_target_source, r.num_inliers, -1.0, tag_of(r.estimator)});
-    inliers.push_back(r.inliers);
-  }
+// The hypotheses the verification stages compare: the count-based choice in `r` first (so that it wins every
+// tie), the other estimators' results, then each pool's distinct raw hypotheses refit on their inliers.
+struct PoseCandidates {
+  std::vector<PoseCandidate> poses;
+  std::vector<std::vector<int>> inliers;  // over r.correspondences, one list per pose
+};
+
+PoseCandidates collect_candidates(const Features& source, const Features& target, const RansacResult& sac,
+                                  const CompatResult& sc2, const MacResult& mac, float threshold, int refine_rounds,
+                                  const RegistrationResult& r) {
+  PoseCandidates c;
+  const auto add = [&](const Eigen::Matrix4d& T, std::vector<int> in, int tag) {
+    c.poses.push_back({T, static_cast<int>(in.size()), -1.0, tag});
+    c.inliers.push_back(std::move(in));
+  };
+  if (r.converged) add(r.T_target_source, r.inliers, tag_of(r.estimator));
   const auto add_final = [&](bool converged, const Eigen::Matrix4d& T, const std::vector<int>& in, int tag) {
-    if (converged && !(r.converged && T == r.T_target_source)) {
-      candidates.push_back({T, static_cast<int>(in.size()), -1.0, tag});
-      inliers.push_back(in);
-    }
+    if (converged && !(r.converged && T == r.T_target_source)) add(T, in, tag);
   };
   add_final(sac.converged, sac.T_target_source, sac.inliers, 0);
   add_final(sc2.converged, sc2.T_target_source, sc2.inliers, 1);
@@ -120,13 +122,34 @@ void verify_by_overlap(const Features& source, const Features& target, const Ran
     for (const PoseCandidate& h : *pool) {
       Eigen::Matrix4d T = h.T;
       std::vector<int> in =
-          refine_on_inliers(source.keypoints, target.keypoints, r.correspondences, threshold, vc.refine_rounds, T);
-      if (in.size() < 3) continue;
-      candidates.push_back({T, static_cast<int>(in.size()), -1.0, h.source});
-      inliers.push_back(std::move(in));
+          refine_on_inliers(source.keypoints, target.keypoints, r.correspondences, threshold, refine_rounds, T);
+      if (in.size() >= 3) add(T, std::move(in), h.source);
     }
-  r.verify_candidates = static_cast<int>(candidates.size());
-  if (candidates.empty()) {
+  return c;
+}
+
+// Replaces the result's transform by candidate k when it is not the count-based choice (index 0 when converged);
+// returns whether it did.
+bool adopt_candidate(PoseCandidates& c, int k, RegistrationResult& r) {
+  const bool changed = r.converged ? k != 0 : true;
+  if (!changed) return false;
+  const PoseCandidate& best = c.poses[static_cast<std::size_t>(k)];
+  r.converged = true;
+  r.T_target_source = best.T;
+  r.inliers = std::move(c.inliers[static_cast<std::size_t>(k)]);
+  r.num_inliers = static_cast<int>(r.inliers.size());
+  r.inlier_ratio = r.num_correspondences > 0 ? static_cast<double>(r.num_inliers) / r.num_correspondences : 0.0;
+  r.estimator = kind_of_tag(best.source);
+  return true;
+}
+
+void verify_by_overlap(const Features& source, const Features& target, const RansacResult& sac, const CompatResult& sc2,
+                       const MacResult& mac, const VerifyConfig& vc, float threshold, int threads,
+                       RegistrationResult& r) {
+  Stopwatch watch;
+  PoseCandidates c = collect_candidates(source, target, sac, sc2, mac, threshold, vc.refine_rounds, r);
+  r.verify_candidates = static_cast<int>(c.poses.size());
+  if (c.poses.empty()) {
     r.times.verify = watch.seconds();
     return;
   }
@@ -139,25 +162,62 @@ void verify_by_overlap(const Features& source, const Features& target, const Ran
     CandidateConfig cc;
     cc.k = vc.candidate_k;
     const Correspondences list = ranked_candidates(source.descriptors, target.descriptors, cc, threads);
-    for (const PoseCandidate& c : candidates)
+    for (const PoseCandidate& p : c.poses)
       support.push_back(
-          static_cast<int>(correspondence_inliers(source.keypoints, target.keypoints, list, c.T, threshold).size()));
+          static_cast<int>(correspondence_inliers(source.keypoints, target.keypoints, list, p.T, threshold).size()));
   }
-  const int k = choose_by_overlap(candidates, overlap, vc.min_inlier_share, vc.overlap_only, vc.inliers_only,
+  const int k = choose_by_overlap(c.poses, overlap, vc.min_inlier_share, vc.overlap_only, vc.inliers_only,
                                   vc.candidate_k > 0 ? &support : nullptr);
-  const PoseCandidate& best = candidates[static_cast<std::size_t>(k)];
-  r.verify_overlap = best.overlap;
+  r.verify_overlap = c.poses[static_cast<std::size_t>(k)].overlap;
   if (!support.empty()) r.verify_support = support[static_cast<std::size_t>(k)];
-  r.verify_changed = r.converged ? k != 0 : true;
-  if (r.verify_changed) {
-    r.converged = true;
-    r.T_target_source = best.T;
-    r.inliers = std::move(inliers[static_cast<std::size_t>(k)]);
-    r.num_inliers = static_cast<int>(r.inliers.size());
-    r.inlier_ratio = r.num_correspondences > 0 ? static_cast<double>(r.num_inliers) / r.num_correspondences : 0.0;
-    r.estimator = kind_of_tag(best.source);
-  }
+  r.verify_changed = adopt_candidate(c, k, r);
   r.times.verify = watch.seconds();
+}
+
+// The free-space test assumes the sensor at `viewpoint`; a viewpoint far from the cloud (a file in a world or
+// georeferenced frame, recentred) cannot be its sensor, and then the test is skipped. "Far": beyond twice the
+// keypoints' bounding-box diagonal from their centroid.
+bool plausible_viewpoint(const Points& keypoints, const Eigen::Vector3f& viewpoint) {
+  if (keypoints.empty()) return false;
+  Eigen::Vector3f lo = keypoints.front(), hi = keypoints.front();
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  for (const Point& p : keypoints) {
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+    sum += p.cast<double>();
+  }
+  const Eigen::Vector3f centroid = (sum / static_cast<double>(keypoints.size())).cast<float>();
+  return (viewpoint - centroid).norm() <= 2.f * (hi - lo).norm();
+}
+
+// RegistrarConfig::free_space (see FreeSpaceConfig), for clouds of at least min_keypoints keypoints whose sensors
+// can be at their viewpoints: the candidates re-ranked by their support over `support_list`
+// (the list the estimator verified over) and their free-space share over both clouds' keypoints.
+void rerank_by_free_space(const Features& source, const Features& target, const RansacResult& sac,
+                          const CompatResult& sc2, const MacResult& mac, const Correspondences& support_list,
+                          const FreeSpaceConfig& fc, float threshold, int refine_rounds, RegistrationResult& r) {
+  const std::size_t min_keypoints = static_cast<std::size_t>(fc.min_keypoints);
+  if (source.keypoints.size() < min_keypoints || target.keypoints.size() < min_keypoints ||
+      !plausible_viewpoint(source.keypoints, source.viewpoint) ||
+      !plausible_viewpoint(target.keypoints, target.viewpoint))
+    return;
+  Stopwatch watch;
+  PoseCandidates c = collect_candidates(source, target, sac, sc2, mac, threshold, refine_rounds, r);
+  r.free_space_candidates = static_cast<int>(c.poses.size());
+  if (c.poses.empty()) return;
+  const float margin = fc.margin_ratio * threshold;
+  const FreeSpace source_space(source.keypoints, source.viewpoint, fc.bin_deg, margin);
+  const FreeSpace target_space(target.keypoints, target.viewpoint, fc.bin_deg, margin);
+  std::vector<int> support;
+  for (PoseCandidate& p : c.poses) {
+    p.free_space = free_space_share(source_space, target_space, source.keypoints, target.keypoints, p.T);
+    support.push_back(static_cast<int>(
+        correspondence_inliers(source.keypoints, target.keypoints, support_list, p.T, threshold).size()));
+  }
+  const int k = choose_by_free_space(c.poses, support, fc.min_inlier_share, fc.power);
+  r.free_space_share = c.poses[static_cast<std::size_t>(k)].free_space;
+  r.free_space_changed = adopt_candidate(c, k, r);
+  r.times.verify += watch.seconds();
 }
 
 }  // namespace
@@ -242,6 +302,9 @@ Registrar::Registrar(RegistrarConfig config, std::shared_ptr<const ScnnModel> mo
     check_mac_config(config_.mac, config_.ransac.inlier_threshold);
   if (config_.mac_verify_candidates < 0) throw InputError("MAC verification candidates: k must be >= 0");
   check_verify_config(config_.verify);
+  check_free_space_config(config_.free_space);
+  if (!(config_.trust.max_free_space_share >= 0.0 && config_.trust.max_free_space_share <= 1.0))
+    throw InputError("trust rule: the largest free-space share must be in [0, 1]");
   if (config_.compat_input == CompatInput::TopK && config_.candidates.k < 1)
     throw InputError("SC2 top-k candidates: k must be >= 1");
   if (config_.descriptor != DescriptorKind::Scnn) {
@@ -360,6 +423,9 @@ RegistrationResult Registrar::align(const Features& source, const Features& targ
   const float threshold = config_.ransac.inlier_threshold;
   r.estimator_requested = kind;
   const bool verify = config_.verify.top_k > 0;
+  // The free-space re-ranking runs where the surface-overlap verification does not (street scale has it).
+  const bool free_space = !verify && config_.free_space.top_k > 0;
+  const int keep = verify ? config_.verify.top_k : free_space ? config_.free_space.top_k : 0;
   const bool run_sc2 = kind == EstimatorKind::Sc2 || kind == EstimatorKind::Both || kind == EstimatorKind::All;
   const bool run_mac = kind == EstimatorKind::Mac || kind == EstimatorKind::All;
   // TopK input: the graph estimators' candidates (one matching pass shared by SC2 and MAC).
@@ -373,7 +439,7 @@ RegistrationResult Registrar::align(const Features& source, const Features& targ
   CompatResult sc2;
   if (run_sc2) {
     CompatConfig cc = config_.compat;
-    if (verify) cc.keep_hypotheses = config_.verify.top_k;
+    cc.keep_hypotheses = keep;
     watch.reset();
     if (use_topk) {
       cc.rank_by_distance = false;
@@ -390,12 +456,15 @@ RegistrationResult Registrar::align(const Features& source, const Features& targ
     if (sc2.converged) r.sc2_verified_inliers = static_cast<int>(sc2.inliers.size());
   }
   MacResult mac;
+  Correspondences support;  // MAC's optional verification list
+  // The free-space re-ranking's support list: what the requested estimator verified over (MAC's top-k
+  // candidates, else the mutual matches).
+  const Correspondences* support_list = &r.correspondences;
   if (run_mac) {
     MacConfig mc = config_.mac;
-    if (verify) mc.keep_hypotheses = config_.verify.top_k;
+    mc.keep_hypotheses = keep;
     if (use_topk) mc.rank_by_distance = false;
     // Optional verification list: the top-k candidates of both directions (the top-k input's when the same k).
-    Correspondences support;
     if (shared_pass) {
       watch.reset();
       support = ranked(std::move(shared));
@@ -408,6 +477,7 @@ RegistrationResult Registrar::align(const Features& source, const Features& targ
       r.times.matching += watch.seconds();
     }
     const Correspondences& verification = vk <= 0 ? r.correspondences : support.empty() ? topk : support;
+    if (kind == EstimatorKind::Mac) support_list = &verification;
     watch.reset();
     mac = estimate_rigid_mac(source.keypoints, target.keypoints, use_topk ? topk : r.correspondences, verification,
                              threshold, mc, config_.num_threads);
@@ -428,7 +498,7 @@ RegistrationResult Registrar::align(const Features& source, const Features& targ
   if ((kind != EstimatorKind::Sc2 && kind != EstimatorKind::Mac) || r.estimator_fallback) {
     watch.reset();
     RansacConfig rc = config_.ransac;
-    if (verify) rc.keep_hypotheses = config_.verify.top_k;
+    rc.keep_hypotheses = keep;
     sac = estimate_rigid_ransac(source.keypoints, target.keypoints, r.correspondences, rc,
                                 mix_seed(config_.seed, kRansac));
     r.times.ransac = watch.seconds();
@@ -462,14 +532,24 @@ RegistrationResult Registrar::align(const Features& source, const Features& targ
     r.inlier_ratio = r.num_correspondences > 0 ? static_cast<double>(r.num_inliers) / r.num_correspondences : 0.0;
   }
   if (verify) verify_by_overlap(source, target, sac, sc2, mac, config_.verify, threshold, config_.num_threads, r);
+  if (free_space)
+    rerank_by_free_space(source, target, sac, sc2, mac, *support_list, config_.free_space, threshold,
+                         config_.verify.refine_rounds, r);
   if (config_.polish_at_trust_distance) polish_at_trust_distance(source.keypoints, target.keypoints, config_, r);
   judge_trust(source.keypoints, target.keypoints, config_.trust, r);
   return r;
 }
 
 RegistrationResult Registrar::align(const Points& source, const Points& target) const {
+  return align_clouds(source, Eigen::Vector3f::Zero(), target, Eigen::Vector3f::Zero());
+}
+
+RegistrationResult Registrar::align_clouds(const Points& source, const Eigen::Vector3f& source_viewpoint,
+                                           const Points& target, const Eigen::Vector3f& target_viewpoint) const {
   Features src = describe(source, 0);
   Features tgt = describe(target, 1);
+  src.viewpoint = source_viewpoint;
+  tgt.viewpoint = target_viewpoint;
   RegistrationResult r = align(src, tgt);
   r.times.source = src.times;
   r.times.target = tgt.times;
@@ -489,7 +569,8 @@ RegistrationResult Registrar::align(const Points& source, const Points& target) 
 
 RegistrationResult Registrar::align(const Points& source, const Eigen::Vector3d& source_offset, const Points& target,
                                     const Eigen::Vector3d& target_offset) const {
-  RegistrationResult r = align(source, target);
+  // Each file's sensor is taken at its own origin (FreeSpaceConfig), which the offset moved to -offset.
+  RegistrationResult r = align_clouds(source, (-source_offset).cast<float>(), target, (-target_offset).cast<float>());
   r.source_offset = source_offset;
   r.target_offset = target_offset;
   if (!r.converged) return r;

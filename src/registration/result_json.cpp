@@ -69,6 +69,9 @@ std::string to_json(const RegistrationResult& r, const std::string& extra) {
     os << "  \"verification\": {\"candidates\": " << r.verify_candidates << ", \"overlap\": " << r.verify_overlap
        << ", \"inliers\": " << r.num_inliers << ", \"support\": " << r.verify_support
        << ", \"changed\": " << (r.verify_changed ? "true" : "false") << "},\n";
+  if (r.free_space_candidates > 0)
+    os << "  \"free_space\": {\"candidates\": " << r.free_space_candidates << ", \"share\": " << r.free_space_share
+       << ", \"changed\": " << (r.free_space_changed ? "true" : "false") << "},\n";
   os << "  \"ransac_iterations\": " << r.ransac_iterations << ",\n";
   os << "  \"polished\": " << (r.polished ? "true" : "false") << ",\n";
   os << "  \"icp_refined\": " << (r.icp_refined ? "true" : "false") << ",\n";

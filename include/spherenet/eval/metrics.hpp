@@ -74,9 +74,10 @@ struct PairMetrics {
   bool kitti_ok = false;
   int ransac_inliers = 0;  ///< the estimator's own evidence (what the trust rule sees)
   double ransac_inlier_ratio = 0.0;
-  bool trusted = false;        ///< the Registrar's TrustRule verdict
-  int trust_inliers = 0;       ///< its evidence: correspondences within TrustRule::inlier_distance
-  double inlier_spread = 0.0;  ///< and their smallest principal std (m)
+  bool trusted = false;            ///< the Registrar's TrustRule verdict
+  int trust_inliers = 0;           ///< its evidence: correspondences within TrustRule::inlier_distance
+  double inlier_spread = 0.0;      ///< and their smallest principal std (m)
+  double free_space_share = -1.0;  ///< the kept pose's free-space share (-1: the re-ranking did not run)
   double seconds_match = 0.0, seconds_ransac = 0.0, seconds_align = 0.0;
   std::vector<float> residuals;  ///< kept for the tau1/tau2 curves
 };

@@ -47,14 +47,40 @@ struct VerifyConfig {
   int refine_rounds = 10;          ///< least-squares refits of each candidate on its inliers
 };
 
+/// Free-space re-ranking (RegistrarConfig::free_space; applied when the surface-overlap verification is off).
+/// Each cloud is taken as seen from its sensor, at its frame origin (3DMatch fragments are stored in their
+/// first camera's frame, LiDAR scans in the scanner's). A pose that lays the source's points into space the
+/// target sensor saw through (nearer to it than the target surface in that direction), or the target's into
+/// the source's, is implausible however many correspondences agree with it: a room turned by 90 or 180 deg puts
+/// its walls across the other scan's open space. The estimators' best `top_k` distinct hypotheses (and their
+/// results), refit on their inliers, compete by support x (1 - violating share)^power, where support is the
+/// inlier count over the list the estimator verified over (MAC: the top-3 candidates; else the mutual
+/// matches) and the share is over both clouds' keypoints that fall in a direction holding a surface point.
+/// Constants from the seed-5151 tuning set only (README "Low overlap").
+struct FreeSpaceConfig {
+  int top_k = 10;             ///< distinct hypotheses per estimator re-ranked (0: off, the count decides)
+  float margin_ratio = 3.0f;  ///< violating = nearer to the sensor than its surface by this x the inlier threshold
+  float bin_deg = 1.0f;       ///< direction bins of the range image (degrees of azimuth and elevation)
+  /// each cloud needs at least this many keypoints, else the count decides: range images of fewer are thin
+  /// evidence (tuning set at 1000 keypoints: FPFH 3DMatch-range 83 -> 79 of 122 pairs with the re-ranking;
+  /// bins widened for fewer keypoints did not help: a bin's nearest point is its near edge on grazing floors)
+  int min_keypoints = 2000;
+  double power = 4.0;              ///< score = support x (1 - violating share)^power
+  double min_inlier_share = 0.25;  ///< a hypothesis needs at least this x the best one's inlier count
+};
+
+/// Throws InputError for settings the re-ranking cannot use.
+void check_free_space_config(const FreeSpaceConfig& config);
+
 /// Throws InputError for settings no verification can use (negative top_k, non-positive ratios, ...).
 void check_verify_config(const VerifyConfig& config);
 
 struct PoseCandidate {
   Eigen::Matrix4d T = Eigen::Matrix4d::Identity();
-  int inliers = 0;        ///< correspondences within the inlier threshold (as the estimator counted them)
-  double overlap = -1.0;  ///< SurfaceOverlap::fraction, once scored (-1: not scored)
-  int source = 0;         ///< caller's tag (e.g. 0 = RANSAC, 1 = SC2)
+  int inliers = 0;           ///< correspondences within the inlier threshold (as the estimator counted them)
+  double overlap = -1.0;     ///< SurfaceOverlap::fraction, once scored (-1: not scored)
+  int source = 0;            ///< caller's tag (e.g. 0 = RANSAC, 1 = SC2)
+  double free_space = -1.0;  ///< violating share (free_space_share), once scored (-1: not scored)
 };
 
 class PosePool {
@@ -97,6 +123,38 @@ class SurfaceOverlap {
   std::unique_ptr<Grid> grid_;
   Points samples_;
 };
+
+/// A cloud as its sensor at `viewpoint` saw it: the nearest range in each direction bin (equal steps of azimuth
+/// and elevation). Space nearer to the sensor than that surface, by more than `margin`, was seen through.
+class FreeSpace {
+ public:
+  FreeSpace(const Points& cloud, const Eigen::Vector3f& viewpoint, float bin_deg, float margin);
+  struct Count {
+    long known = 0;      ///< points in a bin that holds a surface point
+    long violating = 0;  ///< of those, nearer to the sensor than that surface by more than the margin
+  };
+  /// `points` mapped into this cloud's frame by T_this_points.
+  Count count(const Points& points, const Eigen::Matrix4d& T_this_points) const;
+
+ private:
+  int bin_of(const Eigen::Vector3f& d, float& range) const;
+  Eigen::Vector3f viewpoint_;
+  float bin_rad_, margin_;
+  int nu_, nv_;
+  std::vector<float> nearest_;
+};
+
+/// Violating share of a pose, both ways: the source points T lays into the target sensor's free space plus the
+/// target points T^-1 lays into the source's, over those of both that fall in a bin holding a surface point
+/// (0 when none does).
+double free_space_share(const FreeSpace& source_space, const FreeSpace& target_space, const Points& source,
+                        const Points& target, const Eigen::Matrix4d& T_target_source);
+
+/// Index of the candidate with the largest support[k] x (1 - candidates[k].free_space)^power among those with at
+/// least min_inlier_share x the most PoseCandidate::inliers (ties: more inliers, then the earlier); -1 for
+/// an empty list. Every candidate's free_space must be scored.
+int choose_by_free_space(const std::vector<PoseCandidate>& candidates, const std::vector<int>& support,
+                         double min_inlier_share, double power);
 
 /// Voxel-downsampled copy of a cloud for the verification (voxel = voxel_ratio x threshold), without its
 /// near-planar points when min_variation > 0 (walls and floors align under many wrong poses).

@@ -60,6 +60,10 @@ struct TrustRule {
   double min_inlier_ratio = 0.05;
   float inlier_distance = 0.05f;  ///< m; the default RANSAC threshold
   float min_spread = 0.1f;        ///< m; 2x inlier_distance
+  /// opt-in: where the free-space re-ranking ran, the kept pose may lay at most this share of the keypoints into
+  /// space the other sensor saw through (1 = off, the default: right poses of noisy real fragments reach 0.144 and
+  /// of a synthetic set 0.150, the wrong trusted ones seen 0.146 and 0.187; README "Trust rule")
+  double max_free_space_share = 1.0;
 };
 
 struct RegistrarConfig {
@@ -98,8 +102,11 @@ struct RegistrarConfig {
   CompatInput compat_input = CompatInput::Mutual;  ///< the SC2 and MAC estimators' correspondences
   CandidateConfig candidates;                      ///< TopK: neighbours per keypoint and direction
   VerifyConfig verify;                             ///< cloud-level verification (pose_verifier.hpp), off
-                                                   ///< by default (top_k = 0)
-  bool refine_icp = false;                         ///< point-to-plane ICP on the full clouds after RANSAC
+                                                   ///< by default (top_k = 0; apply_scale() sets it at street scale)
+  /// Free-space re-ranking of the estimators' best hypotheses (pose_verifier.hpp), on (top_k 10) wherever the
+  /// surface-overlap verification is off; skipped for a cloud whose sensor (its frame origin) is far from it.
+  FreeSpaceConfig free_space;
+  bool refine_icp = false;  ///< point-to-plane ICP on the full clouds after RANSAC
   IcpConfig icp;
   TrustRule trust;
   /// Only with an inlier threshold looser than trust.inlier_distance: the kept pose is refit by least squares on
@@ -136,6 +143,9 @@ struct StageTimes {
 struct Features {
   Points keypoints;
   DescriptorMatrix descriptors;  ///< one L2-normalised row per keypoint
+  /// the cloud's sensor in its frame, for the free-space re-ranking: the origin (0 0 0) unless the cloud was
+  /// recentred (align() with offsets sets -offset)
+  Eigen::Vector3f viewpoint = Eigen::Vector3f::Zero();
   Points surface;  ///< the cloud voxel-downsampled for cloud-level verification (verification_surface); filled by
                    ///< describe() only when RegistrarConfig::verify is on. Empty: align() uses the keypoints.
   FeatureTimes times;
@@ -161,20 +171,23 @@ struct RegistrationResult {
   int ransac_verified_inliers = -1;  ///< Both / All: PCL's count of RANSAC's / SC2's / MAC's final transform at
   int sc2_verified_inliers = -1;     ///< the RANSAC threshold (-1: not run or not converged)
   int mac_verified_inliers = -1;
-  int mac_candidates = 0;        ///< MAC: correspondences in its graph
-  long mac_cliques = 0;          ///< MAC: maximal cliques found
-  int mac_hypotheses = 0;        ///< MAC: selected cliques that gave a transform
-  int sc2_hypotheses = 0;        ///< SC2: seeds that gave a hypothesis
-  int sc2_candidates = 0;        ///< SC2: correspondences its graph was built on (after the cap)
-  int verify_candidates = 0;     ///< verification on: hypotheses that competed by surface overlap
-  double verify_overlap = -1.0;  ///< verification on: the kept transform's surface overlap (share)
-  int verify_support = -1;       ///< verification with candidate_k: the kept transform's inliers over the
-                                 ///< top-k candidates (-1: not counted)
-  bool verify_changed = false;   ///< verification on: it kept another transform than the inlier count would
-  bool polished = false;         ///< polish_at_trust_distance moved the pose (num_inliers is the new pose's)
-  bool icp_refined = false;      ///< ICP ran and converged; T_target_source is its result
-  double icp_fitness = 0.0;      ///< ICP: mean squared distance of the final correspondences (m^2)
-  double icp_rmse = 0.0;         ///< ICP: sqrt(icp_fitness) (m)
+  int mac_candidates = 0;           ///< MAC: correspondences in its graph
+  long mac_cliques = 0;             ///< MAC: maximal cliques found
+  int mac_hypotheses = 0;           ///< MAC: selected cliques that gave a transform
+  int sc2_hypotheses = 0;           ///< SC2: seeds that gave a hypothesis
+  int sc2_candidates = 0;           ///< SC2: correspondences its graph was built on (after the cap)
+  int verify_candidates = 0;        ///< verification on: hypotheses that competed by surface overlap
+  double verify_overlap = -1.0;     ///< verification on: the kept transform's surface overlap (share)
+  int verify_support = -1;          ///< verification with candidate_k: the kept transform's inliers over the
+                                    ///< top-k candidates (-1: not counted)
+  int free_space_candidates = 0;    ///< free-space re-ranking: hypotheses compared (0: it did not run)
+  double free_space_share = -1.0;   ///< its kept transform's violating share (-1: not scored)
+  bool free_space_changed = false;  ///< it kept another transform than the inlier count would
+  bool verify_changed = false;      ///< verification on: it kept another transform than the inlier count would
+  bool polished = false;            ///< polish_at_trust_distance moved the pose (num_inliers is the new pose's)
+  bool icp_refined = false;         ///< ICP ran and converged; T_target_source is its result
+  double icp_fitness = 0.0;         ///< ICP: mean squared distance of the final correspondences (m^2)
+  double icp_rmse = 0.0;            ///< ICP: sqrt(icp_fitness) (m)
   Eigen::Vector3d source_offset = Eigen::Vector3d::Zero();  ///< frames the clouds were registered in:
   Eigen::Vector3d target_offset = Eigen::Vector3d::Zero();  ///< original point = offset + point (see align)
   Correspondences correspondences;                          ///< mutual matches (source/target keypoint indices)
@@ -233,6 +246,9 @@ class Registrar {
   // serialised inside ScnnModel; everything else is stateless).
 
  private:
+  /// align(Points, Points) with each cloud's sensor position (Features::viewpoint) in its frame.
+  RegistrationResult align_clouds(const Points& source, const Eigen::Vector3f& source_viewpoint, const Points& target,
+                                  const Eigen::Vector3f& target_viewpoint) const;
   /// Fills f.descriptors for f.keypoints; `fpfh_surface` is the downsampled cloud in FPFH mode.
   void compute_descriptors(const Points& cloud, const Points& fpfh_surface, std::uint64_t seed, Features& f) const;
 
