@@ -30,6 +30,32 @@ void check_verify_config(const VerifyConfig& c) {
         "min inlier share in [0, 1], candidate k in [0, 64], not both overlap-only and inliers-only)");
 }
 
+namespace {
+
+// The candidate with the largest score(k) among those with at least min_inlier_share x the most inliers (ties: more
+// inliers, then the earlier); -1 for none. Shared by the surface-overlap and the free-space choice.
+template <typename Score>
+int best_above_inlier_floor(const std::vector<PoseCandidate>& candidates, double min_inlier_share, Score score) {
+  int most = 0;
+  for (const PoseCandidate& c : candidates) most = std::max(most, c.inliers);
+  const double floor = min_inlier_share * most;
+  int best = -1;
+  double best_score = 0.0;
+  for (std::size_t k = 0; k < candidates.size(); ++k) {
+    const PoseCandidate& c = candidates[k];
+    if (static_cast<double>(c.inliers) < floor) continue;
+    const double sc = score(k);
+    if (best < 0 || sc > best_score ||
+        (sc == best_score && c.inliers > candidates[static_cast<std::size_t>(best)].inliers)) {
+      best = static_cast<int>(k);
+      best_score = sc;
+    }
+  }
+  return best;
+}
+
+}  // namespace
+
 // ------------------------------------------------------------------ PosePool
 
 PosePool::PosePool(int capacity, double same_rotation_deg, double same_translation)
@@ -229,22 +255,9 @@ int choose_by_free_space(const std::vector<PoseCandidate>& candidates, const std
                          double min_inlier_share, double power) {
   if (support.size() != candidates.size())
     throw std::invalid_argument("choose_by_free_space: one support count per candidate");
-  int most = 0;
-  for (const PoseCandidate& c : candidates) most = std::max(most, c.inliers);
-  const double floor = min_inlier_share * most;
-  int best = -1;
-  double best_score = 0.0;
-  for (std::size_t k = 0; k < candidates.size(); ++k) {
-    const PoseCandidate& c = candidates[k];
-    if (static_cast<double>(c.inliers) < floor) continue;
-    const double score = support[k] * std::pow(1.0 - std::clamp(c.free_space, 0.0, 1.0), power);
-    if (best < 0 || score > best_score ||
-        (score == best_score && c.inliers > candidates[static_cast<std::size_t>(best)].inliers)) {
-      best = static_cast<int>(k);
-      best_score = score;
-    }
-  }
-  return best;
+  return best_above_inlier_floor(candidates, min_inlier_share, [&](std::size_t k) {
+    return support[k] * std::pow(1.0 - std::clamp(candidates[k].free_space, 0.0, 1.0), power);
+  });
 }
 
 // ------------------------------------------------------------------ helpers
@@ -317,32 +330,16 @@ std::vector<int> refine_on_inliers(const Points& source, const Points& target, c
 int choose_by_overlap(std::vector<PoseCandidate>& candidates, const SurfaceOverlap& overlap, double min_inlier_share,
                       bool overlap_only, bool inliers_only, const std::vector<int>* support) {
   if (candidates.empty()) return -1;
-  int most = 0;
-  for (const PoseCandidate& c : candidates) most = std::max(most, c.inliers);
-  const double floor = min_inlier_share * most;
   if (support != nullptr && support->size() != candidates.size())
     throw std::invalid_argument("choose_by_overlap: one support count per candidate");
+  for (PoseCandidate& c : candidates) c.overlap = overlap.fraction(c.T);
   const auto count = [&](std::size_t k) {
     return static_cast<double>(support != nullptr ? (*support)[k] : candidates[k].inliers);
   };
-  const auto score = [&](std::size_t k) {
+  return best_above_inlier_floor(candidates, min_inlier_share, [&](std::size_t k) {
     const PoseCandidate& c = candidates[k];
     return overlap_only ? c.overlap : inliers_only ? count(k) : c.overlap * count(k);
-  };
-  int best = -1;
-  for (std::size_t k = 0; k < candidates.size(); ++k) {
-    PoseCandidate& c = candidates[k];
-    c.overlap = overlap.fraction(c.T);
-    if (static_cast<double>(c.inliers) < floor) continue;
-    if (best < 0) {
-      best = static_cast<int>(k);
-      continue;
-    }
-    const PoseCandidate& b = candidates[static_cast<std::size_t>(best)];
-    const double sc = score(k), sb = score(static_cast<std::size_t>(best));
-    if (sc > sb || (sc == sb && c.inliers > b.inliers)) best = static_cast<int>(k);
-  }
-  return best;
+  });
 }
 
 }  // namespace spherenet

@@ -128,6 +128,16 @@ PoseCandidates collect_candidates(const Features& source, const Features& target
   return c;
 }
 
+// Each pose's inliers over `list` (the support the verification stages score).
+std::vector<int> support_counts(const Features& source, const Features& target, const Correspondences& list,
+                                const std::vector<PoseCandidate>& poses, float threshold) {
+  std::vector<int> support;
+  for (const PoseCandidate& p : poses)
+    support.push_back(
+        static_cast<int>(correspondence_inliers(source.keypoints, target.keypoints, list, p.T, threshold).size()));
+  return support;
+}
+
 // Replaces the result's transform by candidate k when it is not the count-based choice (index 0 when converged);
 // returns whether it did.
 bool adopt_candidate(PoseCandidates& c, int k, RegistrationResult& r) {
@@ -161,10 +171,8 @@ void verify_by_overlap(const Features& source, const Features& target, const Ran
   if (vc.candidate_k > 0) {
     CandidateConfig cc;
     cc.k = vc.candidate_k;
-    const Correspondences list = ranked_candidates(source.descriptors, target.descriptors, cc, threads);
-    for (const PoseCandidate& p : c.poses)
-      support.push_back(
-          static_cast<int>(correspondence_inliers(source.keypoints, target.keypoints, list, p.T, threshold).size()));
+    support = support_counts(source, target, ranked_candidates(source.descriptors, target.descriptors, cc, threads),
+                             c.poses, threshold);
   }
   const int k = choose_by_overlap(c.poses, overlap, vc.min_inlier_share, vc.overlap_only, vc.inliers_only,
                                   vc.candidate_k > 0 ? &support : nullptr);
@@ -208,13 +216,10 @@ void rerank_by_free_space(const Features& source, const Features& target, const 
   const float margin = fc.margin_ratio * threshold;
   const FreeSpace source_space(source.keypoints, source.viewpoint, fc.bin_deg, margin);
   const FreeSpace target_space(target.keypoints, target.viewpoint, fc.bin_deg, margin);
-  std::vector<int> support;
-  for (PoseCandidate& p : c.poses) {
+  for (PoseCandidate& p : c.poses)
     p.free_space = free_space_share(source_space, target_space, source.keypoints, target.keypoints, p.T);
-    support.push_back(static_cast<int>(
-        correspondence_inliers(source.keypoints, target.keypoints, support_list, p.T, threshold).size()));
-  }
-  const int k = choose_by_free_space(c.poses, support, fc.min_inlier_share, fc.power);
+  const int k = choose_by_free_space(c.poses, support_counts(source, target, support_list, c.poses, threshold),
+                                     fc.min_inlier_share, fc.power);
   r.free_space_share = c.poses[static_cast<std::size_t>(k)].free_space;
   r.free_space_changed = adopt_candidate(c, k, r);
   r.times.verify += watch.seconds();
