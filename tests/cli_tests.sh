@@ -203,6 +203,17 @@ if [ -f "$fixtures/tiny_scnn.pt" ]; then
 fi
 if grep -q "poses refit" "$tmp/street_run/summary.md"; then fail=$((fail + 1)); echo "FAIL: refit note at R / 6"; else
   pass=$((pass + 1)); fi
+# pairs.csv carries the kept pose's free-space share where the re-ranking ran (5000 keypoints: above its
+# 2000-keypoint floor) and -1 where it did not (--free-space-top-k 0, or 1000 keypoints as in the run above).
+for fs in 10 0; do
+  check "benchmark free space $fs" 0 "$bench" --dataset "$mini" --methods fpfh --benchmark 3DLoMatch --max-pairs 1 \
+    --free-space-top-k "$fs" --cache "$tmp/fs_cache" --out "$tmp/fs_run_$fs" --no-progress
+done
+share_of() { /usr/bin/python3 -c 'import csv,sys; print(next(csv.DictReader(open(sys.argv[1])))["free_space_share"])' "$1"; }
+if /usr/bin/python3 -c 'import sys; sys.exit(not (0 <= float(sys.argv[1]) <= 1 and float(sys.argv[2]) == -1 and float(sys.argv[3]) == -1))' \
+  "$(share_of "$tmp/fs_run_10/pairs.csv")" "$(share_of "$tmp/fs_run_0/pairs.csv")" "$(share_of "$tmp/cc_run/pairs.csv")" &&
+  ! grep -q "free-space" "$tmp/fs_run_0/summary.md"; then pass=$((pass + 1)); else
+  fail=$((fail + 1)); echo "FAIL: pairs.csv free_space_share / --free-space-top-k 0 in the benchmark"; fi
 # The free-space re-ranking is named where it runs (indoors), not at street scale (the verification runs there).
 if grep -q "^\* free-space re-ranking of the best 10" "$tmp/cc_run/summary.md" &&
   ! grep -q "free-space" "$tmp/street_run/summary.md"; then pass=$((pass + 1)); else
