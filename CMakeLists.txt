@@ -29,6 +29,14 @@ if(SPHERENET_BUILD_FUZZERS)
   add_compile_options(-fsanitize=fuzzer-no-link)
 endif()
 
+# ccache, where installed, lets the several builds of one checkout (release, sanitizer, FPFH-only) and
+# repeated CI runs share compiled objects; it never changes what is compiled.
+find_program(SPHERENET_CCACHE ccache)
+if(SPHERENET_CCACHE AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
+  set(CMAKE_C_COMPILER_LAUNCHER ${SPHERENET_CCACHE})
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${SPHERENET_CCACHE})
+endif()
+
 include(GNUInstallDirs)
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(SpherenetDependencies)

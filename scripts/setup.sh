@@ -2,8 +2,8 @@
 # SPDX-License-Identifier: BSD-3-Clause
 # Installs the Debian 12 packages spherenet needs, if any is missing (idempotent; needs root or sudo).
 set -eu
-packages=(build-essential cmake ninja-build clang-14 libclang-rt-14-dev clang-format libpcl-dev libflann-dev
-          libeigen3-dev libtorch-dev python3-torch
+packages=(build-essential cmake ninja-build ccache clang-14 libclang-rt-14-dev clang-format libpcl-dev libflann-dev
+          libeigen3-dev libtorch-dev python3-torch libcli11-dev nlohmann-json3-dev libstb-dev
           python3-numpy libgtest-dev libomp-dev zlib1g-dev)
 missing=()
 for p in "${packages[@]}"; do
