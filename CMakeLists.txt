@@ -49,12 +49,14 @@ spherenet_add_module(NAME core TARGET spherenet
     src/io/cloud_io.cpp src/io/field_reader.cpp src/io/pcd_reader.cpp src/io/ply_reader.cpp src/io/las_reader.cpp
     src/points/cell_index.cpp src/points/keypoints.cpp src/points/voxel_grid.cpp
     src/features/fpfh.cpp src/features/lrf.cpp src/features/model_info.cpp src/features/patch_extractor.cpp
-    src/features/scnn_model.cpp
+    src/features/scnn_model.cpp src/features/describer.cpp
     src/features/spherical_voxelizer.cpp src/features/spheroid_generator.cpp
-    src/registration/compat_estimator.cpp src/registration/compat_graph.cpp src/registration/icp.cpp
+    src/registration/compat_graph.cpp src/registration/estimator.cpp src/registration/hypothesis_verifier.cpp
+    src/registration/icp.cpp src/registration/trust.cpp
     src/registration/mac_estimator.cpp src/registration/matcher.cpp
     src/registration/pose_verifier.cpp src/registration/ransac.cpp
     src/registration/registrar.cpp src/registration/result_json.cpp src/registration/scale.cpp
+    src/registration/setup.cpp src/registration/pose_error.cpp
     src/util/json.cpp src/util/npy.cpp src/util/paths.cpp src/util/png.cpp src/util/text.cpp
     src/util/job_part.cpp src/util/threads.cpp
   PRIVATE_LINKS spherenet_pcl_deps spherenet_torch_deps ZLIB::ZLIB OpenMP::OpenMP_CXX ${CMAKE_DL_LIBS}
@@ -98,7 +100,7 @@ file(COPY examples/ DESTINATION ${CMAKE_BINARY_DIR}/share/spherenet/examples)
 
 # ---------------------------------------------------------------- apps
 # One command-line layer (flags, help, exit codes) for all apps.
-add_library(spherenet_cli STATIC apps/cli_args.cpp)
+add_library(spherenet_cli STATIC apps/cli_args.cpp apps/pipeline_flags.cpp)
 target_include_directories(spherenet_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/apps)
 target_link_libraries(spherenet_cli PUBLIC spherenet)
 spherenet_set_warnings(spherenet_cli)

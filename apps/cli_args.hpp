@@ -137,15 +137,7 @@ ShardOf parse_shard(const std::string& what, const std::string& text);
 
 }  // namespace spherenet::cli
 
-namespace spherenet {
-struct RegistrarConfig;
-}
-
 namespace spherenet::cli {
-
-/// The estimator flags spherenet_register and spherenet_benchmark share (--estimator, --sc2-input, --sc2-k,
-/// --sc2-max-candidates, --sc2-tau-ratio, --verify-*), bound to `config` and to the two choice texts.
-void declare_estimator_flags(Parser& p, RegistrarConfig& config, std::string& estimator, std::string& sc2_input);
 
 /// --front-end reference|fast (the SCNN patch front end, spheroid_generator.hpp) into `value`;
 /// front_end_of() turns the parsed value into the enum.

@@ -2,6 +2,7 @@
 // spherenet_benchmark: the paper's evaluation on a dataset in its official layout.
 //   flags -> BenchmarkConfig -> run_benchmark -> pairs.csv, summary.md, summary.json, plots, estimates/*/est.log
 #include "cli_args.hpp"
+#include "pipeline_flags.hpp"
 
 #include <spherenet/eval/benchmark.hpp>
 
@@ -23,8 +24,7 @@ struct Options {
   std::string dataset_type = "3dmatch";
   std::string benchmark = "3DMatch";
   std::string noise = "none";
-  std::string estimator = to_string(RegistrarConfig{}.estimator), sc2_input = "mutual";
-  std::string front_end = cli::front_end_name(kDefaultFrontEnd);
+  cli::PipelineOptions pipeline;  // the registration settings, spelled as in spherenet_register
   std::vector<std::string> methods = {"fpfh"};
   float radius = 0.f;  // --radius: 0 = each model's own R and the default distances
   bool no_kitti_icp = false, no_progress = false;
@@ -63,38 +63,17 @@ void declare_grid(cli::Parser& p, Options& o) {
 
 void declare_settings(cli::Parser& p, Options& o) {
   BenchmarkConfig& c = o.config;
-  RegistrarConfig& r = c.registrar;
   p.section("registration and metrics");
-  cli::declare_estimator_flags(p, r, o.estimator, o.sc2_input);  // descriptor caches are shared across estimators
-  cli::declare_front_end_flag(p, o.front_end);
-  p.option("--sc2-seed-ratio", r.compat.seed_ratio, cli::between(1e-3, 1.0), "sc2: at most this share become seeds");
-  p.option("--sc2-k1", r.compat.k1, 3, 1000, "sc2: stage-1 consensus size");
-  p.option("--sc2-k2", r.compat.k2, 3, 1000, "sc2: stage-2 consensus size");
-  p.flag("--sc2-local-refit", r.compat.local_refit, "sc2: refit every hypothesis on its own inliers once");
+  cli::declare_estimate_choice_flags(p, o.pipeline);  // descriptor caches are shared across estimators
   p.option("--radius", o.radius, cli::off_or(1e-4, 1e3),
            "support radius R (m) for every method; the inlier threshold, FPFH and SCNN keypoint voxels, ICP and trust "
-           "distances follow it as in spherenet_register (an explicit --ransac-threshold / --fpfh-voxel / --scnn-voxel "
-           "wins); 0 = the models' own R and the defaults (scripts/radius_sweep.sh sweeps it)");
-  p.option("--ransac-iterations", r.ransac.max_iterations, 1, 100000000, "RANSAC iterations");
-  p.option("--ransac-min-sample-distance", r.ransac.min_sample_distance, cli::off_or(1e-4, 1e3),
-           "RANSAC degenerate-sample rule: sample points at least this far apart in source and target (m); 0 = "
-           "PCL's rule (farther than the correspondences' mean principal std)");
-  p.option("--ransac-threshold", r.ransac.inlier_threshold, cli::between(1e-4, 1e3),
-           "inlier threshold (m) of the estimators' verification (RANSAC, SC2, MAC; KITTI: e.g. 0.6)");
-  p.option("--fpfh-voxel", r.fpfh.voxel_size, cli::between(1e-4, 1e3),
-           "FPFH surface voxel in metres (KITTI: e.g. 0.3)");
-  p.option("--scnn-voxel", r.keypoint_voxel_size, cli::off_or(1e-4, 1e3),
-           "SCNN: sample keypoints on a copy downsampled to this voxel (m; R/6 with --radius; 0 = on the full cloud)");
-  p.option("--fpfh-voxel-min-points", r.fpfh.surface_min_points, 0, 1000000,
-           "FPFH: a voxel of its surface needs this many points (1: every voxel, the classic baseline; 0: the SCNN "
-           "copy's rule, from the cloud's density, so stray points are left out)");
-  p.option("--scnn-voxel-min-points", r.keypoint_voxel_min_points, 0, 1000000,
-           "SCNN: a voxel of that copy needs this many points (0: from the cloud's density, up to 3, so stray points "
-           "are not keypoints; 1: every voxel)");
+           "distances follow it as in spherenet_register (an explicit --threshold / --fpfh-voxel / --voxel ... wins); "
+           "0 = the models' own R and the defaults (tools/radius_sweep.sh sweeps it)");
   p.option("--tau1", c.thresholds.inlier_distance, cli::positive(100.0), "inlier distance of IR/FMR in metres");
   // FMR counts IR > tau2: at tau2 = 1 no pair could pass, so the range stops short of it.
   p.option("--tau2", c.thresholds.inlier_ratio, cli::between(0.0, 0.99), "inlier-ratio threshold of FMR");
   p.flag("--no-kitti-icp", o.no_kitti_icp, "use the KITTI pose-file GT without ICP refinement");
+  cli::declare_expert_flags(p, o.pipeline);
 }
 
 void declare_general(cli::Parser& p, Options& o) {
@@ -128,9 +107,8 @@ void finish(Options& o) {
   c.benchmarks =
       o.benchmark == "both" ? std::vector<std::string>{"3DMatch", "3DLoMatch"} : std::vector<std::string>{o.benchmark};
   c.noise_type = parse_flag("--noise", o.noise, parse_noise_type);
-  c.registrar.estimator = parse_estimator_kind(o.estimator);
-  c.registrar.front_end = cli::front_end_of(o.front_end);
-  c.registrar.compat_input = parse_compat_input(o.sc2_input);
+  cli::finish_pipeline(o.pipeline);
+  c.registrar = o.pipeline.config;
   for (const auto& m : o.methods) c.methods.push_back(parse_flag("--methods", m, parse_method));
   if (c.noise_type == NoiseType::None && !c.noise_levels.empty()) throw InputError("--noise-levels needs --noise 1-4");
   for (double level : c.noise_levels)
@@ -173,16 +151,8 @@ int run(int argc, char** argv) {
   declare_general(parser, o);
   if (!parser.parse(argc, argv, std::cout)) return 0;
   finish(o);
-  if (o.radius > 0.f) {  // one scale for every distance; the flags given explicitly keep their values
-    RegistrarConfig& r = o.config.registrar;
-    const RegistrarConfig given = r;
-    apply_scale(r, o.radius);
-    if (parser.given("--ransac-threshold")) r.ransac.inlier_threshold = given.ransac.inlier_threshold;
-    if (parser.given("--verify-top-k")) r.verify.top_k = given.verify.top_k;
-    if (parser.given("--estimator")) r.estimator = given.estimator;
-    if (parser.given("--fpfh-voxel")) r.fpfh.voxel_size = given.fpfh.voxel_size;
-    if (parser.given("--scnn-voxel")) r.keypoint_voxel_size = given.keypoint_voxel_size;
-  }
+  // One scale for every distance; the settings given explicitly keep their values (the library's rule).
+  if (o.radius > 0.f) o.config.registrar = scaled_config(o.config.registrar, o.radius, cli::explicit_settings(parser));
   check_config(o.config);  // the library's own rules, so that whatever they add fails here, before any work
   const BenchmarkConfig& cfg = o.config;
   // A run can take hours: find out now, not at the end, that its results could not be written.

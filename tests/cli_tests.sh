@@ -78,8 +78,9 @@ if grep -q '"T_target_source"' "$tmp/r.json" && [ -s "$tmp/aligned.ply" ]; then 
 contains "fpfh demo" "free-space check of the best 10 poses"
 check "free space off" 0 "$reg" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --descriptor fpfh --free-space-top-k 0 \
   --output "$tmp/nofs.json"
-if grep -q '"free_space": {"candidates": [1-9]' "$tmp/r.json" && ! grep -q '"free_space"' "$tmp/nofs.json" &&
-  ! grep -q "free-space check" "$tmp/out"; then pass=$((pass + 1)); else
+if /usr/bin/python3 -c 'import json, sys; d = json.load(open(sys.argv[1]))["diagnostics"]["verification"]
+assert d["method"] == "free_space" and d["candidates"] > 0' "$tmp/r.json" &&
+  ! grep -q '"verification"' "$tmp/nofs.json" && ! grep -q "free-space check" "$tmp/out"; then pass=$((pass + 1)); else
   fail=$((fail + 1)); echo "FAIL: free-space evidence in the JSON / --free-space-top-k 0"; fi
 check "bad free-space margin" 2 "$reg" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --free-space-margin 0
 # An impossible trust rule: --strict turns the untrusted result into exit code 3.
@@ -160,7 +161,7 @@ contains "benchmark keypoints overflow" "out of range"
 check "benchmark negative max-pairs" 2 "$bench" --dataset "$mini" --out "$tmp/b" --max-pairs -1
 check "benchmark NaN tau1" 2 "$bench" --dataset "$mini" --out "$tmp/b" --tau1 nan
 contains "benchmark NaN tau1" "spherenet_benchmark: error: --tau1"
-check "benchmark inf threshold" 2 "$bench" --dataset "$mini" --out "$tmp/b" --ransac-threshold inf
+check "benchmark inf threshold" 2 "$bench" --dataset "$mini" --out "$tmp/b" --threshold inf
 check "benchmark tau2 1" 2 "$bench" --dataset "$mini" --out "$tmp/b" --tau2 1
 check "benchmark negative seed" 2 "$bench" --dataset "$mini" --out "$tmp/b" --seed -1
 check "benchmark noise 3 ratio" 2 "$bench" --dataset "$mini" --out "$tmp/b" --noise 3 --noise-levels 1.5
@@ -179,7 +180,7 @@ check "benchmark for the ceiling" 0 "$bench" --dataset "$mini" --methods fpfh --
 if grep -q "^\* estimator: mac (" "$tmp/cc_run/summary.md"; then pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: benchmark default estimator"; fi
 check "benchmark street scale" 0 "$bench" --dataset "$mini" --methods fpfh --benchmark 3DLoMatch --keypoints 250 \
   --max-pairs 1 --radius 2.0 --out "$tmp/street_run" --no-progress
-if grep -q "^\* estimator: ransac;" "$tmp/street_run/summary.md"; then pass=$((pass + 1)); else
+if grep -q "^\* estimator: ransac$" "$tmp/street_run/summary.md"; then pass=$((pass + 1)); else
   fail=$((fail + 1)); echo "FAIL: benchmark street estimator"; grep estimator "$tmp/street_run/summary.md"; fi
 # Flags given with --radius keep their values (estimator, threshold); the notes name what is not a column:
 # the SCNN keypoint copy (R / 6), FPFH's surface rule when not the default, and the pose refit at the trust
@@ -187,7 +188,7 @@ if grep -q "^\* estimator: ransac;" "$tmp/street_run/summary.md"; then pass=$((p
 street_methods=fpfh
 [ -f "$fixtures/tiny_scnn.pt" ] && street_methods="fpfh,scnn:$fixtures/tiny_scnn.pt"
 check "benchmark street scale, given flags" 0 "$bench" --dataset "$mini" --methods "$street_methods" \
-  --benchmark 3DLoMatch --keypoints 250 --max-pairs 1 --radius 2.0 --estimator mac --ransac-threshold 1.0 \
+  --benchmark 3DLoMatch --keypoints 250 --max-pairs 1 --radius 2.0 --estimator mac --threshold 1.0 \
   --fpfh-voxel-min-points 0 --out "$tmp/street_given" --no-progress
 for note in "^\* estimator: mac (" "^\* poses refit on the matches within the trust distance 0.333333 m" \
   "^\* FPFH surface: voxels of stray points left out"; do

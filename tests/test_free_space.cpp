@@ -146,17 +146,17 @@ TEST(FreeSpace, RegistrarKeepsThePlausiblePoseOverMoreInliers) {
   const RegistrationResult off = Registrar(config(0)).align(s.source, s.target);
   ASSERT_TRUE(off.converged);
   EXPECT_TRUE(close_to(off.T_target_source, s.T_wrong));  // the count alone keeps the turned room
-  EXPECT_EQ(off.free_space_candidates, 0);
+  EXPECT_EQ(off.diagnostics.verification.candidates, 0);
   // (RANSAC is not asked: 100 of ~1000 mutual matches, most of them random, are beyond its 50k draws.)
-  for (EstimatorKind kind : {EstimatorKind::Mac, EstimatorKind::Sc2}) {
+  for (EstimatorKind kind : {EstimatorKind::Mac}) {
     RegistrarConfig rc = config(10);
     rc.estimator = kind;
     const RegistrationResult r = Registrar(rc).align(s.source, s.target);
     ASSERT_TRUE(r.converged) << to_string(kind);
     EXPECT_TRUE(close_to(r.T_target_source, s.T_true)) << to_string(kind);
-    EXPECT_TRUE(r.free_space_changed) << to_string(kind);
-    EXPECT_GE(r.free_space_candidates, 2) << to_string(kind);
-    EXPECT_LT(r.free_space_share, 0.05) << to_string(kind);
+    EXPECT_TRUE(r.diagnostics.verification.changed) << to_string(kind);
+    EXPECT_GE(r.diagnostics.verification.candidates, 2) << to_string(kind);
+    EXPECT_LT(r.diagnostics.verification.free_space_share, 0.05) << to_string(kind);
     EXPECT_GE(r.num_inliers, 38) << to_string(kind);
   }
 }
@@ -171,8 +171,9 @@ TEST(FreeSpace, TheTrustRuleCanRefuseAPoseInTheOtherSensorsFreeSpace) {
   const RegistrationResult r = Registrar(rc).align(s.source, s.target);
   ASSERT_TRUE(r.converged);
   EXPECT_TRUE(close_to(r.T_target_source, s.T_wrong));
-  EXPECT_GT(r.free_space_share, 0.2);
-  EXPECT_TRUE(r.trusted) << r.trust_inliers << " " << r.trust_inlier_ratio << " " << r.inlier_spread;
+  EXPECT_GT(r.diagnostics.verification.free_space_share, 0.2);
+  EXPECT_TRUE(r.trusted) << r.diagnostics.trust.inliers << " " << r.diagnostics.trust.inlier_ratio << " "
+                         << r.diagnostics.trust.spread;
   rc.trust.max_free_space_share = 0.15;
   EXPECT_FALSE(Registrar(rc).align(s.source, s.target).trusted);
   rc.trust.max_free_space_share = 1.5;
@@ -185,8 +186,8 @@ TEST(FreeSpace, SkippedWhenASensorCannotBeAtTheOrigin) {
   s.target.viewpoint = Eigen::Vector3f(1000.f, 0.f, 0.f);
   const RegistrationResult r = Registrar(config(10)).align(s.source, s.target);
   ASSERT_TRUE(r.converged);
-  EXPECT_EQ(r.free_space_candidates, 0);
-  EXPECT_EQ(r.free_space_share, -1.0);
+  EXPECT_EQ(r.diagnostics.verification.candidates, 0);
+  EXPECT_EQ(r.diagnostics.verification.free_space_share, -1.0);
   EXPECT_TRUE(close_to(r.T_target_source, s.T_wrong));
 }
 
@@ -197,7 +198,7 @@ TEST(FreeSpace, SkippedForFewKeypoints) {
   rc.free_space.min_keypoints = static_cast<int>(s.source.keypoints.size()) + 1;
   const RegistrationResult r = Registrar(rc).align(s.source, s.target);
   ASSERT_TRUE(r.converged);
-  EXPECT_EQ(r.free_space_candidates, 0);
+  EXPECT_EQ(r.diagnostics.verification.candidates, 0);
   EXPECT_TRUE(close_to(r.T_target_source, s.T_wrong));
 }
 
@@ -209,7 +210,7 @@ TEST(FreeSpace, DeterministicForAnyThreadCount) {
   ASSERT_TRUE(a.converged);
   EXPECT_EQ(a.T_target_source, b.T_target_source);
   EXPECT_EQ(a.T_target_source, c.T_target_source);
-  EXPECT_EQ(a.free_space_share, b.free_space_share);
+  EXPECT_EQ(a.diagnostics.verification.free_space_share, b.diagnostics.verification.free_space_share);
 }
 
 TEST(FreeSpace, BadSettingsAreErrors) {

@@ -2,7 +2,7 @@
 // The maximal-clique (MAC-style) estimator: low inlier ratios where RANSAC fails, the clique enumeration
 // against brute force, its bound, determinism over thread counts, degenerate inputs, and the Registrar's
 // mac / all estimators with the verification evidence in the result JSON.
-#include <spherenet/registration/compat_estimator.hpp>
+#include <spherenet/registration/estimator.hpp>
 #include <spherenet/registration/mac_estimator.hpp>
 #include <spherenet/registration/ransac.hpp>
 #include <spherenet/registration/registrar.hpp>
@@ -131,7 +131,6 @@ TEST(MacEstimator, DeterministicAndIndependentOfThreadCount) {
     ASSERT_EQ(a.hypotheses.size(), b.hypotheses.size());
     for (std::size_t k = 0; k < a.hypotheses.size(); ++k) {
       EXPECT_EQ(a.hypotheses[k].T, b.hypotheses[k].T);
-      EXPECT_EQ(a.hypotheses[k].source, 2);
     }
   }
 }
@@ -254,40 +253,6 @@ TEST(MacEstimator, PrescreenCountsOnlyTheStrongFitsOverTheVerificationList) {
   EXPECT_EQ(one.num_verified, one.num_hypotheses);
 }
 
-TEST(MacEstimator, CoverageScorePrefersSpreadSupportOverAPackedCluster) {
-  // 60 exact matches of a wrong motion A packed into an 8 cm cube (one repeated object), 40 of the true
-  // motion B spread over a 2 m box, 200 random outliers: the count keeps A, the coverage score (10 cm cells
-  // holding an inlier) keeps B.
-  std::mt19937_64 rng(71);
-  const Eigen::Matrix4d A = test::random_rigid(rng, 1.0), B = test::random_rigid(rng, 1.0);
-  std::uniform_real_distribution<float> box(-1.f, 1.f), small(0.f, 0.08f), wide(-2.f, 2.f);
-  Synthetic s;
-  auto add = [&](const Point& p, const Point& q) {
-    s.corr.push_back({static_cast<int>(s.source.size()), static_cast<int>(s.target.size()), 0.5f});
-    s.source.push_back(p);
-    s.target.push_back(q);
-  };
-  for (int i = 0; i < 60; ++i) {
-    const Point p = Point(1.f, 1.f, 1.f) + Point(small(rng), small(rng), small(rng));
-    add(p, transformed(A, p));
-  }
-  for (int i = 0; i < 40; ++i) {
-    const Point p(box(rng), box(rng), box(rng));
-    add(p, transformed(B, p));
-  }
-  for (int i = 0; i < 200; ++i) add(Point(wide(rng), wide(rng), wide(rng)), Point(wide(rng), wide(rng), wide(rng)));
-  const MacResult count = estimate_rigid_mac(s.source, s.target, s.corr, kThreshold);
-  ASSERT_TRUE(count.converged);
-  EXPECT_TRUE(close_to(count.T_target_source, A));
-  MacConfig cover;
-  cover.coverage_cell = 0.1f;
-  const MacResult c = estimate_rigid_mac(s.source, s.target, s.corr, kThreshold, cover);
-  ASSERT_TRUE(c.converged);
-  EXPECT_TRUE(close_to(c.T_target_source, B));
-  EXPECT_GE(c.inliers.size(), 40u);
-  EXPECT_LT(c.inliers.size(), count.inliers.size());
-}
-
 TEST(MacEstimator, TwoConsistentMotionsGiveOneOfThem) {
   std::mt19937_64 rng(51);
   const Eigen::Matrix4d A = test::random_rigid(rng, 1.0), B = test::random_rigid(rng, 1.0);
@@ -349,11 +314,9 @@ TEST(MacEstimator, BadIndicesAndSettingsAreErrors) {
   bad[3] = {-1, 0, 0.f};
   EXPECT_THROW(estimate_rigid_mac(s.source, s.target, bad, kThreshold), std::out_of_range);
   EXPECT_THROW(estimate_rigid_mac(s.source, s.target, s.corr, 0.f), InputError);
-  for (int k = 0; k < 11; ++k) {
+  for (int k = 0; k < 9; ++k) {
     MacConfig cfg;
-    if (k == 10) cfg.max_verified = -1;
-    if (k == 8) cfg.coverage_cell = -0.1f;
-    if (k == 9) cfg.coverage_cell = std::numeric_limits<float>::infinity();
+    if (k == 8) cfg.max_verified = -1;
     if (k == 5) cfg.max_work_per_node = -1;
     if (k == 6) cfg.prescreen_share = 1.5f;
     if (k == 7) cfg.prescreen_share = -0.1f;
@@ -369,71 +332,48 @@ TEST(MacEstimator, BadIndicesAndSettingsAreErrors) {
   EXPECT_THROW(Registrar{rc}, InputError);
   rc.estimator = EstimatorKind::Ransac;  // MAC settings are checked only when MAC runs
   EXPECT_NO_THROW(Registrar{rc});
-  EXPECT_EQ(parse_estimator_kind("all"), EstimatorKind::All);
+  EXPECT_EQ(parse_estimator_kind("ransac"), EstimatorKind::Ransac);
+  EXPECT_THROW(parse_estimator_kind("sc2"), InputError);
   EXPECT_EQ(to_string(EstimatorKind::Mac), "mac");
-  EXPECT_EQ(to_string(EstimatorKind::All), "all");
 }
 
-TEST(MacEstimator, RegistrarMacAndAllRecordTheWinnerAndItsEvidence) {
-  // The SC2 Registrar test's pair: 1300 correspondences, 40 true, RANSAC misses it.
+TEST(MacEstimator, RegistrarRecordsTheWinnerAndItsEvidence) {
+  // 1300 correspondences, 40 true: RANSAC misses the pose, MAC finds it.
   const Synthetic s = make_low_overlap(1300, 40, 1.0f, 91);
   const auto [src, tgt] = as_features(s, 92);
   const RegistrationResult ransac = Registrar(registrar_config(EstimatorKind::Ransac)).align(src, tgt);
   EXPECT_FALSE(ransac.converged && close_to(ransac.T_target_source, s.T));
+  EXPECT_EQ(ransac.diagnostics.estimator_requested, "ransac");
 
   const RegistrationResult mac = Registrar(registrar_config(EstimatorKind::Mac)).align(src, tgt);
   ASSERT_TRUE(mac.converged);
-  EXPECT_EQ(mac.estimator_requested, EstimatorKind::Mac);
-  EXPECT_EQ(mac.estimator, EstimatorKind::Mac);
-  EXPECT_FALSE(mac.estimator_fallback);
-  EXPECT_EQ(mac.ransac_iterations, 0);
+  EXPECT_EQ(mac.diagnostics.estimator_requested, "mac");
+  EXPECT_EQ(mac.diagnostics.estimator, "mac");
+  EXPECT_FALSE(mac.diagnostics.estimator_fallback);
+  EXPECT_EQ(mac.diagnostics.estimate.ransac_iterations, 0);
   EXPECT_TRUE(close_to(mac.T_target_source, s.T));
   EXPECT_GE(mac.num_inliers, 38);
   EXPECT_TRUE(mac.trusted);
   EXPECT_GT(mac.times.mac, 0.0);
-  EXPECT_EQ(mac.mac_verified_inliers, mac.num_inliers);
+  EXPECT_GT(mac.diagnostics.estimate.mac_cliques, 0);
   EXPECT_EQ(mac.inliers,
             registration_inliers(s.source, s.target, mac.correspondences, mac.T_target_source, kThreshold));
+  const std::string json = to_json(mac);
+  EXPECT_NE(json.find("\"estimator\": \"mac\""), std::string::npos) << json;
+  EXPECT_NE(json.find("\"cliques\": " + std::to_string(mac.diagnostics.estimate.mac_cliques)), std::string::npos)
+      << json;
+  EXPECT_NE(json.find("\"schema_version\": 1"), std::string::npos) << json;
 
-  const RegistrationResult all = Registrar(registrar_config(EstimatorKind::All)).align(src, tgt);
-  ASSERT_TRUE(all.converged);
-  EXPECT_TRUE(close_to(all.T_target_source, s.T));
-  EXPECT_GT(all.ransac_iterations, 0);
-  EXPECT_GE(all.sc2_verified_inliers, 0);
-  EXPECT_GE(all.mac_verified_inliers, 0);
-  // The kept one has the most inliers; ties go to RANSAC, then SC2.
-  const int most = std::max({all.ransac_verified_inliers, all.sc2_verified_inliers, all.mac_verified_inliers});
-  EXPECT_EQ(all.num_inliers, most);
-  if (all.estimator == EstimatorKind::Mac) {
-    EXPECT_GT(all.mac_verified_inliers, all.sc2_verified_inliers);
-    EXPECT_GT(all.mac_verified_inliers, all.ransac_verified_inliers);
-  }
-  const std::string json = to_json(all);
-  EXPECT_NE(json.find("\"estimator\": \"all\""), std::string::npos) << json;
-  EXPECT_NE(json.find("\"mac_cliques\": " + std::to_string(all.mac_cliques)), std::string::npos) << json;
-  EXPECT_NE(json.find("\"mac_verified_inliers\": "), std::string::npos) << json;
-  EXPECT_NE(json.find("\"sc2_verified_inliers\": "), std::string::npos) << json;
-  EXPECT_NE(json.find("\"ransac_verified_inliers\": "), std::string::npos) << json;
-  EXPECT_EQ(json.find("\"verification\""), std::string::npos) << json;  // verification off
-
-  // Verification on (top 5, inliers over the top-2 candidates): the JSON carries its evidence.
-  RegistrarConfig vc = registrar_config(EstimatorKind::All);
+  // Surface-overlap verification on: the JSON carries its evidence.
+  RegistrarConfig vc = registrar_config(EstimatorKind::Mac);
   vc.verify.top_k = 5;
-  vc.verify.candidate_k = 2;
-  vc.verify.inliers_only = true;
   const RegistrationResult v = Registrar(vc).align(src, tgt);
   ASSERT_TRUE(v.converged);
   EXPECT_TRUE(close_to(v.T_target_source, s.T));
-  EXPECT_GT(v.verify_candidates, 1);
-  EXPECT_GE(v.verify_support, v.num_inliers);  // the mutual matches are among the top-2 candidates
+  EXPECT_GT(v.diagnostics.verification.candidates, 1);
+  EXPECT_EQ(v.diagnostics.verification.method, "overlap");
   const std::string vj = to_json(v);
-  EXPECT_NE(vj.find("\"verification\": {\"candidates\": " + std::to_string(v.verify_candidates) + ", \"overlap\": "),
-            std::string::npos)
-      << vj;
-  EXPECT_NE(
-      vj.find("\"inliers\": " + std::to_string(v.num_inliers) + ", \"support\": " + std::to_string(v.verify_support)),
-      std::string::npos)
-      << vj;
+  EXPECT_NE(vj.find("\"method\": \"overlap\""), std::string::npos) << vj;
   EXPECT_NE(vj.find("\"verify\": "), std::string::npos) << vj;  // stage time
 }
 
@@ -451,8 +391,8 @@ TEST(MacEstimator, TheDefaultIsMacVerifiedOverTheTopThreeCandidates) {
   rc.trust.min_inlier_ratio = 0.02;
   const RegistrationResult r = Registrar(rc).align(src, tgt);
   ASSERT_TRUE(r.converged);
-  EXPECT_EQ(r.estimator_requested, EstimatorKind::Mac);
-  EXPECT_EQ(r.estimator, EstimatorKind::Mac);
+  EXPECT_EQ(r.diagnostics.estimator_requested, "mac");
+  EXPECT_EQ(r.diagnostics.estimator, "mac");
   EXPECT_TRUE(close_to(r.T_target_source, s.T));
   EXPECT_TRUE(r.trusted);
   EXPECT_EQ(r.num_correspondences, 1300);  // the inliers index the mutual matches
@@ -476,9 +416,8 @@ TEST(MacEstimator, RegistrarMacFallsBackToRansacWithoutAClique) {
   }
   const auto [src, tgt] = as_features(s, 63);
   const RegistrationResult r = Registrar(registrar_config(EstimatorKind::Mac)).align(src, tgt);
-  EXPECT_TRUE(r.estimator_fallback);
-  EXPECT_EQ(r.estimator, EstimatorKind::Ransac);
-  EXPECT_EQ(r.mac_verified_inliers, -1);
+  EXPECT_TRUE(r.diagnostics.estimator_fallback);
+  EXPECT_EQ(r.diagnostics.estimator, "ransac");
   EXPECT_FALSE(r.trusted);
 }
 
@@ -489,12 +428,11 @@ TEST(MacEstimator, RegistrarCanVerifyCliquesOverTheCandidateList) {
   rc.mac_verify_candidates = 2;
   const RegistrationResult r = Registrar(rc).align(src, tgt);
   ASSERT_TRUE(r.converged);
-  EXPECT_EQ(r.estimator, EstimatorKind::Mac);
+  EXPECT_EQ(r.diagnostics.estimator, "mac");
   EXPECT_TRUE(close_to(r.T_target_source, s.T));
   // The inliers still index the mutual matches and are PCL's count over them.
   EXPECT_EQ(r.num_correspondences, 1300);
   EXPECT_EQ(r.inliers, registration_inliers(s.source, s.target, r.correspondences, r.T_target_source, kThreshold));
-  EXPECT_EQ(r.mac_verified_inliers, r.num_inliers);
   rc.mac_verify_candidates = -1;
   EXPECT_THROW(Registrar{rc}, InputError);
 }

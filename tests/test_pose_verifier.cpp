@@ -2,7 +2,7 @@
 // Cloud-level hypothesis verification (pose_verifier.hpp, RegistrarConfig::verify): the distinct-pose pool,
 // the surface-overlap score, the structure filter, and the Registrar choosing the pose with more surface
 // overlap over a wrong one with more correspondence inliers.
-#include <spherenet/registration/compat_estimator.hpp>
+#include <spherenet/registration/mac_estimator.hpp>
 #include <spherenet/registration/pose_verifier.hpp>
 #include <spherenet/registration/ransac.hpp>
 #include <spherenet/registration/registrar.hpp>
@@ -132,7 +132,7 @@ TEST(PoseVerifier, PoolKeepsTheBestDistinctPoses) {
 }
 
 TEST(PoseVerifier, EstimatorsKeepTheirBestDistinctHypotheses) {
-  // Both motions of the two-motion pair are among RANSAC's and SC2's kept hypotheses, most inliers first;
+  // Both motions of the two-motion pair are among RANSAC's and MAC's kept hypotheses, most inliers first;
   // without keep_hypotheses nothing is kept and the result is unchanged.
   const TwoMotions s = two_motions(40, 60, 200, 11);
   Correspondences corr;
@@ -140,10 +140,10 @@ TEST(PoseVerifier, EstimatorsKeepTheirBestDistinctHypotheses) {
   RansacConfig rc;
   rc.keep_hypotheses = 10;
   const RansacResult sac = estimate_rigid_ransac(s.source.keypoints, s.target.keypoints, corr, rc, 7);
-  CompatConfig cc;
-  cc.keep_hypotheses = 10;
-  const CompatResult sc2 = estimate_rigid_compat(s.source.keypoints, s.target.keypoints, corr, kThreshold, cc, 1);
-  for (const std::vector<PoseCandidate>* hyp : {&sac.hypotheses, &sc2.hypotheses}) {
+  MacConfig mc;
+  mc.keep_hypotheses = 10;
+  const MacResult mac = estimate_rigid_mac(s.source.keypoints, s.target.keypoints, corr, kThreshold, mc, 1);
+  for (const std::vector<PoseCandidate>* hyp : {&sac.hypotheses, &mac.hypotheses}) {
     ASSERT_GE(hyp->size(), 2u);
     EXPECT_LE(hyp->size(), 10u);
     for (std::size_t k = 1; k < hyp->size(); ++k) EXPECT_GE((*hyp)[k - 1].inliers, (*hyp)[k].inliers);
@@ -157,14 +157,12 @@ TEST(PoseVerifier, EstimatorsKeepTheirBestDistinctHypotheses) {
     EXPECT_TRUE(wrong);
     EXPECT_TRUE(right);
   }
-  EXPECT_EQ(sc2.hypotheses.front().source, 1);
-  EXPECT_EQ(sac.hypotheses.front().source, 0);
   const RansacResult plain = estimate_rigid_ransac(s.source.keypoints, s.target.keypoints, corr, RansacConfig{}, 7);
   EXPECT_TRUE(plain.hypotheses.empty());
   EXPECT_EQ(plain.T_target_source, sac.T_target_source);
-  const CompatResult plain2 = estimate_rigid_compat(s.source.keypoints, s.target.keypoints, corr, kThreshold, {}, 1);
+  const MacResult plain2 = estimate_rigid_mac(s.source.keypoints, s.target.keypoints, corr, kThreshold, {}, 1);
   EXPECT_TRUE(plain2.hypotheses.empty());
-  EXPECT_EQ(plain2.T_target_source, sc2.T_target_source);
+  EXPECT_EQ(plain2.T_target_source, mac.T_target_source);
 }
 
 TEST(PoseVerifier, SurfaceOverlapMeasuresTheShareOnTheTarget) {
@@ -237,12 +235,12 @@ TEST(PoseVerifier, RegistrarPrefersTheSurfaceOverlapOverMoreInliers) {
   // 60 correspondences agree with a wrong motion, 40 with the true one, 200 are random: by the inlier
   // count every estimator keeps the wrong motion; the true one lays the source surface onto the target.
   TwoMotions s = two_motions(40, 60, 200, 11);
-  for (EstimatorKind kind : {EstimatorKind::Ransac, EstimatorKind::Sc2, EstimatorKind::Both}) {
+  for (EstimatorKind kind : {EstimatorKind::Ransac, EstimatorKind::Mac}) {
     const Registrar off(config(kind, 0));
     const RegistrationResult r0 = off.align(s.source, s.target);
     ASSERT_TRUE(r0.converged) << to_string(kind);
     EXPECT_TRUE(close_to(r0.T_target_source, s.T_wrong)) << to_string(kind);  // the count picks the wrong one
-    EXPECT_EQ(r0.verify_candidates, 0);
+    EXPECT_EQ(r0.diagnostics.verification.candidates, 0);
     EXPECT_EQ(r0.times.verify, 0.0);
 
     const Registrar on(config(kind, 10));
@@ -251,9 +249,9 @@ TEST(PoseVerifier, RegistrarPrefersTheSurfaceOverlapOverMoreInliers) {
     const RegistrationResult r = on.align(s.source, s.target);
     ASSERT_TRUE(r.converged) << to_string(kind);
     EXPECT_TRUE(close_to(r.T_target_source, s.T_true)) << to_string(kind);
-    EXPECT_TRUE(r.verify_changed);
-    EXPECT_GE(r.verify_candidates, 2);
-    EXPECT_GT(r.verify_overlap, 0.9);
+    EXPECT_TRUE(r.diagnostics.verification.changed);
+    EXPECT_GE(r.diagnostics.verification.candidates, 2);
+    EXPECT_GT(r.diagnostics.verification.overlap, 0.9);
     EXPECT_GE(r.num_inliers, 38);
     EXPECT_LE(r.num_inliers, 42);
     EXPECT_EQ(r.inliers.size(), static_cast<std::size_t>(r.num_inliers));
@@ -267,7 +265,7 @@ TEST(PoseVerifier, MinInlierShareGuardsAgainstUnsupportedPoses) {
   // The same pair, but the candidate with the surface overlap must have at least 90% of the best count:
   // 40 of 60 is not enough, so the inlier count's choice stays.
   TwoMotions s = two_motions(40, 60, 200, 11);
-  RegistrarConfig rc = config(EstimatorKind::Sc2, 10);
+  RegistrarConfig rc = config(EstimatorKind::Mac, 10);
   rc.verify.min_inlier_share = 0.9;
   const Registrar reg(rc);
   s.source.surface = reg.verification_surface(s.cloud_source);
@@ -275,32 +273,14 @@ TEST(PoseVerifier, MinInlierShareGuardsAgainstUnsupportedPoses) {
   const RegistrationResult r = reg.align(s.source, s.target);
   ASSERT_TRUE(r.converged);
   EXPECT_TRUE(close_to(r.T_target_source, s.T_wrong));
-  EXPECT_FALSE(r.verify_changed);
-}
-
-TEST(PoseVerifier, CandidateCountsUseTheTopKList) {
-  // With --verify-candidates the score's count runs over the top-3 candidates of both directions (here the
-  // mutual pairs plus random neighbours): overlap x count still keeps the true motion; the count alone keeps
-  // the wrong one, which has more matches in any list.
-  TwoMotions s = two_motions(40, 60, 200, 11);
-  for (bool inliers_only : {false, true}) {
-    RegistrarConfig rc = config(EstimatorKind::Sc2, 10);
-    rc.verify.candidate_k = 3;
-    rc.verify.inliers_only = inliers_only;
-    const Registrar reg(rc);
-    s.source.surface = reg.verification_surface(s.cloud_source);
-    s.target.surface = reg.verification_surface(s.cloud_target);
-    const RegistrationResult r = reg.align(s.source, s.target);
-    ASSERT_TRUE(r.converged);
-    EXPECT_TRUE(close_to(r.T_target_source, inliers_only ? s.T_wrong : s.T_true)) << inliers_only;
-  }
+  EXPECT_FALSE(r.diagnostics.verification.changed);
 }
 
 TEST(PoseVerifier, DeterministicForASeedAndAnyThreadCount) {
   TwoMotions s = two_motions(40, 60, 200, 21);
   std::vector<Eigen::Matrix4d> results;
   for (int threads : {1, 2, 1}) {
-    const Registrar reg(config(EstimatorKind::Both, 10, threads));
+    const Registrar reg(config(EstimatorKind::Mac, 10, threads));
     s.source.surface = reg.verification_surface(s.cloud_source);
     s.target.surface = reg.verification_surface(s.cloud_target);
     const RegistrationResult r = reg.align(s.source, s.target);
@@ -318,8 +298,8 @@ TEST(PoseVerifier, WithoutSurfacesTheKeypointsAreScored) {
   TwoMotions s = two_motions(40, 60, 200, 31);
   const RegistrationResult r = Registrar(config(EstimatorKind::Ransac, 10)).align(s.source, s.target);
   ASSERT_TRUE(r.converged);
-  EXPECT_GE(r.verify_candidates, 2);
-  EXPECT_GE(r.verify_overlap, 0.0);
+  EXPECT_GE(r.diagnostics.verification.candidates, 2);
+  EXPECT_GE(r.diagnostics.verification.overlap, 0.0);
 }
 
 TEST(PoseVerifier, BadSettingsAreErrors) {
@@ -328,8 +308,7 @@ TEST(PoseVerifier, BadSettingsAreErrors) {
   for (auto bad :
        {+[](VerifyConfig& c) { c.top_k = -1; }, +[](VerifyConfig& c) { c.distance_ratio = 0.f; },
         +[](VerifyConfig& c) { c.max_source_points = 0; }, +[](VerifyConfig& c) { c.min_inlier_share = 1.5; },
-        +[](VerifyConfig& c) { c.voxel_ratio = -1.f; }, +[](VerifyConfig& c) { c.candidate_k = 65; },
-        +[](VerifyConfig& c) { c.overlap_only = c.inliers_only = true; }}) {
+        +[](VerifyConfig& c) { c.voxel_ratio = -1.f; }}) {
     VerifyConfig c;
     bad(c);
     EXPECT_THROW(check_verify_config(c), InputError);

@@ -46,8 +46,8 @@ TEST(Registration, FpfhRegistersARealFullResolutionPairWithinTheOfficialThreshol
   EXPECT_GT(r.num_inliers, 30);
   // The verdict's evidence is there; whether this low-overlap pair passes the conservative rule (spread
   // >= 0.1 m) is the rule's business (README, "Trust rule": recall is traded for precision).
-  EXPECT_GE(r.trust_inliers, 30);
-  EXPECT_GT(r.inlier_spread, 0.0);
+  EXPECT_GE(r.diagnostics.trust.inliers, 30);
+  EXPECT_GT(r.diagnostics.trust.spread, 0.0);
 }
 
 TEST(Registration, BundledExamplePairAndDeterminism) {
@@ -123,7 +123,7 @@ TEST(Registration, ScnnPathRunsWithAFixtureModel) {
   const Features g = Registrar(one).describe(source, 0);
   EXPECT_LT((f.descriptors - g.descriptors).cwiseAbs().maxCoeff(), 1e-5);
   const RegistrationResult r = reg.align(f, reg.describe(target, 1));
-  EXPECT_EQ(r.num_source_keypoints, 300);
+  EXPECT_EQ(r.diagnostics.num_source_keypoints, 300);
 }
 
 TEST(Registration, ScnnKeypointsComeFromTheVoxelCopyWithoutStrayPoints) {
@@ -221,8 +221,8 @@ TEST(Registration, DegenerateCloudsAreNeverTrusted) {
       } catch (const InputError&) {
         continue;  // refusing the input is fine too
       }
-      EXPECT_FALSE(r.trusted) << name << " (" << to_string(cfg.descriptor) << "): " << r.trust_inliers
-                              << " inliers, spread " << r.inlier_spread;
+      EXPECT_FALSE(r.trusted) << name << " (" << to_string(cfg.descriptor) << "): " << r.diagnostics.trust.inliers
+                              << " inliers, spread " << r.diagnostics.trust.spread;
     }
 }
 
@@ -240,8 +240,8 @@ TEST(Registration, TrustIsIndependentOfTheRansacThreshold) {
     cfg.descriptor = DescriptorKind::Fpfh;
     cfg.ransac.inlier_threshold = threshold;
     const RegistrationResult r = Registrar(cfg).align(blob, room);
-    EXPECT_FALSE(r.trusted) << "threshold " << threshold << ": " << r.trust_inliers << " inliers ("
-                            << r.trust_inlier_ratio << "), spread " << r.inlier_spread;
+    EXPECT_FALSE(r.trusted) << "threshold " << threshold << ": " << r.diagnostics.trust.inliers << " inliers ("
+                            << r.diagnostics.trust.inlier_ratio << "), spread " << r.diagnostics.trust.spread;
   }
 }
 
@@ -283,17 +283,17 @@ TEST(Registration, ALooseThresholdsPoseIsRefitOnTheMatchesWithinTheTrustDistance
     const RegistrationResult plain = Registrar(cfg).align(source, target);
     ASSERT_TRUE(plain.converged) << to_string(kind);
     EXPECT_GT(translation_error(plain), 0.02) << to_string(kind) << ": the loose fit is biased";
-    EXPECT_FALSE(plain.polished);
+    EXPECT_FALSE(plain.diagnostics.polished);
     cfg.polish_at_trust_distance = true;
     const RegistrationResult r = Registrar(cfg).align(source, target);
     ASSERT_TRUE(r.converged) << to_string(kind);
-    EXPECT_TRUE(r.polished) << to_string(kind);
+    EXPECT_TRUE(r.diagnostics.polished) << to_string(kind);
     EXPECT_LT(translation_error(r), 0.002) << to_string(kind);
-    EXPECT_EQ(r.trust_inliers, exact) << to_string(kind);
-    EXPECT_GT(r.trust_inliers, plain.trust_inliers) << to_string(kind);
+    EXPECT_EQ(r.diagnostics.trust.inliers, exact) << to_string(kind);
+    EXPECT_GT(r.diagnostics.trust.inliers, plain.diagnostics.trust.inliers) << to_string(kind);
     EXPECT_EQ(r.num_inliers, n) << to_string(kind) << ": the 0.3 m inliers of the refit pose";
     cfg.ransac.inlier_threshold = 0.05f;  // = the trust distance: nothing to polish
-    EXPECT_FALSE(Registrar(cfg).align(source, target).polished) << to_string(kind);
+    EXPECT_FALSE(Registrar(cfg).align(source, target).diagnostics.polished) << to_string(kind);
   }
 }
 

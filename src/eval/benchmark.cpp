@@ -409,11 +409,10 @@ PairMetrics evaluate_pair(const Grid& g, const Dataset& d, const GtPair& p, cons
   const RegistrationResult r = registrar.align(src.features, tgt.features);
   pm.seconds_align = w.seconds();
   pm.seconds_match = r.times.matching;
-  // The estimation, whichever estimators ran.
-  pm.seconds_ransac = r.times.ransac + r.times.sc2 + r.times.mac + r.times.verify;
-  if (r.estimator == EstimatorKind::Sc2) ++run.sc2_wins;
-  if (r.estimator == EstimatorKind::Mac) ++run.mac_wins;
-  if (r.estimator_fallback) ++run.sc2_fallbacks;
+  // The estimation, whichever estimators ran, and the verify stage.
+  pm.seconds_ransac = r.times.ransac + r.times.mac + r.times.verify;
+  if (r.diagnostics.estimator == "mac") ++run.mac_wins;
+  if (r.diagnostics.estimator_fallback) ++run.fallbacks;
   // Rotated benchmark: GT and Info follow the per-fragment rotations (identity otherwise).
   Eigen::Matrix4d T_gt = p.T_gt;
   Matrix6d info = p.info;
@@ -423,9 +422,9 @@ PairMetrics evaluate_pair(const Grid& g, const Dataset& d, const GtPair& p, cons
   pm.ransac_inliers = r.num_inliers;
   pm.ransac_inlier_ratio = r.inlier_ratio;
   pm.trusted = r.trusted;
-  pm.trust_inliers = r.trust_inliers;
-  pm.inlier_spread = r.inlier_spread;
-  pm.free_space_share = r.free_space_share;
+  pm.trust_inliers = r.diagnostics.trust.inliers;
+  pm.inlier_spread = r.diagnostics.trust.spread;
+  pm.free_space_share = r.diagnostics.verification.free_space_share;
   return pm;
 }
 
@@ -524,6 +523,106 @@ void check_config(const BenchmarkConfig& cfg) {
   }
 }
 
+namespace {
+
+bool runs_method(const BenchmarkConfig& cfg, DescriptorKind kind) {
+  return std::any_of(cfg.methods.begin(), cfg.methods.end(), [&](const MethodSpec& m) { return m.kind == kind; });
+}
+
+// The settings the reports have no column for: the scale, the SCNN keypoint copy, FPFH's surface rule.
+void note_describe_settings(const BenchmarkConfig& cfg, BenchmarkReport& report) {
+  const RegistrarConfig& reg = cfg.registrar;
+  if (reg.radius > 0.f)
+    report.notes.push_back("scale: support radius R = " + std::to_string(reg.radius) +
+                           " m for every method (inlier threshold " + std::to_string(reg.ransac.inlier_threshold) +
+                           " m, FPFH voxel " + std::to_string(reg.fpfh.voxel_size) + " m)");
+  if (reg.fpfh.surface_min_points != 1 && runs_method(cfg, DescriptorKind::Fpfh))
+    report.notes.push_back("FPFH surface: voxels of " +
+                           (reg.fpfh.surface_min_points > 0
+                                ? ">= " + std::to_string(reg.fpfh.surface_min_points) + " points"
+                                : std::string("stray points left out (min points from the cloud's density)")));
+  if (!runs_method(cfg, DescriptorKind::Scnn)) return;
+  if (reg.keypoint_voxel_size <= 0.f) {
+    report.notes.push_back("SCNN keypoints: from the full cloud");
+    return;
+  }
+  report.notes.push_back("SCNN keypoints: from a " + std::to_string(reg.keypoint_voxel_size) +
+                         " m voxel copy of each cloud (" +
+                         (reg.keypoint_voxel_min_points > 0
+                              ? "voxels of >= " + std::to_string(reg.keypoint_voxel_min_points) + " points"
+                              : std::string("without stray-point voxels: min points from the cloud's density")) +
+                         "), patches from the full cloud");
+}
+
+std::string estimator_note(const RegistrarConfig& reg) {
+  std::string note = "estimator: " + to_string(reg.estimator);
+  if (reg.estimator == EstimatorKind::Mac) {
+    const MacConfig& m = reg.mac;
+    note += " (cap " + std::to_string(m.max_candidates) + ", tau ratio " + std::to_string(m.compatibility_ratio) +
+            ", min common " + std::to_string(m.min_common) + ", calls per node " +
+            std::to_string(m.max_calls_per_node) +
+            (m.max_work_per_node > 0 ? ", work per node " + std::to_string(m.max_work_per_node) : std::string()) +
+            ", hypotheses " + std::to_string(m.max_hypotheses) +
+            (reg.mac_verify_candidates > 0 ? ", verified over the top-" + std::to_string(reg.mac_verify_candidates) +
+                                                 " candidates (prescreen share " + std::to_string(m.prescreen_share) +
+                                                 ", verified cap " + std::to_string(m.max_verified) + ")"
+                                           : std::string()) +
+            "; RANSAC fallback)";
+  }
+  return note;
+}
+
+// The estimation and verification settings, and per run how often MAC's hypothesis was kept.
+void note_estimate_settings(const BenchmarkConfig& cfg, BenchmarkReport& report) {
+  const RegistrarConfig& reg = cfg.registrar;
+  if (reg.verify.top_k > 0)
+    report.notes.push_back("cloud-level verification: top " + std::to_string(reg.verify.top_k) +
+                           " distinct hypotheses by surface overlap (distance ratio " +
+                           std::to_string(reg.verify.distance_ratio) + ", min variation " +
+                           std::to_string(reg.verify.min_variation) + ", min inlier share " +
+                           std::to_string(reg.verify.min_inlier_share) + ", score: overlap x inliers)");
+  else if (reg.free_space.top_k > 0)
+    report.notes.push_back("free-space re-ranking of the best " + std::to_string(reg.free_space.top_k) +
+                           " hypotheses (each fragment's sensor at its frame origin; fragments of >= " +
+                           std::to_string(reg.free_space.min_keypoints) + " keypoints; margin " +
+                           std::to_string(reg.free_space.margin_ratio) + " x the inlier threshold, power " +
+                           std::to_string(reg.free_space.power) + ")");
+  if (reg.polish_at_trust_distance && reg.trust.inlier_distance < reg.ransac.inlier_threshold)
+    report.notes.push_back("poses refit on the matches within the trust distance " +
+                           std::to_string(reg.trust.inlier_distance) + " m (looser than the inlier threshold " +
+                           std::to_string(reg.ransac.inlier_threshold) +
+                           " m) when >= " + std::to_string(reg.trust.min_inliers) + " of them");
+  report.notes.push_back(estimator_note(reg));
+  if (reg.estimator != EstimatorKind::Mac) return;
+  for (const auto& run : report.runs) {
+    const int evaluated = static_cast<int>(
+        std::count_if(run.pairs.begin(), run.pairs.end(), [](const PairMetrics& p) { return p.evaluated; }));
+    report.notes.push_back(run.method + " " + run.benchmark + " kp=" + std::to_string(run.keypoints) + " " +
+                           run.noise.label() + ": MAC hypothesis kept on " + std::to_string(run.mac_wins) + " of " +
+                           std::to_string(evaluated) + " pairs" +
+                           (run.fallbacks ? ", RANSAC fallback on " + std::to_string(run.fallbacks) : ""));
+  }
+}
+
+// Every setting of the grid: one Registrar per method and keypoint count (an SCNN one loads its model), the
+// noise loop innermost.
+void run_grid(const BenchmarkConfig& cfg, const std::vector<Dataset>& datasets, BenchmarkReport& report) {
+  const std::vector<NoiseConfig> noises = noise_settings(cfg);
+  Progress progress(int(pairs_per_setting(datasets) * cfg.methods.size() * cfg.keypoints.size() * noises.size()),
+                    cfg.progress);
+  const Grid grid{cfg, datasets, scenes_in_order(datasets), progress};
+  for (const auto& method : cfg.methods)
+    for (int kp : cfg.keypoints) {
+      const RegistrarConfig rc = registrar_config(cfg, method, kp);
+      const Registrar registrar(rc);
+      for (const auto& noise : noises)
+        for (auto& run : run_setting(grid, Setting{method, kp, noise}, registrar, method_key(method, rc)))
+          report.runs.push_back(std::move(run));
+    }
+}
+
+}  // namespace
+
 BenchmarkReport run_benchmark(const BenchmarkConfig& cfg) {
   check_config(cfg);
   Stopwatch total;
@@ -535,110 +634,9 @@ BenchmarkReport run_benchmark(const BenchmarkConfig& cfg) {
     report.notes.push_back("--max-pairs " + std::to_string(cfg.max_pairs) +
                            ": only the first pairs of each benchmark were run");
   if (cfg.dataset_type == DatasetType::Kitti && cfg.kitti_refine_icp) refine_kitti_gt(datasets);
-
-  const std::vector<NoiseConfig> noises = noise_settings(cfg);
-  Progress progress(int(pairs_per_setting(datasets) * cfg.methods.size() * cfg.keypoints.size() * noises.size()),
-                    cfg.progress);
-  const Grid grid{cfg, datasets, scenes_in_order(datasets), progress};
-  // The noise loop is innermost because a Registrar depends only on method and keypoint count, and an
-  // SCNN Registrar loads its model.
-  for (const auto& method : cfg.methods)
-    for (int kp : cfg.keypoints) {
-      const RegistrarConfig rc = registrar_config(cfg, method, kp);
-      const Registrar registrar(rc);
-      for (const auto& noise : noises)
-        for (auto& run : run_setting(grid, Setting{method, kp, noise}, registrar, method_key(method, rc)))
-          report.runs.push_back(std::move(run));
-    }
-  if (cfg.registrar.radius > 0.f)
-    report.notes.push_back("scale: support radius R = " + std::to_string(cfg.registrar.radius) +
-                           " m for every method (inlier threshold " +
-                           std::to_string(cfg.registrar.ransac.inlier_threshold) + " m, FPFH voxel " +
-                           std::to_string(cfg.registrar.fpfh.voxel_size) + " m)");
-  // Neither are the SCNN keypoint copy, FPFH's surface rule, the free-space re-ranking and the pose refit at the
-  // trust distance.
-  const RegistrarConfig& reg = cfg.registrar;
-  const auto method_of_kind = [&](DescriptorKind kind) {
-    return std::any_of(cfg.methods.begin(), cfg.methods.end(), [&](const MethodSpec& m) { return m.kind == kind; });
-  };
-  if (reg.fpfh.surface_min_points != 1 && method_of_kind(DescriptorKind::Fpfh))
-    report.notes.push_back("FPFH surface: voxels of " +
-                           (reg.fpfh.surface_min_points > 0
-                                ? ">= " + std::to_string(reg.fpfh.surface_min_points) + " points"
-                                : std::string("stray points left out (min points from the cloud's density)")));
-  if (method_of_kind(DescriptorKind::Scnn))
-    report.notes.push_back(
-        reg.keypoint_voxel_size > 0.f
-            ? "SCNN keypoints: from a " + std::to_string(reg.keypoint_voxel_size) + " m voxel copy of each cloud (" +
-                  (reg.keypoint_voxel_min_points > 0
-                       ? "voxels of >= " + std::to_string(reg.keypoint_voxel_min_points) + " points"
-                       : std::string("without stray-point voxels: min points from the cloud's density")) +
-                  "), patches from the full cloud"
-            : std::string("SCNN keypoints: from the full cloud"));
-  if (reg.verify.top_k <= 0 && reg.free_space.top_k > 0)
-    report.notes.push_back("free-space re-ranking of the best " + std::to_string(reg.free_space.top_k) +
-                           " hypotheses per estimator (each fragment's sensor at its frame origin; fragments of >= " +
-                           std::to_string(reg.free_space.min_keypoints) + " keypoints; margin " +
-                           std::to_string(reg.free_space.margin_ratio) + " x the inlier threshold, power " +
-                           std::to_string(reg.free_space.power) + ")");
-  if (reg.polish_at_trust_distance && reg.trust.inlier_distance < reg.ransac.inlier_threshold)
-    report.notes.push_back("poses refit on the matches within the trust distance " +
-                           std::to_string(reg.trust.inlier_distance) + " m (looser than the inlier threshold " +
-                           std::to_string(reg.ransac.inlier_threshold) +
-                           " m) when >= " + std::to_string(reg.trust.min_inliers) + " of them");
-  // The estimator is not a column of the reports: say it, and how often SC2's hypothesis was kept.
-  report.notes.push_back(
-      "estimator: " + to_string(cfg.registrar.estimator) +
-      (cfg.registrar.estimator == EstimatorKind::Ransac
-           ? std::string()
-           : " (SC2 input " + to_string(cfg.registrar.compat_input) +
-                 (cfg.registrar.compat_input == CompatInput::TopK ? " k=" + std::to_string(cfg.registrar.candidates.k)
-                                                                  : std::string()) +
-                 ", cap " + std::to_string(cfg.registrar.compat.max_candidates) + ", tau ratio " +
-                 std::to_string(cfg.registrar.compat.compatibility_ratio) +
-                 (cfg.registrar.estimator == EstimatorKind::Mac || cfg.registrar.estimator == EstimatorKind::All
-                      ? "; MAC cap " + std::to_string(cfg.registrar.mac.max_candidates) + ", min common " +
-                            std::to_string(cfg.registrar.mac.min_common) + ", calls per node " +
-                            std::to_string(cfg.registrar.mac.max_calls_per_node) +
-                            (cfg.registrar.mac.max_work_per_node > 0
-                                 ? ", work per node " + std::to_string(cfg.registrar.mac.max_work_per_node)
-                                 : std::string()) +
-                            (cfg.registrar.mac.coverage_cell > 0.f
-                                 ? ", score = inlier cells of " + std::to_string(cfg.registrar.mac.coverage_cell) + " m"
-                                 : std::string()) +
-                            ", hypotheses " + std::to_string(cfg.registrar.mac.max_hypotheses) +
-                            (cfg.registrar.mac_verify_candidates > 0
-                                 ? ", verified over the top-" + std::to_string(cfg.registrar.mac_verify_candidates) +
-                                       " candidates (prescreen share " +
-                                       std::to_string(cfg.registrar.mac.prescreen_share) + ", verified cap " +
-                                       std::to_string(cfg.registrar.mac.max_verified) + ")"
-                                 : std::string())
-                      : std::string()) +
-                 ")") +
-      (cfg.registrar.verify.top_k > 0
-           ? "; cloud-level verification: top " + std::to_string(cfg.registrar.verify.top_k) +
-                 " distinct hypotheses per estimator by surface overlap (distance ratio " +
-                 std::to_string(cfg.registrar.verify.distance_ratio) + ", min variation " +
-                 std::to_string(cfg.registrar.verify.min_variation) + ", min inlier share " +
-                 std::to_string(cfg.registrar.verify.min_inlier_share) +
-                 (cfg.registrar.verify.candidate_k > 0
-                      ? ", inliers over the top-" + std::to_string(cfg.registrar.verify.candidate_k) + " candidates"
-                      : std::string()) +
-                 (cfg.registrar.verify.inliers_only   ? ", score: inliers alone"
-                  : cfg.registrar.verify.overlap_only ? ", score: overlap alone"
-                                                      : ", score: overlap x inliers") +
-                 ")"
-           : std::string()));
-  if (cfg.registrar.estimator != EstimatorKind::Ransac)
-    for (const auto& run : report.runs) {
-      const int evaluated = static_cast<int>(
-          std::count_if(run.pairs.begin(), run.pairs.end(), [](const PairMetrics& p) { return p.evaluated; }));
-      report.notes.push_back(run.method + " " + run.benchmark + " kp=" + std::to_string(run.keypoints) + " " +
-                             run.noise.label() + ": SC2 hypothesis kept on " + std::to_string(run.sc2_wins) + " of " +
-                             std::to_string(evaluated) + " pairs" +
-                             (run.mac_wins ? ", MAC's on " + std::to_string(run.mac_wins) : "") +
-                             (run.sc2_fallbacks ? ", RANSAC fallback on " + std::to_string(run.sc2_fallbacks) : ""));
-    }
+  run_grid(cfg, datasets, report);
+  note_describe_settings(cfg, report);
+  note_estimate_settings(cfg, report);
   report.seconds_total = total.seconds();
   return report;
 }

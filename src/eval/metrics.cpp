@@ -55,13 +55,6 @@ double official_rr_error(const Eigen::Matrix4d& T_gt, const Eigen::Matrix4d& T_e
   return xi.dot(info * xi) / info(0, 0);
 }
 
-double rotation_error_deg(const Eigen::Matrix3d& R_gt, const Eigen::Matrix3d& R_est) {
-  const double c = std::clamp(((R_est.transpose() * R_gt).trace() - 1.0) / 2.0, -1.0, 1.0);
-  return std::acos(c) * 180.0 / kPi;
-}
-
-double translation_error(const Eigen::Vector3d& t_gt, const Eigen::Vector3d& t_est) { return (t_est - t_gt).norm(); }
-
 bool kitti_success(double rte, double rre_deg, const MetricThresholds& th) {
   return rte >= 0 && rre_deg >= 0 && rte < th.kitti_rte && rre_deg < th.kitti_rre_deg;
 }

@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #include <spherenet/registration/mac_estimator.hpp>
 
-#include <spherenet/points/cell_key.hpp>
+#include <spherenet/util/timer.hpp>
 #include <spherenet/util/threads.hpp>
 
 #include "registration/compat_graph.hpp"
@@ -303,75 +303,23 @@ class Search {
 struct Hypothesis {
   bool valid = false;
   bool screened_out = false;  // below the prescreen share: never counted over the verification list
-  int coverage = 0;           // coverage_cell > 0: distinct source cells holding an inlier
   Eigen::Matrix4d T = Eigen::Matrix4d::Identity();
   std::size_t inliers = 0;
 };
 
-// The choice rule: more distinct source cells (when counted), then more inliers.
-bool chosen_before(const Hypothesis& h, const Hypothesis& b) {
-  return h.coverage != b.coverage ? h.coverage > b.coverage : h.inliers > b.inliers;
-}
+// Steps 3-4: the maximal cliques below each outer vertex (degeneracy order, in parallel), each candidate's
+// heaviest clique, merged over the threads; the distinct kept cliques, heaviest first.
+struct Selected {
+  std::vector<Selection> selections;  // owns the cliques `chosen` points to
+  std::vector<const Clique*> chosen;
+};
 
-// Coverage score: distinct source cells of size `cell` holding the source keypoint of an inlier.
-int source_cells(const Points& source, const Correspondences& correspondences, const std::vector<int>& inliers,
-                 double cell) {
-  const float inv_cell = static_cast<float>(1.0 / cell);
-  std::vector<std::uint64_t> keys;
-  keys.reserve(inliers.size());
-  for (int i : inliers)
-    keys.push_back(pack(
-        cell_key(source[static_cast<std::size_t>(correspondences[static_cast<std::size_t>(i)].source)], inv_cell)));
-  std::sort(keys.begin(), keys.end());
-  return static_cast<int>(std::unique(keys.begin(), keys.end()) - keys.begin());
-}
-
-}  // namespace
-
-void check_mac_config(const MacConfig& c, float threshold) {
-  if (!(threshold > 0.f) || !std::isfinite(threshold))
-    throw InputError("mac estimator: inlier threshold must be positive");
-  if (c.max_candidates < 3 || !(c.compatibility_ratio > 0.f) || !std::isfinite(c.compatibility_ratio) ||
-      c.min_common < 0 || c.min_clique_size < 3 || c.max_calls_per_node < 1 || c.max_work_per_node < 0 ||
-      c.max_hypotheses < 1 || !(c.min_spread_ratio >= 0.f) || c.refine_rounds < 0 || c.keep_hypotheses < 0 ||
-      c.max_verified < 0 || !(c.prescreen_share >= 0.f) || !(c.prescreen_share <= 1.f) || !(c.coverage_cell >= 0.f) ||
-      !std::isfinite(c.coverage_cell))
-    throw InputError(
-        "mac estimator: invalid configuration (max_candidates, min_clique_size >= 3; ratio > 0; min_common >= 0; "
-        "call and hypothesis caps >= 1; work bound, verified cap >= 0; prescreen share in [0, 1]; "
-        "coverage cell >= 0 and finite)");
-}
-
-MacResult estimate_rigid_mac(const Points& source, const Points& target, const Correspondences& correspondences,
-                             float inlier_threshold, const MacConfig& config, int num_threads) {
-  return estimate_rigid_mac(source, target, correspondences, correspondences, inlier_threshold, config, num_threads);
-}
-
-MacResult estimate_rigid_mac(const Points& source, const Points& target, const Correspondences& candidates,
-                             const Correspondences& correspondences, float inlier_threshold, const MacConfig& config,
-                             int num_threads) {
-  check_mac_config(config, inlier_threshold);
-  MacResult result;
-  // 1.-2. Candidates (as SC2's) and the compatibility graph (SC2's), then the second-order clique graph.
-  Points s, t;
-  if (!detail::prepare_candidates(source, target, candidates, correspondences, config.max_candidates,
-                                  config.rank_by_distance, "mac estimator", s, t))
-    return result;
-  const PclQuiet quiet;
-  const int threads = resolve_threads(num_threads);
-  const int n = static_cast<int>(s.size());
-  result.num_candidates = n;
-  const float tau = config.compatibility_ratio * inlier_threshold;
-  const CliqueGraph cg = clique_graph(detail::build_graph(s, t, tau, threads), config.min_common, threads);
-  result.num_edges = cg.edges;
-
-  // 3.-4. Maximal cliques below each outer vertex (degeneracy order), node-guided selection per thread.
+void search_cliques(const CliqueGraph& cg, const MacConfig& config, int teams, bool parallel,
+                    std::vector<Selection>& selections) {
+  const int n = cg.n;
   const std::vector<int> order = degeneracy_order(cg);
   std::vector<int> position(static_cast<std::size_t>(n));
   for (int k = 0; k < n; ++k) position[static_cast<std::size_t>(order[static_cast<std::size_t>(k)])] = k;
-  const bool parallel = n >= detail::kParallelMin && threads > 1;
-  const int teams = parallel ? threads : 1;
-  std::vector<Selection> selections(static_cast<std::size_t>(teams), Selection(n));
 #pragma omp parallel num_threads(teams) if (parallel)
   {
 #ifdef _OPENMP
@@ -396,36 +344,40 @@ MacResult estimate_rigid_mac(const Points& source, const Points& target, const C
       search.run(k, v, P, X);
     }
   }
-  // Merge: per vertex the heaviest clique over all threads (the key is a total order), then the distinct ones.
-  std::vector<const Clique*> chosen;
+}
+
+Selected select_cliques(const CliqueGraph& cg, const MacConfig& config, int teams, bool parallel, MacResult& result) {
+  const int n = cg.n;
+  Selected out;
+  out.selections.assign(static_cast<std::size_t>(teams), Selection(n));
+  search_cliques(cg, config, teams, parallel, out.selections);
+  // Per vertex the heaviest clique over all threads (the key is a total order), then the distinct ones.
   for (int v = 0; v < n; ++v) {
     const Clique* best = nullptr;
-    for (const Selection& sel : selections) {
+    for (const Selection& sel : out.selections) {
       const int b = sel.best[static_cast<std::size_t>(v)];
       if (b >= 0 && (best == nullptr || heavier(sel.store[static_cast<std::size_t>(b)], *best)))
         best = &sel.store[static_cast<std::size_t>(b)];
     }
-    if (best != nullptr) chosen.push_back(best);
+    if (best != nullptr) out.chosen.push_back(best);
   }
-  for (const Selection& sel : selections) {
+  for (const Selection& sel : out.selections) {
     result.num_cliques += sel.cliques;
     result.truncated_nodes += sel.truncated;
   }
+  std::vector<const Clique*>& chosen = out.chosen;
   std::sort(chosen.begin(), chosen.end(), [](const Clique* a, const Clique* b) { return heavier(*a, *b); });
   chosen.erase(std::unique(chosen.begin(), chosen.end()), chosen.end());  // the same clique: the same object
   result.num_selected = static_cast<int>(chosen.size());
   if (static_cast<int>(chosen.size()) > config.max_hypotheses)
     chosen.resize(static_cast<std::size_t>(config.max_hypotheses));
+  return out;
+}
 
-  // 4.-5. A weighted fit per clique, verified over all correspondences by PCL's count. With a separate
-  // verification list and a prescreen share or a verified cap, every fit is first counted over the graph's own
-  // list and only those with at least that share of the best such count, and of those at most max_verified,
-  // are counted over the (longer) verification list.
-  const detail::Verifier verifier(source, target, correspondences);
-  const bool prescreen = (config.prescreen_share > 0.f || config.max_verified > 0) && &candidates != &correspondences;
-  std::unique_ptr<detail::Verifier> graph_verifier;
-  if (prescreen) graph_verifier = std::make_unique<detail::Verifier>(source, target, candidates);
-  const double min_spread = static_cast<double>(config.min_spread_ratio) * inlier_threshold;
+// Step 4: a weighted fit per clique (node weight = its edge weights inside the clique), counted by `counter`.
+std::vector<Hypothesis> fit_cliques(const std::vector<const Clique*>& chosen, const CliqueGraph& cg, const Points& s,
+                                    const Points& t, double min_spread, const detail::Verifier& counter,
+                                    float threshold, int threads, bool parallel) {
   std::vector<Hypothesis> hyp(chosen.size());
 #pragma omp parallel for num_threads(threads) schedule(dynamic, 8) if (parallel)
   for (int k = 0; k < static_cast<int>(chosen.size()); ++k) {
@@ -442,72 +394,124 @@ MacResult estimate_rigid_mac(const Points& source, const Points& target, const C
     }
     Hypothesis& h = hyp[static_cast<std::size_t>(k)];
     h.valid = detail::weighted_rigid_fit(a, b, w, min_spread, h.T);
-    if (h.valid) h.inliers = (prescreen ? *graph_verifier : verifier).count(h.T, inlier_threshold);
+    if (h.valid) h.inliers = counter.count(h.T, threshold);
   }
-  result.num_verified = 0;
-  if (prescreen) {
-    std::size_t most = 0;
-    for (const Hypothesis& h : hyp)
-      if (h.valid) most = std::max(most, h.inliers);
-    const double floor = static_cast<double>(config.prescreen_share) * static_cast<double>(most);
-    std::vector<int> kept;
-    for (int k = 0; k < static_cast<int>(hyp.size()); ++k) {
-      Hypothesis& h = hyp[static_cast<std::size_t>(k)];
-      if (!h.valid) continue;
-      if (static_cast<double>(h.inliers) >= floor)
-        kept.push_back(k);
-      else
-        h.screened_out = true;
-    }
-    if (config.max_verified > 0 && static_cast<int>(kept.size()) > config.max_verified) {
-      // Dense graphs (high-overlap pairs) pass hundreds of near-identical fits: only the strongest by the
-      // first count go on to the long list (ties: the heavier clique, the earlier index).
-      std::stable_sort(kept.begin(), kept.end(), [&](int a, int b) {
-        return hyp[static_cast<std::size_t>(a)].inliers > hyp[static_cast<std::size_t>(b)].inliers;
-      });
-      for (std::size_t q = static_cast<std::size_t>(config.max_verified); q < kept.size(); ++q)
-        hyp[static_cast<std::size_t>(kept[q])].screened_out = true;
-      kept.resize(static_cast<std::size_t>(config.max_verified));
-      std::sort(kept.begin(), kept.end());
-    }
+  return hyp;
+}
+
+// Step 5 with a separate verification list: the fits with at least prescreen_share of the best count over the
+// graph's own list, and of those at most max_verified, are counted over the verification list; returns how many.
+int prescreen_and_verify(std::vector<Hypothesis>& hyp, const MacConfig& config, const detail::Verifier& verifier,
+                         float threshold, int threads, bool parallel) {
+  std::size_t most = 0;
+  for (const Hypothesis& h : hyp)
+    if (h.valid) most = std::max(most, h.inliers);
+  const double floor = static_cast<double>(config.prescreen_share) * static_cast<double>(most);
+  std::vector<int> kept;
+  for (int k = 0; k < static_cast<int>(hyp.size()); ++k) {
+    Hypothesis& h = hyp[static_cast<std::size_t>(k)];
+    if (!h.valid) continue;
+    if (static_cast<double>(h.inliers) >= floor)
+      kept.push_back(k);
+    else
+      h.screened_out = true;
+  }
+  if (config.max_verified > 0 && static_cast<int>(kept.size()) > config.max_verified) {
+    // Dense graphs (high-overlap pairs) pass hundreds of near-identical fits: only the strongest by the
+    // first count go on to the long list (ties: the heavier clique, the earlier index).
+    std::stable_sort(kept.begin(), kept.end(), [&](int a, int b) {
+      return hyp[static_cast<std::size_t>(a)].inliers > hyp[static_cast<std::size_t>(b)].inliers;
+    });
+    for (std::size_t q = static_cast<std::size_t>(config.max_verified); q < kept.size(); ++q)
+      hyp[static_cast<std::size_t>(kept[q])].screened_out = true;
+    kept.resize(static_cast<std::size_t>(config.max_verified));
+    std::sort(kept.begin(), kept.end());
+  }
 #pragma omp parallel for num_threads(threads) schedule(dynamic, 8) if (parallel)
-    for (int q = 0; q < static_cast<int>(kept.size()); ++q) {
-      Hypothesis& h = hyp[static_cast<std::size_t>(kept[static_cast<std::size_t>(q)])];
-      h.inliers = verifier.count(h.T, inlier_threshold);
-    }
-    result.num_verified = static_cast<int>(kept.size());
+  for (int q = 0; q < static_cast<int>(kept.size()); ++q) {
+    Hypothesis& h = hyp[static_cast<std::size_t>(kept[static_cast<std::size_t>(q)])];
+    h.inliers = verifier.count(h.T, threshold);
   }
-  if (config.coverage_cell > 0.f) {
-#pragma omp parallel for num_threads(threads) schedule(dynamic, 8) if (parallel)
-    for (int k = 0; k < static_cast<int>(hyp.size()); ++k) {
-      Hypothesis& h = hyp[static_cast<std::size_t>(k)];
-      if (h.valid && !h.screened_out)
-        h.coverage =
-            source_cells(source, correspondences, verifier.select(h.T, inlier_threshold), config.coverage_cell);
-    }
-  }
-  if (config.keep_hypotheses > 0) {
-    PosePool pool(config.keep_hypotheses);
-    for (const Hypothesis& h : hyp)  // heaviest clique first: deterministic for any thread count
-      if (h.valid && !h.screened_out) pool.add(h.T, static_cast<int>(h.inliers), 2);
-    result.hypotheses = pool.sorted();
-  }
+  return static_cast<int>(kept.size());
+}
+
+// The winner: most inliers among the fits still in (ties: the heavier clique, listed first); -1 for none.
+int best_hypothesis(const std::vector<Hypothesis>& hyp, bool prescreened, MacResult& result) {
   int best = -1;
   for (int k = 0; k < static_cast<int>(hyp.size()); ++k) {
     const Hypothesis& h = hyp[static_cast<std::size_t>(k)];
     if (!h.valid) continue;
     ++result.num_hypotheses;
-    if (!prescreen) ++result.num_verified;
+    if (!prescreened) ++result.num_verified;
     if (h.screened_out) continue;
-    if (best < 0) {
-      best = k;
-      continue;
-    }
-    if (chosen_before(h, hyp[static_cast<std::size_t>(best)])) best = k;  // ties: the heavier
+    if (best < 0 || h.inliers > hyp[static_cast<std::size_t>(best)].inliers) best = k;
   }
+  return best;
+}
+
+std::vector<PoseCandidate> distinct_hypotheses(const std::vector<Hypothesis>& hyp, int keep) {
+  if (keep <= 0) return {};
+  PosePool pool(keep);
+  for (const Hypothesis& h : hyp)  // heaviest clique first: deterministic for any thread count
+    if (h.valid && !h.screened_out) pool.add(h.T, static_cast<int>(h.inliers));
+  return pool.sorted();
+}
+
+}  // namespace
+
+void check_mac_config(const MacConfig& c, float threshold) {
+  if (!(threshold > 0.f) || !std::isfinite(threshold))
+    throw InputError("mac estimator: inlier threshold must be positive");
+  if (c.max_candidates < 3 || !(c.compatibility_ratio > 0.f) || !std::isfinite(c.compatibility_ratio) ||
+      c.min_common < 0 || c.min_clique_size < 3 || c.max_calls_per_node < 1 || c.max_work_per_node < 0 ||
+      c.max_hypotheses < 1 || !(c.min_spread_ratio >= 0.f) || c.refine_rounds < 0 || c.keep_hypotheses < 0 ||
+      c.max_verified < 0 || !(c.prescreen_share >= 0.f) || !(c.prescreen_share <= 1.f))
+    throw InputError(
+        "mac estimator: invalid configuration (max_candidates, min_clique_size >= 3; ratio > 0; min_common >= 0; "
+        "call and hypothesis caps >= 1; work bound, verified cap >= 0; prescreen share in [0, 1])");
+}
+
+MacResult estimate_rigid_mac(const Points& source, const Points& target, const Correspondences& correspondences,
+                             float inlier_threshold, const MacConfig& config, int num_threads) {
+  return estimate_rigid_mac(source, target, correspondences, correspondences, inlier_threshold, config, num_threads);
+}
+
+MacResult estimate_rigid_mac(const Points& source, const Points& target, const Correspondences& candidates,
+                             const Correspondences& correspondences, float inlier_threshold, const MacConfig& config,
+                             int num_threads) {
+  check_mac_config(config, inlier_threshold);
+  MacResult result;
+  // 1.-2. The capped candidates and their compatibility graph, then the second-order clique graph.
+  Points s, t;
+  if (!detail::prepare_candidates(source, target, candidates, correspondences, config.max_candidates, true,
+                                  "mac estimator", s, t))
+    return result;
+  const PclQuiet quiet;
+  const int threads = resolve_threads(num_threads);
+  const int n = static_cast<int>(s.size());
+  result.num_candidates = n;
+  const float tau = config.compatibility_ratio * inlier_threshold;
+  const CliqueGraph cg = clique_graph(detail::build_graph(s, t, tau, threads), config.min_common, threads);
+  result.num_edges = cg.edges;
+  const bool parallel = n >= detail::kParallelMin && threads > 1;
+  const Selected selected = select_cliques(cg, config, parallel ? threads : 1, parallel, result);
+
+  // 4.-5. Fits verified over the verification list by PCL's count (prescreened over the graph's own list when
+  // the two differ and a share or cap is set).
+  const detail::Verifier verifier(source, target, correspondences);
+  const bool prescreen = (config.prescreen_share > 0.f || config.max_verified > 0) && &candidates != &correspondences;
+  std::unique_ptr<detail::Verifier> graph_verifier;
+  if (prescreen) graph_verifier = std::make_unique<detail::Verifier>(source, target, candidates);
+  const double min_spread = static_cast<double>(config.min_spread_ratio) * inlier_threshold;
+  std::vector<Hypothesis> hyp =
+      fit_cliques(selected.chosen, cg, s, t, min_spread, prescreen ? *graph_verifier : verifier, inlier_threshold,
+                  threads, parallel);
+  if (prescreen) result.num_verified = prescreen_and_verify(hyp, config, verifier, inlier_threshold, threads, parallel);
+  result.hypotheses = distinct_hypotheses(hyp, config.keep_hypotheses);
+  const int best = best_hypothesis(hyp, prescreen, result);
   if (best < 0 || hyp[static_cast<std::size_t>(best)].inliers < 3) return result;
   result.best_clique_inliers = static_cast<int>(hyp[static_cast<std::size_t>(best)].inliers);
-  result.best_clique_size = static_cast<int>(chosen[static_cast<std::size_t>(best)]->members.size());
+  result.best_clique_size = static_cast<int>(selected.chosen[static_cast<std::size_t>(best)]->members.size());
 
   // 6. Least-squares refit on the inliers while the set grows.
   Eigen::Matrix4d T = hyp[static_cast<std::size_t>(best)].T;
@@ -518,6 +522,32 @@ MacResult estimate_rigid_mac(const Points& source, const Points& target, const C
   result.T_target_source = T;
   result.inliers = std::move(inliers);
   return result;
+}
+
+Estimate MacEstimator::estimate(const Points& source, const Points& target, const MatchSet& matches, float threshold,
+                                int keep_hypotheses) const {
+  Stopwatch watch;
+  MacConfig config = config_;
+  config.keep_hypotheses = keep_hypotheses;
+  // Passing the mutual list twice (not a copy) tells estimate_rigid_mac there is no separate verification list.
+  const Correspondences& verification = verify_candidates_ > 0 ? matches.verification() : matches.mutual;
+  MacResult mac = estimate_rigid_mac(source, target, matches.mutual, verification, threshold, config, threads_);
+  if (verify_candidates_ > 0 && mac.converged) {  // the result speaks about the mutual matches, as every estimator's
+    mac.inliers = registration_inliers(source, target, matches.mutual, mac.T_target_source, threshold);
+    if (mac.inliers.size() < 3) mac.converged = false;
+  }
+  Estimate e;
+  e.estimator = name();
+  e.converged = mac.converged;
+  e.T_target_source = mac.T_target_source;
+  e.inliers = std::move(mac.inliers);
+  e.hypotheses = std::move(mac.hypotheses);
+  e.hypothesis_by.assign(e.hypotheses.size(), name());
+  e.stats.mac_candidates = mac.num_candidates;
+  e.stats.mac_cliques = mac.num_cliques;
+  e.stats.mac_hypotheses = mac.num_hypotheses;
+  e.stats.mac_seconds = watch.seconds();
+  return e;
 }
 
 }  // namespace spherenet

@@ -297,4 +297,35 @@ Correspondences to_correspondences(const std::vector<Candidate>& candidates) {
   return out;
 }
 
+namespace {
+
+// Candidates ranked mutual first, then by ratio, distance and indices (a total order).
+Correspondences ranked(std::vector<Candidate> c) {
+  std::sort(c.begin(), c.end(), [](const Candidate& a, const Candidate& b) {
+    if (a.mutual != b.mutual) return a.mutual;
+    if (a.ratio != b.ratio) return a.ratio < b.ratio;
+    if (a.match.descriptor_distance != b.match.descriptor_distance)
+      return a.match.descriptor_distance < b.match.descriptor_distance;
+    if (a.match.source != b.match.source) return a.match.source < b.match.source;
+    return a.match.target < b.match.target;
+  });
+  return to_correspondences(c);
+}
+
+}  // namespace
+
+MatchSet match_features(const DescriptorMatrix& source, const DescriptorMatrix& target, const MatcherConfig& config,
+                        int candidate_k, int num_threads) {
+  MatchSet m;
+  CandidateConfig cc;
+  cc.k = candidate_k;
+  if (candidate_k >= 1 && candidate_k <= 3 && config.mutual) {
+    m.candidates = ranked(match_candidates(source, target, cc, num_threads, &m.mutual));
+    return m;
+  }
+  m.mutual = match_descriptors(source, target, config, num_threads);
+  if (candidate_k > 0) m.candidates = ranked(match_candidates(source, target, cc, num_threads));
+  return m;
+}
+
 }  // namespace spherenet

@@ -22,12 +22,10 @@ void check_verify_config(const VerifyConfig& c) {
   if (c.top_k < 0 || !(c.distance_ratio > 0.f) || !std::isfinite(c.distance_ratio) || !(c.voxel_ratio >= 0.f) ||
       !std::isfinite(c.voxel_ratio) || c.max_source_points < 1 ||
       !(c.min_inlier_share >= 0.0 && c.min_inlier_share <= 1.0) || !(c.same_rotation_deg >= 0.0) ||
-      !(c.same_translation >= 0.0) || c.refine_rounds < 0 || c.candidate_k < 0 || c.candidate_k > 64 ||
-      (c.overlap_only && c.inliers_only))
+      !(c.same_translation >= 0.0) || c.refine_rounds < 0)
     throw InputError(
         "verification: invalid configuration (top_k >= 0, distance ratio > 0, voxel ratio >= 0, max source points >= "
-        "1, "
-        "min inlier share in [0, 1], candidate k in [0, 64], not both overlap-only and inliers-only)");
+        "1, min inlier share in [0, 1])");
 }
 
 namespace {

@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #include <spherenet/registration/ransac.hpp>
 
+#include <spherenet/util/timer.hpp>
+
 #include "util/pcl_quiet.hpp"
 
 #include <pcl/point_types.h>
@@ -159,6 +161,25 @@ RansacResult estimate_rigid_ransac(const Points& source, const Points& target, c
   result.T_target_source = T;
   result.inliers = std::move(inliers);
   return result;
+}
+
+Estimate RansacEstimator::estimate(const Points& source, const Points& target, const MatchSet& matches, float threshold,
+                                   int keep_hypotheses) const {
+  Stopwatch watch;
+  RansacConfig config = config_;
+  config.inlier_threshold = threshold;
+  config.keep_hypotheses = keep_hypotheses;
+  RansacResult sac = estimate_rigid_ransac(source, target, matches.mutual, config, seed_);
+  Estimate e;
+  e.estimator = name();
+  e.converged = sac.converged;
+  e.T_target_source = sac.T_target_source;
+  e.inliers = std::move(sac.inliers);
+  e.hypotheses = std::move(sac.hypotheses);
+  e.hypothesis_by.assign(e.hypotheses.size(), name());
+  e.stats.ransac_iterations = sac.iterations;
+  e.stats.ransac_seconds = watch.seconds();
+  return e;
 }
 
 }  // namespace spherenet

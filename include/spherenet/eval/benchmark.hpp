@@ -6,7 +6,7 @@
 // keypoints / mutual matching / RANSAC of the Registrar, and the metrics are computed per pair.
 //
 // Every method goes through the same Registrar, so SCNN and FPFH share keypoint sampling, matching
-// and the estimator (registrar.estimator: RANSAC, SC2 or both); only the descriptor differs (FPFH keypoints come from
+// and the estimator (registrar.estimator: MAC or RANSAC); only the descriptor differs (FPFH keypoints come from
 // its 5 cm surface, see FpfhConfig).
 #include <spherenet/eval/datasets.hpp>
 #include <spherenet/eval/metrics.hpp>
@@ -80,11 +80,10 @@ struct RunResult {
   int fragments_described = 0;
   int fragments_from_cache = 0;
   double seconds_match = 0.0;   ///< mean seconds per pair
-  double seconds_ransac = 0.0;  ///< mean seconds per pair of the estimation (RANSAC and/or SC2, see estimator)
-  std::string estimator;        ///< RegistrarConfig::estimator of the run ("ransac", "sc2", "both")
-  int sc2_wins = 0;             ///< evaluated pairs whose transform is the SC2 hypothesis
-  int mac_wins = 0;             ///< evaluated pairs whose transform is the MAC hypothesis
-  int sc2_fallbacks = 0;        ///< sc2: pairs where it found no hypothesis and RANSAC's result was used
+  double seconds_ransac = 0.0;  ///< mean seconds per pair of the estimation and verification
+  std::string estimator;        ///< RegistrarConfig::estimator of the run ("mac", "ransac")
+  int mac_wins = 0;             ///< evaluated pairs whose transform is a MAC hypothesis
+  int fallbacks = 0;            ///< mac: pairs where it found no hypothesis and RANSAC's result was used
 };
 
 struct BenchmarkReport {

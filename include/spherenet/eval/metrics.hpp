@@ -12,6 +12,7 @@
 //     "-q(2:4)"; with an ordinary quaternion the sign is +.)
 //   * RRE = acos((tr(R_est^T R_gt) - 1) / 2) in degrees, RTE = |t_est - t_gt|.
 //   * KITTI success: RTE < 2 m and RRE < 5 deg.
+#include <spherenet/registration/pose_error.hpp>
 #include <spherenet/types.hpp>
 
 #include <Eigen/Core>
@@ -44,10 +45,8 @@ Vector6d official_error_vector(const Eigen::Matrix4d& T_gt, const Eigen::Matrix4
 /// xi^T Info xi / Info(0,0). Throws InputError if Info(0,0) <= 0.
 double official_rr_error(const Eigen::Matrix4d& T_gt, const Eigen::Matrix4d& T_est, const Matrix6d& info);
 
-/// Relative rotation error in degrees (in [0, 180]).
-double rotation_error_deg(const Eigen::Matrix3d& R_gt, const Eigen::Matrix3d& R_est);
-/// Relative translation error in metres.
-double translation_error(const Eigen::Vector3d& t_gt, const Eigen::Vector3d& t_est);
+using spherenet::rotation_error_deg;  // registration/pose_error.hpp
+using spherenet::translation_error;
 
 bool kitti_success(double rte, double rre_deg, const MetricThresholds& th = {});
 

@@ -1,17 +1,16 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 // Maximal-clique rigid estimation over a correspondence list, after MAC (Zhang, Yang, Zhang, Zhang,
-// "3D Registration with Maximal Cliques", CVPR 2023). Where SC2 (compat_estimator.hpp) grows one
-// consensus set per spectral seed, MAC takes the maximal cliques of the compatibility graph as consensus
-// sets, so a small group of mutually consistent matches gives a hypothesis even when a larger wrong group
-// dominates the graph's spectrum:
+// "3D Registration with Maximal Cliques", CVPR 2023). The maximal cliques of the compatibility graph are
+// the consensus sets, so a small group of mutually consistent matches gives a hypothesis even when a larger
+// wrong group dominates the graph:
 //
 //   1. candidates: the `max_candidates` correspondences with the smallest descriptor distance (ties: list
-//      order; or the list's first ones, rank_by_distance = false), as SC2 caps them.
-//   2. graph: SC2's first-order compatibility C_ij (| |s_i - s_j| - |t_i - t_j| | < tau, tau =
-//      compatibility_ratio x inlier_threshold; soft score S_ij = 1 - d_ij^2 / tau^2), the same code
-//      (detail::build_graph). Second-order edge weight w_ij = S_ij x SC2_ij, SC2_ij the number of candidates
-//      compatible with both; an edge with SC2_ij < min_common is dropped (0: the first-order graph).
+//      order).
+//   2. graph: first-order compatibility C_ij (| |s_i - s_j| - |t_i - t_j| | < tau, tau =
+//      compatibility_ratio x inlier_threshold; soft score S_ij = 1 - d_ij^2 / tau^2; detail::build_graph).
+//      Second-order edge weight w_ij = S_ij x N_ij, N_ij the number of candidates compatible with both (as in
+//      SC2-PCR); an edge with N_ij < min_common is dropped (0: the first-order graph).
 //   3. maximal cliques: Bron-Kerbosch with pivoting (pivot u in P u X maximising |P n N(u)|) on bit rows,
 //      the outer level in degeneracy order (Eppstein, Loeffler, Strash 2010: vertex v gets P = its later
 //      neighbours, X = its earlier ones, so each maximal clique is found exactly once), vertices numbered by
@@ -27,7 +26,7 @@
 //      max_hypotheses of them, each give a weighted Kabsch fit (node weight = the sum of its edge weights
 //      inside the clique; collinear cliques give none).
 //   5. verification: PCL's SampleConsensusModelRegistration::countWithinDistance over ALL correspondences
-//      (or a separate verification list) at inlier_threshold, the count RANSAC and SC2 use; most inliers
+//      (or a separate verification list) at inlier_threshold, the count RANSAC uses; most inliers
 //      wins (ties: the heavier clique); the winner is refit on its inliers while the set grows. With a
 //      separate list, prescreen_share > 0 first counts every fit over the graph's own list and counts only
 //      the fits with at least that share of the best one's count over the verification list, and of those at
@@ -36,6 +35,7 @@
 // No random numbers: the outer vertices run in parallel (OpenMP), each one's search is sequential and its
 // cliques carry a key (outer position, order found) that breaks every weight tie, so the result is the
 // same for any thread count.
+#include <spherenet/registration/estimator.hpp>
 #include <spherenet/registration/pose_verifier.hpp>
 #include <spherenet/types.hpp>
 
@@ -45,7 +45,7 @@ namespace spherenet {
 
 struct MacConfig {
   int max_candidates = 1000;         ///< graph size cap (best by descriptor distance)
-  float compatibility_ratio = 2.0f;  ///< tau = this x inlier_threshold (SC2's value)
+  float compatibility_ratio = 2.0f;  ///< tau = this x inlier_threshold
   int min_common = 0;                ///< edge kept only if at least this many candidates are compatible with both
   int min_clique_size = 3;           ///< smaller maximal cliques are not reported
   int max_calls_per_node = 1000;     ///< Bron-Kerbosch calls per outer vertex (the enumeration bound)
@@ -62,15 +62,10 @@ struct MacConfig {
                                      ///< best by the graph-list count) are counted over it (0: every one above
                                      ///< the share; dense 3DMatch graphs pass 300+; 100 chosen on the tuning
                                      ///< set: no pair lost there; 20: SCNN 51 / FPFH 48 of 52 / 50)
-  float coverage_cell = 0.f;         ///< > 0: the winning fit is the one whose inliers (over the verification
-                                     ///< list) occupy the most distinct source cells of this size (m), ties by
-                                     ///< the count: a cluster of inliers on one repeated object counts once
-                                     ///< per cell (0: the inlier count decides)
   float min_spread_ratio = 0.1f;     ///< collinear-clique test: 2nd principal std >= this x inlier_threshold
   int refine_rounds = 10;            ///< least-squares refits of the winner while its inlier set grows
-  bool rank_by_distance = true;      ///< false: the list order is the candidates' priority
   int keep_hypotheses = 0;           ///< > 0: MacResult::hypotheses keeps the best this many distinct clique fits
-                                     ///< by inlier count (PosePool, 5 deg / 0.10 m), source tag 2
+                                     ///< by inlier count (PosePool, 5 deg / 0.10 m)
 };
 
 struct MacResult {
@@ -102,5 +97,24 @@ MacResult estimate_rigid_mac(const Points& source, const Points& target, const C
 MacResult estimate_rigid_mac(const Points& source, const Points& target, const Correspondences& candidates,
                              const Correspondences& verification, float inlier_threshold, const MacConfig& config = {},
                              int num_threads = 0);
+
+/// MAC behind the Estimator interface. verify_candidates > 0: the clique fits are verified (and the winner refit)
+/// over the match stage's top-k candidates of both directions, where a true match that is not the mutual nearest
+/// neighbour still counts; the result's inliers are then re-counted over the mutual matches (fewer than 3: no
+/// result). 0: verified over the mutual matches.
+class MacEstimator final : public Estimator {
+ public:
+  MacEstimator(MacConfig config, int verify_candidates, int num_threads)
+      : config_(config), verify_candidates_(verify_candidates), threads_(num_threads) {}
+  std::string name() const override { return "mac"; }
+  int candidate_k() const override { return verify_candidates_; }
+  Estimate estimate(const Points& source, const Points& target, const MatchSet& matches, float threshold,
+                    int keep_hypotheses) const override;
+
+ private:
+  MacConfig config_;
+  int verify_candidates_;
+  int threads_;
+};
 
 }  // namespace spherenet

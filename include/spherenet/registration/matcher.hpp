@@ -54,4 +54,21 @@ std::vector<Candidate> match_candidates(const DescriptorMatrix& source, const De
 /// The correspondences of a candidate list, in its order (for estimators that take Correspondences).
 Correspondences to_correspondences(const std::vector<Candidate>& candidates);
 
+/// The match stage's output: what the estimators get.
+struct MatchSet {
+  Correspondences mutual;      ///< the registration's correspondences: mutual nearest neighbours (or every
+                               ///< nearest neighbour with MatcherConfig::mutual off); results index these
+  Correspondences candidates;  ///< the top-k nearest of both directions, ranked mutual first, then by Lowe's
+                               ///< ratio and distance; empty when no estimator asked for them
+  /// The list hypotheses are scored over: the candidates where there are some, else the mutual matches.
+  const Correspondences& verification() const { return candidates.empty() ? mutual : candidates; }
+};
+
+/// The match stage: the mutual matches (every nearest neighbour without config.mutual) and, for
+/// candidate_k > 0, the top-k candidates of both directions ranked mutual first, then by Lowe's ratio,
+/// distance and indices. For k <= 3 with mutual matching one pass gives both lists (its mutual matches are
+/// match_descriptors' exactly).
+MatchSet match_features(const DescriptorMatrix& source, const DescriptorMatrix& target, const MatcherConfig& config,
+                        int candidate_k, int num_threads = 0);
+
 }  // namespace spherenet

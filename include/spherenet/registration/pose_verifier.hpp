@@ -17,7 +17,7 @@
 //   * choose_by_overlap: among the candidates whose inlier count is at least min_inlier_share x the largest
 //     count among them, the one with the largest score, overlap x inliers (or the overlap alone); ties: more
 //     inliers, then the earlier candidate.
-// Measured on the seed-5151 tuning set (README "Low overlap"): the overlap alone of all surface points
+// Measured on the seed-5151 tuning set (docs/results/estimator_ablation.md): the overlap alone of all surface points
 // prefers wrong poses (walls and floors align under 90/180 deg turns of a room), the overlap of structured
 // points (min_variation 0.04) weighted by the inlier count registers the most pairs.
 #include <spherenet/types.hpp>
@@ -28,7 +28,7 @@
 namespace spherenet {
 
 /// Cloud-level verification settings (RegistrarConfig::verify). top_k = 0: off (the inlier count alone
-/// decides, as before).
+/// decides).
 struct VerifyConfig {
   int top_k = 0;                        ///< distinct hypotheses per estimator re-ranked by surface overlap (0: off)
   float distance_ratio = 1.0f;          ///< overlap distance tau = this x the inlier threshold
@@ -38,13 +38,9 @@ struct VerifyConfig {
   float variation_radius_ratio = 2.0f;  ///< that neighbourhood: radius = this x the inlier threshold
   int max_source_points = 3000;         ///< source samples scored per hypothesis (evenly strided)
   double min_inlier_share = 0.25;       ///< a candidate needs at least this x the best candidate's inlier count
-  bool overlap_only = false;            ///< score = the overlap alone (default: overlap x inliers)
-  bool inliers_only = false;            ///< score = the inlier count alone (useful with candidate_k)
-  int candidate_k = 0;             ///< > 0: the score's inlier count is over the top-k candidates of both directions
-                                   ///< (match_candidates) instead of the mutual matches; 0: the mutual matches
-  double same_rotation_deg = 5.0;  ///< PosePool: poses closer than this (and same_translation) are one
-  double same_translation = 0.10;  ///< m
-  int refine_rounds = 10;          ///< least-squares refits of each candidate on its inliers
+  double same_rotation_deg = 5.0;       ///< PosePool: poses closer than this (and same_translation) are one
+  double same_translation = 0.10;       ///< m
+  int refine_rounds = 10;               ///< least-squares refits of each candidate on its inliers
 };
 
 /// Free-space re-ranking (RegistrarConfig::free_space; applied when the surface-overlap verification is off).
@@ -56,7 +52,7 @@ struct VerifyConfig {
 /// results), refit on their inliers, compete by support x (1 - violating share)^power, where support is the
 /// inlier count over the list the estimator verified over (MAC: the top-3 candidates; else the mutual
 /// matches) and the share is over both clouds' keypoints that fall in a direction holding a surface point.
-/// Constants from the seed-5151 tuning set only (README "Low overlap").
+/// Constants from the seed-5151 tuning set only (docs/results/estimator_ablation.md).
 struct FreeSpaceConfig {
   int top_k = 10;             ///< distinct hypotheses per estimator re-ranked (0: off, the count decides)
   float margin_ratio = 3.0f;  ///< violating = nearer to the sensor than its surface by this x the inlier threshold
@@ -79,7 +75,7 @@ struct PoseCandidate {
   Eigen::Matrix4d T = Eigen::Matrix4d::Identity();
   int inliers = 0;           ///< correspondences within the inlier threshold (as the estimator counted them)
   double overlap = -1.0;     ///< SurfaceOverlap::fraction, once scored (-1: not scored)
-  int source = 0;            ///< caller's tag (e.g. 0 = RANSAC, 1 = SC2)
+  int source = 0;            ///< caller's tag
   double free_space = -1.0;  ///< violating share (free_space_share), once scored (-1: not scored)
 };
 

@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #pragma once
+#include <spherenet/registration/estimator.hpp>
 #include <spherenet/registration/pose_verifier.hpp>
 #include <spherenet/types.hpp>
 
@@ -39,6 +40,20 @@ struct RansacResult {
 /// The same `seed` gives the same result.
 RansacResult estimate_rigid_ransac(const Points& source, const Points& target, const Correspondences& correspondences,
                                    const RansacConfig& config = {}, std::uint64_t seed = 42);
+
+/// The classic estimator behind the Estimator interface: estimate_rigid_ransac over the mutual matches at the
+/// stage's threshold, seeded.
+class RansacEstimator final : public Estimator {
+ public:
+  RansacEstimator(RansacConfig config, std::uint64_t seed) : config_(config), seed_(seed) {}
+  std::string name() const override { return "ransac"; }
+  Estimate estimate(const Points& source, const Points& target, const MatchSet& matches, float threshold,
+                    int keep_hypotheses) const override;
+
+ private:
+  RansacConfig config_;
+  std::uint64_t seed_;
+};
 
 /// Least-squares rigid transform (Umeyama, no scale) mapping src[i] onto dst[i].
 Eigen::Matrix4d fit_rigid(const Points& src, const Points& dst);

@@ -1,0 +1,92 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#pragma once
+// The describe stage: a cloud in, keypoints and one descriptor per keypoint out. SCNN and FPFH implement
+// one interface; the registrar draws the keypoints the same way for both (on the describer's sampling copy
+// of the cloud, seeded) and lets the describer compute the descriptors.
+#include <spherenet/features/fpfh.hpp>
+#include <spherenet/features/spheroid_generator.hpp>
+#include <spherenet/types.hpp>
+
+#include <cstdint>
+#include <memory>
+#include <string>
+
+namespace spherenet {
+
+class ScnnModel;
+
+/// Seconds spent describing one cloud, by stage (a stage the descriptor does not run stays 0).
+struct FeatureTimes {
+  double downsample = 0.0;  ///< voxel grid for keypoint sampling / the FPFH surface / the verification surface
+  double keypoints = 0.0;
+  double fpfh = 0.0;       ///< FPFH: normals + histograms
+  double spheroids = 0.0;  ///< SCNN: patches + LRF + spherical voxels
+  double network = 0.0;    ///< SCNN: TorchScript forward
+  double total() const { return downsample + keypoints + fpfh + spheroids + network; }
+};
+
+/// Keypoints and their descriptors for one cloud; reusable across many registrations.
+struct Features {
+  Points keypoints;
+  DescriptorMatrix descriptors;  ///< one L2-normalised row per keypoint
+  /// the cloud's sensor in its frame, for the free-space check: the origin (0 0 0) unless the cloud was
+  /// recentred (Registrar::align with offsets sets -offset)
+  Eigen::Vector3f viewpoint = Eigen::Vector3f::Zero();
+  Points surface;  ///< the cloud downsampled for the surface-overlap verification; empty where it does not run
+  FeatureTimes times;
+};
+
+class Describer {
+ public:
+  virtual ~Describer() = default;
+  virtual std::string name() const = 0;  ///< "scnn", "fpfh"
+  /// The copy of the cloud keypoints are drawn from; empty means the cloud itself.
+  virtual Points sampling_copy(const Points& cloud) const = 0;
+  /// The surface describe_at() hands to compute() for keypoints given from outside; empty: the cloud.
+  virtual Points surface_for_given_keypoints(const Points& cloud) const = 0;
+  /// Fills f.descriptors (and its times) for f.keypoints. `surface` is what sampling_copy() or
+  /// surface_for_given_keypoints() returned, or the cloud where they returned nothing.
+  virtual void compute(const Points& cloud, const Points& surface, std::uint64_t seed, Features& f) const = 0;
+};
+
+/// FPFH (PCL) on a voxel surface of the cloud; keypoints are drawn from that surface.
+class FpfhDescriber final : public Describer {
+ public:
+  FpfhDescriber(FpfhConfig config, int num_threads);
+  std::string name() const override { return "fpfh"; }
+  Points sampling_copy(const Points& cloud) const override;
+  Points surface_for_given_keypoints(const Points& cloud) const override;
+  void compute(const Points& cloud, const Points& surface, std::uint64_t seed, Features& f) const override;
+
+ private:
+  FpfhConfig config_;
+  int threads_;
+};
+
+/// Where SCNN draws its keypoints: a voxel copy (voxel_size, R / 6 by default; 0: the full cloud) without
+/// the voxels of stray points (min_points; 0: from the cloud's density, 1: every voxel), so keypoints
+/// spread over the surface instead of crowding where the sensor was close.
+struct KeypointSampling {
+  float voxel_size = 0.05f;
+  int min_points = 0;
+};
+
+/// The SphereNet descriptor: a radius patch per keypoint from the full cloud, its LRF and spherical voxel
+/// grid (spheroid_generator), and the TorchScript network.
+class ScnnDescriber final : public Describer {
+ public:
+  ScnnDescriber(std::shared_ptr<const ScnnModel> model, SpheroidConfig spheroid, KeypointSampling sampling,
+                int num_threads);
+  std::string name() const override { return "scnn"; }
+  Points sampling_copy(const Points& cloud) const override;
+  Points surface_for_given_keypoints(const Points& cloud) const override { return {}; }
+  void compute(const Points& cloud, const Points& surface, std::uint64_t seed, Features& f) const override;
+
+ private:
+  std::shared_ptr<const ScnnModel> model_;
+  SpheroidConfig spheroid_;
+  KeypointSampling sampling_;
+  int threads_;
+};
+
+}  // namespace spherenet

@@ -1,0 +1,66 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#pragma once
+// The policy that turns a user's few choices into a full RegistrarConfig for a pair of clouds, in one order:
+//   1. built-in defaults (RegistrarConfig{}, set for R = 0.30 m)
+//   2. the scale: R from --radius, a preset, or the data (auto), and every distance that follows R
+//      (apply_scale; the street-scale estimator and verification)
+//   3. the settings the user gave explicitly (a flag or a config key) keep their values
+// The apps only map options onto RunRequest; the library decides.
+#include <spherenet/registration/registrar.hpp>
+#include <spherenet/registration/scale.hpp>
+
+#include <memory>
+#include <string>
+
+namespace spherenet {
+
+/// The settings apply_scale() changes, marked where the user gave them explicitly (those keep their values).
+struct ExplicitSettings {
+  bool inlier_threshold = false;
+  bool fpfh_voxel = false;
+  bool keypoint_voxel = false;
+  bool icp_voxel = false;
+  bool icp_distance = false;
+  bool trust_distance = false;
+  bool min_spread = false;
+  bool estimator = false;
+  bool verify_top_k = false;
+};
+
+/// `user` with apply_scale(radius) applied to every setting not marked explicit in `given`.
+RegistrarConfig scaled_config(const RegistrarConfig& user, float radius, const ExplicitSettings& given);
+
+/// How the scale was asked for: a radius (> 0), else a preset ("object", "indoor", "outdoor"), else auto.
+struct ScaleRequest {
+  float radius = 0.f;
+  std::string preset;
+};
+/// InputError for a preset name that is not one, or a radius together with a preset.
+void check_scale_request(const ScaleRequest& request);
+
+/// The run's scale: the radius, else the preset's, else choose_radius from the clouds against `model_radius`.
+ScaleChoice resolve_scale(const ScaleRequest& request, const PointsD& source, const PointsD& target,
+                          float model_radius);
+
+/// The bundled model trained nearest the run's scale (the indoor default or the outdoor model); "" when at most
+/// one model is installed (loading then takes the default or says none is there).
+std::string choose_bundled_model(const ScaleRequest& request, const PointsD& source, const PointsD& target);
+
+/// A user's request for one pair.
+struct RunRequest {
+  RegistrarConfig config;  ///< defaults plus the user's settings (model_path empty: a bundled model)
+  ExplicitSettings given;  ///< which scale-dependent settings the user set
+  ScaleRequest scale;
+};
+
+/// Everything a registration of this pair needs, resolved once.
+struct RunSetup {
+  RegistrarConfig config;                  ///< the final settings (Registrar(config, model))
+  ScaleChoice scale;                       ///< R and why
+  std::shared_ptr<const ScnnModel> model;  ///< SCNN: the loaded model; FPFH: nullptr
+};
+
+/// Model choice and load (SCNN), scale, and the scaled config, in the order of the file comment.
+RunSetup prepare_run(const RunRequest& request, const PointsD& source, const PointsD& target);
+
+}  // namespace spherenet

@@ -1,0 +1,75 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#include <spherenet/registration/setup.hpp>
+
+#include <spherenet/features/scnn_model.hpp>
+
+#include <vector>
+
+namespace spherenet {
+
+RegistrarConfig scaled_config(const RegistrarConfig& user, float radius, const ExplicitSettings& given) {
+  RegistrarConfig c = user;
+  apply_scale(c, radius);
+  if (given.inlier_threshold) c.ransac.inlier_threshold = user.ransac.inlier_threshold;
+  if (given.fpfh_voxel) c.fpfh.voxel_size = user.fpfh.voxel_size;
+  if (given.keypoint_voxel) c.keypoint_voxel_size = user.keypoint_voxel_size;
+  if (given.icp_voxel) c.icp.voxel_size = user.icp.voxel_size;
+  if (given.icp_distance) c.icp.max_correspondence_distance = user.icp.max_correspondence_distance;
+  if (given.trust_distance) c.trust.inlier_distance = user.trust.inlier_distance;
+  if (given.min_spread) c.trust.min_spread = user.trust.min_spread;
+  if (given.estimator) c.estimator = user.estimator;
+  if (given.verify_top_k) c.verify.top_k = user.verify.top_k;
+  return c;
+}
+
+void check_scale_request(const ScaleRequest& request) {
+  if (!request.preset.empty()) parse_scale_preset(request.preset);
+  if (request.radius > 0.f && !request.preset.empty()) throw InputError("a radius and a preset exclude each other");
+  if (!(request.radius >= 0.f)) throw InputError("the support radius must be a positive number (m)");
+}
+
+ScaleChoice resolve_scale(const ScaleRequest& request, const PointsD& source, const PointsD& target,
+                          float model_radius) {
+  ScaleChoice c;
+  if (request.radius > 0.f) {
+    c.radius = request.radius;
+    c.reason = "--radius";
+  } else if (!request.preset.empty()) {
+    c = preset_scale(parse_scale_preset(request.preset), source, target);
+  } else {
+    c = choose_radius(source, target, model_radius);
+    c.reason = "auto: " + c.reason;
+  }
+  return c;
+}
+
+std::string choose_bundled_model(const ScaleRequest& request, const PointsD& source, const PointsD& target) {
+  const std::vector<std::string> paths = bundled_model_paths();
+  if (paths.size() < 2) return "";
+  std::vector<float> radii;
+  for (const auto& path : paths) radii.push_back(read_model_info(path).spheroid.radius);
+  float wanted = request.radius;
+  if (!(wanted > 0.f) && !request.preset.empty())
+    wanted = preset_scale(parse_scale_preset(request.preset), source, target).radius;
+  if (!(wanted > 0.f)) {  // auto: the data's estimate before snapping
+    const ScaleChoice c = choose_radius(source, target, radii.front());
+    wanted = c.extent > 0.0 ? c.estimate : radii.front();
+  }
+  return paths[static_cast<std::size_t>(nearest_model_radius(wanted, radii))];
+}
+
+RunSetup prepare_run(const RunRequest& request, const PointsD& source, const PointsD& target) {
+  check_scale_request(request.scale);
+  RunSetup setup;
+  RegistrarConfig user = request.config;
+  if (user.descriptor == DescriptorKind::Scnn) {
+    if (user.model_path.empty()) user.model_path = choose_bundled_model(request.scale, source, target);
+    setup.model = Registrar::load_model(user);
+  }
+  const float model_radius = setup.model ? setup.model->info().spheroid.radius : kReferenceRadius;
+  setup.scale = resolve_scale(request.scale, source, target, model_radius);
+  setup.config = scaled_config(user, setup.scale.radius, request.given);
+  return setup;
+}
+
+}  // namespace spherenet
