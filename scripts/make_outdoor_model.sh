@@ -6,7 +6,7 @@
 #   scripts/make_outdoor_model.sh [WORK_DIR] [--msf]   (default WORK_DIR: ./data_gen; ~4 GB of disk)
 # --msf makes the multiscale-fusion variant (3 x 5 x 20 x 40 grids, scnn-w8-msf) into
 # models/spherenet_outdoor_msf.pt instead. On a 2-core machine: steps 1-2 ~6 min, step 3 ~60 min.
-# Test sequences (seeds 777, 778; scripts/outdoor_eval.sh) are never used here.
+# Test sequences (seeds 777, 778; tools/outdoor_eval.sh) are never used here.
 set -eu
 root=$(cd "$(dirname "$0")/.." && pwd)
 work=${1:-$root/data_gen}

@@ -170,7 +170,7 @@ check "benchmark unwritable out" 2 timeout 20 "$bench" --dataset "$mini" --out /
 contains "benchmark unwritable out" "--out: cannot create folder"
 if [ ! -e "$tmp/b" ]; then pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: rejected flags created --out"; fi
 
-# scripts/candidate_ceiling.py reads the benchmark's descriptor cache: its mutual matches and their true ones
+# tools/candidate_ceiling.py reads the benchmark's descriptor cache: its mutual matches and their true ones
 # (within 5 cm under the GT) are the benchmark's own (pairs.csv num_correspondences, and num_gt_inliers at --tau1
 # 0.05; a near-tied row may move one mutual match), and its run column sums to the run's registered pairs.
 check "benchmark for the ceiling" 0 "$bench" --dataset "$mini" --methods fpfh --benchmark 3DLoMatch --keypoints 1000 \
@@ -218,12 +218,12 @@ if /usr/bin/python3 -c 'import sys; sys.exit(not (0 <= float(sys.argv[1]) <= 1 a
 if grep -q "^\* free-space re-ranking of the best 10" "$tmp/cc_run/summary.md" &&
   ! grep -q "free-space" "$tmp/street_run/summary.md"; then pass=$((pass + 1)); else
   fail=$((fail + 1)); echo "FAIL: benchmark free-space note"; fi
-check "candidate_ceiling" 0 /usr/bin/python3 "$src/scripts/candidate_ceiling.py" --dataset "$mini" --cache "$tmp/cc_cache" \
+check "candidate_ceiling" 0 /usr/bin/python3 "$src/tools/candidate_ceiling.py" --dataset "$mini" --cache "$tmp/cc_cache" \
   --runs "$tmp/cc_run" --csv "$tmp/cc.csv"
 cp "$tmp/out" "$tmp/cc.md"
-check "candidate_ceiling without GT" 1 /usr/bin/python3 "$src/scripts/candidate_ceiling.py" --dataset "$tmp/none" --cache "$tmp/cc_cache"
+check "candidate_ceiling without GT" 1 /usr/bin/python3 "$src/tools/candidate_ceiling.py" --dataset "$tmp/none" --cache "$tmp/cc_cache"
 contains "candidate_ceiling without GT" "no 3DLoMatch ground truth"
-check "candidate_ceiling run without pairs.csv" 1 /usr/bin/python3 "$src/scripts/candidate_ceiling.py" --dataset "$mini" \
+check "candidate_ceiling run without pairs.csv" 1 /usr/bin/python3 "$src/tools/candidate_ceiling.py" --dataset "$mini" \
   --cache "$tmp/cc_cache" --runs "$tmp/cc_cache"
 contains "candidate_ceiling run without pairs.csv" "has no pairs.csv"
 check "candidate_ceiling agrees with the benchmark" 0 /usr/bin/python3 - "$tmp" <<'PY'

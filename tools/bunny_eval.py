@@ -8,7 +8,7 @@ with spherenet_register as users run it, for each method: SCNN and FPFH, each wi
 with --preset object. A pair is registered when RRE < 5 deg and RTE < 5% of the object size (the diagonal of
 the merged reconstruction's bounding box). Prints a markdown table; --out keeps the per-pair CSV.
 
-usage: scripts/bunny_eval.py [--build build] [--data ../shared/data/stanford_bunny] [--out DIR] [--models A.pt,B.pt]
+usage: tools/bunny_eval.py [--build build] [--data ../shared/data/stanford_bunny] [--out DIR] [--models A.pt,B.pt]
 
 --models adds "SCNN auto <model>" rows: the automatic scale with that model file (--model), for the model card's
 model x domain table.

@@ -9,7 +9,7 @@ threshold of each other under the GT pose. With benchmark run folders (--runs), 
 run registered against the number of true mutual matches, so a table says how many failures no estimator
 over the mutual matches could fix (a pose needs 3 true matches, and in practice several more).
 
-  scripts/candidate_ceiling.py --dataset ROOT --cache DIR [--benchmark 3DLoMatch] [--max-pairs N]
+  tools/candidate_ceiling.py --dataset ROOT --cache DIR [--benchmark 3DLoMatch] [--max-pairs N]
                                [--runs RUN_DIR...] [--csv OUT.csv] [--threshold 0.05] [--k 3]
 
 Only numpy is needed (Debian: python3-numpy). Pairs are taken in gt.log order, scenes sorted, the first

@@ -1,10 +1,10 @@
 #!/usr/bin/env python3
 # SPDX-License-Identifier: BSD-3-Clause
-"""Markdown table of an estimator ablation (scripts/estimator_ablation.sh): one row per method, benchmark,
+"""Markdown table of an estimator ablation (tools/estimator_ablation.sh): one row per method, benchmark,
 keypoint count and noise; one column per estimator run with official RR % (registered / all pairs), then
 IR % (the mutual matches' inlier ratio, the same for every estimator), trusted pairs (wrong ones) and the
 mean estimation seconds per pair of each run.
-  scripts/estimator_table.py OUT_DIR PREFIX [VARIANT...]   e.g. out/h11 mini ransac sc2 both sc2topk
+  tools/estimator_table.py OUT_DIR PREFIX [VARIANT...]   e.g. out/h11 mini m_ransac m_macc3 m_macc3cov
 Run directories are OUT_DIR/PREFIX_VARIANT[_anything] (several per variant are merged)."""
 import csv
 import json
@@ -12,7 +12,7 @@ import sys
 from pathlib import Path
 
 out, prefix = Path(sys.argv[1]), sys.argv[2]
-variants = sys.argv[3:] or ["ransac", "sc2", "both", "sc2topk"]
+variants = sys.argv[3:] or ["m_ransac", "m_macc3"]
 
 
 def rows_of(run_dir):

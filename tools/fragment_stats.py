@@ -4,7 +4,7 @@
 mean nearest-neighbour spacing (over ~2000 strided points), the measures spherenet_synth writes into its
 manifest, so real and synthetic sets can be compared side by side.
 
-  /usr/bin/python3 scripts/fragment_stats.py DATASET_ROOT [--max-fragments N]
+  /usr/bin/python3 tools/fragment_stats.py DATASET_ROOT [--max-fragments N]
 Reads binary little-endian / ascii PLY with float x y z (the layout's fragments).
 """
 import argparse

@@ -5,7 +5,7 @@
 #     with the FPFH pipeline (A B FPFH, 5 runs, medians; spherenet_microbench --compare fpfh);
 #  2. registration recall on 3dmatch-mini (3DMatch + 3DLoMatch) and on the synthetic validation set
 #     (spherenet_synth seed 999, never used for training), all models in one spherenet_benchmark run.
-# usage: scripts/frontier.sh [OUT_DIR=out/frontier] [SYNTH_VAL=data_gen/synth_val]
+# usage: tools/frontier.sh [OUT_DIR=out/frontier] [SYNTH_VAL=data_gen/synth_val]
 #   MODELS='A.pt B.pt'   models to compare (default: the bundled default and models/spherenet_w4.pt)
 #   KEYPOINTS=5000,2500,1000
 #   STEPS='time mini synth'   which parts to run

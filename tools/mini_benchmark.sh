@@ -1,9 +1,9 @@
 #!/usr/bin/env bash
 # SPDX-License-Identifier: BSD-3-Clause
-# Re-measures every 3dmatch-mini number of the README's "Registration on real pairs" tables: main
+# Re-measures every 3dmatch-mini number of docs/results/real_pairs.md (its first two tables): main
 # 3DMatch/3DLoMatch at 5000 keypoints with the keypoint sweep, 3DMatch-noise 1-4 and the rotated
 # benchmark, SCNN (default model) and FPFH through the same keypoints, matching and RANSAC.
-# usage: scripts/readme_benchmark.sh [OUT_DIR] [SHARED_DIR]     (prints one summary table at the end)
+# usage: tools/mini_benchmark.sh [OUT_DIR] [SHARED_DIR]     (prints one summary table at the end)
 #   MODEL=FILE     the SCNN model (default: models/spherenet_default.pt)
 #   EXTRA='ARGS'   more spherenet_benchmark arguments for every run (e.g. '--front-end reference')
 set -eu
@@ -22,4 +22,4 @@ for n in 1 2 3 4; do
   "$bench" "${common[@]}" --benchmark 3DMatch --noise "$n" --out "$out/noise$n" >"$out/noise$n.log"
 done
 "$bench" "${common[@]}" --benchmark both --rotated --out "$out/rot" >"$out/rot.log"
-/usr/bin/python3 "$root/scripts/readme_tables.py" "$out"
+/usr/bin/python3 "$root/tools/mini_tables.py" "$out"

@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 # SPDX-License-Identifier: BSD-3-Clause
-"""Prints the README's 3dmatch-mini tables from the runs of scripts/readme_benchmark.sh (summary.json and
+"""Prints the 3dmatch-mini tables of docs/results/real_pairs.md from the runs of tools/mini_benchmark.sh (summary.json and
 pairs.csv of each run folder): FMR / IR / RR (scene mean, %) and registered/all pairs per method."""
 import csv
 import json

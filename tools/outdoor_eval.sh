@@ -1,9 +1,9 @@
 #!/usr/bin/env bash
 # SPDX-License-Identifier: BSD-3-Clause
-# Street LiDAR evaluation of README "Scale" and the model card (issue 12): the bundled models and FPFH on
+# Street LiDAR evaluation of docs/results/scale.md and the model card (issue 12): the bundled models and FPFH on
 # synthetic outdoor test sequences never used for training, KITTI protocol (RTE < 2 m, RRE < 5 deg), all
 # methods in one spherenet_benchmark run per setting, 5000 keypoints, seed 42.
-#   scripts/outdoor_eval.sh BUILD_DIR OUT_DIR [MODEL.pt ...]
+#   tools/outdoor_eval.sh BUILD_DIR OUT_DIR [MODEL.pt ...]
 # Test data (made once; seeds 777/778 are used for nothing else):
 #   spherenet_synth --mode outdoor --out data_gen/outdoor_test_777 --scans 180 --seed 777
 #   spherenet_synth --mode outdoor --out data_gen/outdoor_test_778 --sequences 3 --scans 180 --seed 778

@@ -2,7 +2,7 @@
 # SPDX-License-Identifier: BSD-3-Clause
 # Radius sweep (the paper's support-radius ablation): spherenet_benchmark once per R with every distance scaled
 # from it (--radius), one descriptor cache, then a table of FMR / IR / RR per method and R.
-# usage: scripts/radius_sweep.sh DATASET OUT_DIR [RADII=0.15,0.2,0.3,0.45,0.6] [extra benchmark flags...]
+# usage: tools/radius_sweep.sh DATASET OUT_DIR [RADII=0.15,0.2,0.3,0.45,0.6] [extra benchmark flags...]
 set -eu
 root=$(cd "$(dirname "$0")/.." && pwd)
 dataset=$1 out=$2 radii=${3:-0.15,0.2,0.3,0.45,0.6}

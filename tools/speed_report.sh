@@ -7,7 +7,7 @@
 #     v0.1 (--front-end reference, training-form network, keypoints from the full cloud), reference front end
 #     + bundled network, the fast front end (issue 10's defaults, still the full cloud), and the defaults
 #     (keypoints from the R/6 voxel copy); at 5000 keypoints, then the defaults at 2500 and 1000.
-# usage: scripts/speed_report.sh [OUT_DIR=out/speed]
+# usage: tools/speed_report.sh [OUT_DIR=out/speed]
 set -eu
 root=$(cd "$(dirname "$0")/.." && pwd)
 out=${1:-$root/out/speed}

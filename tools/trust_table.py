@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 # SPDX-License-Identifier: BSD-3-Clause
-"""Precision / recall of the trust verdict from scripts/trust_calibration.sh runs (pairs.csv of each
+"""Precision / recall of the trust verdict from tools/trust_calibration.sh runs (pairs.csv of each
 positives_<threshold> and negatives_<threshold> folder). With --rule N,RATIO,SPREAD the verdict is
 re-judged from the evidence columns (trust_inliers, num_correspondences, inlier_spread) for a candidate
 rule, without re-running anything."""
