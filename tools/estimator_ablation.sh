@@ -12,7 +12,7 @@
 #   spherenet_synth --out data_gen/h11_tune_5151 --seed 5151 --scenes 2 --fragments 20 --prefix synth-tune
 #   spherenet_synth --out data_gen/h11_lomatch_4242 --seed 4242 --scenes 4 --fragments 20 --prefix synth-rep
 # The SC2, `both` and `all` variants (and the c* parts) were removed with those estimators; the script at
-# commit 5fe9ff0 (scripts/estimator_ablation.sh there) reproduces their historical numbers.
+# commit 5fe9ff0 (then in scripts/) reproduces their historical numbers.
 # (The reported runs were made one method at a time, out/h11/synth_<estimator>_<method>; each method's numbers
 # do not depend on the other's, so this script's two-method runs give the same tables.)
 set -eu
