@@ -30,11 +30,9 @@ vvariants=("v_ransac:--estimator ransac" "v_ransacv10:--estimator ransac --verif
 # Maximal cliques (MAC), without and with the verification; the baseline re-run in the same session
 # (m* parts, THREADS=1).
 mvariants=("m_ransac:--estimator ransac"
-           "m_mac:--estimator mac --mac-verify-candidates 0" "m_macv10c3i:--estimator mac --mac-verify-candidates 0 --verify-top-k 10 --verify-candidates 3 --verify-inliers-only"
-           "m_macc3:--estimator mac --mac-verify-candidates 3"
-           "m_macc3cov:--estimator mac --mac-verify-candidates 3 --mac-coverage-cell 0.1")
-# MONLY="m_mac m_macv10c3i": only these of mvariants (the machine is shared; a full m* part is ~1 h per set).
-# m_macc3cov: the clique fit whose inliers over the top-3 candidates occupy the most 10 cm source cells.
+           "m_mac:--estimator mac --mac-verify-candidates 0"
+           "m_macc3:--estimator mac --mac-verify-candidates 3")
+# MONLY="m_mac m_macc3": only these of mvariants (the machine is shared; a full m* part is ~1 h per set).
 mselected() {
   local v
   for v in "${mvariants[@]}"; do
@@ -77,7 +75,7 @@ for part in "$@"; do
       done ;;
     vtune)
       d=$root/data_gen/h11_tune_5151
-      for v in "${vvariants[@]}" "v_ransacv10c3i:--estimator ransac --verify-top-k 10 --verify-candidates 3 --verify-inliers-only"; do
+      for v in "${vvariants[@]}"; do
         # shellcheck disable=SC2086
         run "tune_${v%%:*}" "$d" "$out/cache_tune" --benchmark 3DLoMatch --keypoints 5000 ${v#*:}
       done ;;

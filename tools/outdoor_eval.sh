@@ -38,5 +38,5 @@ run r2_noverify_777 "$root/data_gen/outdoor_test_777" 0 --radius 2.0 --verify-to
 run r2_noverify_778 "$root/data_gen/outdoor_test_778" 0,1,2 --radius 2.0 --verify-top-k 0
 # FPFH at issue 12's outdoor setting (0.3 m voxel, 0.6 m threshold) for the FPFH row
 methods=fpfh
-run fpfh_03_06_777 "$root/data_gen/outdoor_test_777" 0 --fpfh-voxel 0.3 --ransac-threshold 0.6
-run fpfh_03_06_778 "$root/data_gen/outdoor_test_778" 0,1,2 --fpfh-voxel 0.3 --ransac-threshold 0.6
+run fpfh_03_06_777 "$root/data_gen/outdoor_test_777" 0 --fpfh-voxel 0.3 --threshold 0.6
+run fpfh_03_06_778 "$root/data_gen/outdoor_test_778" 0,1,2 --fpfh-voxel 0.3 --threshold 0.6

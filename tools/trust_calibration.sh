@@ -16,9 +16,9 @@ model=${MODEL:-$root/models/spherenet_default.pt}
 # shellcheck disable=SC2206  # EXTRA is a list of arguments
 common=(--methods "scnn:$model,fpfh" --seed 42 --no-progress --cache "$out/cache" ${EXTRA:-})
 for threshold in 0.05 0.03 0.1 0.3; do
-  "$bench" "${common[@]}" --dataset "$val" --benchmark both --max-pairs "$max_pairs" --ransac-threshold "$threshold" \
+  "$bench" "${common[@]}" --dataset "$val" --benchmark both --max-pairs "$max_pairs" --threshold "$threshold" \
     --out "$out/positives_$threshold" >"$out/positives_$threshold.log"
-  "$bench" "${common[@]}" --dataset "$out/negatives" --benchmark 3DMatch --ransac-threshold "$threshold" \
+  "$bench" "${common[@]}" --dataset "$out/negatives" --benchmark 3DMatch --threshold "$threshold" \
     --out "$out/negatives_$threshold" >"$out/negatives_$threshold.log"
 done
 /usr/bin/python3 "$root/tools/trust_table.py" "$out"
