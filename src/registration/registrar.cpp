@@ -24,8 +24,9 @@ void check_cloud_size(const Points& cloud) {
                      std::to_string(kMinCloudPoints));
 }
 
-// The result's view of a pose: its transform, inliers and their share of the correspondences.
+// The result's view of a pose: its transform, inliers and their share of r.correspondences.
 void set_pose(const Pose& pose, RegistrationResult& r) {
+  r.num_correspondences = static_cast<int>(r.correspondences.size());
   r.converged = pose.converged;
   r.diagnostics.estimator = pose.estimator;
   if (!pose.converged) return;
@@ -168,47 +169,56 @@ Features Registrar::describe_at(const Points& cloud, Points keypoints, std::uint
   return f;
 }
 
+// The stages in order, each once: match -> estimate -> verify -> refit at the trust distance -> verdict.
 RegistrationResult Registrar::align(const Features& source, const Features& target) const {
+  RegistrationResult r;
   Stopwatch watch;
   MatchSet matches = match_features(source.descriptors, target.descriptors, config_.matcher, estimator_->candidate_k(),
                                     config_.num_threads);
-  const double matching = watch.seconds();
-  RegistrationResult r = finish(source, target, std::move(matches));
-  r.times.matching = matching;
+  r.times.matching = watch.seconds();
+  const int keep = verifier_ ? verifier_->keep_hypotheses() : 0;
+  const Estimate estimate = estimator_->estimate(source.keypoints, target.keypoints, matches, threshold_, keep);
+  record_estimate(estimate, source, target, r);
+  Pose pose = pose_of(estimate);
+  if (verifier_)
+    pose =
+        verifier_->select(source, target, matches, estimate, std::move(pose), threshold_, r.diagnostics.verification);
+  r.times.verify = r.diagnostics.verification.seconds;
+  r.diagnostics.polished = refit_pose(source, target, matches.mutual, pose);
+  r.correspondences = std::move(matches.mutual);
+  set_pose(pose, r);
+  judge(source, target, r);
   return r;
 }
 
-RegistrationResult Registrar::finish(const Features& source, const Features& target, MatchSet matches) const {
-  RegistrationResult r;
+void Registrar::record_estimate(const Estimate& e, const Features& source, const Features& target,
+                                RegistrationResult& r) const {
   RegistrationDiagnostics& d = r.diagnostics;
   d.num_source_keypoints = static_cast<int>(source.keypoints.size());
   d.num_target_keypoints = static_cast<int>(target.keypoints.size());
   d.estimator_requested = estimator_->name();
-  const int keep = verifier_ ? verifier_->keep_hypotheses() : 0;
-  const Estimate estimate = estimator_->estimate(source.keypoints, target.keypoints, matches, threshold_, keep);
-  d.estimator_fallback = estimate.fallback;
-  d.estimate = estimate.stats;
-  r.times.ransac = estimate.stats.ransac_seconds;
-  r.times.mac = estimate.stats.mac_seconds;
-  Pose pose = pose_of(estimate);
-  if (verifier_)
-    pose = verifier_->select(source, target, matches, estimate, std::move(pose), threshold_, d.verification);
-  r.times.verify = d.verification.seconds;
-  if (pose.converged && config_.polish_at_trust_distance &&
-      refit_at_trust_distance(source.keypoints, target.keypoints, matches.mutual, threshold_, config_.trust,
-                              pose.T_target_source)) {
-    d.polished = true;
-    pose.inliers =
-        registration_inliers(source.keypoints, target.keypoints, matches.mutual, pose.T_target_source, threshold_);
-  }
-  r.correspondences = std::move(matches.mutual);
-  r.num_correspondences = static_cast<int>(r.correspondences.size());
-  set_pose(pose, r);
-  if (!r.converged) return r;
+  d.estimator_fallback = e.fallback;
+  d.estimate = e.stats;
+  r.times.ransac = e.stats.ransac_seconds;
+  r.times.mac = e.stats.mac_seconds;
+}
+
+bool Registrar::refit_pose(const Features& source, const Features& target, const Correspondences& mutual,
+                           Pose& pose) const {
+  if (!pose.converged || !config_.polish_at_trust_distance ||
+      !refit_at_trust_distance(source.keypoints, target.keypoints, mutual, threshold_, config_.trust,
+                               pose.T_target_source))
+    return false;
+  pose.inliers = registration_inliers(source.keypoints, target.keypoints, mutual, pose.T_target_source, threshold_);
+  return true;
+}
+
+void Registrar::judge(const Features& source, const Features& target, RegistrationResult& r) const {
+  if (!r.converged) return;
+  RegistrationDiagnostics& d = r.diagnostics;
   d.trust = trust_evidence(source.keypoints, target.keypoints, r.correspondences, r.T_target_source,
                            config_.trust.inlier_distance);
   r.trusted = is_trusted(d.trust, config_.trust, d.verification.free_space_share);
-  return r;
 }
 
 RegistrationResult Registrar::align(const Points& source, const Points& target) const {

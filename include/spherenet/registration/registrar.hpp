@@ -178,8 +178,12 @@ class Registrar {
   void build_stages();
   /// Features::surface for the verify stage, when it needs one (its time counts as downsampling).
   void add_verification_surface(const Points& cloud, Features& f) const;
-  /// The result of the stages after matching: estimate -> verify -> refit -> verdict.
-  RegistrationResult finish(const Features& source, const Features& target, MatchSet matches) const;
+  void record_estimate(const Estimate& estimate, const Features& source, const Features& target,
+                       RegistrationResult& r) const;
+  /// The refit at the trust distance (RegistrarConfig::polish_at_trust_distance); whether it moved the pose.
+  bool refit_pose(const Features& source, const Features& target, const Correspondences& mutual, Pose& pose) const;
+  /// The verdict on a converged result.
+  void judge(const Features& source, const Features& target, RegistrationResult& r) const;
 
   RegistrarConfig config_;
   std::shared_ptr<const ScnnModel> model_;
