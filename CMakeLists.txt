@@ -105,18 +105,44 @@ target_include_directories(spherenet_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/apps
 target_link_libraries(spherenet_cli PUBLIC spherenet)
 spherenet_set_warnings(spherenet_cli)
 
+# The include layering of the apps: each may use only the modules it links (cli_args and pipeline_flags
+# are core-only), so spherenet_register stays a core-only program.
+function(spherenet_check_app_layering name allowed)
+  set(stamp ${CMAKE_CURRENT_BINARY_DIR}/layering_${name}.stamp)
+  set(files ${PROJECT_SOURCE_DIR}/apps/${name}.cpp)
+  if(name STREQUAL "spherenet_cli")
+    file(GLOB files CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/apps/cli_args.* ${PROJECT_SOURCE_DIR}/apps/pipeline_flags.*)
+  endif()
+  string(REPLACE ";" "," allowed_list "${allowed}")
+  string(REPLACE ";" "," file_list "${files}")
+  add_custom_command(OUTPUT ${stamp}
+    COMMAND ${CMAKE_COMMAND} -DMODULE=${name} -DALLOWED=${allowed_list} -DFILES=${file_list}
+            -P ${PROJECT_SOURCE_DIR}/cmake/CheckLayering.cmake
+    COMMAND ${CMAKE_COMMAND} -E touch ${stamp}
+    DEPENDS ${files} ${PROJECT_SOURCE_DIR}/cmake/CheckLayering.cmake
+    COMMENT "Checking the include layering of ${name}")
+  add_custom_target(${name}_layering DEPENDS ${stamp})
+  add_dependencies(${name} ${name}_layering)
+endfunction()
+set(spherenet_core_folders io points features registration util)
+spherenet_check_app_layering(spherenet_cli "${spherenet_core_folders}")
+
+# ALLOWED: the include folders of the modules the app links.
 function(spherenet_add_app name)
+  cmake_parse_arguments(A "" "" "LINKS;ALLOWED" ${ARGN})
   add_executable(${name} apps/${name}.cpp)
-  target_link_libraries(${name} PRIVATE spherenet_cli ${ARGN})
+  target_link_libraries(${name} PRIVATE spherenet_cli ${A_LINKS})
   set_target_properties(${name} PROPERTIES INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
   spherenet_set_warnings(${name})
+  spherenet_check_app_layering(${name} "${spherenet_core_folders};${A_ALLOWED}")
   install(TARGETS ${name} RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 endfunction()
-spherenet_add_app(spherenet_register spherenet)
-spherenet_add_app(spherenet_benchmark spherenet-eval)
-spherenet_add_app(spherenet_synth spherenet-synth OpenMP::OpenMP_CXX)
-spherenet_add_app(spherenet_patches spherenet-training spherenet-eval)
-spherenet_add_app(spherenet_microbench spherenet spherenet_flann_deps OpenMP::OpenMP_CXX)  # FLANN: the kd-tree matcher it compares with
+spherenet_add_app(spherenet_register LINKS spherenet)
+spherenet_add_app(spherenet_benchmark LINKS spherenet-eval ALLOWED eval)
+spherenet_add_app(spherenet_synth LINKS spherenet-synth OpenMP::OpenMP_CXX ALLOWED synth)
+spherenet_add_app(spherenet_patches LINKS spherenet-training spherenet-eval ALLOWED eval training)
+# FLANN: the kd-tree matcher it compares with
+spherenet_add_app(spherenet_microbench LINKS spherenet spherenet_flann_deps OpenMP::OpenMP_CXX)
 
 # ---------------------------------------------------------------- install
 # One export set per component: find_package(spherenet COMPONENTS core eval synth training).
