@@ -74,10 +74,6 @@ int common_bits(const std::uint64_t* a, const std::uint64_t* b, int words) {
 
 int common_neighbours(const Graph& g, int i, int j) { return common_bits(g.row(i), g.row(j), g.words); }
 
-float pair_difference(const Points& s, const Points& t, int i, int j) {
-  return std::abs((s[i] - s[j]).norm() - (t[i] - t[j]).norm());
-}
-
 Coords columns(const Points& p) {
   Coords c(static_cast<Eigen::Index>(p.size()), 3);
   for (std::size_t i = 0; i < p.size(); ++i) c.row(static_cast<Eigen::Index>(i)) = p[i].transpose().array();

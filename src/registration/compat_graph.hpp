@@ -1,9 +1,9 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #pragma once
-// Internal (not installed): the pieces the correspondence-graph estimators share. compat_estimator.cpp
-// (SC2-PCR-style seeds) and mac_estimator.cpp (maximal cliques) both build the same pairwise distance
-// compatibility graph over a capped candidate list, fit hypotheses by weighted Kabsch and verify them by
-// PCL's SampleConsensusModelRegistration count over all correspondences, then refit the winner.
+// Internal (not installed): the correspondence-graph machinery of the maximal-clique estimator
+// (mac_estimator.cpp): the pairwise distance compatibility graph over a capped candidate list, weighted Kabsch
+// fits, and PCL's SampleConsensusModelRegistration count over all correspondences (the one verification
+// count every estimator and estimator.hpp's registration_inliers use), then the winner's refit.
 #include <spherenet/types.hpp>
 
 #include "util/pcl_quiet.hpp"
@@ -41,7 +41,7 @@ struct Edge {
   float score;
 };
 
-// The candidates' compatibility graph: C_ij = 1 if | |s_i - s_j| - |t_i - t_j| | < tau (bit rows, for SC2
+// The candidates' compatibility graph: C_ij = 1 if | |s_i - s_j| - |t_i - t_j| | < tau (bit rows, for
 // popcounts) and adjacency lists with the soft score S_ij = 1 - d_ij^2 / tau^2 (ascending j). Symmetric.
 struct Graph {
   int n = 0;
@@ -62,13 +62,11 @@ void distances_from(const Coords& c, int i, Eigen::ArrayXf& out);
 /// The compatibility graph of the candidates s[i] <-> t[i] at `tau` (rows in parallel above kParallelMin).
 Graph build_graph(const Points& s, const Points& t, float tau, int threads);
 
-/// Candidates compatible with both i and j (the SC2 entry of a compatible pair; POPCNT where the CPU has it).
+/// Candidates compatible with both i and j (the second-order weight of a compatible pair, as in SC2-PCR; POPCNT where
+/// the CPU has it).
 int common_neighbours(const Graph& g, int i, int j);
 /// Set bits of a[0..words) & b[0..words).
 int common_bits(const std::uint64_t* a, const std::uint64_t* b, int words);
-
-/// | |s_i - s_j| - |t_i - t_j| |.
-float pair_difference(const Points& s, const Points& t, int i, int j);
 
 /// Weighted least-squares rigid motion a -> b (Kabsch/Umeyama without scale) in double. False when fewer
 /// than 3 weighted points or when the weighted source points are (nearly) collinear: their second

@@ -17,13 +17,13 @@ namespace spherenet {
 /// so the network sees the same kind of grid; they differ in which random sample a seed picks and in
 /// the last bits of the angles.
 enum class FrontEnd {
-  Reference,  ///< FLANN kd-tree radius search, mt19937_64 sampling, libm angles: the grids of v0.1
+  Reference,  ///< FLANN kd-tree radius search, mt19937_64 sampling, libm angles: the first release's grids
   Fast,       ///< cell-grid ball query (CellIndex), SplitMix64 sampling, polynomial angles
 };
 
 /// The front end registration and training export use unless told otherwise: Fast (as cheap as Reference on
 /// a quiet machine, 2x cheaper on a loaded one, the same accuracy on 3dmatch-mini, the synthetic validation
-/// set, streets and the bunny: README "Speed"); Reference reproduces the grids every v0.1 number was measured with.
+/// set, streets and the bunny: docs/results/speed.md); Reference reproduces the grids of the first measurements.
 constexpr FrontEnd kDefaultFrontEnd = FrontEnd::Fast;
 
 struct SpheroidConfig {

@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #pragma once
-// Cloud-level hypothesis verification (issue 11). Every estimator here ranks its hypotheses by the number
+// Cloud-level hypothesis verification. Every estimator here ranks its hypotheses by the number
 // of correspondences within the inlier threshold. On low-overlap pairs that count is often larger for a
 // wrong pose (repeated furniture, walls, floors) than for the true one. This module keeps the best few
 // DISTINCT hypotheses an estimator generates (PosePool) and re-ranks them by how much of the source surface

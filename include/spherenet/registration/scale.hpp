@@ -5,7 +5,7 @@
 // default model), so objects, rooms and streets differ by R alone:
 //
 //   distance                         ratio    at R = 0.30 m
-//   estimators' inlier threshold     R / 6    0.05 m   (RANSAC, SC2, MAC)
+//   estimators' inlier threshold     R / 6    0.05 m   (RANSAC, MAC)
 //   FPFH surface voxel               R / 6    0.05 m   (normal radius 2x, feature radius 5x the voxel)
 //   SCNN keypoint voxel              R / 6    0.05 m   (keypoints are drawn from this voxel copy)
 //   ICP voxel                        R / 12   0.025 m
@@ -39,14 +39,14 @@ constexpr float kStreetRadius = 0.7746f;
 /// the same in every scan's frame and streets repeat along their axis, so a pose near "no motion" can hold as
 /// many correspondence inliers as the true one; re-ranking the best 10 by surface overlap raised the synthetic
 /// street validation sequences (seed 301, 37 pairs) from 29 to 34 registered (SCNN outdoor model) and from 31
-/// to 34 (FPFH); README "Scale". Indoors it costs ~0.5 s a pair for mixed results (README "Low overlap"), so
+/// to 34 (FPFH); docs/results/scale.md. Indoors it costs ~0.5 s a pair for mixed results (docs/results/estimator_ablation.md), so
 /// it stays off there.
 constexpr int kStreetVerifyTopK = 10;
 
 /// apply_radius(), then the defaults of the radius' domain: at street scale (radius >= kStreetRadius)
 /// verify.top_k = kStreetVerifyTopK and the estimator is PCL RANSAC, not the default MAC over the top-3
 /// candidates: on the street validation sequences (seed 301, 37 pairs, 5000 keypoints, R = 2.0 m, verification
-/// of the best 10) RANSAC registered 34 (SCNN outdoor model) / 34 (FPFH) pairs, MAC 31 / 34 (README "Scale").
+/// of the best 10) RANSAC registered 34 (SCNN outdoor model) / 34 (FPFH) pairs, MAC 31 / 34 (docs/results/scale.md).
 /// What the apps call; an explicit flag still wins.
 void apply_scale(RegistrarConfig& config, float radius);
 
