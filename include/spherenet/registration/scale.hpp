@@ -39,8 +39,8 @@ constexpr float kStreetRadius = 0.7746f;
 /// the same in every scan's frame and streets repeat along their axis, so a pose near "no motion" can hold as
 /// many correspondence inliers as the true one; re-ranking the best 10 by surface overlap raised the synthetic
 /// street validation sequences (seed 301, 37 pairs) from 29 to 34 registered (SCNN outdoor model) and from 31
-/// to 34 (FPFH); docs/results/scale.md. Indoors it costs ~0.5 s a pair for mixed results (docs/results/estimator_ablation.md), so
-/// it stays off there.
+/// to 34 (FPFH); docs/results/scale.md. Indoors it costs ~0.5 s a pair for mixed results
+/// (docs/results/estimator_ablation.md), so it stays off there.
 constexpr int kStreetVerifyTopK = 10;
 
 /// apply_radius(), then the defaults of the radius' domain: at street scale (radius >= kStreetRadius)
