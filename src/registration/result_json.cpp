@@ -3,10 +3,13 @@
 
 #include <nlohmann/json.hpp>
 
+#include <regex>
+
 namespace spherenet {
 namespace {
 
-using nlohmann::json;
+// Insertion order: the fields a user reads first come first.
+using json = nlohmann::ordered_json;
 
 json matrix_rows(const Eigen::Matrix4d& T) {
   json rows = json::array();
@@ -40,6 +43,23 @@ json diagnostics_json(const RegistrationResult& r) {
                   {"hypotheses", d.estimate.mac_hypotheses}};
   if (!d.verification.method.empty()) out["verification"] = verification_json(d.verification);
   if (r.icp_refined) out["icp"] = {{"fitness_m2", d.icp_fitness}, {"rmse_m", d.icp_rmse}};
+  return out;
+}
+
+// An array of numbers (a matrix row, an offset) on one line, as people write matrices.
+std::string compact_number_arrays(const std::string& text) {
+  static const std::regex innermost(R"(\[([^\[\]{}"]*)\])");
+  std::string out;
+  auto begin = std::sregex_iterator(text.begin(), text.end(), innermost);
+  std::size_t last = 0;
+  for (auto it = begin; it != std::sregex_iterator(); ++it) {
+    out.append(text, last, static_cast<std::size_t>(it->position()) - last);
+    std::string inner = (*it)[1].str();
+    inner = std::regex_replace(inner, std::regex(R"(\s+)"), " ");
+    out += "[" + std::regex_replace(inner, std::regex(R"(^ | $)"), "") + "]";
+    last = static_cast<std::size_t>(it->position() + it->length());
+  }
+  out.append(text, last, std::string::npos);
   return out;
 }
 
@@ -79,7 +99,7 @@ std::string to_json(const RegistrationResult& r, const std::string& extra) {
     out["target_offset"] = vector3(r.target_offset);
   }
   if (!extra.empty()) {
-    const json more = json::parse(extra, nullptr, false);
+    const json more = json::parse(extra, nullptr, false);  // no exceptions: a bad text is is_discarded()
     if (!more.is_object()) throw InputError("to_json: the extra members are not a JSON object");
     out.update(more);
   }
@@ -87,7 +107,7 @@ std::string to_json(const RegistrationResult& r, const std::string& extra) {
   for (const auto& [name, seconds] : stage_time_list(r.times)) times[name] = seconds;
   out["times_s"] = times;
   out["diagnostics"] = diagnostics_json(r);
-  return out.dump(2) + "\n";
+  return compact_number_arrays(out.dump(2)) + "\n";
 }
 
 }  // namespace spherenet
