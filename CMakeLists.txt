@@ -102,6 +102,7 @@ add_library(spherenet_cli STATIC apps/cli_args.cpp)
 target_include_directories(spherenet_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/apps)
 target_link_libraries(spherenet_cli PUBLIC spherenet)
 spherenet_set_warnings(spherenet_cli)
+target_compile_definitions(spherenet_cli PRIVATE SPHERENET_VERSION="${PROJECT_VERSION}")
 
 function(spherenet_add_app name)
   add_executable(${name} apps/${name}.cpp)

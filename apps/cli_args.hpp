@@ -5,13 +5,16 @@
 // the bound variables' values at declaration time). Numbers are parsed over their full range and
 // checked: "--keypoints 4294967297" or "--threshold inf" is an error naming the flag, never a silent
 // wrap or a NaN. Errors are InputError; run_app() maps them to exit code 2 with the "<app>: " prefix.
+// CLI11 does the tokenizing, --help / --help-all / --version and the --config file (TOML-style
+// `key = value`, keys are the long flag names without "--"); every value, from either source, goes
+// through the same checks.
 #include <spherenet/features/spheroid_generator.hpp>
 #include <spherenet/types.hpp>
 
 #include <cstdint>
 #include <functional>
 #include <iosfwd>
-#include <map>
+#include <memory>
 #include <string>
 #include <utility>
 #include <vector>
@@ -44,9 +47,14 @@ class Parser {
  public:
   /// `synopsis`: the usage line after the app name; `about`: what the app does (a few lines).
   Parser(std::string app, std::string synopsis, std::string about);
+  ~Parser();
+  Parser(const Parser&) = delete;
+  Parser& operator=(const Parser&) = delete;
 
   /// Starts a titled group of flags in --help.
   void section(const std::string& title);
+  /// Starts a titled group of flags that plain --help leaves out and --help-all shows (tuning knobs).
+  void expert_section(const std::string& title);
   /// Free text printed after the flags (exit codes, examples).
   void epilog(const std::string& text) { epilog_ = text; }
 
@@ -75,12 +83,18 @@ class Parser {
   /// Positional arguments: between min and max of them (named in errors by `metavar`).
   void positionals(std::vector<std::string>& target, std::size_t min, std::size_t max, const std::string& metavar);
 
-  /// Parses argv[1..]. Returns false when -h/--help was given (the help is then printed to `out`).
-  /// Throws InputError for an unknown flag, a missing or bad value, or a wrong number of positionals.
+  /// Parses argv[1..] and the --config file, if one is named (the command line wins over it). Returns
+  /// false when -h/--help, --help-all or --version was given (the text is then printed to `out`).
+  /// Throws InputError for an unknown flag or config key, a missing or bad value, or a wrong number of
+  /// positionals.
   bool parse(int argc, const char* const* argv, std::ostream& out);
-  /// Whether a flag was given on the command line.
-  bool given(const std::string& name) const { return given_.count(name) > 0; }
-  std::string help() const;
+  /// With --write-config FILE: writes every flag's current value to FILE in the format --config reads.
+  /// Call it once the settings are final (after presets and other derived values are applied).
+  void write_config_if_requested() const;
+  /// Whether a flag was given on the command line or in the --config file.
+  bool given(const std::string& name) const;
+  /// The --help text (`all`: --help-all, with the expert sections).
+  std::string help(bool all = false);
   const std::string& app() const { return app_; }
 
  private:
@@ -88,18 +102,31 @@ class Parser {
     std::string name, metavar, help, default_text, range_text;
     bool takes_value = true;
     std::function<void(const std::string&)> set;
-    bool repeatable = false;  // may be given more than once
+    std::function<std::string()> config_value;  // the current value as a config-file value ("": not written)
+    bool repeatable = false;                    // may be given more than once
+    bool list = false;                          // one comma-separated value
   };
+  struct Impl;
   void add(Flag flag);
+  void finish_declarations();
+  void apply_values();
+  void check_positionals(const std::vector<std::string>& positional);
+  std::string config_text() const;
+  std::string missing_value_text(const std::string& what) const;
 
   std::string app_, synopsis_, about_, epilog_;
-  std::vector<std::pair<std::string, std::vector<std::string>>> sections_;  // title -> flag names
-  std::map<std::string, Flag> flags_;
-  std::map<std::string, int> given_;
+  std::unique_ptr<Impl> impl_;
+  std::vector<Flag> flags_;  // in declaration order
+  std::string write_config_path_;
   std::vector<std::string>* positional_ = nullptr;
   std::size_t min_positional_ = 0, max_positional_ = 0;
   std::string positional_metavar_;
 };
+
+/// The value of `name` (e.g. "--mode") as parse() will see it, before parsing: from "name VALUE" or
+/// "name=VALUE" in argv, else from the --config file's key; "" if neither sets it. For apps whose flag set
+/// depends on a mode.
+std::string peek_value(int argc, const char* const* argv, const std::string& name);
 
 /// Runs an app's body and maps what escapes to exit codes, with one message prefix for all apps:
 /// InputError (the user's to fix) -> "<app>: error: ..." and 2, anything else ->

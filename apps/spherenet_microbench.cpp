@@ -264,6 +264,7 @@ int run(int argc, char** argv) {
                      "prints seconds and patches/s. --compare fpfh times whole spherenet_register processes instead.");
   declare(parser, o);
   if (!parser.parse(argc, argv, std::cout)) return 0;
+  parser.write_config_if_requested();
   if (o.compare == "fpfh") return compare_pipelines(o, argv[0]);
   if (!o.pair.empty()) throw InputError("SOURCE TARGET are for --compare fpfh");
   const auto defaults = o.cloud.empty() ? default_pair() : std::pair<std::string, std::string>{o.cloud, ""};

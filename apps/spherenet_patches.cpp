@@ -108,6 +108,7 @@ int run(int argc, char** argv) {
   cli::Parser parser("spherenet_patches", "--dataset DIR --out DIR [options]", kAbout);
   declare(parser, o);
   if (!parser.parse(argc, argv, std::cout)) return 0;
+  parser.write_config_if_requested();
   if (o.merge) return run_merge(parser, o);
   ExportPart part;
   if (parser.given("--shard")) {

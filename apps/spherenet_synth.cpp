@@ -85,11 +85,8 @@ int run_merge(const cli::Parser& p, const std::string& out_dir) {
 }
 
 // `--mode outdoor` anywhere switches the parser; anything else is the indoor one, which rejects a bad mode.
-bool outdoor_requested(int argc, char** argv) {
-  for (int i = 1; i + 1 < argc; ++i)
-    if (std::string(argv[i]) == "--mode" && std::string(argv[i + 1]) == "outdoor") return true;
-  return false;
-}
+// --mode picks the flag set, so it is read before parsing (from the command line or the --config file).
+bool outdoor_requested(int argc, char** argv) { return cli::peek_value(argc, argv, "--mode") == "outdoor"; }
 
 void set_threads(const Common& common) {
 #ifdef _OPENMP
@@ -149,7 +146,7 @@ void declare_indoor_scene(cli::Parser& p, IndoorOptions& o) {
 void declare_indoor_sensor(cli::Parser& p, IndoorOptions& o) {
   CameraIntrinsics& k = o.c.camera;
   DepthSensorConfig& d = o.c.sensor;
-  p.section("camera / sensor (Kinect v1 / PrimeSense-like)");
+  p.expert_section("camera / sensor (Kinect v1 / PrimeSense-like)");
   p.option("--width", k.width, 8, 8192, "image width (px)");
   p.option("--height", k.height, 8, 8192, "image height (px)");
   p.option("--fx", k.fx, cli::positive(1e5), "focal length x (px)");
@@ -272,6 +269,7 @@ int run_indoor(int argc, char** argv) {
   declare_indoor_fusion(p, o);
   p.epilog("exit codes: 0 ok, 2 bad input or arguments, 1 internal error.\n");
   if (!p.parse(argc, argv, std::cout)) return 0;
+  p.write_config_if_requested();
   if (common.merge) return run_merge(p, o.c.out_dir);
   finish_indoor(p, o);
   set_part(p, common, o.c);
@@ -404,6 +402,7 @@ int run_outdoor(int argc, char** argv) {
   declare_outdoor_lidar(p, o);
   p.epilog("exit codes: 0 ok, 2 bad input or arguments, 1 internal error.\n");
   if (!p.parse(argc, argv, std::cout)) return 0;
+  p.write_config_if_requested();
   if (common.merge) return run_merge(p, o.c.out_dir);
   finish_outdoor(p, o);
   set_part(p, common, o.c);

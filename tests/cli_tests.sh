@@ -46,6 +46,37 @@ check "synth mesh dir" 2 "$syn" --out "$tmp/syn" --mesh-dir "$tmp/nope"
 contains "synth mesh dir" "not a directory"
 if [ ! -e "$tmp/syn" ]; then pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: synth wrote output on bad input"; fi
 
+# --version, --help-all (the expert sections plain --help leaves out), --write-config / --config.
+check "synth version" 0 "$syn" --version
+contains "synth version" "^spherenet_synth [0-9][0-9.]*$"
+check "synth help-all" 0 "$syn" --help-all
+contains "synth help-all" "--sigma-1m"
+check "synth help" 0 "$syn" --help
+if grep -q -- "--sigma-1m" "$tmp/out"; then fail=$((fail + 1)); echo "FAIL: --help shows an expert flag"; else
+  pass=$((pass + 1)); fi
+# The settings file is written right after parsing (here the run then stops at the missing --mesh-dir).
+check "synth write-config" 2 "$syn" --out "$tmp/syn" --seed 7 --rooms 1,2 --mesh "a b.ply" --quiet --sigma-1m 0.002 \
+  --mesh-dir "$tmp/nope" --write-config "$tmp/synth.toml"
+contains "synth write-config" "not a directory"
+check "synth config read back" 2 "$syn" --config "$tmp/synth.toml" --write-config "$tmp/synth2.toml"
+if grep -q '^sigma-1m = 0.002$' "$tmp/synth.toml" && grep -q '^mesh = \["a b.ply"\]$' "$tmp/synth.toml" &&
+  cmp -s "$tmp/synth.toml" "$tmp/synth2.toml"; then pass=$((pass + 1)); else
+  fail=$((fail + 1)); echo "FAIL: --write-config / --config round trip"; diff "$tmp/synth.toml" "$tmp/synth2.toml"; fi
+check "synth config: the command line wins" 2 "$syn" --config "$tmp/synth.toml" --seed 8 --write-config "$tmp/synth3.toml"
+if grep -q '^seed = 8$' "$tmp/synth3.toml"; then pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: --seed over --config"; fi
+printf 'frobnicate = 1\n' >"$tmp/unknown.toml"
+check "synth config unknown key" 2 "$syn" --out "$tmp/syn" --config "$tmp/unknown.toml"
+contains "synth config unknown key" "unknown key 'frobnicate'"
+printf 'voxel = nan\n' >"$tmp/nan.toml"
+check "synth config NaN" 2 "$syn" --out "$tmp/syn" --config "$tmp/nan.toml"
+contains "synth config NaN" "--voxel: 'nan' is not a finite number"
+check "synth missing config" 2 "$syn" --out "$tmp/syn" --config "$tmp/none.toml"
+contains "synth missing config" "--config"
+printf 'mode = "outdoor"\nbeams = 16\n' >"$tmp/outdoor.toml"
+check "synth mode from config" 0 "$syn" --config "$tmp/outdoor.toml" --help
+contains "synth mode from config" "--azimuth-steps"
+if [ ! -e "$tmp/syn" ]; then pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: synth wrote output on bad config"; fi
+
 check "no arguments" 2 "$reg"
 contains "no arguments" "expected SOURCE and TARGET"
 check "unknown flag" 2 "$reg" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --frobnicate
