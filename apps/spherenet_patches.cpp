@@ -224,8 +224,8 @@ int run(int argc, char** argv) {
   std::cerr << "\n";
 
   std::ostringstream head;
-  head << "{\n  \"format\": 1,\n  \"dataset\": \"" << json_escape(root) << "\",\n  \"benchmarks\": \""
-       << json_escape(benchmarks) << "\",\n"
+  head << "{\n  \"format\": 1,\n  \"dataset\": " << json_quoted(root)
+       << ",\n  \"benchmarks\": " << json_quoted(benchmarks) << ",\n"
        << pair_rule.str() << "  \"seed\": " << seed << ",\n  \"grid\": {\"channels\": " << vc.channels()
        << ", \"n_r\": " << vc.n_r << ", \"n_theta\": " << vc.n_theta << ", \"n_phi\": " << vc.n_phi
        << ", \"msf\": " << (vc.msf ? "true" : "false") << ", \"radius\": " << vc.radius

@@ -3,7 +3,10 @@
 // PNG plots of the sweeps.
 #include <spherenet/eval/benchmark.hpp>
 #include <spherenet/eval/plot.hpp>
+#include <spherenet/util/json.hpp>
 #include <spherenet/util/paths.hpp>
+
+#include <nlohmann/json.hpp>
 
 #include <unistd.h>
 
@@ -35,25 +38,15 @@ std::string num(double v, int digits = 3) {
   std::snprintf(buf, sizeof(buf), "%.*f", digits, v);
   return buf;
 }
-std::string json_num(double v) {
-  if (!std::isfinite(v)) return "null";
-  char buf[40];
-  std::snprintf(buf, sizeof(buf), "%.6g", v);
-  return buf;
+// 6 significant digits, as the report has always printed its numbers; NaN and inf are null.
+nlohmann::ordered_json json_num(double v) {
+  if (!std::isfinite(v)) return nullptr;
+  return round_significant(v, 6);
 }
-std::string json_str(const std::string& s) {
-  std::string out = "\"";
-  for (char c : s) {
-    if (c == '"' || c == '\\')
-      out += '\\', out += c;
-    else if (c == '\n')
-      out += "\\n";
-    else if (static_cast<unsigned char>(c) < 0x20)
-      out += ' ';
-    else
-      out += c;
-  }
-  return out + "\"";
+nlohmann::ordered_json json_nums(const std::vector<double>& values) {
+  nlohmann::ordered_json a = nlohmann::ordered_json::array();
+  for (double v : values) a.push_back(json_num(v));
+  return a;
 }
 
 std::string noise_text(const RunResult& r) { return r.noise.label() + (r.rotated ? " rotated" : ""); }
@@ -161,53 +154,59 @@ void write_csv(const BenchmarkReport& rep, const fs::path& file) {
     }
 }
 
-std::string summary_json(const Summary& s) {
-  std::ostringstream j;
-  j << "{\"pairs\": " << s.num_pairs << ", \"evaluated\": " << s.num_evaluated << ", \"rr_pairs\": " << s.num_rr_pairs
-    << ", \"fmr\": " << json_num(s.fmr) << ", \"inlier_ratio\": " << json_num(s.inlier_ratio)
-    << ", \"rr_official\": " << json_num(s.rr_official) << ", \"rr_all\": " << json_num(s.rr_all)
-    << ", \"rre_deg\": " << json_num(s.rre_deg) << ", \"rte\": " << json_num(s.rte)
-    << ", \"kitti_success\": " << json_num(s.kitti_success) << ", \"seconds_align\": " << json_num(s.seconds_align)
-    << "}";
-  return j.str();
+nlohmann::ordered_json summary_json(const Summary& s) {
+  return {{"pairs", s.num_pairs},
+          {"evaluated", s.num_evaluated},
+          {"rr_pairs", s.num_rr_pairs},
+          {"fmr", json_num(s.fmr)},
+          {"inlier_ratio", json_num(s.inlier_ratio)},
+          {"rr_official", json_num(s.rr_official)},
+          {"rr_all", json_num(s.rr_all)},
+          {"rre_deg", json_num(s.rre_deg)},
+          {"rte", json_num(s.rte)},
+          {"kitti_success", json_num(s.kitti_success)},
+          {"seconds_align", json_num(s.seconds_align)}};
+}
+
+nlohmann::ordered_json run_json(const RunResult& r) {
+  nlohmann::ordered_json scenes = nlohmann::ordered_json::object();
+  for (std::size_t s = 0; s < r.summary.scenes.size(); ++s)
+    scenes[r.summary.scenes[s]] = summary_json(r.summary.per_scene[s]);
+  return {{"method", r.method},
+          {"benchmark", r.benchmark},
+          {"keypoints", r.keypoints},
+          {"noise_type", paper_number(r.noise.type)},
+          {"noise_level", json_num(r.noise.level())},
+          {"rotated", r.rotated},
+          {"scene_mean", summary_json(r.summary.scene_mean)},
+          {"pooled", summary_json(r.summary.pooled)},
+          {"scenes", scenes},
+          {"fmr_vs_tau1", json_nums(r.fmr_vs_tau1)},
+          {"fmr_vs_tau2", json_nums(r.fmr_vs_tau2)},
+          {"seconds_describe_per_fragment", json_num(r.seconds_describe)},
+          {"fragments_described", r.fragments_described},
+          {"fragments_from_cache", r.fragments_from_cache},
+          {"seconds_match_per_pair", json_num(r.seconds_match)},
+          {"seconds_ransac_per_pair", json_num(r.seconds_ransac)}};
 }
 
 void write_json(const BenchmarkReport& rep, const BenchmarkConfig& cfg, const fs::path& file) {
   std::ofstream out(file);
   if (!out) throw InputError("cannot write " + file.string());
-  auto arr = [](const std::vector<double>& v) {
-    std::string s = "[";
-    for (std::size_t k = 0; k < v.size(); ++k) s += (k ? ", " : "") + json_num(v[k]);
-    return s + "]";
-  };
-  out << "{\n  \"dataset\": " << json_str(rep.dataset_name) << ",\n  \"seed\": " << cfg.seed
-      << ",\n  \"seconds_total\": " << json_num(rep.seconds_total)
-      << ",\n  \"thresholds\": {\"tau1\": " << cfg.thresholds.inlier_distance
-      << ", \"tau2\": " << cfg.thresholds.inlier_ratio << ", \"rr_rmse\": " << cfg.thresholds.rr_rmse
-      << "},\n  \"tau1_curve\": " << arr(cfg.tau1_curve) << ",\n  \"tau2_curve\": " << arr(cfg.tau2_curve)
-      << ",\n  \"missing_pairs\": [";
-  for (std::size_t k = 0; k < rep.missing_pairs.size(); ++k) out << (k ? ", " : "") << json_str(rep.missing_pairs[k]);
-  out << "],\n  \"notes\": [";
-  for (std::size_t k = 0; k < rep.notes.size(); ++k) out << (k ? ", " : "") << json_str(rep.notes[k]);
-  out << "],\n  \"runs\": [\n";
-  for (std::size_t k = 0; k < rep.runs.size(); ++k) {
-    const RunResult& r = rep.runs[k];
-    out << "    {\"method\": " << json_str(r.method) << ", \"benchmark\": " << json_str(r.benchmark)
-        << ", \"keypoints\": " << r.keypoints << ", \"noise_type\": " << paper_number(r.noise.type)
-        << ", \"noise_level\": " << json_num(r.noise.level()) << ", \"rotated\": " << (r.rotated ? "true" : "false")
-        << ",\n     \"scene_mean\": " << summary_json(r.summary.scene_mean)
-        << ",\n     \"pooled\": " << summary_json(r.summary.pooled) << ",\n     \"scenes\": {";
-    for (std::size_t s = 0; s < r.summary.scenes.size(); ++s)
-      out << (s ? ", " : "") << json_str(r.summary.scenes[s]) << ": " << summary_json(r.summary.per_scene[s]);
-    out << "},\n     \"fmr_vs_tau1\": " << arr(r.fmr_vs_tau1) << ", \"fmr_vs_tau2\": " << arr(r.fmr_vs_tau2)
-        << ",\n     \"seconds_describe_per_fragment\": " << json_num(r.seconds_describe)
-        << ", \"fragments_described\": " << r.fragments_described
-        << ", \"fragments_from_cache\": " << r.fragments_from_cache
-        << ", \"seconds_match_per_pair\": " << json_num(r.seconds_match)
-        << ", \"seconds_ransac_per_pair\": " << json_num(r.seconds_ransac) << "}"
-        << (k + 1 < rep.runs.size() ? "," : "") << "\n";
-  }
-  out << "  ]\n}\n";
+  nlohmann::ordered_json j = {{"dataset", rep.dataset_name},
+                              {"seed", cfg.seed},
+                              {"seconds_total", json_num(rep.seconds_total)},
+                              {"thresholds",
+                               {{"tau1", json_num(cfg.thresholds.inlier_distance)},
+                                {"tau2", json_num(cfg.thresholds.inlier_ratio)},
+                                {"rr_rmse", json_num(cfg.thresholds.rr_rmse)}}},
+                              {"tau1_curve", json_nums(cfg.tau1_curve)},
+                              {"tau2_curve", json_nums(cfg.tau2_curve)},
+                              {"missing_pairs", rep.missing_pairs},
+                              {"notes", rep.notes},
+                              {"runs", nlohmann::ordered_json::array()}};
+  for (const RunResult& r : rep.runs) j["runs"].push_back(run_json(r));
+  out << j.dump(2, ' ', false, nlohmann::ordered_json::error_handler_t::replace) << "\n";
 }
 
 void write_plots(const BenchmarkReport& rep, const BenchmarkConfig& cfg, const fs::path& dir) {

@@ -127,11 +127,11 @@ void write_manifest(const IndoorDatasetConfig& c, const std::vector<SceneStats>&
      << o.radius << ", \"min_overlap\": " << o.min_overlap << ", \"match_overlap\": " << o.match_overlap
      << ", \"max_samples\": " << o.max_samples << ", \"info_max_correspondences\": " << o.info_max_correspondences
      << "},\n  \"meshes\": [";
-  for (std::size_t i = 0; i < lib.names.size(); ++i) os << (i ? ", " : "") << "\"" << json_escape(lib.names[i]) << "\"";
+  for (std::size_t i = 0; i < lib.names.size(); ++i) os << (i ? ", " : "") << json_quoted(lib.names[i]);
   os << "],\n  \"scene_stats\": [\n";
   for (std::size_t i = 0; i < stats.size(); ++i) {
     const auto& st = stats[i];
-    os << "    {\"name\": \"" << json_escape(st.name) << "\", \"fragments\": " << st.fragments
+    os << "    {\"name\": " << json_quoted(st.name) << ", \"fragments\": " << st.fragments
        << ", \"min_points\": " << st.min_points << ", \"mean_points\": " << st.mean_points
        << ", \"max_points\": " << st.max_points << ", \"mean_extent_m\": " << st.mean_extent
        << ", \"mean_spacing_m\": " << st.mean_spacing << ", \"pairs_3dmatch\": " << st.pairs_3dmatch
@@ -140,7 +140,7 @@ void write_manifest(const IndoorDatasetConfig& c, const std::vector<SceneStats>&
     bool first = true;
     for (const auto& kv : st.objects) {
       if (kv.first.rfind("mesh:", 0) == 0) continue;
-      os << (first ? "" : ", ") << "\"" << json_escape(kv.first) << "\": " << kv.second;
+      os << (first ? "" : ", ") << json_quoted(kv.first) << ": " << kv.second;
       first = false;
     }
     os << "}}" << (i + 1 < stats.size() ? "," : "") << "\n";

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // Outdoor dataset writer: scene -> drive -> one LiDAR revolution per pose -> KITTI odometry files.
 #include <spherenet/synth/kitti_writer.hpp>
+#include <spherenet/util/json.hpp>
 #include <spherenet/util/png.hpp>
 #include <spherenet/util/random.hpp>
 #include <spherenet/util/timer.hpp>
@@ -209,15 +210,15 @@ void write_manifest(const OutdoorDatasetConfig& c, const std::vector<SequenceSta
      << ", \"motion_distortion\": false},\n  \"sequence_stats\": [\n";
   for (std::size_t i = 0; i < stats.size(); ++i) {
     const auto& st = stats[i];
-    os << "    {\"name\": \"" << st.name << "\", \"scans\": " << st.scans << ", \"min_points\": " << st.min_points
-       << ", \"mean_points\": " << st.mean_points << ", \"max_points\": " << st.max_points
-       << ", \"mean_range_m\": " << st.mean_range << ", \"max_range_m\": " << st.max_range
-       << ", \"route_length_m\": " << st.route_length << ", \"pairs\": " << st.pairs
-       << ", \"mean_pair_distance_m\": " << st.mean_pair_distance << ", \"shapes\": " << st.shapes
-       << ", \"objects\": {";
+    os << "    {\"name\": " << json_quoted(st.name) << ", \"scans\": " << st.scans
+       << ", \"min_points\": " << st.min_points << ", \"mean_points\": " << st.mean_points
+       << ", \"max_points\": " << st.max_points << ", \"mean_range_m\": " << st.mean_range
+       << ", \"max_range_m\": " << st.max_range << ", \"route_length_m\": " << st.route_length
+       << ", \"pairs\": " << st.pairs << ", \"mean_pair_distance_m\": " << st.mean_pair_distance
+       << ", \"shapes\": " << st.shapes << ", \"objects\": {";
     bool first = true;
     for (const auto& kv : st.objects) {
-      os << (first ? "" : ", ") << "\"" << kv.first << "\": " << kv.second;
+      os << (first ? "" : ", ") << json_quoted(kv.first) << ": " << kv.second;
       first = false;
     }
     os << "}}" << (i + 1 < stats.size() ? "," : "") << "\n";

@@ -1,31 +1,24 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #pragma once
-// The project's JSON helpers: the one string escape the hand-written JSON outputs share, and the one
-// reader, for flat objects (the model metadata contract is flat on purpose).
+// The project's JSON helpers (nlohmann-json behind them, in src/util/json.cpp): string literals for the
+// outputs whose line layout other code reads (the synth manifests, the patch index), the number rounding
+// the reports have always used, and the reader for flat objects (the model metadata contract is flat on
+// purpose).
 #include <map>
 #include <string>
 
 namespace spherenet {
 
-/// Escapes quotes, backslashes and control characters for use inside a JSON string literal.
-inline std::string json_escape(const std::string& s) {
-  std::string out;
-  out.reserve(s.size());
-  for (const char c : s) {
-    if (c == '"' || c == '\\') {
-      out += '\\';
-      out += c;
-    } else if (static_cast<unsigned char>(c) < 0x20) {
-      static const char* hex = "0123456789abcdef";
-      out += "\\u00";
-      out += hex[(c >> 4) & 0xF];
-      out += hex[c & 0xF];
-    } else {
-      out += c;
-    }
-  }
-  return out;
-}
+/// `s` as a JSON string literal, quotes included: quotes, backslashes and control characters escaped,
+/// bytes that are not UTF-8 replaced by U+FFFD.
+std::string json_quoted(const std::string& s);
+
+/// json_quoted() without the quotes, for writers that add them (src/registration/result_json.cpp).
+std::string json_escape(const std::string& s);
+
+/// `v` rounded to `digits` significant digits (what "%.6g" prints), so that a JSON writer that prints
+/// the shortest exact text gives the same numbers as the printf-based outputs did.
+double round_significant(double v, int digits);
 
 /// A value of a flat JSON object: a number, a string, true/false or null.
 struct JsonValue {
@@ -36,8 +29,8 @@ struct JsonValue {
 };
 using JsonObject = std::map<std::string, JsonValue>;
 
-/// Parses one object of "key": value pairs (no nesting, no arrays). Throws std::runtime_error naming
-/// the offset for anything else. \u escapes are kept verbatim (the metadata is ASCII).
+/// Parses one JSON object whose values are numbers, strings, booleans or null (no nesting, no arrays).
+/// Throws std::runtime_error for anything else, naming the offset of a syntax error.
 JsonObject parse_flat_json(const std::string& text);
 
 }  // namespace spherenet
