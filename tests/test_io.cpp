@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #include <spherenet/io/cloud_io.hpp>
+#include <spherenet/util/png.hpp>
 
 #include <gtest/gtest.h>
 
@@ -8,6 +9,15 @@
 #include <pcl/io/pcd_io.h>
 #include <pcl/io/ply_io.h>
 #include <pcl/point_types.h>
+
+// The reader half of stb, to check the PNG writer (src/util/png.cpp has the writer half).
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmissing-field-initializers"
+#pragma GCC diagnostic ignored "-Wsign-compare"
+#define STB_IMAGE_STATIC
+#define STB_IMAGE_IMPLEMENTATION
+#include <stb/stb_image.h>
+#pragma GCC diagnostic pop
 
 #include <cmath>
 #include <cstdint>
@@ -433,4 +443,24 @@ TEST_F(IoTest, CorruptListInASkippedElementNamesTheFile) {
   const std::string msg = error_of(path("list.ply"));
   EXPECT_NE(msg.find(path("list.ply")), std::string::npos) << msg;
   EXPECT_NE(msg.find("list length"), std::string::npos) << msg;
+}
+
+// The PNG writer: what stb_image reads back is the image, pixel for pixel (odd sizes: no row padding).
+TEST_F(IoTest, PngReadsBackPixelForPixel) {
+  Image image(37, 11);
+  for (int y = 0; y < image.height; ++y)
+    for (int x = 0; x < image.width; ++x)
+      image.set(x, y, static_cast<std::uint8_t>(7 * x), static_cast<std::uint8_t>(23 * y),
+                static_cast<std::uint8_t>((x * y) % 256));
+  write_png(path("image.png"), image);
+  int w = 0, h = 0, channels = 0;
+  stbi_uc* pixels = stbi_load(path("image.png").c_str(), &w, &h, &channels, 3);
+  ASSERT_NE(pixels, nullptr) << stbi_failure_reason();
+  EXPECT_EQ(w, image.width);
+  EXPECT_EQ(h, image.height);
+  EXPECT_EQ(channels, 3);
+  EXPECT_EQ(std::memcmp(pixels, image.rgb.data(), image.rgb.size()), 0);
+  stbi_image_free(pixels);
+  EXPECT_THROW(write_png(path("no/such/dir/image.png"), image), InputError);
+  EXPECT_THROW(write_png(path("empty.png"), Image()), InputError);
 }

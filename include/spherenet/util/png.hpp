@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #pragma once
-// Minimal PNG output (8-bit RGB, zlib-compressed) for previews and plots; no image library needed.
+// PNG output (8-bit RGB) for previews and plots; the encoder is stb_image_write.
 #include <cstdint>
 #include <string>
 #include <vector>
