@@ -19,6 +19,8 @@
 #include <stb/stb_image.h>
 #pragma GCC diagnostic pop
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -463,4 +465,88 @@ TEST_F(IoTest, PngReadsBackPixelForPixel) {
   stbi_image_free(pixels);
   EXPECT_THROW(write_png(path("no/such/dir/image.png"), image), InputError);
   EXPECT_THROW(write_png(path("empty.png"), Image()), InputError);
+}
+
+namespace {
+
+std::string mesh_error_of(const std::string& file) {
+  try {
+    read_mesh(file);
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+const char* const kSquareHeader =
+    "element vertex 4\nproperty float x\nproperty float y\nproperty float z\nproperty uchar red\n"
+    "element face 2\nproperty list uchar int vertex_indices\n";
+
+// The unit square plus a triangle on its diagonal: a quad is fanned into (0 1 2), (0 2 3).
+void expect_square(const RawMesh& m) {
+  ASSERT_EQ(m.vertices.size(), 4u);
+  EXPECT_EQ(m.vertices[2], Eigen::Vector3d(1, 1, 0.5));
+  ASSERT_EQ(m.triangles.size(), 3u);
+  EXPECT_EQ(m.triangles[0], (std::array<int, 3>{0, 1, 2}));
+  EXPECT_EQ(m.triangles[1], (std::array<int, 3>{0, 2, 3}));
+  EXPECT_EQ(m.triangles[2], (std::array<int, 3>{3, 1, 0}));
+}
+
+}  // namespace
+
+TEST_F(IoTest, MeshAsciiQuadIsFanned) {
+  write("square.ply", std::string("ply\nformat ascii 1.0\ncomment a square\n") + kSquareHeader +
+                          "element edge 1\nproperty int vertex1\nproperty int vertex2\nend_header\n"
+                          "0 0 0.5 9\n1 0 0.5 9\n1 1 0.5 9\n0 1 0.5 9\n4 0 1 2 3\n3 3 1 0\n0 1\n");
+  expect_square(read_mesh(path("square.ply")));
+}
+
+TEST_F(IoTest, MeshBinaryBothEndiannesses) {
+  for (const bool big : {false, true}) {
+    std::string body;
+    auto put = [&](const void* p, std::size_t n) {
+      std::string b(static_cast<const char*>(p), n);
+      if (big) std::reverse(b.begin(), b.end());
+      body += b;
+    };
+    const float xyz[4][3] = {{0, 0, 0.5f}, {1, 0, 0.5f}, {1, 1, 0.5f}, {0, 1, 0.5f}};
+    for (const auto& v : xyz) {
+      for (const float c : v) put(&c, 4);
+      body += '\x09';  // red
+    }
+    for (const std::vector<int>& face : {std::vector<int>{0, 1, 2, 3}, std::vector<int>{3, 1, 0}}) {
+      body += static_cast<char>(face.size());
+      for (const int i : face) put(&i, 4);
+    }
+    const std::string format = big ? "binary_big_endian" : "binary_little_endian";
+    write("square.ply", "ply\nformat " + format + " 1.0\n" + kSquareHeader + "end_header\n" + body);
+    expect_square(read_mesh(path("square.ply")));
+  }
+}
+
+TEST_F(IoTest, MeshErrorsNameTheFile) {
+  const std::string head =
+      "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+      "property float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n"
+      "0 0 0\n1 0 0\n0 1 0\n";
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"3 0 1 3\n", "out of range"},       // index beyond the vertices
+      {"2 0 1\n", "fewer than 3"},         // not a polygon
+      {"3 0 -1 2\n", "is not an index"},   // negative
+      {"3 0 1.5 2\n", "is not an index"},  // fractional
+      {"3 0 1\n", "truncated"}};           // body ends early
+  for (const auto& [faces, why] : cases) {
+    write("bad.ply", head + faces);
+    const std::string msg = mesh_error_of(path("bad.ply"));
+    EXPECT_NE(msg.find(path("bad.ply")), std::string::npos) << faces << msg;
+    EXPECT_NE(msg.find(why), std::string::npos) << faces << msg;
+  }
+  // Counts are checked against the file size before anything is allocated.
+  write("bomb.ply",
+        "ply\nformat binary_little_endian 1.0\nelement vertex 4000000000\nproperty float x\n"
+        "property float y\nproperty float z\nend_header\n0123456789ab");
+  EXPECT_NE(mesh_error_of(path("bomb.ply")).find("cannot fit"), std::string::npos);
+  write("nofaces.xyz", "0 0 0\n");
+  EXPECT_NE(mesh_error_of(path("nofaces.xyz")).find("unknown mesh extension"), std::string::npos);
+  EXPECT_NE(mesh_error_of(path("missing.ply")).find("no such file"), std::string::npos);
 }

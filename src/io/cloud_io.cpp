@@ -98,15 +98,21 @@ RawCloud load_kitti_bin(const std::string& path, std::uintmax_t size) {
   return cloud.finish();
 }
 
-}  // namespace
-
-RawCloud read_cloud(const std::string& path, std::size_t min_points) {
+// The size of a file that exists, is no folder and is not empty.
+std::uintmax_t checked_size(const std::string& path) {
   std::error_code ec;
   if (!std::filesystem::exists(path, ec)) fail(path, "no such file");
   if (std::filesystem::is_directory(path, ec)) fail(path, "is a directory");
   const auto size = std::filesystem::file_size(path, ec);
   if (ec) fail(path, "cannot read file size");
   if (size == 0) fail(path, "empty file");
+  return size;
+}
+
+}  // namespace
+
+RawCloud read_cloud(const std::string& path, std::size_t min_points) {
+  const auto size = checked_size(path);
   const std::string ext = lower_extension(path);
   RawCloud out;
   if (ext == ".pcd")
@@ -125,6 +131,13 @@ RawCloud read_cloud(const std::string& path, std::size_t min_points) {
     fail(path, std::to_string(out.points.size()) + " finite points (" + std::to_string(out.dropped_nonfinite) +
                    " non-finite dropped), need at least " + std::to_string(min_points));
   return out;
+}
+
+RawMesh read_mesh(const std::string& path) {
+  checked_size(path);
+  const std::string ext = lower_extension(path);
+  if (ext != ".ply") fail(path, "unknown mesh extension '" + ext + "' (supported: .ply)");
+  return io_detail::read_ply_mesh(path, io_detail::read_file_bytes(path));
 }
 
 Points to_float(const PointsD& points, const Eigen::Vector3d& offset) {

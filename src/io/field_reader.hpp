@@ -126,5 +126,6 @@ using spherenet::printable;  // util/text.hpp: bytes from the file, safe to prin
 RawCloud read_pcd(const std::string& path, const std::string& bytes);
 RawCloud read_ply(const std::string& path, const std::string& bytes);
 RawCloud read_las(const std::string& path, const std::string& bytes);
+RawMesh read_ply_mesh(const std::string& path, const std::string& bytes);
 
 }  // namespace spherenet::io_detail

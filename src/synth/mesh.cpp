@@ -1,11 +1,11 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// Mesh reader for OFF / COFF and PLY (ascii, binary_little_endian): vertex x y z (+ ignored properties) and a
-// face list. Small on purpose: it only has to read the real meshes shipped in ../shared/data.
+// Mesh reader for OFF / COFF (small on purpose: it only has to read the real meshes shipped in
+// ../shared/data) and PLY (the library's reader, io/cloud_io.hpp read_mesh).
+#include <spherenet/io/cloud_io.hpp>
 #include <spherenet/synth/mesh.hpp>
 #include <spherenet/types.hpp>
 
 #include <algorithm>
-#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -77,140 +77,14 @@ TriangleMesh read_off(const std::string& path) {
   return m;
 }
 
-struct PlyProperty {
-  std::string name, type, count_type;  // count_type non-empty for lists
-};
-struct PlyElement {
-  std::string name;
-  long count = 0;
-  std::vector<PlyProperty> props;
-};
-
-int type_size(const std::string& t, const std::string& path) {
-  if (t == "char" || t == "uchar" || t == "int8" || t == "uint8") return 1;
-  if (t == "short" || t == "ushort" || t == "int16" || t == "uint16") return 2;
-  if (t == "int" || t == "uint" || t == "float" || t == "int32" || t == "uint32" || t == "float32") return 4;
-  if (t == "double" || t == "float64") return 8;
-  fail(path, "unknown PLY type '" + t + "'");
-}
-
-double read_binary(std::istream& in, const std::string& t, const std::string& path) {
-  char buf[8];
-  const int n = type_size(t, path);
-  if (!in.read(buf, n)) fail(path, "truncated binary data");
-  if (t == "char" || t == "int8") return static_cast<signed char>(buf[0]);
-  if (t == "uchar" || t == "uint8") return static_cast<unsigned char>(buf[0]);
-  if (t == "short" || t == "int16") {
-    std::int16_t v;
-    std::memcpy(&v, buf, 2);
-    return v;
-  }
-  if (t == "ushort" || t == "uint16") {
-    std::uint16_t v;
-    std::memcpy(&v, buf, 2);
-    return v;
-  }
-  if (t == "int" || t == "int32") {
-    std::int32_t v;
-    std::memcpy(&v, buf, 4);
-    return v;
-  }
-  if (t == "uint" || t == "uint32") {
-    std::uint32_t v;
-    std::memcpy(&v, buf, 4);
-    return v;
-  }
-  if (t == "float" || t == "float32") {
-    float v;
-    std::memcpy(&v, buf, 4);
-    return v;
-  }
-  double v;
-  std::memcpy(&v, buf, 8);
-  return v;
-}
-
+// The library's PLY reader (the cloud reader's header and size checks), in the generator's types.
 TriangleMesh read_ply(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) fail(path, "cannot open");
-  std::string line, format;
-  std::getline(in, line);
-  if (line.rfind("ply", 0) != 0) fail(path, "not a PLY file");
-  std::vector<PlyElement> elements;
-  while (std::getline(in, line)) {
-    if (!line.empty() && line.back() == '\r') line.pop_back();
-    std::istringstream s(line);
-    std::string key;
-    s >> key;
-    if (key == "format")
-      s >> format;
-    else if (key == "element") {
-      PlyElement e;
-      s >> e.name >> e.count;
-      elements.push_back(e);
-    } else if (key == "property") {
-      if (elements.empty()) fail(path, "property before element");
-      PlyProperty p;
-      s >> p.type;
-      if (p.type == "list") s >> p.count_type >> p.type;
-      s >> p.name;
-      elements.back().props.push_back(p);
-    } else if (key == "end_header")
-      break;
-  }
-  if (format != "ascii" && format != "binary_little_endian")
-    fail(path, "unsupported PLY format '" + format + "' (ascii or binary_little_endian)");
-  const bool ascii = format == "ascii";
+  const RawMesh raw = read_mesh(path);
   TriangleMesh m;
-  std::vector<long> idx;
-  for (const auto& e : elements) {
-    int ix = -1, iy = -1, iz = -1, iface = -1;
-    for (int k = 0; k < static_cast<int>(e.props.size()); ++k) {
-      const auto& n = e.props[k].name;
-      if (n == "x")
-        ix = k;
-      else if (n == "y")
-        iy = k;
-      else if (n == "z")
-        iz = k;
-      if (!e.props[k].count_type.empty() && (n == "vertex_indices" || n == "vertex_index")) iface = k;
-    }
-    const bool is_vertex = e.name == "vertex", is_face = e.name == "face";
-    if (is_vertex && (ix < 0 || iy < 0 || iz < 0)) fail(path, "vertex element without x y z");
-    std::vector<double> vals(e.props.size());
-    for (long r = 0; r < e.count; ++r) {
-      std::istringstream row;
-      if (ascii) {
-        if (!std::getline(in, line)) fail(path, "truncated " + e.name + " data");
-        row.str(line);
-      }
-      std::istream& src = ascii ? static_cast<std::istream&>(row) : in;
-      for (int k = 0; k < static_cast<int>(e.props.size()); ++k) {
-        const auto& p = e.props[k];
-        auto value = [&](const std::string& t) {
-          double v = 0;
-          if (ascii) {
-            if (!(src >> v)) fail(path, "bad ascii " + e.name + " row " + std::to_string(r));
-          } else
-            v = read_binary(src, t, path);
-          return v;
-        };
-        if (p.count_type.empty()) {
-          vals[k] = value(p.type);
-          continue;
-        }
-        const long n = static_cast<long>(value(p.count_type));
-        if (n < 0 || n > 1000) fail(path, "bad list length");
-        if (k == iface) idx.resize(n);
-        for (long q = 0; q < n; ++q) {
-          const double v = value(p.type);
-          if (k == iface) idx[q] = static_cast<long>(v);
-        }
-      }
-      if (is_vertex) m.vertices.emplace_back(vals[ix], vals[iy], vals[iz]);
-      if (is_face && iface >= 0) add_polygon(m, idx, path);
-    }
-  }
+  m.vertices.reserve(raw.vertices.size());
+  for (const auto& v : raw.vertices) m.vertices.push_back(v.cast<float>());
+  m.faces.reserve(raw.triangles.size());
+  for (const auto& t : raw.triangles) m.faces.emplace_back(t[0], t[1], t[2]);
   return m;
 }
 

@@ -13,6 +13,7 @@
 // Every failure is an InputError that names the file and the reason.
 #include <spherenet/types.hpp>
 
+#include <array>
 #include <cstddef>
 #include <string>
 #include <vector>
@@ -28,6 +29,18 @@ struct RawCloud {
 
 /// Reads a cloud in double; the same checks and errors as load_cloud().
 RawCloud read_cloud(const std::string& path, std::size_t min_points = 1);
+
+/// A triangle mesh exactly as the file gives it, in double.
+struct RawMesh {
+  PointsD vertices;                           ///< every vertex in file order (non-finite ones too: faces index them)
+  std::vector<std::array<int, 3>> triangles;  ///< indices into vertices; polygons fanned into (0 k k+1)
+};
+
+/// Reads a .ply mesh (ascii, binary little / big endian): the vertex element's x, y, z and the face
+/// element's "vertex_indices" (or "vertex_index") lists, with the checks of read_cloud (counts against
+/// the file size before allocating). A face with fewer than 3 vertices, or an index that is negative,
+/// fractional or beyond the vertices, is an InputError naming the file.
+RawMesh read_mesh(const std::string& path);
 
 /// float32 points relative to `offset` (original = offset + point).
 Points to_float(const PointsD& points, const Eigen::Vector3d& offset);

@@ -1,8 +1,7 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #pragma once
-// Triangle meshes for the synthetic scan generator: a small reader for the real meshes in ../shared/data
-// (OFF / COFF and PLY ascii + binary little endian, vertex + face lists) and normalisation to a unit size.
-// The library's load_cloud only reads points; this reader keeps the faces.
+// Triangle meshes for the synthetic scan generator: the real meshes in ../shared/data (OFF / COFF, and
+// PLY ascii + binary through the library's read_mesh) and normalisation to a unit size.
 #include <Eigen/Core>
 #include <Eigen/StdVector>
 
