@@ -3,6 +3,8 @@
 // Private to src/synth: open-addressing hash map from integer voxel coordinates to a value. Much faster than
 // std::unordered_map for the tens of millions of inserts a fragment fusion makes, and iteration order depends
 // only on the insertion sequence (deterministic).
+#include <spherenet/points/cell_key.hpp>
+
 #include <Eigen/Core>
 
 #include <cmath>
@@ -12,15 +14,8 @@
 namespace spherenet::synth {
 
 /// Packs voxel coordinates (each within +-2^20 voxels) into one key; ~10 km at 1 cm voxels.
-inline std::uint64_t voxel_key(int x, int y, int z) {
-  const std::uint64_t o = 1u << 20;
-  return ((static_cast<std::uint64_t>(x + o) & 0x1FFFFF) << 42) |
-         ((static_cast<std::uint64_t>(y + o) & 0x1FFFFF) << 21) | (static_cast<std::uint64_t>(z + o) & 0x1FFFFF);
-}
-inline std::uint64_t voxel_key(const Eigen::Vector3f& p, float inv_size) {
-  return voxel_key(static_cast<int>(std::floor(p.x() * inv_size)), static_cast<int>(std::floor(p.y() * inv_size)),
-                   static_cast<int>(std::floor(p.z() * inv_size)));
-}
+inline std::uint64_t voxel_key(int x, int y, int z) { return pack(CellKey{x, y, z}); }
+inline std::uint64_t voxel_key(const Eigen::Vector3f& p, float inv_size) { return pack(cell_key(p, inv_size)); }
 
 template <class Value>
 class VoxelMap {
