@@ -254,40 +254,14 @@ void time_libtorch_input_norm(const std::string& path, InferenceConfig ic, int t
               t_native / t, rows_differ, net_n, static_cast<double>((a - b).cwiseAbs().maxCoeff()));
 }
 
-int run(int argc, char** argv) {
-  Options o;
-  cli::Parser parser("spherenet_microbench", "[options]",
-                     "Measures, for N keypoints of one cloud: patch extraction (FLANN radius search + fixed-size\n"
-                     "sampling), LRF + spherical voxelization, the whole spheroid generator, the network forward\n"
-                     "pass of each --model given (first call and best repeat, GFLOP/s), and, with a second cloud,\n"
-                     "mutual matching (blocked GEMM vs the FLANN kd-tree it replaced, outputs compared) and RANSAC;\n"
-                     "prints seconds and patches/s. --compare fpfh times whole spherenet_register processes instead.");
-  declare(parser, o);
-  if (!parser.parse(argc, argv, std::cout)) return 0;
-  parser.write_config_if_requested();
-  if (o.compare == "fpfh") return compare_pipelines(o, argv[0]);
-  if (!o.pair.empty()) throw InputError("SOURCE TARGET are for --compare fpfh");
-  const auto defaults = o.cloud.empty() ? default_pair() : std::pair<std::string, std::string>{o.cloud, ""};
-  const std::string cloud_path = defaults.first;
-  const std::string target_path = o.target == "none" ? "" : (o.target.empty() ? defaults.second : o.target);
-  const int n_kp = o.keypoints;
-  const int threads = resolve_threads(o.threads);
-  const int repeat = o.repeat;
-  std::vector<std::string> models = o.models;
-  if (models.empty() && !default_model_path().empty()) models.push_back(default_model_path());
+// The spheroid generator's best times: the reference front end and the fast one.
+struct FrontEndTimes {
+  double reference = 0.0, fast = 0.0;
+};
 
-  const Points cloud = load_cloud(cloud_path, 10).points;
-  if (o.matching_only) {
-    if (target_path.empty() || models.empty()) throw InputError("--matching-only needs a target cloud and a model");
-    time_matching(o, cloud, target_path, models.front(), threads);
-    return 0;
-  }
-  const Points keypoints = gather(cloud, random_keypoint_indices(cloud.size(), n_kp, o.seed));
+// Patch extraction, LRF + voxelization and the whole generator (both front ends), one table row each.
+FrontEndTimes time_front_end(const Points& cloud, const Points& keypoints, int threads, int repeat) {
   const int n = static_cast<int>(keypoints.size());
-  std::printf("cloud: %s (%zu points), %d keypoints, %d threads\n\n", cloud_path.c_str(), cloud.size(), n, threads);
-  std::printf("| %-44s | %9s | %12s |\n|%s|%s|%s|\n", "stage", "seconds", "patches/s", std::string(46, '-').c_str(),
-              std::string(11, '-').c_str(), std::string(14, '-').c_str());
-
   const SpheroidConfig sc;
   const PatchExtractor extractor(cloud, PatchConfig{sc.radius, sc.points_per_patch});
   std::vector<Patch> patches(static_cast<std::size_t>(n));
@@ -314,51 +288,95 @@ int run(int argc, char** argv) {
     }
   });
   row("LRF + spherical voxelization", n, t_vox);
-  const double t_all = best_of(repeat, [&] { compute_spheroids(cloud, keypoints, sc, 1, grids, threads); });
-  row("spheroid generator (all of the above)", n, t_all);
+  FrontEndTimes t;
+  t.reference = best_of(repeat, [&] { compute_spheroids(cloud, keypoints, sc, 1, grids, threads); });
+  row("spheroid generator (all of the above)", n, t.reference);
   SpheroidConfig fast = sc;
   fast.front_end = FrontEnd::Fast;
   std::vector<float> fast_grids;
-  const double t_fast = best_of(repeat, [&] { compute_spheroids(cloud, keypoints, fast, 1, fast_grids, threads); });
-  row("spheroid generator, fast front end", n, t_fast);
+  t.fast = best_of(repeat, [&] { compute_spheroids(cloud, keypoints, fast, 1, fast_grids, threads); });
+  row("spheroid generator, fast front end", n, t.fast);
+  return t;
+}
 
-  for (const std::string& path : models) {
-    // The precision a registration run uses by default (bf16 where the CPU has it), or both with --bf16.
-    const std::vector<bool> precisions =
-        o.bf16 ? std::vector<bool>{false, true} : std::vector<bool>{InferenceConfig{}.bf16};
-    for (const bool bf16 : precisions) {
-      InferenceConfig ic;
-      ic.batch_size = o.batch;
-      ic.bf16 = bf16;
-      const ScnnModel model(path, ic, threads);
-      SpheroidConfig msc = model.info().spheroid;
-      msc.front_end = cli::front_end_of(o.front_end);
-      std::vector<float> mgrids;
-      compute_spheroids(cloud, keypoints, msc, 1, mgrids, threads);
-      const int net_n = o.net_patches > 0 ? std::min(n, o.net_patches) : n;
-      // First call as a registration run makes it (no warm-up), then the best of the repeats.
-      const double t_first = best_of(1, [&] { model.describe(mgrids.data(), net_n); }) * n / net_n;
-      const double t_net = best_of(repeat, [&] { model.describe(mgrids.data(), net_n); }) * n / net_n;
-      const std::string name = "network " + model.info().name +
-                               (model.info().inference_form.empty() ? " (training form)" : " (inference form)") +
-                               (bf16 ? " bf16" : " fp32") +
-                               (net_n < n ? " (from " + std::to_string(net_n) + " patches)" : "");
-      row(name + ", first call", n, t_first);
-      row(name, n, t_net);
-      if (model.info().flops_per_patch > 0.0)
-        std::printf("|   -> achieved GFLOP/s (%.1f MFLOP/patch)       | %9.1f |              |\n",
-                    model.info().flops_per_patch * 1e-6, model.info().flops_per_patch * n / t_net * 1e-9);
-      if (model.info().inference_flops_per_patch > 0.0)
-        std::printf("|   -> %s form, dense GFLOP/s (%.1f MFLOP) | %9.1f |              |\n",
-                    model.info().inference_form.c_str(), model.info().inference_flops_per_patch * 1e-6,
-                    model.info().inference_flops_per_patch * n / t_net * 1e-9);
-      std::printf("|   -> spheroid generator / network time        | %9.3f |              |\n",
-                  (msc.front_end == FrontEnd::Fast ? t_fast : t_all) / t_net);
-      if (bf16) time_libtorch_input_norm(path, ic, threads, mgrids, n, net_n, repeat, t_net, model);
-    }
+// One model's forward pass in one precision: first call and best repeat, GFLOP/s, generator / network.
+void time_network(const Options& o, const std::string& path, bool bf16, const Points& cloud, const Points& keypoints,
+                  int threads, const FrontEndTimes& front_end) {
+  const int n = static_cast<int>(keypoints.size());
+  InferenceConfig ic;
+  ic.batch_size = o.batch;
+  ic.bf16 = bf16;
+  const ScnnModel model(path, ic, threads);
+  SpheroidConfig msc = model.info().spheroid;
+  msc.front_end = cli::front_end_of(o.front_end);
+  std::vector<float> mgrids;
+  compute_spheroids(cloud, keypoints, msc, 1, mgrids, threads);
+  const int net_n = o.net_patches > 0 ? std::min(n, o.net_patches) : n;
+  // First call as a registration run makes it (no warm-up), then the best of the repeats.
+  const double t_first = best_of(1, [&] { model.describe(mgrids.data(), net_n); }) * n / net_n;
+  const double t_net = best_of(o.repeat, [&] { model.describe(mgrids.data(), net_n); }) * n / net_n;
+  const std::string name = "network " + model.info().name +
+                           (model.info().inference_form.empty() ? " (training form)" : " (inference form)") +
+                           (bf16 ? " bf16" : " fp32") +
+                           (net_n < n ? " (from " + std::to_string(net_n) + " patches)" : "");
+  row(name + ", first call", n, t_first);
+  row(name, n, t_net);
+  if (model.info().flops_per_patch > 0.0)
+    std::printf("|   -> achieved GFLOP/s (%.1f MFLOP/patch)       | %9.1f |              |\n",
+                model.info().flops_per_patch * 1e-6, model.info().flops_per_patch * n / t_net * 1e-9);
+  if (model.info().inference_flops_per_patch > 0.0)
+    std::printf("|   -> %s form, dense GFLOP/s (%.1f MFLOP) | %9.1f |              |\n",
+                model.info().inference_form.c_str(), model.info().inference_flops_per_patch * 1e-6,
+                model.info().inference_flops_per_patch * n / t_net * 1e-9);
+  std::printf("|   -> spheroid generator / network time        | %9.3f |              |\n",
+              (msc.front_end == FrontEnd::Fast ? front_end.fast : front_end.reference) / t_net);
+  if (bf16) time_libtorch_input_norm(path, ic, threads, mgrids, n, net_n, o.repeat, t_net, model);
+}
+
+// The stage table for one cloud (and the matching stages with a target).
+int time_stages(const Options& o) {
+  const auto defaults = o.cloud.empty() ? default_pair() : std::pair<std::string, std::string>{o.cloud, ""};
+  const std::string cloud_path = defaults.first;
+  const std::string target_path = o.target == "none" ? "" : (o.target.empty() ? defaults.second : o.target);
+  const int threads = resolve_threads(o.threads);
+  std::vector<std::string> models = o.models;
+  if (models.empty() && !default_model_path().empty()) models.push_back(default_model_path());
+
+  const Points cloud = load_cloud(cloud_path, 10).points;
+  if (o.matching_only) {
+    if (target_path.empty() || models.empty()) throw InputError("--matching-only needs a target cloud and a model");
+    time_matching(o, cloud, target_path, models.front(), threads);
+    return 0;
   }
+  const Points keypoints = gather(cloud, random_keypoint_indices(cloud.size(), o.keypoints, o.seed));
+  std::printf("cloud: %s (%zu points), %zu keypoints, %d threads\n\n", cloud_path.c_str(), cloud.size(),
+              keypoints.size(), threads);
+  std::printf("| %-44s | %9s | %12s |\n|%s|%s|%s|\n", "stage", "seconds", "patches/s", std::string(46, '-').c_str(),
+              std::string(11, '-').c_str(), std::string(14, '-').c_str());
+  const FrontEndTimes front_end = time_front_end(cloud, keypoints, threads, o.repeat);
+  // The precision a registration run uses by default (bf16 where the CPU has it), or both with --bf16.
+  const std::vector<bool> precisions =
+      o.bf16 ? std::vector<bool>{false, true} : std::vector<bool>{InferenceConfig{}.bf16};
+  for (const std::string& path : models)
+    for (const bool bf16 : precisions) time_network(o, path, bf16, cloud, keypoints, threads, front_end);
   if (!target_path.empty() && !models.empty()) time_matching(o, cloud, target_path, models.front(), threads);
   return 0;
+}
+
+int run(int argc, char** argv) {
+  Options o;
+  cli::Parser parser("spherenet_microbench", "[options]",
+                     "Measures, for N keypoints of one cloud: patch extraction (FLANN radius search + fixed-size\n"
+                     "sampling), LRF + spherical voxelization, the whole spheroid generator, the network forward\n"
+                     "pass of each --model given (first call and best repeat, GFLOP/s), and, with a second cloud,\n"
+                     "mutual matching (blocked GEMM vs the FLANN kd-tree it replaced, outputs compared) and RANSAC;\n"
+                     "prints seconds and patches/s. --compare fpfh times whole spherenet_register processes instead.");
+  declare(parser, o);
+  if (!parser.parse(argc, argv, std::cout)) return 0;
+  parser.write_config_if_requested();
+  if (o.compare == "fpfh") return compare_pipelines(o, argv[0]);
+  if (!o.pair.empty()) throw InputError("SOURCE TARGET are for --compare fpfh");
+  return time_stages(o);
 }
 
 }  // namespace

@@ -103,84 +103,95 @@ int run_merge(const cli::Parser& p, const Options& o) {
   return 0;
 }
 
-int run(int argc, char** argv) {
-  Options o;
-  cli::Parser parser("spherenet_patches", "--dataset DIR --out DIR [options]", kAbout);
-  declare(parser, o);
-  if (!parser.parse(argc, argv, std::cout)) return 0;
-  parser.write_config_if_requested();
-  if (o.merge) return run_merge(parser, o);
+// --shard K/N, or the whole run.
+ExportPart part_of(const cli::Parser& p, const Options& o) {
   ExportPart part;
-  if (parser.given("--shard")) {
+  if (p.given("--shard")) {
     const cli::ShardOf s = cli::parse_shard("--shard", o.shard);
     part.index = s.index;
     part.count = s.count;
   }
+  return part;
+}
+
+void check_options(const Options& o) {
   if (o.dataset.empty() || o.out.empty()) throw InputError("--dataset and --out are required (see --help)");
   for (const std::string& bench : o.benchmarks)
     if (bench != "3DMatch" && bench != "3DLoMatch") throw InputError("--benchmark: unknown '" + bench + "'");
   if (o.pair_distance.first > o.pair_distance.second) throw InputError("--pair-distance: MIN must not exceed MAX");
-  const std::string& root = o.dataset;
-  const fs::path out = export_root(o.out, part);
-  PatchPairConfig& cfg = o.pairs;
-  {  // distances follow R; an explicit flag wins
-    const PatchPairConfig given = cfg;
-    scale_patch_distances(cfg, given.spheroid.radius);
-    if (parser.given("--match-distance")) cfg.match_distance = given.match_distance;
-    if (parser.given("--anchor-spacing")) cfg.min_anchor_spacing = given.min_anchor_spacing;
-  }
-  const bool kitti = o.layout == "kitti" || (o.layout == "auto" && fs::is_directory(fs::path(root) / "poses") &&
-                                             fs::is_directory(fs::path(root) / "sequences"));
+}
+
+// The pair sampling settings: distances follow R, an explicit flag wins.
+PatchPairConfig pair_config(const cli::Parser& p, const Options& o) {
+  PatchPairConfig cfg = o.pairs;
+  scale_patch_distances(cfg, o.pairs.spheroid.radius);
+  if (p.given("--match-distance")) cfg.match_distance = o.pairs.match_distance;
+  if (p.given("--anchor-spacing")) cfg.min_anchor_spacing = o.pairs.min_anchor_spacing;
   cfg.spheroid.voxel.msf = o.msf;
   cfg.spheroid.front_end = cli::front_end_of(o.front_end);
-  VoxelConfig vc = cfg.spheroid.voxel;
-  vc.radius = cfg.spheroid.radius;
-  vc.validate();
-  const long shard_size = o.shard_size;
-  const long max_pairs = o.max_pairs;
-  const std::uint64_t seed = o.seed;
-  const int threads = o.threads;
-  std::string benchmarks;
-  for (const auto& b : o.benchmarks) benchmarks += (benchmarks.empty() ? "" : ",") + b;
+  return cfg;
+}
 
+// The pairs to export and where their fragments are, with the index.json lines that say how they were chosen.
+struct PairSet {
   std::vector<eval::GtPair> pairs;
-  std::vector<eval::Fragment> fragments;
-  std::ostringstream pair_rule;  // for index.json
-  if (kitti) {
-    std::vector<int> seqs = o.kitti_sequences.empty() ? eval::kitti_sequences_in(root) : o.kitti_sequences;
-    if (seqs.empty()) throw InputError("no KITTI sequences (poses/SS.txt + sequences/SS/) under '" + root + "'");
-    const eval::Dataset d =
-        eval::load_kitti_span(root, seqs, o.pair_distance.first, o.pair_distance.second, o.pair_stride);
-    pairs = d.pairs;
-    fragments = d.fragments;
-    benchmarks = "KITTI";
-    pair_rule << "  \"layout\": \"kitti\", \"sequences\": [";
-    for (std::size_t i = 0; i < seqs.size(); ++i) pair_rule << (i ? ", " : "") << seqs[i];
-    pair_rule << "], \"pair_distance\": [" << o.pair_distance.first << ", " << o.pair_distance.second
-              << "], \"pair_stride\": " << o.pair_stride << ",\n";
-    if (pairs.empty()) {
-      std::ostringstream msg;
-      msg << "no scan pairs " << o.pair_distance.first << ".." << o.pair_distance.second << " m apart in '" << root
-          << "'";
-      throw InputError(msg.str());
-    }
-  } else {
-    for (const std::string& bench : o.benchmarks) {
-      if (!fs::exists(fs::path(root) / "gt_result" / bench)) continue;
-      const eval::Dataset d = eval::load_3dmatch(root, bench);
-      for (const auto& p : d.pairs) pairs.push_back(p);
-      for (const auto& f : d.fragments) fragments.push_back(f);
-    }
-    if (pairs.empty()) throw InputError("no gt pairs found under '" + root + "/gt_result' for " + benchmarks);
-  }
   std::map<std::pair<std::string, int>, std::string> fragment_path;
-  for (const auto& f : fragments)
-    if (f.exists) fragment_path[{f.scene, f.id}] = f.path;
+  std::string benchmarks;  // "3DMatch,3DLoMatch" or "KITTI"
+  std::string pair_rule;   // index.json lines (KITTI: layout, sequences, pair distance and stride)
+};
 
-  fs::create_directories(out);
-  ShardWriter writer(out.string(), static_cast<std::size_t>(shard_size),
-                     {static_cast<std::size_t>(vc.channels()), static_cast<std::size_t>(vc.radial_bins_out()),
-                      static_cast<std::size_t>(vc.n_theta), static_cast<std::size_t>(vc.n_phi)});
+void set_fragments(PairSet& set, const std::vector<eval::Fragment>& fragments) {
+  for (const auto& f : fragments)
+    if (f.exists) set.fragment_path[{f.scene, f.id}] = f.path;
+}
+
+PairSet kitti_pairs(const Options& o) {
+  const std::vector<int> seqs = o.kitti_sequences.empty() ? eval::kitti_sequences_in(o.dataset) : o.kitti_sequences;
+  if (seqs.empty()) throw InputError("no KITTI sequences (poses/SS.txt + sequences/SS/) under '" + o.dataset + "'");
+  const eval::Dataset d =
+      eval::load_kitti_span(o.dataset, seqs, o.pair_distance.first, o.pair_distance.second, o.pair_stride);
+  PairSet set;
+  set.pairs = d.pairs;
+  set_fragments(set, d.fragments);
+  set.benchmarks = "KITTI";
+  std::ostringstream rule;
+  rule << "  \"layout\": \"kitti\", \"sequences\": [";
+  for (std::size_t i = 0; i < seqs.size(); ++i) rule << (i ? ", " : "") << seqs[i];
+  rule << "], \"pair_distance\": [" << o.pair_distance.first << ", " << o.pair_distance.second
+       << "], \"pair_stride\": " << o.pair_stride << ",\n";
+  set.pair_rule = rule.str();
+  if (set.pairs.empty()) {
+    std::ostringstream msg;
+    msg << "no scan pairs " << o.pair_distance.first << ".." << o.pair_distance.second << " m apart in '" << o.dataset
+        << "'";
+    throw InputError(msg.str());
+  }
+  return set;
+}
+
+PairSet match_pairs(const Options& o) {
+  PairSet set;
+  for (const auto& b : o.benchmarks) set.benchmarks += (set.benchmarks.empty() ? "" : ",") + b;
+  std::vector<eval::Fragment> fragments;
+  for (const std::string& bench : o.benchmarks) {
+    if (!fs::exists(fs::path(o.dataset) / "gt_result" / bench)) continue;
+    const eval::Dataset d = eval::load_3dmatch(o.dataset, bench);
+    for (const auto& p : d.pairs) set.pairs.push_back(p);
+    for (const auto& f : d.fragments) fragments.push_back(f);
+  }
+  if (set.pairs.empty())
+    throw InputError("no gt pairs found under '" + o.dataset + "/gt_result' for " + set.benchmarks);
+  set_fragments(set, fragments);
+  return set;
+}
+
+struct ExportCounts {
+  std::size_t used_pairs = 0, skipped = 0, samples = 0;
+};
+
+// Samples this part's pairs into the shards, with progress on stderr.
+ExportCounts export_pairs(const Options& o, const PatchPairConfig& cfg, const PairSet& set, const ExportPart& part,
+                          ShardWriter& writer, const Stopwatch& watch) {
   std::map<std::pair<std::string, int>, Points> cache;  // a scene's fragments are reused by many pairs
   std::string cached_scene;
   auto cloud_of = [&](const std::string& scene, int id) -> const Points& {
@@ -190,43 +201,46 @@ int run(int argc, char** argv) {
     }
     auto it = cache.find({scene, id});
     if (it == cache.end())
-      it = cache.emplace(std::make_pair(scene, id), load_cloud(fragment_path.at({scene, id}), 10).points).first;
+      it = cache.emplace(std::make_pair(scene, id), load_cloud(set.fragment_path.at({scene, id}), 10).points).first;
     return it->second;
   };
-
-  Stopwatch watch;
-  std::size_t samples = 0, used_pairs = 0, skipped = 0;
+  ExportCounts c;
   const std::size_t total =
-      max_pairs > 0 ? std::min<std::size_t>(pairs.size(), static_cast<std::size_t>(max_pairs)) : pairs.size();
+      o.max_pairs > 0 ? std::min(set.pairs.size(), static_cast<std::size_t>(o.max_pairs)) : set.pairs.size();
   const std::size_t mine = part.active() ? (total + part.count - 1 - part.index) / part.count : total;
   std::size_t done = 0;
   for (std::size_t k = 0; k < total; ++k) {
     if (!part.contains(k)) continue;  // another part's pair; pair k's seed is mix_seed(seed, k) in every part
-    const eval::GtPair& p = pairs[k];
-    if (!fragment_path.count({p.scene, p.target}) || !fragment_path.count({p.scene, p.source})) {
-      ++skipped;
+    const eval::GtPair& p = set.pairs[k];
+    if (!set.fragment_path.count({p.scene, p.target}) || !set.fragment_path.count({p.scene, p.source})) {
+      ++c.skipped;
       std::cerr << "  skipping " << p.scene << " " << p.target << "-" << p.source << ": fragment missing\n";
       continue;
     }
-    const std::uint64_t pair_seed = mix_seed(seed, k);
+    const std::uint64_t pair_seed = mix_seed(o.seed, k);
     const Points target = augment_fragment(cloud_of(p.scene, p.target), cfg.augment, mix_seed(pair_seed, 10));
     const Points source = augment_fragment(cloud_of(p.scene, p.source), cfg.augment, mix_seed(pair_seed, 11));
-    const PatchPairs pp = sample_patch_pairs(target, source, p.T_gt, cfg, pair_seed, threads);
+    const PatchPairs pp = sample_patch_pairs(target, source, p.T_gt, cfg, pair_seed, o.threads);
     writer.add(pp, static_cast<int>(k));
-    samples += static_cast<std::size_t>(pp.count);
-    ++used_pairs;
+    c.samples += static_cast<std::size_t>(pp.count);
+    ++c.used_pairs;
     const double el = watch.seconds();
     ++done;
-    std::cerr << "\r[" << done << "/" << mine << "] " << samples << " samples, " << std::fixed << std::setprecision(0)
+    std::cerr << "\r[" << done << "/" << mine << "] " << c.samples << " samples, " << std::fixed << std::setprecision(0)
               << el << " s elapsed, ETA " << el / done * (mine - done) << " s   " << std::flush;
   }
   writer.flush();
   std::cerr << "\n";
+  return c;
+}
 
+// index.json up to the part line: the dataset, the pair rule, the grid and every sampling parameter.
+std::string index_head(const Options& o, const PatchPairConfig& cfg, const VoxelConfig& vc, const PairSet& set,
+                       bool kitti) {
   std::ostringstream head;
-  head << "{\n  \"format\": 1,\n  \"dataset\": " << json_quoted(root)
-       << ",\n  \"benchmarks\": " << json_quoted(benchmarks) << ",\n"
-       << pair_rule.str() << "  \"seed\": " << seed << ",\n  \"grid\": {\"channels\": " << vc.channels()
+  head << "{\n  \"format\": 1,\n  \"dataset\": " << json_quoted(o.dataset)
+       << ",\n  \"benchmarks\": " << json_quoted(set.benchmarks) << ",\n"
+       << set.pair_rule << "  \"seed\": " << o.seed << ",\n  \"grid\": {\"channels\": " << vc.channels()
        << ", \"n_r\": " << vc.n_r << ", \"n_theta\": " << vc.n_theta << ", \"n_phi\": " << vc.n_phi
        << ", \"msf\": " << (vc.msf ? "true" : "false") << ", \"radius\": " << vc.radius
        << ", \"points_per_patch\": " << cfg.spheroid.points_per_patch << "},\n"
@@ -241,9 +255,37 @@ int run(int argc, char** argv) {
     head << ", \"sigma_min\": " << cfg.augment.sigma_min << ", \"outlier_sigma\": " << cfg.augment.outlier_sigma
          << ", \"density_voxel_min\": " << cfg.augment.density_voxel_min;
   head << "},\n";
-  write_shard_index((out / "index.json").string(), head.str(), part, static_cast<std::size_t>(shard_size),
-                    {used_pairs, skipped, samples}, writer.shards());
-  std::cout << "wrote " << samples << " samples from " << used_pairs << " pairs in " << writer.shards().size()
+  return head.str();
+}
+
+int run(int argc, char** argv) {
+  Options o;
+  cli::Parser parser("spherenet_patches", "--dataset DIR --out DIR [options]", kAbout);
+  declare(parser, o);
+  if (!parser.parse(argc, argv, std::cout)) return 0;
+  parser.write_config_if_requested();
+  if (o.merge) return run_merge(parser, o);
+  const ExportPart part = part_of(parser, o);
+  check_options(o);
+  const fs::path out = export_root(o.out, part);
+  const PatchPairConfig cfg = pair_config(parser, o);
+  const fs::path root = o.dataset;
+  const bool kitti = o.layout == "kitti" ||
+                     (o.layout == "auto" && fs::is_directory(root / "poses") && fs::is_directory(root / "sequences"));
+  VoxelConfig vc = cfg.spheroid.voxel;
+  vc.radius = cfg.spheroid.radius;
+  vc.validate();
+  const PairSet set = kitti ? kitti_pairs(o) : match_pairs(o);
+
+  fs::create_directories(out);
+  ShardWriter writer(out.string(), static_cast<std::size_t>(o.shard_size),
+                     {static_cast<std::size_t>(vc.channels()), static_cast<std::size_t>(vc.radial_bins_out()),
+                      static_cast<std::size_t>(vc.n_theta), static_cast<std::size_t>(vc.n_phi)});
+  Stopwatch watch;
+  const ExportCounts c = export_pairs(o, cfg, set, part, writer, watch);
+  write_shard_index((out / "index.json").string(), index_head(o, cfg, vc, set, kitti), part,
+                    static_cast<std::size_t>(o.shard_size), {c.used_pairs, c.skipped, c.samples}, writer.shards());
+  std::cout << "wrote " << c.samples << " samples from " << c.used_pairs << " pairs in " << writer.shards().size()
             << " shards to " << out.string() << " (" << std::fixed << std::setprecision(1) << watch.seconds()
             << " s)\n";
   return 0;

@@ -57,11 +57,45 @@ ScalarType scalar_of(const MalformedFile& fail, const PcdField& f) {
   return it->second;
 }
 
-// Reads the header lines up to and including DATA and checks them against each other.
-PcdHeader parse_header(const MalformedFile& fail, const std::string& bytes) {
-  PcdHeader h;
+// What the header lines say before they are checked against each other.
+struct PcdLines {
   std::vector<std::string> sizes, types, counts;
   bool have_fields = false, have_width = false, have_points = false;
+};
+
+// One header line (its words: key, args) into `h` / `lines`.
+void apply_header_line(const MalformedFile& fail, const std::vector<std::string>& w, const std::string& line,
+                       PcdHeader& h, PcdLines& lines) {
+  const std::string& key = w[0];
+  const std::vector<std::string> args(w.begin() + 1, w.end());
+  if (key == "VERSION" || key == "VIEWPOINT") return;  // any version with these keys; the viewpoint moves no point
+  if (key == "FIELDS" || key == "COLUMNS") {
+    lines.have_fields = true;
+    for (const auto& name : args) h.fields.push_back(PcdField{name});
+  } else if (key == "SIZE") {
+    lines.sizes = args;
+  } else if (key == "TYPE") {
+    lines.types = args;
+  } else if (key == "COUNT") {
+    lines.counts = args;
+  } else if (key == "WIDTH" && args.size() == 1) {
+    h.width = parse_count(fail, key, args[0]);
+    lines.have_width = true;
+  } else if (key == "HEIGHT" && args.size() == 1) {
+    h.height = parse_count(fail, key, args[0]);
+  } else if (key == "POINTS" && args.size() == 1) {
+    h.points = parse_count(fail, key, args[0]);
+    lines.have_points = true;
+  } else if (key == "DATA" && args.size() == 1) {
+    h.data = args[0];
+  } else {
+    fail("unexpected header line '" + printable(line) + "' (not a PCD header?)");
+  }
+}
+
+// The header lines up to and including DATA; h.body is then the first data byte.
+PcdLines read_header_lines(const MalformedFile& fail, const std::string& bytes, PcdHeader& h) {
+  PcdLines lines;
   std::size_t pos = 0;
   for (int line_no = 0; h.data.empty(); ++line_no) {
     if (pos >= bytes.size() || line_no > 1000) fail("no DATA line in the header");
@@ -70,51 +104,34 @@ PcdHeader parse_header(const MalformedFile& fail, const std::string& bytes) {
     pos = eol == std::string::npos ? bytes.size() : eol + 1;
     const std::vector<std::string> w = words(line);
     if (w.empty() || w[0][0] == '#') continue;
-    const std::string& key = w[0];
-    const std::vector<std::string> args(w.begin() + 1, w.end());
-    if (key == "VERSION" || key == "VIEWPOINT") {
-      continue;  // any version whose header has these keys; the viewpoint does not move points (as PCL)
-    } else if (key == "FIELDS" || key == "COLUMNS") {
-      have_fields = true;
-      for (const auto& name : args) h.fields.push_back(PcdField{name});
-    } else if (key == "SIZE") {
-      sizes = args;
-    } else if (key == "TYPE") {
-      types = args;
-    } else if (key == "COUNT") {
-      counts = args;
-    } else if (key == "WIDTH" && args.size() == 1) {
-      h.width = parse_count(fail, key, args[0]);
-      have_width = true;
-    } else if (key == "HEIGHT" && args.size() == 1) {
-      h.height = parse_count(fail, key, args[0]);
-    } else if (key == "POINTS" && args.size() == 1) {
-      h.points = parse_count(fail, key, args[0]);
-      have_points = true;
-    } else if (key == "DATA" && args.size() == 1) {
-      h.data = args[0];
-    } else {
-      fail("unexpected header line '" + printable(line) + "' (not a PCD header?)");
-    }
+    apply_header_line(fail, w, line, h, lines);
   }
   h.body = pos;
-  if (!have_fields || h.fields.empty()) fail("no FIELDS");
-  if (sizes.size() != h.fields.size() || types.size() != h.fields.size())
+  return lines;
+}
+
+void check_header_lines(const MalformedFile& fail, const PcdLines& lines, PcdHeader& h) {
+  if (!lines.have_fields || h.fields.empty()) fail("no FIELDS");
+  if (lines.sizes.size() != h.fields.size() || lines.types.size() != h.fields.size())
     fail("FIELDS, SIZE and TYPE have different lengths");
-  if (!counts.empty() && counts.size() != h.fields.size()) fail("FIELDS and COUNT have different lengths");
-  if (!have_width) fail("no WIDTH");
+  if (!lines.counts.empty() && lines.counts.size() != h.fields.size()) fail("FIELDS and COUNT have different lengths");
+  if (!lines.have_width) fail("no WIDTH");
   if (h.data != "ascii" && h.data != "binary" && h.data != "binary_compressed")
     fail("DATA '" + printable(h.data) + "' (expected ascii, binary or binary_compressed)");
   const std::uint64_t organised = h.width * h.height;  // each < 1e12: no overflow
-  if (!have_points) h.points = organised;
+  if (!lines.have_points) h.points = organised;
   if (h.points != organised)
     fail("POINTS " + std::to_string(h.points) + " is not WIDTH x HEIGHT = " + std::to_string(organised));
+}
+
+// Each field's size, type, count and offset, and where x, y and z are.
+void lay_out_fields(const MalformedFile& fail, const PcdLines& lines, PcdHeader& h) {
   for (std::size_t i = 0; i < h.fields.size(); ++i) {
     PcdField& f = h.fields[i];
-    f.size = static_cast<std::size_t>(parse_count(fail, "SIZE", sizes[i]));
-    if (types[i].size() != 1) fail("TYPE '" + printable(types[i]) + "'");
-    f.type = types[i][0];
-    f.count = counts.empty() ? 1 : static_cast<std::size_t>(parse_count(fail, "COUNT", counts[i]));
+    f.size = static_cast<std::size_t>(parse_count(fail, "SIZE", lines.sizes[i]));
+    if (lines.types[i].size() != 1) fail("TYPE '" + printable(lines.types[i]) + "'");
+    f.type = lines.types[i][0];
+    f.count = lines.counts.empty() ? 1 : static_cast<std::size_t>(parse_count(fail, "COUNT", lines.counts[i]));
     if (f.count == 0 || f.count > 100000)
       fail("COUNT " + std::to_string(f.count) + " of field '" + printable(f.name) + "'");
     f.scalar = scalar_of(fail, f);
@@ -129,6 +146,14 @@ PcdHeader parse_header(const MalformedFile& fail, const std::string& bytes) {
     if (index < 0) fail(std::string("no '") + name + "' field");
     if (h.fields[static_cast<std::size_t>(index)].count != 1) fail(std::string("field '") + name + "' has COUNT != 1");
   }
+}
+
+// Reads the header lines up to and including DATA and checks them against each other.
+PcdHeader parse_header(const MalformedFile& fail, const std::string& bytes) {
+  PcdHeader h;
+  const PcdLines lines = read_header_lines(fail, bytes, h);
+  check_header_lines(fail, lines, h);
+  lay_out_fields(fail, lines, h);
   return h;
 }
 
