@@ -116,7 +116,7 @@ std::vector<std::string> split_list(const std::string& text) {
 
 namespace {
 
-// Prints the help as before CLI11: "usage: APP SYNOPSIS", the about text, the sections, the epilog.
+// The apps' help layout: "usage: APP SYNOPSIS", the about text, the sections, the epilog.
 class HelpFormatter : public CLI::Formatter {
  public:
   explicit HelpFormatter(std::string usage) : usage_(std::move(usage)) { column_width(28); }
@@ -138,7 +138,7 @@ class HelpFormatter : public CLI::Formatter {
   std::string usage_;
 };
 
-// A value for the config file that CLI11's reader gives back unchanged: quoted unless a plain number.
+// A text value for the config file, quoted so that CLI11's reader gives it back unchanged.
 std::string config_quoted(const std::string& flag, const std::string& value) {
   // The reader cuts a value at '#' (its comment mark), even inside quotes, and reads one line.
   if (value.find_first_of("#\n\r") != std::string::npos)
