@@ -104,6 +104,7 @@ add_library(spherenet_cli STATIC apps/cli_args.cpp apps/pipeline_flags.cpp)
 target_include_directories(spherenet_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/apps)
 target_link_libraries(spherenet_cli PUBLIC spherenet)
 spherenet_set_warnings(spherenet_cli)
+target_compile_definitions(spherenet_cli PRIVATE SPHERENET_VERSION="${PROJECT_VERSION}")
 
 # The include layering of the apps: each may use only the modules it links (cli_args and pipeline_flags
 # are core-only), so spherenet_register stays a core-only program.
