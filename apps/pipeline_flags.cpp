@@ -3,6 +3,9 @@
 
 #include <spherenet/registration/registrar.hpp>
 
+#include <iomanip>
+#include <sstream>
+
 namespace spherenet::cli {
 namespace {
 
@@ -65,12 +68,12 @@ void declare_free_space_flags(Parser& p, FreeSpaceConfig& f) {
 void declare_describe_flags(Parser& p, PipelineOptions& o) {
   RegistrarConfig& c = o.config;
   p.option("--voxel", c.keypoint_voxel_size, off_or(1e-4, 1e3),
-           "scnn: sample keypoints on a copy downsampled to this voxel (m) [R/6]; 0 = on the full cloud");
+           "scnn: sample keypoints on a copy downsampled to this voxel (m; R / 6 unless given); 0 = on the full cloud");
   p.option("--voxel-min-points", c.keypoint_voxel_min_points, 0, 1000000,
            "scnn: a voxel of that copy needs this many points (0: from the cloud's density, up to 3, so stray "
            "points are not keypoints; 1: every voxel)");
   p.option("--fpfh-voxel", c.fpfh.voxel_size, between(1e-4, 1e3),
-           "fpfh: voxel of the surface (m) [R/6]; radii are 2x (normals) and 5x (FPFH) this");
+           "fpfh: voxel of the surface (m; R / 6 unless given); radii are 2x (normals) and 5x (FPFH) this");
   p.option("--fpfh-voxel-min-points", c.fpfh.surface_min_points, 0, 1000000,
            "fpfh: a voxel of the surface needs this many points (1: every voxel, the classic baseline; 0: from the "
            "cloud's density, so stray points are left out)");
@@ -98,9 +101,9 @@ void declare_trust_flags(Parser& p, TrustRule& t) {
   p.option("--min-inlier-ratio", t.min_inlier_ratio, between(0.0, 1.0),
            "trust rule: those matches / all correspondences at least this");
   p.option("--trust-distance", t.inlier_distance, between(1e-4, 1e3),
-           "trust rule: the match distance it counts at (m) [R/6]; independent of --threshold");
+           "trust rule: the match distance it counts at (m; R / 6 unless given); independent of --threshold");
   p.option("--min-spread", t.min_spread, between(0.0, 1e3),
-           "trust rule: smallest principal std of the matches (m) [R/3]; collinear/coplanar sets fail");
+           "trust rule: smallest principal std of the matches (m) (R / 3 unless given); collinear/coplanar sets fail");
   p.option("--max-free-space-share", t.max_free_space_share, between(0.0, 1.0),
            "trust rule (opt-in; 1 = off): where the free-space re-ranking ran, the pose's share in the other "
            "sensor's free space at most this");
@@ -113,7 +116,7 @@ void declare_estimate_choice_flags(Parser& p, PipelineOptions& o) {
            "mac: maximal cliques verified over the top-3 candidates, RANSAC as fallback; ransac: PCL RANSAC "
            "(default mac, ransac at street scale)");
   p.option("--threshold", o.config.ransac.inlier_threshold, between(1e-4, 1e3),
-           "inlier threshold (m) of the estimators and verifiers [R/6]");
+           "inlier threshold (m) of the estimators and verifiers (R / 6 unless given)");
 }
 
 void declare_pipeline_flags(Parser& p, PipelineOptions& o) {
@@ -124,7 +127,7 @@ void declare_pipeline_flags(Parser& p, PipelineOptions& o) {
            "outdoor (LiDAR) 2.0 m");
   p.option("--radius", o.radius, "R|auto",
            "support radius R of the descriptor (m); every distance default follows it unless given explicitly. "
-           "auto: from the smaller cloud's extent, the model's own R unless the data is more than 2x off [auto]");
+           "auto: from the smaller cloud's extent, the model's own R unless the data is more than 2x off");
   p.choice("--descriptor", o.descriptor, {"scnn", "fpfh"}, "scnn: the SphereNet model; fpfh: the classic baseline");
   p.option("--model", c.model_path, "FILE",
            "SphereNet TorchScript model (default: the bundled model trained nearest the run's scale)");
@@ -137,11 +140,11 @@ void declare_pipeline_flags(Parser& p, PipelineOptions& o) {
 }
 
 void declare_expert_flags(Parser& p, PipelineOptions& o) {
-  p.section("describe (expert)");
+  p.expert_section("describe");
   declare_describe_flags(p, o);
-  p.section("match and estimate (expert)");
+  p.expert_section("match and estimate");
   declare_estimate_detail_flags(p, o);
-  p.section("trust rule (expert)");
+  p.expert_section("trust rule");
   declare_trust_flags(p, o.config.trust);
 }
 
@@ -166,6 +169,33 @@ ExplicitSettings explicit_settings(const Parser& p) {
   g.estimator = p.given("--estimator");
   g.verify_top_k = p.given("--verify-top-k");
   return g;
+}
+
+namespace {
+
+// A float as text that reads back to the same float.
+std::string exact_text(float value) {
+  std::ostringstream os;
+  os << std::setprecision(9) << value;
+  return os.str();
+}
+
+}  // namespace
+
+void adopt_config(const RegistrarConfig& c, PipelineOptions& o) {
+  o.config = c;
+  o.descriptor = to_string(c.descriptor);
+  o.estimator = to_string(c.estimator);
+  o.front_end = front_end_name(c.front_end);
+  o.bf16 = c.inference.bf16;
+  o.fp32 = !c.inference.bf16;
+  o.no_mutual = !c.matcher.mutual;
+}
+
+void adopt_resolved(const RunSetup& setup, PipelineOptions& o) {
+  adopt_config(setup.config, o);
+  o.radius = exact_text(setup.scale.radius);
+  o.preset.clear();
 }
 
 RunRequest run_request(const Parser& p, PipelineOptions& o) {

@@ -35,6 +35,11 @@ void declare_expert_flags(Parser& p, PipelineOptions& o);
 void finish_pipeline(PipelineOptions& o);
 /// Which scale-dependent settings were given (on the command line or in --config).
 ExplicitSettings explicit_settings(const Parser& p);
+/// The flags' variables set to `config` (choices as their texts).
+void adopt_config(const RegistrarConfig& config, PipelineOptions& o);
+/// The flags' variables set to what the library resolved (scale, model, every distance), so that
+/// --write-config writes the run's own settings (R as a number): --config of that file repeats the run.
+void adopt_resolved(const RunSetup& setup, PipelineOptions& o);
 /// finish_pipeline, then the library's request: config, explicit settings and the scale asked for.
 RunRequest run_request(const Parser& p, PipelineOptions& o);
 

@@ -153,6 +153,8 @@ int run(int argc, char** argv) {
   finish(o);
   // One scale for every distance; the settings given explicitly keep their values (the library's rule).
   if (o.radius > 0.f) o.config.registrar = scaled_config(o.config.registrar, o.radius, cli::explicit_settings(parser));
+  cli::adopt_config(o.config.registrar, o.pipeline);  // --write-config: the scaled settings
+  parser.write_config_if_requested();
   check_config(o.config);  // the library's own rules, so that whatever they add fails here, before any work
   const BenchmarkConfig& cfg = o.config;
   // A run can take hours: find out now, not at the end, that its results could not be written.

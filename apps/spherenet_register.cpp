@@ -214,6 +214,8 @@ int run(int argc, char** argv) {
   run.target = read_input(run.target_path);
   run.load_seconds = run.total.seconds();
   run.setup = prepare_run(request, run.source.points, run.target.points);
+  cli::adopt_resolved(run.setup, o.pipeline);
+  parser.write_config_if_requested();
   const Registrar registrar(run.setup.config, run.setup.model);
   run.result = registrar.align(run.source.points, run.target.points);
   if (run.have_gt && run.result.converged) run.error = gt_error(T_gt, run.result);
