@@ -198,16 +198,25 @@ void adopt_resolved(const RunSetup& setup, PipelineOptions& o) {
   o.preset.clear();
 }
 
-RunRequest run_request(const Parser& p, PipelineOptions& o) {
+RegistrationOptions registration_options(const Parser& p, PipelineOptions& o) {
   finish_pipeline(o);
-  RunRequest r;
-  r.config = o.config;
-  r.given = explicit_settings(p);
-  r.scale.preset = o.preset;
+  RegistrationOptions r;
+  const RegistrarConfig& c = o.config;
+  r.descriptor = c.descriptor;
+  r.preset = o.preset;
   if (o.radius != "auto") {
     if (!o.preset.empty()) throw InputError("--preset and --radius exclude each other");
-    r.scale.radius = static_cast<float>(parse_real("--radius", o.radius, between(1e-4, 1e3)));
+    r.radius = static_cast<float>(parse_real("--radius", o.radius, between(1e-4, 1e3)));
   }
+  r.model_path = c.model_path;
+  r.num_keypoints = c.num_keypoints;
+  if (p.given("--estimator")) r.estimator = c.estimator;
+  if (p.given("--threshold")) r.inlier_threshold = c.ransac.inlier_threshold;
+  r.refine_icp = c.refine_icp;
+  r.seed = c.seed;
+  r.num_threads = c.num_threads;
+  r.advanced = c;
+  r.given = explicit_settings(p);
   return r;
 }
 

@@ -12,7 +12,7 @@
 
 namespace spherenet::cli {
 
-/// The registration settings as the flags give them; run_request() turns them into the library's request.
+/// The registration settings as the flags give them; registration_options() turns them into the library's.
 struct PipelineOptions {
   RegistrarConfig config;
   std::string descriptor = "scnn";
@@ -40,7 +40,8 @@ void adopt_config(const RegistrarConfig& config, PipelineOptions& o);
 /// The flags' variables set to what the library resolved (scale, model, every distance), so that
 /// --write-config writes the run's own settings (R as a number): --config of that file repeats the run.
 void adopt_resolved(const RunSetup& setup, PipelineOptions& o);
-/// finish_pipeline, then the library's request: config, explicit settings and the scale asked for.
-RunRequest run_request(const Parser& p, PipelineOptions& o);
+/// finish_pipeline, then the library's user tier: the user-level choices, the expert settings in `advanced`
+/// and which of those were given.
+RegistrationOptions registration_options(const Parser& p, PipelineOptions& o);
 
 }  // namespace spherenet::cli

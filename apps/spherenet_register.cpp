@@ -199,21 +199,21 @@ int run(int argc, char** argv) {
                      "Estimates T_target_source, the rigid transform that maps SOURCE points into TARGET's frame.");
   declare(parser, o);
   if (!parser.parse(argc, argv, std::cout)) return kOk;
-  const RunRequest request = cli::run_request(parser, o.pipeline);
+  const RegistrationOptions options = cli::registration_options(parser, o.pipeline);
   // Read everything the run needs before the slow part, so a typo fails fast.
   Run run;
   run.have_gt = !o.gt.empty();
   const Eigen::Matrix4d T_gt = run.have_gt ? load_matrix4(o.gt) : Eigen::Matrix4d::Identity();
   if (!o.output.empty()) cli::check_writable(o.output, "--output");
   if (!o.aligned.empty()) cli::check_writable(o.aligned, "--aligned");
-  if (parser.given("--model") && request.config.descriptor == DescriptorKind::Fpfh)
+  if (parser.given("--model") && options.descriptor == DescriptorKind::Fpfh)
     std::cerr << "spherenet_register: warning: --model is ignored with --descriptor fpfh\n";
   run.source_path = o.clouds[0];
   run.target_path = o.clouds[1];
   run.source = read_input(run.source_path);
   run.target = read_input(run.target_path);
   run.load_seconds = run.total.seconds();
-  run.setup = prepare_run(request, run.source.points, run.target.points);
+  run.setup = prepare_run(options, run.source.points, run.target.points);
   cli::adopt_resolved(run.setup, o.pipeline);
   parser.write_config_if_requested();
   const Registrar registrar(run.setup.config, run.setup.model);

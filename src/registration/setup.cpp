@@ -58,18 +58,49 @@ std::string choose_bundled_model(const ScaleRequest& request, const PointsD& sou
   return paths[static_cast<std::size_t>(nearest_model_radius(wanted, radii))];
 }
 
-RunSetup prepare_run(const RunRequest& request, const PointsD& source, const PointsD& target) {
-  check_scale_request(request.scale);
+namespace {
+
+// The user tier's choices over the expert settings; those the user set count as given.
+RegistrarConfig user_config(const RegistrationOptions& o, ExplicitSettings& given) {
+  RegistrarConfig c = o.advanced;
+  c.descriptor = o.descriptor;
+  c.model_path = o.model_path;
+  c.num_keypoints = o.num_keypoints;
+  c.refine_icp = o.refine_icp;
+  c.seed = o.seed;
+  c.num_threads = o.num_threads;
+  if (o.estimator) {
+    c.estimator = *o.estimator;
+    given.estimator = true;
+  }
+  if (o.inlier_threshold > 0.f) {
+    c.ransac.inlier_threshold = o.inlier_threshold;
+    given.inlier_threshold = true;
+  }
+  return c;
+}
+
+}  // namespace
+
+RunSetup prepare_run(const RegistrationOptions& options, const PointsD& source, const PointsD& target) {
+  const ScaleRequest request{options.radius, options.preset};
+  check_scale_request(request);
+  ExplicitSettings given = options.given;
+  RegistrarConfig user = user_config(options, given);
   RunSetup setup;
-  RegistrarConfig user = request.config;
   if (user.descriptor == DescriptorKind::Scnn) {
-    if (user.model_path.empty()) user.model_path = choose_bundled_model(request.scale, source, target);
+    if (user.model_path.empty()) user.model_path = choose_bundled_model(request, source, target);
     setup.model = Registrar::load_model(user);
   }
   const float model_radius = setup.model ? setup.model->info().spheroid.radius : kReferenceRadius;
-  setup.scale = resolve_scale(request.scale, source, target, model_radius);
-  setup.config = scaled_config(user, setup.scale.radius, request.given);
+  setup.scale = resolve_scale(request, source, target, model_radius);
+  setup.config = scaled_config(user, setup.scale.radius, given);
   return setup;
+}
+
+RegistrationResult register_clouds(const PointsD& source, const PointsD& target, const RegistrationOptions& options) {
+  const RunSetup setup = prepare_run(options, source, target);
+  return Registrar(setup.config, setup.model).align(source, target);
 }
 
 }  // namespace spherenet

@@ -5,11 +5,13 @@
 //   2. the scale: R from --radius, a preset, or the data (auto), and every distance that follows R
 //      (apply_scale; the street-scale estimator and verification)
 //   3. the settings the user gave explicitly (a flag or a config key) keep their values
-// The apps only map options onto RunRequest; the library decides.
+// The apps only map options onto RegistrationOptions; the library decides.
 #include <spherenet/registration/registrar.hpp>
 #include <spherenet/registration/scale.hpp>
 
+#include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
 
 namespace spherenet {
@@ -46,11 +48,23 @@ ScaleChoice resolve_scale(const ScaleRequest& request, const PointsD& source, co
 /// one model is installed (loading then takes the default or says none is there).
 std::string choose_bundled_model(const ScaleRequest& request, const PointsD& source, const PointsD& target);
 
-/// A user's request for one pair.
-struct RunRequest {
-  RegistrarConfig config;  ///< defaults plus the user's settings (model_path empty: a bundled model)
-  ExplicitSettings given;  ///< which scale-dependent settings the user set
-  ScaleRequest scale;
+/// The user tier of the API: the few choices a user makes, with good defaults; every other setting lives
+/// in `advanced` (the stage-level config, for studies and experts). prepare_run() resolves them for a pair.
+struct RegistrationOptions {
+  DescriptorKind descriptor = DescriptorKind::Scnn;
+  std::string preset;       ///< "object", "indoor", "outdoor"; empty: auto (or `radius`)
+  float radius = 0.f;       ///< > 0: this support radius R (m); 0: auto or the preset
+  std::string model_path;   ///< SCNN model; empty: the bundled model trained nearest the run's scale
+  int num_keypoints = 5000;  ///< keypoints per cloud
+  /// empty: the scale's default (MAC; RANSAC at street scale)
+  std::optional<EstimatorKind> estimator;
+  float inlier_threshold = 0.f;  ///< > 0: the estimators' inlier threshold (m); 0: R / 6
+  bool refine_icp = false;       ///< point-to-plane ICP on the full clouds after the estimate
+  std::uint64_t seed = 42;       ///< every random choice derives from it
+  int num_threads = 0;           ///< <= 0: OMP_NUM_THREADS or all cores
+  /// Expert settings. Those that follow the scale are set from R unless marked in `given`.
+  RegistrarConfig advanced;
+  ExplicitSettings given;
 };
 
 /// Everything a registration of this pair needs, resolved once.
@@ -61,6 +75,10 @@ struct RunSetup {
 };
 
 /// Model choice and load (SCNN), scale, and the scaled config, in the order of the file comment.
-RunSetup prepare_run(const RunRequest& request, const PointsD& source, const PointsD& target);
+RunSetup prepare_run(const RegistrationOptions& options, const PointsD& source, const PointsD& target);
+
+/// One call: prepare_run, then Registrar::align on the clouds (in double, as read_cloud returns them).
+RegistrationResult register_clouds(const PointsD& source, const PointsD& target,
+                                   const RegistrationOptions& options = {});
 
 }  // namespace spherenet
