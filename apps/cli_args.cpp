@@ -204,7 +204,12 @@ Parser::Parser(std::string app, std::string synopsis, std::string about)
   a.formatter(std::make_shared<HelpFormatter>(app_ + " " + synopsis_));
 }
 
-Parser::~Parser() = default;
+// An app that has not called write_config_if_requested() yet says so rather than ignore the flag.
+Parser::~Parser() {
+  if (parsed_ && !write_config_path_.empty() && !config_written_)
+    std::cerr << app_ << ": warning: --write-config " << printable(write_config_path_)
+              << " was not written (this app does not write its settings yet)\n";
+}
 
 void Parser::section(const std::string& title) {
   impl_->group = title;
@@ -413,6 +418,7 @@ bool Parser::parse(int argc, const char* const* argv, std::ostream& out) {
     if (looks_like_flag(a)) throw InputError("unknown flag " + printable(a) + " (see --help)");
   apply_values();
   check_positionals(extras);
+  parsed_ = true;
   return true;
 }
 
@@ -473,6 +479,7 @@ bool Parser::given(const std::string& name) const {
 std::string Parser::help(bool all) {
   finish_declarations();
   for (auto& [option, title] : impl_->expert_flags) option->group(all ? title : "");
+  impl_->app.footer(epilog_);
   return impl_->app.help();
 }
 
@@ -485,7 +492,8 @@ std::string Parser::config_text() const {
   return text;
 }
 
-void Parser::write_config_if_requested() const {
+void Parser::write_config_if_requested() {
+  config_written_ = true;
   if (!write_config_path_.empty()) write_file(write_config_path_, config_text());
 }
 

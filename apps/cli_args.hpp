@@ -90,7 +90,8 @@ class Parser {
   bool parse(int argc, const char* const* argv, std::ostream& out);
   /// With --write-config FILE: writes every flag's current value to FILE in the format --config reads.
   /// Call it once the settings are final (after presets and other derived values are applied).
-  void write_config_if_requested() const;
+  /// Until an app calls it, a given --write-config is not written (the Parser warns when it is destroyed).
+  void write_config_if_requested();
   /// Whether a flag was given on the command line or in the --config file.
   bool given(const std::string& name) const;
   /// The --help text (`all`: --help-all, with the expert sections).
@@ -118,6 +119,7 @@ class Parser {
   std::unique_ptr<Impl> impl_;
   std::vector<Flag> flags_;  // in declaration order
   std::string write_config_path_;
+  bool parsed_ = false, config_written_ = false;
   std::vector<std::string>* positional_ = nullptr;
   std::size_t min_positional_ = 0, max_positional_ = 0;
   std::string positional_metavar_;

@@ -34,6 +34,7 @@ done
 syn=$bin/spherenet_synth
 check "synth outdoor help" 0 "$syn" --mode outdoor --help
 contains "synth outdoor help" "--azimuth-steps"
+contains "synth outdoor help" "^exit codes: 0 ok"  # the epilog, after the flags
 check "synth negative count" 2 "$syn" --out "$tmp/syn" --scenes -1
 contains "synth negative count" "--scenes"
 check "synth NaN" 2 "$syn" --out "$tmp/syn" --voxel nan
@@ -339,6 +340,11 @@ if grep -q "verification of the best" "$tmp/out"; then fail=$((fail + 1)); echo 
 check "radius with explicit threshold" 0 "$reg" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --descriptor fpfh \
   --keypoints 500 --radius 0.6 --threshold 0.07
 contains "radius with explicit threshold" "scale: R = 0.600 m (--radius); inlier threshold 0.070 m, FPFH voxel 0.100 m"
+# A value from --config is as explicit as one on the command line: the radius does not move it either.
+printf '# settings\nthreshold = 0.07\n' >"$tmp/threshold.toml"
+check "radius with threshold from --config" 0 "$reg" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --descriptor fpfh \
+  --keypoints 500 --radius 0.6 --config "$tmp/threshold.toml"
+contains "radius with threshold from --config" "inlier threshold 0.070 m, FPFH voxel 0.100 m"
 # SCNN keypoints come from a voxel copy at R/6 that follows --radius; --voxel wins, 0 = the full cloud.
 check "scnn keypoint voxel" 0 "$reg" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --keypoints 300 --radius 0.6
 contains "scnn keypoint voxel" "keypoints from a 0.100 m voxel copy"
