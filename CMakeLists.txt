@@ -57,9 +57,27 @@ spherenet_add_module(NAME core TARGET spherenet
     src/registration/registrar.cpp src/registration/result_json.cpp src/registration/scale.cpp
     src/util/json.cpp src/util/npy.cpp src/util/paths.cpp src/util/png.cpp src/util/text.cpp
     src/util/job_part.cpp src/util/threads.cpp
-  PRIVATE_LINKS spherenet_pcl_deps spherenet_torch_deps ZLIB::ZLIB OpenMP::OpenMP_CXX ${CMAKE_DL_LIBS}
+  PRIVATE_LINKS spherenet_pcl_deps ZLIB::ZLIB OpenMP::OpenMP_CXX ${CMAKE_DL_LIBS}
   ALLOWED io points features registration util)
 add_library(spherenet::spherenet ALIAS spherenet)
+# The SCNN descriptor's libtorch half, a plugin beside libspherenet that ScnnModel opens with dlopen on
+# first use (src/features/scnn_plugin.hpp): loading libtorch costs ~0.8 s, which no FPFH run or --help
+# should pay. Nothing links it; programs that may use SCNN depend on it so that it is built with them.
+if(SPHERENET_WITH_TORCH)
+  add_library(spherenet_scnn MODULE src/features/scnn_torch.cpp)
+  target_include_directories(spherenet_scnn PRIVATE ${PROJECT_SOURCE_DIR}/src)
+  target_link_libraries(spherenet_scnn PRIVATE spherenet spherenet_torch_deps OpenMP::OpenMP_CXX)
+  set_target_properties(spherenet_scnn PROPERTIES INSTALL_RPATH "$ORIGIN")
+  spherenet_set_warnings(spherenet_scnn)
+  set_source_files_properties(src/features/scnn_model.cpp PROPERTIES COMPILE_DEFINITIONS SPHERENET_WITH_TORCH=1)
+  install(TARGETS spherenet_scnn LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+endif()
+# spherenet_uses_scnn(<target>): <target> may load the plugin at run time, so building it builds the plugin.
+function(spherenet_uses_scnn target)
+  if(TARGET spherenet_scnn)
+    add_dependencies(${target} spherenet_scnn)
+  endif()
+endfunction()
 # The patch front end's inner loops: without errno and FP-trap semantics the compiler may use vector
 # square roots and branch-free divisions. Neither flag changes any computed value (no fast-math).
 set_source_files_properties(src/features/spherical_voxelizer.cpp src/features/lrf.cpp src/points/cell_index.cpp
@@ -108,6 +126,7 @@ function(spherenet_add_app name)
   target_link_libraries(${name} PRIVATE spherenet_cli ${ARGN})
   set_target_properties(${name} PROPERTIES INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
   spherenet_set_warnings(${name})
+  spherenet_uses_scnn(${name})
   install(TARGETS ${name} RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 endfunction()
 spherenet_add_app(spherenet_register spherenet spherenet-eval)

@@ -17,11 +17,11 @@ target_link_libraries(spherenet_pcl_deps INTERFACE ${PCL_LIBRARIES} flann::flann
 add_library(spherenet_flann_deps INTERFACE)
 target_link_libraries(spherenet_flann_deps INTERFACE flann::flann_cpp)
 
+# libtorch: linked only by the SCNN plugin (libspherenet_scnn.so), never by libspherenet or the apps.
 add_library(spherenet_torch_deps INTERFACE)
 if(SPHERENET_WITH_TORCH)
   find_package(Torch REQUIRED)
   target_link_libraries(spherenet_torch_deps INTERFACE ${TORCH_LIBRARIES})
-  target_compile_definitions(spherenet_torch_deps INTERFACE SPHERENET_WITH_TORCH=1)
 endif()
 
 # Debian's Python with torch, used only by build-time tools (test fixtures) and training.

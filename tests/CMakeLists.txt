@@ -31,6 +31,7 @@ function(spherenet_add_test test_name)
     SPHERENET_BINARY_DIR="${CMAKE_BINARY_DIR}"
     SPHERENET_FIXTURE_DIR="${SPHERENET_FIXTURE_DIR}")
   add_dependencies(${test_name} spherenet_test_fixtures)
+  spherenet_uses_scnn(${test_name})
   spherenet_set_warnings(${test_name})
   # One CTest entry per test program (not per case): loading libtorch + PCL costs seconds per process.
   add_test(NAME ${test_name} COMMAND ${test_name} --gtest_color=no)
@@ -50,6 +51,10 @@ spherenet_add_test(test_pose_verifier spherenet)
 spherenet_add_test(test_free_space spherenet)
 spherenet_add_test(test_mac_estimator spherenet)
 spherenet_add_test(test_scnn_model spherenet)
+spherenet_add_test(test_scnn_plugin spherenet)  # links libspherenet only: libtorch comes with the plugin
+if(TARGET spherenet_scnn)
+  target_compile_definitions(test_scnn_plugin PRIVATE SPHERENET_TEST_HAS_SCNN_PLUGIN=1)
+endif()
 spherenet_add_test(test_registration spherenet spherenet-eval)
 spherenet_add_test(test_scale spherenet)
 spherenet_add_test(test_metrics spherenet-eval)
@@ -81,6 +86,11 @@ set_tests_properties(layering_wrong_way PROPERTIES WILL_FAIL TRUE)
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/cli_tests.sh)
   add_test(NAME cli_tests COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_tests.sh $<TARGET_FILE_DIR:spherenet_register>
            ${PROJECT_SOURCE_DIR} ${SPHERENET_SHARED_DIR} ${SPHERENET_FIXTURE_DIR})
+endif()
+# No program of the build links libtorch, --help and FPFH runs map none, and a missing plugin is exit 2.
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/scnn_plugin_tests.sh)
+  add_test(NAME scnn_plugin_tests COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/scnn_plugin_tests.sh ${CMAKE_BINARY_DIR}
+           ${PROJECT_SOURCE_DIR})
 endif()
 # Job arrays: spherenet_synth / spherenet_patches in parts (--shard K/N) + --merge == one run, byte for byte.
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/shard_tests.sh)
