@@ -77,14 +77,8 @@ void move_file(const fs::path& from, const fs::path& to) {
   }
 }
 
-}  // namespace
-
-MergeSummary merge_dataset_parts(const std::string& out_dir) {
-  const fs::path out(out_dir);
-  std::error_code ec;
-  if (!fs::is_directory(out, ec)) throw InputError("--merge: '" + out_dir + "' is not a directory");
-
-  // The part folders: part-<k>-of-<N>, one N, every k once.
+// The part folders of `out`: part-<k>-of-<N>, one N, every k once. Returns them by k.
+std::map<int, fs::path> find_parts(const fs::path& out, const std::string& out_dir) {
   const std::regex name_rule("part-([0-9]{1,7})-of-([0-9]{1,7})");
   std::map<int, fs::path> parts;
   int count = -1;
@@ -107,11 +101,11 @@ MergeSummary merge_dataset_parts(const std::string& out_dir) {
   if (!missing.empty())
     throw InputError("--merge: parts " + missing + " of " + std::to_string(count) + " are missing in '" + out_dir +
                      "'");
-  if (fs::exists(out / "manifest.json", ec))
-    throw InputError("--merge: '" + (out / "manifest.json").string() +
-                     "' exists already (merged before, or an unsharded run wrote there)");
+  return parts;
+}
 
-  // Manifests: same parameters everywhere; part k holds the items k, k + N, ... in that order.
+// The parts' manifests: same parameters everywhere; part k holds the items k, k + N, ... in that order.
+std::vector<Manifest> read_part_manifests(const std::map<int, fs::path>& parts) {
   std::vector<Manifest> manifests;
   for (const auto& [k, dir] : parts) {
     manifests.push_back(read_manifest(dir / "manifest.json"));
@@ -119,6 +113,7 @@ MergeSummary merge_dataset_parts(const std::string& out_dir) {
       throw InputError("--merge: " + dir.filename().string() + " was made with other parameters than " +
                        parts.at(0).filename().string() + " (their manifest.json headers differ)");
   }
+  const int count = static_cast<int>(parts.size());
   std::size_t total = 0;
   for (const auto& m : manifests) total += m.items.size();
   for (int k = 0; k < count; ++k) {
@@ -128,10 +123,16 @@ MergeSummary merge_dataset_parts(const std::string& out_dir) {
                        std::to_string(manifests[k].items.size()) + " items, expected " + std::to_string(expected) +
                        " of " + std::to_string(total));
   }
+  return manifests;
+}
 
-  // Every file of every part, checked against what is already there before anything moves.
-  std::vector<std::pair<fs::path, fs::path>> moves;
-  std::vector<fs::path> folders;  // also empty ones, so that the layout is the same
+using FileMoves = std::vector<std::pair<fs::path, fs::path>>;
+
+// Every file of every part and where it goes, checked against what is already there before anything
+// moves; `folders` gets every folder of the parts (also empty ones, so that the layout is the same).
+FileMoves plan_moves(const fs::path& out, const std::map<int, fs::path>& parts, std::vector<fs::path>& folders) {
+  std::error_code ec;
+  FileMoves moves;
   for (const auto& [k, dir] : parts)
     for (const auto& entry : fs::recursive_directory_iterator(dir)) {
       const fs::path rel = fs::relative(entry.path(), dir);
@@ -149,12 +150,12 @@ MergeSummary merge_dataset_parts(const std::string& out_dir) {
   for (std::size_t i = 1; i < moves.size(); ++i)
     if (moves[i].second == moves[i - 1].second)
       throw InputError("--merge: two parts both hold '" + moves[i].second.string() + "'");
-  for (const auto& f : folders) {
-    fs::create_directories(f, ec);
-    if (ec) throw InputError("cannot create '" + f.string() + "': " + ec.message());
-  }
-  for (const auto& [from, to] : moves) move_file(from, to);
+  return moves;
+}
 
+// The whole dataset's manifest: the parts' items interleaved back into global order.
+void write_merged_manifest(const fs::path& out, const std::vector<Manifest>& manifests, std::size_t total) {
+  const std::size_t count = manifests.size();
   std::ostringstream manifest;
   manifest << manifests.front().head;
   for (std::size_t i = 0; i < total; ++i)
@@ -167,12 +168,37 @@ MergeSummary merge_dataset_parts(const std::string& out_dir) {
     os.close();
     if (!os) throw InputError("cannot write '" + tmp.string() + "'");
   }
+  std::error_code ec;
   fs::rename(tmp, out / "manifest.json", ec);
   if (ec) throw InputError("cannot write '" + (out / "manifest.json").string() + "': " + ec.message());
+}
+
+}  // namespace
+
+MergeSummary merge_dataset_parts(const std::string& out_dir) {
+  const fs::path out(out_dir);
+  std::error_code ec;
+  if (!fs::is_directory(out, ec)) throw InputError("--merge: '" + out_dir + "' is not a directory");
+  const std::map<int, fs::path> parts = find_parts(out, out_dir);
+  if (fs::exists(out / "manifest.json", ec))
+    throw InputError("--merge: '" + (out / "manifest.json").string() +
+                     "' exists already (merged before, or an unsharded run wrote there)");
+  const std::vector<Manifest> manifests = read_part_manifests(parts);
+  std::size_t total = 0;
+  for (const auto& m : manifests) total += m.items.size();
+
+  std::vector<fs::path> folders;
+  const FileMoves moves = plan_moves(out, parts, folders);
+  for (const auto& f : folders) {
+    fs::create_directories(f, ec);
+    if (ec) throw InputError("cannot create '" + f.string() + "': " + ec.message());
+  }
+  for (const auto& [from, to] : moves) move_file(from, to);
+  write_merged_manifest(out, manifests, total);
   for (const auto& [k, dir] : parts) fs::remove_all(dir, ec);
 
   MergeSummary s;
-  s.parts = count;
+  s.parts = static_cast<int>(parts.size());
   s.items = static_cast<int>(total);
   s.files = moves.size();
   s.generator = generator_of(manifests.front().head);

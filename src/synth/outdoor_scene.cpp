@@ -15,6 +15,7 @@
 #include <memory>
 #include <set>
 #include <tuple>
+#include <utility>
 
 namespace spherenet::synth {
 
@@ -324,57 +325,61 @@ void Builder::ground_mesh(double x0, double y0, double x1, double y1) {
   sc_.counts["ground_triangles"] = static_cast<int>(m.faces.size());
 }
 
-}  // namespace
-
-OutdoorScene generate_outdoor_scene(const OutdoorSceneConfig& cfg, double route_length, std::uint64_t seed) {
-  cfg.validate();
-  if (!(route_length > 0 && route_length < 1e5)) throw InputError("route length must be in (0, 100 km)");
-  Rng rng(seed);
-  OutdoorScene sc;
-  sc.pitch = rng.uniform(cfg.min_block, cfg.max_block);
-  sc.road_width = cfg.road_width;
-  const double P = sc.pitch;
-  // terrain: the slope budget split over a long and a medium wavelength
+// The terrain: the slope budget split over a long and a medium wavelength.
+void draw_terrain(OutdoorScene& sc, Rng& rng, double slope) {
   const double l1 = rng.uniform(200.0, 400.0), l2 = rng.uniform(80.0, 160.0);
   const double th1 = rng.uniform(0.0, 2 * M_PI), th2 = rng.uniform(0.0, 2 * M_PI);
   sc.k1 = (2 * M_PI / l1) * Eigen::Vector2d(std::cos(th1), std::sin(th1));
   sc.k2 = (2 * M_PI / l2) * Eigen::Vector2d(std::cos(th2), std::sin(th2));
-  sc.a1 = 0.6 * cfg.slope / sc.k1.norm();
-  sc.a2 = 0.4 * cfg.slope / sc.k2.norm();
+  sc.a1 = 0.6 * slope / sc.k1.norm();
+  sc.a2 = 0.4 * slope / sc.k2.norm();
   sc.p1 = rng.uniform(0.0, 2 * M_PI);
   sc.p2 = rng.uniform(0.0, 2 * M_PI);
+}
 
-  // route: grid walk from (0, 0) heading +x, no U-turns
+// Undirected street edges between grid nodes (ax, ay, bx, by), the smaller node first.
+using StreetEdges = std::set<std::tuple<int, int, int, int>>;
+
+void add_street(StreetEdges& edges, int ax, int ay, int bx, int by) {
+  if (std::make_pair(ax, ay) > std::make_pair(bx, by)) {
+    std::swap(ax, bx);
+    std::swap(ay, by);
+  }
+  edges.insert({ax, ay, bx, by});
+}
+
+// The route: a grid walk from (0, 0) heading +x, no U-turns. Returns the streets to furnish: the route's
+// and every street meeting a route node (seen down the cross streets).
+StreetEdges plan_route(OutdoorScene& sc, Rng& rng, double turn_probability, double route_length) {
+  const double P = sc.pitch;
   int ix = 0, iy = 0, dx = 1, dy = 0;
-  std::set<std::tuple<int, int, int, int>> edges;  // undirected street edges to furnish
-  auto add_edge = [&](int ax, int ay, int bx, int by) {
-    if (std::make_pair(ax, ay) > std::make_pair(bx, by)) {
-      std::swap(ax, bx);
-      std::swap(ay, by);
-    }
-    edges.insert({ax, ay, bx, by});
-  };
+  StreetEdges edges;
   sc.route.nodes.emplace_back(0.0, 0.0);
-  add_edge(-1, 0, 0, 0);  // the street behind the start
+  add_street(edges, -1, 0, 0, 0);  // the street behind the start
   while (sc.route.length() < route_length + P) {
     ix += dx;
     iy += dy;
     sc.route.nodes.emplace_back(ix * P, iy * P);
-    if (rng.chance(cfg.turn_probability)) {
+    if (rng.chance(turn_probability)) {
       const int s = rng.chance(0.5) ? 1 : -1;  // rotate the heading by +-90 deg
       const int ndx = -s * dy, ndy = s * dx;
       dx = ndx;
       dy = ndy;
     }
   }
-  for (const auto& nd : sc.route.nodes) {  // every street meeting a route node: seen down the cross streets
+  for (const auto& nd : sc.route.nodes) {
     const int nx = static_cast<int>(std::lround(nd.x() / P)), ny = static_cast<int>(std::lround(nd.y() / P));
-    add_edge(nx, ny, nx + 1, ny);
-    add_edge(nx - 1, ny, nx, ny);
-    add_edge(nx, ny, nx, ny + 1);
-    add_edge(nx, ny - 1, nx, ny);
+    add_street(edges, nx, ny, nx + 1, ny);
+    add_street(edges, nx - 1, ny, nx, ny);
+    add_street(edges, nx, ny, nx, ny + 1);
+    add_street(edges, nx, ny - 1, nx, ny);
   }
+  return edges;
+}
 
+// Both sides of every street (buildings or a fence, trees, poles, cars), then the ground mesh under all.
+void furnish_streets(OutdoorScene& sc, Rng& rng, const OutdoorSceneConfig& cfg, const StreetEdges& edges) {
+  const double P = sc.pitch;
   Builder b(sc, rng, cfg);
   const double hw = 0.5 * cfg.road_width;
   double x0 = 1e30, y0 = 1e30, x1 = -1e30, y1 = -1e30;
@@ -402,6 +407,20 @@ OutdoorScene generate_outdoor_scene(const OutdoorSceneConfig& cfg, double route_
   }
   const double margin = 0.5 * P;
   b.ground_mesh(x0 - margin, y0 - margin, x1 + margin, y1 + margin);
+}
+
+}  // namespace
+
+OutdoorScene generate_outdoor_scene(const OutdoorSceneConfig& cfg, double route_length, std::uint64_t seed) {
+  cfg.validate();
+  if (!(route_length > 0 && route_length < 1e5)) throw InputError("route length must be in (0, 100 km)");
+  Rng rng(seed);
+  OutdoorScene sc;
+  sc.pitch = rng.uniform(cfg.min_block, cfg.max_block);
+  sc.road_width = cfg.road_width;
+  draw_terrain(sc, rng, cfg.slope);
+  const StreetEdges edges = plan_route(sc, rng, cfg.turn_probability, route_length);
+  furnish_streets(sc, rng, cfg, edges);
   sc.counts["street_segments"] = static_cast<int>(edges.size());
   sc.geometry.build();
   sc.reflectance.resize(sc.geometry.size(), 0.3f);

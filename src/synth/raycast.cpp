@@ -355,95 +355,118 @@ Aabb Geometry::bounds() const {
   return b;
 }
 
+namespace {
+
+using Vec3f = Eigen::Vector3f;
+
+// Intersections in a shape's local frame: ray o + t d, accepted for tmin < t < tmax. Each returns the
+// hit's t and local (unnormalised) normal.
+
+// A convex polytope, the intersection of half-spaces n.x <= w (planes: n, w) [count planes].
+bool hit_polytope(const Eigen::Vector4f* planes, int count, const Vec3f& o, const Vec3f& d, float tmin, float tmax,
+                  float& t_hit, Vec3f& n_local) {
+  float t_enter = -INFINITY, t_exit = INFINITY;
+  int enter_plane = -1;
+  for (int k = 0; k < count; ++k) {
+    const Vec3f n = planes[k].head<3>();
+    const float denom = n.dot(d);
+    const float dist = planes[k][3] - n.dot(o);
+    if (denom == 0.f) {
+      if (dist < 0.f) return false;
+      continue;
+    }
+    const float t = dist / denom;
+    if (denom < 0.f) {
+      if (t > t_enter) {
+        t_enter = t;
+        enter_plane = k;
+      }
+    } else if (t < t_exit)
+      t_exit = t;
+    if (t_enter > t_exit) return false;
+  }
+  // A ray starting inside the solid is ignored (cameras never start inside objects).
+  if (enter_plane < 0 || t_enter <= tmin || t_enter >= tmax) return false;
+  t_hit = t_enter;
+  n_local = planes[enter_plane].head<3>();
+  return true;
+}
+
+// A frustum of a cone along z, |z| <= h, radius r0 at z = -h and r1 at z = h: the side, then the caps.
+bool hit_frustum(float h, float r0, float r1, const Vec3f& o, const Vec3f& d, float tmin, float tmax, float& t_hit,
+                 Vec3f& n_local) {
+  t_hit = INFINITY;
+  const float k = (r1 - r0) / (2.f * h);
+  const float a = 0.5f * (r0 + r1);
+  const float w = a + k * o.z();
+  const float A = d.x() * d.x() + d.y() * d.y() - k * k * d.z() * d.z();
+  const float B = 2.f * (o.x() * d.x() + o.y() * d.y() - k * d.z() * w);
+  const float C = o.x() * o.x() + o.y() * o.y() - w * w;
+  if (std::fabs(A) > 1e-12f) {
+    const float disc = B * B - 4.f * A * C;
+    if (disc >= 0.f) {
+      const float sq = std::sqrt(disc);
+      const float r[2] = {(-B - sq) / (2.f * A), (-B + sq) / (2.f * A)};
+      for (float t : r) {
+        const float z = o.z() + t * d.z();
+        if (t > tmin && t < tmax && t < t_hit && z >= -h && z <= h && a + k * z >= 0.f) {
+          t_hit = t;
+          const Vec3f p = o + t * d;
+          n_local = Vec3f(p.x(), p.y(), -k * (a + k * z));
+        }
+      }
+    }
+  }
+  if (d.z() != 0.f) {  // caps
+    for (int c = 0; c < 2; ++c) {
+      const float zc = c ? h : -h, rc = c ? r1 : r0;
+      const float t = (zc - o.z()) / d.z();
+      if (t > tmin && t < tmax && t < t_hit) {
+        const Vec3f p = o + t * d;
+        if (p.x() * p.x() + p.y() * p.y() <= rc * rc) {
+          t_hit = t;
+          n_local = Vec3f(0, 0, c ? 1.f : -1.f);
+        }
+      }
+    }
+  }
+  return t_hit != INFINITY;
+}
+
+// The unit sphere (an ellipsoid's local frame).
+bool hit_unit_sphere(const Vec3f& o, const Vec3f& d, float tmin, float tmax, float& t_hit, Vec3f& n_local) {
+  const float A = d.squaredNorm(), B = 2.f * o.dot(d), C = o.squaredNorm() - 1.f;
+  const float disc = B * B - 4.f * A * C;
+  if (disc < 0.f) return false;
+  const float t = (-B - std::sqrt(disc)) / (2.f * A);  // near root only: cameras are outside
+  if (t <= tmin || t >= tmax) return false;
+  t_hit = t;
+  n_local = o + t * d;
+  return true;
+}
+
+}  // namespace
+
 bool Geometry::intersect_shape(const Shape& s, const Ray& wr, float& t_out, Eigen::Vector3f& n_out) const {
   const Eigen::Vector3f o = s.A * wr.origin + s.b;
   const Eigen::Vector3f d = s.A * wr.direction;
   const float tmin = wr.t_min, tmax = wr.t_max;
   Eigen::Vector3f n_local = Eigen::Vector3f::UnitZ();
   float t_hit = INFINITY;
+  bool hit = false;
   switch (s.kind) {
-    case Kind::Polytope: {
-      float t_enter = -INFINITY, t_exit = INFINITY;
-      int enter_plane = -1;
-      for (int k = s.plane_begin; k < s.plane_begin + s.plane_count; ++k) {
-        const Eigen::Vector3f n = planes_[k].head<3>();
-        const float denom = n.dot(d);
-        const float dist = planes_[k][3] - n.dot(o);
-        if (denom == 0.f) {
-          if (dist < 0.f) return false;
-          continue;
-        }
-        const float t = dist / denom;
-        if (denom < 0.f) {
-          if (t > t_enter) {
-            t_enter = t;
-            enter_plane = k;
-          }
-        } else if (t < t_exit)
-          t_exit = t;
-        if (t_enter > t_exit) return false;
-      }
-      // A ray starting inside the solid is ignored (cameras never start inside objects).
-      if (enter_plane < 0 || t_enter <= tmin || t_enter >= tmax) return false;
-      t_hit = t_enter;
-      n_local = planes_[enter_plane].head<3>();
+    case Kind::Polytope:
+      hit = hit_polytope(planes_.data() + s.plane_begin, s.plane_count, o, d, tmin, tmax, t_hit, n_local);
       break;
-    }
-    case Kind::Frustum: {
-      const float h = s.half_h;
-      const float k = (s.r1 - s.r0) / (2.f * h);
-      const float a = 0.5f * (s.r0 + s.r1);
-      const float w = a + k * o.z();
-      const float A = d.x() * d.x() + d.y() * d.y() - k * k * d.z() * d.z();
-      const float B = 2.f * (o.x() * d.x() + o.y() * d.y() - k * d.z() * w);
-      const float C = o.x() * o.x() + o.y() * o.y() - w * w;
-      if (std::fabs(A) > 1e-12f) {
-        const float disc = B * B - 4.f * A * C;
-        if (disc >= 0.f) {
-          const float sq = std::sqrt(disc);
-          const float r[2] = {(-B - sq) / (2.f * A), (-B + sq) / (2.f * A)};
-          for (float t : r) {
-            const float z = o.z() + t * d.z();
-            if (t > tmin && t < tmax && t < t_hit && z >= -h && z <= h && a + k * z >= 0.f) {
-              t_hit = t;
-              const Eigen::Vector3f p = o + t * d;
-              n_local = Eigen::Vector3f(p.x(), p.y(), -k * (a + k * z));
-            }
-          }
-        }
-      }
-      if (d.z() != 0.f) {  // caps
-        for (int c = 0; c < 2; ++c) {
-          const float zc = c ? h : -h, rc = c ? s.r1 : s.r0;
-          const float t = (zc - o.z()) / d.z();
-          if (t > tmin && t < tmax && t < t_hit) {
-            const Eigen::Vector3f p = o + t * d;
-            if (p.x() * p.x() + p.y() * p.y() <= rc * rc) {
-              t_hit = t;
-              n_local = Eigen::Vector3f(0, 0, c ? 1.f : -1.f);
-            }
-          }
-        }
-      }
-      if (t_hit == INFINITY) return false;
-      break;
-    }
-    case Kind::Ellipsoid: {
-      const float A = d.squaredNorm(), B = 2.f * o.dot(d), C = o.squaredNorm() - 1.f;
-      const float disc = B * B - 4.f * A * C;
-      if (disc < 0.f) return false;
-      const float t = (-B - std::sqrt(disc)) / (2.f * A);  // near root only: cameras are outside
-      if (t <= tmin || t >= tmax) return false;
-      t_hit = t;
-      n_local = o + t * d;
-      break;
-    }
+    case Kind::Frustum: hit = hit_frustum(s.half_h, s.r0, s.r1, o, d, tmin, tmax, t_hit, n_local); break;
+    case Kind::Ellipsoid: hit = hit_unit_sphere(o, d, tmin, tmax, t_hit, n_local); break;
     case Kind::Mesh: {
       Ray lr{o, d, tmin, tmax};
-      if (!s.mesh->intersect(lr, t_hit, n_local)) return false;
+      hit = s.mesh->intersect(lr, t_hit, n_local);
       break;
     }
   }
+  if (!hit) return false;
   t_out = t_hit;
   n_out = s.A.transpose() * n_local;  // inverse transpose of the local -> world map
   return true;

@@ -37,16 +37,12 @@ void DepthSensorConfig::validate() const {
 
 double depth_sigma(const DepthSensorConfig& sensor, double z) { return sensor.sigma_z_1m * z * z; }
 
-DepthImage render_depth(const Geometry& scene, const Eigen::Isometry3d& T_world_camera, const CameraIntrinsics& K,
-                        const DepthSensorConfig& sensor, std::uint64_t seed) {
-  K.validate();
-  sensor.validate();
+namespace {
+
+// The true depth (0: no hit) and the cosine of the incidence angle of every pixel's ray.
+void cast_rays(const Geometry& scene, const Eigen::Isometry3d& T_world_camera, const CameraIntrinsics& K,
+               const DepthSensorConfig& sensor, std::vector<float>& truth, std::vector<float>& cos_inc) {
   const int W = K.width, H = K.height;
-  DepthImage img;
-  img.width = W;
-  img.height = H;
-  std::vector<float> truth(static_cast<std::size_t>(W) * H, 0.f);
-  std::vector<float> cos_inc(truth.size(), 0.f);
   const Eigen::Matrix3f R = T_world_camera.rotation().cast<float>();
   const Eigen::Vector3f origin = T_world_camera.translation().cast<float>();
   // Ray casting: d = R (x, y, 1) so the hit parameter is the depth z itself.
@@ -62,6 +58,33 @@ DepthImage render_depth(const Geometry& scene, const Eigen::Isometry3d& T_world_
       cos_inc[i] = std::fabs(hit.normal.dot(ray.direction)) / ray.direction.norm();
     }
   }
+}
+
+// Depth edges (occlusion boundaries): a 4-neighbour without a return or more than edge_jump * z away.
+bool at_depth_edge(const std::vector<float>& truth, int W, int H, int u, int v, double z, double edge_jump) {
+  const int du[4] = {1, -1, 0, 0}, dv[4] = {0, 0, 1, -1};
+  for (int k = 0; k < 4; ++k) {
+    const int uu = u + du[k], vv = v + dv[k];
+    if (uu < 0 || vv < 0 || uu >= W || vv >= H) continue;
+    const double zn = truth[static_cast<std::size_t>(vv) * W + uu];
+    if (zn <= 0.0 || std::fabs(zn - z) > edge_jump * z) return true;
+  }
+  return false;
+}
+
+}  // namespace
+
+DepthImage render_depth(const Geometry& scene, const Eigen::Isometry3d& T_world_camera, const CameraIntrinsics& K,
+                        const DepthSensorConfig& sensor, std::uint64_t seed) {
+  K.validate();
+  sensor.validate();
+  const int W = K.width, H = K.height;
+  DepthImage img;
+  img.width = W;
+  img.height = H;
+  std::vector<float> truth(static_cast<std::size_t>(W) * H, 0.f);
+  std::vector<float> cos_inc(truth.size(), 0.f);
+  cast_rays(scene, T_world_camera, K, sensor, truth, cos_inc);
   const double fb = K.fx * sensor.baseline;
   const double sigma_d = sensor.sigma_z_1m * fb;  // disparity sigma giving sigma_z_1m at 1 m
   const double cos_max = std::cos(sensor.max_incidence_deg * M_PI / 180.0);
@@ -81,15 +104,8 @@ DepthImage render_depth(const Geometry& scene, const Eigen::Isometry3d& T_world_
         const double p = (cos_ramp - c) / (cos_ramp - cos_max);
         if (hash_uniform(seed, item) < p) continue;
       }
-      // depth edges (occlusion boundaries): the pattern is lost on both sides of a jump
-      bool edge = false;
-      const int du[4] = {1, -1, 0, 0}, dv[4] = {0, 0, 1, -1};
-      for (int k = 0; k < 4 && !edge; ++k) {
-        const int uu = u + du[k], vv = v + dv[k];
-        if (uu < 0 || vv < 0 || uu >= W || vv >= H) continue;
-        const double zn = truth[static_cast<std::size_t>(vv) * W + uu];
-        edge = zn <= 0.0 || std::fabs(zn - z) > sensor.edge_jump * z;
-      }
+      // the pattern is lost on both sides of a depth jump
+      const bool edge = at_depth_edge(truth, W, H, u, v, z, sensor.edge_jump);
       if (edge && hash_uniform(seed, item + 1) < sensor.edge_dropout) continue;
       if (hash_uniform(seed, item + 2) < sensor.random_dropout) continue;
       double zm = z;

@@ -253,12 +253,8 @@ class PartReader {
   std::unique_ptr<NpyReader> anchor_, positive_, points_;
 };
 
-}  // namespace
-
-PatchMergeSummary merge_patch_parts(const std::string& out_dir, std::size_t max_open_parts) {
-  const fs::path out(out_dir);
-  std::error_code ec;
-  if (!fs::is_directory(out, ec)) throw InputError("--merge: '" + out_dir + "' is not a directory");
+// The part folders of `out` by k: part-<k>-of-<N>, one N, every k once. `out` must not hold a merge yet.
+std::map<int, fs::path> find_part_dirs(const fs::path& out, const std::string& out_dir) {
   const std::regex name_rule("part-([0-9]{1,7})-of-([0-9]{1,7})");
   std::map<int, fs::path> dirs;
   int count = -1;
@@ -283,7 +279,12 @@ PatchMergeSummary merge_patch_parts(const std::string& out_dir, std::size_t max_
   if (!missing.empty())
     throw InputError("--merge: parts " + missing + " of " + std::to_string(count) + " are missing in '" + out_dir +
                      "'");
+  return dirs;
+}
 
+// The parts' indexes, all exported with the same parameters.
+std::vector<Part> read_parts(const std::map<int, fs::path>& dirs) {
+  const int count = static_cast<int>(dirs.size());
   std::vector<Part> parts;
   for (const auto& [k, dir] : dirs) {
     parts.push_back(read_part_index(k, count, dir));
@@ -292,31 +293,41 @@ PatchMergeSummary merge_patch_parts(const std::string& out_dir, std::size_t max_
       throw InputError("--merge: " + dir.filename().string() + " was exported with other parameters than " +
                        parts.front().dir.filename().string() + " (their index.json differ)");
   }
+  return parts;
+}
 
-  // Every pair's run of samples, from the pair ids; shapes checked against the index before any writing.
+// Appends the runs of shard `name` (n samples) of part `p` to `runs`, from its pair ids, after checking
+// its arrays' shapes against the index and the grid shape of the other shards (set by the first).
+void add_shard_runs(const Part& p, const std::string& name, std::size_t n, int count,
+                    std::vector<std::size_t>& grid_shape, std::vector<Run>& runs) {
+  const std::string base = (p.dir / name).string();
+  NpyReader pair(base + "_pair.npy", "<i4");
+  NpyReader a(base + "_anchor.npy", "<f2"), b(base + "_positive.npy", "<f2"), x(base + "_points.npy", "<f4");
+  const std::vector<std::size_t> g(a.shape().begin() + 1, a.shape().end());
+  if (grid_shape.empty()) grid_shape = g;
+  if (a.shape()[0] != n || b.shape() != a.shape() || x.shape() != std::vector<std::size_t>{n, 3} ||
+      pair.shape() != std::vector<std::size_t>{n} || g != grid_shape || g.size() != 4)
+    throw InputError("--merge: '" + base + "_*.npy': shapes do not match index.json");
+  const std::vector<std::int32_t> ids = pair.read_all_int32();
+  for (std::size_t i = 0; i < ids.size(); ++i) {
+    if (ids[i] < 0 || ids[i] % count != p.index)
+      throw InputError("--merge: '" + base + "_pair.npy': pair " + std::to_string(ids[i]) + " is not part " +
+                       std::to_string(p.index) + "'s");
+    if (i > 0 && ids[i] == ids[i - 1])
+      ++runs.back().count;
+    else
+      runs.push_back({ids[i], 1, p.index});
+  }
+}
+
+// Every pair's run of samples in pair order; shapes checked against the index before any writing.
+std::vector<Run> collect_runs(const std::vector<Part>& parts, std::vector<std::size_t>& grid_shape) {
+  const int count = static_cast<int>(parts.size());
   std::vector<Run> runs;
-  std::vector<std::size_t> grid_shape;
   for (const Part& p : parts) {
     std::size_t samples = 0;
     for (const auto& [name, n] : p.shards) {
-      const std::string base = (p.dir / name).string();
-      NpyReader pair(base + "_pair.npy", "<i4");
-      NpyReader a(base + "_anchor.npy", "<f2"), b(base + "_positive.npy", "<f2"), x(base + "_points.npy", "<f4");
-      const std::vector<std::size_t> g(a.shape().begin() + 1, a.shape().end());
-      if (grid_shape.empty()) grid_shape = g;
-      if (a.shape()[0] != n || b.shape() != a.shape() || x.shape() != std::vector<std::size_t>{n, 3} ||
-          pair.shape() != std::vector<std::size_t>{n} || g != grid_shape || g.size() != 4)
-        throw InputError("--merge: '" + base + "_*.npy': shapes do not match index.json");
-      const std::vector<std::int32_t> ids = pair.read_all_int32();
-      for (std::size_t i = 0; i < ids.size(); ++i) {
-        if (ids[i] < 0 || ids[i] % count != p.index)
-          throw InputError("--merge: '" + base + "_pair.npy': pair " + std::to_string(ids[i]) + " is not part " +
-                           std::to_string(p.index) + "'s");
-        if (i > 0 && ids[i] == ids[i - 1])
-          ++runs.back().count;
-        else
-          runs.push_back({ids[i], 1, p.index});
-      }
+      add_shard_runs(p, name, n, count, grid_shape, runs);
       samples += n;
     }
     if (samples != p.totals.samples)
@@ -327,12 +338,12 @@ PatchMergeSummary merge_patch_parts(const std::string& out_dir, std::size_t max_
   for (std::size_t i = 1; i < runs.size(); ++i)
     if (runs[i].pair == runs[i - 1].pair)
       throw InputError("--merge: pair " + std::to_string(runs[i].pair) + " appears twice (split or duplicated)");
+  return runs;
+}
 
-  PatchMergeSummary s;
-  s.parts = count;
-  if (grid_shape.empty()) grid_shape = {0, 0, 0, 0};
-  const std::size_t grid = grid_shape[0] * grid_shape[1] * grid_shape[2] * grid_shape[3];
-  ShardWriter writer(out_dir, parts.front().shard_size, grid_shape);
+// Copies the runs, in order, from the parts' shards into new shards of `writer`.
+void copy_runs(const std::vector<Part>& parts, const std::vector<Run>& runs, std::size_t grid,
+               std::size_t max_open_parts, ShardWriter& writer) {
   std::vector<PartReader> readers(parts.begin(), parts.end());
   for (const Run& r : runs) {
     PatchPairs pp;
@@ -344,6 +355,24 @@ PatchMergeSummary merge_patch_parts(const std::string& out_dir, std::size_t max_
     writer.add(pp, r.pair);
   }
   writer.flush();
+}
+
+}  // namespace
+
+PatchMergeSummary merge_patch_parts(const std::string& out_dir, std::size_t max_open_parts) {
+  const fs::path out(out_dir);
+  std::error_code ec;
+  if (!fs::is_directory(out, ec)) throw InputError("--merge: '" + out_dir + "' is not a directory");
+  const std::vector<Part> parts = read_parts(find_part_dirs(out, out_dir));
+  std::vector<std::size_t> grid_shape;
+  const std::vector<Run> runs = collect_runs(parts, grid_shape);
+
+  PatchMergeSummary s;
+  s.parts = static_cast<int>(parts.size());
+  if (grid_shape.empty()) grid_shape = {0, 0, 0, 0};
+  const std::size_t grid = grid_shape[0] * grid_shape[1] * grid_shape[2] * grid_shape[3];
+  ShardWriter writer(out_dir, parts.front().shard_size, grid_shape);
+  copy_runs(parts, runs, grid, max_open_parts, writer);
   for (const Part& p : parts) {
     s.totals.pairs_used += p.totals.pairs_used;
     s.totals.pairs_skipped += p.totals.pairs_skipped;
