@@ -251,8 +251,7 @@ void Builder::car(const Vec3& c, const Vec3& dir) {
   const bool van = rng_.chance(0.15);
   const double cab = van ? 0.85 * L : rng_.uniform(0.45, 0.6) * L,
                ch = van ? rng_.uniform(0.8, 1.1) : rng_.uniform(0.45, 0.6);
-  box(local(van ? -0.05 * L : -0.05 * L, 0, 0.28 + body + 0.5 * ch), R, Vec3(0.5 * cab, 0.46 * W, 0.5 * ch),
-      paint * 0.7f, 0.15f);
+  box(local(-0.05 * L, 0, 0.28 + body + 0.5 * ch), R, Vec3(0.5 * cab, 0.46 * W, 0.5 * ch), paint * 0.7f, 0.15f);
   Eigen::Matrix3d Rw;  // wheel axis along the car's y
   Rw.col(0) = Rd.col(0);
   Rw.col(1) = Rd.col(2);
