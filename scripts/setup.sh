@@ -2,9 +2,9 @@
 # SPDX-License-Identifier: BSD-3-Clause
 # Installs the Debian 12 packages spherenet needs, if any is missing (idempotent; needs root or sudo).
 set -eu
-packages=(build-essential cmake ninja-build ccache clang-14 libclang-rt-14-dev clang-format libpcl-dev libflann-dev
+packages=(build-essential cmake ninja-build ccache clang-14 libclang-rt-14-dev clang-format clang-tidy libpcl-dev libflann-dev
           libeigen3-dev libtorch-dev python3-torch libcli11-dev nlohmann-json3-dev libstb-dev
-          python3-numpy libgtest-dev libomp-dev zlib1g-dev)
+          python3-numpy python3-venv libgtest-dev libomp-dev zlib1g-dev)
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
