@@ -44,6 +44,8 @@ class ScnnModel {
   /// Loads and validates; throws InputError naming the file for a missing, corrupt or non-spherenet
   /// file, missing/invalid metadata, or a model whose output does not match descriptor_dim (and in a
   /// build without libtorch). `num_threads`: libtorch intra-op threads, <= 0: all (resolve_threads).
+  /// libtorch lives in the plugin libspherenet_scnn.so beside libspherenet ($SPHERENET_SCNN_PLUGIN: another
+  /// path), opened by the first model (or read_model_info); without it this throws InputError too.
   explicit ScnnModel(const std::string& path, InferenceConfig config = {}, int num_threads = 0);
   ~ScnnModel();
   ScnnModel(const ScnnModel&) = delete;
