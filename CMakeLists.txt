@@ -75,9 +75,15 @@ if(SPHERENET_WITH_TORCH)
   install(TARGETS spherenet_scnn LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
 endif()
 # spherenet_uses_scnn(<target>): <target> may load the plugin at run time, so building it builds the plugin.
+# Sanitizer builds also load libtorch at start-up: GCC 12's LeakSanitizer crashes (tracer signal 11) on the
+# dynamic TLS of a dlopen'd libtorch's OpenMP threads, and libtorch mapped at start has static TLS.
 function(spherenet_uses_scnn target)
   if(TARGET spherenet_scnn)
     add_dependencies(${target} spherenet_scnn)
+    if(SPHERENET_SANITIZE)
+      target_link_options(${target} PRIVATE "LINKER:--no-as-needed")
+      target_link_libraries(${target} PRIVATE spherenet_torch_deps)
+    endif()
   endif()
 endfunction()
 # The patch front end's inner loops: without errno and FP-trap semantics the compiler may use vector

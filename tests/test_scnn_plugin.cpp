@@ -44,7 +44,9 @@ TEST(ScnnPlugin, OpenedOnlyOnFirstScnnUse) {
   const RegistrationResult r =
       registrar.align(read_cloud(ex + "cloud_bin_6.ply").points, read_cloud(ex + "cloud_bin_5.ply").points);
   EXPECT_TRUE(r.converged);
+#ifndef SPHERENET_TEST_TORCH_AT_START
   EXPECT_FALSE(mapped("libtorch")) << "an FPFH registration mapped libtorch";
+#endif
   EXPECT_FALSE(mapped("spherenet_scnn")) << "an FPFH registration opened the SCNN plugin";
 
 #ifdef SPHERENET_TEST_HAS_SCNN_PLUGIN
@@ -61,7 +63,7 @@ TEST(ScnnPlugin, OpenedOnlyOnFirstScnnUse) {
   }
   EXPECT_THROW(read_model_info(model), InputError);
   ASSERT_EQ(unsetenv("SPHERENET_SCNN_PLUGIN"), 0);
-  EXPECT_FALSE(mapped("libtorch"));
+  EXPECT_FALSE(mapped("libspherenet_scnn.so"));
 
   // The failed open is not remembered: the plugin beside libspherenet opens now.
   const ScnnModel m(model);
