@@ -6,6 +6,8 @@ project(spherenet VERSION 0.1.0 LANGUAGES C CXX)
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+# build/compile_commands.json: what scripts/tidy.sh (clang-tidy) compiles each file with.
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release)
 endif()
@@ -59,9 +61,33 @@ spherenet_add_module(NAME core TARGET spherenet
     src/registration/setup.cpp src/registration/pose_error.cpp
     src/util/json.cpp src/util/npy.cpp src/util/paths.cpp src/util/png.cpp src/util/text.cpp
     src/util/job_part.cpp src/util/threads.cpp
-  PRIVATE_LINKS spherenet_pcl_deps spherenet_torch_deps ZLIB::ZLIB OpenMP::OpenMP_CXX ${CMAKE_DL_LIBS}
+  PRIVATE_LINKS spherenet_pcl_deps ZLIB::ZLIB OpenMP::OpenMP_CXX ${CMAKE_DL_LIBS}
   ALLOWED io points features registration util)
 add_library(spherenet::spherenet ALIAS spherenet)
+# The SCNN descriptor's libtorch half, a plugin beside libspherenet that ScnnModel opens with dlopen on
+# first use (src/features/scnn_plugin.hpp): loading libtorch costs ~0.8 s, which no FPFH run or --help
+# should pay. Nothing links it; programs that may use SCNN depend on it so that it is built with them.
+if(SPHERENET_WITH_TORCH)
+  add_library(spherenet_scnn MODULE src/features/scnn_torch.cpp)
+  target_include_directories(spherenet_scnn PRIVATE ${PROJECT_SOURCE_DIR}/src)
+  target_link_libraries(spherenet_scnn PRIVATE spherenet spherenet_torch_deps OpenMP::OpenMP_CXX)
+  set_target_properties(spherenet_scnn PROPERTIES INSTALL_RPATH "$ORIGIN")
+  spherenet_set_warnings(spherenet_scnn)
+  set_source_files_properties(src/features/scnn_model.cpp PROPERTIES COMPILE_DEFINITIONS SPHERENET_WITH_TORCH=1)
+  install(TARGETS spherenet_scnn LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+endif()
+# spherenet_uses_scnn(<target>): <target> may load the plugin at run time, so building it builds the plugin.
+# Sanitizer builds also load libtorch at start-up: GCC 12's LeakSanitizer crashes (tracer signal 11) on the
+# dynamic TLS of a dlopen'd libtorch's OpenMP threads, and libtorch mapped at start has static TLS.
+function(spherenet_uses_scnn target)
+  if(TARGET spherenet_scnn)
+    add_dependencies(${target} spherenet_scnn)
+    if(SPHERENET_SANITIZE)
+      target_link_options(${target} PRIVATE "LINKER:--no-as-needed")
+      target_link_libraries(${target} PRIVATE spherenet_torch_deps)
+    endif()
+  endif()
+endfunction()
 # The patch front end's inner loops: without errno and FP-trap semantics the compiler may use vector
 # square roots and branch-free divisions. Neither flag changes any computed value (no fast-math).
 set_source_files_properties(src/features/spherical_voxelizer.cpp src/features/lrf.cpp src/points/cell_index.cpp
@@ -136,6 +162,7 @@ function(spherenet_add_app name)
   set_target_properties(${name} PROPERTIES INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
   spherenet_set_warnings(${name})
   spherenet_check_app_layering(${name} "${spherenet_core_folders};${A_ALLOWED}")
+  spherenet_uses_scnn(${name})
   install(TARGETS ${name} RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 endfunction()
 spherenet_add_app(spherenet_register LINKS spherenet)
