@@ -16,18 +16,18 @@ int main(int argc, char** argv) {
     const spherenet::RawCloud source = spherenet::read_cloud(argv[1]);
     const spherenet::RawCloud target = spherenet::read_cloud(argv[2]);
 
-    // FPFH needs no model file and no libtorch; DescriptorKind::Scnn uses the bundled learned model.
-    spherenet::RegistrarConfig config;
-    config.descriptor = spherenet::DescriptorKind::Fpfh;
-    const spherenet::Registrar registrar(config);
-    const spherenet::RegistrationResult result = registrar.align(source.points, target.points);
+    // FPFH needs no model file and no libtorch; DescriptorKind::Scnn uses the bundled learned model. The
+    // scale (and every distance that follows it) comes from the clouds.
+    spherenet::RegistrationOptions options;
+    options.descriptor = spherenet::DescriptorKind::Fpfh;
+    const spherenet::RegistrationResult result = spherenet::register_clouds(source.points, target.points, options);
 
     if (!result.converged) {
       std::cout << "no transform found\n";
       return 1;
     }
     std::cout << "T_target_source =\n" << result.T_target_source << "\n";
-    std::cout << "trusted: " << (result.trusted ? "yes" : "no") << " (" << result.trust_inliers << " of "
+    std::cout << "trusted: " << (result.trusted ? "yes" : "no") << " (" << result.diagnostics.trust.inliers << " of "
               << result.num_correspondences << " correspondences agree)\n";
     return result.trusted ? 0 : 1;
   } catch (const spherenet::InputError& e) {  // a missing or malformed file, too few points

@@ -5,4 +5,5 @@
 #include <spherenet/points/keypoints.hpp>
 #include <spherenet/points/voxel_grid.hpp>
 #include <spherenet/registration/registrar.hpp>
+#include <spherenet/registration/setup.hpp>
 #include <spherenet/types.hpp>
