@@ -42,8 +42,8 @@ TEST(Setup, ScaledConfigKeepsTheExplicitSettings) {
   given.inlier_threshold = true;
   given.estimator = true;
   const RegistrarConfig c = scaled_config(user, 2.0f, given);
-  EXPECT_EQ(c.ransac.inlier_threshold, 0.2f);  // given: kept
-  EXPECT_EQ(c.estimator, EstimatorKind::Mac);  // given: kept at street scale
+  EXPECT_EQ(c.ransac.inlier_threshold, 0.2f);                                             // given: kept
+  EXPECT_EQ(c.estimator, EstimatorKind::Mac);                                             // given: kept at street scale
   EXPECT_FLOAT_EQ(c.fpfh.voxel_size, FpfhConfig{}.voxel_size * 2.0f / kReferenceRadius);  // not given: scaled
   EXPECT_EQ(c.verify.top_k, kStreetVerifyTopK);
   EXPECT_EQ(scaled_config(user, 2.0f, {}).estimator, EstimatorKind::Ransac);

@@ -63,7 +63,7 @@ class Progress {
  private:
   static std::string clock(double s) {
     char buf[32];
-    const long t = long(s + 0.5);
+    const long t = std::lround(s);  // s >= 0: the same as long(s + 0.5)
     std::snprintf(buf, sizeof(buf), "%ld:%02ld:%02ld", t / 3600, (t / 60) % 60, t % 60);
     return buf;
   }
@@ -283,8 +283,10 @@ void refine_kitti_gt(std::vector<Dataset>& datasets) {
 std::vector<double> curve(const std::vector<PairMetrics>& pairs, const std::vector<double>& xs, bool over_tau1,
                           const MetricThresholds& th) {
   std::vector<const PairMetrics*> ptrs;
+  ptrs.reserve(pairs.size());
   for (const auto& p : pairs) ptrs.push_back(&p);
   std::vector<double> out;
+  out.reserve(xs.size());
   for (double x : xs) out.push_back(over_tau1 ? fmr_at(ptrs, x, th.inlier_ratio) : fmr_at(ptrs, th.inlier_distance, x));
   return out;
 }

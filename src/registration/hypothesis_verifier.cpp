@@ -38,6 +38,7 @@ Candidates collect(const Features& source, const Features& target, const MatchSe
 std::vector<int> support_counts(const Features& source, const Features& target, const Correspondences& list,
                                 const std::vector<PoseCandidate>& poses, float threshold) {
   std::vector<int> support;
+  support.reserve(poses.size());
   for (const PoseCandidate& p : poses)
     support.push_back(
         static_cast<int>(correspondence_inliers(source.keypoints, target.keypoints, list, p.T, threshold).size()));

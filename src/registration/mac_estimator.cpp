@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstddef>
 #include <cstdint>
 #include <memory>
 #include <numeric>
@@ -191,7 +192,7 @@ class Search {
     const int words = c_.words;
     std::vector<std::uint64_t>& path = level(d + 1);
     const std::uint64_t* from = level(d).data();
-    std::copy(from, from + 2 * words, path.begin());
+    std::copy(from, from + 2 * static_cast<std::ptrdiff_t>(words), path.begin());
     std::uint64_t* P = path.data();
     std::uint64_t* X = P + words;
     const std::size_t depth = R_.size();
@@ -273,7 +274,7 @@ class Search {
       X = P + words;
       for (int k = 0; k < words; ++k) {
         next[static_cast<std::size_t>(k)] = P[k] & Nv[k];
-        next[static_cast<std::size_t>(words + k)] = X[k] & Nv[k];
+        next[static_cast<std::size_t>(words) + static_cast<std::size_t>(k)] = X[k] & Nv[k];
       }
       push(v);
       expand(d + 1);

@@ -47,6 +47,7 @@ std::string choose_bundled_model(const ScaleRequest& request, const PointsD& sou
   const std::vector<std::string> paths = bundled_model_paths();
   if (paths.size() < 2) return "";
   std::vector<float> radii;
+  radii.reserve(paths.size());
   for (const auto& path : paths) radii.push_back(read_model_info(path).spheroid.radius);
   float wanted = request.radius;
   if (!(wanted > 0.f) && !request.preset.empty())

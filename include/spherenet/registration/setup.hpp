@@ -52,9 +52,9 @@ std::string choose_bundled_model(const ScaleRequest& request, const PointsD& sou
 /// in `advanced` (the stage-level config, for studies and experts). prepare_run() resolves them for a pair.
 struct RegistrationOptions {
   DescriptorKind descriptor = DescriptorKind::Scnn;
-  std::string preset;       ///< "object", "indoor", "outdoor"; empty: auto (or `radius`)
-  float radius = 0.f;       ///< > 0: this support radius R (m); 0: auto or the preset
-  std::string model_path;   ///< SCNN model; empty: the bundled model trained nearest the run's scale
+  std::string preset;        ///< "object", "indoor", "outdoor"; empty: auto (or `radius`)
+  float radius = 0.f;        ///< > 0: this support radius R (m); 0: auto or the preset
+  std::string model_path;    ///< SCNN model; empty: the bundled model trained nearest the run's scale
   int num_keypoints = 5000;  ///< keypoints per cloud
   /// empty: the scale's default (MAC; RANSAC at street scale)
   std::optional<EstimatorKind> estimator;
