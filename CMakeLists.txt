@@ -135,21 +135,11 @@ target_compile_definitions(spherenet_cli PRIVATE SPHERENET_VERSION="${PROJECT_VE
 # The include layering of the apps: each may use only the modules it links (cli_args and pipeline_flags
 # are core-only), so spherenet_register stays a core-only program.
 function(spherenet_check_app_layering name allowed)
-  set(stamp ${CMAKE_CURRENT_BINARY_DIR}/layering_${name}.stamp)
   set(files ${PROJECT_SOURCE_DIR}/apps/${name}.cpp)
   if(name STREQUAL "spherenet_cli")
     file(GLOB files CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/apps/cli_args.* ${PROJECT_SOURCE_DIR}/apps/pipeline_flags.*)
   endif()
-  string(REPLACE ";" "," allowed_list "${allowed}")
-  string(REPLACE ";" "," file_list "${files}")
-  add_custom_command(OUTPUT ${stamp}
-    COMMAND ${CMAKE_COMMAND} -DMODULE=${name} -DALLOWED=${allowed_list} -DFILES=${file_list}
-            -P ${PROJECT_SOURCE_DIR}/cmake/CheckLayering.cmake
-    COMMAND ${CMAKE_COMMAND} -E touch ${stamp}
-    DEPENDS ${files} ${PROJECT_SOURCE_DIR}/cmake/CheckLayering.cmake
-    COMMENT "Checking the include layering of ${name}")
-  add_custom_target(${name}_layering DEPENDS ${stamp})
-  add_dependencies(${name} ${name}_layering)
+  spherenet_check_layering(${name} ${name} "${allowed}" "${files}")
 endfunction()
 set(spherenet_core_folders io points features registration util)
 spherenet_check_app_layering(spherenet_cli "${spherenet_core_folders}")
@@ -161,7 +151,8 @@ function(spherenet_add_app name)
   target_link_libraries(${name} PRIVATE spherenet_cli ${A_LINKS})
   set_target_properties(${name} PROPERTIES INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
   spherenet_set_warnings(${name})
-  spherenet_check_app_layering(${name} "${spherenet_core_folders};${A_ALLOWED}")
+  set(allowed ${spherenet_core_folders} ${A_ALLOWED})
+  spherenet_check_app_layering(${name} "${allowed}")
   spherenet_uses_scnn(${name})
   install(TARGETS ${name} RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 endfunction()

@@ -8,6 +8,22 @@ set(SPHERENET_MODULE_FOLDERS_eval eval)
 set(SPHERENET_MODULE_FOLDERS_synth synth)
 set(SPHERENET_MODULE_FOLDERS_training training)
 
+# spherenet_check_layering(<target> <name> <allowed folders> <files>): building <target> first checks that
+# <files> include only spherenet/<allowed>/ headers (cmake/CheckLayering.cmake).
+function(spherenet_check_layering target name allowed files)
+  set(stamp ${CMAKE_CURRENT_BINARY_DIR}/layering_${name}.stamp)
+  string(REPLACE ";" "," allowed_list "${allowed}")
+  string(REPLACE ";" "," file_list "${files}")
+  add_custom_command(OUTPUT ${stamp}
+    COMMAND ${CMAKE_COMMAND} -DMODULE=${name} -DALLOWED=${allowed_list} -DFILES=${file_list}
+            -P ${PROJECT_SOURCE_DIR}/cmake/CheckLayering.cmake
+    COMMAND ${CMAKE_COMMAND} -E touch ${stamp}
+    DEPENDS ${files} ${PROJECT_SOURCE_DIR}/cmake/CheckLayering.cmake
+    COMMENT "Checking the include layering of ${name}")
+  add_custom_target(${target}_layering DEPENDS ${stamp})
+  add_dependencies(${target} ${target}_layering)
+endfunction()
+
 function(spherenet_add_module)
   cmake_parse_arguments(M "" "NAME;TARGET" "SOURCES;LINKS;PRIVATE_LINKS;ALLOWED" ${ARGN})
   add_library(${M_TARGET} SHARED ${M_SOURCES})
@@ -30,15 +46,5 @@ function(spherenet_add_module)
     file(GLOB top_headers CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/include/spherenet/*.hpp)
     list(APPEND files ${top_headers})
   endif()
-  set(stamp ${CMAKE_CURRENT_BINARY_DIR}/layering_${M_NAME}.stamp)
-  string(REPLACE ";" "," allowed "${M_ALLOWED}")
-  string(REPLACE ";" "," file_list "${files}")
-  add_custom_command(OUTPUT ${stamp}
-    COMMAND ${CMAKE_COMMAND} -DMODULE=${M_NAME} -DALLOWED=${allowed} -DFILES=${file_list}
-            -P ${PROJECT_SOURCE_DIR}/cmake/CheckLayering.cmake
-    COMMAND ${CMAKE_COMMAND} -E touch ${stamp}
-    DEPENDS ${files} ${PROJECT_SOURCE_DIR}/cmake/CheckLayering.cmake
-    COMMENT "Checking the include layering of module ${M_NAME}")
-  add_custom_target(${M_TARGET}_layering DEPENDS ${stamp})
-  add_dependencies(${M_TARGET} ${M_TARGET}_layering)
+  spherenet_check_layering(${M_TARGET} ${M_NAME} "${M_ALLOWED}" "${files}")
 endfunction()

@@ -31,6 +31,18 @@ Estimate FallbackEstimator::estimate(const Points& source, const Points& target,
   return second;
 }
 
+Estimate make_estimate(const std::string& estimator, bool converged, const Eigen::Matrix4d& T_target_source,
+                       std::vector<int> inliers, std::vector<PoseCandidate> hypotheses) {
+  Estimate e;
+  e.estimator = estimator;
+  e.converged = converged;
+  e.T_target_source = T_target_source;
+  e.inliers = std::move(inliers);
+  e.hypotheses = std::move(hypotheses);
+  e.hypothesis_by.assign(e.hypotheses.size(), estimator);
+  return e;
+}
+
 std::vector<int> registration_inliers(const Points& source, const Points& target,
                                       const Correspondences& correspondences, const Eigen::Matrix4d& T,
                                       float threshold) {

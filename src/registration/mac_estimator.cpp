@@ -537,13 +537,8 @@ Estimate MacEstimator::estimate(const Points& source, const Points& target, cons
     mac.inliers = registration_inliers(source, target, matches.mutual, mac.T_target_source, threshold);
     if (mac.inliers.size() < 3) mac.converged = false;
   }
-  Estimate e;
-  e.estimator = name();
-  e.converged = mac.converged;
-  e.T_target_source = mac.T_target_source;
-  e.inliers = std::move(mac.inliers);
-  e.hypotheses = std::move(mac.hypotheses);
-  e.hypothesis_by.assign(e.hypotheses.size(), name());
+  Estimate e =
+      make_estimate(name(), mac.converged, mac.T_target_source, std::move(mac.inliers), std::move(mac.hypotheses));
   e.stats.mac_candidates = mac.num_candidates;
   e.stats.mac_cliques = mac.num_cliques;
   e.stats.mac_hypotheses = mac.num_hypotheses;

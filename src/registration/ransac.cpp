@@ -170,13 +170,8 @@ Estimate RansacEstimator::estimate(const Points& source, const Points& target, c
   config.inlier_threshold = threshold;
   config.keep_hypotheses = keep_hypotheses;
   RansacResult sac = estimate_rigid_ransac(source, target, matches.mutual, config, seed_);
-  Estimate e;
-  e.estimator = name();
-  e.converged = sac.converged;
-  e.T_target_source = sac.T_target_source;
-  e.inliers = std::move(sac.inliers);
-  e.hypotheses = std::move(sac.hypotheses);
-  e.hypothesis_by.assign(e.hypotheses.size(), name());
+  Estimate e =
+      make_estimate(name(), sac.converged, sac.T_target_source, std::move(sac.inliers), std::move(sac.hypotheses));
   e.stats.ransac_iterations = sac.iterations;
   e.stats.ransac_seconds = watch.seconds();
   return e;

@@ -47,6 +47,10 @@ class Estimator {
                             int keep_hypotheses) const = 0;
 };
 
+/// An estimate by `estimator` (every hypothesis tagged with its name).
+Estimate make_estimate(const std::string& estimator, bool converged, const Eigen::Matrix4d& T_target_source,
+                       std::vector<int> inliers, std::vector<PoseCandidate> hypotheses);
+
 /// Runs `primary`; where it finds no model, `fallback`, whose hypotheses come first in the result.
 class FallbackEstimator final : public Estimator {
  public:
