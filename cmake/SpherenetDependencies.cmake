@@ -7,7 +7,6 @@ find_package(OpenMP REQUIRED COMPONENTS CXX)
 find_package(MPI COMPONENTS C QUIET)
 find_package(PCL 1.10 REQUIRED COMPONENTS common io kdtree search features filters sample_consensus registration)
 find_package(flann REQUIRED)
-find_package(ZLIB REQUIRED)
 
 add_library(spherenet_pcl_deps INTERFACE)
 target_include_directories(spherenet_pcl_deps SYSTEM INTERFACE ${PCL_INCLUDE_DIRS})
