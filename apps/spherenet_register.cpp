@@ -176,8 +176,8 @@ std::string json_extra(const Run& run) {
   extra << std::setprecision(8) << "{";
   if (run.have_gt && run.result.converged)
     extra << "\"rre_deg\": " << run.error.rre_deg << ", \"rte_m\": " << run.error.rte_m << ", ";
-  extra << "\"radius_m\": " << run.setup.scale.radius << ", \"scale_reason\": \"" << json_escape(run.setup.scale.reason)
-        << "\", \"inlier_threshold_m\": " << run.setup.config.ransac.inlier_threshold << "}";
+  extra << "\"radius_m\": " << run.setup.scale.radius << ", \"scale_reason\": " << json_quoted(run.setup.scale.reason)
+        << ", \"inlier_threshold_m\": " << run.setup.config.ransac.inlier_threshold << "}";
   return extra.str();
 }
 

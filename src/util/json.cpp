@@ -13,11 +13,6 @@ std::string json_quoted(const std::string& s) {
   return nlohmann::json(s).dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
 }
 
-std::string json_escape(const std::string& s) {
-  const std::string quoted = json_quoted(s);
-  return quoted.substr(1, quoted.size() - 2);
-}
-
 double round_significant(double v, int digits) {
   char buf[48];
   std::snprintf(buf, sizeof buf, "%.*g", digits, v);

@@ -13,9 +13,6 @@ namespace spherenet {
 /// bytes that are not UTF-8 replaced by U+FFFD.
 std::string json_quoted(const std::string& s);
 
-/// json_quoted() without the quotes, for writers that add them (src/registration/result_json.cpp).
-std::string json_escape(const std::string& s);
-
 /// `v` rounded to `digits` significant digits (what "%.6g" prints), so that a JSON writer that prints
 /// the shortest exact text gives the same numbers as the printf-based outputs did.
 double round_significant(double v, int digits);
