@@ -139,7 +139,7 @@ Points Registrar::verification_surface(const Points& cloud) const {
 void Registrar::add_verification_surface(const Points& cloud, Features& f) const {
   if (!verifier_) return;
   Stopwatch watch;
-  f.surface = verifier_->surface(cloud, threshold_);
+  f.surface = verification_surface(cloud);
   f.times.downsample += watch.seconds();
 }
 

@@ -49,14 +49,15 @@ json diagnostics_json(const RegistrationResult& r) {
 // An array of numbers (a matrix row, an offset) on one line, as people write matrices.
 std::string compact_number_arrays(const std::string& text) {
   static const std::regex innermost(R"(\[([^\[\]{}"]*)\])");
+  static const std::regex space_run(R"(\s+)"), outer_space(R"(^ | $)");
   std::string out;
   auto begin = std::sregex_iterator(text.begin(), text.end(), innermost);
   std::size_t last = 0;
   for (auto it = begin; it != std::sregex_iterator(); ++it) {
     out.append(text, last, static_cast<std::size_t>(it->position()) - last);
     std::string inner = (*it)[1].str();
-    inner = std::regex_replace(inner, std::regex(R"(\s+)"), " ");
-    out += "[" + std::regex_replace(inner, std::regex(R"(^ | $)"), "") + "]";
+    inner = std::regex_replace(inner, space_run, " ");
+    out += "[" + std::regex_replace(inner, outer_space, "") + "]";
     last = static_cast<std::size_t>(it->position() + it->length());
   }
   out.append(text, last, std::string::npos);
