@@ -132,8 +132,8 @@ TEST(FreeSpace, ShareIsCountedBothWaysAndChoosesThePlausiblePose) {
   EXPECT_GT(turned, 0.25);
   EXPECT_LT(turned, 0.75);
   // 60 supporters with a 30%+ share lose to 40 with none at power 4 (60 x 0.7^4 = 14); at power 0 the count wins.
-  std::vector<PoseCandidate> c = {{yaw_motion(90.0, {0, 0, 0}), 60, -1.0, 0, turned},
-                                  {Eigen::Matrix4d::Identity(), 40, -1.0, 0, 0.0}};
+  std::vector<PoseCandidate> c = {{yaw_motion(90.0, {0, 0, 0}), 60, -1.0, turned},
+                                  {Eigen::Matrix4d::Identity(), 40, -1.0, 0.0}};
   EXPECT_EQ(choose_by_free_space(c, {60, 40}, 0.25, 4.0), 1);
   EXPECT_EQ(choose_by_free_space(c, {60, 40}, 0.25, 0.0), 0);
   EXPECT_EQ(choose_by_free_space(c, {60, 40}, 0.9, 4.0), 0);  // 40 < 0.9 x 60: not a candidate

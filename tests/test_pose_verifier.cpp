@@ -115,7 +115,7 @@ TEST(PoseVerifier, PoolKeepsTheBestDistinctPoses) {
   ASSERT_EQ(pool.sorted().size(), 1u);
   EXPECT_EQ(pool.sorted()[0].inliers, 12);
   EXPECT_EQ(pool.sorted()[0].T, a2);
-  pool.add(b, 5, 1);
+  pool.add(b, 5);
   EXPECT_EQ(pool.entry_count(), 5);
   pool.add(c, 5);  // ties the weakest: does not enter
   pool.add(c, 7);  // evicts b
@@ -191,7 +191,7 @@ TEST(PoseVerifier, ScoreModesAndSupportCounts) {
   const Points surface = verification_surface(cloud, vc, kThreshold);
   const SurfaceOverlap ov(surface, surface, kThreshold);
   const Eigen::Matrix4d far = yaw_motion(0, {20.0, 0, 0}), on = Eigen::Matrix4d::Identity();
-  const std::vector<PoseCandidate> both = {{far, 60, -1.0, 0}, {on, 40, -1.0, 1}};
+  const std::vector<PoseCandidate> both = {{far, 60}, {on, 40}};
   std::vector<PoseCandidate> c = both;
   EXPECT_EQ(choose_by_overlap(c, ov, 0.25), 1);  // overlap x inliers
   EXPECT_GT(c[1].overlap, 0.97);

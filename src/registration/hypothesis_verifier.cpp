@@ -20,7 +20,7 @@ Candidates collect(const Features& source, const Features& target, const MatchSe
                    const Pose& pose, float threshold, int refine_rounds) {
   Candidates c;
   const auto add = [&c](const Eigen::Matrix4d& T, std::vector<int> in, const std::string& by) {
-    c.poses.push_back({T, static_cast<int>(in.size()), -1.0, 0, -1.0});
+    c.poses.push_back({T, static_cast<int>(in.size()), -1.0, -1.0});
     c.inliers.push_back(std::move(in));
     c.by.push_back(by);
   };

@@ -76,16 +76,16 @@ int PosePool::entry_count() const {
   return m;
 }
 
-void PosePool::add(const Eigen::Matrix4d& T, int inliers, int source) {
+void PosePool::add(const Eigen::Matrix4d& T, int inliers) {
   if (capacity_ == 0 || !T.allFinite()) return;
   const bool full = static_cast<int>(entries_.size()) >= capacity_;
   if (full && inliers <= entry_count()) return;  // cannot enter, and cannot improve a kept cluster either
   for (Entry& e : entries_)
     if (same(e.pose.T, T)) {
-      if (inliers > e.pose.inliers) e.pose = {T, inliers, -1.0, source};  // keeps the cluster's order
+      if (inliers > e.pose.inliers) e.pose = {T, inliers, -1.0};  // keeps the cluster's order
       return;
     }
-  entries_.push_back({{T, inliers, -1.0, source}, next_order_++});
+  entries_.push_back({{T, inliers, -1.0}, next_order_++});
   if (static_cast<int>(entries_.size()) > capacity_) {
     // Evict the weakest (ties: the latest offered).
     auto worst = entries_.begin();

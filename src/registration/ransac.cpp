@@ -39,8 +39,8 @@ class SeededRegistrationModel : public pcl::SampleConsensusModelRegistration<pcl
     if ((pool_ != nullptr && static_cast<int>(count) > pool_->entry_count()) || log_ != nullptr) {
       const Eigen::Matrix4d T =
           Eigen::Map<const Eigen::Matrix<float, 4, 4, Eigen::RowMajor>>(coefficients.data()).cast<double>();
-      if (pool_ != nullptr) pool_->add(T, static_cast<int>(count), 0);
-      if (log_ != nullptr) log_->push_back({T, static_cast<int>(count), -1.0, 0});
+      if (pool_ != nullptr) pool_->add(T, static_cast<int>(count));
+      if (log_ != nullptr) log_->push_back({T, static_cast<int>(count), -1.0});
     }
     return count;
   }

@@ -75,7 +75,6 @@ struct PoseCandidate {
   Eigen::Matrix4d T = Eigen::Matrix4d::Identity();
   int inliers = 0;           ///< correspondences within the inlier threshold (as the estimator counted them)
   double overlap = -1.0;     ///< SurfaceOverlap::fraction, once scored (-1: not scored)
-  int source = 0;            ///< caller's tag
   double free_space = -1.0;  ///< violating share (free_space_share), once scored (-1: not scored)
 };
 
@@ -83,7 +82,7 @@ class PosePool {
  public:
   PosePool(int capacity, double same_rotation_deg = 5.0, double same_translation = 0.10);
   /// Offers a pose; kept if it is among the `capacity` best distinct ones by inlier count so far.
-  void add(const Eigen::Matrix4d& T, int inliers, int source = 0);
+  void add(const Eigen::Matrix4d& T, int inliers);
   /// The kept poses, most inliers first (ties: the earlier offered).
   std::vector<PoseCandidate> sorted() const;
   int capacity() const { return capacity_; }
