@@ -204,10 +204,8 @@ RegistrationOptions registration_options(const Parser& p, PipelineOptions& o) {
   const RegistrarConfig& c = o.config;
   r.descriptor = c.descriptor;
   r.preset = o.preset;
-  if (o.radius != "auto") {
-    if (!o.preset.empty()) throw InputError("--preset and --radius exclude each other");
-    r.radius = static_cast<float>(parse_real("--radius", o.radius, between(1e-4, 1e3)));
-  }
+  if (o.radius != "auto") r.radius = static_cast<float>(parse_real("--radius", o.radius, between(1e-4, 1e3)));
+  check_scale_request({r.radius, r.preset});  // the library's rule, before any file is read
   r.model_path = c.model_path;
   r.num_keypoints = c.num_keypoints;
   if (p.given("--estimator")) r.estimator = c.estimator;

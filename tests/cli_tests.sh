@@ -375,6 +375,17 @@ fi
 check "bad radius" 2 "$reg" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --radius big
 check "zero radius" 2 "$reg" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --radius 0
 check "radius and preset" 2 "$reg" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --radius 0.1 --preset object
+contains "radius and preset" "a radius and a preset exclude each other"
+# --write-config writes the run's resolved settings (R as a number, not auto); --config of that file
+# repeats the run: the same transform.
+check "register write-config" 0 "$reg" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --descriptor fpfh --keypoints 500 \
+  --write-config "$tmp/run.toml" --output "$tmp/run1.json"
+check "register config read back" 0 "$reg" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --config "$tmp/run.toml" \
+  --output "$tmp/run2.json"
+if grep -q '^radius = "0.300000012"$' "$tmp/run.toml" && grep -q '^keypoints = 500$' "$tmp/run.toml" &&
+  /usr/bin/python3 -c 'import json, sys; a, b = (json.load(open(f)) for f in sys.argv[1:])
+assert a["T_target_source"] == b["T_target_source"] and b["scale_reason"] == "--radius"' "$tmp/run1.json" "$tmp/run2.json"
+then pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: register --write-config / --config round trip"; fi
 check "bad preset" 2 "$reg" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --preset street
 
 echo "cli: $pass passed, $fail failed"
