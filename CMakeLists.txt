@@ -50,7 +50,7 @@ spherenet_add_module(NAME core TARGET spherenet
   SOURCES
     src/io/cloud_io.cpp src/io/field_reader.cpp src/io/pcd_reader.cpp src/io/ply_reader.cpp src/io/las_reader.cpp
     src/points/cell_index.cpp src/points/keypoints.cpp src/points/voxel_grid.cpp
-    src/features/fpfh.cpp src/features/lrf.cpp src/features/model_info.cpp src/features/patch_extractor.cpp
+    src/features/fpfh.cpp src/features/pair_feature.cpp src/features/lrf.cpp src/features/model_info.cpp src/features/patch_extractor.cpp
     src/features/scnn_model.cpp src/features/describer.cpp
     src/features/spherical_voxelizer.cpp src/features/spheroid_generator.cpp
     src/registration/compat_graph.cpp src/registration/estimator.cpp src/registration/hypothesis_verifier.cpp
@@ -64,6 +64,11 @@ spherenet_add_module(NAME core TARGET spherenet
   PRIVATE_LINKS spherenet_pcl_deps OpenMP::OpenMP_CXX ${CMAKE_DL_LIBS}
   ALLOWED io points features registration util)
 add_library(spherenet::spherenet ALIAS spherenet)
+# PCL's normal and FPFH templates instantiated in our own sources, so libspherenet does not load
+# libpcl_features: its ~45 ms of symbol relocation at start-up was most of --help's time
+# (src/features/fpfh.cpp supplies the one non-template function it needed).
+set_source_files_properties(src/features/fpfh.cpp src/registration/pose_verifier.cpp src/registration/icp.cpp
+  PROPERTIES COMPILE_DEFINITIONS PCL_NO_PRECOMPILE)
 # The SCNN descriptor's libtorch half, a plugin beside libspherenet that ScnnModel opens with dlopen on
 # first use (src/features/scnn_plugin.hpp): loading libtorch costs ~0.8 s, which no FPFH run or --help
 # should pay. Nothing links it; programs that may use SCNN depend on it so that it is built with them.

@@ -2,6 +2,7 @@
 #include <spherenet/features/fpfh.hpp>
 #include <spherenet/util/threads.hpp>
 
+#include "features/pair_feature.hpp"
 #include "util/pcl_quiet.hpp"
 
 #include <pcl/features/fpfh_omp.h>
@@ -12,6 +13,24 @@
 #include <omp.h>
 
 #include <cmath>
+
+// libpcl_features costs every process that loads it ~45 ms of symbol relocation (more than the rest of
+// start-up), and of it we need only the pair feature below: the FPFH and normal templates are instantiated
+// in our own translation units (PCL_NO_PRECOMPILE, set in CMakeLists.txt) and this specialisation stands in
+// for the library's pcl::computePairFeatures.
+template <>
+bool pcl::FPFHEstimation<pcl::PointXYZ, pcl::Normal, pcl::FPFHSignature33>::computePairFeatures(
+    const pcl::PointCloud<pcl::PointXYZ>& cloud, const pcl::PointCloud<pcl::Normal>& normals, int p_idx, int q_idx,
+    float& f1, float& f2, float& f3, float& f4) {
+  spherenet::PairFeature pair;
+  const bool ok = spherenet::darboux_pair_feature(cloud[p_idx].getVector4fMap(), normals[p_idx].getNormalVector4fMap(),
+                                                  cloud[q_idx].getVector4fMap(), normals[q_idx].getNormalVector4fMap(), pair);
+  f1 = pair.theta;
+  f2 = pair.alpha;
+  f3 = pair.phi;
+  f4 = pair.distance;
+  return ok;
+}
 
 namespace spherenet {
 namespace {
