@@ -98,6 +98,11 @@ RawCloud load_kitti_bin(const std::string& path, std::uintmax_t size) {
   return cloud.finish();
 }
 
+std::string too_few_points(const RawCloud& cloud, std::size_t min_points) {
+  return std::to_string(cloud.points.size()) + " finite points (" + std::to_string(cloud.dropped_nonfinite) +
+         " non-finite dropped), need at least " + std::to_string(min_points);
+}
+
 // The size of a file that exists, is no folder and is not empty.
 std::uintmax_t checked_size(const std::string& path) {
   std::error_code ec;
@@ -127,9 +132,18 @@ RawCloud read_cloud(const std::string& path, std::size_t min_points) {
     out = load_kitti_bin(path, size);
   else
     fail(path, "unknown extension '" + ext + "' (supported: .pcd .ply .las .xyz .txt .csv .bin)");
-  if (out.points.size() < min_points)
-    fail(path, std::to_string(out.points.size()) + " finite points (" + std::to_string(out.dropped_nonfinite) +
-                   " non-finite dropped), need at least " + std::to_string(min_points));
+  if (out.points.size() < min_points) fail(path, too_few_points(out, min_points));
+  return out;
+}
+
+RawCloud checked_cloud(PointsD points, const std::string& name, std::size_t min_points) {
+  RawCloud out;
+  const auto invalid = [](const Eigen::Vector3d& p) { return !io_detail::is_valid_point(p.x(), p.y(), p.z()); };
+  const auto kept_end = std::remove_if(points.begin(), points.end(), invalid);
+  out.dropped_nonfinite = static_cast<std::size_t>(points.end() - kept_end);
+  points.erase(kept_end, points.end());
+  out.points = std::move(points);
+  if (out.points.size() < min_points) throw InputError(name + ": " + too_few_points(out, min_points));
   return out;
 }
 

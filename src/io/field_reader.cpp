@@ -29,10 +29,13 @@ std::string read_file_bytes(const std::string& path) {
   return bytes;
 }
 
+bool is_valid_point(double x, double y, double z) {
+  return std::isfinite(x) && std::isfinite(y) && std::isfinite(z) && std::abs(x) <= kMaxCoordinate &&
+         std::abs(y) <= kMaxCoordinate && std::abs(z) <= kMaxCoordinate;
+}
+
 void CloudBuilder::add(double x, double y, double z) {
-  const bool valid = std::isfinite(x) && std::isfinite(y) && std::isfinite(z) && std::abs(x) <= kMaxCoordinate &&
-                     std::abs(y) <= kMaxCoordinate && std::abs(z) <= kMaxCoordinate;
-  if (valid)
+  if (is_valid_point(x, y, z))
     cloud_.points.emplace_back(x, y, z);
   else
     ++cloud_.dropped_nonfinite;

@@ -107,6 +107,9 @@ class MalformedFile {
 /// The whole file in memory (its size was checked by the caller; clouds are read whole anyway).
 std::string read_file_bytes(const std::string& path);
 
+/// The readers' rule for a point worth keeping: finite and within 1e9 m of the origin on every axis.
+bool is_valid_point(double x, double y, double z);
+
 /// Collects points in double and converts them once, relative to an offset chosen from the data.
 class CloudBuilder {
  public:

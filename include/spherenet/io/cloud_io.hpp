@@ -30,6 +30,11 @@ struct RawCloud {
 /// Reads a cloud in double; the same checks and errors as load_cloud().
 RawCloud read_cloud(const std::string& path, std::size_t min_points = 1);
 
+/// A cloud handed over in memory (e.g. a numpy array) under the readers' rule: NaN / Inf (or beyond 1e9 m)
+/// points dropped and counted, in order; InputError "<name>: N finite points (M non-finite dropped), need at
+/// least K" when fewer than `min_points` remain.
+RawCloud checked_cloud(PointsD points, const std::string& name, std::size_t min_points = 1);
+
 /// A triangle mesh exactly as the file gives it, in double.
 struct RawMesh {
   PointsD vertices;                           ///< every vertex in file order (non-finite ones too: faces index them)
