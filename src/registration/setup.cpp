@@ -84,6 +84,11 @@ RegistrarConfig user_config(const RegistrationOptions& o, ExplicitSettings& give
 }  // namespace
 
 RunSetup prepare_run(const RegistrationOptions& options, const PointsD& source, const PointsD& target) {
+  return prepare_run(options, source, target, &Registrar::load_model);
+}
+
+RunSetup prepare_run(const RegistrationOptions& options, const PointsD& source, const PointsD& target,
+                     const ModelLoader& load_model) {
   const ScaleRequest request{options.radius, options.preset};
   check_scale_request(request);
   ExplicitSettings given = options.given;
@@ -91,7 +96,7 @@ RunSetup prepare_run(const RegistrationOptions& options, const PointsD& source, 
   RunSetup setup;
   if (user.descriptor == DescriptorKind::Scnn) {
     if (user.model_path.empty()) user.model_path = choose_bundled_model(request, source, target);
-    setup.model = Registrar::load_model(user);
+    setup.model = load_model(user);
   }
   const float model_radius = setup.model ? setup.model->info().spheroid.radius : kReferenceRadius;
   setup.scale = resolve_scale(request, source, target, model_radius);

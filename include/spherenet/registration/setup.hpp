@@ -10,6 +10,7 @@
 #include <spherenet/registration/scale.hpp>
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
@@ -76,6 +77,12 @@ struct RunSetup {
 
 /// Model choice and load (SCNN), scale, and the scaled config, in the order of the file comment.
 RunSetup prepare_run(const RegistrationOptions& options, const PointsD& source, const PointsD& target);
+
+/// Loads the SCNN model a config names (Registrar::load_model's contract).
+using ModelLoader = std::function<std::shared_ptr<const ScnnModel>(const RegistrarConfig&)>;
+/// prepare_run with the model from `load_model` (e.g. a cache, so that many pairs share one loaded model).
+RunSetup prepare_run(const RegistrationOptions& options, const PointsD& source, const PointsD& target,
+                     const ModelLoader& load_model);
 
 /// One call: prepare_run, then Registrar::align on the clouds (in double, as read_cloud returns them).
 RegistrationResult register_clouds(const PointsD& source, const PointsD& target,
