@@ -19,6 +19,9 @@ option(SPHERENET_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(SPHERENET_WITH_TORCH "Build the TorchScript descriptor (libtorch); OFF: an FPFH-only build" ON)
 option(SPHERENET_BUILD_FUZZERS "Build the libFuzzer targets (needs clang; scripts/fuzz.sh)" OFF)
 option(SPHERENET_SANITIZE "Build everything with ASan + UBSan (scripts/test.sh --sanitize)" OFF)
+# A reduced build (pip install ., colcon) turns the apps off: libspherenet and the SCNN plugin only.
+option(SPHERENET_BUILD_APPS "Build the apps and the eval / synth / training libraries they use" ON)
+option(SPHERENET_BUILD_PYTHON "Build the Python module spherenet._core (python/, docs/python.md)" OFF)
 
 # Eigen switches to its own aligned allocator under ASan (it tests __SANITIZE_ADDRESS__), which mismatches
 # Debian's PCL and shows as false heap-buffer-overflows in PCL destructors: keep the system allocator.
@@ -92,6 +95,7 @@ endfunction()
 # square roots and branch-free divisions. Neither flag changes any computed value (no fast-math).
 set_source_files_properties(src/features/spherical_voxelizer.cpp src/features/lrf.cpp src/points/cell_index.cpp
   PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math")
+if(SPHERENET_BUILD_APPS)  # up to "install": the non-core libraries and the apps
 # eval: metrics, dataset readers, 3DMatch-noise, the benchmark runner and its reports.
 spherenet_add_module(NAME eval TARGET spherenet-eval
   SOURCES src/eval/benchmark.cpp src/eval/datasets.cpp src/eval/metrics.cpp src/eval/noise.cpp src/eval/plot.cpp
@@ -115,6 +119,7 @@ spherenet_add_module(NAME training TARGET spherenet-training
 set_target_properties(spherenet-eval PROPERTIES EXPORT_NAME eval)
 set_target_properties(spherenet-synth PROPERTIES EXPORT_NAME synth)
 set_target_properties(spherenet-training PROPERTIES EXPORT_NAME training)
+endif()
 
 # The data files beside the build tree's library, where find_data_file() looks (the install's layout).
 # configure_file (not file(COPY)): CMake re-runs when a model file changes, so a build never keeps a stale copy.
@@ -125,6 +130,7 @@ endforeach()
 file(COPY examples/ DESTINATION ${CMAKE_BINARY_DIR}/share/spherenet/examples)
 
 # ---------------------------------------------------------------- apps
+if(SPHERENET_BUILD_APPS)
 # One command-line layer (flags, help, exit codes) for all apps.
 add_library(spherenet_cli STATIC apps/cli_args.cpp apps/pipeline_flags.cpp)
 target_include_directories(spherenet_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/apps)
@@ -162,10 +168,18 @@ spherenet_add_app(spherenet_synth LINKS spherenet-synth OpenMP::OpenMP_CXX ALLOW
 spherenet_add_app(spherenet_patches LINKS spherenet-training spherenet-eval ALLOWED eval training)
 # FLANN: the kd-tree matcher it compares with
 spherenet_add_app(spherenet_microbench LINKS spherenet spherenet_flann_deps OpenMP::OpenMP_CXX)
+endif()
+if(SPHERENET_BUILD_PYTHON)
+  add_subdirectory(python)
+endif()
 
 # ---------------------------------------------------------------- install
 # One export set per component: find_package(spherenet COMPONENTS core eval synth training).
-foreach(component core eval synth training)
+set(spherenet_components core)
+if(SPHERENET_BUILD_APPS)
+  list(APPEND spherenet_components eval synth training)
+endif()
+foreach(component ${spherenet_components})
   set(target spherenet-${component})
   if(component STREQUAL "core")
     set(target spherenet)
@@ -192,7 +206,8 @@ install(FILES ${CMAKE_CURRENT_BINARY_DIR}/spherenetConfig.cmake
   DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/spherenet)
 
 # ---------------------------------------------------------------- tests
-if(SPHERENET_BUILD_TESTS)
+# The tests run the apps: a reduced build (SPHERENET_BUILD_APPS=OFF) has none.
+if(SPHERENET_BUILD_TESTS AND SPHERENET_BUILD_APPS)
   enable_testing()
   add_subdirectory(tests)
 endif()
