@@ -38,15 +38,11 @@ py::array as_float64(const py::array& a, const std::string& name) {
 PointsD to_points(const py::handle& object, const std::string& name) {
   py::array a = py::array::ensure(object);
   if (!a) throw py::type_error(name + ": expected an (N, 3) numpy array of points");
+  const bool is_double = py::isinstance<py::array_t<double>>(a), is_float = py::isinstance<py::array_t<float>>(a);
+  if (!is_double && !is_float) a = as_float64(a, name);
   if (a.ndim() != 2 || a.shape(1) != 3)
     throw InputError(name + ": expected an (N, 3) array of points, got shape " + shape_text(a));
-  PointsD points;
-  if (py::isinstance<py::array_t<double>>(a))
-    points = copy_rows<double>(a);
-  else if (py::isinstance<py::array_t<float>>(a))
-    points = copy_rows<float>(a);
-  else
-    points = copy_rows<double>(as_float64(a, name));
+  PointsD points = is_float ? copy_rows<float>(a) : copy_rows<double>(a);
   return checked_cloud(std::move(points), name).points;
 }
 
