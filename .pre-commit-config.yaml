@@ -13,8 +13,8 @@ repos:
         types_or: [c, c++]
         exclude: ^tests/fuzz/corpus/
       - id: ruff
-        name: ruff (training/ and scripts/ Python)
+        name: ruff (the Python under training/, scripts/, python/, tests/python/, examples/python/)
         entry: ruff check --force-exclude
         language: system
         types: [python]
-        files: ^(training|scripts)/
+        files: ^(training|scripts|python|tests/python|examples/python)/

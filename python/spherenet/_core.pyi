@@ -1,6 +1,6 @@
 # SPDX-License-Identifier: BSD-3-Clause
 # Type stub of the compiled module spherenet._core (python/src/*.cpp); docstrings as the module has them.
-from typing import Any, Literal, Optional, Union
+from typing import Literal, Optional, Union
 
 import numpy as np
 import numpy.typing as npt
