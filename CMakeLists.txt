@@ -195,6 +195,7 @@ install(DIRECTORY include/spherenet DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(DIRECTORY models/ DESTINATION ${CMAKE_INSTALL_DATADIR}/spherenet/models
   FILES_MATCHING PATTERN "*.pt" PATTERN "*.md")
 install(DIRECTORY examples/ DESTINATION ${CMAKE_INSTALL_DATADIR}/spherenet/examples)
+install(FILES package.xml DESTINATION ${CMAKE_INSTALL_DATADIR}/spherenet)  # where ROS 2 tools look for it
 include(CMakePackageConfigHelpers)
 configure_package_config_file(cmake/spherenetConfig.cmake.in
   ${CMAKE_CURRENT_BINARY_DIR}/spherenetConfig.cmake
