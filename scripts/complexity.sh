@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # SPDX-License-Identifier: BSD-3-Clause
-# Function size and branching limits (issue 25): no function in src/ or apps/ longer than 80 lines or
+# Function size and branching limits (issue 25): no function in src/, apps/ or python/src/ longer than 80 lines or
 # with a cyclomatic complexity above 25. Runs lizard (PyPI), installed on first use into a venv under the
 # build folder; prints every violation and exits non-zero if there is any.
 set -eu
@@ -16,8 +16,8 @@ if [ ! -x "$venv/bin/lizard" ]; then
 fi
 cd "$root"
 # -w: only the functions over a limit, one line each (file:line: warning: name has N NLOC, N CCN, ...).
-if "$venv/bin/lizard" -L 80 -C 25 -w src apps; then
-  echo "complexity: every function of src/ and apps/ within 80 lines and CCN 25"
+if "$venv/bin/lizard" -L 80 -C 25 -w src apps python/src; then
+  echo "complexity: every function of src/, apps/ and python/src/ within 80 lines and CCN 25"
 else
   echo "complexity: the functions above exceed 80 lines or CCN 25 (split them into named helpers)"
   exit 1

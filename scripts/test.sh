@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # SPDX-License-Identifier: BSD-3-Clause
 # Builds spherenet with its tests and runs the whole suite with CTest.
-#   scripts/test.sh               Release build in build/ (or $SPHERENET_BUILD_DIR), every test
+#   scripts/test.sh               Release build in build/ (or $SPHERENET_BUILD_DIR), every test, then the
+#                                 Python module: pip install . into build/py-venv (build-py/, objects from
+#                                 ccache) and its pytest suite, tests/python/
 #   scripts/test.sh --sanitize    ASan + UBSan build in build-sanitize/, the fast tests (not the slow
 #                                 real-data benchmark floors), must be clean
 #   scripts/test.sh --fpfh-only   a build without libtorch (SPHERENET_WITH_TORCH=OFF) in build-fpfh-only/:
@@ -11,11 +13,26 @@ set -eu
 root=$(cd "$(dirname "$0")/.." && pwd)
 generator=()
 command -v ninja >/dev/null && generator=(-G Ninja)
+
+# The module in a venv that sees Debian's numpy and pytest; scikit-build-core (PyPI) is installed once.
+python_tests() {
+  local build=$1 venv=$1/py-venv python=/usr/bin/python3
+  [ -x "$python" ] || python=python3
+  if [ ! -x "$venv/bin/python" ]; then
+    "$python" -m venv --system-site-packages "$venv"
+    "$venv/bin/pip" install -q "scikit-build-core>=1.2.1"
+  fi
+  (cd "$root" && "$venv/bin/pip" install -q --no-build-isolation .)
+  SPHERENET_REGISTER="$build/spherenet_register" "$venv/bin/python" -m pytest -q -p no:cacheprovider \
+    "$root/tests/python"
+}
+
 case "${1:-}" in
   "")
     "$root/scripts/build.sh"
-    cd "${SPHERENET_BUILD_DIR:-$root/build}"
-    ctest --output-on-failure -j2 --timeout 900
+    build=${SPHERENET_BUILD_DIR:-$root/build}
+    (cd "$build" && ctest --output-on-failure -j2 --timeout 900)
+    python_tests "$build"
     ;;
   --sanitize)
     build=$root/build-sanitize

@@ -36,17 +36,38 @@ def register_cli() -> Path | None:
     pytest.skip(f"spherenet_register not found at {path}")
 
 
-@pytest.fixture(scope="session")
-def cli_run(tmp_path_factory):
-    """spherenet_register on the pair with some flags: its --output JSON and stdout (each run once)."""
-    runs: dict[tuple[str, ...], tuple[dict, str]] = {}
+class CliRun:
+    """One spherenet_register run with --output, started at once; result() waits for it."""
 
-    def run(*flags: str) -> tuple[dict, str]:
+    def __init__(self, out: Path, flags: tuple[str, ...]) -> None:
+        self.out = out
+        cmd = [str(register_cli()), str(SOURCE), str(TARGET), *flags, "--output", str(out)]
+        self.process = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        self.done: tuple[dict, str] | None = None
+
+    def result(self) -> tuple[dict, str]:
+        """Its --output JSON and its stdout."""
+        if self.done is None:
+            stdout, _ = self.process.communicate()
+            assert self.process.returncode == 0, stdout
+            self.done = (json.loads(self.out.read_text()), stdout)
+        return self.done
+
+
+@pytest.fixture(scope="session")
+def cli_start(tmp_path_factory):
+    """spherenet_register on the pair with some flags, each set run once, in the background."""
+    runs: dict[tuple[str, ...], CliRun] = {}
+
+    def start(*flags: str) -> CliRun:
         if flags not in runs:
-            out = tmp_path_factory.mktemp("cli") / "result.json"
-            cmd = [str(register_cli()), str(SOURCE), str(TARGET), *flags, "--output", str(out)]
-            done = subprocess.run(cmd, capture_output=True, text=True, check=True)
-            runs[flags] = (json.loads(out.read_text()), done.stdout)
+            runs[flags] = CliRun(tmp_path_factory.mktemp("cli") / "result.json", flags)
         return runs[flags]
 
-    return run
+    return start
+
+
+@pytest.fixture(scope="session")
+def cli_run(cli_start):
+    """spherenet_register on the pair with some flags: its --output JSON and stdout."""
+    return lambda *flags: cli_start(*flags).result()

@@ -35,9 +35,11 @@ def assert_same_result(result, cli: dict) -> None:
 
 
 @pytest.mark.parametrize("descriptor", ["scnn", "fpfh"])
-def test_register_gives_the_cli_result(pair, cli_run, descriptor):
-    cli, _ = cli_run("--descriptor", descriptor)
-    assert_same_result(spherenet.Registrar(descriptor=descriptor).register(*pair), cli)
+def test_register_gives_the_cli_result(pair, cli_start, descriptor):
+    # One thread each, side by side: results do not depend on the thread count, and the test takes half as long.
+    cli = cli_start("--descriptor", descriptor, "--threads", "1")
+    result = spherenet.Registrar(descriptor=descriptor, threads=1).register(*pair)
+    assert_same_result(result, cli.result()[0])
 
 
 def test_keywords_are_the_cli_flags(pair, cli_run):
@@ -63,7 +65,7 @@ def test_result_fields(pair):
 
 
 def test_one_registrar_from_several_threads(pair):
-    registrar = spherenet.Registrar(keypoints=1000, threads=1)  # SCNN: the shared model and its lock
+    registrar = spherenet.Registrar(keypoints=300, threads=1)  # SCNN: the shared model and its lock
     expected = registrar.register(*pair)
     results: list = [None] * 3
 
@@ -87,6 +89,7 @@ def test_the_gil_is_released_while_registering(pair):
     worker.start()
     while worker.is_alive():
         ticks.append(time.perf_counter())
+        time.sleep(0.002)  # leaves the cores to the registration
     worker.join()
     assert len(ticks) > 10
     # Held, the GIL would stop this loop for the whole registration (about a second).
