@@ -39,7 +39,8 @@ def render_offscreen(o3d, clouds, out: Path, size=(960, 720)) -> bool:
     for i, cloud in enumerate(clouds):
         renderer.scene.add_geometry(f"cloud{i}", cloud, material)
     box = renderer.scene.bounding_box
-    eye = box.get_center() + np.array([0.0, -1.0, -2.5]) * box.get_max_extent()
+    # 3DMatch fragments are in their camera's frame (z forward, y down): look from behind the camera.
+    eye = box.get_center() + np.array([0.0, -0.4, -1.0]) * box.get_max_extent()
     renderer.setup_camera(60.0, box.get_center(), eye, [0.0, -1.0, 0.0])
     return o3d.io.write_image(str(out), renderer.render_to_image())
 
