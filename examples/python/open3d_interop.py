@@ -46,7 +46,7 @@ def render_offscreen(o3d, clouds, out: Path, size=(960, 720)) -> bool:
 
 
 def render_projection(o3d, clouds, out: Path, size=(960, 720)) -> bool:
-    """A plain top view (x, y) of the coloured points, rasterised with numpy, written by Open3D."""
+    """The coloured points seen along z (x right, y down), rasterised with numpy, written by Open3D."""
     points = np.vstack([np.asarray(c.points) for c in clouds])
     colors = np.vstack([np.asarray(c.colors) for c in clouds])
     lo, hi = points[:, :2].min(axis=0), points[:, :2].max(axis=0)
