@@ -171,6 +171,21 @@ TEST_F(IoTest, XyzTextAndKittiBin) {
   expect_input_error(path("t.bin"), "truncated");
 }
 
+// Clouds handed over in memory (the Python module's arrays) follow the readers' rule and message.
+TEST_F(IoTest, CheckedCloudDropsWhatTheReadersDrop) {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const RawCloud c = checked_cloud({{1, 2, 3}, {nan, 0, 0}, {0, 0, 2e9}, {4, 5, 6}}, "source");
+  ASSERT_EQ(c.points.size(), 2u);
+  EXPECT_EQ(c.points[1], Eigen::Vector3d(4, 5, 6));
+  EXPECT_EQ(c.dropped_nonfinite, 2u);
+  try {
+    checked_cloud({{nan, nan, nan}}, "target", 1);
+    FAIL() << "no InputError";
+  } catch (const InputError& e) {
+    EXPECT_STREQ(e.what(), "target: 0 finite points (1 non-finite dropped), need at least 1");
+  }
+}
+
 TEST_F(IoTest, ErrorsNameTheFileAndTheReason) {
   expect_input_error(path("missing.ply"), "no such file");
   write("empty.pcd", "");

@@ -90,3 +90,23 @@ TEST(Setup, RegisterCloudsMatchesTheRegistrarAtTheResolvedScale) {
   EXPECT_TRUE(one_call.trusted);
   EXPECT_LT(rotation_error_deg(p.T_gt.topLeftCorner<3, 3>(), one_call.T_target_source.topLeftCorner<3, 3>()), 5.0);
 }
+
+// A caller's loader (e.g. the Python module's model cache) is asked for the model prepare_run would load.
+TEST(Setup, PrepareRunTakesTheModelFromTheLoader) {
+  const ExamplePair p = example_pair();
+  RegistrationOptions o = fpfh_options();
+  int calls = 0;
+  const ModelLoader counting = [&calls](const RegistrarConfig& c) {
+    ++calls;
+    return Registrar::load_model(c);
+  };
+  EXPECT_EQ(prepare_run(o, p.source, p.target, counting).model, nullptr);
+  EXPECT_EQ(calls, 0);  // FPFH loads none
+  o.descriptor = DescriptorKind::Scnn;
+  const RunSetup given = prepare_run(o, p.source, p.target, counting), own = prepare_run(o, p.source, p.target);
+  EXPECT_EQ(calls, 1);
+  ASSERT_NE(given.model, nullptr);
+  EXPECT_EQ(given.model->path(), own.model->path());
+  EXPECT_EQ(given.scale.radius, own.scale.radius);
+  EXPECT_EQ(given.config.ransac.inlier_threshold, own.config.ransac.inlier_threshold);
+}

@@ -47,8 +47,8 @@ py::array_t<double> read_cloud_array(const std::string& path, std::size_t min_po
       throw;
     }
   }
-  for (const std::string& w : cloud.warnings)
-    PyErr_WarnEx(PyExc_UserWarning, (path + ": " + w).c_str(), 1);  // as spherenet_register's warnings
+  for (const std::string& w : cloud.warnings)  // as spherenet_register prints them; an error under -W error
+    if (PyErr_WarnEx(PyExc_UserWarning, (path + ": " + w).c_str(), 1) < 0) throw py::error_already_set();
   return to_array(cloud.points);
 }
 

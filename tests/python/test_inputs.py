@@ -107,6 +107,13 @@ def test_bad_files(tmp_path):
         spherenet.read_cloud(str(tmp_path))
 
 
+def test_reader_warnings_are_python_warnings(tmp_path):
+    (tmp_path / "named.csv").write_text("x,y,z\n0,0,0\n1,2,3\n")
+    with pytest.warns(UserWarning, match="named.csv: .*taken as a column header"):
+        points = spherenet.read_cloud(str(tmp_path / "named.csv"))
+    assert points.tolist() == [[0, 0, 0], [1, 2, 3]]
+
+
 @pytest.mark.parametrize(
     "keywords, message",
     [
