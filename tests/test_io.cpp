@@ -254,7 +254,7 @@ TEST_F(IoTest, NonPcdHeadersAreInputErrors) {
       {"hello.pcd", "hello"},
       {"data_only.pcd", "DATA ascii\n1 2 3\n"},
       {"ply_renamed.pcd", "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nend_header\n1\n"},
-      {"random.pcd", std::string("\x7f\x01\xfe\x00\x13garbage\xff\n\x02", 16)},
+      {"random.pcd", std::string("\x7f\x01\xfe\x00\x13garbage\xff\n\x02\0", 16)},
       {"empty_fields.pcd", "VERSION .7\nFIELDS\nSIZE\nTYPE\nCOUNT\nWIDTH 1\nHEIGHT 1\nPOINTS 1\nDATA ascii\n1 2 3\n"},
       {"no_z.pcd",
        "VERSION .7\nFIELDS x y\nSIZE 4 4\nTYPE F F\nCOUNT 1 1\nWIDTH 1\nHEIGHT 1\nPOINTS 1\nDATA ascii\n1 2\n"},
@@ -284,7 +284,7 @@ TEST_F(IoTest, DoubleAndIntegerCoordinatesLoadExactly) {
           "property double z\nproperty uchar red\nend_header\n";
     const double v[6] = {1.5, -2.25, 3.125, 500000.125, 4000000.5, 7};
     for (int i = 0; i < 2; ++i) {
-      os.write(reinterpret_cast<const char*>(v + 3 * i), 24);
+      os.write(reinterpret_cast<const char*>(v + 3 * std::ptrdiff_t{i}), 24);
       os.put('\x7f');
     }
   }
@@ -411,6 +411,7 @@ TEST_F(IoTest, LasPointsInEveryVersionAndTheirErrors) {
   EXPECT_TRUE(a.points[0].isApprox(Point(1.001f, -2.002f, 3.003f)));
   EXPECT_TRUE(a.points[2].isApprox(Point(-7.5f, 8.25f, -9.f)));
   std::vector<Eigen::Vector3d> utm;
+  utm.reserve(local.size());
   for (const auto& p : local) utm.push_back(p + Eigen::Vector3d(500000, 4000000, 100));
   std::ofstream(path("utm.las"), std::ios::binary)
       << las_bytes(4, 6, 30, 0.0001, {500000, 4000000, 0}, utm, 3, /*legacy_count=*/false);

@@ -58,7 +58,9 @@ py::array_t<double> to_array(const Points& points, const Eigen::Vector3d& offset
 
 py::array_t<double> to_array(const PointsD& points) {
   py::array_t<double> out({static_cast<py::ssize_t>(points.size()), py::ssize_t{3}});
-  if (!points.empty()) std::memcpy(out.mutable_data(), points.data(), points.size() * sizeof(Eigen::Vector3d));
+  auto view = out.mutable_unchecked<2>();
+  for (std::size_t i = 0; i < points.size(); ++i)
+    for (int k = 0; k < 3; ++k) view(static_cast<py::ssize_t>(i), k) = points[i][k];
   return out;
 }
 

@@ -24,7 +24,8 @@ void define_errors(py::module_& m) {
       bases.ptr(), nullptr);
   if (missing_file == nullptr) throw py::error_already_set();
   m.attr("MissingFileError") = py::handle(missing_file);
-  py::register_exception_translator([](std::exception_ptr p) {
+  // By value: pybind11's ExceptionTranslator is void (*)(std::exception_ptr).
+  py::register_exception_translator([](std::exception_ptr p) {  // NOLINT(performance-unnecessary-value-param)
     try {
       if (p) std::rethrow_exception(p);
     } catch (const MissingFile& e) {
