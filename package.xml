@@ -4,7 +4,7 @@
 <package format="3">
   <name>spherenet</name>
   <version>0.1.0</version>  <!-- = project(VERSION) in CMakeLists.txt; scripts/colcon_check.sh compares -->
-  <description>Rigid registration of two point clouds with the SphereNet learned descriptor or FPFH (C++17 library, apps, Python module)</description>
+  <description>Rigid registration of two point clouds with the SphereNet learned descriptor or FPFH</description>
   <maintainer email="spherenet@example.org">the spherenet authors</maintainer>
   <license>BSD-3-Clause</license>
 

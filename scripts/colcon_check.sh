@@ -22,9 +22,9 @@ mkdir -p "$root/build-colcon"
 ln -s "$root/build-colcon" "$ws/build/spherenet"
 cd "$ws"
 # Crawled through the link's target: CMake would keep the link's path in every compile command.
-colcon --log-base "$ws/log" build --base-paths "$(readlink -f src/spherenet)" --build-base build --install-base install \
-  --event-handlers console_cohesion- summary- --cmake-args -G Ninja -DCMAKE_BUILD_TYPE=Release \
-  -DSPHERENET_BUILD_APPS=OFF -DSPHERENET_BUILD_TESTS=OFF
+colcon --log-base "$ws/log" build --base-paths "$(readlink -f src/spherenet)" --build-base build \
+  --install-base install --event-handlers console_cohesion- summary- \
+  --cmake-args -G Ninja -DCMAKE_BUILD_TYPE=Release -DSPHERENET_BUILD_APPS=OFF -DSPHERENET_BUILD_TESTS=OFF
 lib=install/spherenet/lib/libspherenet.so.0
 for f in "$lib" install/spherenet/lib/cmake/spherenet/spherenetConfig.cmake \
          install/spherenet/share/spherenet/models/spherenet_default.pt install/spherenet/share/spherenet/package.xml; do

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # SPDX-License-Identifier: BSD-3-Clause
-# Function size and branching limits (issue 25): no function in src/, apps/ or python/src/ longer than 80 lines or
-# with a cyclomatic complexity above 25. Runs lizard (PyPI), installed on first use into a venv under the
+# Function size and branching limits (issue 25): no function in src/, apps/ or python/src/ longer than 80
+# lines or with a cyclomatic complexity above 25. Runs lizard (PyPI), installed on first use into a venv under the
 # build folder; prints every violation and exits non-zero if there is any.
 set -eu
 root=$(cd "$(dirname "$0")/.." && pwd)
