@@ -92,6 +92,25 @@ RegistrationOptions options_of(const Keywords& k) {
   return o;
 }
 
+// Registrar(...) from Python: the keywords in the order of the signature below.
+std::unique_ptr<BoundRegistrar> make_registrar(std::optional<std::string> preset, py::object radius,
+                                               std::string descriptor, std::optional<std::string> model, int keypoints,
+                                               std::optional<std::string> estimator, std::optional<float> threshold,
+                                               bool icp, std::uint64_t seed, int threads) {
+  Keywords k;
+  k.preset = std::move(preset);
+  k.radius = std::move(radius);
+  k.descriptor = std::move(descriptor);
+  k.model = std::move(model);
+  k.keypoints = keypoints;
+  k.estimator = std::move(estimator);
+  k.threshold = threshold;
+  k.icp = icp;
+  k.seed = seed;
+  k.threads = threads;
+  return std::make_unique<BoundRegistrar>(options_of(k));
+}
+
 py::object register_pair(const BoundRegistrar& self, const py::handle& source, const py::handle& target) {
   const PointsD s = to_points(source, "source"), t = to_points(target, "target");
   RunSetup setup;
@@ -133,22 +152,7 @@ radius (metres or 'auto'), descriptor ('scnn' or 'fpfh'), model (an SCNN model f
 bundled model nearest the scale), keypoints, estimator ('mac' or 'ransac'; default: the scale's),
 threshold (inlier threshold in metres; default R / 6), icp, seed, threads (0: all cores).
 SCNN models are loaded once and kept. One Registrar may be used from several threads at once.)")
-      .def(py::init([](std::optional<std::string> preset, py::object radius, std::string descriptor,
-                       std::optional<std::string> model, int keypoints, std::optional<std::string> estimator,
-                       std::optional<float> threshold, bool icp, std::uint64_t seed, int threads) {
-             const Keywords k{std::move(preset),
-                              std::move(model),
-                              std::move(estimator),
-                              std::move(radius),
-                              std::move(descriptor),
-                              keypoints,
-                              threshold,
-                              icp,
-                              seed,
-                              threads};
-             return std::make_unique<BoundRegistrar>(options_of(k));
-           }),
-           py::arg("preset") = py::none(), py::arg("radius") = "auto",
+      .def(py::init(&make_registrar), py::arg("preset") = py::none(), py::arg("radius") = "auto",
            py::arg("descriptor") = to_string(defaults.descriptor), py::arg("model") = py::none(),
            py::arg("keypoints") = defaults.num_keypoints, py::arg("estimator") = py::none(),
            py::arg("threshold") = py::none(), py::arg("icp") = defaults.refine_icp, py::arg("seed") = defaults.seed,
