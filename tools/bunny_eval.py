@@ -159,7 +159,8 @@ def main() -> int:
                 ok = bool(r.get("converged")) and rre < 5.0 and rte < rte_limit
                 rows.append({"source": src, "target": tgt, "overlap": round(ov, 3), "method": label,
                              "radius_m": r.get("radius_m", ""), "rre_deg": rre, "rte_m": rte, "registered": int(ok),
-                             "trusted": int(bool(r.get("trusted"))), "seconds": round(seconds, 2)})
+                             "trusted": int(bool(r.get("trusted"))), "confidence": r.get("confidence", 0.0),
+                             "seconds": round(seconds, 2)})
                 if os.path.exists(out):
                     os.remove(out)
             print(f"pair {i + 1}/{len(pairs)} {src} -> {tgt} done", file=sys.stderr)

@@ -5,7 +5,10 @@ source dataset (no overlap at all), linked, not copied. Registering them must ne
 result; spherenet_benchmark's pairs.csv on this dataset counts the `trusted` ones (false positives).
 The gt.log holds identity matrices (there is no true transform) and there is no gt.info.
 
-usage: make_negative_pairs.py SOURCE_DATASET OUT_DIR [PAIRS=40]"""
+With FRAGMENTS > 0 the pairs are drawn among the first FRAGMENTS fragments of each scene, each linked once,
+so a benchmark describes only those (more pairs for fewer descriptors).
+
+usage: make_negative_pairs.py SOURCE_DATASET OUT_DIR [PAIRS=40] [FRAGMENTS=0]"""
 import os
 import sys
 
@@ -16,12 +19,42 @@ def fragments(root, scene):
     return sorted(os.path.join(folder, n) for n in names)
 
 
+def shared_fragment_pairs(source, out, pairs, per_scene):
+    scenes = sorted(os.listdir(os.path.join(source, "fragments")))
+    frag_dir = os.path.join(out, "fragments", "negatives")
+    gt_dir = os.path.join(out, "gt_result", "3DMatch", "negatives")
+    os.makedirs(frag_dir, exist_ok=True)
+    os.makedirs(gt_dir, exist_ok=True)
+    # Fragment f of scene s gets index 3 * (s * per_scene + f): any two differ by 3 or more, never "consecutive".
+    index = {}
+    for s, scene in enumerate(scenes):
+        for f, path in enumerate(fragments(source, scene)[:per_scene]):
+            index[(s, f)] = 3 * (s * per_scene + f)
+            link = os.path.join(frag_dir, "cloud_bin_%d.ply" % index[(s, f)])
+            if os.path.lexists(link):
+                os.remove(link)
+            os.symlink(path, link)
+    identity = "1 0 0 0\n0 1 0 0\n0 0 1 0\n0 0 0 1\n"
+    total = 3 * len(index)
+    combos = [(index[(a, fa)], index[(b, fb)]) for (a, fa) in index for (b, fb) in index if a < b]
+    step = max(1.0, len(combos) / pairs)
+    chosen = [combos[int(k * step)] for k in range(min(pairs, len(combos)))]
+    with open(os.path.join(gt_dir, "gt.log"), "w") as log:
+        for i, j in chosen:
+            log.write("%d %d %d\n%s" % (i, j, total, identity))
+    pairs = len(chosen)
+    print("%d negative pairs among %d fragments of %d scenes in %s" % (pairs, len(index), len(scenes), out))
+    return 0
+
+
 def main(argv):
     if len(argv) < 3:
         print(__doc__, file=sys.stderr)
         return 2
     source, out = os.path.abspath(argv[1]), argv[2]
     pairs = int(argv[3]) if len(argv) > 3 else 40
+    if len(argv) > 4 and int(argv[4]) > 0:
+        return shared_fragment_pairs(source, out, pairs, int(argv[4]))
     scenes = sorted(os.listdir(os.path.join(source, "fragments")))
     if len(scenes) < 2:
         print("error: need at least two scenes in %s/fragments" % source, file=sys.stderr)

@@ -1,0 +1,268 @@
+#!/usr/bin/env python3
+# SPDX-License-Identifier: BSD-3-Clause
+"""Fits the confidence model (one logistic regression per descriptor) on the cf_* columns of
+spherenet_benchmark pairs.csv files from synthetic pairs (tools/confidence_data.sh), writes it as the
+models/confidence.json the library embeds, and reports precision, recall and expected calibration error
+(ECE) of `trusted = confidence >= threshold` on the fitting runs and on checking runs.
+
+A result is correct when it converged with RRE < 15 deg and RTE < --radius (the support radius R, 0.3 m
+indoors). Pairs of a "negatives" scene have no true transform: every result there is wrong.
+
+usage: fit_confidence.py --fit RUN... [--check RUN...] [--out models/confidence.json]
+       fit_confidence.py --model models/confidence.json --check RUN...   (check only)
+  fit_confidence.py --as-run --check RUN...   (the runs' own trusted column, e.g. an older verdict)
+  RUN: a folder with pairs.csv; --png FILE: reliability diagram of the checking runs."""
+import argparse
+import csv
+import json
+import math
+import os
+import struct
+import sys
+import zlib
+
+import numpy as np
+
+TARGET_PRECISION = 0.995
+# The threshold is set where the fitting runs reach this precision, stricter than the target, so that the
+# target still holds on data the model has not seen.
+FIT_PRECISION = 0.998
+L2 = 1e-2
+
+
+def read_runs(folders, radius):
+    rows = []
+    for folder in folders:
+        with open(os.path.join(folder, "pairs.csv")) as f:
+            for r in csv.DictReader(f):
+                if r["evaluated"] != "1":
+                    continue
+                r["run"] = "/".join(os.path.normpath(folder).split(os.sep)[-2:])
+                negative = r["scene"] == "negatives"
+                r["correct"] = (not negative and r["converged"] == "1" and 0 <= float(r["rre_deg"]) < 15.0
+                                and 0 <= float(r["rte"]) < radius)
+                rows.append(r)
+    return rows
+
+
+def features(rows, names):
+    return np.array([[float(r["cf_" + n]) for n in names] for r in rows], dtype=np.float64)
+
+
+# The library's features, in its order (confidence_feature_names() in src/registration/confidence.cpp; the
+# library refuses a model file with other names). Runs may hold more cf_* columns: they are not used.
+FEATURES = ["log_inliers", "log_inlier_ratio", "log_spread", "flatness", "rival_share", "free_space_share",
+            "free_space_scored"]
+# The direction a feature may move the confidence (+1 up, -1 down, 0 free): more and wider-spread matches,
+# a higher inlier share, less free-space violation and a free-space check that ran can only raise it. An
+# unconstrained fit learns confounded signs (a higher inlier share lowering it, because runs with fewer
+# keypoints have higher shares; an unscored check raising it) that trust weak evidence in configurations it
+# did not see (8 inliers, no rival, no free-space check: 0.98).
+SIGNS = [1, 1, 1, 0, 0, -1, 1]
+
+
+def feature_names(rows):
+    missing = [n for n in FEATURES if "cf_" + n not in rows[0]]
+    if missing:
+        sys.exit("the runs lack the features %s (made by an older spherenet_benchmark?)" % missing)
+    return FEATURES
+
+
+def fit_logistic(x, y, signs=None):
+    """L2-regularised logistic regression by Newton steps on standardised features. With `signs`, a weight
+    of the wrong sign is fixed at 0 and the rest refit, until every weight agrees (an active-set method)."""
+    mean, scale = x.mean(axis=0), x.std(axis=0)
+    scale[scale < 1e-9] = 1.0
+    z = np.hstack([(x - mean) / scale, np.ones((len(x), 1))])
+    free = np.ones(z.shape[1], dtype=bool)
+    while True:
+        w = np.zeros(z.shape[1])
+        w[free] = newton(z[:, free], y)
+        wrong = [i for i in range(len(w) - 1) if signs is not None and free[i] and w[i] * signs[i] < 0]
+        if not wrong:
+            break
+        free[min(wrong, key=lambda i: w[i] * signs[i])] = False
+    return {"mean": mean.tolist(), "scale": scale.tolist(), "weights": w[:-1].tolist(), "bias": float(w[-1])}
+
+
+def newton(z, y):
+    w = np.zeros(z.shape[1])
+    penalty = L2 * np.r_[np.ones(len(w) - 1), 0.0]  # the last column is the bias
+    for _ in range(100):
+        p = 1.0 / (1.0 + np.exp(-z @ w))
+        grad = z.T @ (p - y) + penalty * w
+        hess = (z * (p * (1 - p))[:, None]).T @ z + np.diag(penalty)
+        step = np.linalg.solve(hess, grad)
+        w -= step
+        if np.abs(step).max() < 1e-10:
+            break
+    return w
+
+
+def predict(model, x):
+    z = (x - np.array(model["mean"])) / np.array(model["scale"])
+    return 1.0 / (1.0 + np.exp(-(z @ np.array(model["weights"]) + model["bias"])))
+
+
+def choose_threshold(p, y):
+    """The lowest threshold whose trusted set keeps precision >= FIT_PRECISION (at least 0.5)."""
+    order = np.argsort(-p)
+    precision = np.cumsum(y[order]) / np.arange(1, len(p) + 1)
+    ok = np.flatnonzero(precision >= FIT_PRECISION)
+    return max(0.5, float(p[order[ok.max()]])) if len(ok) else 1.0
+
+
+def ece(p, y, bins=10):
+    total = 0.0
+    for b in range(bins):
+        lo, hi = b / bins, (b + 1) / bins
+        m = (p >= lo) & ((p < hi) if b < bins - 1 else (p <= hi))
+        if m.any():
+            total += m.sum() / len(p) * abs(y[m].mean() - p[m].mean())
+    return total
+
+
+def scores(trusted, y):
+    tp, fp = int((trusted & y).sum()), int((trusted & ~y).sum())
+    precision = tp / (tp + fp) if tp + fp else float("nan")
+    recall = tp / int(y.sum()) if y.sum() else float("nan")
+    return tp, fp, int(y.sum()), precision, recall
+
+
+def judge(rows, model, method, as_run):
+    """Confidence and verdict of each row: the model's, or (as_run) the trusted column of the build that ran it."""
+    if as_run:
+        trusted = np.array([r["trusted"] == "1" for r in rows])
+        return trusted.astype(float), trusted
+    m = model[method_key(method)]
+    p = predict(m, features(rows, model["features"]))
+    p[[r["converged"] != "1" for r in rows]] = 0.0
+    return p, p >= m["threshold"]
+
+
+def table(rows, model, title, as_run=False):
+    print("\n%s\n\n| method | set | results | correct | trusted (wrong) | precision | recall | ECE |" % title)
+    print("|---|---|---|---|---|---|---|---|")
+    for method in sorted({r["method"] for r in rows}, reverse=True):
+        for name, pick in subsets(rows):
+            sub = [r for r in rows if r["method"] == method and pick(r)]
+            if not sub:
+                continue
+            p, trusted = judge(sub, model, method, as_run)
+            y = np.array([r["correct"] for r in sub])
+            tp, fp, pos, precision, recall = scores(trusted, y)
+            calibration = "-" if as_run else "%.3f" % ece(p, y)
+            print("| %s | %s | %d | %d | %d (%d) | %s | %s | %s |" % (
+                method, name, len(sub), pos, tp + fp, fp, pct(precision), pct(recall), calibration))
+
+
+def subsets(rows):
+    """All results, negatives, low and high overlap, and each run (condition) when there are several."""
+    def overlap(r):
+        return float(r["overlap"])
+    out = [("all", lambda r: True),
+           ("negatives", lambda r: r["scene"] == "negatives"),
+           ("overlap 10-30%", lambda r: r["scene"] != "negatives" and 0.1 <= overlap(r) < 0.3),
+           ("overlap >= 30%", lambda r: r["scene"] != "negatives" and overlap(r) >= 0.3)]
+    out += [(b + " pairs", lambda r, b=b: r["scene"] != "negatives" and r["benchmark"] == b)
+            for b in ("3DMatch", "3DLoMatch")]
+    runs = sorted({r["run"] for r in rows})
+    if len(runs) > 1:
+        out += [("run " + run, lambda r, run=run: r["run"] == run) for run in runs]
+    return out
+
+
+def pct(x):
+    return "-" if math.isnan(x) else "%.1f%%" % (100 * x)
+
+
+def method_key(method):
+    return "fpfh" if method.startswith("fpfh") else "scnn"
+
+
+def fit(rows):
+    names = feature_names(rows)
+    model = {"about": "spherenet confidence model: logistic regression per descriptor over the evidence "
+                      "features (include/spherenet/registration/confidence.hpp), fitted by tools/fit_confidence.py "
+                      "on synthetic pairs only",
+             "features": names, "target_precision": TARGET_PRECISION}
+    for key in ("scnn", "fpfh"):
+        sub = [r for r in rows if method_key(r["method"]) == key and r["converged"] == "1"]
+        x, y = features(sub, names), np.array([r["correct"] for r in sub], dtype=np.float64)
+        m = fit_logistic(x, y, SIGNS)
+        m["threshold"] = choose_threshold(predict(m, x), y.astype(bool))
+        m["fitted_on"] = "%d converged results, %d correct" % (len(sub), int(y.sum()))
+        model[key] = m
+    return model
+
+
+def reliability_png(path, rows, model, bins=10):
+    """Bars: the share of correct results per confidence bin (SCNN dark, FPFH light); line: the diagonal."""
+    w, h, pad = 440, 440, 40
+    img = [[(255, 255, 255)] * w for _ in range(h)]
+
+    def rect(x0, y0, x1, y1, colour):
+        for yy in range(max(0, int(y0)), min(h, int(y1))):
+            for xx in range(max(0, int(x0)), min(w, int(x1))):
+                img[yy][xx] = colour
+    plot = w - 2 * pad
+    for k, (key, colour) in enumerate((("scnn", (40, 80, 160)), ("fpfh", (230, 150, 60)))):
+        sub = [r for r in rows if method_key(r["method"]) == key]
+        if not sub:
+            continue
+        p = predict(model[key], features(sub, model["features"]))
+        p[[r["converged"] != "1" for r in sub]] = 0.0
+        y = np.array([r["correct"] for r in sub])
+        for b in range(bins):
+            m = (p >= b / bins) & ((p < (b + 1) / bins) if b < bins - 1 else (p <= 1.0))
+            if m.any():
+                x0 = pad + plot * b / bins + k * plot / bins / 2
+                rect(x0 + 1, h - pad - plot * y[m].mean(), x0 + plot / bins / 2 - 1, h - pad, colour)
+    for t in range(plot):
+        rect(pad + t, h - pad - t - 1, pad + t + 2, h - pad - t + 1, (0, 0, 0))
+    rect(pad, h - pad, w - pad, h - pad + 2, (0, 0, 0))
+    rect(pad - 2, pad, pad, h - pad, (0, 0, 0))
+    raw = b"".join(b"\x00" + bytes(c for px in row for c in px) for row in img)
+    chunk = lambda tag, data: struct.pack(">I", len(data)) + tag + data + struct.pack(">I", zlib.crc32(tag + data))
+    with open(path, "wb") as f:
+        f.write(b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, 2, 0, 0, 0))
+                + chunk(b"IDAT", zlib.compress(raw, 9)) + chunk(b"IEND", b""))
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--fit", nargs="*", default=[])
+    ap.add_argument("--check", nargs="*", default=[])
+    ap.add_argument("--model", help="check this model instead of fitting one")
+    ap.add_argument("--out", default=os.path.join(os.path.dirname(__file__), "..", "models", "confidence.json"))
+    ap.add_argument("--radius", type=float, default=0.3)
+    ap.add_argument("--png")
+    ap.add_argument("--as-run", action="store_true",
+                    help="judge the checking runs by their own trusted column (the verdict of the build that ran them)")
+    a = ap.parse_args()
+    if not a.fit and not a.model and not a.as_run:
+        ap.error("--fit RUN... or --model FILE or --as-run")
+    if a.as_run:
+        model = None
+    elif a.model:
+        with open(a.model) as f:
+            model = json.load(f)
+    else:
+        fit_rows = read_runs(a.fit, a.radius)
+        model = fit(fit_rows)
+        with open(a.out, "w") as f:
+            json.dump(model, f, indent=1)
+            f.write("\n")
+        print("wrote %s (thresholds: SCNN %.3f, FPFH %.3f)" % (a.out, model["scnn"]["threshold"],
+                                                              model["fpfh"]["threshold"]))
+        table(fit_rows, model, "Fitting runs: " + " ".join(a.fit))
+    if a.check:
+        check_rows = read_runs(a.check, a.radius)
+        table(check_rows, model, "Checking runs: " + " ".join(a.check), a.as_run)
+        if a.png and model:
+            reliability_png(a.png, check_rows, model)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
