@@ -48,6 +48,14 @@ include(SpherenetDependencies)
 include(SpherenetModules)
 
 # ---------------------------------------------------------------- libraries (docs/ARCHITECTURE.md)
+# The confidence model (models/confidence.json, written by tools/fit_confidence.py) is built into the
+# library, so there is no file to find at run time; editing the JSON re-runs CMake.
+set(SPHERENET_CONFIDENCE_MODEL ${PROJECT_SOURCE_DIR}/models/confidence.json)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${SPHERENET_CONFIDENCE_MODEL})
+file(READ ${SPHERENET_CONFIDENCE_MODEL} SPHERENET_CONFIDENCE_JSON)
+file(CONFIGURE OUTPUT ${PROJECT_BINARY_DIR}/generated/confidence_model.cpp @ONLY CONTENT
+  "namespace spherenet {\nextern const char* const kBundledConfidenceModel;\nconst char* const kBundledConfidenceModel = R\"json(@SPHERENET_CONFIDENCE_JSON@)json\";\n}  // namespace spherenet\n")
+
 # core: everything a robot needs to register two clouds.
 spherenet_add_module(NAME core TARGET spherenet
   SOURCES
@@ -57,7 +65,8 @@ spherenet_add_module(NAME core TARGET spherenet
     src/features/scnn_model.cpp src/features/describer.cpp
     src/features/spherical_voxelizer.cpp src/features/spheroid_generator.cpp
     src/registration/compat_graph.cpp src/registration/estimator.cpp src/registration/hypothesis_verifier.cpp
-    src/registration/icp.cpp src/registration/trust.cpp
+    src/registration/icp.cpp src/registration/trust.cpp src/registration/confidence.cpp
+    ${PROJECT_BINARY_DIR}/generated/confidence_model.cpp
     src/registration/mac_estimator.cpp src/registration/matcher.cpp
     src/registration/pose_verifier.cpp src/registration/ransac.cpp
     src/registration/registrar.cpp src/registration/result_json.cpp src/registration/scale.cpp

@@ -96,17 +96,12 @@ void declare_estimate_detail_flags(Parser& p, PipelineOptions& o) {
 }
 
 void declare_trust_flags(Parser& p, TrustRule& t) {
-  p.option("--min-inliers", t.min_inliers, 3, 100000000,
-           "trust rule: at least N matches within --trust-distance of the estimate");
-  p.option("--min-inlier-ratio", t.min_inlier_ratio, between(0.0, 1.0),
-           "trust rule: those matches / all correspondences at least this");
+  p.option("--min-confidence", t.min_confidence, between(-1.0, 1.0),
+           "trusted when the confidence is at least this (-1: the bundled model's threshold, chosen for >= 99.5% "
+           "precision)");
   p.option("--trust-distance", t.inlier_distance, between(1e-4, 1e3),
-           "trust rule: the match distance it counts at (m; R / 6 unless given); independent of --threshold");
-  p.option("--min-spread", t.min_spread, between(0.0, 1e3),
-           "trust rule: smallest principal std of the matches (m) (R / 3 unless given); collinear/coplanar sets fail");
-  p.option("--max-free-space-share", t.max_free_space_share, between(0.0, 1.0),
-           "trust rule (opt-in; 1 = off): where the free-space re-ranking ran, the pose's share in the other "
-           "sensor's free space at most this");
+           "the match distance the confidence's evidence is counted at (m; R / 6 unless given); independent of "
+           "--threshold");
 }
 
 }  // namespace
@@ -165,7 +160,6 @@ ExplicitSettings explicit_settings(const Parser& p) {
   g.fpfh_voxel = p.given("--fpfh-voxel");
   g.keypoint_voxel = p.given("--voxel");
   g.trust_distance = p.given("--trust-distance");
-  g.min_spread = p.given("--min-spread");
   g.estimator = p.given("--estimator");
   g.verify_top_k = p.given("--verify-top-k");
   return g;

@@ -129,17 +129,14 @@ void print_inputs(const Run& run, const Registrar& registrar) {
 
 void print_verdict(const Run& run) {
   const RegistrationResult& r = run.result;
-  const TrustRule& rule = run.setup.config.trust;
   const TrustEvidence& e = r.diagnostics.trust;
-  std::cout << "trusted: " << (r.trusted ? "yes" : "no") << " (" << e.inliers << " matches within "
-            << std::setprecision(3) << rule.inlier_distance << " m = " << std::fixed << std::setprecision(1)
-            << 100.0 * e.inlier_ratio << "%, spread " << std::setprecision(3) << e.spread
-            << " m; rule: >= " << rule.min_inliers << ", >= " << std::defaultfloat << 100.0 * rule.min_inlier_ratio
-            << "%, >= " << rule.min_spread << " m";
-  const double share = r.diagnostics.verification.free_space_share;
-  if (share >= 0.0 && rule.max_free_space_share < 1.0)
-    std::cout << "; free space " << std::setprecision(3) << share << " <= " << rule.max_free_space_share;
-  std::cout << ")\n";
+  std::cout << "trusted: " << (r.trusted ? "yes" : "no") << " (confidence " << std::fixed << std::setprecision(3)
+            << r.confidence << (r.trusted ? " >= " : " < ") << r.diagnostics.confidence_threshold << "; " << e.inliers
+            << " matches within " << std::defaultfloat << run.setup.config.trust.inlier_distance
+            << " m = " << std::fixed << std::setprecision(1) << 100.0 * e.inlier_ratio << "%, spread "
+            << std::setprecision(3) << e.spread << " m";
+  if (e.rival_inliers > 0) std::cout << ", a rival pose with " << e.rival_inliers;
+  std::cout << std::defaultfloat << ")\n";
   if (run.have_gt)
     std::cout << std::setprecision(3) << "RRE: " << run.error.rre_deg << " deg   RTE: " << run.error.rte_m << " m\n";
 }

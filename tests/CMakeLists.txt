@@ -48,6 +48,7 @@ spherenet_add_test(test_matching spherenet)
 spherenet_add_test(test_ransac spherenet)
 spherenet_add_test(test_pose_verifier spherenet)
 spherenet_add_test(test_free_space spherenet)
+spherenet_add_test(test_confidence spherenet spherenet_pcl_deps)  # our FPFH pair feature against PCL's
 spherenet_add_test(test_mac_estimator spherenet)
 spherenet_add_test(test_scnn_model spherenet)
 spherenet_add_test(test_scnn_plugin spherenet)  # links libspherenet only: libtorch comes with the plugin

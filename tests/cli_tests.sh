@@ -115,9 +115,9 @@ assert d["method"] == "free_space" and d["candidates"] > 0' "$tmp/r.json" &&
   ! grep -q '"verification"' "$tmp/nofs.json" && ! grep -q "free-space check" "$tmp/out"; then pass=$((pass + 1)); else
   fail=$((fail + 1)); echo "FAIL: free-space evidence in the JSON / --free-space-top-k 0"; fi
 check "bad free-space margin" 2 "$reg" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --free-space-margin 0
-# An impossible trust rule: --strict turns the untrusted result into exit code 3.
+# No evidence counted (a trust distance of 0.1 mm): --strict turns the untrusted result into exit code 3.
 check "strict untrusted" 3 "$reg" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --descriptor fpfh --strict \
-  --min-inliers 1000000
+  --trust-distance 0.0001
 check "quiet" 0 "$reg" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --descriptor fpfh --quiet
 if [ "$(wc -l <"$tmp/out")" -eq 4 ]; then pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: --quiet prints 4 lines"; fi
 # The source as a LAS 1.4 file (point format 6, 0.1 mm integers about a header offset, as LiDAR tools write it):

@@ -161,9 +161,9 @@ TEST(FreeSpace, RegistrarKeepsThePlausiblePoseOverMoreInliers) {
   }
 }
 
-TEST(FreeSpace, TheTrustRuleCanRefuseAPoseInTheOtherSensorsFreeSpace) {
+TEST(FreeSpace, APoseInTheOtherSensorsFreeSpaceIsLessConfident) {
   // The re-ranking at power 0 keeps the count's choice, the turned room (60 inliers spread over two walls 6 m
-  // apart): the default rule trusts it; with the opt-in share limit it refuses it.
+  // apart); its share in the other sensor's free space lowers the confidence the same evidence has without it.
   const RoomPair s = room_pair(40, 60, 7);
   RegistrarConfig rc = config(10);
   rc.free_space.power = 0.0;
@@ -172,11 +172,13 @@ TEST(FreeSpace, TheTrustRuleCanRefuseAPoseInTheOtherSensorsFreeSpace) {
   ASSERT_TRUE(r.converged);
   EXPECT_TRUE(close_to(r.T_target_source, s.T_wrong));
   EXPECT_GT(r.diagnostics.verification.free_space_share, 0.2);
-  EXPECT_TRUE(r.trusted) << r.diagnostics.trust.inliers << " " << r.diagnostics.trust.inlier_ratio << " "
-                         << r.diagnostics.trust.spread;
-  rc.trust.max_free_space_share = 0.15;
-  EXPECT_FALSE(Registrar(rc).align(s.source, s.target).trusted);
-  rc.trust.max_free_space_share = 1.5;
+  TrustEvidence unseen = r.diagnostics.trust;
+  unseen.free_space_share = 0.0;
+  const ConfidenceModel& model = bundled_confidence_model("fpfh");
+  const float distance = rc.trust.inlier_distance;
+  EXPECT_LT(r.confidence, model.probability(confidence_features(unseen, distance)));
+  EXPECT_NEAR(r.confidence, model.probability(confidence_features(r.diagnostics.trust, distance)), 1e-12);
+  rc.trust.min_confidence = 1.5;
   EXPECT_THROW(Registrar{rc}, InputError);
 }
 

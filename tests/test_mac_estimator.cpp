@@ -37,7 +37,6 @@ RegistrarConfig registrar_config(EstimatorKind kind, int threads = 2) {
   rc.estimator = kind;
   rc.mac_verify_candidates = 0;  // plain MAC over the mutual matches; the default (3) has its own test
   rc.num_threads = threads;
-  rc.trust.min_inlier_ratio = 0.02;  // the pairs below have 3% true correspondences
   return rc;
 }
 
@@ -225,7 +224,7 @@ TEST(MacEstimator, PrescreenCountsOnlyTheStrongFitsOverTheVerificationList) {
     MacConfig c;
     c.prescreen_share = share;
     c.max_verified = 0;  // every fit above the share
-    const MacResult r = estimate_rigid_mac(s.source, s.target, s.corr, longer, kThreshold, c);
+    MacResult r = estimate_rigid_mac(s.source, s.target, s.corr, longer, kThreshold, c);
     EXPECT_TRUE(r.converged) << "share " << share;
     EXPECT_TRUE(close_to(r.T_target_source, s.T)) << "share " << share;
     return r;
@@ -353,7 +352,7 @@ TEST(MacEstimator, RegistrarRecordsTheWinnerAndItsEvidence) {
   EXPECT_EQ(mac.diagnostics.estimate.ransac_iterations, 0);
   EXPECT_TRUE(close_to(mac.T_target_source, s.T));
   EXPECT_GE(mac.num_inliers, 38);
-  EXPECT_TRUE(mac.trusted);
+  EXPECT_GT(mac.confidence, ransac.confidence);  // the right pose is the more confident one
   EXPECT_GT(mac.times.mac, 0.0);
   EXPECT_GT(mac.diagnostics.estimate.mac_cliques, 0);
   EXPECT_EQ(mac.inliers,
@@ -388,18 +387,17 @@ TEST(MacEstimator, TheDefaultIsMacVerifiedOverTheTopThreeCandidates) {
   RegistrarConfig rc = defaults;
   rc.descriptor = DescriptorKind::Fpfh;  // no model to load
   rc.num_threads = 2;
-  rc.trust.min_inlier_ratio = 0.02;
   const RegistrationResult r = Registrar(rc).align(src, tgt);
   ASSERT_TRUE(r.converged);
   EXPECT_EQ(r.diagnostics.estimator_requested, "mac");
   EXPECT_EQ(r.diagnostics.estimator, "mac");
   EXPECT_TRUE(close_to(r.T_target_source, s.T));
-  EXPECT_TRUE(r.trusted);
   EXPECT_EQ(r.num_correspondences, 1300);  // the inliers index the mutual matches
   EXPECT_EQ(r.inliers, registration_inliers(s.source, s.target, r.correspondences, r.T_target_source, kThreshold));
   rc.estimator = EstimatorKind::Ransac;
   const RegistrationResult ransac = Registrar(rc).align(src, tgt);
   EXPECT_FALSE(ransac.converged && close_to(ransac.T_target_source, s.T));
+  EXPECT_GT(r.confidence, ransac.confidence);
 }
 
 TEST(MacEstimator, RegistrarMacFallsBackToRansacWithoutAClique) {

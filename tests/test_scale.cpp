@@ -33,7 +33,6 @@ TEST(Scale, ReferenceRadiusGivesExactlyTheDefaults) {
   EXPECT_EQ(c.icp.voxel_size, defaults.icp.voxel_size);
   EXPECT_EQ(c.icp.max_correspondence_distance, defaults.icp.max_correspondence_distance);
   EXPECT_EQ(c.trust.inlier_distance, defaults.trust.inlier_distance);
-  EXPECT_EQ(c.trust.min_spread, defaults.trust.min_spread);
   EXPECT_EQ(c.verify.same_translation, defaults.verify.same_translation);
   EXPECT_EQ(c.radius, kReferenceRadius);
 }
@@ -47,7 +46,6 @@ TEST(Scale, EveryDistanceFollowsTheRadius) {
   EXPECT_FLOAT_EQ(c.icp.voxel_size, 0.2f);
   EXPECT_FLOAT_EQ(c.icp.max_correspondence_distance, 0.4f);
   EXPECT_FLOAT_EQ(c.trust.inlier_distance, 0.4f);
-  EXPECT_FLOAT_EQ(c.trust.min_spread, 0.8f);
   EXPECT_NEAR(c.verify.same_translation, 0.8, 1e-6);
   EXPECT_EQ(c.verify.same_rotation_deg, RegistrarConfig{}.verify.same_rotation_deg);  // angles do not scale
   EXPECT_EQ(c.num_keypoints, RegistrarConfig{}.num_keypoints);                        // counts do not scale

@@ -22,7 +22,9 @@ class Result:
     converged: bool
     """A transform was found; if False, T_target_source is no result."""
     trusted: bool
-    """The trust rule's verdict (docs/results/trust.md)."""
+    """confidence >= the model's threshold, chosen for >= 99.5% precision (docs/results/confidence.md)."""
+    confidence: float
+    """Estimated probability that the alignment is right (RRE < 15 deg, RTE < R); 0 unless converged."""
     inliers: int
     """Matches within the inlier threshold of the transform."""
     correspondences: int
@@ -69,6 +71,7 @@ class Result:
     def __repr__(self) -> str:
         f = self._fields
         return (
-            f"Result(converged={f['converged']}, trusted={f['trusted']}, inliers={f['inliers']}, "
+            f"Result(converged={f['converged']}, trusted={f['trusted']}, confidence={f['confidence']:.3f}, "
+            f"inliers={f['inliers']}, "
             f"correspondences={f['correspondences']})"
         )

@@ -28,11 +28,11 @@ py::object make_result(const RegistrationResult& r, const RunSetup& setup, const
   // The library's JSON (result_json.hpp) is the one spelling of the diagnostics: parsed, not restated.
   const py::dict document = py::module_::import("json").attr("loads")(json);
   py::dict f;
-  // ---- RESULT FIELDS: add a RegistrationResult field here (and in _core.pyi); e.g. confidence:
-  //      f["confidence"] = r.confidence;
+  // ---- RESULT FIELDS: add a RegistrationResult field here (and in _result.py's annotations).
   f["T_target_source"] = py::cast(Eigen::Matrix4d(r.T_target_source));
   f["converged"] = r.converged;
   f["trusted"] = r.trusted;
+  f["confidence"] = r.confidence;
   f["inliers"] = r.num_inliers;
   f["correspondences"] = r.num_correspondences;
   f["inlier_ratio"] = r.inlier_ratio;

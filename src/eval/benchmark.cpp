@@ -424,9 +424,12 @@ PairMetrics evaluate_pair(const Grid& g, const Dataset& d, const GtPair& p, cons
   pm.ransac_inliers = r.num_inliers;
   pm.ransac_inlier_ratio = r.inlier_ratio;
   pm.trusted = r.trusted;
+  pm.confidence = r.confidence;
   pm.trust_inliers = r.diagnostics.trust.inliers;
   pm.inlier_spread = r.diagnostics.trust.spread;
   pm.free_space_share = r.diagnostics.verification.free_space_share;
+  if (r.converged)
+    pm.confidence_features = confidence_features(r.diagnostics.trust, registrar.config().trust.inlier_distance);
   return pm;
 }
 

@@ -140,7 +140,9 @@ void write_csv(const BenchmarkReport& rep, const fs::path& file) {
   out << "method,keypoints,noise,noise_level,rotated,benchmark,scene,i,j,consecutive,has_info,overlap,evaluated,"
          "skip_reason,num_correspondences,num_gt_inliers,inlier_ratio,feature_match,converged,rr_error,registered,"
          "rre_deg,rte,kitti_success,ransac_inliers,ransac_inlier_ratio,trusted,trust_inliers,inlier_spread,seconds_"
-         "match,seconds_ransac,seconds_align,free_space_share\n";
+         "match,seconds_ransac,seconds_align,free_space_share";
+  for (const std::string& name : confidence_feature_names()) out << ",cf_" << name;
+  out << ",confidence\n";
   for (const auto& r : rep.runs)
     for (const auto& p : r.pairs) {
       out << r.method << "," << r.keypoints << "," << paper_number(r.noise.type) << "," << r.noise.level() << ","
@@ -150,7 +152,9 @@ void write_csv(const BenchmarkReport& rep, const fs::path& file) {
           << p.converged << "," << p.rr_error << "," << p.registered << "," << p.rre_deg << "," << p.rte << ","
           << p.kitti_ok << "," << p.ransac_inliers << "," << p.ransac_inlier_ratio << "," << p.trusted << ","
           << p.trust_inliers << "," << p.inlier_spread << "," << p.seconds_match << "," << p.seconds_ransac << ","
-          << p.seconds_align << "," << p.free_space_share << "\n";
+          << p.seconds_align << "," << p.free_space_share;
+      for (const double f : p.confidence_features) out << "," << f;
+      out << "," << p.confidence << "\n";
     }
 }
 
@@ -238,6 +242,7 @@ void write_plots(const BenchmarkReport& rep, const BenchmarkConfig& cfg, const f
       by_name[name].y.push_back(r.summary.scene_mean.rr_official);
     }
     std::vector<PlotSeries> s;
+    s.reserve(order.size());
     for (const auto& n : order) s.push_back(by_name[n]);
     PlotConfig p;
     p.title = title;

@@ -23,8 +23,9 @@ bool pcl::FPFHEstimation<pcl::PointXYZ, pcl::Normal, pcl::FPFHSignature33>::comp
     const pcl::PointCloud<pcl::PointXYZ>& cloud, const pcl::PointCloud<pcl::Normal>& normals, int p_idx, int q_idx,
     float& f1, float& f2, float& f3, float& f4) {
   spherenet::PairFeature pair;
-  const bool ok = spherenet::darboux_pair_feature(cloud[p_idx].getVector4fMap(), normals[p_idx].getNormalVector4fMap(),
-                                                  cloud[q_idx].getVector4fMap(), normals[q_idx].getNormalVector4fMap(), pair);
+  const bool ok =
+      spherenet::darboux_pair_feature(cloud[p_idx].getVector4fMap(), normals[p_idx].getNormalVector4fMap(),
+                                      cloud[q_idx].getVector4fMap(), normals[q_idx].getNormalVector4fMap(), pair);
   f1 = pair.theta;
   f2 = pair.alpha;
   f3 = pair.phi;

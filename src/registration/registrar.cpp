@@ -87,8 +87,7 @@ void Registrar::check_config() const {
   if (c.mac_verify_candidates < 0) throw InputError("MAC verification candidates: k must be >= 0");
   check_verify_config(c.verify);
   check_free_space_config(c.free_space);
-  if (!(c.trust.max_free_space_share >= 0.0 && c.trust.max_free_space_share <= 1.0))
-    throw InputError("trust rule: the largest free-space share must be in [0, 1]");
+  if (!(c.trust.min_confidence <= 1.0)) throw InputError("trust rule: the confidence to trust must be at most 1");
 }
 
 // The chain, composed once: which describer, estimator and verifier this config asks for.
@@ -111,6 +110,11 @@ void Registrar::build_stages() {
     verifier_ = std::make_unique<OverlapVerifier>(c.verify);
   else if (c.free_space.top_k > 0)
     verifier_ = std::make_unique<FreeSpaceVerifier>(c.free_space, c.verify.refine_rounds);
+  confidence_ = &bundled_confidence_model(to_string(c.descriptor));
+}
+
+double Registrar::trust_threshold() const {
+  return config_.trust.min_confidence >= 0.0 ? config_.trust.min_confidence : confidence_->threshold;
 }
 
 std::shared_ptr<const ScnnModel> Registrar::load_model(const RegistrarConfig& config) {
@@ -187,7 +191,7 @@ RegistrationResult Registrar::align(const Features& source, const Features& targ
   r.diagnostics.polished = refit_pose(source, target, matches.mutual, pose);
   r.correspondences = std::move(matches.mutual);
   set_pose(pose, r);
-  judge(source, target, r);
+  judge(source, target, estimate, r);
   return r;
 }
 
@@ -213,12 +217,18 @@ bool Registrar::refit_pose(const Features& source, const Features& target, const
   return true;
 }
 
-void Registrar::judge(const Features& source, const Features& target, RegistrationResult& r) const {
+void Registrar::judge(const Features& source, const Features& target, const Estimate& estimate,
+                      RegistrationResult& r) const {
   if (!r.converged) return;
   RegistrationDiagnostics& d = r.diagnostics;
+  EvidenceContext context;
+  for (const PoseCandidate& h : estimate.hypotheses) context.rivals.push_back(h.T);
+  context.free_space_share = d.verification.free_space_share;
   d.trust = trust_evidence(source.keypoints, target.keypoints, r.correspondences, r.T_target_source,
-                           config_.trust.inlier_distance);
-  r.trusted = is_trusted(d.trust, config_.trust, d.verification.free_space_share);
+                           config_.trust.inlier_distance, context);
+  r.confidence = confidence_->probability(confidence_features(d.trust, config_.trust.inlier_distance));
+  d.confidence_threshold = trust_threshold();
+  r.trusted = r.confidence >= d.confidence_threshold;
 }
 
 RegistrationResult Registrar::align(const Points& source, const Points& target) const {

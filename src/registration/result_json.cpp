@@ -28,15 +28,20 @@ json verification_json(const VerifyReport& v) {
 
 json diagnostics_json(const RegistrationResult& r) {
   const RegistrationDiagnostics& d = r.diagnostics;
-  json out = {
-      {"num_source_keypoints", d.num_source_keypoints},
-      {"num_target_keypoints", d.num_target_keypoints},
-      {"estimator", d.estimator_requested},
-      {"estimator_used", d.estimator},
-      {"estimator_fallback", d.estimator_fallback},
-      {"ransac_iterations", d.estimate.ransac_iterations},
-      {"trust", {{"inliers", d.trust.inliers}, {"inlier_ratio", d.trust.inlier_ratio}, {"spread_m", d.trust.spread}}},
-      {"polished", d.polished}};
+  json out = {{"num_source_keypoints", d.num_source_keypoints},
+              {"num_target_keypoints", d.num_target_keypoints},
+              {"estimator", d.estimator_requested},
+              {"estimator_used", d.estimator},
+              {"estimator_fallback", d.estimator_fallback},
+              {"ransac_iterations", d.estimate.ransac_iterations},
+              {"trust",
+               {{"confidence_threshold", d.confidence_threshold},
+                {"inliers", d.trust.inliers},
+                {"inlier_ratio", d.trust.inlier_ratio},
+                {"spread_m", d.trust.spread},
+                {"flatness", d.trust.flatness},
+                {"rival_inliers", d.trust.rival_inliers}}},
+              {"polished", d.polished}};
   if (d.estimator_requested == "mac")
     out["mac"] = {{"candidates", d.estimate.mac_candidates},
                   {"cliques", d.estimate.mac_cliques},
@@ -90,6 +95,7 @@ std::string to_json(const RegistrationResult& r, const std::string& extra) {
   json out = {{"schema_version", kResultSchemaVersion},
               {"converged", r.converged},
               {"trusted", r.trusted},
+              {"confidence", r.confidence},
               {"T_target_source", matrix_rows(r.T_target_source)},
               {"num_correspondences", r.num_correspondences},
               {"num_inliers", r.num_inliers},

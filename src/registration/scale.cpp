@@ -62,7 +62,6 @@ void apply_radius(RegistrarConfig& config, float radius) {
   config.icp.voxel_size = IcpConfig{}.voxel_size * s;
   config.icp.max_correspondence_distance = IcpConfig{}.max_correspondence_distance * s;
   config.trust.inlier_distance = TrustRule{}.inlier_distance * s;
-  config.trust.min_spread = TrustRule{}.min_spread * s;
   config.verify.same_translation = VerifyConfig{}.same_translation * s;
 }
 

@@ -16,7 +16,6 @@ RegistrarConfig scaled_config(const RegistrarConfig& user, float radius, const E
   if (given.icp_voxel) c.icp.voxel_size = user.icp.voxel_size;
   if (given.icp_distance) c.icp.max_correspondence_distance = user.icp.max_correspondence_distance;
   if (given.trust_distance) c.trust.inlier_distance = user.trust.inlier_distance;
-  if (given.min_spread) c.trust.min_spread = user.trust.min_spread;
   if (given.estimator) c.estimator = user.estimator;
   if (given.verify_top_k) c.verify.top_k = user.verify.top_k;
   return c;

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #include <spherenet/registration/trust.hpp>
 
+#include <spherenet/registration/pose_error.hpp>
 #include <spherenet/registration/pose_verifier.hpp>
 
 #include <Eigen/Eigenvalues>
@@ -14,41 +15,60 @@ namespace {
 // Least-squares rounds of the refit at the trust distance (it stops as soon as its inlier set stops growing).
 constexpr int kRefitRounds = 10;
 
-double smallest_principal_std(const std::vector<Eigen::Vector3d>& points) {
-  if (points.size() < 3) return 0.0;
+// Principal standard deviations of a point set, ascending (zeros for fewer than 3 points).
+Eigen::Vector3d principal_stds(const std::vector<Eigen::Vector3d>& points) {
+  if (points.size() < 3) return Eigen::Vector3d::Zero();
   Eigen::Vector3d mean = Eigen::Vector3d::Zero();
   for (const auto& q : points) mean += q;
   mean /= static_cast<double>(points.size());
   Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
   for (const auto& q : points) cov += (q - mean) * (q - mean).transpose();
   cov /= static_cast<double>(points.size());
-  const double smallest = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(cov, Eigen::EigenvaluesOnly).eigenvalues()(0);
-  return std::sqrt(std::max(0.0, smallest));
+  const Eigen::Vector3d values =
+      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(cov, Eigen::EigenvaluesOnly).eigenvalues();
+  return values.cwiseMax(0.0).cwiseSqrt();
 }
 
-}  // namespace
-
-TrustEvidence trust_evidence(const Points& source, const Points& target, const Correspondences& correspondences,
-                             const Eigen::Matrix4d& T, float inlier_distance) {
+// Target keypoints of the correspondences that T maps within `distance`.
+std::vector<Eigen::Vector3d> inlier_targets(const Points& source, const Points& target,
+                                            const Correspondences& correspondences, const Eigen::Matrix4d& T,
+                                            float distance) {
   const Eigen::Matrix3f R = T.topLeftCorner<3, 3>().cast<float>();
   const Eigen::Vector3f t = T.topRightCorner<3, 1>().cast<float>();
-  const float d2 = inlier_distance * inlier_distance;
+  const float d2 = distance * distance;
   std::vector<Eigen::Vector3d> inliers;
   for (const Correspondence& c : correspondences) {
     const Point& s = source[static_cast<std::size_t>(c.source)];
     const Point& q = target[static_cast<std::size_t>(c.target)];
     if ((R * s + t - q).squaredNorm() <= d2) inliers.push_back(q.cast<double>());
   }
+  return inliers;
+}
+
+bool is_other_pose(const Eigen::Matrix4d& a, const Eigen::Matrix4d& b, double distance) {
+  constexpr double kSameRotationDeg = 5.0;
+  return rotation_error_deg(a.topLeftCorner<3, 3>(), b.topLeftCorner<3, 3>()) > kSameRotationDeg ||
+         translation_error(a.topRightCorner<3, 1>(), b.topRightCorner<3, 1>()) > distance;
+}
+
+}  // namespace
+
+TrustEvidence trust_evidence(const Points& source, const Points& target, const Correspondences& correspondences,
+                             const Eigen::Matrix4d& T, float inlier_distance, const EvidenceContext& context) {
+  const std::vector<Eigen::Vector3d> inliers = inlier_targets(source, target, correspondences, T, inlier_distance);
   TrustEvidence e;
   e.inliers = static_cast<int>(inliers.size());
   e.inlier_ratio = correspondences.empty() ? 0.0 : static_cast<double>(e.inliers) / correspondences.size();
-  e.spread = smallest_principal_std(inliers);
+  const Eigen::Vector3d stds = principal_stds(inliers);
+  e.spread = stds(0);
+  e.flatness = stds(2) > 0.0 ? stds(0) / stds(2) : 0.0;
+  for (const Eigen::Matrix4d& rival : context.rivals) {
+    if (!is_other_pose(rival, T, 2.0 * inlier_distance)) continue;
+    const int n = static_cast<int>(inlier_targets(source, target, correspondences, rival, inlier_distance).size());
+    e.rival_inliers = std::max(e.rival_inliers, n);
+  }
+  e.free_space_share = context.free_space_share;
   return e;
-}
-
-bool is_trusted(const TrustEvidence& e, const TrustRule& rule, double free_space_share) {
-  return e.inliers >= rule.min_inliers && e.inlier_ratio >= rule.min_inlier_ratio && e.spread >= rule.min_spread &&
-         !(free_space_share > rule.max_free_space_share);
 }
 
 bool refit_at_trust_distance(const Points& source, const Points& target, const Correspondences& correspondences,

@@ -27,6 +27,7 @@ def assert_same_result(result, cli: dict) -> None:
     assert result.converged and cli["converged"]
     assert np.abs(result.T_target_source - np.array(cli["T_target_source"])).max() < 1e-6
     assert result.trusted == cli["trusted"]
+    assert result.confidence == pytest.approx(cli["confidence"], abs=1e-12) and 0.0 <= result.confidence <= 1.0
     assert (result.inliers, result.correspondences) == (cli["num_inliers"], cli["num_correspondences"])
     assert result.diagnostics == cli["diagnostics"]
     assert result.radius == pytest.approx(cli["radius_m"]) and result.scale_reason == cli["scale_reason"]

@@ -12,6 +12,7 @@
 //     "-q(2:4)"; with an ordinary quaternion the sign is +.)
 //   * RRE = acos((tr(R_est^T R_gt) - 1) / 2) in degrees, RTE = |t_est - t_gt|.
 //   * KITTI success: RTE < 2 m and RRE < 5 deg.
+#include <spherenet/registration/confidence.hpp>
 #include <spherenet/registration/pose_error.hpp>
 #include <spherenet/types.hpp>
 
@@ -73,10 +74,12 @@ struct PairMetrics {
   bool kitti_ok = false;
   int ransac_inliers = 0;  ///< the estimator's own evidence (what the trust rule sees)
   double ransac_inlier_ratio = 0.0;
-  bool trusted = false;            ///< the Registrar's TrustRule verdict
-  int trust_inliers = 0;           ///< its evidence: correspondences within TrustRule::inlier_distance
-  double inlier_spread = 0.0;      ///< and their smallest principal std (m)
-  double free_space_share = -1.0;  ///< the kept pose's free-space share (-1: the re-ranking did not run)
+  bool trusted = false;                      ///< the Registrar's verdict
+  double confidence = 0.0;                   ///< and its confidence
+  int trust_inliers = 0;                     ///< its evidence: correspondences within TrustRule::inlier_distance
+  double inlier_spread = 0.0;                ///< and their smallest principal std (m)
+  double free_space_share = -1.0;            ///< the kept pose's free-space share (-1: the re-ranking did not run)
+  ConfidenceFeatures confidence_features{};  ///< what the confidence model saw (zeros unless converged)
   double seconds_match = 0.0, seconds_ransac = 0.0, seconds_align = 0.0;
   std::vector<float> residuals;  ///< kept for the tau1/tau2 curves
 };

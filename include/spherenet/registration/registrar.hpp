@@ -8,6 +8,7 @@
 #include <spherenet/features/fpfh.hpp>
 #include <spherenet/features/scnn_model.hpp>
 #include <spherenet/features/spheroid_generator.hpp>
+#include <spherenet/registration/confidence.hpp>
 #include <spherenet/registration/estimator.hpp>
 #include <spherenet/registration/hypothesis_verifier.hpp>
 #include <spherenet/registration/icp.hpp>
@@ -92,22 +93,26 @@ struct StageTimes {
 struct RegistrationDiagnostics {
   int num_source_keypoints = 0;
   int num_target_keypoints = 0;
-  std::string estimator_requested;  ///< RegistrarConfig::estimator ("mac", "ransac")
-  std::string estimator;            ///< whose hypothesis the result is
-  bool estimator_fallback = false;  ///< MAC found no hypothesis; RANSAC's result was used instead
-  EstimateStats estimate;           ///< RANSAC iterations, MAC graph / clique / hypothesis counts
-  VerifyReport verification;        ///< what the verify stage compared and kept
-  TrustEvidence trust;              ///< what the verdict was judged on
-  bool polished = false;            ///< the refit at the trust distance moved the pose
-  double icp_fitness = 0.0;         ///< ICP: mean squared distance of the final correspondences (m^2)
-  double icp_rmse = 0.0;            ///< ICP: sqrt(icp_fitness) (m)
+  std::string estimator_requested;    ///< RegistrarConfig::estimator ("mac", "ransac")
+  std::string estimator;              ///< whose hypothesis the result is
+  bool estimator_fallback = false;    ///< MAC found no hypothesis; RANSAC's result was used instead
+  EstimateStats estimate;             ///< RANSAC iterations, MAC graph / clique / hypothesis counts
+  VerifyReport verification;          ///< what the verify stage compared and kept
+  TrustEvidence trust;                ///< what the confidence was judged on
+  double confidence_threshold = 0.0;  ///< trusted from this confidence on (Registrar::trust_threshold)
+  bool polished = false;              ///< the refit at the trust distance moved the pose
+  double icp_fitness = 0.0;           ///< ICP: mean squared distance of the final correspondences (m^2)
+  double icp_rmse = 0.0;              ///< ICP: sqrt(icp_fitness) (m)
 };
 
 struct RegistrationResult {
   /// a transform was found; if false, T_target_source is not a result
   bool converged = false;
   Eigen::Matrix4d T_target_source = Eigen::Matrix4d::Identity();  ///< maps source points into the target frame
-  bool trusted = false;                                           ///< TrustRule verdict
+  bool trusted = false;                                           ///< confidence >= the TrustRule's threshold
+  /// The probability that the alignment is right (RRE < 15 deg, RTE < R), from the bundled confidence model
+  /// (confidence.hpp); 0 unless converged.
+  double confidence = 0.0;
   int num_correspondences = 0;
   int num_inliers = 0;
   double inlier_ratio = 0.0;                                ///< num_inliers / num_correspondences
@@ -134,6 +139,8 @@ class Registrar {
   Registrar& operator=(const Registrar&) = delete;
 
   const RegistrarConfig& config() const { return config_; }
+  /// The confidence from which a result is trusted (TrustRule::min_confidence, or the model's threshold).
+  double trust_threshold() const;
   /// The loaded model (nullptr in FPFH mode).
   const ScnnModel* model() const { return model_.get(); }
   /// The patch/voxel setting the SCNN descriptor runs at: the model's, with config.radius when set.
@@ -183,11 +190,12 @@ class Registrar {
   /// The refit at the trust distance (RegistrarConfig::polish_at_trust_distance); whether it moved the pose.
   bool refit_pose(const Features& source, const Features& target, const Correspondences& mutual, Pose& pose) const;
   /// The verdict on a converged result.
-  void judge(const Features& source, const Features& target, RegistrationResult& r) const;
+  void judge(const Features& source, const Features& target, const Estimate& estimate, RegistrationResult& r) const;
 
   RegistrarConfig config_;
   std::shared_ptr<const ScnnModel> model_;
-  float threshold_ = 0.f;  // the estimators' and verifiers' inlier threshold
+  const ConfidenceModel* confidence_ = nullptr;  // the bundled model of the descriptor
+  float threshold_ = 0.f;                        // the estimators' and verifiers' inlier threshold
   std::unique_ptr<Describer> describer_;
   std::unique_ptr<Estimator> estimator_;
   std::unique_ptr<HypothesisVerifier> verifier_;  // nullptr: none

@@ -25,7 +25,6 @@ struct ExplicitSettings {
   bool icp_voxel = false;
   bool icp_distance = false;
   bool trust_distance = false;
-  bool min_spread = false;
   bool estimator = false;
   bool verify_top_k = false;
 };

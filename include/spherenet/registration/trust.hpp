@@ -9,19 +9,13 @@
 
 namespace spherenet {
 
-/// "trusted": converged, and among the correspondences within `inlier_distance` of the estimate at least
-/// `min_inliers`, at least `min_inlier_ratio` of all correspondences, spread in all three directions (the
-/// smallest principal standard deviation of their target keypoints at least `min_spread`: collinear or
-/// coplanar inliers do not fix a rigid motion), and (opt-in) a free-space share of at most
-/// `max_free_space_share`. Calibrated on held-out synthetic and negative pairs (docs/results/trust.md).
+/// "trusted": converged with a confidence (confidence.hpp) of at least `min_confidence`. The evidence is
+/// counted at `inlier_distance`, independent of the estimators' threshold.
 struct TrustRule {
-  int min_inliers = 30;
-  double min_inlier_ratio = 0.05;
   float inlier_distance = 0.05f;  ///< m; R / 6
-  float min_spread = 0.1f;        ///< m; R / 3
-  /// 1 = off. Right poses of noisy real fragments reach shares of 0.144 and wrong trusted ones 0.146, so
-  /// the share does not separate them well enough to be on by default.
-  double max_free_space_share = 1.0;
+  /// < 0: the bundled confidence model's threshold (chosen for >= 99.5% precision, docs/results/confidence.md)
+  double min_confidence = -1.0;
+  int min_inliers = 30;  ///< the refit at the trust distance starts from at least this many matches
 };
 
 /// What the verdict was judged on.
@@ -29,14 +23,25 @@ struct TrustEvidence {
   int inliers = 0;            ///< correspondences within TrustRule::inlier_distance of the estimate
   double inlier_ratio = 0.0;  ///< inliers / all correspondences
   double spread = 0.0;        ///< smallest principal std (m) of those inliers' target keypoints
+  /// smallest / largest principal std of those keypoints: near 0 when they lie on one plane or line (a wall,
+  /// a floor), which fixes the motion only partly
+  double flatness = 0.0;
+  /// inliers of the best rival: a hypothesis of the estimator that is a different pose (more than 5 deg or two
+  /// trust distances away), counted the same way. A close rival is a symmetric or repetitive scene.
+  int rival_inliers = 0;
+  double free_space_share = -1.0;  ///< the verify stage's violating share of the pose; -1: not scored
 };
 
-/// The evidence for T over `correspondences` of the two keypoint sets.
-TrustEvidence trust_evidence(const Points& source, const Points& target, const Correspondences& correspondences,
-                             const Eigen::Matrix4d& T, float inlier_distance);
+/// What the evidence is judged against besides the mutual matches: the estimator's other hypotheses
+/// (PoseCandidate::T) and the verify stage's free-space share of T.
+struct EvidenceContext {
+  std::vector<Eigen::Matrix4d> rivals;
+  double free_space_share = -1.0;
+};
 
-/// The rule applied to the evidence; free_space_share < 0 means "not scored" (never fails the opt-in test).
-bool is_trusted(const TrustEvidence& evidence, const TrustRule& rule, double free_space_share);
+/// The evidence for T over `correspondences` (the mutual matches) of the two keypoint sets.
+TrustEvidence trust_evidence(const Points& source, const Points& target, const Correspondences& correspondences,
+                             const Eigen::Matrix4d& T, float inlier_distance, const EvidenceContext& context = {});
 
 /// Where the estimators' threshold is looser than the trust distance, the fit averages correspondences off by
 /// up to the threshold and leaves near misses the rule would trust; T is refit by least squares on the

@@ -1,0 +1,115 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// The confidence model and the FPFH pair feature that replaced libpcl_features' own.
+#include <spherenet/registration/confidence.hpp>
+#include <spherenet/types.hpp>
+
+#include "features/pair_feature.hpp"
+
+#include <gtest/gtest.h>
+#include <pcl/features/pfh_tools.h>
+
+#include <cmath>
+#include <random>
+#include <string>
+
+namespace spherenet {
+namespace {
+
+Eigen::Vector4f random_unit(std::mt19937& rng) {
+  std::normal_distribution<float> g;
+  Eigen::Vector4f v(g(rng), g(rng), g(rng), 0.f);
+  v.head<3>().normalize();
+  return v;
+}
+
+TEST(PairFeature, EqualsPclsPairFeatureBitForBit) {
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<float> u(-1.f, 1.f);
+  for (int k = 0; k < 20000; ++k) {
+    const Eigen::Vector4f p1(u(rng), u(rng), u(rng), 1.f), p2(u(rng), u(rng), u(rng), 1.f);
+    const Eigen::Vector4f n1 = random_unit(rng), n2 = random_unit(rng);
+    float f[4];
+    const bool pcl_ok = pcl::computePairFeatures(p1, n1, p2, n2, f[0], f[1], f[2], f[3]);
+    PairFeature ours;
+    ASSERT_EQ(darboux_pair_feature(p1, n1, p2, n2, ours), pcl_ok);
+    ASSERT_EQ(ours.theta, f[0]) << k;
+    ASSERT_EQ(ours.alpha, f[1]) << k;
+    ASSERT_EQ(ours.phi, f[2]) << k;
+    ASSERT_EQ(ours.distance, f[3]) << k;
+  }
+}
+
+TEST(PairFeature, DegeneratePairsAreZero) {
+  const Eigen::Vector4f p(1.f, 2.f, 3.f, 1.f), n(0.f, 0.f, 1.f, 0.f);
+  PairFeature f;
+  EXPECT_FALSE(darboux_pair_feature(p, n, p, n, f));  // the same point
+  EXPECT_EQ(f.distance, 0.f);
+  const Eigen::Vector4f above(1.f, 2.f, 4.f, 1.f);   // the line along both normals
+  EXPECT_FALSE(darboux_pair_feature(p, n, above, n, f));
+  EXPECT_EQ(f.theta, 0.f);
+  // Both normals across the line (x), at right angles to each other: the frame v = line x n1 = -y, so
+  // alpha = v . n2 = -1, phi = 0, theta = atan2(0, 0) = 0.
+  const Eigen::Vector4f side(2.f, 2.f, 3.f, 1.f), ny(0.f, 1.f, 0.f, 0.f);
+  EXPECT_TRUE(darboux_pair_feature(p, n, side, ny, f));
+  EXPECT_FLOAT_EQ(f.alpha, -1.f);
+  EXPECT_FLOAT_EQ(f.phi, 0.f);
+  EXPECT_FLOAT_EQ(f.distance, 1.f);
+  EXPECT_FLOAT_EQ(f.theta, 0.f);
+}
+
+TrustEvidence evidence(int inliers, double ratio, double spread) {
+  TrustEvidence e;
+  e.inliers = inliers;
+  e.inlier_ratio = ratio;
+  e.spread = spread;
+  e.flatness = 0.3;
+  return e;
+}
+
+TEST(Confidence, BundledModelsLoadAndGrowWithTheEvidence) {
+  for (const std::string descriptor : {"scnn", "fpfh"}) {
+    const ConfidenceModel& m = bundled_confidence_model(descriptor);
+    EXPECT_GE(m.threshold, 0.5) << descriptor;
+    EXPECT_LE(m.threshold, 1.0) << descriptor;
+    const double weak = m.probability(confidence_features(evidence(8, 0.01, 0.02), 0.05f));
+    const double strong = m.probability(confidence_features(evidence(400, 0.3, 0.4), 0.05f));
+    EXPECT_LT(weak, m.threshold) << descriptor;
+    EXPECT_GE(strong, m.threshold) << descriptor;
+    EXPECT_GE(weak, 0.0);
+    EXPECT_LE(strong, 1.0);
+  }
+}
+
+TEST(Confidence, FeaturesAreFreeOfScale) {
+  // The same evidence 10x larger (spread and trust distance): the same features.
+  TrustEvidence small = evidence(50, 0.1, 0.08), large = small;
+  large.spread *= 10.0;
+  const ConfidenceFeatures a = confidence_features(small, 0.05f), b = confidence_features(large, 0.5f);
+  for (int i = 0; i < kConfidenceFeatures; ++i) EXPECT_NEAR(a[i], b[i], 1e-6) << confidence_feature_names()[i];
+}
+
+TEST(Confidence, ModelTextIsChecked) {
+  const std::string features =
+      R"("features": ["log_inliers", "log_inlier_ratio", "log_spread", "flatness", "rival_share",
+                      "free_space_share", "free_space_scored"])";
+  const std::string seven = "[0, 0, 0, 0, 0, 0, 0]", ones = "[1, 1, 1, 1, 1, 1, 1]";
+  const std::string good = "{" + features + R"(, "fpfh": {"mean": )" + seven + R"(, "scale": )" + ones +
+                           R"(, "weights": )" + seven + R"(, "bias": 0, "threshold": 0.9}})";
+  const ConfidenceModel m = parse_confidence_model(good, "fpfh");
+  EXPECT_DOUBLE_EQ(m.probability(ConfidenceFeatures{}), 0.5);
+  EXPECT_DOUBLE_EQ(m.threshold, 0.9);
+  EXPECT_THROW(parse_confidence_model(good, "scnn"), InputError);  // no such descriptor
+  EXPECT_THROW(parse_confidence_model("{", "fpfh"), InputError);
+  std::string renamed = good;
+  renamed.replace(renamed.find("flatness"), 8, "flatnesz");
+  EXPECT_THROW(parse_confidence_model(renamed, "fpfh"), InputError);
+  std::string short_mean = good;
+  short_mean.replace(short_mean.find(seven), seven.size(), "[0, 0]");
+  EXPECT_THROW(parse_confidence_model(short_mean, "fpfh"), InputError);
+  std::string zero_scale = good;
+  zero_scale.replace(zero_scale.find(ones), ones.size(), "[1, 1, 0, 1, 1, 1, 1]");
+  EXPECT_THROW(parse_confidence_model(zero_scale, "fpfh"), InputError);
+}
+
+}  // namespace
+}  // namespace spherenet
