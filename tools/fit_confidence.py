@@ -28,6 +28,9 @@ TARGET_PRECISION = 0.995
 # target still holds on data the model has not seen.
 FIT_PRECISION = 0.998
 L2 = 1e-2
+# Nor is a result trusted whose inliers spread less than this many trust distances (R / 3) in their thinnest
+# direction: collinear or coplanar inliers do not fix a rigid motion (the library applies the same rule).
+MIN_SPREAD = 2.0
 
 
 def read_runs(folders, radius):
@@ -104,6 +107,11 @@ def predict(model, x):
     return 1.0 / (1.0 + np.exp(-(z @ np.array(model["weights"]) + model["bias"])))
 
 
+def spread_ok(rows, min_spread):
+    """Whether each row's inliers spread at least min_spread trust distances (cf_log_spread = log(s + 1e-3))."""
+    return np.array([math.exp(float(r["cf_log_spread"])) - 1e-3 >= min_spread - 1e-9 for r in rows])
+
+
 def choose_threshold(p, y):
     """The lowest threshold whose trusted set keeps precision >= FIT_PRECISION (at least 0.5)."""
     order = np.argsort(-p)
@@ -137,7 +145,7 @@ def judge(rows, model, method, as_run):
     m = model[method_key(method)]
     p = predict(m, features(rows, model["features"]))
     p[[r["converged"] != "1" for r in rows]] = 0.0
-    return p, p >= m["threshold"]
+    return p, (p >= m["threshold"]) & spread_ok(rows, m.get("min_spread", 0.0))
 
 
 def table(rows, model, title, as_run=False):
@@ -190,7 +198,12 @@ def fit(rows):
         sub = [r for r in rows if method_key(r["method"]) == key and r["converged"] == "1"]
         x, y = features(sub, names), np.array([r["correct"] for r in sub], dtype=np.float64)
         m = fit_logistic(x, y, SIGNS)
-        m["threshold"] = choose_threshold(predict(m, x), y.astype(bool))
+        m["min_spread"] = MIN_SPREAD
+        # The threshold keeps the fitting precision with the spread rule and without it (the stricter of the
+        # two), so that neither part alone is what keeps a wrong result out.
+        p, right = predict(m, x), y.astype(bool)
+        m["threshold"] = max(choose_threshold(np.where(spread_ok(sub, MIN_SPREAD), p, 0.0), right),
+                             choose_threshold(p, right))
         m["fitted_on"] = "%d converged results, %d correct" % (len(sub), int(y.sum()))
         model[key] = m
     return model

@@ -28,8 +28,8 @@ ConfidenceFeatures feature_array(const nlohmann::json& values, const std::string
 
 const std::array<std::string, kConfidenceFeatures>& confidence_feature_names() {
   static const std::array<std::string, kConfidenceFeatures> names = {
-      "log_inliers", "log_inlier_ratio", "log_spread", "flatness", "rival_share", "free_space_share",
-      "free_space_scored"};
+      "log_inliers", "log_inlier_ratio", "log_spread",       "flatness",
+      "rival_share", "free_space_share", "free_space_scored"};
   return names;
 }
 
@@ -52,6 +52,10 @@ double ConfidenceModel::probability(const ConfidenceFeatures& f) const {
   return 1.0 / (1.0 + std::exp(-z));
 }
 
+bool ConfidenceModel::trusts(double confidence, const TrustEvidence& e, float inlier_distance, double at) const {
+  return confidence >= at && e.spread >= min_spread * static_cast<double>(inlier_distance);
+}
+
 ConfidenceModel parse_confidence_model(const std::string& json_text, const std::string& descriptor) {
   try {
     const nlohmann::json doc = nlohmann::json::parse(json_text);
@@ -65,6 +69,7 @@ ConfidenceModel parse_confidence_model(const std::string& json_text, const std::
     model.weights = feature_array(m.at("weights"), "weights");
     model.bias = m.at("bias").get<double>();
     model.threshold = m.at("threshold").get<double>();
+    model.min_spread = m.value("min_spread", 0.0);
     for (const double s : model.scale)
       if (!(s > 0.0)) throw InputError("confidence model: every scale must be positive");
     return model;
@@ -78,7 +83,8 @@ const ConfidenceModel& bundled_confidence_model(const std::string& descriptor) {
   static std::map<std::string, ConfidenceModel> models;
   const std::lock_guard<std::mutex> lock(mutex);
   auto it = models.find(descriptor);
-  if (it == models.end()) it = models.emplace(descriptor, parse_confidence_model(kBundledConfidenceModel, descriptor)).first;
+  if (it == models.end())
+    it = models.emplace(descriptor, parse_confidence_model(kBundledConfidenceModel, descriptor)).first;
   return it->second;
 }
 

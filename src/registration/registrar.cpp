@@ -228,7 +228,7 @@ void Registrar::judge(const Features& source, const Features& target, const Esti
                            config_.trust.inlier_distance, context);
   r.confidence = confidence_->probability(confidence_features(d.trust, config_.trust.inlier_distance));
   d.confidence_threshold = trust_threshold();
-  r.trusted = r.confidence >= d.confidence_threshold;
+  r.trusted = confidence_->trusts(r.confidence, d.trust, config_.trust.inlier_distance, d.confidence_threshold);
 }
 
 RegistrationResult Registrar::align(const Points& source, const Points& target) const {

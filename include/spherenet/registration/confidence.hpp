@@ -27,7 +27,12 @@ struct ConfidenceModel {
   /// A result is trusted from this confidence on: the lowest at which the fitting pairs kept at least 99.8%
   /// precision, so that >= 99.5% holds on unseen ones.
   double threshold = 1.0;
+  /// Nor is a result trusted whose inliers spread less than this many trust distances in their thinnest
+  /// direction (2: R / 3): collinear or coplanar inliers do not fix a rigid motion, whatever their number.
+  double min_spread = 0.0;
   double probability(const ConfidenceFeatures& features) const;
+  /// threshold and min_spread applied to a result's confidence and evidence.
+  bool trusts(double confidence, const TrustEvidence& evidence, float inlier_distance, double threshold) const;
 };
 
 /// The model for `descriptor` ("scnn" or "fpfh") in the text of a model file (as tools/fit_confidence.py

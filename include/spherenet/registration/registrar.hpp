@@ -109,7 +109,7 @@ struct RegistrationResult {
   /// a transform was found; if false, T_target_source is not a result
   bool converged = false;
   Eigen::Matrix4d T_target_source = Eigen::Matrix4d::Identity();  ///< maps source points into the target frame
-  bool trusted = false;                                           ///< confidence >= the TrustRule's threshold
+  bool trusted = false;  ///< confidence >= the TrustRule's threshold, inliers spread at least R / 3
   /// The probability that the alignment is right (RRE < 15 deg, RTE < R), from the bundled confidence model
   /// (confidence.hpp); 0 unless converged.
   double confidence = 0.0;

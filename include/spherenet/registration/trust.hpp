@@ -9,8 +9,9 @@
 
 namespace spherenet {
 
-/// "trusted": converged with a confidence (confidence.hpp) of at least `min_confidence`. The evidence is
-/// counted at `inlier_distance`, independent of the estimators' threshold.
+/// "trusted": converged with a confidence (confidence.hpp) of at least `min_confidence`, and inliers that
+/// spread at least R / 3 in every direction (ConfidenceModel::min_spread). The evidence is counted at
+/// `inlier_distance`, independent of the estimators' threshold.
 struct TrustRule {
   float inlier_distance = 0.05f;  ///< m; R / 6
   /// < 0: the bundled confidence model's threshold (chosen for >= 99.5% precision, docs/results/confidence.md)
