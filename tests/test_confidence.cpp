@@ -44,7 +44,7 @@ TEST(PairFeature, DegeneratePairsAreZero) {
   PairFeature f;
   EXPECT_FALSE(darboux_pair_feature(p, n, p, n, f));  // the same point
   EXPECT_EQ(f.distance, 0.f);
-  const Eigen::Vector4f above(1.f, 2.f, 4.f, 1.f);   // the line along both normals
+  const Eigen::Vector4f above(1.f, 2.f, 4.f, 1.f);  // the line along both normals
   EXPECT_FALSE(darboux_pair_feature(p, n, above, n, f));
   EXPECT_EQ(f.theta, 0.f);
   // Both normals across the line (x), at right angles to each other: the frame v = line x n1 = -y, so
@@ -80,6 +80,17 @@ TEST(Confidence, BundledModelsLoadAndGrowWithTheEvidence) {
   }
 }
 
+TEST(Confidence, InliersOnALineOrPlaneAreNeverTrusted) {
+  // The bundled models keep the rule of R / 3 (2 trust distances) whatever the confidence.
+  for (const std::string descriptor : {"scnn", "fpfh"}) {
+    const ConfidenceModel& m = bundled_confidence_model(descriptor);
+    EXPECT_DOUBLE_EQ(m.min_spread, 2.0) << descriptor;
+    EXPECT_TRUE(m.trusts(1.0, evidence(400, 0.3, 0.11), 0.05f, m.threshold)) << descriptor;
+    EXPECT_FALSE(m.trusts(1.0, evidence(400, 0.3, 0.09), 0.05f, m.threshold)) << descriptor;
+    EXPECT_FALSE(m.trusts(m.threshold - 1e-9, evidence(400, 0.3, 0.4), 0.05f, m.threshold)) << descriptor;
+  }
+}
+
 TEST(Confidence, FeaturesAreFreeOfScale) {
   // The same evidence 10x larger (spread and trust distance): the same features.
   TrustEvidence small = evidence(50, 0.1, 0.08), large = small;
@@ -97,6 +108,7 @@ TEST(Confidence, ModelTextIsChecked) {
                            R"(, "weights": )" + seven + R"(, "bias": 0, "threshold": 0.9}})";
   const ConfidenceModel m = parse_confidence_model(good, "fpfh");
   EXPECT_DOUBLE_EQ(m.probability(ConfidenceFeatures{}), 0.5);
+  EXPECT_DOUBLE_EQ(m.min_spread, 0.0);  // optional in the file
   EXPECT_DOUBLE_EQ(m.threshold, 0.9);
   EXPECT_THROW(parse_confidence_model(good, "scnn"), InputError);  // no such descriptor
   EXPECT_THROW(parse_confidence_model("{", "fpfh"), InputError);
