@@ -1,10 +1,11 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// The confidence model and the FPFH pair feature that replaced libpcl_features' own.
+// The verdict's evidence, the confidence model and the FPFH pair feature that replaced libpcl_features' own.
 #include <spherenet/registration/confidence.hpp>
 #include <spherenet/types.hpp>
 
 #include "features/pair_feature.hpp"
 
+#include <Eigen/Geometry>
 #include <gtest/gtest.h>
 #include <pcl/features/pfh_tools.h>
 
@@ -55,6 +56,54 @@ TEST(PairFeature, DegeneratePairsAreZero) {
   EXPECT_FLOAT_EQ(f.phi, 0.f);
   EXPECT_FLOAT_EQ(f.distance, 1.f);
   EXPECT_FLOAT_EQ(f.theta, 0.f);
+}
+
+Eigen::Matrix4d turned_about_z(double deg) {
+  Eigen::Matrix4d T = Eigen::Matrix4d::Identity();
+  T.topLeftCorner<3, 3>() = Eigen::AngleAxisd(deg * M_PI / 180.0, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  return T;
+}
+
+TEST(TrustEvidence, CountsTheBestRivalPoseButNotNearCopiesOfTheResult) {
+  // 50 matches agree with the identity, 20 others with a quarter turn; a 1-degree turn moves the 50 by at most
+  // 2.5 cm (within the 5 cm trust distance) but is the same pose, so it is no rival.
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<float> u(-1.f, 1.f);
+  Points source, target;
+  Correspondences matches;
+  const Eigen::Matrix4d quarter = turned_about_z(90.0);
+  for (int i = 0; i < 70; ++i) {
+    const Point p(u(rng), u(rng), u(rng));
+    source.push_back(p);
+    target.push_back(i < 50 ? p : Point((quarter.topLeftCorner<3, 3>() * p.cast<double>()).cast<float>()));
+    matches.push_back({i, i, 0.f});
+  }
+  EvidenceContext context;
+  context.rivals = {turned_about_z(1.0), quarter};
+  const TrustEvidence e = trust_evidence(source, target, matches, Eigen::Matrix4d::Identity(), 0.05f, context);
+  EXPECT_EQ(e.inliers, 50);
+  EXPECT_DOUBLE_EQ(e.inlier_ratio, 50.0 / 70.0);
+  EXPECT_EQ(e.rival_inliers, 20);
+  EXPECT_GT(e.flatness, 0.5);  // a cube's points spread alike in all directions
+  EXPECT_DOUBLE_EQ(e.free_space_share, -1.0);
+  context.rivals = {turned_about_z(1.0)};
+  EXPECT_EQ(trust_evidence(source, target, matches, Eigen::Matrix4d::Identity(), 0.05f, context).rival_inliers, 0);
+}
+
+TEST(TrustEvidence, InliersOnOnePlaneAreFlat) {
+  std::mt19937 rng(4);
+  std::uniform_real_distribution<float> u(-1.f, 1.f);
+  Points points;
+  Correspondences matches;
+  for (int i = 0; i < 40; ++i) {
+    points.emplace_back(u(rng), u(rng), 0.f);  // a floor
+    matches.push_back({i, i, 0.f});
+  }
+  const TrustEvidence e = trust_evidence(points, points, matches, Eigen::Matrix4d::Identity(), 0.05f);
+  EXPECT_EQ(e.inliers, 40);
+  EXPECT_LT(e.spread, 1e-6);
+  EXPECT_LT(e.flatness, 1e-6);
+  EXPECT_EQ(e.rival_inliers, 0);
 }
 
 TrustEvidence evidence(int inliers, double ratio, double spread) {

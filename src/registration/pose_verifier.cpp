@@ -52,6 +52,14 @@ int best_above_inlier_floor(const std::vector<PoseCandidate>& candidates, double
   return best;
 }
 
+// Translations closer than sqrt(t2) and a relative rotation angle below the limit: cos(angle / 2) =
+// (1 + tr(Ra^T Rb))^(1/2) / 2 above cos(limit / 2).
+bool within(const Eigen::Matrix4d& a, const Eigen::Matrix4d& b, double cos_half_angle, double t2) {
+  if ((a.topRightCorner<3, 1>() - b.topRightCorner<3, 1>()).squaredNorm() >= t2) return false;
+  const double tr = (a.topLeftCorner<3, 3>().transpose() * b.topLeftCorner<3, 3>()).trace();
+  return std::sqrt(std::max(0.0, 1.0 + tr)) / 2.0 > cos_half_angle;
+}
+
 }  // namespace
 
 // ------------------------------------------------------------------ PosePool
@@ -62,11 +70,11 @@ PosePool::PosePool(int capacity, double same_rotation_deg, double same_translati
       same_t2_(same_translation * same_translation) {}
 
 bool PosePool::same(const Eigen::Matrix4d& a, const Eigen::Matrix4d& b) const {
-  if ((a.topRightCorner<3, 1>() - b.topRightCorner<3, 1>()).squaredNorm() >= same_t2_) return false;
-  // Relative rotation angle below the limit: cos(angle / 2) = (1 + tr(Ra^T Rb))^(1/2) / 2 above cos(limit / 2).
-  const double tr = (a.topLeftCorner<3, 3>().transpose() * b.topLeftCorner<3, 3>()).trace();
-  const double c = std::sqrt(std::max(0.0, 1.0 + tr)) / 2.0;
-  return c > cos_half_angle_;
+  return within(a, b, cos_half_angle_, same_t2_);
+}
+
+bool same_pose(const Eigen::Matrix4d& a, const Eigen::Matrix4d& b, double same_rotation_deg, double same_translation) {
+  return within(a, b, std::cos(same_rotation_deg * M_PI / 360.0), same_translation * same_translation);
 }
 
 int PosePool::entry_count() const {

@@ -1,7 +1,6 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #include <spherenet/registration/trust.hpp>
 
-#include <spherenet/registration/pose_error.hpp>
 #include <spherenet/registration/pose_verifier.hpp>
 
 #include <Eigen/Eigenvalues>
@@ -45,11 +44,9 @@ std::vector<Eigen::Vector3d> inlier_targets(const Points& source, const Points& 
   return inliers;
 }
 
-bool is_other_pose(const Eigen::Matrix4d& a, const Eigen::Matrix4d& b, double distance) {
-  constexpr double kSameRotationDeg = 5.0;
-  return rotation_error_deg(a.topLeftCorner<3, 3>(), b.topLeftCorner<3, 3>()) > kSameRotationDeg ||
-         translation_error(a.topRightCorner<3, 1>(), b.topRightCorner<3, 1>()) > distance;
-}
+// A rival is another pose as the hypothesis pools tell poses apart (5 deg, 0.10 m = 2 trust distances at R = 0.3 m).
+constexpr double kRivalRotationDeg = 5.0;
+constexpr double kRivalTrustDistances = 2.0;
 
 }  // namespace
 
@@ -63,7 +60,7 @@ TrustEvidence trust_evidence(const Points& source, const Points& target, const C
   e.spread = stds(0);
   e.flatness = stds(2) > 0.0 ? stds(0) / stds(2) : 0.0;
   for (const Eigen::Matrix4d& rival : context.rivals) {
-    if (!is_other_pose(rival, T, 2.0 * inlier_distance)) continue;
+    if (same_pose(rival, T, kRivalRotationDeg, kRivalTrustDistances * inlier_distance)) continue;
     const int n = static_cast<int>(inlier_targets(source, target, correspondences, rival, inlier_distance).size());
     e.rival_inliers = std::max(e.rival_inliers, n);
   }

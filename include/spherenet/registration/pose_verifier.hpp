@@ -78,6 +78,10 @@ struct PoseCandidate {
   double free_space = -1.0;  ///< violating share (free_space_share), once scored (-1: not scored)
 };
 
+/// Whether two poses are one: rotations within `same_rotation_deg` and translations within `same_translation`
+/// (m) of each other. PosePool keeps only poses that are not; the verdict counts only those as rivals.
+bool same_pose(const Eigen::Matrix4d& a, const Eigen::Matrix4d& b, double same_rotation_deg, double same_translation);
+
 class PosePool {
  public:
   PosePool(int capacity, double same_rotation_deg = 5.0, double same_translation = 0.10);
