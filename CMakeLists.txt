@@ -62,7 +62,8 @@ spherenet_add_module(NAME core TARGET spherenet
     src/io/cloud_io.cpp src/io/field_reader.cpp src/io/pcd_reader.cpp src/io/ply_reader.cpp src/io/las_reader.cpp
     src/points/cell_index.cpp src/points/keypoints.cpp src/points/voxel_grid.cpp
     src/features/fpfh.cpp src/features/pair_feature.cpp src/features/lrf.cpp src/features/model_info.cpp src/features/patch_extractor.cpp
-    src/features/scnn_model.cpp src/features/describer.cpp
+    src/features/scnn_model.cpp src/features/model_archive.cpp src/features/describer.cpp
+    src/features/native_network.cpp src/features/native_kernels.cpp src/features/native_kernels_avx2.cpp
     src/features/spherical_voxelizer.cpp src/features/spheroid_generator.cpp
     src/registration/compat_graph.cpp src/registration/estimator.cpp src/registration/hypothesis_verifier.cpp
     src/registration/icp.cpp src/registration/trust.cpp src/registration/confidence.cpp
@@ -81,6 +82,13 @@ add_library(spherenet::spherenet ALIAS spherenet)
 # (src/features/fpfh.cpp supplies the one non-template function it needed).
 set_source_files_properties(src/features/fpfh.cpp src/registration/pose_verifier.cpp src/registration/icp.cpp
   PROPERTIES COMPILE_DEFINITIONS PCL_NO_PRECOMPILE)
+# The native network's AVX2 + FMA kernels: only this file is compiled for them, and only CPUs that have
+# them call it (native::has_avx2_fma); everything else stays baseline x86-64 (see -march above).
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
+  set_source_files_properties(src/features/native_kernels_avx2.cpp PROPERTIES COMPILE_OPTIONS "-mavx2;-mfma")
+else()
+  set_source_files_properties(src/features/native_kernels_avx2.cpp PROPERTIES HEADER_FILE_ONLY ON)
+endif()
 # The SCNN descriptor's libtorch half, a plugin beside libspherenet that ScnnModel opens with dlopen on
 # first use (src/features/scnn_plugin.hpp): loading libtorch costs ~0.8 s, which no FPFH run or --help
 # should pay. Nothing links it; programs that may use SCNN depend on it so that it is built with them.

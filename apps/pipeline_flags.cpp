@@ -80,6 +80,9 @@ void declare_describe_flags(Parser& p, PipelineOptions& o) {
   p.option("--batch", c.inference.batch_size, 1, 65536, "scnn: network batch size");
   p.flag("--bf16", o.bf16, "scnn: network in bfloat16 (default where the CPU has native bf16: AVX-512 BF16 or AMX)");
   p.flag("--fp32", o.fp32, "scnn: network in float32");
+  p.choice("--engine", o.engine, {"auto", "native", "libtorch"},
+           "scnn: who runs the network: native = spherenet's fp32 kernels (AVX2 + FMA where the CPU has them), "
+           "no libtorch loaded; libtorch = the TorchScript graph; auto = native unless bf16");
   declare_front_end_flag(p, o.front_end);
 }
 
@@ -151,6 +154,7 @@ void finish_pipeline(PipelineOptions& o) {
   if (o.bf16 && o.fp32) throw InputError("--bf16 and --fp32 exclude each other");
   if (o.bf16) c.inference.bf16 = true;
   if (o.fp32) c.inference.bf16 = false;
+  c.inference.engine = parse_network_engine(o.engine);
   c.matcher.mutual = !o.no_mutual;
 }
 
@@ -183,6 +187,7 @@ void adopt_config(const RegistrarConfig& c, PipelineOptions& o) {
   o.front_end = front_end_name(c.front_end);
   o.bf16 = c.inference.bf16;
   o.fp32 = !c.inference.bf16;
+  o.engine = to_string(c.inference.engine);
   o.no_mutual = !c.matcher.mutual;
 }
 

@@ -19,6 +19,7 @@ struct PipelineOptions {
   std::string estimator = to_string(RegistrarConfig{}.estimator);
   std::string front_end = front_end_name(kDefaultFrontEnd);
   std::string radius = "auto", preset;
+  std::string engine = to_string(NetworkEngine::Auto);
   bool bf16 = false, fp32 = false, no_mutual = false;
 };
 

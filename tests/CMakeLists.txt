@@ -9,14 +9,15 @@ set(SPHERENET_FIXTURE_DIR ${CMAKE_BINARY_DIR}/fixtures)
 # python3-torch by the same export code the training uses.
 set(SPHERENET_FIXTURE_NAMES tiny_scnn.pt tiny_scnn_msf.pt tiny_scnn_parity.bin tiny_scnn_msf_parity.bin
   tiny_scnn_r2.pt tiny_scnn_nometa.pt tiny_scnn_baddim.pt tiny_scnn_badbins.pt tiny_scnn_badjson.pt tiny_scnn_badvalue.pt
-  tiny_scnn_log1p.pt tiny_scnn_linear.pt)
+  tiny_scnn_log1p.pt tiny_scnn_linear.pt tiny_scnn_torchonly.pt tiny_scnn_badnative.pt)
 list(TRANSFORM SPHERENET_FIXTURE_NAMES PREPEND ${SPHERENET_FIXTURE_DIR}/ OUTPUT_VARIABLE SPHERENET_FIXTURES)
 add_custom_command(OUTPUT ${SPHERENET_FIXTURES}
   COMMAND ${CMAKE_COMMAND} -E make_directory ${SPHERENET_FIXTURE_DIR}
   COMMAND ${SPHERENET_PYTHON} ${PROJECT_SOURCE_DIR}/training/make_fixture_models.py --out ${SPHERENET_FIXTURE_DIR}
   DEPENDS ${PROJECT_SOURCE_DIR}/training/make_fixture_models.py ${PROJECT_SOURCE_DIR}/training/spherenet_models.py
           ${PROJECT_SOURCE_DIR}/training/export_model.py ${PROJECT_SOURCE_DIR}/training/model_io.py
-          ${PROJECT_SOURCE_DIR}/training/grid_layout.py
+          ${PROJECT_SOURCE_DIR}/training/grid_layout.py ${PROJECT_SOURCE_DIR}/training/native_form.py
+          ${PROJECT_SOURCE_DIR}/training/inference_form.py
   COMMENT "Generating random-weight TorchScript test fixtures")
 add_custom_target(spherenet_test_fixtures ALL DEPENDS ${SPHERENET_FIXTURES})
 
@@ -51,6 +52,7 @@ spherenet_add_test(test_free_space spherenet)
 spherenet_add_test(test_confidence spherenet spherenet_pcl_deps)  # our FPFH pair feature against PCL's
 spherenet_add_test(test_mac_estimator spherenet)
 spherenet_add_test(test_scnn_model spherenet)
+spherenet_add_test(test_native_kernels spherenet)
 spherenet_add_test(test_scnn_plugin spherenet)  # links libspherenet only: libtorch comes with the plugin
 if(TARGET spherenet_scnn)
   target_compile_definitions(test_scnn_plugin PRIVATE SPHERENET_TEST_HAS_SCNN_PLUGIN=1)

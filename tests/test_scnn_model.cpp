@@ -251,7 +251,66 @@ TEST(ScnnModel, RejectsBadMetadata) {
 
 TEST(ScnnModel, RejectsMetadataThatDoesNotFitTheNetwork) {
   expect_input_error(fixture("tiny_scnn_baddim.pt"), "descriptor_dim");
-  expect_input_error(fixture("tiny_scnn_badbins.pt"), "forward");
+  expect_input_error(fixture("tiny_scnn_badbins.pt"), "grid");
+  InferenceConfig torch = fp32();
+  torch.engine = NetworkEngine::Libtorch;
+  for (const char* file : {"tiny_scnn_baddim.pt", "tiny_scnn_badbins.pt"}) {
+    try {
+      ScnnModel m(fixture(file), torch);
+      ADD_FAILURE() << file << ": no InputError on libtorch";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(file), std::string::npos) << e.what();
+    }
+  }
+}
+
+InferenceConfig on(NetworkEngine engine) {
+  InferenceConfig c = fp32();
+  c.engine = engine;
+  return c;
+}
+
+// The native kernels compute the training-form convolutions; libtorch runs the file's TorchScript graph:
+// the same function up to float rounding.
+TEST(ScnnModel, NativeEngineMatchesLibtorch) {
+  for (const char* file : {"tiny_scnn.pt", "tiny_scnn_msf.pt", "tiny_scnn_log1p.pt", "tiny_scnn_linear.pt"}) {
+    const ScnnModel native(fixture(file), on(NetworkEngine::Native));
+    const ScnnModel torch(fixture(file), on(NetworkEngine::Libtorch));
+    EXPECT_EQ(native.engine().rfind("native ", 0), 0u) << native.engine();
+    EXPECT_EQ(torch.engine(), "libtorch fp32");
+    const auto g = random_grids(37, grid_size(native), 11);
+    EXPECT_LE(max_abs_diff(native.describe(g.data(), 37), torch.describe(g.data(), 37)), 1e-5f) << file;
+  }
+}
+
+TEST(ScnnModel, BundledModelsRunNativeAsTheyRunOnLibtorch) {
+  for (const std::string& path : bundled_model_paths()) {
+    const ScnnModel native(path, on(NetworkEngine::Native));
+    const ScnnModel torch(path, on(NetworkEngine::Libtorch));
+    const auto g = random_grids(64, grid_size(native), 12);
+    const DescriptorMatrix a = native.describe(g.data(), 64), b = torch.describe(g.data(), 64);
+    for (int i = 0; i < 64; ++i) EXPECT_GT(a.row(i).dot(b.row(i)), 1.f - 1e-5f) << path << " row " << i;
+  }
+}
+
+TEST(ScnnModel, AutoEngineTakesTheNativeFormWhereThereIsOne) {
+  EXPECT_EQ(ScnnModel(fixture("tiny_scnn.pt"), fp32()).engine().rfind("native ", 0), 0u);
+  EXPECT_EQ(ScnnModel(fixture("tiny_scnn_torchonly.pt"), fp32()).engine(), "libtorch fp32");
+  InferenceConfig bf16 = fp32();
+  bf16.bf16 = true;
+  EXPECT_EQ(ScnnModel(fixture("tiny_scnn.pt"), bf16).engine(), "libtorch bf16");
+}
+
+TEST(ScnnModel, RejectsAMissingOrBrokenNativeForm) {
+  try {
+    ScnnModel m(fixture("tiny_scnn_torchonly.pt"), on(NetworkEngine::Native));
+    ADD_FAILURE() << "no InputError for a model without a native form";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("has no native form"), std::string::npos) << e.what();
+  }
+  expect_input_error(fixture("tiny_scnn_badnative.pt"), "native form");
+  EXPECT_THROW(parse_network_engine("cuda"), InputError);
+  EXPECT_EQ(parse_network_engine(to_string(NetworkEngine::Libtorch)), NetworkEngine::Libtorch);
 }
 
 TEST(ScnnModel, MetadataAloneReadsWithoutLoadingAndRejectsWhatTheLoaderRejects) {

@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// The SCNN plugin (libspherenet_scnn.so, src/features/scnn_plugin.hpp): an FPFH registration maps no
-// libtorch into the process; the first ScnnModel opens the plugin, and a missing plugin is an InputError
-// that says what to do.
+// The SCNN plugin (libspherenet_scnn.so, src/features/scnn_plugin.hpp): an FPFH registration, reading a
+// model's metadata and a model on the native engine map no libtorch into the process; the first model on
+// the libtorch engine opens the plugin, and a missing plugin is an InputError that says what to do.
 #include <spherenet/spherenet.hpp>
 #include <spherenet/features/scnn_model.hpp>
 
@@ -11,6 +11,7 @@
 
 #include <cstdlib>
 #include <string>
+#include <vector>
 
 using namespace spherenet;
 
@@ -49,11 +50,24 @@ TEST(ScnnPlugin, OpenedOnlyOnFirstScnnUse) {
 #endif
   EXPECT_FALSE(mapped("spherenet_scnn")) << "an FPFH registration opened the SCNN plugin";
 
-#ifdef SPHERENET_TEST_HAS_SCNN_PLUGIN
   const std::string model = test::fixture_dir() + "/tiny_scnn.pt";
+  InferenceConfig native;
+  native.engine = NetworkEngine::Native;
+  const ScnnModel m_native(model, native);
+  EXPECT_EQ(read_model_info(model).name, m_native.info().name);
+  const std::vector<float> grid(static_cast<std::size_t>(m_native.info().spheroid.voxel.grid_size()), 1.f);
+  EXPECT_EQ(m_native.describe(grid.data(), 1).cols(), m_native.info().descriptor_dim);
+#ifndef SPHERENET_TEST_TORCH_AT_START
+  EXPECT_FALSE(mapped("libtorch")) << "the native engine mapped libtorch";
+#endif
+  EXPECT_FALSE(mapped("spherenet_scnn")) << "the native engine opened the SCNN plugin";
+
+#ifdef SPHERENET_TEST_HAS_SCNN_PLUGIN
+  InferenceConfig torch;
+  torch.engine = NetworkEngine::Libtorch;
   ASSERT_EQ(setenv("SPHERENET_SCNN_PLUGIN", "/nonexistent/libspherenet_scnn.so", 1), 0);
   try {
-    const ScnnModel missing(model);
+    const ScnnModel missing(model, torch);
     ADD_FAILURE() << "a missing plugin loaded a model";
   } catch (const InputError& e) {
     const std::string what = e.what();
@@ -61,12 +75,11 @@ TEST(ScnnPlugin, OpenedOnlyOnFirstScnnUse) {
     EXPECT_NE(what.find("/nonexistent/libspherenet_scnn.so"), std::string::npos) << what;
     EXPECT_NE(what.find("use --descriptor fpfh"), std::string::npos) << what;
   }
-  EXPECT_THROW(read_model_info(model), InputError);
   ASSERT_EQ(unsetenv("SPHERENET_SCNN_PLUGIN"), 0);
   EXPECT_FALSE(mapped("libspherenet_scnn.so"));
 
   // The failed open is not remembered: the plugin beside libspherenet opens now.
-  const ScnnModel m(model);
+  const ScnnModel m(model, torch);
   EXPECT_GT(m.info().descriptor_dim, 0);
   EXPECT_EQ(read_model_info(model).name, m.info().name);
   EXPECT_TRUE(mapped("libspherenet_scnn.so"));

@@ -14,6 +14,9 @@ Checkpoints read by --checkpoint (formats in model_io.py):
   * a plain one: {"format": 1, "model": "<registry name, see spherenet_models.MODELS>", "state_dict":
     {...}, "meta": {optional metadata overrides, e.g. "radius": 0.3, "trained_on": "3DMatch train"}}
 
+Every SphereNetCNN also gets its native form (native_form.py: the record spherenet's own fp32 kernels run
+without libtorch), checked against the model's output at export.
+
 Registry nets are written in their inference form (inference_form.py: the same function with Conv2d
 layers only, channels-last, ~2x faster on CPUs with bf16 matrix units); metadata "inference_form" says so
 and "inference_flops_per_patch" counts the folded layers' dense work (flops_per_patch stays the net's own).
@@ -36,6 +39,7 @@ import torch
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import inference_form  # noqa: E402
 import model_io  # noqa: E402
+import native_form  # noqa: E402
 import spherenet_models as sm  # noqa: E402
 
 # Re-exported: the fixture generator and older scripts use them from here.
@@ -51,12 +55,12 @@ def default_meta(model: torch.nn.Module) -> Dict:
 
 
 def export(model: torch.nn.Module, meta: Optional[Dict], path: str, validate: bool = True,
-           with_metadata: bool = True, fast_form: bool = True) -> torch.jit.ScriptModule:
+           with_metadata: bool = True, fast_form: bool = True, native: bool = True) -> torch.jit.ScriptModule:
     """Scripts `model` (eval mode; registry nets in their inference form unless fast_form=False) and saves
     it to `path` with `meta` as spherenet.json.
 
     `meta` None -> default_meta(model); a dict is merged over default_meta when the model has a spec.
-    validate=False / with_metadata=False exist only to make broken fixtures for the C++ tests."""
+    validate=False / with_metadata=False / native=False exist only to make fixtures for the C++ tests."""
     model = model.eval()
     full = default_meta(model) if hasattr(model, "spec") else {}
     full.update(meta or {})
@@ -81,6 +85,8 @@ def export(model: torch.nn.Module, meta: Optional[Dict], path: str, validate: bo
             raise ValueError(f"model output {tuple(out.shape)} != (1, {full['descriptor_dim']})")
     scripted = torch.jit.script(written)
     extra = {METADATA_FILE: json.dumps(full, sort_keys=True)} if with_metadata else {}
+    if native and native_form.has_native_form(model):
+        extra[native_form.RECORD] = native_form.checked_blob(model, full if validate else None)
     d = os.path.dirname(os.path.abspath(path))
     os.makedirs(d, exist_ok=True)
     torch.jit.save(scripted, path, _extra_files=extra)

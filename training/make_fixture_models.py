@@ -12,6 +12,8 @@ Writes (all from one seed, through export_model.export, i.e. the code path real 
   tiny_scnn_badbins.pt    metadata says n_r 9: the radial axis does not collapse to 1 -> forward fails
   tiny_scnn_badjson.pt    spherenet.json is not valid JSON
   tiny_scnn_badvalue.pt   spherenet.json has n_phi 0 and a negative radius
+  tiny_scnn_torchonly.pt  tiny_scnn.pt without its native form (runs on libtorch only)
+  tiny_scnn_badnative.pt  tiny_scnn.pt with its native form cut short by 10 bytes
   tiny_scnn_log1p.pt, tiny_scnn_linear.pt
                           tiny_scnn.pt inside model_io.InputNorm (log1p(x * 12000 / 2048), x * 2), the
                           wrapper trained models carry
@@ -21,6 +23,7 @@ Writes (all from one seed, through export_model.export, i.e. the code path real 
       by PyTorch from the saved TorchScript file (the C++ runtime must reproduce them to 1e-5).
 """
 import argparse
+import json
 import os
 import struct
 import sys
@@ -29,7 +32,9 @@ import torch
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import export_model as ex  # noqa: E402
+import inference_form  # noqa: E402
 import model_io  # noqa: E402
+import native_form  # noqa: E402
 import spherenet_models as sm  # noqa: E402
 
 L2, L3 = sm.L2, sm.L3
@@ -96,6 +101,13 @@ def main() -> None:
             ex.export(wrapped, dict(meta_common), out(f"tiny_scnn_{mode}.pt"))
         ex.export(model, dict(meta_common, radius=2.0), out("tiny_scnn_r2.pt"))
         ex.export(model, dict(meta_common), out("tiny_scnn_nometa.pt"), with_metadata=False)
+        ex.export(model, dict(meta_common), out("tiny_scnn_torchonly.pt"), native=False)
+        # A native record cut short: the loader must refuse it, naming the file.
+        meta = ex.default_meta(model)
+        meta.update(meta_common)
+        torch.jit.save(torch.jit.script(inference_form.to_inference_form(model)), out("tiny_scnn_badnative.pt"),
+                       _extra_files={ex.METADATA_FILE: json.dumps(meta, sort_keys=True),
+                                     native_form.RECORD: native_form.native_blob(model)[:-10]})
         ex.export(model, dict(meta_common, descriptor_dim=16), out("tiny_scnn_baddim.pt"), validate=False)
         ex.export(model, dict(meta_common, n_r=9), out("tiny_scnn_badbins.pt"), validate=False)
         ex.export(model, dict(meta_common, n_phi=0, radius=-1.0), out("tiny_scnn_badvalue.pt"), validate=False)

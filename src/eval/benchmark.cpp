@@ -235,7 +235,8 @@ std::string method_key(const MethodSpec& m, const RegistrarConfig& rc) {
     std::error_code ec;
     k << "|model=" << fs::absolute(path).string() << "|size=" << fs::file_size(path, ec)
       << "|mtime=" << (ec ? 0 : fs::last_write_time(path, ec).time_since_epoch().count())
-      << "|vox=" << rc.keypoint_voxel_size << "|bf16=" << rc.inference.bf16;
+      << "|vox=" << rc.keypoint_voxel_size << "|bf16=" << rc.inference.bf16
+      << "|engine=" << to_string(rc.inference.engine);
     // every voxel (1) was the only rule before the stray filter: absent then, so those caches stay valid
     if (rc.keypoint_voxel_size > 0.f && rc.keypoint_voxel_min_points != 1)
       k << "|vmin=" << rc.keypoint_voxel_min_points;

@@ -1,11 +1,14 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// ScnnModel's torch-free half: argument checks, then the libtorch runtime in libspherenet_scnn.so, opened
-// with dlopen on first use (scnn_plugin.hpp says why). Without libtorch (SPHERENET_WITH_TORCH=OFF) the
-// class exists but its constructor throws, so an FPFH-only build links and says why SCNN is unavailable.
+// ScnnModel's torch-free half: argument checks, the metadata, the choice of engine, and the native network
+// (native_network.hpp). The libtorch runtime lives in libspherenet_scnn.so, opened with dlopen only when a
+// model runs on it (scnn_plugin.hpp says why). Without libtorch (SPHERENET_WITH_TORCH=OFF) models with a
+// native form still run; the others throw InputError saying why.
 #include <spherenet/features/scnn_model.hpp>
 #include <spherenet/util/paths.hpp>
 #include <spherenet/util/threads.hpp>
 
+#include "features/model_archive.hpp"
+#include "features/native_network.hpp"
 #include "features/scnn_plugin.hpp"
 
 #include <dlfcn.h>
@@ -16,25 +19,31 @@
 
 namespace spherenet {
 
-#ifndef SPHERENET_WITH_TORCH
-struct ScnnModel::Impl {};
-ScnnModel::ScnnModel(const std::string& path, InferenceConfig config, int num_threads) : path_(path), config_(config) {
-  throw InputError(
-      "this spherenet was built without libtorch (SPHERENET_WITH_TORCH=OFF): the scnn descriptor "
-      "is not available; use the fpfh descriptor or rebuild with -DSPHERENET_WITH_TORCH=ON");
+NetworkEngine parse_network_engine(const std::string& name) {
+  if (name == "auto") return NetworkEngine::Auto;
+  if (name == "native") return NetworkEngine::Native;
+  if (name == "libtorch") return NetworkEngine::Libtorch;
+  throw InputError("unknown network engine '" + name + "' (auto, native, libtorch)");
 }
-ScnnModel::~ScnnModel() = default;
-DescriptorMatrix ScnnModel::describe(const float*, int) const {
-  throw std::logic_error("ScnnModel::describe without libtorch");
+
+std::string to_string(NetworkEngine engine) {
+  switch (engine) {
+    case NetworkEngine::Native: return "native";
+    case NetworkEngine::Libtorch: return "libtorch";
+    case NetworkEngine::Auto: break;
+  }
+  return "auto";
 }
-bool ScnnModel::native_input_norm() const { return false; }
-ModelInfo read_model_info(const std::string&) {
-  throw InputError("this spherenet was built without libtorch (SPHERENET_WITH_TORCH=OFF): no scnn model can be read");
-}
-#else
 
 namespace {
 
+void check_model_path(const std::string& path) {
+  std::error_code ec;
+  if (!std::filesystem::exists(path, ec)) throw InputError("model file not found: " + path);
+  if (!std::filesystem::is_regular_file(path, ec)) throw InputError("model path is not a regular file: " + path);
+}
+
+#ifdef SPHERENET_WITH_TORCH
 // $SPHERENET_SCNN_PLUGIN (another build of the plugin, or a test's missing one), else the plugin beside
 // libspherenet, where the build tree and the install both put it.
 std::string plugin_path() {
@@ -70,40 +79,68 @@ const scnn_plugin::Runtime& plugin() {
   static const scnn_plugin::Runtime* const runtime = open_plugin();
   return *runtime;
 }
+#endif
 
 }  // namespace
 
 struct ScnnModel::Impl {
-  std::unique_ptr<scnn_plugin::Network> network;
+  std::unique_ptr<NativeNetwork> native;
+  std::unique_ptr<scnn_plugin::Network> torch;  // when the native network does not run this model
+  int threads = 1;
 };
 
 ScnnModel::ScnnModel(const std::string& path, InferenceConfig config, int num_threads)
     : path_(path), config_(config), impl_(std::make_unique<Impl>()) {
-  namespace fs = std::filesystem;
-  std::error_code ec;
-  if (!fs::exists(path, ec)) throw InputError("model file not found: " + path);
-  if (!fs::is_regular_file(path, ec)) throw InputError("model path is not a regular file: " + path);
+  check_model_path(path);
   if (config_.batch_size <= 0) throw InputError("InferenceConfig.batch_size must be positive");
-  impl_->network = plugin().load(path, config_, resolve_threads(num_threads));
-  info_ = impl_->network->info();
+  info_ = read_model_info(path);
+  impl_->threads = resolve_threads(num_threads);
+  const bool want_native =
+      config_.engine == NetworkEngine::Native || (config_.engine == NetworkEngine::Auto && !config_.bf16);
+  if (want_native) {
+    if (const auto record = read_archive_extra(path, kNativeRecordFile)) {
+      impl_->native = std::make_unique<NativeNetwork>(*record, path, info_);
+      return;
+    }
+    if (config_.engine == NetworkEngine::Native)
+      throw InputError("model file " + path + " has no native form (" + kNativeRecordFile +
+                       "; add it with training/native_form.py)");
+  }
+#ifdef SPHERENET_WITH_TORCH
+  impl_->torch = plugin().load(path, config_, impl_->threads);
+  info_ = impl_->torch->info();
+#else
+  throw InputError("model file " + path +
+                   " runs only on libtorch (it has no native form, or bf16 / the libtorch engine was asked for), "
+                   "and this spherenet was built without libtorch (SPHERENET_WITH_TORCH=OFF); add the native "
+                   "form with training/native_form.py or use the fpfh descriptor");
+#endif
 }
 
 ScnnModel::~ScnnModel() = default;
 
-bool ScnnModel::native_input_norm() const { return impl_->network->native_input_norm(); }
+std::string ScnnModel::engine() const {
+  if (impl_->native) return std::string("native ") + impl_->native->kernels();
+  return config_.bf16 ? "libtorch bf16" : "libtorch fp32";
+}
+
+bool ScnnModel::native_input_norm() const { return impl_->torch && impl_->torch->native_input_norm(); }
 
 DescriptorMatrix ScnnModel::describe(const float* grids, int num_patches) const {
   if (num_patches < 0) throw std::invalid_argument("ScnnModel::describe: negative patch count");
   if (num_patches == 0) return DescriptorMatrix(0, info_.descriptor_dim);
   if (grids == nullptr) throw std::invalid_argument("ScnnModel::describe: null grids");
-  return impl_->network->describe(grids, num_patches);
+  if (impl_->native) return impl_->native->describe(grids, num_patches, impl_->threads);
+  return impl_->torch->describe(grids, num_patches);
 }
 
 ModelInfo read_model_info(const std::string& path) {
-  std::error_code ec;
-  if (!std::filesystem::is_regular_file(path, ec)) throw InputError("model file not found: " + path);
-  return plugin().read_model_info(path);
+  check_model_path(path);
+  const auto json = read_archive_extra(path, kModelMetadataFile);
+  if (!json || json->empty())
+    throw InputError("model file " + path + " has no " + kModelMetadataFile +
+                     " metadata (export it with training/export_model.py)");
+  return parse_model_info(*json, path);
 }
 
-#endif  // SPHERENET_WITH_TORCH
 }  // namespace spherenet

@@ -13,7 +13,7 @@
 namespace spherenet::scnn_plugin {
 
 /// Bump whenever a class below or a type it passes changes.
-inline constexpr int kAbiVersion = 1;
+inline constexpr int kAbiVersion = 2;
 inline constexpr const char* kLibraryFile = "libspherenet_scnn.so";
 /// The plugin's one exported symbol: `const Runtime* spherenet_scnn_runtime(int abi_version)`, null when
 /// abi_version is not the plugin's.
@@ -29,11 +29,9 @@ class Network {
   virtual DescriptorMatrix describe(const float* grids, int num_patches) const = 0;
 };
 
-/// The plugin's entry: reads model metadata and loads networks. One static instance, never freed.
+/// The plugin's entry: loads networks. One static instance, never freed.
 class Runtime {
  public:
-  /// As spherenet::read_model_info, for a path that names a regular file.
-  virtual ModelInfo read_model_info(const std::string& path) const = 0;
   /// As ScnnModel's constructor, for a regular file and a positive batch size; `threads` >= 1.
   virtual std::unique_ptr<Network> load(const std::string& path, const InferenceConfig& config, int threads) const = 0;
 

@@ -7,7 +7,6 @@
 #include <omp.h>
 
 #include <ATen/Parallel.h>
-#include <caffe2/serialize/inline_container.h>
 #include <torch/csrc/jit/runtime/graph_executor.h>
 #include <torch/csrc/jit/runtime/interpreter.h>
 #include <torch/script.h>
@@ -107,24 +106,6 @@ InputNormalisation take_input_normalisation(torch::jit::script::Module& module) 
 std::string first_line(const std::exception& e) {
   const std::string what = e.what();
   return what.substr(0, what.find('\n'));
-}
-
-ModelInfo read_archive_model_info(const std::string& path) {
-  std::string json;
-  try {
-    caffe2::serialize::PyTorchStreamReader archive(path);
-    const std::string record = std::string("extra/") + kMetadataFile;
-    if (archive.hasRecord(record)) {
-      auto [data, size] = archive.getRecord(record);
-      json.assign(static_cast<const char*>(data.get()), size);
-    }
-  } catch (const std::exception& e) {
-    throw InputError("model file " + path + " is not a readable TorchScript archive: " + first_line(e));
-  }
-  if (json.empty())
-    throw InputError("model file " + path + " has no " + kMetadataFile +
-                     " metadata (export it with training/export_model.py)");
-  return parse_model_info(json, path);
 }
 
 class TorchNetwork final : public scnn_plugin::Network {
@@ -271,7 +252,6 @@ DescriptorMatrix TorchNetwork::describe(const float* grids, int num_patches) con
 
 class TorchRuntime final : public scnn_plugin::Runtime {
  public:
-  ModelInfo read_model_info(const std::string& path) const override { return read_archive_model_info(path); }
   std::unique_ptr<scnn_plugin::Network> load(const std::string& path, const InferenceConfig& config,
                                              int threads) const override {
     return std::make_unique<TorchNetwork>(path, config, threads);

@@ -31,9 +31,18 @@ struct ModelInfo {
 /// would be emulated and slower, so fp32 is the default.
 bool cpu_has_fast_bf16();
 
+/// Who runs the network. Native: spherenet's own fp32 kernels (AVX2 + FMA where the CPU has them) on the
+/// model file's native form, no libtorch loaded; Libtorch: the TorchScript graph (fp32 or bf16); Auto:
+/// native unless bf16 is asked for (where the CPU has bf16 matrix units libtorch's bf16 is the faster) or
+/// the file has no native form.
+enum class NetworkEngine { Auto, Native, Libtorch };
+NetworkEngine parse_network_engine(const std::string& name);  ///< "auto" | "native" | "libtorch"; InputError otherwise
+std::string to_string(NetworkEngine engine);
+
 struct InferenceConfig {
-  int batch_size = 256;
+  int batch_size = 256;             ///< libtorch: patches per forward call
   bool bf16 = cpu_has_fast_bf16();  ///< network in bfloat16 (default where the CPU has it); output stays float32
+  NetworkEngine engine = NetworkEngine::Auto;
   /// bf16 only: the model file's input normalisation (log1p(x * scale)) computed here in one pass, with the
   /// same bf16 roundings as the file's own ops, instead of by libtorch's cast + multiply + log1p passes.
   bool native_input_norm = true;
@@ -42,10 +51,11 @@ struct InferenceConfig {
 class ScnnModel {
  public:
   /// Loads and validates; throws InputError naming the file for a missing, corrupt or non-spherenet
-  /// file, missing/invalid metadata, or a model whose output does not match descriptor_dim (and in a
-  /// build without libtorch). `num_threads`: libtorch intra-op threads, <= 0: all (resolve_threads).
-  /// libtorch lives in the plugin libspherenet_scnn.so beside libspherenet ($SPHERENET_SCNN_PLUGIN: another
-  /// path), opened by the first model (or read_model_info); without it this throws InputError too.
+  /// file, missing/invalid metadata, or a model whose output does not match descriptor_dim.
+  /// `num_threads`: the network's threads, <= 0: all (resolve_threads). The engine follows
+  /// config.engine. libtorch lives in the plugin libspherenet_scnn.so beside libspherenet
+  /// ($SPHERENET_SCNN_PLUGIN: another path), opened only when a model runs on it; where it is missing
+  /// (or the build has no libtorch) such a model throws InputError.
   explicit ScnnModel(const std::string& path, InferenceConfig config = {}, int num_threads = 0);
   ~ScnnModel();
   ScnnModel(const ScnnModel&) = delete;
@@ -53,6 +63,8 @@ class ScnnModel {
 
   const ModelInfo& info() const { return info_; }
   const std::string& path() const { return path_; }
+  /// What runs the network: "native avx2-fma", "native portable", "libtorch fp32" or "libtorch bf16".
+  std::string engine() const;
   /// True when this model's input normalisation runs natively (InferenceConfig::native_input_norm, bf16,
   /// and a file whose network sits in the InputNorm wrapper that training/train.py exports).
   bool native_input_norm() const;
@@ -76,7 +88,8 @@ inline constexpr const char* kModelMetadataFile = "spherenet.json";
 ModelInfo parse_model_info(const std::string& json, const std::string& path);
 
 /// The metadata of model file `path` without loading the network (reads only the archive's metadata
-/// record: cheap). Same errors as ScnnModel's constructor for a missing, unreadable or metadata-less file.
+/// record, without libtorch: milliseconds). Same errors as ScnnModel's constructor for a missing,
+/// unreadable or metadata-less file.
 ModelInfo read_model_info(const std::string& path);
 
 /// The bundled models: the default (indoor scans, R = 0.30 m; also used for objects) and the outdoor model

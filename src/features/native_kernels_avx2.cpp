@@ -1,0 +1,138 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// The AVX2 + FMA kernels (compiled with -mavx2 -mfma, see native_kernels.hpp for what this file must not
+// include). A convolution block keeps NP output cells x COV vectors of 8 output channels in registers
+// (NP * COV = 12 of the 16 ymm registers; the rest hold the weights of one input channel) and streams
+// every tap and input channel through them: each input value is broadcast once per block and each
+// weight vector loaded once per block, so the loop is bound by the FMA units, not by loads.
+#include "features/native_kernels.hpp"
+
+#include <immintrin.h>
+
+namespace spherenet::native {
+namespace {
+
+using Index = std::size_t;
+
+template <int NP, int COV>
+void conv_block(const ConvShape& s, const float* x0, const float* weights, int co0, const float* bias, float* y) {
+  __m256 acc[NP][COV];
+#pragma GCC unroll 4
+  for (int v = 0; v < COV; ++v) {
+    const __m256 b = _mm256_loadu_ps(bias + co0 + 8 * v);
+#pragma GCC unroll 12
+    for (int k = 0; k < NP; ++k) acc[k][v] = b;
+  }
+  const Index cin = static_cast<Index>(s.cin), cout = static_cast<Index>(s.cout);
+  const Index row = static_cast<Index>(s.phi_size) * cin, plane = static_cast<Index>(s.theta_size) * row;
+  const float* w = weights + co0;
+  for (int j = 0; j < s.kr; ++j)
+    for (int a = 0; a < s.kt; ++a)
+      for (int b = 0; b < s.kp; ++b) {
+        const float* x = x0 + static_cast<Index>(j) * plane + static_cast<Index>(a * s.dt) * row +
+                         static_cast<Index>(b * s.dp) * cin;
+        for (Index ci = 0; ci < cin; ++ci, w += cout) {
+          __m256 wv[COV];
+#pragma GCC unroll 4
+          for (int v = 0; v < COV; ++v) wv[v] = _mm256_loadu_ps(w + 8 * v);
+#pragma GCC unroll 12
+          for (int k = 0; k < NP; ++k) {
+            const __m256 xk = _mm256_broadcast_ss(x + static_cast<Index>(k) * cin + ci);
+#pragma GCC unroll 4
+            for (int v = 0; v < COV; ++v) acc[k][v] = _mm256_fmadd_ps(xk, wv[v], acc[k][v]);
+          }
+        }
+      }
+  const __m256 zero = _mm256_setzero_ps();
+#pragma GCC unroll 12
+  for (int k = 0; k < NP; ++k)
+#pragma GCC unroll 4
+    for (int v = 0; v < COV; ++v)
+      _mm256_storeu_ps(y + static_cast<Index>(k) * cout + static_cast<Index>(co0 + 8 * v),
+                       s.relu ? _mm256_max_ps(acc[k][v], zero) : acc[k][v]);
+}
+
+// One output row (fixed r and theta) over all phi cells: blocks of NP cells, the last few one at a time.
+template <int NP, int COV>
+void conv_row(const ConvShape& s, const float* x_row, const float* weights, const float* bias, float* y_row) {
+  const Index cin = static_cast<Index>(s.cin), cout = static_cast<Index>(s.cout);
+  for (int co0 = 0; co0 < s.cout; co0 += 8 * COV) {
+    int po = 0;
+    for (; po + NP <= s.phi_out; po += NP)
+      conv_block<NP, COV>(s, x_row + static_cast<Index>(po) * cin, weights, co0, bias,
+                          y_row + static_cast<Index>(po) * cout);
+    for (; po < s.phi_out; ++po)
+      conv_block<1, COV>(s, x_row + static_cast<Index>(po) * cin, weights, co0, bias,
+                         y_row + static_cast<Index>(po) * cout);
+  }
+}
+
+using RowKernel = void (*)(const ConvShape&, const float*, const float*, const float*, float*);
+
+// The widest channel block that divides cout (cout % 8 == 0), with as many cells as registers allow.
+RowKernel row_kernel(int cout) {
+  const int vectors = cout / 8;
+  if (vectors % 4 == 0) return conv_row<3, 4>;
+  if (vectors % 3 == 0) return conv_row<4, 3>;
+  if (vectors % 2 == 0) return conv_row<6, 2>;
+  return conv_row<12, 1>;
+}
+
+// log(u) for u >= 1 (finite): u = m 2^e with m in [sqrt(1/2), sqrt(2)), log m = 2 atanh(t), t = (m-1)/(m+1),
+// |t| <= 0.172, by its series to t^9 (relative error ~1e-9, below float rounding).
+__m256 log_ps(__m256 u) {
+  const __m256 one = _mm256_set1_ps(1.f);
+  const __m256i bits = _mm256_castps_si256(u);
+  const __m256i e = _mm256_sub_epi32(_mm256_srli_epi32(bits, 23), _mm256_set1_epi32(127));
+  __m256 m = _mm256_castsi256_ps(
+      _mm256_or_si256(_mm256_and_si256(bits, _mm256_set1_epi32(0x007fffff)), _mm256_set1_epi32(0x3f800000)));
+  const __m256 upper = _mm256_cmp_ps(m, _mm256_set1_ps(1.41421356f), _CMP_GT_OQ);
+  m = _mm256_blendv_ps(m, _mm256_mul_ps(m, _mm256_set1_ps(0.5f)), upper);
+  const __m256 exponent = _mm256_add_ps(_mm256_cvtepi32_ps(e), _mm256_and_ps(upper, one));
+  const __m256 t = _mm256_div_ps(_mm256_sub_ps(m, one), _mm256_add_ps(m, one));
+  const __m256 t2 = _mm256_mul_ps(t, t);
+  __m256 series = _mm256_set1_ps(2.f / 9.f);
+  series = _mm256_fmadd_ps(series, t2, _mm256_set1_ps(2.f / 7.f));
+  series = _mm256_fmadd_ps(series, t2, _mm256_set1_ps(2.f / 5.f));
+  series = _mm256_fmadd_ps(series, t2, _mm256_set1_ps(2.f / 3.f));
+  series = _mm256_fmadd_ps(series, t2, _mm256_set1_ps(2.f));
+  const __m256 ln2_hi = _mm256_set1_ps(0.693145752f), ln2_lo = _mm256_set1_ps(1.42860677e-06f);
+  return _mm256_fmadd_ps(exponent, ln2_hi, _mm256_fmadd_ps(exponent, ln2_lo, _mm256_mul_ps(t, series)));
+}
+
+// log1p(y) = log(u) * y / (u - 1) with u = 1 + y rounded: the quotient cancels u's rounding error; y
+// itself where u == 1.
+__m256 log1p_ps(__m256 y) {
+  const __m256 u = _mm256_add_ps(_mm256_set1_ps(1.f), y);
+  const __m256 d = _mm256_sub_ps(u, _mm256_set1_ps(1.f));
+  const __m256 r = _mm256_mul_ps(log_ps(u), _mm256_div_ps(y, d));
+  return _mm256_blendv_ps(r, y, _mm256_cmp_ps(d, _mm256_setzero_ps(), _CMP_EQ_OQ));
+}
+
+}  // namespace
+
+void conv_avx2(const ConvShape& s, const float* in, const float* weights, const float* bias, float* out) {
+  const RowKernel kernel = row_kernel(s.cout);
+  const Index cin = static_cast<Index>(s.cin), cout = static_cast<Index>(s.cout);
+  for (int ro = 0; ro < s.r_out; ++ro)
+    for (int to = 0; to < s.theta_out; ++to) {
+      const Index in_cell = static_cast<Index>(ro * s.sr) * static_cast<Index>(s.theta_size) + static_cast<Index>(to * s.st);
+      const Index out_cell = static_cast<Index>(ro) * static_cast<Index>(s.theta_out) + static_cast<Index>(to);
+      kernel(s, in + in_cell * static_cast<Index>(s.phi_size) * cin, weights, bias,
+             out + out_cell * static_cast<Index>(s.phi_out) * cout);
+    }
+}
+
+void log1p_scaled_avx2(const float* in, float* out, std::size_t n, float scale) {
+  const __m256 sv = _mm256_set1_ps(scale);
+  std::size_t i = 0;
+  for (; i + 8 <= n; i += 8) _mm256_storeu_ps(out + i, log1p_ps(_mm256_mul_ps(_mm256_loadu_ps(in + i), sv)));
+  if (i < n) {
+    float tail[8] = {0.f, 0.f, 0.f, 0.f, 0.f, 0.f, 0.f, 0.f};
+    for (std::size_t k = 0; i + k < n; ++k) tail[k] = in[i + k];
+    const __m256 r = log1p_ps(_mm256_mul_ps(_mm256_loadu_ps(tail), sv));
+    _mm256_storeu_ps(tail, r);
+    for (std::size_t k = 0; i + k < n; ++k) out[i + k] = tail[k];
+  }
+}
+
+}  // namespace spherenet::native

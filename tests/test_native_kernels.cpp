@@ -1,0 +1,80 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// The native network's kernels: the AVX2 + FMA build against the portable one on every block shape it
+// picks (8, 16, 24, 32 and 40 output channels), with strides, dilations and kernels of the bundled nets;
+// the vectorised log1p against libm.
+#include "features/native_kernels.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+#include <vector>
+
+namespace spherenet::native {
+namespace {
+
+struct Case {
+  int cin, cout, kr, kt, kp, sr, st, dt, dp;
+};
+
+// Input extents r x theta x phi before padding; theta padded by (kt - 1) * dt, phi by (kp - 1) * dp.
+ConvShape shape_of(const Case& c, int r, int t, int p, bool relu) {
+  ConvShape s;
+  s.cin = c.cin, s.cout = c.cout, s.kr = c.kr, s.kt = c.kt, s.kp = c.kp, s.sr = c.sr, s.st = c.st, s.dt = c.dt,
+  s.dp = c.dp;
+  s.theta_size = t + (c.kt - 1) * c.dt;
+  s.phi_size = p + (c.kp - 1) * c.dp;
+  s.r_out = (r - c.kr) / c.sr + 1;
+  s.theta_out = (s.theta_size - (c.kt - 1) * c.dt - 1) / c.st + 1;
+  s.phi_out = p;
+  s.relu = relu;
+  return s;
+}
+
+std::vector<float> random_values(std::size_t n, std::mt19937& rng) {
+  std::normal_distribution<float> g(0.f, 1.f);
+  std::vector<float> v(n);
+  for (float& x : v) x = g(rng);
+  return v;
+}
+
+TEST(NativeKernels, Avx2ConvolutionEqualsThePortableOne) {
+  if (!has_avx2_fma()) GTEST_SKIP() << "this CPU has no AVX2 + FMA: only the portable kernels run here";
+  std::mt19937 rng(5);
+  const Case cases[] = {{1, 8, 3, 3, 3, 2, 2, 1, 1},  {8, 16, 3, 3, 3, 2, 2, 1, 1},  {16, 32, 3, 3, 3, 1, 1, 1, 1},
+                        {32, 32, 1, 3, 3, 1, 1, 2, 2}, {32, 32, 1, 3, 3, 1, 1, 4, 4},  {32, 32, 1, 2, 2, 1, 1, 8, 8},
+                        {5, 24, 1, 3, 3, 1, 1, 1, 1},  {3, 40, 2, 2, 3, 1, 2, 1, 2}};
+  for (const Case& c : cases)
+    for (const bool relu : {false, true}) {
+      const ConvShape s = shape_of(c, c.kr == 1 ? 1 : 7, 10, 40, relu);
+      const auto in = random_values(static_cast<std::size_t>(c.kr == 1 ? 1 : 7) * s.theta_size * s.phi_size * c.cin, rng);
+      const auto w = random_values(static_cast<std::size_t>(c.kr) * c.kt * c.kp * c.cin * c.cout, rng);
+      const auto b = random_values(static_cast<std::size_t>(c.cout), rng);
+      const std::size_t n = static_cast<std::size_t>(s.r_out) * s.theta_out * s.phi_out * c.cout;
+      std::vector<float> ref(n), got(n, -7.f);
+      conv_portable(s, in.data(), w.data(), b.data(), ref.data());
+      conv_avx2(s, in.data(), w.data(), b.data(), got.data());
+      const float tol = 1e-5f * std::sqrt(static_cast<float>(c.kr * c.kt * c.kp * c.cin));
+      for (std::size_t i = 0; i < n; ++i) ASSERT_NEAR(got[i], ref[i], tol * (1.f + std::fabs(ref[i]))) << "cout " << c.cout << " at " << i;
+    }
+}
+
+TEST(NativeKernels, VectorisedLog1pMatchesLibm) {
+  std::vector<float> x = {0.f, 1e-30f, 1e-8f, 1e-4f, 0.01f, 0.4142f, 0.5f, 1.f, 2.f, 3.5f, 100.f, 1e4f, 1e8f, 3e38f};
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<float> u(0.f, 20.f);
+  for (int i = 0; i < 1000; ++i) x.push_back(u(rng));
+  for (const float scale : {1.f, 5.859375f}) {
+    std::vector<float> a(x.size()), b(x.size());
+    log1p_scaled_portable(x.data(), a.data(), x.size(), scale);
+    (has_avx2_fma() ? log1p_scaled_avx2 : log1p_scaled_portable)(x.data(), b.data(), x.size(), scale);
+    for (std::size_t i = 0; i < x.size(); ++i) {
+      if (std::isinf(x[i] * scale)) continue;
+      EXPECT_NEAR(b[i], a[i], 4e-7f * std::fabs(a[i]) + 1e-38f) << "log1p(" << x[i] << " * " << scale << ")";
+    }
+    EXPECT_EQ(b[0], 0.f);  // empty cells stay exactly zero
+  }
+}
+
+}  // namespace
+}  // namespace spherenet::native
