@@ -77,7 +77,10 @@ void declare_describe_flags(Parser& p, PipelineOptions& o) {
   p.option("--fpfh-voxel-min-points", c.fpfh.surface_min_points, 0, 1000000,
            "fpfh: a voxel of the surface needs this many points (1: every voxel, the classic baseline; 0: from the "
            "cloud's density, so stray points are left out)");
-  p.option("--batch", c.inference.batch_size, 1, 65536, "scnn: network batch size");
+  p.list("--keypoint-rounds", c.keypoint_rounds, 1, 10000000,
+         "effort that adapts: keypoint counts tried before --keypoints, each round only while the result is not "
+         "trusted, keeping the descriptors of the round before (empty: --keypoints at once)");
+  p.option("--batch", c.inference.batch_size, 1, 65536, "scnn: libtorch network batch size");
   p.flag("--bf16", o.bf16, "scnn: network in bfloat16 (default where the CPU has native bf16: AVX-512 BF16 or AMX)");
   p.flag("--fp32", o.fp32, "scnn: network in float32");
   p.choice("--engine", o.engine, {"auto", "native", "libtorch"},
@@ -129,7 +132,9 @@ void declare_pipeline_flags(Parser& p, PipelineOptions& o) {
   p.choice("--descriptor", o.descriptor, {"scnn", "fpfh"}, "scnn: the SphereNet model; fpfh: the classic baseline");
   p.option("--model", c.model_path, "FILE",
            "SphereNet TorchScript model (default: the bundled model trained nearest the run's scale)");
-  p.option("--keypoints", c.num_keypoints, 1, 10000000, "random keypoints per cloud");
+  p.option("--keypoints", c.num_keypoints, 1, 10000000,
+           "random keypoints per cloud, the most a pair gets; given, every pair gets exactly this many (default: "
+           "1000, then 2500, then 5000 while the result is not trusted; --keypoint-rounds)");
   declare_estimate_choice_flags(p, o);
   p.flag("--icp", c.refine_icp, "refine with point-to-plane ICP on the full clouds");
   p.option("--seed", c.seed, "seed for keypoints, patches and RANSAC");
@@ -207,6 +212,7 @@ RegistrationOptions registration_options(const Parser& p, PipelineOptions& o) {
   check_scale_request({r.radius, r.preset});  // the library's rule, before any file is read
   r.model_path = c.model_path;
   r.num_keypoints = c.num_keypoints;
+  r.adaptive_keypoints = !p.given("--keypoints") || p.given("--keypoint-rounds");
   if (p.given("--estimator")) r.estimator = c.estimator;
   if (p.given("--threshold")) r.inlier_threshold = c.ransac.inlier_threshold;
   r.refine_icp = c.refine_icp;

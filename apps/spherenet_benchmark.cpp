@@ -151,6 +151,8 @@ int run(int argc, char** argv) {
   declare_general(parser, o);
   if (!parser.parse(argc, argv, std::cout)) return 0;
   finish(o);
+  // A sweep measures each keypoint count as such: the rounds run only where --keypoint-rounds asks for them.
+  if (!parser.given("--keypoint-rounds")) o.config.registrar.keypoint_rounds.clear();
   // One scale for every distance; the settings given explicitly keep their values (the library's rule).
   if (o.radius > 0.f) o.config.registrar = scaled_config(o.config.registrar, o.radius, cli::explicit_settings(parser));
   cli::adopt_config(o.config.registrar, o.pipeline);  // --write-config: the scaled settings

@@ -299,13 +299,16 @@ FrontEndTimes time_front_end(const Points& cloud, const Points& keypoints, int t
   return t;
 }
 
-// One model's forward pass in one precision: first call and best repeat, GFLOP/s, generator / network.
-void time_network(const Options& o, const std::string& path, bool bf16, const Points& cloud, const Points& keypoints,
-                  int threads, const FrontEndTimes& front_end) {
+// One model's forward pass on one engine in one precision: first call and best repeat, GFLOP/s,
+// generator / network; returns the descriptors of the timed patches.
+DescriptorMatrix time_network(const Options& o, const std::string& path, NetworkEngine engine, bool bf16,
+                              const Points& cloud, const Points& keypoints, int threads,
+                              const FrontEndTimes& front_end) {
   const int n = static_cast<int>(keypoints.size());
   InferenceConfig ic;
   ic.batch_size = o.batch;
   ic.bf16 = bf16;
+  ic.engine = engine;
   const ScnnModel model(path, ic, threads);
   SpheroidConfig msc = model.info().spheroid;
   msc.front_end = cli::front_end_of(o.front_end);
@@ -314,23 +317,31 @@ void time_network(const Options& o, const std::string& path, bool bf16, const Po
   const int net_n = o.net_patches > 0 ? std::min(n, o.net_patches) : n;
   // First call as a registration run makes it (no warm-up), then the best of the repeats.
   const double t_first = best_of(1, [&] { model.describe(mgrids.data(), net_n); }) * n / net_n;
-  const double t_net = best_of(o.repeat, [&] { model.describe(mgrids.data(), net_n); }) * n / net_n;
-  const std::string name = "network " + model.info().name +
-                           (model.info().inference_form.empty() ? " (training form)" : " (inference form)") +
-                           (bf16 ? " bf16" : " fp32") +
+  DescriptorMatrix out;
+  const double t_net = best_of(o.repeat, [&] { out = model.describe(mgrids.data(), net_n); }) * n / net_n;
+  const std::string name = "network " + model.info().name + ", " + model.engine() +
                            (net_n < n ? " (from " + std::to_string(net_n) + " patches)" : "");
   row(name + ", first call", n, t_first);
   row(name, n, t_net);
   if (model.info().flops_per_patch > 0.0)
     std::printf("|   -> achieved GFLOP/s (%.1f MFLOP/patch)       | %9.1f |              |\n",
                 model.info().flops_per_patch * 1e-6, model.info().flops_per_patch * n / t_net * 1e-9);
-  if (model.info().inference_flops_per_patch > 0.0)
+  if (model.info().inference_flops_per_patch > 0.0 && model.engine().rfind("libtorch", 0) == 0)
     std::printf("|   -> %s form, dense GFLOP/s (%.1f MFLOP) | %9.1f |              |\n",
                 model.info().inference_form.c_str(), model.info().inference_flops_per_patch * 1e-6,
                 model.info().inference_flops_per_patch * n / t_net * 1e-9);
   std::printf("|   -> spheroid generator / network time        | %9.3f |              |\n",
               (msc.front_end == FrontEnd::Fast ? front_end.fast : front_end.reference) / t_net);
   if (bf16) time_libtorch_input_norm(path, ic, threads, mgrids, n, net_n, o.repeat, t_net, model);
+  return out;
+}
+
+// Each row's cosine with the reference's, the smallest.
+double min_cosine(const DescriptorMatrix& a, const DescriptorMatrix& b) {
+  double worst = 1.0;
+  for (Eigen::Index i = 0; i < std::min(a.rows(), b.rows()); ++i)
+    worst = std::min(worst, static_cast<double>(a.row(i).dot(b.row(i))) / (a.row(i).norm() * b.row(i).norm()));
+  return worst;
 }
 
 // The stage table for one cloud (and the matching stages with a target).
@@ -354,11 +365,22 @@ int time_stages(const Options& o) {
   std::printf("| %-44s | %9s | %12s |\n|%s|%s|%s|\n", "stage", "seconds", "patches/s", std::string(46, '-').c_str(),
               std::string(11, '-').c_str(), std::string(14, '-').c_str());
   const FrontEndTimes front_end = time_front_end(cloud, keypoints, threads, o.repeat);
-  // The precision a registration run uses by default (bf16 where the CPU has it), or both with --bf16.
-  const std::vector<bool> precisions =
-      o.bf16 ? std::vector<bool>{false, true} : std::vector<bool>{InferenceConfig{}.bf16};
-  for (const std::string& path : models)
-    for (const bool bf16 : precisions) time_network(o, path, bf16, cloud, keypoints, threads, front_end);
+  // The native engine and libtorch in fp32 (the reference every other is compared with), and libtorch's bf16
+  // where the CPU has it or --bf16 asks.
+  for (const std::string& path : models) {
+    const DescriptorMatrix ref =
+        time_network(o, path, NetworkEngine::Libtorch, false, cloud, keypoints, threads, front_end);
+    if (InferenceConfig{}.bf16 || o.bf16) {
+      const DescriptorMatrix bf =
+          time_network(o, path, NetworkEngine::Libtorch, true, cloud, keypoints, threads, front_end);
+      std::printf("|   -> smallest cosine to libtorch fp32          | %9.6f |              |\n", min_cosine(bf, ref));
+    }
+    if (model_has_native_form(path)) {
+      const DescriptorMatrix nat =
+          time_network(o, path, NetworkEngine::Native, false, cloud, keypoints, threads, front_end);
+      std::printf("|   -> smallest cosine to libtorch fp32          | %9.6f |              |\n", min_cosine(nat, ref));
+    }
+  }
   if (!target_path.empty() && !models.empty()) time_matching(o, cloud, target_path, models.front(), threads);
   return 0;
 }

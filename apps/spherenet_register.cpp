@@ -145,6 +145,7 @@ void print_result(const Run& run) {
   const RegistrationResult& r = run.result;
   const RegistrationDiagnostics& d = r.diagnostics;
   std::cout << "keypoints: " << d.num_source_keypoints << " / " << d.num_target_keypoints
+            << (d.keypoint_rounds > 1 ? " (round " + std::to_string(d.keypoint_rounds) + ")" : "")
             << "   correspondences: " << r.num_correspondences << "   inliers: " << r.num_inliers << " (" << std::fixed
             << std::setprecision(1) << 100.0 * r.inlier_ratio << "%)\n"
             << std::defaultfloat;

@@ -41,13 +41,14 @@ std::vector<float> random_values(std::size_t n, std::mt19937& rng) {
 TEST(NativeKernels, Avx2ConvolutionEqualsThePortableOne) {
   if (!has_avx2_fma()) GTEST_SKIP() << "this CPU has no AVX2 + FMA: only the portable kernels run here";
   std::mt19937 rng(5);
-  const Case cases[] = {{1, 8, 3, 3, 3, 2, 2, 1, 1},  {8, 16, 3, 3, 3, 2, 2, 1, 1},  {16, 32, 3, 3, 3, 1, 1, 1, 1},
-                        {32, 32, 1, 3, 3, 1, 1, 2, 2}, {32, 32, 1, 3, 3, 1, 1, 4, 4},  {32, 32, 1, 2, 2, 1, 1, 8, 8},
+  const Case cases[] = {{1, 8, 3, 3, 3, 2, 2, 1, 1},   {8, 16, 3, 3, 3, 2, 2, 1, 1},  {16, 32, 3, 3, 3, 1, 1, 1, 1},
+                        {32, 32, 1, 3, 3, 1, 1, 2, 2}, {32, 32, 1, 3, 3, 1, 1, 4, 4}, {32, 32, 1, 2, 2, 1, 1, 8, 8},
                         {5, 24, 1, 3, 3, 1, 1, 1, 1},  {3, 40, 2, 2, 3, 1, 2, 1, 2}};
   for (const Case& c : cases)
     for (const bool relu : {false, true}) {
       const ConvShape s = shape_of(c, c.kr == 1 ? 1 : 7, 10, 40, relu);
-      const auto in = random_values(static_cast<std::size_t>(c.kr == 1 ? 1 : 7) * s.theta_size * s.phi_size * c.cin, rng);
+      const auto in =
+          random_values(static_cast<std::size_t>(c.kr == 1 ? 1 : 7) * s.theta_size * s.phi_size * c.cin, rng);
       const auto w = random_values(static_cast<std::size_t>(c.kr) * c.kt * c.kp * c.cin * c.cout, rng);
       const auto b = random_values(static_cast<std::size_t>(c.cout), rng);
       const std::size_t n = static_cast<std::size_t>(s.r_out) * s.theta_out * s.phi_out * c.cout;
@@ -55,7 +56,8 @@ TEST(NativeKernels, Avx2ConvolutionEqualsThePortableOne) {
       conv_portable(s, in.data(), w.data(), b.data(), ref.data());
       conv_avx2(s, in.data(), w.data(), b.data(), got.data());
       const float tol = 1e-5f * std::sqrt(static_cast<float>(c.kr * c.kt * c.kp * c.cin));
-      for (std::size_t i = 0; i < n; ++i) ASSERT_NEAR(got[i], ref[i], tol * (1.f + std::fabs(ref[i]))) << "cout " << c.cout << " at " << i;
+      for (std::size_t i = 0; i < n; ++i)
+        ASSERT_NEAR(got[i], ref[i], tol * (1.f + std::fabs(ref[i]))) << "cout " << c.cout << " at " << i;
     }
 }
 

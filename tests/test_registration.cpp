@@ -321,3 +321,63 @@ TEST(Registration, GeoreferencedPairGivesTheSameResult) {
   EXPECT_LT((far.T_target_source.topRightCorner<3, 1>() - expected_t).norm(), 0.01);
   EXPECT_EQ(far.trusted, near.trusted);
 }
+
+// Effort that adapts: a round keeps the keypoints and descriptors of the round before (the draw and the patch
+// seeds are prefix-stable), so the rounds on clouds equal the rounds on prefixes of one full describe.
+TEST(Registration, KeypointRoundsAddToTheRoundBeforeAndEqualTheRoundsOnPrefixes) {
+  const std::string dir = test::source_dir() + "/examples/redkitchen";
+  const Points target = load_cloud(dir + "/cloud_bin_5.ply").points;
+  const Points source = load_cloud(dir + "/cloud_bin_6.ply").points;
+  const std::string model = test::fixture_dir() + "/tiny_scnn.pt";
+  for (const DescriptorKind kind : {DescriptorKind::Fpfh, DescriptorKind::Scnn}) {
+    if (kind == DescriptorKind::Scnn && !test::exists(model)) continue;
+    RegistrarConfig cfg;
+    cfg.descriptor = kind;
+    cfg.model_path = kind == DescriptorKind::Scnn ? model : "";
+    cfg.inference.bf16 = false;
+    cfg.num_keypoints = 900;
+    cfg.keypoint_rounds = {300, 600};
+    const Registrar reg(cfg);
+    EXPECT_EQ(reg.round_counts(), (std::vector<int>{300, 600, 900}));
+    const Features full = reg.describe(source, 0);
+    RegistrarConfig small = cfg;
+    small.num_keypoints = 300;
+    const Features first = Registrar(small).describe(source, 0);
+    const Features lead = leading(full, 300);
+    ASSERT_EQ(first.keypoints.size(), 300u);
+    EXPECT_EQ(first.keypoints, lead.keypoints);
+    EXPECT_EQ((first.descriptors - lead.descriptors).cwiseAbs().maxCoeff(), 0.f) << to_string(kind);
+
+    const RegistrationResult on_clouds = reg.align(source, target);
+    const RegistrationResult on_prefixes = reg.align_rounds(full, reg.describe(target, 1));
+    EXPECT_EQ(on_clouds.T_target_source, on_prefixes.T_target_source) << to_string(kind);
+    EXPECT_EQ(on_clouds.trusted, on_prefixes.trusted);
+    EXPECT_EQ(on_clouds.diagnostics.keypoint_rounds, on_prefixes.diagnostics.keypoint_rounds);
+    const int rounds = on_clouds.diagnostics.keypoint_rounds;
+    ASSERT_GE(rounds, 1);
+    ASSERT_LE(rounds, 3);
+    // Only a trusted result stops the rounds early.
+    if (rounds < 3) EXPECT_TRUE(on_clouds.trusted);
+    EXPECT_EQ(on_clouds.diagnostics.num_source_keypoints, reg.round_counts()[static_cast<std::size_t>(rounds - 1)]);
+  }
+}
+
+TEST(Registration, AnUntrustedPairRunsEveryKeypointRound) {
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<float> u(-1.f, 1.f);
+  Points a, b;
+  for (int i = 0; i < 5000; ++i) a.emplace_back(u(rng), u(rng), u(rng));
+  for (int i = 0; i < 5000; ++i) b.emplace_back(u(rng), u(rng), 0.1f * u(rng));
+  RegistrarConfig cfg;
+  cfg.descriptor = DescriptorKind::Fpfh;
+  cfg.num_keypoints = 1200;
+  cfg.keypoint_rounds = {400, 800};
+  const RegistrationResult r = Registrar(cfg).align(a, b);
+  EXPECT_FALSE(r.trusted);
+  EXPECT_EQ(r.diagnostics.keypoint_rounds, 3);
+  EXPECT_EQ(r.diagnostics.num_source_keypoints, 1200);
+  cfg.keypoint_rounds = {800, 400};
+  EXPECT_THROW(Registrar{cfg}, InputError);
+  cfg.keypoint_rounds = {0};
+  EXPECT_THROW(Registrar{cfg}, InputError);
+}

@@ -24,7 +24,8 @@ class Registrar:
 
     Keywords are spherenet_register's flags (docs/cli.md): preset ('object', 'indoor', 'outdoor'),
     radius (metres or 'auto'), descriptor ('scnn' or 'fpfh'), model (an SCNN model file; default: the
-    bundled model nearest the scale), keypoints, estimator ('mac' or 'ransac'; default: the scale's),
+    bundled model nearest the scale), keypoints (default: 1000, then 2500, then 5000 while the result is not
+    trusted; a number: exactly that many for every pair), estimator ('mac' or 'ransac'; default: the scale's),
     threshold (inlier threshold in metres; default R / 6), icp, seed, threads (0: all cores).
     SCNN models are loaded once and kept. One Registrar may be used from several threads at once.
     """
@@ -35,7 +36,7 @@ class Registrar:
         radius: Union[float, Literal["auto"], None] = "auto",
         descriptor: Literal["scnn", "fpfh"] = "scnn",
         model: Optional[str] = None,
-        keypoints: int = 5000,
+        keypoints: Optional[int] = None,
         estimator: Optional[Literal["mac", "ransac"]] = None,
         threshold: Optional[float] = None,
         icp: bool = False,

@@ -66,7 +66,7 @@ struct Keywords {
   std::optional<std::string> preset, model, estimator;
   py::object radius;
   std::string descriptor;
-  int keypoints = 0;
+  std::optional<int> keypoints;  // none: adaptive, up to the default count
   std::optional<float> threshold;
   bool icp = false;
   std::uint64_t seed = 0;
@@ -79,8 +79,11 @@ RegistrationOptions options_of(const Keywords& k) {
   o.preset = k.preset.value_or("");
   o.radius = radius_of(k.radius);
   o.model_path = k.model.value_or("");
-  if (k.keypoints < 0) throw InputError("keypoints must be >= 0");
-  o.num_keypoints = k.keypoints;
+  if (k.keypoints) {
+    if (*k.keypoints < 0) throw InputError("keypoints must be >= 0");
+    o.num_keypoints = *k.keypoints;
+    o.adaptive_keypoints = false;
+  }
   if (k.estimator) o.estimator = parse_estimator_kind(*k.estimator);
   if (k.threshold) {
     if (!(*k.threshold > 0.f)) throw InputError("the inlier threshold must be positive");
@@ -94,9 +97,10 @@ RegistrationOptions options_of(const Keywords& k) {
 
 // Registrar(...) from Python: the keywords in the order of the signature below.
 std::unique_ptr<BoundRegistrar> make_registrar(std::optional<std::string> preset, py::object radius,
-                                               std::string descriptor, std::optional<std::string> model, int keypoints,
-                                               std::optional<std::string> estimator, std::optional<float> threshold,
-                                               bool icp, std::uint64_t seed, int threads) {
+                                               std::string descriptor, std::optional<std::string> model,
+                                               std::optional<int> keypoints, std::optional<std::string> estimator,
+                                               std::optional<float> threshold, bool icp, std::uint64_t seed,
+                                               int threads) {
   Keywords k;
   k.preset = std::move(preset);
   k.radius = std::move(radius);
@@ -149,13 +153,14 @@ void define_registrar(py::module_& m) {
 
 Keywords are spherenet_register's flags (docs/cli.md): preset ('object', 'indoor', 'outdoor'),
 radius (metres or 'auto'), descriptor ('scnn' or 'fpfh'), model (an SCNN model file; default: the
-bundled model nearest the scale), keypoints, estimator ('mac' or 'ransac'; default: the scale's),
+bundled model nearest the scale), keypoints (default: 1000, then 2500, then 5000 while the result is not
+trusted; a number: exactly that many for every pair), estimator ('mac' or 'ransac'; default: the scale's),
 threshold (inlier threshold in metres; default R / 6), icp, seed, threads (0: all cores).
 SCNN models are loaded once and kept. One Registrar may be used from several threads at once.)")
       .def(py::init(&make_registrar), py::arg("preset") = py::none(), py::arg("radius") = "auto",
            py::arg("descriptor") = to_string(defaults.descriptor), py::arg("model") = py::none(),
-           py::arg("keypoints") = defaults.num_keypoints, py::arg("estimator") = py::none(),
-           py::arg("threshold") = py::none(), py::arg("icp") = defaults.refine_icp, py::arg("seed") = defaults.seed,
+           py::arg("keypoints") = py::none(), py::arg("estimator") = py::none(), py::arg("threshold") = py::none(),
+           py::arg("icp") = defaults.refine_icp, py::arg("seed") = defaults.seed,
            py::arg("threads") = defaults.num_threads)
       .def("register", &register_pair, py::arg("source"), py::arg("target"),
            R"(T_target_source and its evidence (a Result) for two (N, 3) arrays of points in metres.)")

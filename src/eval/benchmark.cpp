@@ -409,7 +409,8 @@ PairMetrics evaluate_pair(const Grid& g, const Dataset& d, const GtPair& p, cons
   const CachedFeatures& src = describer.get(source, run);
   const CachedFeatures& tgt = describer.get(target, run);
   Stopwatch w;
-  const RegistrationResult r = registrar.align(src.features, tgt.features);
+  // The keypoint rounds on prefixes of the cached features (one round when keypoint_rounds is empty).
+  const RegistrationResult r = registrar.align_rounds(src.features, tgt.features);
   pm.seconds_align = w.seconds();
   pm.seconds_match = r.times.matching;
   // The estimation, whichever estimators ran, and the verify stage.
@@ -426,6 +427,7 @@ PairMetrics evaluate_pair(const Grid& g, const Dataset& d, const GtPair& p, cons
   pm.ransac_inlier_ratio = r.inlier_ratio;
   pm.trusted = r.trusted;
   pm.confidence = r.confidence;
+  pm.keypoints_used = r.diagnostics.num_source_keypoints;
   pm.trust_inliers = r.diagnostics.trust.inliers;
   pm.inlier_spread = r.diagnostics.trust.spread;
   pm.free_space_share = r.diagnostics.verification.free_space_share;

@@ -142,7 +142,7 @@ void write_csv(const BenchmarkReport& rep, const fs::path& file) {
          "rre_deg,rte,kitti_success,ransac_inliers,ransac_inlier_ratio,trusted,trust_inliers,inlier_spread,seconds_"
          "match,seconds_ransac,seconds_align,free_space_share";
   for (const std::string& name : confidence_feature_names()) out << ",cf_" << name;
-  out << ",confidence\n";
+  out << ",confidence,keypoints_used\n";
   for (const auto& r : rep.runs)
     for (const auto& p : r.pairs) {
       out << r.method << "," << r.keypoints << "," << paper_number(r.noise.type) << "," << r.noise.level() << ","
@@ -154,7 +154,7 @@ void write_csv(const BenchmarkReport& rep, const fs::path& file) {
           << p.trust_inliers << "," << p.inlier_spread << "," << p.seconds_match << "," << p.seconds_ransac << ","
           << p.seconds_align << "," << p.free_space_share;
       for (const double f : p.confidence_features) out << "," << f;
-      out << "," << p.confidence << "\n";
+      out << "," << p.confidence << "," << p.keypoints_used << "\n";
     }
 }
 

@@ -6,6 +6,7 @@
 #include <spherenet/util/random.hpp>
 #include <spherenet/util/timer.hpp>
 
+#include <algorithm>
 #include <utility>
 #include <vector>
 
@@ -23,6 +24,22 @@ Points voxel_copy(const Points& cloud, float voxel, int min_points) {
   return voxel_downsample_surface(cloud, voxel, min_points).points;
 }
 
+Points tail(const Points& points, std::size_t first) {
+  return Points(points.begin() + static_cast<std::ptrdiff_t>(std::min(first, points.size())), points.end());
+}
+
+// `rows` below `m` (m may be empty: its width is taken from `rows`).
+void append_rows(DescriptorMatrix& m, const DescriptorMatrix& rows) {
+  if (m.rows() == 0) {
+    m = rows;
+    return;
+  }
+  DescriptorMatrix out(m.rows() + rows.rows(), m.cols());
+  out.topRows(m.rows()) = m;
+  out.bottomRows(rows.rows()) = rows;
+  m = std::move(out);
+}
+
 }  // namespace
 
 FpfhDescriber::FpfhDescriber(FpfhConfig config, int num_threads) : config_(config), threads_(num_threads) {}
@@ -35,10 +52,10 @@ Points FpfhDescriber::surface_for_given_keypoints(const Points& cloud) const {
   return config_.voxel_size > 0.f ? voxel_downsample(cloud, config_.voxel_size) : Points();
 }
 
-void FpfhDescriber::compute(const Points&, const Points& surface, std::uint64_t, Features& f) const {
+void FpfhDescriber::compute(const Points&, const Points& surface, std::uint64_t, Features& f, std::size_t first) const {
   Stopwatch watch;
-  f.descriptors = compute_fpfh(surface, f.keypoints, config_, threads_);
-  f.times.fpfh = watch.seconds();
+  append_rows(f.descriptors, compute_fpfh(surface, tail(f.keypoints, first), config_, threads_));
+  f.times.fpfh += watch.seconds();
 }
 
 ScnnDescriber::ScnnDescriber(std::shared_ptr<const ScnnModel> model, SpheroidConfig spheroid, KeypointSampling sampling,
@@ -50,14 +67,16 @@ Points ScnnDescriber::sampling_copy(const Points& cloud) const {
 }
 
 // Patches always come from the full cloud, whatever copy the keypoints were drawn from.
-void ScnnDescriber::compute(const Points& cloud, const Points&, std::uint64_t seed, Features& f) const {
+void ScnnDescriber::compute(const Points& cloud, const Points&, std::uint64_t seed, Features& f,
+                            std::size_t first) const {
   Stopwatch watch;
+  const Points keypoints = tail(f.keypoints, first);
   std::vector<float> grids;
-  compute_spheroids(cloud, f.keypoints, spheroid_, mix_seed(seed, kPatchStream), grids, threads_);
-  f.times.spheroids = watch.seconds();
+  compute_spheroids(cloud, keypoints, spheroid_, mix_seed(seed, kPatchStream), grids, threads_, first);
+  f.times.spheroids += watch.seconds();
   watch.reset();
-  f.descriptors = model_->describe(grids.data(), static_cast<int>(f.keypoints.size()));
-  f.times.network = watch.seconds();
+  append_rows(f.descriptors, model_->describe(grids.data(), static_cast<int>(keypoints.size())));
+  f.times.network += watch.seconds();
 }
 
 }  // namespace spherenet

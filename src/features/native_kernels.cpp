@@ -30,11 +30,12 @@ void conv_portable(const ConvShape& s, const float* in, const float* weights, co
                 for (int co = 0; co < s.cout; ++co) acc[static_cast<std::size_t>(co)] += x[ci] * wc[co];
               }
             }
-        float* y = out + ((static_cast<std::size_t>(ro) * static_cast<std::size_t>(s.theta_out) +
-                           static_cast<std::size_t>(to)) *
-                              static_cast<std::size_t>(s.phi_out) +
-                          static_cast<std::size_t>(po)) *
-                             static_cast<std::size_t>(s.cout);
+        float* y =
+            out +
+            ((static_cast<std::size_t>(ro) * static_cast<std::size_t>(s.theta_out) + static_cast<std::size_t>(to)) *
+                 static_cast<std::size_t>(s.phi_out) +
+             static_cast<std::size_t>(po)) *
+                static_cast<std::size_t>(s.cout);
         for (int co = 0; co < s.cout; ++co)
           y[co] = s.relu ? std::max(acc[static_cast<std::size_t>(co)], 0.f) : acc[static_cast<std::size_t>(co)];
       }

@@ -115,7 +115,8 @@ void conv_avx2(const ConvShape& s, const float* in, const float* weights, const 
   const Index cin = static_cast<Index>(s.cin), cout = static_cast<Index>(s.cout);
   for (int ro = 0; ro < s.r_out; ++ro)
     for (int to = 0; to < s.theta_out; ++to) {
-      const Index in_cell = static_cast<Index>(ro * s.sr) * static_cast<Index>(s.theta_size) + static_cast<Index>(to * s.st);
+      const Index in_cell =
+          static_cast<Index>(ro * s.sr) * static_cast<Index>(s.theta_size) + static_cast<Index>(to * s.st);
       const Index out_cell = static_cast<Index>(ro) * static_cast<Index>(s.theta_out) + static_cast<Index>(to);
       kernel(s, in + in_cell * static_cast<Index>(s.phi_size) * cin, weights, bias,
              out + out_cell * static_cast<Index>(s.phi_out) * cout);

@@ -69,7 +69,8 @@ std::vector<float> pack_weights(const std::vector<float>& w, int cout, int taps,
   for (int co = 0; co < cout; ++co)
     for (int t = 0; t < taps; ++t)
       for (int ci = 0; ci < cin; ++ci)
-        packed[(static_cast<std::size_t>(t) * cin + ci) * cout + co] = w[(static_cast<std::size_t>(co) * taps + t) * cin + ci];
+        packed[(static_cast<std::size_t>(t) * cin + ci) * cout + co] =
+            w[(static_cast<std::size_t>(co) * taps + t) * cin + ci];
   return packed;
 }
 
@@ -92,8 +93,8 @@ NativeNetwork::NativeNetwork(const std::string& record, const std::string& path,
   const VoxelConfig& v = info.spheroid.voxel;
   RecordReader report(record, path);
   if (channels_ != v.channels() || radial_ != v.radial_bins_out() || theta_ != v.n_theta || phi_ != v.n_phi)
-    report.fail("takes another grid than the metadata's (" + std::to_string(channels_) + " x " + std::to_string(radial_) +
-                " x " + std::to_string(theta_) + " x " + std::to_string(phi_) + ")");
+    report.fail("takes another grid than the metadata's (" + std::to_string(channels_) + " x " +
+                std::to_string(radial_) + " x " + std::to_string(theta_) + " x " + std::to_string(phi_) + ")");
   if (layers_.back().shape.cout != info.descriptor_dim)
     report.fail("gives " + std::to_string(layers_.back().shape.cout) + "-d descriptors but the metadata says " +
                 "descriptor_dim " + std::to_string(info.descriptor_dim));
@@ -187,8 +188,8 @@ void NativeNetwork::forward(const float* grid, Scratch& s, float* descriptor) co
   int r = radial_;
   for (const Layer& l : layers_) {
     const native::ConvShape& sh = l.shape;
-    pad_input(s.a.data(), r, l.theta_in, l.phi_in, sh.cin, l.pad_theta_lo, l.pad_theta_hi, l.pad_phi_lo,
-              l.pad_phi_hi, s.b.data());
+    pad_input(s.a.data(), r, l.theta_in, l.phi_in, sh.cin, l.pad_theta_lo, l.pad_theta_hi, l.pad_phi_lo, l.pad_phi_hi,
+              s.b.data());
     (l.vectorised ? native::conv_avx2 : native::conv_portable)(sh, s.b.data(), l.weights.data(), l.bias.data(),
                                                                s.a.data());
     r = sh.r_out;
@@ -211,7 +212,8 @@ DescriptorMatrix NativeNetwork::describe(const float* grids, int num_patches, in
     Scratch scratch{std::vector<float>(largest_), std::vector<float>(largest_),
                     std::vector<float>(channels_ > 1 ? grid_size : 0)};
 #pragma omp for schedule(dynamic, 8)
-    for (int i = 0; i < num_patches; ++i) forward(grids + static_cast<std::size_t>(i) * grid_size, scratch, out.row(i).data());
+    for (int i = 0; i < num_patches; ++i)
+      forward(grids + static_cast<std::size_t>(i) * grid_size, scratch, out.row(i).data());
   }
   return out;
 }

@@ -32,12 +32,12 @@ class NativeNetwork {
  private:
   struct Layer {
     native::ConvShape shape;
-    int theta_in = 0, phi_in = 0;           // unpadded input extents
-    int pad_theta_lo = 0, pad_phi_lo = 0;   // zeros before theta, wrapped cells before phi
+    int theta_in = 0, phi_in = 0;          // unpadded input extents
+    int pad_theta_lo = 0, pad_phi_lo = 0;  // zeros before theta, wrapped cells before phi
     int pad_theta_hi = 0, pad_phi_hi = 0;
-    std::vector<float> weights;             // [kr][kt][kp][cin][cout]
+    std::vector<float> weights;  // [kr][kt][kp][cin][cout]
     std::vector<float> bias;
-    bool vectorised = false;                // cout % 8 == 0 on an AVX2 CPU
+    bool vectorised = false;  // cout % 8 == 0 on an AVX2 CPU
   };
   struct Scratch;
   void read_layers(const std::string& record, const std::string& path);

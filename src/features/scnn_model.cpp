@@ -134,6 +134,11 @@ DescriptorMatrix ScnnModel::describe(const float* grids, int num_patches) const 
   return impl_->torch->describe(grids, num_patches);
 }
 
+bool model_has_native_form(const std::string& path) {
+  check_model_path(path);
+  return read_archive_extra(path, kNativeRecordFile).has_value();
+}
+
 ModelInfo read_model_info(const std::string& path) {
   check_model_path(path);
   const auto json = read_archive_extra(path, kModelMetadataFile);

@@ -49,7 +49,7 @@ void spheroids_loop(const Points& source, const Points& keypoints, const Spheric
 }  // namespace
 
 void compute_spheroids(const Points& cloud, const Points& keypoints, const SpheroidConfig& config, std::uint64_t seed,
-                       std::vector<float>& grids, int num_threads) {
+                       std::vector<float>& grids, int num_threads, std::uint64_t first_index) {
   VoxelConfig voxel = config.voxel;
   voxel.radius = config.radius;
   const int threads = resolve_threads(num_threads);
@@ -59,8 +59,8 @@ void compute_spheroids(const Points& cloud, const Points& keypoints, const Spher
     spheroids_loop(
         cloud, keypoints, voxelizer, LrfSummation::Sequential, threads,
         [&](long k, Patch& patch) {
-          extractor.extract(keypoints[static_cast<std::size_t>(k)], mix_seed(seed, static_cast<std::uint64_t>(k)),
-                            patch);
+          extractor.extract(keypoints[static_cast<std::size_t>(k)],
+                            mix_seed(seed, first_index + static_cast<std::uint64_t>(k)), patch);
         },
         grids);
     return;
@@ -76,7 +76,7 @@ void compute_spheroids(const Points& cloud, const Points& keypoints, const Spher
         index.ball(keypoints[static_cast<std::size_t>(k)], config.radius, patch.neighbours, patch.squared_distances);
         sample_patch_indices_fast(patch.neighbours, config.points_per_patch,
                                   nearest_neighbour(patch.neighbours, patch.squared_distances),
-                                  mix_seed(seed, static_cast<std::uint64_t>(k)), patch.sampled);
+                                  mix_seed(seed, first_index + static_cast<std::uint64_t>(k)), patch.sampled);
       },
       grids);
 }

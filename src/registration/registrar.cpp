@@ -6,6 +6,7 @@
 #include <spherenet/util/random.hpp>
 #include <spherenet/util/timer.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <utility>
 
@@ -73,6 +74,9 @@ Registrar::~Registrar() = default;
 void Registrar::check_config() const {
   const RegistrarConfig& c = config_;
   if (c.num_keypoints < 0) throw InputError("num_keypoints must be >= 0");
+  for (std::size_t i = 0; i < c.keypoint_rounds.size(); ++i)
+    if (c.keypoint_rounds[i] <= 0 || (i > 0 && c.keypoint_rounds[i] <= c.keypoint_rounds[i - 1]))
+      throw InputError("keypoint rounds must be positive and increasing (e.g. 1000,2500)");
   if (!(c.ransac.inlier_threshold > 0.f)) throw InputError("the inlier threshold must be positive");
   if (!(c.radius >= 0.f) || !std::isfinite(c.radius))
     throw InputError("the support radius must be 0 (the model's) or a positive number of metres");
@@ -147,20 +151,67 @@ void Registrar::add_verification_surface(const Points& cloud, Features& f) const
   f.times.downsample += watch.seconds();
 }
 
-Features Registrar::describe(const Points& cloud, std::uint64_t stream) const {
+Registrar::Draw Registrar::start_draw(const Points& cloud, std::uint64_t stream, Features& f) const {
   check_cloud_size(cloud);
-  Features f;
   Stopwatch watch;
-  const std::uint64_t seed = mix_seed(config_.seed, stream);
-  const Points copy = describer_->sampling_copy(cloud);
-  const Points& base = copy.empty() ? cloud : copy;
-  f.times.downsample = watch.seconds();
-  watch.reset();
-  f.keypoints = gather(base, random_keypoint_indices(base.size(), config_.num_keypoints, mix_seed(seed, kKeypoints)));
-  f.times.keypoints = watch.seconds();
-  describer_->compute(cloud, base, seed, f);
+  Draw d{describer_->sampling_copy(cloud), mix_seed(config_.seed, stream)};
+  f.times.downsample += watch.seconds();
+  return d;
+}
+
+bool Registrar::grow(const Points& cloud, const Draw& draw, int count, Features& f) const {
+  Stopwatch watch;
+  const Points& base = draw.copy.empty() ? cloud : draw.copy;
+  const std::vector<int> indices = random_keypoint_indices(base.size(), count, mix_seed(draw.seed, kKeypoints));
+  const std::size_t first = f.keypoints.size();
+  if (indices.size() <= first) return false;
+  for (std::size_t i = first; i < indices.size(); ++i)
+    f.keypoints.push_back(base[static_cast<std::size_t>(indices[i])]);
+  f.times.keypoints += watch.seconds();
+  describer_->compute(cloud, base, draw.seed, f, first);
+  return true;
+}
+
+Features Registrar::describe(const Points& cloud, std::uint64_t stream) const {
+  Features f;
+  const Draw draw = start_draw(cloud, stream, f);
+  grow(cloud, draw, config_.num_keypoints, f);
   add_verification_surface(cloud, f);
   return f;
+}
+
+std::vector<int> Registrar::round_counts() const {
+  std::vector<int> counts;
+  if (config_.num_keypoints > 0)
+    for (const int c : config_.keypoint_rounds)
+      if (c < config_.num_keypoints) counts.push_back(c);
+  counts.push_back(config_.num_keypoints);
+  return counts;
+}
+
+Features leading(const Features& f, int count) {
+  Features out;
+  const auto n = std::min<std::size_t>(f.keypoints.size(), static_cast<std::size_t>(std::max(count, 0)));
+  out.keypoints.assign(f.keypoints.begin(), f.keypoints.begin() + static_cast<std::ptrdiff_t>(n));
+  out.descriptors = f.descriptors.topRows(static_cast<Eigen::Index>(n));
+  out.viewpoint = f.viewpoint;
+  out.surface = f.surface;
+  return out;
+}
+
+RegistrationResult Registrar::align_rounds(const Features& source, const Features& target) const {
+  RegistrationResult r;
+  std::size_t used = 0;
+  const std::vector<int> counts = round_counts();
+  for (std::size_t i = 0; i < counts.size(); ++i) {
+    const Features s = leading(source, counts[i]), t = leading(target, counts[i]);
+    if (i > 0 && std::max(s.keypoints.size(), t.keypoints.size()) <= used) break;  // nothing new to align
+    used = std::max(s.keypoints.size(), t.keypoints.size());
+    r = align(s, t);
+    r.diagnostics.keypoint_rounds = static_cast<int>(i) + 1;
+    if (r.trusted) break;
+  }
+  return r;
 }
 
 Features Registrar::describe_at(const Points& cloud, Points keypoints, std::uint64_t stream) const {
@@ -168,7 +219,7 @@ Features Registrar::describe_at(const Points& cloud, Points keypoints, std::uint
   Features f;
   f.keypoints = std::move(keypoints);
   const Points surface = describer_->surface_for_given_keypoints(cloud);
-  describer_->compute(cloud, surface.empty() ? cloud : surface, mix_seed(config_.seed, stream), f);
+  describer_->compute(cloud, surface.empty() ? cloud : surface, mix_seed(config_.seed, stream), f, 0);
   add_verification_surface(cloud, f);
   return f;
 }
@@ -237,11 +288,22 @@ RegistrationResult Registrar::align(const Points& source, const Points& target) 
 
 RegistrationResult Registrar::align_clouds(const Points& source, const Eigen::Vector3f& source_viewpoint,
                                            const Points& target, const Eigen::Vector3f& target_viewpoint) const {
-  Features src = describe(source, 0);
-  Features tgt = describe(target, 1);
+  Features src, tgt;
+  const Draw source_draw = start_draw(source, 0, src), target_draw = start_draw(target, 1, tgt);
   src.viewpoint = source_viewpoint;
   tgt.viewpoint = target_viewpoint;
-  RegistrationResult r = align(src, tgt);
+  add_verification_surface(source, src);
+  add_verification_surface(target, tgt);
+  RegistrationResult r;
+  const std::vector<int> counts = round_counts();
+  for (std::size_t i = 0; i < counts.size(); ++i) {
+    const bool grew_source = grow(source, source_draw, counts[i], src);
+    const bool grew_target = grow(target, target_draw, counts[i], tgt);
+    if (i > 0 && !grew_source && !grew_target) break;  // every point is a keypoint already
+    r = align(src, tgt);
+    r.diagnostics.keypoint_rounds = static_cast<int>(i) + 1;
+    if (r.trusted) break;
+  }
   r.times.source = src.times;
   r.times.target = tgt.times;
   if (config_.refine_icp && r.converged) {

@@ -30,6 +30,7 @@ json diagnostics_json(const RegistrationResult& r) {
   const RegistrationDiagnostics& d = r.diagnostics;
   json out = {{"num_source_keypoints", d.num_source_keypoints},
               {"num_target_keypoints", d.num_target_keypoints},
+              {"keypoint_rounds", d.keypoint_rounds},
               {"estimator", d.estimator_requested},
               {"estimator_used", d.estimator},
               {"estimator_fallback", d.estimator_fallback},

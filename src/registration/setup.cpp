@@ -66,6 +66,7 @@ RegistrarConfig user_config(const RegistrationOptions& o, ExplicitSettings& give
   c.descriptor = o.descriptor;
   c.model_path = o.model_path;
   c.num_keypoints = o.num_keypoints;
+  if (!o.adaptive_keypoints) c.keypoint_rounds.clear();
   c.refine_icp = o.refine_icp;
   c.seed = o.seed;
   c.num_threads = o.num_threads;

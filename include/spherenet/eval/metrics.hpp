@@ -80,6 +80,7 @@ struct PairMetrics {
   double inlier_spread = 0.0;                ///< and their smallest principal std (m)
   double free_space_share = -1.0;            ///< the kept pose's free-space share (-1: the re-ranking did not run)
   ConfidenceFeatures confidence_features{};  ///< what the confidence model saw (zeros unless converged)
+  int keypoints_used = 0;                    ///< keypoints of the round whose result this is (keypoint rounds)
   double seconds_match = 0.0, seconds_ransac = 0.0, seconds_align = 0.0;
   std::vector<float> residuals;  ///< kept for the tau1/tau2 curves
 };

@@ -44,9 +44,11 @@ class Describer {
   virtual Points sampling_copy(const Points& cloud) const = 0;
   /// The surface describe_at() hands to compute() for keypoints given from outside; empty: the cloud.
   virtual Points surface_for_given_keypoints(const Points& cloud) const = 0;
-  /// Fills f.descriptors (and its times) for f.keypoints. `surface` is what sampling_copy() or
-  /// surface_for_given_keypoints() returned, or the cloud where they returned nothing.
-  virtual void compute(const Points& cloud, const Points& surface, std::uint64_t seed, Features& f) const = 0;
+  /// Appends to f.descriptors (and adds to its times) the rows of f.keypoints[first..), keeping the rows
+  /// before: each keypoint gets the descriptor it would get in one call over all of them. `surface` is what
+  /// sampling_copy() or surface_for_given_keypoints() returned, or the cloud where they returned nothing.
+  virtual void compute(const Points& cloud, const Points& surface, std::uint64_t seed, Features& f,
+                       std::size_t first) const = 0;
 };
 
 /// FPFH (PCL) on a voxel surface of the cloud; keypoints are drawn from that surface.
@@ -56,7 +58,8 @@ class FpfhDescriber final : public Describer {
   std::string name() const override { return "fpfh"; }
   Points sampling_copy(const Points& cloud) const override;
   Points surface_for_given_keypoints(const Points& cloud) const override;
-  void compute(const Points& cloud, const Points& surface, std::uint64_t seed, Features& f) const override;
+  void compute(const Points& cloud, const Points& surface, std::uint64_t seed, Features& f,
+               std::size_t first) const override;
 
  private:
   FpfhConfig config_;
@@ -80,7 +83,8 @@ class ScnnDescriber final : public Describer {
   std::string name() const override { return "scnn"; }
   Points sampling_copy(const Points& cloud) const override;
   Points surface_for_given_keypoints(const Points& cloud) const override { return {}; }
-  void compute(const Points& cloud, const Points& surface, std::uint64_t seed, Features& f) const override;
+  void compute(const Points& cloud, const Points& surface, std::uint64_t seed, Features& f,
+               std::size_t first) const override;
 
  private:
   std::shared_ptr<const ScnnModel> model_;

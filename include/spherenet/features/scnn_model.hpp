@@ -92,6 +92,9 @@ ModelInfo parse_model_info(const std::string& json, const std::string& path);
 /// unreadable or metadata-less file.
 ModelInfo read_model_info(const std::string& path);
 
+/// Whether model file `path` carries a native form (the native engine can run it); InputError as read_model_info.
+bool model_has_native_form(const std::string& path);
+
 /// The bundled models: the default (indoor scans, R = 0.30 m; also used for objects) and the outdoor model
 /// (street LiDAR, R = 2.0 m). models/README.md has their cards.
 inline constexpr const char* kDefaultModelFile = "spherenet_default.pt";

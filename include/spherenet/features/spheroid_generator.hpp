@@ -43,9 +43,11 @@ void voxelize_patch(const Points& cloud, const Patch& patch, const Point& keypoi
                     Points& local, float* scratch, float* out, LrfSummation summation = LrfSummation::Sequential);
 
 /// Fills `grids` with keypoints.size() x grid_size floats (layout in spherical_voxelizer.hpp). The
-/// patch of keypoint k is sampled with seed mix_seed(seed, k), so output does not depend on threads.
-/// num_threads <= 0 uses all OpenMP threads. A keypoint with no neighbour yields an all-zero grid.
+/// patch of keypoint k is sampled with seed mix_seed(seed, first_index + k), so output does not depend on
+/// threads, and keypoints appended to a list later (first_index: how many came before) get the grids they
+/// would have got in one call. num_threads <= 0 uses all OpenMP threads. A keypoint with no neighbour
+/// yields an all-zero grid.
 void compute_spheroids(const Points& cloud, const Points& keypoints, const SpheroidConfig& config, std::uint64_t seed,
-                       std::vector<float>& grids, int num_threads = 0);
+                       std::vector<float>& grids, int num_threads = 0, std::uint64_t first_index = 0);
 
 }  // namespace spherenet

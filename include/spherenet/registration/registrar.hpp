@@ -51,10 +51,14 @@ struct RegistrarConfig {
   int keypoint_voxel_min_points = 0;  ///< a voxel of the keypoint copy needs this many points (0: from the cloud's
                                       ///< density, stray_voxel_min_points in voxel_grid.hpp; 1: every voxel)
   int num_keypoints = 5000;           ///< random keypoints per cloud, drawn from the voxel copy (all of it if fewer)
-  std::uint64_t seed = 42;            ///< keypoints, patch sampling and RANSAC all derive from it
-  int num_threads = 0;                ///< OpenMP and libtorch threads; <= 0: resolve_threads (OMP_NUM_THREADS/all)
-  FpfhConfig fpfh;                    ///< FPFH mode: keypoints are drawn from the fpfh.voxel_size cloud
-  InferenceConfig inference;          ///< network batch size and precision
+  /// Effort that adapts: the keypoint counts tried first, each round only while the result is not trusted,
+  /// then num_keypoints. A round keeps the keypoints and descriptors of the one before and adds to them
+  /// (the draw is prefix-stable). Counts at or above num_keypoints are skipped; empty: num_keypoints at once.
+  std::vector<int> keypoint_rounds = {1000, 2500};
+  std::uint64_t seed = 42;                ///< keypoints, patch sampling and RANSAC all derive from it
+  int num_threads = 0;                    ///< OpenMP and libtorch threads; <= 0: resolve_threads (OMP_NUM_THREADS/all)
+  FpfhConfig fpfh;                        ///< FPFH mode: keypoints are drawn from the fpfh.voxel_size cloud
+  InferenceConfig inference;              ///< network batch size and precision
   FrontEnd front_end = kDefaultFrontEnd;  ///< SCNN patch front end (spheroid_generator.hpp)
   MatcherConfig matcher;
   RansacConfig ransac;  ///< ransac.inlier_threshold is the threshold of every estimator and verifier
@@ -78,6 +82,9 @@ struct RegistrarConfig {
   bool polish_at_trust_distance = true;
 };
 
+/// The first `count` keypoints of `f` and their descriptors (all when it has fewer); viewpoint and surface kept.
+Features leading(const Features& f, int count);
+
 /// Seconds spent per stage of one registration.
 struct StageTimes {
   FeatureTimes source, target;  ///< zero when align() was given precomputed features
@@ -93,6 +100,7 @@ struct StageTimes {
 struct RegistrationDiagnostics {
   int num_source_keypoints = 0;
   int num_target_keypoints = 0;
+  int keypoint_rounds = 1;            ///< rounds of RegistrarConfig::keypoint_rounds that ran (the last one counts)
   std::string estimator_requested;    ///< RegistrarConfig::estimator ("mac", "ransac")
   std::string estimator;              ///< whose hypothesis the result is
   bool estimator_fallback = false;    ///< MAC found no hypothesis; RANSAC's result was used instead
@@ -160,6 +168,13 @@ class Registrar {
   /// (b) registration of two precomputed feature sets.
   RegistrationResult align(const Features& source, const Features& target) const;
 
+  /// The keypoint count of each round (RegistrarConfig::keypoint_rounds below num_keypoints, then num_keypoints).
+  std::vector<int> round_counts() const;
+  /// (b') what align() on clouds computes, from features describe() made at num_keypoints: each round
+  /// aligns their first round_counts()[i] keypoints (the keypoints and patches a smaller describe() would
+  /// have drawn), until a result is trusted.
+  RegistrationResult align_rounds(const Features& source, const Features& target) const;
+
   /// Registration of two clouds: describe both, then align; ICP (if on) runs on the full clouds.
   RegistrationResult align(const Points& source, const Points& target) const;
 
@@ -178,6 +193,14 @@ class Registrar {
   // serialised inside ScnnModel; everything else is stateless).
 
  private:
+  /// A cloud's keypoint sampling, kept between rounds: the describer's copy (empty: the cloud) and the seed.
+  struct Draw {
+    Points copy;
+    std::uint64_t seed = 0;
+  };
+  Draw start_draw(const Points& cloud, std::uint64_t stream, Features& f) const;
+  /// f grown to the first `count` keypoints of the draw, with their descriptors; whether any were added.
+  bool grow(const Points& cloud, const Draw& draw, int count, Features& f) const;
   /// align(Points, Points) with each cloud's sensor position (Features::viewpoint) in its frame.
   RegistrationResult align_clouds(const Points& source, const Eigen::Vector3f& source_viewpoint, const Points& target,
                                   const Eigen::Vector3f& target_viewpoint) const;
