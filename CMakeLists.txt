@@ -16,7 +16,7 @@ endif()
 # keep the same alignment (AVX changes Eigen's alignment and crashes inside PCL). libtorch dispatches
 # to AVX-512/AMX kernels at run time by itself.
 option(SPHERENET_BUILD_TESTS "Build the GoogleTest suite" ON)
-option(SPHERENET_WITH_TORCH "Build the TorchScript descriptor (libtorch); OFF: an FPFH-only build" ON)
+option(SPHERENET_WITH_TORCH "Build the libtorch network engine (plugin); OFF: FPFH and the native SCNN engine only" ON)
 option(SPHERENET_BUILD_FUZZERS "Build the libFuzzer targets (needs clang; scripts/fuzz.sh)" OFF)
 option(SPHERENET_SANITIZE "Build everything with ASan + UBSan (scripts/test.sh --sanitize)" OFF)
 # A reduced build (pip install ., colcon) turns the apps off: libspherenet and the SCNN plugin only.
@@ -34,7 +34,7 @@ if(SPHERENET_BUILD_FUZZERS)
   add_compile_options(-fsanitize=fuzzer-no-link)
 endif()
 
-# ccache, where installed, lets the several builds of one checkout (release, sanitizer, FPFH-only) and
+# ccache, where installed, lets the several builds of one checkout (release, sanitizer, no libtorch) and
 # repeated CI runs share compiled objects; it never changes what is compiled.
 find_program(SPHERENET_CCACHE ccache)
 if(SPHERENET_CCACHE AND NOT CMAKE_CXX_COMPILER_LAUNCHER)

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # SPDX-License-Identifier: BSD-3-Clause
-# Builds the libFuzzer targets (clang-14, ASan + UBSan, an FPFH-only core) into build-fuzz/ and runs each
+# Builds the libFuzzer targets (clang-14, ASan + UBSan, a core without libtorch) into build-fuzz/ and runs each
 # for SECONDS (default 60) from the seed corpus tests/fuzz/corpus/<target>/. New inputs go to
 # build-fuzz/corpus/<target>/, crashes to build-fuzz/crashes/<target>/. Exit 1 if any target crashed.
 # SPHERENET_FUZZ_NO_BUILD=1 runs what is built (e.g. two lanes of targets in parallel).

@@ -6,9 +6,10 @@
 #                                 ccache) and its pytest suite, tests/python/
 #   scripts/test.sh --sanitize    ASan + UBSan build in build-sanitize/, the fast tests (not the slow
 #                                 real-data benchmark floors), must be clean
-#   scripts/test.sh --fpfh-only   a build without libtorch (SPHERENET_WITH_TORCH=OFF) in build-fpfh-only/:
-#                                 core + spherenet_register, registers the bundled pair with FPFH and
-#                                 checks that the scnn descriptor fails with a clear message
+#   scripts/test.sh --no-torch    a build without libtorch (SPHERENET_WITH_TORCH=OFF) in build-no-torch/:
+#                                 core + spherenet_register, registers the bundled pair with FPFH and with
+#                                 SCNN on the native engine, and checks that --engine libtorch fails with a
+#                                 clear message
 set -eu
 root=$(cd "$(dirname "$0")/.." && pwd)
 generator=()
@@ -44,27 +45,31 @@ case "${1:-}" in
     export ASAN_OPTIONS=detect_leaks=1:abort_on_error=0 UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1
     ctest --output-on-failure -j2 --timeout 1800 -E "test_benchmark|install_consumer|training_unittests"
     ;;
-  --fpfh-only)
-    build=$root/build-fpfh-only
+  --no-torch)
+    build=$root/build-no-torch
     [ -f "$build/CMakeCache.txt" ] || cmake -S "$root" -B "$build" "${generator[@]}" -DCMAKE_BUILD_TYPE=Release \
       -DSPHERENET_WITH_TORCH=OFF -DSPHERENET_BUILD_TESTS=OFF >/dev/null
     cmake --build "$build" -j"$(nproc)" --target spherenet spherenet_register
     ex=$root/examples/redkitchen
-    "$build/spherenet_register" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --descriptor fpfh --gt "$ex/T_5_6.txt" --strict
+    passed=0
+    for d in fpfh scnn; do  # scnn: the bundled model's native form, no libtorch anywhere
+      "$build/spherenet_register" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --descriptor $d --gt "$ex/T_5_6.txt" --strict
+      passed=$((passed + 1))
+    done
     set +e
-    "$build/spherenet_register" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" >"$build/scnn.out" 2>&1
+    "$build/spherenet_register" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --engine libtorch >"$build/torch.out" 2>&1
     rc=$?
     set -e
-    if [ "$rc" -ne 2 ] || ! grep -q "built without libtorch" "$build/scnn.out"; then
-      echo "fpfh-only: expected exit 2 and 'built without libtorch' for --descriptor scnn, got $rc:"
-      cat "$build/scnn.out"
+    if [ "$rc" -ne 2 ] || ! grep -q "built without libtorch" "$build/torch.out"; then
+      echo "no-torch: expected exit 2 and 'built without libtorch' for --engine libtorch, got $rc:"
+      cat "$build/torch.out"
       exit 1
     fi
-    if ldd "$build/libspherenet.so" | grep -q torch; then echo "fpfh-only: libspherenet links libtorch"; exit 1; fi
-    echo "fpfh-only build: 2 passed, 0 failed"
+    if ldd "$build/libspherenet.so" | grep -q torch; then echo "no-torch: libspherenet links libtorch"; exit 1; fi
+    echo "build without libtorch: $((passed + 2)) passed, 0 failed"
     ;;
   *)
-    echo "usage: scripts/test.sh [--sanitize | --fpfh-only]" >&2
+    echo "usage: scripts/test.sh [--sanitize | --no-torch]" >&2
     exit 2
     ;;
 esac

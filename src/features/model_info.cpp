@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // The torch-free half of the SCNN runtime: metadata validation, the default model's location and the
-// CPU capability probe (also built without libtorch, so an FPFH-only build still reports them).
+// CPU capability probe (also built without libtorch, so a build without libtorch still reports them).
 #include <spherenet/features/scnn_model.hpp>
 #include <spherenet/util/json.hpp>
 #include <spherenet/util/paths.hpp>

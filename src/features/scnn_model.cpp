@@ -95,8 +95,12 @@ ScnnModel::ScnnModel(const std::string& path, InferenceConfig config, int num_th
   if (config_.batch_size <= 0) throw InputError("InferenceConfig.batch_size must be positive");
   info_ = read_model_info(path);
   impl_->threads = resolve_threads(num_threads);
+#ifdef SPHERENET_WITH_TORCH
   const bool want_native =
       config_.engine == NetworkEngine::Native || (config_.engine == NetworkEngine::Auto && !config_.bf16);
+#else
+  const bool want_native = config_.engine != NetworkEngine::Libtorch;  // bf16 is libtorch's
+#endif
   if (want_native) {
     if (const auto record = read_archive_extra(path, kNativeRecordFile)) {
       impl_->native = std::make_unique<NativeNetwork>(*record, path, info_);
