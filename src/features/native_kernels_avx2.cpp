@@ -12,13 +12,14 @@ namespace spherenet::native {
 namespace {
 
 using Index = std::size_t;
+constexpr Index kLanes = 8;  // floats per ymm register
 
 template <int NP, int COV>
 void conv_block(const ConvShape& s, const float* x0, const float* weights, int co0, const float* bias, float* y) {
   __m256 acc[NP][COV];
 #pragma GCC unroll 4
   for (int v = 0; v < COV; ++v) {
-    const __m256 b = _mm256_loadu_ps(bias + co0 + 8 * v);
+    const __m256 b = _mm256_loadu_ps(bias + co0 + kLanes * static_cast<Index>(v));
 #pragma GCC unroll 12
     for (int k = 0; k < NP; ++k) acc[k][v] = b;
   }
@@ -33,7 +34,7 @@ void conv_block(const ConvShape& s, const float* x0, const float* weights, int c
         for (Index ci = 0; ci < cin; ++ci, w += cout) {
           __m256 wv[COV];
 #pragma GCC unroll 4
-          for (int v = 0; v < COV; ++v) wv[v] = _mm256_loadu_ps(w + 8 * v);
+          for (int v = 0; v < COV; ++v) wv[v] = _mm256_loadu_ps(w + kLanes * static_cast<Index>(v));
 #pragma GCC unroll 12
           for (int k = 0; k < NP; ++k) {
             const __m256 xk = _mm256_broadcast_ss(x + static_cast<Index>(k) * cin + ci);
