@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <utility>
 
 #include "test_helpers.hpp"
 
@@ -25,6 +26,16 @@ const eval::GtPair* find_pair(const eval::Dataset& d, int target, int source) {
   for (const auto& p : d.pairs)
     if (p.target == target && p.source == source) return &p;
   return nullptr;
+}
+
+// Two random blobs that share no geometry.
+std::pair<Points, Points> unrelated_blobs() {
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<float> u(-1.f, 1.f);
+  Points a, b;
+  for (int i = 0; i < 5000; ++i) a.emplace_back(u(rng), u(rng), u(rng));
+  for (int i = 0; i < 5000; ++i) b.emplace_back(u(rng), u(rng), 0.1f * u(rng));
+  return {a, b};
 }
 
 }  // namespace
@@ -88,11 +99,7 @@ TEST(Registration, BundledExamplePairAndDeterminism) {
 
 TEST(Registration, UnrelatedCloudsAreNotTrusted) {
   // Two random blobs share no geometry: whatever RANSAC returns must not pass the trust rule.
-  std::mt19937_64 rng(3);
-  std::uniform_real_distribution<float> u(-1.f, 1.f);
-  Points a, b;
-  for (int i = 0; i < 5000; ++i) a.emplace_back(u(rng), u(rng), u(rng));
-  for (int i = 0; i < 5000; ++i) b.emplace_back(u(rng), u(rng), 0.1f * u(rng));
+  const auto [a, b] = unrelated_blobs();
   RegistrarConfig cfg;
   cfg.descriptor = DescriptorKind::Fpfh;
   cfg.num_keypoints = 1000;
@@ -363,11 +370,7 @@ TEST(Registration, KeypointRoundsAddToTheRoundBeforeAndEqualTheRoundsOnPrefixes)
 }
 
 TEST(Registration, AnUntrustedPairRunsEveryKeypointRound) {
-  std::mt19937_64 rng(3);
-  std::uniform_real_distribution<float> u(-1.f, 1.f);
-  Points a, b;
-  for (int i = 0; i < 5000; ++i) a.emplace_back(u(rng), u(rng), u(rng));
-  for (int i = 0; i < 5000; ++i) b.emplace_back(u(rng), u(rng), 0.1f * u(rng));
+  const auto [a, b] = unrelated_blobs();
   RegistrarConfig cfg;
   cfg.descriptor = DescriptorKind::Fpfh;
   cfg.num_keypoints = 1200;
