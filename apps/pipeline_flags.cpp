@@ -79,7 +79,7 @@ void declare_describe_flags(Parser& p, PipelineOptions& o) {
            "cloud's density, so stray points are left out)");
   p.list("--keypoint-rounds", c.keypoint_rounds, 1, 10000000,
          "effort that adapts: keypoint counts tried before --keypoints, each round only while the result is not "
-         "trusted, keeping the descriptors of the round before (empty: --keypoints at once)");
+         "trusted, keeping the descriptors of the round before (--keypoints given without this flag: no rounds)");
   p.option("--batch", c.inference.batch_size, 1, 65536, "scnn: libtorch network batch size");
   p.flag("--bf16", o.bf16, "scnn: network in bfloat16 (default where the CPU has native bf16: AVX-512 BF16 or AMX)");
   p.flag("--fp32", o.fp32, "scnn: network in float32");
