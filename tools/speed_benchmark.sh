@@ -17,7 +17,7 @@ out=${1:-$root/out/speed_benchmark}
 build=${SPHERENET_BUILD_DIR:-$root/build}
 frag=${SPHERENET_SHARED_DIR:-$root/../shared}/benchmarks/3dmatch-mini/fragments/7-scenes-redkitchen
 runs=${RUNS:-5}
-pairs=${PAIRS:-1:0 4:3 6:5}
+pairs=${PAIRS:-1:0 5:4 7:6 59:7}
 reg=$build/spherenet_register
 mkdir -p "$out"
 export OMP_WAIT_POLICY=${OMP_WAIT_POLICY:-PASSIVE}  # spinning OpenMP threads distort every time on a shared machine
@@ -72,8 +72,12 @@ for pair in $pairs; do
   for ((r = 0; r < runs; ++r)); do
     for ((v = 0; v < ${#variants[@]}; ++v)); do
       # shellcheck disable=SC2086  # a variant is a list of flags
-      /usr/bin/time -f "%e" -a -o "$out/times_${s}_${t}_$v.txt" "$reg" "${args[@]}" ${variants[$v]} \
-        >"$out/register_${s}_${t}_$v.txt" 2>&1
+      if ! /usr/bin/time -f "%e" -a -o "$out/times_${s}_${t}_$v.txt" "$reg" "${args[@]}" ${variants[$v]} \
+        >"$out/register_${s}_${t}_$v.txt" 2>&1; then
+        echo "speed_benchmark: spherenet_register failed:" >&2
+        tail -3 "$out/register_${s}_${t}_$v.txt" >&2
+        exit 1
+      fi
     done
   done
   med=()
