@@ -130,6 +130,16 @@ spherenet_add_module(NAME training TARGET spherenet-training
   SOURCES src/training/patch_pairs.cpp src/training/shard_export.cpp
   LINKS spherenet spherenet-eval PRIVATE_LINKS spherenet_flann_deps OpenMP::OpenMP_CXX
   ALLOWED io points features registration util eval training)
+# multiway: registration of a scene of many scans through a pose graph; the only module that links Ceres.
+if(Ceres_FOUND)
+  spherenet_add_module(NAME multiway TARGET spherenet-multiway
+    SOURCES src/multiway/candidate_pairs.cpp src/multiway/ceres_graph.cpp src/multiway/edge_information.cpp
+            src/multiway/feature_cache.cpp src/multiway/graph_components.cpp src/multiway/pose_graph.cpp
+            src/multiway/scene_registrar.cpp
+    LINKS spherenet PRIVATE_LINKS Ceres::ceres
+    ALLOWED io points features registration util multiway)
+  set_target_properties(spherenet-multiway PROPERTIES EXPORT_NAME multiway)
+endif()
 set_target_properties(spherenet-eval PROPERTIES EXPORT_NAME eval)
 set_target_properties(spherenet-synth PROPERTIES EXPORT_NAME synth)
 set_target_properties(spherenet-training PROPERTIES EXPORT_NAME training)

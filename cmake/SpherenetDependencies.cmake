@@ -7,6 +7,8 @@ find_package(OpenMP REQUIRED COMPONENTS CXX)
 find_package(MPI COMPONENTS C QUIET)
 find_package(PCL 1.10 REQUIRED COMPONENTS common io kdtree search features filters sample_consensus registration)
 find_package(flann REQUIRED)
+# Ceres (the multiway module's pose graph): without it the multiway module and app are not built.
+find_package(Ceres 2.0 QUIET)
 
 add_library(spherenet_pcl_deps INTERFACE)
 target_include_directories(spherenet_pcl_deps SYSTEM INTERFACE ${PCL_INCLUDE_DIRS})

@@ -7,6 +7,7 @@ set(SPHERENET_MODULE_FOLDERS_core io points features registration util)
 set(SPHERENET_MODULE_FOLDERS_eval eval)
 set(SPHERENET_MODULE_FOLDERS_synth synth)
 set(SPHERENET_MODULE_FOLDERS_training training)
+set(SPHERENET_MODULE_FOLDERS_multiway multiway)
 
 # spherenet_check_layering(<target> <name> <allowed folders> <files>): building <target> first checks that
 # <files> include only spherenet/<allowed>/ headers (cmake/CheckLayering.cmake).

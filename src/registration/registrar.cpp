@@ -265,20 +265,30 @@ RegistrationResult Registrar::align(const Points& source, const Eigen::Vector3d&
   r.source_offset = source_offset;
   r.target_offset = target_offset;
   if (!r.converged) return r;
-  // The estimate maps (source - o_s) to (target - o_t), so in the original frames
-  // T = translate(o_t) T' translate(-o_s): rotation unchanged, t = t' + o_t - R o_s (in double).
-  const Eigen::Matrix3d R = r.T_target_source.topLeftCorner<3, 3>();
-  r.T_target_source.topRightCorner<3, 1>() += target_offset - R * source_offset;
+  r.T_target_source = in_original_frames(r.T_target_source, source_offset, target_offset);
   return r;
 }
 
 RegistrationResult Registrar::align(const PointsD& source, const PointsD& target) const {
-  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
-  for (const auto& p : target) centroid += p;
-  if (!target.empty()) centroid /= static_cast<double>(target.size());
-  // Whole metres: the same pair shifted by whole metres gets exactly the same float coordinates.
-  const Eigen::Vector3d offset = centroid.array().round().matrix();
+  const Eigen::Vector3d offset = recentring_offset(target);
   return align(to_float(source, offset), offset, to_float(target, offset), offset);
+}
+
+Eigen::Vector3d recentring_offset(const PointsD& cloud) {
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  for (const auto& p : cloud) centroid += p;
+  if (!cloud.empty()) centroid /= static_cast<double>(cloud.size());
+  // Whole metres: the same cloud shifted by whole metres gets exactly the same float coordinates.
+  return centroid.array().round().matrix();
+}
+
+Eigen::Matrix4d in_original_frames(const Eigen::Matrix4d& T_local, const Eigen::Vector3d& source_offset,
+                                   const Eigen::Vector3d& target_offset) {
+  // T_local maps (source - o_s) to (target - o_t), so in the original frames
+  // T = translate(o_t) T_local translate(-o_s): rotation unchanged, t = t' + o_t - R o_s (in double).
+  Eigen::Matrix4d T = T_local;
+  T.topRightCorner<3, 1>() += target_offset - T_local.topLeftCorner<3, 3>() * source_offset;
+  return T;
 }
 
 }  // namespace spherenet

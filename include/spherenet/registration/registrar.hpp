@@ -201,4 +201,14 @@ class Registrar {
   std::unique_ptr<HypothesisVerifier> verifier_;  // nullptr: none
 };
 
+/// The offset align(PointsD, PointsD) moves a pair by (the target's): the cloud's centroid rounded to whole
+/// metres. Callers that describe clouds one by one (multiway) recentre each by its own and set
+/// Features::viewpoint to -offset, as align does.
+Eigen::Vector3d recentring_offset(const PointsD& cloud);
+
+/// A transform estimated between clouds stored relative to offsets (original = offset + point), in the
+/// original frames.
+Eigen::Matrix4d in_original_frames(const Eigen::Matrix4d& T_local, const Eigen::Vector3d& source_offset,
+                                   const Eigen::Vector3d& target_offset);
+
 }  // namespace spherenet

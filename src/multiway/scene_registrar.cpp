@@ -1,0 +1,135 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#include <spherenet/io/cloud_io.hpp>
+#include <spherenet/multiway/edge_information.hpp>
+#include <spherenet/multiway/scene_registrar.hpp>
+
+#include <sstream>
+
+namespace spherenet {
+namespace {
+
+std::uint64_t points_hash(const PointsD& points) {
+  std::uint64_t h = 1469598103934665603ULL;
+  const auto* bytes = reinterpret_cast<const unsigned char*>(points.data());
+  for (std::size_t k = 0; k < points.size() * sizeof(Eigen::Vector3d); ++k) h = (h ^ bytes[k]) * 1099511628211ULL;
+  return h;
+}
+
+// The target points (scan i's frame) of the correspondences within `distance` of the local estimate.
+PointsD inlier_points(const RegistrationResult& r, const ScanFeatures& scan_i, const ScanFeatures& scan_j,
+                      const Eigen::Matrix4d& T_local, double distance) {
+  PointsD points;
+  const Eigen::Matrix3d R = T_local.topLeftCorner<3, 3>();
+  const Eigen::Vector3d t = T_local.topRightCorner<3, 1>();
+  for (const Correspondence& c : r.correspondences) {
+    const Eigen::Vector3d q = scan_i.features.keypoints[c.target].cast<double>();
+    const Eigen::Vector3d p = scan_j.features.keypoints[c.source].cast<double>();
+    if ((R * p + t - q).norm() <= distance) points.push_back(scan_i.offset + q);
+  }
+  return points;
+}
+
+}  // namespace
+
+SceneRegistrar::SceneRegistrar(const RegistrationOptions& options, MultiwayConfig config, const PointsD& first,
+                               const PointsD& second)
+    : config_(std::move(config)), setup_(prepare_run(options, first, second)) {
+  registrar_ = std::make_unique<Registrar>(setup_.config, setup_.model);
+  if (!config_.cache_dir.empty()) cache_ = std::make_unique<FeatureCache>(config_.cache_dir);
+}
+
+SceneRegistrar::~SceneRegistrar() = default;
+
+std::string SceneRegistrar::cache_key(const ScanInput& scan) const {
+  RegistrarConfig c = setup_.config;
+  if (registrar_->model()) c.model_path = registrar_->model()->path();  // the file actually loaded
+  return FeatureCache::key(scan.content_hash ? scan.content_hash : points_hash(scan.points), c);
+}
+
+bool SceneRegistrar::cached(const ScanInput& scan) const { return cache_ && cache_->load(cache_key(scan)); }
+
+ScanFeatures SceneRegistrar::describe(const ScanInput& scan) const {
+  const std::string key = cache_ ? cache_key(scan) : std::string();
+  if (cache_)
+    if (auto hit = cache_->load(key)) return std::move(*hit);
+  // Each scan in its own recentred frame, its sensor (the file's origin) at -offset, as Registrar::align
+  // treats a pair.
+  ScanFeatures s;
+  s.offset = recentring_offset(scan.points);
+  s.features = registrar_->describe(to_float(scan.points, s.offset), 0);
+  s.features.viewpoint = (-s.offset).cast<float>();
+  if (cache_) cache_->store(key, s);
+  return s;
+}
+
+std::vector<std::pair<int, int>> SceneRegistrar::pairs(const std::vector<ScanFeatures>& scans) const {
+  std::vector<Eigen::VectorXf> globals;
+  globals.reserve(scans.size());
+  for (const ScanFeatures& s : scans) globals.push_back(global_descriptor(s.features.descriptors));
+  return candidate_pairs(globals, config_.pairing);
+}
+
+GraphEdge SceneRegistrar::align_pair(int i, int j, const ScanFeatures& scan_i, const ScanFeatures& scan_j) const {
+  const RegistrationResult r = registrar_->align(scan_j.features, scan_i.features);  // j onto i
+  GraphEdge e;
+  e.i = i;
+  e.j = j;
+  e.converged = r.converged;
+  e.trusted = r.trusted;
+  e.confidence = r.confidence;
+  if (!r.converged) return e;
+  e.T_i_j = in_original_frames(r.T_target_source, scan_j.offset, scan_i.offset);
+  const double distance = setup_.config.trust.inlier_distance;
+  const PointsD points = inlier_points(r, scan_i, scan_j, r.T_target_source, distance);
+  e.information = information_matrix(points, distance);
+  e.num_inliers = static_cast<int>(points.size());
+  e.inlier_ratio = r.num_correspondences ? static_cast<double>(points.size()) / r.num_correspondences : 0.0;
+  const std::size_t keypoints = scan_j.features.keypoints.size();
+  e.overlap = keypoints ? static_cast<double>(points.size()) / static_cast<double>(keypoints) : 0.0;
+  for (const Eigen::Vector3d& q : points) e.inlier_centroid += q / static_cast<double>(points.size());
+  return e;
+}
+
+SceneResult SceneRegistrar::solve(const std::vector<std::string>& names, std::vector<GraphEdge> edges) const {
+  const int n = static_cast<int>(names.size());
+  GraphSolution g = solve_pose_graph(n, std::move(edges), setup_.scale.radius, config_.graph);
+  SceneResult result;
+  result.radius = setup_.scale.radius;
+  result.optimisations = g.optimisations;
+  result.edges = std::move(g.edges);
+  result.scans.resize(n);
+  for (int s = 0; s < n; ++s) {
+    ScanPose& p = result.scans[s];
+    p.name = names[s];
+    p.component = g.component[s];
+    p.registered = p.component >= 0;
+    if (p.registered) p.T_map_scan = g.T_anchor_scan[s];
+  }
+  return result;
+}
+
+SceneResult SceneRegistrar::register_scans(const std::vector<ScanInput>& scans, const ProgressFn& progress) const {
+  const auto say = [&](const std::string& line) {
+    if (progress) progress(line);
+  };
+  std::vector<ScanFeatures> features;
+  std::vector<std::string> names;
+  for (std::size_t k = 0; k < scans.size(); ++k) {
+    say("[" + std::to_string(k + 1) + "/" + std::to_string(scans.size()) + "] describe scan " + scans[k].name);
+    features.push_back(describe(scans[k]));
+    names.push_back(scans[k].name);
+  }
+  const auto pair_list = pairs(features);
+  std::vector<GraphEdge> edges;
+  for (std::size_t k = 0; k < pair_list.size(); ++k) {
+    const auto [i, j] = pair_list[k];
+    edges.push_back(align_pair(i, j, features[i], features[j]));
+    std::ostringstream line;
+    line << "[" << k + 1 << "/" << pair_list.size() << "] pair " << i << "-" << j << ": "
+         << (edges.back().trusted ? "trusted" : "not trusted") << ", confidence " << edges.back().confidence;
+    say(line.str());
+  }
+  return solve(names, std::move(edges));
+}
+
+}  // namespace spherenet
