@@ -135,7 +135,7 @@ if(Ceres_FOUND)
   spherenet_add_module(NAME multiway TARGET spherenet-multiway
     SOURCES src/multiway/candidate_pairs.cpp src/multiway/ceres_graph.cpp src/multiway/edge_information.cpp
             src/multiway/feature_cache.cpp src/multiway/graph_components.cpp src/multiway/pose_graph.cpp
-            src/multiway/scene_registrar.cpp
+            src/multiway/scene_io.cpp src/multiway/scene_map.cpp src/multiway/scene_registrar.cpp
     LINKS spherenet PRIVATE_LINKS Ceres::ceres
     ALLOWED io points features registration util multiway)
   set_target_properties(spherenet-multiway PROPERTIES EXPORT_NAME multiway)
@@ -190,6 +190,16 @@ spherenet_add_app(spherenet_register LINKS spherenet)
 spherenet_add_app(spherenet_benchmark LINKS spherenet-eval ALLOWED eval)
 spherenet_add_app(spherenet_synth LINKS spherenet-synth OpenMP::OpenMP_CXX ALLOWED synth)
 spherenet_add_app(spherenet_patches LINKS spherenet-training spherenet-eval ALLOWED eval training)
+# spherenet_multiway: with MPI (C), mpirun shares its stages among processes (apps/multiway_mpi.hpp).
+if(TARGET spherenet-multiway)
+  option(SPHERENET_WITH_MPI "Build spherenet_multiway with MPI (mpirun -np P shares its stages)" ON)
+  spherenet_add_app(spherenet_multiway LINKS spherenet-multiway ALLOWED multiway)
+  target_sources(spherenet_multiway PRIVATE apps/multiway_mpi.cpp)
+  if(SPHERENET_WITH_MPI AND MPI_C_FOUND)
+    target_link_libraries(spherenet_multiway PRIVATE MPI::MPI_C)
+    target_compile_definitions(spherenet_multiway PRIVATE SPHERENET_WITH_MPI=1)
+  endif()
+endif()
 # FLANN: the kd-tree matcher it compares with
 spherenet_add_app(spherenet_microbench LINKS spherenet spherenet_flann_deps OpenMP::OpenMP_CXX)
 endif()

@@ -75,7 +75,7 @@ void put_points(std::string& out, const Points& points) {
   for (const auto& p : points) put_floats(out, p.data(), 3);
 }
 
-std::string encode(const std::string& key, const ScanFeatures& s) {
+std::string encode_record(const std::string& key, const ScanFeatures& s) {
   std::string out(kMagic, sizeof(kMagic));
   put(out, static_cast<std::uint64_t>(key.size()));
   out += key;
@@ -90,7 +90,7 @@ std::string encode(const std::string& key, const ScanFeatures& s) {
   return out;
 }
 
-bool decode(const std::string& bytes, const std::string& key, ScanFeatures& s) {
+bool decode_record(const std::string& bytes, const std::string& key, ScanFeatures& s) {
   if (bytes.size() < sizeof(kMagic) + 8 || bytes.compare(0, sizeof(kMagic), kMagic, sizeof(kMagic)) != 0) return false;
   std::uint64_t checksum = 0;
   std::copy_n(bytes.data() + bytes.size() - 8, 8, reinterpret_cast<char*>(&checksum));
@@ -114,6 +114,16 @@ bool decode(const std::string& bytes, const std::string& key, ScanFeatures& s) {
 }
 
 }  // namespace
+
+std::string encode_scan_features(const std::string& key, const ScanFeatures& features) {
+  return encode_record(key, features);
+}
+
+std::optional<ScanFeatures> decode_scan_features(const std::string& bytes, const std::string& key) {
+  ScanFeatures s;
+  if (!decode_record(bytes, key, s)) return std::nullopt;
+  return s;
+}
 
 std::uint64_t file_content_hash(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
@@ -163,9 +173,7 @@ std::optional<ScanFeatures> FeatureCache::load(const std::string& key) const {
   std::ifstream in(path_of(key), std::ios::binary);
   if (!in) return std::nullopt;
   const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  ScanFeatures s;
-  if (!decode(bytes, key, s)) return std::nullopt;
-  return s;
+  return decode_scan_features(bytes, key);
 }
 
 void FeatureCache::store(const std::string& key, const ScanFeatures& features) const {
@@ -174,7 +182,7 @@ void FeatureCache::store(const std::string& key, const ScanFeatures& features) c
   const std::string temporary = target + ".tmp" + std::to_string(::getpid());
   {
     std::ofstream out(temporary, std::ios::binary | std::ios::trunc);
-    const std::string bytes = encode(key, features);
+    const std::string bytes = encode_record(key, features);
     out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
     if (!out) throw InputError("--cache: cannot write " + temporary);
   }

@@ -25,6 +25,11 @@ std::uint64_t file_content_hash(const std::string& path);
 /// The settings describe() depends on, as text (descriptor, model, R, voxels, keypoints, seed, ...).
 std::string describe_settings_text(const RegistrarConfig& config);
 
+/// `features` as bytes under `key` (the cache file's content), and back: nothing unless `bytes` is exactly
+/// such a record of `key` (checksum, sizes and key checked). Also what MPI ranks exchange.
+std::string encode_scan_features(const std::string& key, const ScanFeatures& features);
+std::optional<ScanFeatures> decode_scan_features(const std::string& bytes, const std::string& key);
+
 class FeatureCache {
  public:
   explicit FeatureCache(std::string dir);  ///< creates `dir` (InputError if it cannot)
