@@ -69,6 +69,10 @@ spherenet_add_test(test_synth spherenet-synth)
 spherenet_add_test(test_synth_outdoor spherenet-synth spherenet-eval)
 spherenet_add_test(test_training_export spherenet-training)
 spherenet_add_test(test_shard_merge spherenet-training)
+if(TARGET spherenet-multiway)
+  spherenet_add_test(test_multiway spherenet-multiway spherenet-eval)
+  add_dependencies(test_multiway spherenet_synth)  # makes its synthetic scene with it
+endif()
 
 # The Python training tools' unit tests (shapes, padding, loss, shards, export round trip), with Debian's
 # python3-torch.

@@ -1,0 +1,280 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// The multiway module: information matrices, candidate pairs, the feature cache, the pose graph (exact
+// synthetic edges, a wrong edge, untrusted edges, components) and a synthetic scene end to end.
+#include "test_helpers.hpp"
+
+#include <spherenet/eval/datasets.hpp>
+#include <spherenet/io/cloud_io.hpp>
+#include <spherenet/multiway/candidate_pairs.hpp>
+#include <spherenet/multiway/edge_information.hpp>
+#include <spherenet/multiway/feature_cache.hpp>
+#include <spherenet/multiway/graph_components.hpp>
+#include <spherenet/multiway/pose_graph.hpp>
+#include <spherenet/multiway/scene_io.hpp>
+#include <spherenet/multiway/scene_registrar.hpp>
+
+using namespace spherenet;
+namespace fs = std::filesystem;
+
+namespace {
+
+double rotation_deg(const Eigen::Matrix4d& a, const Eigen::Matrix4d& b) {
+  const Eigen::Matrix3d D = a.topLeftCorner<3, 3>().transpose() * b.topLeftCorner<3, 3>();
+  return std::acos(std::clamp((D.trace() - 1.0) / 2.0, -1.0, 1.0)) * 180.0 / M_PI;
+}
+
+Eigen::Matrix4d small_motion(std::mt19937_64& rng, double deg, double metres) {
+  std::normal_distribution<double> n(0.0, 1.0);
+  Eigen::Matrix4d T = Eigen::Matrix4d::Identity();
+  const Eigen::Vector3d axis = Eigen::Vector3d(n(rng), n(rng), n(rng)).normalized();
+  T.topLeftCorner<3, 3>() = Eigen::AngleAxisd(deg * M_PI / 180.0, axis).toRotationMatrix();
+  T.topRightCorner<3, 1>() = metres * Eigen::Vector3d(n(rng), n(rng), n(rng)).normalized();
+  return T;
+}
+
+// A trusted edge from ground-truth poses, its information from 50 points around the overlap.
+GraphEdge true_edge(int i, int j, const std::vector<Eigen::Matrix4d>& T_world, std::mt19937_64& rng) {
+  GraphEdge e;
+  e.i = i;
+  e.j = j;
+  e.T_i_j = T_world[i].inverse() * T_world[j];
+  e.converged = e.trusted = true;
+  e.confidence = 0.99;
+  std::uniform_real_distribution<double> u(-1.5, 1.5);
+  PointsD points;
+  for (int k = 0; k < 50; ++k) points.emplace_back(u(rng), u(rng), u(rng));
+  e.information = information_matrix(points, 0.05);
+  e.num_inliers = 50;
+  return e;
+}
+
+std::vector<Eigen::Matrix4d> trajectory(int n, std::mt19937_64& rng) {
+  std::vector<Eigen::Matrix4d> T{Eigen::Matrix4d::Identity()};
+  for (int k = 1; k < n; ++k) T.push_back(T.back() * small_motion(rng, 8.0, 0.3));
+  return T;
+}
+
+}  // namespace
+
+TEST(EdgeInformation, IsTheQuadraticFormOfThePointDisplacements) {
+  std::mt19937_64 rng(7001);
+  std::uniform_real_distribution<double> u(-2.0, 2.0);
+  PointsD points;
+  for (int k = 0; k < 20; ++k) points.emplace_back(u(rng), u(rng), u(rng));
+  const double d = 0.1;
+  const Matrix6d info = information_matrix(points, d);
+  for (int trial = 0; trial < 5; ++trial) {
+    Eigen::Matrix<double, 6, 1> x;
+    for (int k = 0; k < 6; ++k) x[k] = u(rng);
+    double sum = 0.0;
+    for (const auto& q : points) sum += (x.head<3>().cross(q) + x.tail<3>()).squaredNorm() / (d * d);
+    EXPECT_NEAR(x.dot(info * x), sum, 1e-9 * sum);
+  }
+}
+
+TEST(EdgeInformation, PointsOnALineLeaveTheRotationAboutItFree) {
+  PointsD line;
+  for (int k = 0; k < 10; ++k) line.emplace_back(0.1 * k, 0.0, 0.0);
+  const Eigen::SelfAdjointEigenSolver<Matrix6d> solver(information_matrix(line, 0.05));
+  EXPECT_NEAR(solver.eigenvalues()[0], 0.0, 1e-9);
+  EXPECT_GT(solver.eigenvalues()[1], 1.0);
+}
+
+TEST(CandidatePairs, AllPairsForASmallScene) {
+  std::vector<Eigen::VectorXf> globals(6, Eigen::VectorXf::Ones(4));
+  const auto pairs = candidate_pairs(globals, PairingConfig{});
+  EXPECT_EQ(pairs.size(), 15u);
+}
+
+TEST(CandidatePairs, WindowAndLoopCandidatesBeyondTheLimit) {
+  // 30 scans with random global descriptors, except scans 2 and 25, which look alike: a loop candidate.
+  std::mt19937_64 rng(7002);
+  std::normal_distribution<float> n(0.f, 1.f);
+  std::vector<Eigen::VectorXf> globals;
+  for (int k = 0; k < 30; ++k) {
+    Eigen::VectorXf g(16);
+    for (int d = 0; d < 16; ++d) g[d] = n(rng);
+    globals.push_back(g.normalized());
+  }
+  globals[25] = globals[2];
+  PairingConfig config;
+  config.all_pairs_max_scans = 20;
+  config.sequential_window = 2;
+  config.loop_candidates = 1;
+  const auto pairs = candidate_pairs(globals, config);
+  const auto has = [&](int i, int j) { return std::find(pairs.begin(), pairs.end(), std::make_pair(i, j)) != pairs.end(); };
+  EXPECT_TRUE(has(0, 1) && has(0, 2) && has(27, 29));
+  EXPECT_FALSE(has(0, 3));
+  EXPECT_TRUE(has(2, 25));
+  EXPECT_TRUE(std::is_sorted(pairs.begin(), pairs.end()));
+  EXPECT_LE(pairs.size(), 29u + 28u + 30u);
+}
+
+TEST(GlobalDescriptor, IsUnitLengthMeanAndMax) {
+  DescriptorMatrix d(3, 2);
+  d << 1, 0, 0, 1, 1, 1;
+  const Eigen::VectorXf g = global_descriptor(d);
+  EXPECT_EQ(g.size(), 4);
+  EXPECT_NEAR(g.norm(), 1.f, 1e-6f);
+  EXPECT_NEAR(g[0], g[1], 1e-6f);  // symmetric input, symmetric halves
+}
+
+TEST(PoseGraph, ExactEdgesGiveTheTruePoses) {
+  std::mt19937_64 rng(7003);
+  const std::vector<Eigen::Matrix4d> T = trajectory(6, rng);
+  std::vector<GraphEdge> edges;
+  for (int i = 0; i < 6; ++i)
+    for (int j = i + 1; j < 6; ++j) edges.push_back(true_edge(i, j, T, rng));
+  const GraphSolution s = solve_pose_graph(6, edges, 0.3);
+  for (int k = 0; k < 6; ++k) {
+    EXPECT_EQ(s.component[k], 0);
+    const Eigen::Matrix4d expected = T[0].inverse() * T[k];
+    EXPECT_LT(rotation_deg(s.T_anchor_scan[k], expected), 1e-6);
+    EXPECT_LT((s.T_anchor_scan[k].topRightCorner<3, 1>() - expected.topRightCorner<3, 1>()).norm(), 1e-6);
+  }
+  for (const GraphEdge& e : s.edges) EXPECT_EQ(e.status, EdgeStatus::Kept);
+  EXPECT_EQ(s.optimisations, 1);
+}
+
+TEST(PoseGraph, AWrongTrustedEdgeIsDroppedWithItsReason) {
+  std::mt19937_64 rng(7004);
+  const std::vector<Eigen::Matrix4d> T = trajectory(6, rng);
+  std::vector<GraphEdge> edges;
+  for (int i = 0; i < 6; ++i)
+    for (int j = i + 1; j < 6; ++j) {
+      GraphEdge e = true_edge(i, j, T, rng);
+      e.T_i_j = e.T_i_j * small_motion(rng, 0.3, 0.005);  // pairwise noise
+      edges.push_back(e);
+    }
+  edges[7].T_i_j = edges[7].T_i_j * small_motion(rng, 30.0, 0.5);  // a wrong pose the verdict trusted
+  edges[7].confidence = 1.0;  // the most confident edge: the spanning tree starts from it
+  const GraphSolution s = solve_pose_graph(6, edges, 0.3);
+  for (std::size_t k = 0; k < s.edges.size(); ++k)
+    EXPECT_EQ(s.edges[k].status, k == 7 ? EdgeStatus::Inconsistent : EdgeStatus::Kept) << k;
+  EXPECT_NE(s.edges[7].reason.find("disagrees"), std::string::npos);
+  EXPECT_GT(s.edges[7].residual_rotation_deg, 10.0);
+  EXPECT_EQ(s.optimisations, 2);
+  for (int k = 0; k < 6; ++k) EXPECT_LT(rotation_deg(s.T_anchor_scan[k], T[0].inverse() * T[k]), 1.0) << k;
+}
+
+TEST(PoseGraph, UntrustedEdgesNeverJoinAndComponentsGoBySize) {
+  std::mt19937_64 rng(7005);
+  const std::vector<Eigen::Matrix4d> T = trajectory(7, rng);
+  std::vector<GraphEdge> edges = {true_edge(0, 1, T, rng), true_edge(2, 3, T, rng), true_edge(3, 4, T, rng),
+                                  true_edge(4, 5, T, rng), true_edge(5, 6, T, rng)};
+  edges[4].trusted = false;     // scan 6 is joined only by an untrusted edge
+  edges.push_back(GraphEdge{});  // a pair without a transform
+  edges.back().i = 1;
+  edges.back().j = 2;
+  const GraphSolution s = solve_pose_graph(7, edges, 0.3);
+  EXPECT_EQ(s.component, (std::vector<int>{1, 1, 0, 0, 0, 0, -1}));
+  EXPECT_EQ(s.anchor, (std::vector<int>{2, 0}));
+  EXPECT_EQ(s.edges[4].status, EdgeStatus::Untrusted);
+  EXPECT_EQ(s.edges[5].status, EdgeStatus::NotConverged);
+  EXPECT_LT(rotation_deg(s.T_anchor_scan[5], T[2].inverse() * T[5]), 1e-6);
+  EXPECT_TRUE(s.T_anchor_scan[6].isIdentity());
+}
+
+TEST(FeatureCache, RoundTripsExactlyAndIgnoresDamagedFiles) {
+  const fs::path dir = test::temp_dir("multiway", "cache");
+  const FeatureCache cache(dir.string());
+  ScanFeatures s;
+  s.offset = {1.0, -2.0, 3.0};
+  s.features.viewpoint = {-1.f, 2.f, -3.f};
+  s.features.keypoints = {Point(0.1f, 0.2f, 0.3f), Point(1.f, 2.f, 3.f)};
+  s.features.descriptors = DescriptorMatrix::Random(2, 5);
+  const std::string key = FeatureCache::key(42, RegistrarConfig{});
+  EXPECT_NE(key, FeatureCache::key(43, RegistrarConfig{}));
+  RegistrarConfig other;
+  other.num_keypoints = 1234;
+  EXPECT_NE(key, FeatureCache::key(42, other));
+  EXPECT_FALSE(cache.load(key));
+  cache.store(key, s);
+  const auto back = cache.load(key);
+  ASSERT_TRUE(back);
+  EXPECT_EQ(back->offset, s.offset);
+  EXPECT_EQ(back->features.keypoints, s.features.keypoints);
+  EXPECT_EQ(back->features.descriptors, s.features.descriptors);
+  EXPECT_EQ(back->features.viewpoint, s.features.viewpoint);
+  // Truncated, then one flipped byte: both read as absent.
+  std::string bytes = test::slurp(cache.path_of(key));
+  std::ofstream(cache.path_of(key), std::ios::binary) << bytes.substr(0, bytes.size() / 2);
+  EXPECT_FALSE(cache.load(key));
+  bytes[bytes.size() / 2] ^= 0x40;
+  std::ofstream(cache.path_of(key), std::ios::binary) << bytes;
+  EXPECT_FALSE(cache.load(key));
+  fs::remove_all(dir);
+}
+
+TEST(SceneIo, EdgeFilesRoundTripExactly) {
+  std::mt19937_64 rng(7006);
+  const std::vector<Eigen::Matrix4d> T = trajectory(2, rng);
+  EdgeFile file;
+  file.scans = {"a.ply", "b.ply"};
+  file.settings = "x";
+  file.pairs_total = 1;
+  file.edges = {true_edge(0, 1, T, rng)};
+  file.edges[0].inlier_centroid = {0.1, 1.0 / 3.0, 2e-17};
+  const EdgeFile back = parse_edge_file(edge_file_json(file), "test");
+  ASSERT_EQ(back.edges.size(), 1u);
+  EXPECT_EQ(back.edges[0].T_i_j, file.edges[0].T_i_j);
+  EXPECT_EQ(back.edges[0].information, file.edges[0].information);
+  EXPECT_EQ(back.edges[0].inlier_centroid, file.edges[0].inlier_centroid);
+  EXPECT_THROW(parse_edge_file("{\"scans\": 1}", "test"), InputError);
+}
+
+namespace {
+
+// A synthetic indoor scene from spherenet_synth (small frames, exact poses in poses/<scene>.log).
+fs::path synthetic_scene(const fs::path& dir, int seed, const std::string& prefix, int fragments) {
+  const std::string command = std::string(SPHERENET_BINARY_DIR) + "/spherenet_synth --out " + dir.string() +
+                              " --scenes 1 --fragments " + std::to_string(fragments) + " --seed " +
+                              std::to_string(seed) +
+                              " --width 160 --height 120 --fx 120 --fy 120 --cx 80 --cy 60 --frames 20 --no-meshes"
+                              " --quiet --threads 2 --prefix " +
+                              prefix;
+  EXPECT_EQ(std::system(command.c_str()), 0) << command;
+  return dir / "fragments" / (prefix + "-000");
+}
+
+ScanInput scan_of(const fs::path& file) {
+  return {file.string(), read_cloud(file.string(), 10).points, file_content_hash(file.string())};
+}
+
+}  // namespace
+
+TEST(SceneRegistrar, SyntheticSceneWithAnIntruder) {
+  const fs::path dir = test::temp_dir("multiway", "scene");
+  const fs::path scene = synthetic_scene(dir / "a", 7101, "mwa", 5);
+  const fs::path other = synthetic_scene(dir / "b", 7102, "mwb", 3);
+  std::vector<ScanInput> scans;
+  for (int k = 0; k < 5; ++k) scans.push_back(scan_of(scene / ("cloud_bin_" + std::to_string(k) + ".ply")));
+  scans.insert(scans.begin() + 2, scan_of(other / "cloud_bin_1.ply"));  // scan 2: another room
+  RegistrationOptions options;
+  options.num_keypoints = 1000;
+  MultiwayConfig config;
+  config.cache_dir = (dir / "cache").string();
+  const SceneRegistrar registrar(options, config, scans[0].points, scans[1].points);
+  const SceneResult result = registrar.register_scans(scans);
+  ASSERT_EQ(result.scans.size(), 6u);
+  EXPECT_EQ(result.edges.size(), 15u);
+  EXPECT_FALSE(result.scans[2].registered);
+  EXPECT_EQ(result.scans[2].component, -1);
+  const std::vector<eval::LogEntry> gt = eval::read_log_file((dir / "a/poses/mwa-000.log").string(), 4);
+  ASSERT_EQ(gt.size(), 5u);
+  const int fragment_of[6] = {0, 1, -1, 2, 3, 4};
+  for (int s = 0; s < 6; ++s) {
+    if (s == 2) continue;
+    ASSERT_TRUE(result.scans[s].registered) << s;
+    EXPECT_EQ(result.scans[s].component, 0);
+    const Eigen::Matrix4d expected = Eigen::Matrix4d(gt[0].matrix).inverse() * Eigen::Matrix4d(gt[fragment_of[s]].matrix);
+    EXPECT_LT(rotation_deg(result.scans[s].T_map_scan, expected), 3.0) << s;
+    EXPECT_LT((result.scans[s].T_map_scan.topRightCorner<3, 1>() - expected.topRightCorner<3, 1>()).norm(),
+              result.radius / 5)
+        << s;
+  }
+  // A second run reads every scan from the cache and gives the same poses.
+  for (const auto& s : scans) EXPECT_TRUE(registrar.cached(s));
+  EXPECT_EQ(poses_json(registrar.register_scans(scans)), poses_json(result));
+  fs::remove_all(dir);
+}
