@@ -1,0 +1,133 @@
+#!/usr/bin/env bash
+# SPDX-License-Identifier: BSD-3-Clause
+# spherenet_multiway end to end on a synthetic scene (4 fragments) plus an intruder scan from another scene:
+# the outputs and their layouts, the intruder left unregistered, the cache (a re-run describes nothing, a
+# damaged cache file is described again), mpirun -np 2 and --shard parts + --merge giving byte for byte the
+# files of one process, and bad input as exit-2 errors.
+# usage: multiway_tests.sh BIN_DIR
+set -u
+bin=$1
+syn=$bin/spherenet_synth mw=$bin/spherenet_multiway
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+pass=0 fail=0
+ok() { pass=$((pass + 1)); }
+bad() { fail=$((fail + 1)); echo "FAIL: $*"; }
+run() {  # run NAME CMD... (must exit 0; output in $tmp/log)
+  local name=$1
+  shift
+  "$@" >"$tmp/log" 2>&1 || { bad "$name: exit $?"; sed 's/^/    /' "$tmp/log" | head -20; }
+}
+expect_error() {  # expect_error NAME TEXT CMD... (must exit 2 and say TEXT)
+  local name=$1 text=$2
+  shift 2
+  "$@" >"$tmp/log" 2>&1
+  local rc=$?
+  if [ "$rc" -eq 2 ] && grep -qi -- "$text" "$tmp/log"; then ok; else
+    bad "$name: exit $rc, expected 2 and '$text'"
+    sed 's/^/    /' "$tmp/log" | head -20
+  fi
+}
+check() {  # check NAME CONDITION...
+  local name=$1
+  shift
+  if "$@"; then ok; else bad "$name"; fi
+}
+same_outputs() {  # same_outputs NAME A B: every output file identical
+  local f
+  for f in poses.json trajectory.log poses_kitti.txt pose_graph.g2o pose_graph.json map.ply map.png; do
+    if cmp -s "$2/$f" "$3/$f"; then ok; else bad "$1: $f differs"; fi
+  done
+}
+
+synth=(--scenes 1 --width 160 --height 120 --fx 120 --fy 120 --cx 80 --cy 60 --frames 20 --no-meshes --quiet --threads 2)
+run "synth scene" "$syn" --out "$tmp/a" "${synth[@]}" --fragments 4 --seed 7101 --prefix mwa
+run "synth intruder" "$syn" --out "$tmp/b" "${synth[@]}" --fragments 2 --seed 7102 --prefix mwb
+scene=$tmp/a/fragments/mwa-000 intruder=$tmp/b/fragments/mwb-000/cloud_bin_1.ply
+printf '%s\n' "$scene" "$intruder" >"$tmp/list.txt"
+flags=(--keypoints 1000 --threads 2)
+
+# --- one process: outputs, layouts, the intruder unregistered
+run "one process" "$mw" --list "$tmp/list.txt" --out "$tmp/one" "${flags[@]}" --cache "$tmp/cache"
+cp "$tmp/log" "$tmp/one.log"
+check "progress lines" grep -q '^\[5/5\] describe scan' "$tmp/one.log"
+check "pair lines" grep -q '^\[10/10\] pair 3-4' "$tmp/one.log"
+check "summary" grep -q 'registered 4 of 5 scans in 1 component' "$tmp/one.log"
+check "intruder named" grep -q "not registered: $intruder" "$tmp/one.log"
+check "intruder unregistered in poses.json" /usr/bin/python3 -c '
+import json, sys
+p = json.load(open(sys.argv[1]))
+s = p["scans"]
+assert [x["registered"] for x in s] == [True] * 4 + [False], s
+assert s[4]["component"] == -1 and s[0]["component"] == 0
+assert s[0]["T_map_scan"] == [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]
+assert len(p["edges"]) == 10 and all(e["status"] != "kept" for e in p["edges"] if 4 in (e["i"], e["j"]))
+' "$tmp/one/poses.json"
+check "trajectory.log: 4 scans" [ "$(grep -c ' 5$' "$tmp/one/trajectory.log")" -eq 4 ]
+check "trajectory.log: 20 lines" [ "$(wc -l <"$tmp/one/trajectory.log")" -eq 20 ]
+check "kitti: 4 lines of 12" [ "$(awk 'NF == 12' "$tmp/one/poses_kitti.txt" | wc -l)" -eq 4 ]
+check "g2o vertices" [ "$(grep -c '^VERTEX_SE3:QUAT' "$tmp/one/pose_graph.g2o")" -eq 4 ]
+check "g2o edges: 30 numbers" [ "$(awk '/^EDGE_SE3:QUAT/ && NF == 31' "$tmp/one/pose_graph.g2o" | wc -l)" -ge 3 ]
+check "open3d pose graph" /usr/bin/python3 -c '
+import json, sys
+g = json.load(open(sys.argv[1]))
+assert g["class_name"] == "PoseGraph" and g["version_major"] == 1 and len(g["nodes"]) == 5
+assert all(len(n["pose"]) == 16 and n["class_name"] == "PoseGraphNode" for n in g["nodes"])
+e = g["edges"][0]
+assert e["class_name"] == "PoseGraphEdge" and len(e["transformation"]) == 16 and len(e["information"]) == 36
+assert e["transformation"][3] == 0 and e["transformation"][15] == 1  # column-major: last row 0 0 0 1
+' "$tmp/one/pose_graph.json"
+check "map.ply header" grep -qa 'property uchar red' "$tmp/one/map.ply"
+check "map.png" [ "$(head -c 4 "$tmp/one/map.png" | tail -c 3)" = "PNG" ]
+
+# --- the cache: a re-run describes nothing; a damaged file is described again; same outputs
+run "cached re-run" "$mw" --list "$tmp/list.txt" --out "$tmp/again" "${flags[@]}" --cache "$tmp/cache"
+check "all cached" [ "$(grep -c '(cached)' "$tmp/log")" -eq 5 ]
+same_outputs "cached re-run" "$tmp/one" "$tmp/again"
+first=$(ls "$tmp/cache" | head -1)
+head -c 1000 "$tmp/cache/$first" >"$tmp/cut" && mv "$tmp/cut" "$tmp/cache/$first"
+run "damaged cache" "$mw" --list "$tmp/list.txt" --out "$tmp/damaged" "${flags[@]}" --cache "$tmp/cache"
+check "one described again" [ "$(grep -c '(cached)' "$tmp/log")" -eq 4 ]
+same_outputs "damaged cache" "$tmp/one" "$tmp/damaged"
+
+# --- mpirun -np 2 (other thread count) equals one process
+if command -v mpirun >/dev/null && ldd "$mw" | grep -q libmpi; then
+  export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMPI_MCA_rmaps_base_oversubscribe=1
+  run "mpirun -np 2" mpirun -np 2 "$mw" --list "$tmp/list.txt" --out "$tmp/mpi" --keypoints 1000 --threads 1
+  check "both ranks worked" grep -q '^rank 1: ' "$tmp/log"
+  same_outputs "mpirun -np 2" "$tmp/one" "$tmp/mpi"
+else
+  echo "note: no MPI in this build or no mpirun: the MPI check is skipped"
+fi
+
+# --- job array: describe parts into a shared cache, pair parts (reverse order), merge
+for k in 0 1; do
+  run "describe part $k" "$mw" --list "$tmp/list.txt" --out "$tmp/job" "${flags[@]}" --cache "$tmp/jobcache" --shard $k/2 --describe-only
+done
+for k in 1 0; do
+  run "pair part $k" "$mw" --list "$tmp/list.txt" --out "$tmp/job" "${flags[@]}" --cache "$tmp/jobcache" --shard $k/2
+  check "part $k used the cache" [ "$(grep -c '(cached)' "$tmp/log")" -eq 5 ]
+done
+check "part files" [ -f "$tmp/job/part-0-of-2/edges.json" ] && [ -f "$tmp/job/part-1-of-2/edges.json" ]
+run "merge" "$mw" --list "$tmp/list.txt" --out "$tmp/job" "${flags[@]}" --merge
+same_outputs "shard + merge" "$tmp/one" "$tmp/job"
+expect_error "merge with other settings" "other settings" "$mw" --list "$tmp/list.txt" --out "$tmp/job" --keypoints 900 --merge
+rm -r "$tmp/job/part-1-of-2"
+expect_error "merge with a part missing" "1 of 2 parts" "$mw" --list "$tmp/list.txt" --out "$tmp/job" "${flags[@]}" --merge
+
+# --- bad input
+expect_error "one scan" "at least 2 scans" "$mw" "$intruder" --out "$tmp/x"
+expect_error "missing scan" "nothere.ply" "$mw" "$intruder" "$tmp/nothere.ply" --out "$tmp/x"
+expect_error "duplicate scan" "given twice" "$mw" "$intruder" "$tmp/b/fragments/mwb-000/../mwb-000/cloud_bin_1.ply" --out "$tmp/x"
+printf 'ply\nformat ascii 1.0\nelement vertex 5\n' >"$tmp/broken.ply"
+expect_error "unreadable scan" "broken.ply" "$mw" "$intruder" "$tmp/broken.ply" --out "$tmp/x"
+expect_error "no --out" "--out" "$mw" "$intruder" "$scene/cloud_bin_0.ply"
+expect_error "merge without parts" "no part" "$mw" "$intruder" "$scene/cloud_bin_0.ply" --out "$tmp/x" --merge
+expect_error "describe-only without cache" "--cache" "$mw" "$intruder" "$scene/cloud_bin_0.ply" --out "$tmp/x" --shard 0/2 --describe-only
+expect_error "bad shard" "shard" "$mw" "$intruder" "$scene/cloud_bin_0.ply" --out "$tmp/x" --shard 2/2
+expect_error "bad --sequential" "sequential" "$mw" "$intruder" "$scene/cloud_bin_0.ply" --out "$tmp/x" --sequential 0
+run "--help" "$mw" --help
+check "--help names the outputs" grep -q 'poses.json' "$tmp/log"
+
+echo "multiway_tests: $pass passed, $fail failed"
+[ "$fail" -eq 0 ]
