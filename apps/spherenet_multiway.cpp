@@ -52,14 +52,16 @@ void declare(cli::Parser& p, Options& o) {
            "drop an edge that disagrees with the optimised poses by more than this (deg)");
   p.option("--max-translation", o.multiway.graph.max_translation_radii, cli::positive(1000.0),
            "... or moves its inliers by more than this many support radii R");
-  p.option("--cache", o.multiway.cache_dir, "DIR", "keep each scan's descriptors here; a re-run describes only new scans");
+  p.option("--cache", o.multiway.cache_dir, "DIR",
+           "keep each scan's descriptors here; a re-run describes only new scans");
   p.option("--map-voxel", o.map_voxel, cli::between(0.0, 1000.0), "map.ply / map.png voxel (m); 0: R / 6");
   p.flag("--quiet", o.quiet, "no progress on stderr");
   p.section("job arrays (docs/multiway.md)");
   p.option("--shard", o.shard, "K/N",
            "register only the pairs p with p % N == K into DIR/part-K-of-N/edges.json (e.g. --shard "
            "$SLURM_ARRAY_TASK_ID/$SLURM_ARRAY_TASK_COUNT)");
-  p.flag("--describe-only", o.describe_only, "with --shard and --cache: describe scans s with s % N == K into the cache");
+  p.flag("--describe-only", o.describe_only,
+         "with --shard and --cache: describe scans s with s % N == K into the cache");
   p.flag("--merge", o.merge, "join DIR/part-*-of-N/edges.json (same scans and flags), optimise and write the outputs");
   p.epilog(R"(Outputs in DIR: poses.json, trajectory.log, poses_kitti.txt, pose_graph.g2o, pose_graph.json (Open3D),
 map.ply, map.png (docs/multiway.md). Under mpirun, the ranks share the describe and pair stages; rank 0 writes.
@@ -85,7 +87,8 @@ bool natural_less(const std::string& a, const std::string& b) {
       while (ej < b.size() && std::isdigit(static_cast<unsigned char>(b[ej]))) ++ej;
       const std::string na = a.substr(i, ei - i), nb = b.substr(j, ej - j);
       const std::size_t za = na.find_first_not_of('0'), zb = nb.find_first_not_of('0');
-      const std::string ta = za == std::string::npos ? "" : na.substr(za), tb = zb == std::string::npos ? "" : nb.substr(zb);
+      const std::string ta = za == std::string::npos ? "" : na.substr(za),
+                        tb = zb == std::string::npos ? "" : nb.substr(zb);
       if (ta.size() != tb.size()) return ta.size() < tb.size();
       if (ta != tb) return ta < tb;
       i = ei;
@@ -162,7 +165,9 @@ std::vector<ScanInput> read_scans(const std::vector<std::string>& paths) {
   return scans;
 }
 
-std::string count_of(std::size_t k, std::size_t n) { return "[" + std::to_string(k + 1) + "/" + std::to_string(n) + "]"; }
+std::string count_of(std::size_t k, std::size_t n) {
+  return "[" + std::to_string(k + 1) + "/" + std::to_string(n) + "]";
+}
 
 // Records (index, bytes) in one string, and back: what a rank hands the others.
 void pack(std::string& out, std::uint64_t index, const std::string& bytes) {
@@ -208,8 +213,8 @@ std::string edge_line(const GraphEdge& e) {
   std::ostringstream os;
   os << "pair " << e.i << "-" << e.j << ": ";
   if (!e.converged) return os.str() + "no transform";
-  os << (e.trusted ? "trusted" : "not trusted") << ", confidence " << std::fixed << std::setprecision(3)
-     << e.confidence << ", " << e.num_inliers << " inliers";
+  os << (e.trusted ? "trusted" : "not trusted") << ", confidence " << std::fixed << std::setprecision(3) << e.confidence
+     << ", " << e.num_inliers << " inliers";
   return os.str();
 }
 
@@ -254,9 +259,11 @@ EdgeFile edge_file_of(const std::vector<ScanInput>& scans, const SceneRegistrar&
 std::vector<GraphEdge> gather_edges(const std::vector<ScanInput>& scans, const SceneRegistrar& scene,
                                     std::size_t pairs_total, std::vector<GraphEdge> mine) {
   std::vector<GraphEdge> all;
-  for (const std::string& text : mpi::all_gather(edge_file_json(edge_file_of(scans, scene, pairs_total, std::move(mine)))))
+  for (const std::string& text :
+       mpi::all_gather(edge_file_json(edge_file_of(scans, scene, pairs_total, std::move(mine)))))
     for (GraphEdge& e : parse_edge_file(text, "MPI edges").edges) all.push_back(std::move(e));
-  std::sort(all.begin(), all.end(), [](const GraphEdge& a, const GraphEdge& b) { return std::tie(a.i, a.j) < std::tie(b.i, b.j); });
+  std::sort(all.begin(), all.end(),
+            [](const GraphEdge& a, const GraphEdge& b) { return std::tie(a.i, a.j) < std::tie(b.i, b.j); });
   return all;
 }
 
@@ -273,7 +280,9 @@ std::vector<GraphEdge> merge_parts(const std::string& out_dir, const std::vector
     int k = 0, n = 0;
     char tail = 0;
     if (std::sscanf(entry.path().filename().c_str(), "part-%d-of-%d%c", &k, &n, &tail) != 2) continue;
-    if (count >= 0 && n != count) throw InputError(out_dir + ": parts of different counts (" + std::to_string(count) + ", " + std::to_string(n) + ")");
+    if (count >= 0 && n != count)
+      throw InputError(out_dir + ": parts of different counts (" + std::to_string(count) + ", " + std::to_string(n) +
+                       ")");
     count = n;
     const std::string file = (entry.path() / "edges.json").string();
     std::ifstream in(file);
@@ -283,17 +292,24 @@ std::vector<GraphEdge> merge_parts(const std::string& out_dir, const std::vector
     parts[k] = parse_edge_file(text.str(), file);
   }
   if (count < 0) throw InputError(out_dir + ": no part-K-of-N folders to merge");
-  if (static_cast<int>(parts.size()) != count) throw InputError(out_dir + ": " + std::to_string(parts.size()) + " of " + std::to_string(count) + " parts present");
+  if (static_cast<int>(parts.size()) != count)
+    throw InputError(out_dir + ": " + std::to_string(parts.size()) + " of " + std::to_string(count) + " parts present");
   const EdgeFile expected = edge_file_of(scans, scene, 0, {});
   std::vector<GraphEdge> edges;
   for (auto& [k, part] : parts) {
-    if (part.scans != expected.scans) throw InputError("part " + std::to_string(k) + ": made from other scans than this merge's");
-    if (part.settings != expected.settings) throw InputError("part " + std::to_string(k) + ": made with other settings (" + part.settings + ")");
-    if (part.pairs_total != parts.begin()->second.pairs_total) throw InputError("part " + std::to_string(k) + ": another pair list");
+    if (part.scans != expected.scans)
+      throw InputError("part " + std::to_string(k) + ": made from other scans than this merge's");
+    if (part.settings != expected.settings)
+      throw InputError("part " + std::to_string(k) + ": made with other settings (" + part.settings + ")");
+    if (part.pairs_total != parts.begin()->second.pairs_total)
+      throw InputError("part " + std::to_string(k) + ": another pair list");
     for (GraphEdge& e : part.edges) edges.push_back(std::move(e));
   }
-  std::sort(edges.begin(), edges.end(), [](const GraphEdge& a, const GraphEdge& b) { return std::tie(a.i, a.j) < std::tie(b.i, b.j); });
-  if (edges.size() != parts.begin()->second.pairs_total) throw InputError(out_dir + ": the parts hold " + std::to_string(edges.size()) + " of " + std::to_string(parts.begin()->second.pairs_total) + " pairs");
+  std::sort(edges.begin(), edges.end(),
+            [](const GraphEdge& a, const GraphEdge& b) { return std::tie(a.i, a.j) < std::tie(b.i, b.j); });
+  if (edges.size() != parts.begin()->second.pairs_total)
+    throw InputError(out_dir + ": the parts hold " + std::to_string(edges.size()) + " of " +
+                     std::to_string(parts.begin()->second.pairs_total) + " pairs");
   return edges;
 }
 
@@ -309,12 +325,13 @@ void print_summary(const SceneResult& r) {
     dropped += e.status == EdgeStatus::Inconsistent;
   }
   std::cout << "registered " << registered << " of " << r.scans.size() << " scans in " << components
-            << " component(s); pairs tried " << r.edges.size() << ", trusted " << trusted << ", dropped as inconsistent "
-            << dropped << "; optimisations " << r.optimisations << "\n";
+            << " component(s); pairs tried " << r.edges.size() << ", trusted " << trusted
+            << ", dropped as inconsistent " << dropped << "; optimisations " << r.optimisations << "\n";
   for (const ScanPose& s : r.scans)
     if (!s.registered) std::cout << "not registered: " << s.name << "\n";
   for (const GraphEdge& e : r.edges)
-    if (e.status == EdgeStatus::Inconsistent) std::cout << "dropped edge " << e.i << "-" << e.j << ": " << e.reason << "\n";
+    if (e.status == EdgeStatus::Inconsistent)
+      std::cout << "dropped edge " << e.i << "-" << e.j << ": " << e.reason << "\n";
 }
 
 void write_outputs(const Options& o, const SceneResult& result, const std::vector<ScanInput>& scans) {
@@ -346,10 +363,12 @@ JobPart shard_part(const Options& o) {
 
 void check_modes(const cli::Parser& p, const Options& o) {
   if (o.out.empty()) throw InputError("--out DIR is required");
-  if (o.merge && p.given("--shard")) throw InputError("--merge and --shard exclude each other (merge after all parts ran)");
+  if (o.merge && p.given("--shard"))
+    throw InputError("--merge and --shard exclude each other (merge after all parts ran)");
   if (o.describe_only && (!p.given("--shard") || o.multiway.cache_dir.empty()))
     throw InputError("--describe-only needs --shard K/N and --cache DIR (the parts that align read the cache)");
-  if (p.given("--icp")) std::cerr << "spherenet_multiway: warning: --icp is ignored (scans are aligned by their features)\n";
+  if (p.given("--icp"))
+    std::cerr << "spherenet_multiway: warning: --icp is ignored (scans are aligned by their features)\n";
 }
 
 int run(int argc, char** argv, const mpi::World& world) {
@@ -369,7 +388,8 @@ int run(int argc, char** argv, const mpi::World& world) {
   const SceneRegistrar scene(options, o.multiway, scans[0].points, scans[1].points);
   if (o.describe_only) {
     for (std::size_t s = 0; s < scans.size(); ++s)
-      if (part.contains(s)) progress(count_of(s, scans.size()) + " describe scan " + scans[s].name), scene.describe(scans[s]);
+      if (part.contains(s))
+        progress(count_of(s, scans.size()) + " describe scan " + scans[s].name), scene.describe(scans[s]);
     return 0;
   }
   std::vector<GraphEdge> edges;
@@ -381,17 +401,20 @@ int run(int argc, char** argv, const mpi::World& world) {
     const JobPart share = part.active() ? part : JobPart{world.rank, world.size > 1 ? world.size : 0};
     edges = align_stage(scene, features, pairs, share, progress);
     if (part.active()) {
-      cli::write_file((fs::path(part_dir) / "edges.json").string(), edge_file_json(edge_file_of(scans, scene, pairs.size(), std::move(edges))));
+      cli::write_file((fs::path(part_dir) / "edges.json").string(),
+                      edge_file_json(edge_file_of(scans, scene, pairs.size(), std::move(edges))));
       return 0;
     }
     if (world.size > 1) edges = gather_edges(scans, scene, pairs.size(), std::move(edges));
   }
   if (world.rank != 0) return 0;
-  const SceneResult result = scene.solve([&] {
-    std::vector<std::string> names;
-    for (const auto& s : scans) names.push_back(s.name);
-    return names;
-  }(), std::move(edges));
+  const SceneResult result = scene.solve(
+      [&] {
+        std::vector<std::string> names;
+        for (const auto& s : scans) names.push_back(s.name);
+        return names;
+      }(),
+      std::move(edges));
   write_outputs(o, result, scans);
   print_summary(result);
   return 0;

@@ -102,7 +102,9 @@ TEST(CandidatePairs, WindowAndLoopCandidatesBeyondTheLimit) {
   config.sequential_window = 2;
   config.loop_candidates = 1;
   const auto pairs = candidate_pairs(globals, config);
-  const auto has = [&](int i, int j) { return std::find(pairs.begin(), pairs.end(), std::make_pair(i, j)) != pairs.end(); };
+  const auto has = [&](int i, int j) {
+    return std::find(pairs.begin(), pairs.end(), std::make_pair(i, j)) != pairs.end();
+  };
   EXPECT_TRUE(has(0, 1) && has(0, 2) && has(27, 29));
   EXPECT_FALSE(has(0, 3));
   EXPECT_TRUE(has(2, 25));
@@ -162,7 +164,7 @@ TEST(PoseGraph, UntrustedEdgesNeverJoinAndComponentsGoBySize) {
   const std::vector<Eigen::Matrix4d> T = trajectory(7, rng);
   std::vector<GraphEdge> edges = {true_edge(0, 1, T, rng), true_edge(2, 3, T, rng), true_edge(3, 4, T, rng),
                                   true_edge(4, 5, T, rng), true_edge(5, 6, T, rng)};
-  edges[4].trusted = false;     // scan 6 is joined only by an untrusted edge
+  edges[4].trusted = false;      // scan 6 is joined only by an untrusted edge
   edges.push_back(GraphEdge{});  // a pair without a transform
   edges.back().i = 1;
   edges.back().j = 2;
@@ -267,7 +269,8 @@ TEST(SceneRegistrar, SyntheticSceneWithAnIntruder) {
     if (s == 2) continue;
     ASSERT_TRUE(result.scans[s].registered) << s;
     EXPECT_EQ(result.scans[s].component, 0);
-    const Eigen::Matrix4d expected = Eigen::Matrix4d(gt[0].matrix).inverse() * Eigen::Matrix4d(gt[fragment_of[s]].matrix);
+    const Eigen::Matrix4d expected =
+        Eigen::Matrix4d(gt[0].matrix).inverse() * Eigen::Matrix4d(gt[fragment_of[s]].matrix);
     EXPECT_LT(rotation_deg(result.scans[s].T_map_scan, expected), 3.0) << s;
     EXPECT_LT((result.scans[s].T_map_scan.topRightCorner<3, 1>() - expected.topRightCorner<3, 1>()).norm(),
               result.radius / 5)

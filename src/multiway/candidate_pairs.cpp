@@ -20,7 +20,9 @@ std::vector<int> nearest_scans(const std::vector<Eigen::VectorXf>& globals, int 
     if (std::abs(j - i) > config.sequential_window) others.push_back(j);
   std::vector<float> similarity(globals.size(), 0.f);
   for (int j : others) similarity[j] = globals[i].dot(globals[j]);
-  const auto more_similar = [&](int a, int b) { return similarity[a] > similarity[b] || (similarity[a] == similarity[b] && a < b); };
+  const auto more_similar = [&](int a, int b) {
+    return similarity[a] > similarity[b] || (similarity[a] == similarity[b] && a < b);
+  };
   const std::size_t m = std::min<std::size_t>(others.size(), std::max(0, config.loop_candidates));
   std::partial_sort(others.begin(), others.begin() + static_cast<std::ptrdiff_t>(m), others.end(), more_similar);
   others.resize(m);

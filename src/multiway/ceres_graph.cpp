@@ -75,7 +75,8 @@ void optimise_poses(const std::vector<GraphEdge>& edges, const std::vector<int>&
     if (e.status != EdgeStatus::Kept) continue;
     PoseBlock& a = block_of(e.i);
     PoseBlock& b = block_of(e.j);
-    auto* cost = new ceres::AutoDiffCostFunction<EdgeCost, 6, 4, 3, 4, 3>(new EdgeCost(e.T_i_j, whitening(e.information)));
+    auto* cost =
+        new ceres::AutoDiffCostFunction<EdgeCost, 6, 4, 3, 4, 3>(new EdgeCost(e.T_i_j, whitening(e.information)));
     // The loss acts on the squared whitened norm, the sum over inliers of (displacement / trust distance)^2:
     // its width in the rms displacement is huber_width trust distances.
     auto* loss = new ceres::HuberLoss(config.huber_width * std::sqrt(std::max(1, e.num_inliers)));

@@ -27,8 +27,7 @@ std::string model_identity(const std::string& path) {
   std::error_code ec;
   const auto size = std::filesystem::file_size(path, ec);
   const auto time = std::filesystem::last_write_time(path, ec);
-  return path + ":" + std::to_string(ec ? 0 : size) + ":" +
-         std::to_string(ec ? 0 : time.time_since_epoch().count());
+  return path + ":" + std::to_string(ec ? 0 : size) + ":" + std::to_string(ec ? 0 : time.time_since_epoch().count());
 }
 
 template <typename T>

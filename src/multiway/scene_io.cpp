@@ -95,8 +95,10 @@ std::ostringstream fixed_stream() {
 std::string poses_json(const SceneResult& result) {
   json scans = json::array();
   for (const ScanPose& p : result.scans)
-    scans.push_back(
-        {{"file", p.name}, {"registered", p.registered}, {"component", p.component}, {"T_map_scan", rows_of(p.T_map_scan)}});
+    scans.push_back({{"file", p.name},
+                     {"registered", p.registered},
+                     {"component", p.component},
+                     {"T_map_scan", rows_of(p.T_map_scan)}});
   json edges = json::array();
   for (const GraphEdge& e : result.edges) edges.push_back(edge_json(e));
   const json out = {{"radius_m", result.radius},
@@ -173,8 +175,8 @@ std::string open3d_pose_graph(const SceneResult& result) {
                      {"uncertain", std::abs(e.i - e.j) != 1},  // Open3D's convention: loop closures are uncertain
                      {"confidence", e.status == EdgeStatus::Kept ? 1.0 : 0.0}});
   }
-  const json out = {{"class_name", "PoseGraph"}, {"version_major", 1}, {"version_minor", 0}, {"nodes", nodes},
-                    {"edges", edges}};
+  const json out = {
+      {"class_name", "PoseGraph"}, {"version_major", 1}, {"version_minor", 0}, {"nodes", nodes}, {"edges", edges}};
   return out.dump(1) + "\n";
 }
 

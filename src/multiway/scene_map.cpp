@@ -42,7 +42,8 @@ TopDown top_down(const PointsD& points, int width) {
   view.low = low;
   view.width = width;
   view.scale = (width - 2 * TopDown::kMargin - 1) / extent[view.u];
-  view.height = std::max(2 * TopDown::kMargin + 1, static_cast<int>(extent[view.v] * view.scale) + 2 * TopDown::kMargin + 1);
+  view.height =
+      std::max(2 * TopDown::kMargin + 1, static_cast<int>(extent[view.v] * view.scale) + 2 * TopDown::kMargin + 1);
   return view;
 }
 
@@ -113,8 +114,8 @@ void write_map_png(const std::string& path, const SceneResult& result, const Sce
   for (const GraphEdge& e : result.edges) {
     const bool drawn = e.status == EdgeStatus::Kept || e.status == EdgeStatus::Inconsistent;
     if (!drawn || result.scans[e.i].component != 0 || result.scans[e.j].component != 0) continue;
-    const std::array<std::uint8_t, 3> colour = e.status == EdgeStatus::Kept ? std::array<std::uint8_t, 3>{0, 0, 0}
-                                                                             : std::array<std::uint8_t, 3>{220, 0, 0};
+    const std::array<std::uint8_t, 3> colour =
+        e.status == EdgeStatus::Kept ? std::array<std::uint8_t, 3>{0, 0, 0} : std::array<std::uint8_t, 3>{220, 0, 0};
     draw_line(image, view.pixel(map.scan_centres[e.i]), view.pixel(map.scan_centres[e.j]), colour);
   }
   write_png(path, image);

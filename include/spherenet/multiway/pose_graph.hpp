@@ -57,9 +57,9 @@ struct PoseGraphConfig {
 /// The optimised scene. Components come from the kept edges; component 0 is the largest (ties: the one
 /// with the lowest scan), numbered by size; a scan no kept edge joins has component -1.
 struct GraphSolution {
-  std::vector<int> component;                                              ///< per scan
+  std::vector<int> component;                                                             ///< per scan
   std::vector<Eigen::Matrix4d, Eigen::aligned_allocator<Eigen::Matrix4d>> T_anchor_scan;  ///< per scan
-  std::vector<int> anchor;  ///< per component: its lowest scan, whose frame its poses are in
+  std::vector<int> anchor;       ///< per component: its lowest scan, whose frame its poses are in
   std::vector<GraphEdge> edges;  ///< the input edges with status, reason and residuals filled in
   int optimisations = 0;         ///< Ceres runs (1 + one per dropped edge)
 };
