@@ -341,9 +341,7 @@ void write_outputs(const Options& o, const SceneResult& result, const std::vecto
   cli::write_file((dir / "poses_kitti.txt").string(), kitti_poses(result));
   cli::write_file((dir / "pose_graph.g2o").string(), g2o_graph(result));
   cli::write_file((dir / "pose_graph.json").string(), open3d_pose_graph(result));
-  std::vector<PointsD> clouds;
-  for (const auto& s : scans) clouds.push_back(s.points);
-  const SceneMap map = build_scene_map(result, clouds, o.map_voxel > 0 ? o.map_voxel : result.radius / 6.0);
+  const SceneMap map = build_scene_map(result, scans, o.map_voxel > 0 ? o.map_voxel : result.radius / 6.0);
   cli::write_file_with((dir / "map.ply").string(), [&](const std::string& file) { write_map_ply(file, map); });
   cli::write_file_with((dir / "map.png").string(), [&](const std::string& file) { write_map_png(file, result, map); });
 }
@@ -408,13 +406,9 @@ int run(int argc, char** argv, const mpi::World& world) {
     if (world.size > 1) edges = gather_edges(scans, scene, pairs.size(), std::move(edges));
   }
   if (world.rank != 0) return 0;
-  const SceneResult result = scene.solve(
-      [&] {
-        std::vector<std::string> names;
-        for (const auto& s : scans) names.push_back(s.name);
-        return names;
-      }(),
-      std::move(edges));
+  std::vector<std::string> names(scans.size());
+  std::transform(scans.begin(), scans.end(), names.begin(), [](const ScanInput& s) { return s.name; });
+  const SceneResult result = scene.solve(names, std::move(edges));
   write_outputs(o, result, scans);
   print_summary(result);
   return 0;

@@ -250,6 +250,7 @@ TEST(SceneRegistrar, SyntheticSceneWithAnIntruder) {
   const fs::path scene = synthetic_scene(dir / "a", 7101, "mwa", 5);
   const fs::path other = synthetic_scene(dir / "b", 7102, "mwb", 3);
   std::vector<ScanInput> scans;
+  scans.reserve(6);
   for (int k = 0; k < 5; ++k) scans.push_back(scan_of(scene / ("cloud_bin_" + std::to_string(k) + ".ply")));
   scans.insert(scans.begin() + 2, scan_of(other / "cloud_bin_1.ply"));  // scan 2: another room
   RegistrationOptions options;

@@ -74,17 +74,18 @@ std::array<std::uint8_t, 3> scan_colour(int scan) {
           static_cast<std::uint8_t>(255 * c[2])};
 }
 
-SceneMap build_scene_map(const SceneResult& result, const std::vector<PointsD>& clouds, double voxel) {
+SceneMap build_scene_map(const SceneResult& result, const std::vector<ScanInput>& scans, double voxel) {
   SceneMap map;
-  for (std::size_t s = 0; s < clouds.size(); ++s) {
+  for (std::size_t s = 0; s < scans.size(); ++s) {
+    const PointsD& cloud = scans[s].points;
     const ScanPose& pose = result.scans[s];
-    const Eigen::Vector3d offset = recentring_offset(clouds[s]);
+    const Eigen::Vector3d offset = recentring_offset(cloud);
     Eigen::Vector3d centre = Eigen::Vector3d::Zero();
-    for (const auto& p : clouds[s]) centre += p / static_cast<double>(clouds[s].size());
+    for (const auto& p : cloud) centre += p / static_cast<double>(cloud.size());
     map.scan_centres.push_back(transformed(pose.T_map_scan, centre));
     if (pose.component != 0) continue;
     const auto colour = scan_colour(static_cast<int>(s));
-    for (const Point& p : voxel_downsample(to_float(clouds[s], offset), static_cast<float>(voxel))) {
+    for (const Point& p : voxel_downsample(to_float(cloud, offset), static_cast<float>(voxel))) {
       map.points.push_back(transformed(pose.T_map_scan, offset + p.cast<double>()));
       map.colours.push_back(colour);
     }

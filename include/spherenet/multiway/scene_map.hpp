@@ -21,8 +21,8 @@ struct SceneMap {
 /// A colour per scan index, far apart for neighbours (golden-ratio hues).
 std::array<std::uint8_t, 3> scan_colour(int scan);
 
-/// `clouds[s]` is scan s's points in its own frame; `voxel` (m) thins each scan before merging.
-SceneMap build_scene_map(const SceneResult& result, const std::vector<PointsD>& clouds, double voxel);
+/// `scans[s]` holds scan s's points in its own frame; `voxel` (m) thins each scan before merging.
+SceneMap build_scene_map(const SceneResult& result, const std::vector<ScanInput>& scans, double voxel);
 
 /// Binary little-endian PLY with double x, y, z and uchar red, green, blue.
 void write_map_ply(const std::string& path, const SceneMap& map);
