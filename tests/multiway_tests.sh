@@ -10,24 +10,8 @@ bin=$1
 syn=$bin/spherenet_synth mw=$bin/spherenet_multiway
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
-pass=0 fail=0
-ok() { pass=$((pass + 1)); }
-bad() { fail=$((fail + 1)); echo "FAIL: $*"; }
-run() {  # run NAME CMD... (must exit 0; output in $tmp/log)
-  local name=$1
-  shift
-  "$@" >"$tmp/log" 2>&1 || { bad "$name: exit $?"; sed 's/^/    /' "$tmp/log" | head -20; }
-}
-expect_error() {  # expect_error NAME TEXT CMD... (must exit 2 and say TEXT)
-  local name=$1 text=$2
-  shift 2
-  "$@" >"$tmp/log" 2>&1
-  local rc=$?
-  if [ "$rc" -eq 2 ] && grep -qi -- "$text" "$tmp/log"; then ok; else
-    bad "$name: exit $rc, expected 2 and '$text'"
-    sed 's/^/    /' "$tmp/log" | head -20
-  fi
-}
+# shellcheck source=tests/shell_helpers.sh
+source "$(dirname "$0")/shell_helpers.sh"
 check() {  # check NAME CONDITION...
   local name=$1
   shift

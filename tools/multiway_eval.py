@@ -1,6 +1,7 @@
 #!/usr/bin/python3
 # SPDX-License-Identifier: BSD-3-Clause
-"""Scores a spherenet_multiway run against ground truth, from its global poses (poses.json).
+"""Scores a spherenet_multiway run against ground truth, from its global poses (poses.json); 3dmatch
+also scores the pairwise edges' own T_i_j, the baseline without the pose graph.
 
   3dmatch  --poses P --gt-root ROOT --scene S: every gt pair (i, j) of ROOT/{3DMatch,3DLoMatch}/S/gt.log,
            T_i_j = T_map_i^-1 T_map_j, the official error (RMSE under gt.info, success <= 0.2 m); scans are
@@ -76,23 +77,32 @@ def official_error(T_gt: np.ndarray, T_est: np.ndarray, info: np.ndarray) -> flo
 def eval_3dmatch(args) -> None:
     scans, poses = load_poses(args.poses)
     by_number = {int(re.search(r"cloud_bin_(\d+)", s["file"]).group(1)): s["file"] for s in scans}
+    index = {s["file"]: k for k, s in enumerate(scans)}
+    # Each pair's own result (T_i_j of every edge that converged, i < j in scan order), as the pairwise baseline.
+    edges = {}
+    for e in json.load(open(args.poses))["edges"]:
+        if e["converged"]:
+            T = np.array(e["T_i_j"])
+            edges[(e["i"], e["j"])], edges[(e["j"], e["i"])] = T, np.linalg.inv(T)
     print("| benchmark | pairs | registered (RMSE <= 0.2 m) | mean RRE (deg) | mean RTE (m) |\n|---|---|---|---|---|")
     for bench in ("3DMatch", "3DLoMatch"):
         root = f"{args.gt_root}/{bench}/{args.scene}"
         gt, info = read_log(f"{root}/gt.log", 4), read_log(f"{root}/gt.info", 6)
-        ok, rre, rte, n = 0, [], [], 0
-        for (i, j), T_gt in sorted(gt.items()):
-            if i not in by_number or j not in by_number:
-                continue
-            n += 1
-            T = relative(poses, by_number[i], by_number[j])
-            if T is None:
-                continue
-            ok += official_error(T_gt, T, info[(i, j)]) <= 0.04
-            rre.append(rre_deg(T_gt, T))
-            rte.append(float(np.linalg.norm(T_gt[:3, 3] - T[:3, 3])))
-        mean = lambda v: f"{sum(v) / len(v):.3f}" if v else "-"
-        print(f"| {bench} | {n} | {ok} | {mean(rre)} | {mean(rte)} |")
+        for source in ("global poses", "pairwise edges"):
+            ok, rre, rte, n = 0, [], [], 0
+            for (i, j), T_gt in sorted(gt.items()):
+                if i not in by_number or j not in by_number:
+                    continue
+                n += 1
+                T = relative(poses, by_number[i], by_number[j]) if source == "global poses" else \
+                    edges.get((index[by_number[i]], index[by_number[j]]))
+                if T is None:
+                    continue
+                ok += official_error(T_gt, T, info[(i, j)]) <= 0.04
+                rre.append(rre_deg(T_gt, T))
+                rte.append(float(np.linalg.norm(T_gt[:3, 3] - T[:3, 3])))
+            mean = lambda v: f"{sum(v) / len(v):.3f}" if v else "-"
+            print(f"| {bench}, {source} | {n} | {ok} | {mean(rre)} | {mean(rte)} |")
 
 
 def eval_bunny(args) -> None:
