@@ -110,7 +110,8 @@ void write_map_png(const std::string& path, const SceneResult& result, const Sce
   Image image(view.width, view.height);
   for (std::size_t k = 0; k < map.points.size(); ++k) {
     const Eigen::Vector2i px = view.pixel(map.points[k]);
-    image.set(px.x(), px.y(), map.colours[k][0], map.colours[k][1], map.colours[k][2]);
+    for (int d = 0; d < 4; ++d)  // 2 x 2 pixels: the voxelised map is sparse at this scale
+      image.set(px.x() + d % 2, px.y() + d / 2, map.colours[k][0], map.colours[k][1], map.colours[k][2]);
   }
   for (const GraphEdge& e : result.edges) {
     const bool drawn = e.status == EdgeStatus::Kept || e.status == EdgeStatus::Inconsistent;
@@ -118,6 +119,11 @@ void write_map_png(const std::string& path, const SceneResult& result, const Sce
     const std::array<std::uint8_t, 3> colour =
         e.status == EdgeStatus::Kept ? std::array<std::uint8_t, 3>{0, 0, 0} : std::array<std::uint8_t, 3>{220, 0, 0};
     draw_line(image, view.pixel(map.scan_centres[e.i]), view.pixel(map.scan_centres[e.j]), colour);
+  }
+  for (std::size_t s = 0; s < map.scan_centres.size(); ++s) {
+    if (result.scans[s].component != 0) continue;
+    const Eigen::Vector2i c = view.pixel(map.scan_centres[s]);
+    for (int d = 0; d < 49; ++d) image.set(c.x() + d % 7 - 3, c.y() + d / 7 - 3, 0, 0, 0);  // the scan's node
   }
   write_png(path, image);
 }
