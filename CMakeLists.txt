@@ -134,7 +134,7 @@ spherenet_add_module(NAME training TARGET spherenet-training
 if(Ceres_FOUND)
   spherenet_add_module(NAME multiway TARGET spherenet-multiway
     SOURCES src/multiway/candidate_pairs.cpp src/multiway/ceres_graph.cpp src/multiway/edge_information.cpp
-            src/multiway/feature_cache.cpp src/multiway/graph_components.cpp src/multiway/pose_graph.cpp
+            src/multiway/feature_cache.cpp src/multiway/graph_components.cpp src/multiway/pair_cache.cpp src/multiway/pose_graph.cpp
             src/multiway/scene_io.cpp src/multiway/scene_map.cpp src/multiway/scene_registrar.cpp
     LINKS spherenet PRIVATE_LINKS Ceres::ceres
     ALLOWED io points features registration util multiway)

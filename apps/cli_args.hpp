@@ -94,6 +94,8 @@ class Parser {
   void write_config_if_requested();
   /// Whether a flag was given on the command line or in the --config file.
   bool given(const std::string& name) const;
+  /// Every flag's current value as a --config file (what --write-config writes).
+  std::string config_text() const;
   /// The --help text (`all`: --help-all, with the expert sections).
   std::string help(bool all = false);
   const std::string& app() const { return app_; }
@@ -112,7 +114,6 @@ class Parser {
   void finish_declarations();
   void apply_values();
   void check_positionals(const std::vector<std::string>& positional);
-  std::string config_text() const;
   std::string missing_value_text(const std::string& what) const;
 
   std::string app_, synopsis_, about_, epilog_;

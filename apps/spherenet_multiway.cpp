@@ -226,23 +226,33 @@ std::vector<GraphEdge> align_stage(const SceneRegistrar& scene, const std::vecto
   for (std::size_t k = 0; k < pairs.size(); ++k) {
     if (!part.contains(k)) continue;
     const auto [i, j] = pairs[k];
-    edges.push_back(scene.align_pair(i, j, features[i], features[j]));
-    progress(count_of(k, pairs.size()) + " " + edge_line(edges.back()));
+    bool cached = false;
+    edges.push_back(scene.align_pair(i, j, features[i], features[j], &cached));
+    progress(count_of(k, pairs.size()) + " " + edge_line(edges.back()) + (cached ? " (cached)" : ""));
   }
   return edges;
 }
 
+// Every pipeline setting as resolved for the run (the scale as a number), as --write-config writes them, less
+// the thread count (results do not depend on it): what the pair cache keys results by.
+std::string pipeline_settings(const RunSetup& setup) {
+  cli::PipelineOptions o;
+  cli::Parser p("spherenet_multiway", "", "");
+  cli::declare_pipeline_flags(p, o);
+  cli::adopt_resolved(setup, o);
+  std::string text;
+  std::istringstream lines(p.config_text());
+  for (std::string line; std::getline(lines, line);)
+    if (line.rfind("threads =", 0) != 0) text += line + "\n";
+  return text;
+}
+
 // What parts of one run share: a merge refuses parts made otherwise.
 std::string run_settings(const SceneRegistrar& scene) {
-  const RegistrarConfig& c = scene.setup().config;
   const PairingConfig& p = scene.config().pairing;
-  std::ostringstream os;
-  os.precision(9);
-  os << describe_settings_text(c) << " R=" << scene.setup().scale.radius << " estimator=" << to_string(c.estimator)
-     << " threshold=" << c.ransac.inlier_threshold << " trust=" << c.trust.inlier_distance
-     << " all_pairs=" << p.all_pairs_max_scans << " sequential=" << p.sequential_window
-     << " loops=" << p.loop_candidates;
-  return os.str();
+  return pipeline_settings(scene.setup()) + "all-pairs = " + std::to_string(p.all_pairs_max_scans) +
+         "\nsequential = " + std::to_string(p.sequential_window) +
+         "\nloop-candidates = " + std::to_string(p.loop_candidates) + "\n";
 }
 
 EdgeFile edge_file_of(const std::vector<ScanInput>& scans, const SceneRegistrar& scene, std::size_t pairs_total,
@@ -383,7 +393,9 @@ int run(int argc, char** argv, const mpi::World& world) {
   if (world.rank == 0) prepare_out_dir(part_dir);
   const Progress progress{o.quiet, world};
   const std::vector<ScanInput> scans = read_scans(scan_paths(o));
-  const SceneRegistrar scene(options, o.multiway, scans[0].points, scans[1].points);
+  RunSetup setup = prepare_run(options, scans[0].points, scans[1].points);
+  o.multiway.pair_settings = pipeline_settings(setup);
+  const SceneRegistrar scene(std::move(setup), o.multiway);
   if (o.describe_only) {
     for (std::size_t s = 0; s < scans.size(); ++s)
       if (part.contains(s))

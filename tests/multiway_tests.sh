@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # SPDX-License-Identifier: BSD-3-Clause
 # spherenet_multiway end to end on a synthetic scene (4 fragments) plus an intruder scan from another scene:
-# the outputs and their layouts, the intruder left unregistered, the cache (a re-run describes nothing, a
-# damaged cache file is described again), mpirun -np 2 and --shard parts + --merge giving byte for byte the
+# the outputs and their layouts, the intruder left unregistered, the cache (a re-run computes nothing, a
+# damaged cache file is made again, an added scan costs only its own work), mpirun -np 2 and --shard parts + --merge giving byte for byte the
 # files of one process, and bad input as exit-2 errors.
 # usage: multiway_tests.sh BIN_DIR
 set -u
@@ -64,15 +64,26 @@ assert e["transformation"][3] == 0 and e["transformation"][15] == 1  # column-ma
 check "map.ply header" grep -qa 'property uchar red' "$tmp/one/map.ply"
 check "map.png" [ "$(head -c 4 "$tmp/one/map.png" | tail -c 3)" = "PNG" ]
 
-# --- the cache: a re-run describes nothing; a damaged file is described again; same outputs
+# --- the cache: a re-run describes and registers nothing (5 scans, 10 pairs); a damaged file is made again;
+# a scan added to a cached scene costs its describe and its pairs only; the outputs stay the same
+cached() { grep -c '(cached)' "$tmp/log"; }
 run "cached re-run" "$mw" --list "$tmp/list.txt" --out "$tmp/again" "${flags[@]}" --cache "$tmp/cache"
-check "all cached" [ "$(grep -c '(cached)' "$tmp/log")" -eq 5 ]
+check "all cached" [ "$(cached)" -eq 15 ]
 same_outputs "cached re-run" "$tmp/one" "$tmp/again"
-first=$(ls "$tmp/cache" | head -1)
-head -c 1000 "$tmp/cache/$first" >"$tmp/cut" && mv "$tmp/cut" "$tmp/cache/$first"
-run "damaged cache" "$mw" --list "$tmp/list.txt" --out "$tmp/damaged" "${flags[@]}" --cache "$tmp/cache"
-check "one described again" [ "$(grep -c '(cached)' "$tmp/log")" -eq 4 ]
-same_outputs "damaged cache" "$tmp/one" "$tmp/damaged"
+first=$(ls "$tmp/cache"/*.features | head -1)
+head -c 1000 "$first" >"$tmp/cut" && mv "$tmp/cut" "$first"
+run "damaged features" "$mw" --list "$tmp/list.txt" --out "$tmp/damaged" "${flags[@]}" --cache "$tmp/cache"
+check "one scan described again, its pairs still cached" [ "$(cached)" -eq 14 ]
+same_outputs "damaged features" "$tmp/one" "$tmp/damaged"
+pair=$(ls "$tmp/cache/pairs"/*.json | head -1)
+echo '{"scans": [' >"$pair"
+run "damaged pair" "$mw" --list "$tmp/list.txt" --out "$tmp/damaged2" "${flags[@]}" --cache "$tmp/cache"
+check "one pair registered again" [ "$(cached)" -eq 14 ]
+same_outputs "damaged pair" "$tmp/one" "$tmp/damaged2"
+run "scene alone" "$mw" "$scene" --out "$tmp/alone" "${flags[@]}" --cache "$tmp/cache2" --max-rotation 5
+run "one scan added" "$mw" --list "$tmp/list.txt" --out "$tmp/added" "${flags[@]}" --cache "$tmp/cache2"
+check "only the new scan and its pairs computed" [ "$(cached)" -eq 10 ]
+same_outputs "one scan added" "$tmp/one" "$tmp/added"
 
 # --- mpirun -np 2 (other thread count) equals one process
 if command -v mpirun >/dev/null && ldd "$mw" | grep -q libmpi; then

@@ -9,6 +9,7 @@
 #include <spherenet/multiway/edge_information.hpp>
 #include <spherenet/multiway/feature_cache.hpp>
 #include <spherenet/multiway/graph_components.hpp>
+#include <spherenet/multiway/pair_cache.hpp>
 #include <spherenet/multiway/pose_graph.hpp>
 #include <spherenet/multiway/scene_io.hpp>
 #include <spherenet/multiway/scene_registrar.hpp>
@@ -205,6 +206,27 @@ TEST(FeatureCache, RoundTripsExactlyAndIgnoresDamagedFiles) {
   bytes[bytes.size() / 2] ^= 0x40;
   std::ofstream(cache.path_of(key), std::ios::binary) << bytes;
   EXPECT_FALSE(cache.load(key));
+  fs::remove_all(dir);
+}
+
+TEST(PairCache, HitsOnlyForTheSameFeaturesAndSettings) {
+  const fs::path dir = test::temp_dir("multiway", "pairs");
+  std::mt19937_64 rng(7007);
+  const std::vector<Eigen::Matrix4d> T = trajectory(2, rng);
+  ScanFeatures a, b;
+  a.features.descriptors = DescriptorMatrix::Random(3, 4);
+  b.features.descriptors = DescriptorMatrix::Random(3, 4);
+  const PairCache cache(dir.string(), "settings A");
+  EXPECT_FALSE(cache.load(0, 1, a, b));
+  cache.store(true_edge(0, 1, T, rng), a, b);
+  const auto hit = cache.load(4, 7, a, b);  // the same scans, elsewhere in another scene's order
+  ASSERT_TRUE(hit);
+  EXPECT_EQ(hit->i, 4);
+  EXPECT_EQ(hit->j, 7);
+  EXPECT_FALSE(cache.load(0, 1, b, a));
+  EXPECT_FALSE(PairCache(dir.string(), "settings B").load(0, 1, a, b));
+  b.features.descriptors(0, 0) += 1.f;
+  EXPECT_FALSE(cache.load(0, 1, a, b));
   fs::remove_all(dir);
 }
 

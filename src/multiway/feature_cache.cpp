@@ -15,12 +15,6 @@ namespace spherenet {
 namespace {
 
 constexpr char kMagic[8] = {'S', 'N', 'F', 'C', 'A', 'C', 'H', '1'};
-constexpr std::uint64_t kFnvOffset = 1469598103934665603ULL, kFnvPrime = 1099511628211ULL;
-
-std::uint64_t fnv1a(const char* data, std::size_t size, std::uint64_t h = kFnvOffset) {
-  for (std::size_t k = 0; k < size; ++k) h = (h ^ static_cast<unsigned char>(data[k])) * kFnvPrime;
-  return h;
-}
 
 // The model file's identity without reading it: path, size and modification time.
 std::string model_identity(const std::string& path) {
@@ -85,7 +79,7 @@ std::string encode_record(const std::string& key, const ScanFeatures& s) {
   put(out, static_cast<std::uint64_t>(s.features.descriptors.cols()));
   put_floats(out, s.features.descriptors.data(), static_cast<std::size_t>(s.features.descriptors.size()));
   put_points(out, s.features.surface);
-  put(out, fnv1a(out.data(), out.size()));  // a checksum of everything before it
+  put(out, fnv1a_64(out.data(), out.size()));  // a checksum of everything before it
   return out;
 }
 
@@ -93,7 +87,7 @@ bool decode_record(const std::string& bytes, const std::string& key, ScanFeature
   if (bytes.size() < sizeof(kMagic) + 8 || bytes.compare(0, sizeof(kMagic), kMagic, sizeof(kMagic)) != 0) return false;
   std::uint64_t checksum = 0;
   std::copy_n(bytes.data() + bytes.size() - 8, 8, reinterpret_cast<char*>(&checksum));
-  if (checksum != fnv1a(bytes.data(), bytes.size() - 8)) return false;
+  if (checksum != fnv1a_64(bytes.data(), bytes.size() - 8)) return false;
   const std::string body = bytes.substr(sizeof(kMagic), bytes.size() - sizeof(kMagic) - 8);
   Reader in(body);
   std::uint64_t key_size = 0, rows = 0, cols = 0;
@@ -114,6 +108,12 @@ bool decode_record(const std::string& bytes, const std::string& key, ScanFeature
 
 }  // namespace
 
+std::uint64_t fnv1a_64(const void* data, std::size_t size, std::uint64_t h) {
+  const auto* bytes = static_cast<const unsigned char*>(data);
+  for (std::size_t k = 0; k < size; ++k) h = (h ^ bytes[k]) * 1099511628211ULL;
+  return h;
+}
+
 std::string encode_scan_features(const std::string& key, const ScanFeatures& features) {
   return encode_record(key, features);
 }
@@ -127,11 +127,11 @@ std::optional<ScanFeatures> decode_scan_features(const std::string& bytes, const
 std::uint64_t file_content_hash(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(path + ": cannot read");
-  std::uint64_t h = kFnvOffset;
+  std::uint64_t h = fnv1a_64(nullptr, 0);
   std::vector<char> buffer(1 << 20);
   while (in) {
     in.read(buffer.data(), static_cast<std::streamsize>(buffer.size()));
-    h = fnv1a(buffer.data(), static_cast<std::size_t>(in.gcount()), h);
+    h = fnv1a_64(buffer.data(), static_cast<std::size_t>(in.gcount()), h);
   }
   return h;
 }
@@ -162,7 +162,7 @@ std::string FeatureCache::key(std::uint64_t content_hash, const RegistrarConfig&
   const std::string settings = describe_settings_text(config);
   char text[40];
   std::snprintf(text, sizeof(text), "%016llx-%016llx", static_cast<unsigned long long>(content_hash),
-                static_cast<unsigned long long>(fnv1a(settings.data(), settings.size())));
+                static_cast<unsigned long long>(fnv1a_64(settings.data(), settings.size())));
   return text;
 }
 

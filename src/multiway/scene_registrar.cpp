@@ -8,13 +8,6 @@
 namespace spherenet {
 namespace {
 
-std::uint64_t points_hash(const PointsD& points) {
-  std::uint64_t h = 1469598103934665603ULL;
-  const auto* bytes = reinterpret_cast<const unsigned char*>(points.data());
-  for (std::size_t k = 0; k < points.size() * sizeof(Eigen::Vector3d); ++k) h = (h ^ bytes[k]) * 1099511628211ULL;
-  return h;
-}
-
 // The target points (scan i's frame) of the correspondences within `distance` of the local estimate.
 PointsD inlier_points(const RegistrationResult& r, const ScanFeatures& scan_i, const ScanFeatures& scan_j,
                       const Eigen::Matrix4d& T_local, double distance) {
@@ -33,9 +26,14 @@ PointsD inlier_points(const RegistrationResult& r, const ScanFeatures& scan_i, c
 
 SceneRegistrar::SceneRegistrar(const RegistrationOptions& options, MultiwayConfig config, const PointsD& first,
                                const PointsD& second)
-    : config_(std::move(config)), setup_(prepare_run(options, first, second)) {
+    : SceneRegistrar(prepare_run(options, first, second), std::move(config)) {}
+
+SceneRegistrar::SceneRegistrar(RunSetup setup, MultiwayConfig config)
+    : config_(std::move(config)), setup_(std::move(setup)) {
   registrar_ = std::make_unique<Registrar>(setup_.config, setup_.model);
   if (!config_.cache_dir.empty()) cache_ = std::make_unique<FeatureCache>(config_.cache_dir);
+  if (cache_ && !config_.pair_settings.empty())
+    pair_cache_ = std::make_unique<PairCache>(config_.cache_dir, config_.pair_settings);
 }
 
 SceneRegistrar::~SceneRegistrar() = default;
@@ -43,7 +41,10 @@ SceneRegistrar::~SceneRegistrar() = default;
 std::string SceneRegistrar::cache_key(const ScanInput& scan) const {
   RegistrarConfig c = setup_.config;
   if (registrar_->model()) c.model_path = registrar_->model()->path();  // the file actually loaded
-  return FeatureCache::key(scan.content_hash ? scan.content_hash : points_hash(scan.points), c);
+  return FeatureCache::key(scan.content_hash
+                               ? scan.content_hash
+                               : fnv1a_64(scan.points.data(), scan.points.size() * sizeof(Eigen::Vector3d)),
+                           c);
 }
 
 bool SceneRegistrar::cached(const ScanInput& scan) const { return cache_ && cache_->load(cache_key(scan)); }
@@ -69,7 +70,17 @@ std::vector<std::pair<int, int>> SceneRegistrar::pairs(const std::vector<ScanFea
   return candidate_pairs(globals, config_.pairing);
 }
 
-GraphEdge SceneRegistrar::align_pair(int i, int j, const ScanFeatures& scan_i, const ScanFeatures& scan_j) const {
+GraphEdge SceneRegistrar::align_pair(int i, int j, const ScanFeatures& scan_i, const ScanFeatures& scan_j,
+                                     bool* cached) const {
+  std::optional<GraphEdge> hit = pair_cache_ ? pair_cache_->load(i, j, scan_i, scan_j) : std::nullopt;
+  if (cached) *cached = hit.has_value();
+  if (hit) return *hit;
+  GraphEdge e = register_pair(i, j, scan_i, scan_j);
+  if (pair_cache_) pair_cache_->store(e, scan_i, scan_j);
+  return e;
+}
+
+GraphEdge SceneRegistrar::register_pair(int i, int j, const ScanFeatures& scan_i, const ScanFeatures& scan_j) const {
   const RegistrationResult r = registrar_->align(scan_j.features, scan_i.features);  // j onto i
   GraphEdge e;
   e.i = i;
@@ -123,10 +134,12 @@ SceneResult SceneRegistrar::register_scans(const std::vector<ScanInput>& scans, 
   std::vector<GraphEdge> edges;
   for (std::size_t k = 0; k < pair_list.size(); ++k) {
     const auto [i, j] = pair_list[k];
-    edges.push_back(align_pair(i, j, features[i], features[j]));
+    bool cached = false;
+    edges.push_back(align_pair(i, j, features[i], features[j], &cached));
     std::ostringstream line;
     line << "[" << k + 1 << "/" << pair_list.size() << "] pair " << i << "-" << j << ": "
-         << (edges.back().trusted ? "trusted" : "not trusted") << ", confidence " << edges.back().confidence;
+         << (edges.back().trusted ? "trusted" : "not trusted") << ", confidence " << edges.back().confidence
+         << (cached ? " (cached)" : "");
     say(line.str());
   }
   return solve(names, std::move(edges));

@@ -7,6 +7,7 @@
 #include <spherenet/features/describer.hpp>
 #include <spherenet/registration/registrar.hpp>
 
+#include <cstddef>
 #include <cstdint>
 #include <optional>
 #include <string>
@@ -18,6 +19,9 @@ struct ScanFeatures {
   Features features;
   Eigen::Vector3d offset = Eigen::Vector3d::Zero();  ///< original point = offset + keypoint
 };
+
+/// 64-bit FNV-1a of `size` bytes, continuing from `h` (FNV's start value by default): the cache keys' hash.
+std::uint64_t fnv1a_64(const void* data, std::size_t size, std::uint64_t h = 1469598103934665603ULL);
 
 /// 64-bit FNV-1a of the bytes of a file (InputError if it cannot be read).
 std::uint64_t file_content_hash(const std::string& path);

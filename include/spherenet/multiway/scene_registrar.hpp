@@ -6,6 +6,7 @@
 // The stages are public so that an app can spread describe and align over processes and join them again.
 #include <spherenet/multiway/candidate_pairs.hpp>
 #include <spherenet/multiway/feature_cache.hpp>
+#include <spherenet/multiway/pair_cache.hpp>
 #include <spherenet/multiway/pose_graph.hpp>
 #include <spherenet/registration/registrar.hpp>
 #include <spherenet/registration/setup.hpp>
@@ -23,6 +24,10 @@ struct MultiwayConfig {
   PairingConfig pairing;
   PoseGraphConfig graph;
   std::string cache_dir;  ///< describe results kept here (feature_cache.hpp); empty: none
+  /// With cache_dir: a text naming every setting the pairwise results depend on (spherenet_multiway writes
+  /// its resolved pipeline flags); pair results are then cached under it too (pair_cache.hpp). Empty: only
+  /// the descriptors are cached, since the library cannot tell which of its settings a caller varies.
+  std::string pair_settings;
 };
 
 /// One scan: a name for the outputs, its points in double, and the identity of its content for the cache
@@ -59,6 +64,8 @@ class SceneRegistrar {
   /// scale, model) and shares them, and one Registrar, for every pair of the scene.
   SceneRegistrar(const RegistrationOptions& options, MultiwayConfig config, const PointsD& first,
                  const PointsD& second);
+  /// With the pairwise settings resolved beforehand (prepare_run), e.g. to name them in config.pair_settings.
+  SceneRegistrar(RunSetup setup, MultiwayConfig config);
   ~SceneRegistrar();
   SceneRegistrar(const SceneRegistrar&) = delete;
   SceneRegistrar& operator=(const SceneRegistrar&) = delete;
@@ -72,8 +79,10 @@ class SceneRegistrar {
   bool cached(const ScanInput& scan) const;
   /// The pairs to register (candidate_pairs over the scans' global descriptors).
   std::vector<std::pair<int, int>> pairs(const std::vector<ScanFeatures>& scans) const;
-  /// Registers scan j onto scan i: the edge with its verdict and information matrix.
-  GraphEdge align_pair(int i, int j, const ScanFeatures& scan_i, const ScanFeatures& scan_j) const;
+  /// Registers scan j onto scan i: the edge with its verdict and information matrix, from the pair cache when
+  /// it has it (`cached` says whether it did).
+  GraphEdge align_pair(int i, int j, const ScanFeatures& scan_i, const ScanFeatures& scan_j,
+                       bool* cached = nullptr) const;
   /// The pose graph over `edges` and the poses of `names.size()` scans.
   SceneResult solve(const std::vector<std::string>& names, std::vector<GraphEdge> edges) const;
 
@@ -82,11 +91,13 @@ class SceneRegistrar {
 
  private:
   std::string cache_key(const ScanInput& scan) const;
+  GraphEdge register_pair(int i, int j, const ScanFeatures& scan_i, const ScanFeatures& scan_j) const;
 
   MultiwayConfig config_;
   RunSetup setup_;
   std::unique_ptr<Registrar> registrar_;
   std::unique_ptr<FeatureCache> cache_;
+  std::unique_ptr<PairCache> pair_cache_;
 };
 
 }  // namespace spherenet
