@@ -369,8 +369,10 @@ JobPart shard_part(const Options& o) {
   return {s.index, s.count};
 }
 
-void check_modes(const cli::Parser& p, const Options& o) {
+void check_modes(const cli::Parser& p, const Options& o, const mpi::World& world) {
   if (o.out.empty()) throw InputError("--out DIR is required");
+  if (world.size > 1 && (p.given("--shard") || o.merge))
+    throw InputError("--shard and --merge are for job arrays; under mpirun the ranks share the work by themselves");
   if (o.merge && p.given("--shard"))
     throw InputError("--merge and --shard exclude each other (merge after all parts ran)");
   if (o.describe_only && (!p.given("--shard") || o.multiway.cache_dir.empty()))
@@ -386,7 +388,7 @@ int run(int argc, char** argv, const mpi::World& world) {
                      "pose graph over the trusted pairs; scans no trusted pair joins stay unregistered.");
   declare(parser, o);
   if (!parser.parse(argc, argv, std::cout)) return 0;
-  check_modes(parser, o);
+  check_modes(parser, o, world);
   const RegistrationOptions options = cli::registration_options(parser, o.pipeline);
   const JobPart part = shard_part(o);
   const std::string part_dir = part_folder(o.out, part, "--shard");
