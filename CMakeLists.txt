@@ -208,10 +208,13 @@ if(SPHERENET_BUILD_PYTHON)
 endif()
 
 # ---------------------------------------------------------------- install
-# One export set per component: find_package(spherenet COMPONENTS core eval synth training).
+# One export set per component: find_package(spherenet COMPONENTS core eval synth training multiway).
 set(spherenet_components core)
 if(SPHERENET_BUILD_APPS)
   list(APPEND spherenet_components eval synth training)
+  if(TARGET spherenet-multiway)
+    list(APPEND spherenet_components multiway)  # Ceres is private to the shared library: no dependency to find
+  endif()
 endif()
 foreach(component ${spherenet_components})
   set(target spherenet-${component})
