@@ -34,9 +34,11 @@ World join(int& argc, char**& argv) {
   return w;
 }
 
-void leave() {
-  if (joined) MPI_Finalize();
+void leave(int exit_code) {
+  if (!joined) return;
   joined = false;
+  if (exit_code != 0) MPI_Abort(MPI_COMM_WORLD, exit_code);
+  MPI_Finalize();
 }
 
 std::vector<std::string> all_gather(const std::string& mine) {
@@ -65,7 +67,7 @@ World join(int&, char**&) {
     throw std::runtime_error("started by an MPI launcher, but this build has no MPI (SPHERENET_WITH_MPI=OFF)");
   return {};
 }
-void leave() {}
+void leave(int) {}
 std::vector<std::string> all_gather(const std::string& mine) { return {mine}; }
 #endif
 

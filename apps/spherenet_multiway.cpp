@@ -392,7 +392,7 @@ int run(int argc, char** argv, const mpi::World& world) {
   const RegistrationOptions options = cli::registration_options(parser, o.pipeline);
   const JobPart part = shard_part(o);
   const std::string part_dir = part_folder(o.out, part, "--shard");
-  if (world.rank == 0) prepare_out_dir(part_dir);
+  prepare_out_dir(part_dir);  // on every rank: one that cannot write fails before the exchanges
   const Progress progress{o.quiet, world};
   const std::vector<ScanInput> scans = read_scans(scan_paths(o));
   RunSetup setup = prepare_run(options, scans[0].points, scans[1].points);
@@ -435,6 +435,6 @@ int main(int argc, char** argv) {
     const mpi::World world = mpi::join(argc, argv);
     return run(argc, argv, world);
   });
-  mpi::leave();
+  mpi::leave(code);
   return code;
 }
