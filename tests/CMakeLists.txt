@@ -104,7 +104,8 @@ endif()
 # Job arrays: spherenet_synth / spherenet_patches in parts (--shard K/N) + --merge == one run, byte for byte.
 if(TARGET spherenet_multiway)
   add_test(NAME multiway_tests COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/multiway_tests.sh $<TARGET_FILE_DIR:spherenet_multiway>)
-  set_tests_properties(multiway_tests PROPERTIES TIMEOUT 600 ENVIRONMENT "OMP_NUM_THREADS=2")
+  # SCNN under the sanitizers is several times slower
+  set_tests_properties(multiway_tests PROPERTIES TIMEOUT 1800 ENVIRONMENT "OMP_NUM_THREADS=2")
 endif()
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/shard_tests.sh)
   add_test(NAME shard_tests COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/shard_tests.sh $<TARGET_FILE_DIR:spherenet_synth>)

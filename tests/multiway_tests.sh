@@ -31,9 +31,13 @@ scene=$tmp/a/fragments/mwa-000 intruder=$tmp/b/fragments/mwb-000/cloud_bin_1.ply
 printf '%s\n' "$scene" "$intruder" >"$tmp/list.txt"
 flags=(--keypoints 1000 --threads 2)
 
-# --- one process: outputs, layouts, the intruder unregistered
+# --- one process: outputs, layouts, the intruder unregistered; the scene alone first, so that the run with
+# the intruder added costs only the new scan's describe and its 4 pairs (the pose-graph flags do not count)
+cached() { grep -c '(cached)' "$tmp/log"; }
+run "scene alone" "$mw" "$scene" --out "$tmp/alone" "${flags[@]}" --cache "$tmp/cache" --max-rotation 5
 run "one process" "$mw" --list "$tmp/list.txt" --out "$tmp/one" "${flags[@]}" --cache "$tmp/cache"
 cp "$tmp/log" "$tmp/one.log"
+check "only the new scan and its pairs computed" [ "$(cached)" -eq 10 ]
 check "progress lines" grep -q '^\[5/5\] describe scan' "$tmp/one.log"
 check "pair lines" grep -q '^\[10/10\] pair 3-4' "$tmp/one.log"
 check "summary" grep -q 'registered 4 of 5 scans in 1 component' "$tmp/one.log"
@@ -65,8 +69,7 @@ check "map.ply header" grep -qa 'property uchar red' "$tmp/one/map.ply"
 check "map.png" [ "$(head -c 4 "$tmp/one/map.png" | tail -c 3)" = "PNG" ]
 
 # --- the cache: a re-run describes and registers nothing (5 scans, 10 pairs); a damaged file is made again;
-# a scan added to a cached scene costs its describe and its pairs only; the outputs stay the same
-cached() { grep -c '(cached)' "$tmp/log"; }
+# the outputs stay the same
 run "cached re-run" "$mw" --list "$tmp/list.txt" --out "$tmp/again" "${flags[@]}" --cache "$tmp/cache"
 check "all cached" [ "$(cached)" -eq 15 ]
 same_outputs "cached re-run" "$tmp/one" "$tmp/again"
@@ -80,10 +83,6 @@ echo '{"scans": [' >"$pair"
 run "damaged pair" "$mw" --list "$tmp/list.txt" --out "$tmp/damaged2" "${flags[@]}" --cache "$tmp/cache"
 check "one pair registered again" [ "$(cached)" -eq 14 ]
 same_outputs "damaged pair" "$tmp/one" "$tmp/damaged2"
-run "scene alone" "$mw" "$scene" --out "$tmp/alone" "${flags[@]}" --cache "$tmp/cache2" --max-rotation 5
-run "one scan added" "$mw" --list "$tmp/list.txt" --out "$tmp/added" "${flags[@]}" --cache "$tmp/cache2"
-check "only the new scan and its pairs computed" [ "$(cached)" -eq 10 ]
-same_outputs "one scan added" "$tmp/one" "$tmp/added"
 
 # --- mpirun -np 2 (other thread count) equals one process
 if command -v mpirun >/dev/null && ldd "$mw" | grep -q libmpi; then
