@@ -397,6 +397,8 @@ int run(int argc, char** argv, const mpi::World& world) {
   const std::vector<ScanInput> scans = read_scans(scan_paths(o));
   RunSetup setup = prepare_run(options, scans[0].points, scans[1].points);
   o.multiway.pair_settings = pipeline_settings(setup);
+  cli::adopt_resolved(setup, o.pipeline);  // --write-config writes the run's own settings (R as a number)
+  if (world.rank == 0) parser.write_config_if_requested();
   const SceneRegistrar scene(std::move(setup), o.multiway);
   if (o.describe_only) {
     for (std::size_t s = 0; s < scans.size(); ++s)
