@@ -381,6 +381,17 @@ void check_modes(const cli::Parser& p, const Options& o, const mpi::World& world
     std::cerr << "spherenet_multiway: warning: --icp is ignored (scans are aligned by their features)\n";
 }
 
+// --describe-only: this part's scans into the cache, for the pair parts that follow.
+int describe_share(const SceneRegistrar& scene, const std::vector<ScanInput>& scans, const JobPart& part,
+                   const Progress& progress) {
+  for (std::size_t s = 0; s < scans.size(); ++s) {
+    if (!part.contains(s)) continue;
+    progress(count_of(s, scans.size()) + " describe scan " + scans[s].name);
+    scene.describe(scans[s]);
+  }
+  return 0;
+}
+
 int run(int argc, char** argv, const mpi::World& world) {
   Options o;
   cli::Parser parser("spherenet_multiway", "SCAN... --out DIR [options]",
@@ -392,7 +403,8 @@ int run(int argc, char** argv, const mpi::World& world) {
   const RegistrationOptions options = cli::registration_options(parser, o.pipeline);
   const JobPart part = shard_part(o);
   const std::string part_dir = part_folder(o.out, part, "--shard");
-  prepare_out_dir(part_dir);  // on every rank: one that cannot write fails before the exchanges
+  // On every rank: one that cannot write fails before the exchanges. A describe part writes only the cache.
+  prepare_out_dir(o.describe_only ? o.out : part_dir);
   const Progress progress{o.quiet, world};
   const std::vector<ScanInput> scans = read_scans(scan_paths(o));
   RunSetup setup = prepare_run(options, scans[0].points, scans[1].points);
@@ -400,12 +412,7 @@ int run(int argc, char** argv, const mpi::World& world) {
   cli::adopt_resolved(setup, o.pipeline);  // --write-config writes the run's own settings (R as a number)
   if (world.rank == 0) parser.write_config_if_requested();
   const SceneRegistrar scene(std::move(setup), o.multiway);
-  if (o.describe_only) {
-    for (std::size_t s = 0; s < scans.size(); ++s)
-      if (part.contains(s))
-        progress(count_of(s, scans.size()) + " describe scan " + scans[s].name), scene.describe(scans[s]);
-    return 0;
-  }
+  if (o.describe_only) return describe_share(scene, scans, part, progress);
   std::vector<GraphEdge> edges;
   if (o.merge) {
     edges = merge_parts(o.out, scans, scene);

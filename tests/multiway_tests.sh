@@ -99,6 +99,7 @@ fi
 for k in 0 1; do
   run "describe part $k" "$mw" --list "$tmp/list.txt" --out "$tmp/job" "${flags[@]}" --cache "$tmp/jobcache" --shard $k/2 --describe-only
 done
+check "describe parts make no part folders" [ ! -e "$tmp/job/part-0-of-2" ]
 for k in 1 0; do
   run "pair part $k" "$mw" --list "$tmp/list.txt" --out "$tmp/job" "${flags[@]}" --cache "$tmp/jobcache" --shard $k/2
   check "part $k used the cache" [ "$(grep -c '(cached)' "$tmp/log")" -eq 5 ]
