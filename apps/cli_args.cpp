@@ -166,7 +166,7 @@ std::string joined(const std::vector<T>& values, const std::function<std::string
 
 // CLI11's own error texts, in the style of ours where they name something we can name better.
 std::string parse_error_text(const CLI::ParseError& e, const std::string& config_file) {
-  const std::string what = e.what();
+  std::string what = e.what();  // not const: returned by value below
   const std::string extras = "INI was not able to parse ";
   if (what.rfind(extras, 0) == 0) {
     std::string key = what.substr(extras.size());
