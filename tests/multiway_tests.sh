@@ -87,8 +87,12 @@ same_outputs "damaged pair" "$tmp/one" "$tmp/damaged2"
 # --- mpirun -np 2 (other thread count) equals one process
 if command -v mpirun >/dev/null && ldd "$mw" | grep -q libmpi; then
   export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMPI_MCA_rmaps_base_oversubscribe=1
-  export LSAN_OPTIONS="suppressions=$(cd "$(dirname "$0")" && pwd)/lsan_mpi.supp${LSAN_OPTIONS:+:$LSAN_OPTIONS}"
-  run "mpirun -np 2" mpirun -np 2 "$mw" --list "$tmp/list.txt" --out "$tmp/mpi" --keypoints 1000 --threads 1
+  # Sanitizer builds: Open MPI keeps allocations past MPI_Finalize in components it has unloaded, which
+  # LeakSanitizer reports without a usable stack (no suppression can name them); this run alone goes without
+  # leak checking; the runs above, the same code without MPI, keep it.
+  mpi_env=()
+  if ldd "$mw" | grep -q libasan; then mpi_env=(env "ASAN_OPTIONS=${ASAN_OPTIONS:+$ASAN_OPTIONS:}detect_leaks=0"); fi
+  run "mpirun -np 2" "${mpi_env[@]}" mpirun -np 2 "$mw" --list "$tmp/list.txt" --out "$tmp/mpi" --keypoints 1000 --threads 1
   check "both ranks worked" grep -q '^rank 1: ' "$tmp/log"
   same_outputs "mpirun -np 2" "$tmp/one" "$tmp/mpi"
 else
