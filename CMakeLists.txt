@@ -138,6 +138,16 @@ spherenet_add_module(NAME training TARGET spherenet-training
   SOURCES src/training/patch_pairs.cpp src/training/shard_export.cpp
   LINKS spherenet spherenet-eval PRIVATE_LINKS spherenet_flann_deps OpenMP::OpenMP_CXX
   ALLOWED io points features registration util eval training)
+# multiway: registration of a scene of many scans through a pose graph; the only module that links Ceres.
+if(Ceres_FOUND)
+  spherenet_add_module(NAME multiway TARGET spherenet-multiway
+    SOURCES src/multiway/candidate_pairs.cpp src/multiway/ceres_graph.cpp src/multiway/edge_information.cpp
+            src/multiway/feature_cache.cpp src/multiway/graph_components.cpp src/multiway/pair_cache.cpp src/multiway/pose_graph.cpp
+            src/multiway/scene_io.cpp src/multiway/scene_map.cpp src/multiway/scene_registrar.cpp
+    LINKS spherenet PRIVATE_LINKS Ceres::ceres
+    ALLOWED io points features registration util multiway)
+  set_target_properties(spherenet-multiway PROPERTIES EXPORT_NAME multiway)
+endif()
 set_target_properties(spherenet-eval PROPERTIES EXPORT_NAME eval)
 set_target_properties(spherenet-synth PROPERTIES EXPORT_NAME synth)
 set_target_properties(spherenet-training PROPERTIES EXPORT_NAME training)
@@ -188,6 +198,16 @@ spherenet_add_app(spherenet_register LINKS spherenet)
 spherenet_add_app(spherenet_benchmark LINKS spherenet-eval ALLOWED eval)
 spherenet_add_app(spherenet_synth LINKS spherenet-synth OpenMP::OpenMP_CXX ALLOWED synth)
 spherenet_add_app(spherenet_patches LINKS spherenet-training spherenet-eval ALLOWED eval training)
+# spherenet_multiway: with MPI (C), mpirun shares its stages among processes (apps/multiway_mpi.hpp).
+if(TARGET spherenet-multiway)
+  option(SPHERENET_WITH_MPI "Build spherenet_multiway with MPI (mpirun -np P shares its stages)" ON)
+  spherenet_add_app(spherenet_multiway LINKS spherenet-multiway ALLOWED multiway)
+  target_sources(spherenet_multiway PRIVATE apps/multiway_mpi.cpp)
+  if(SPHERENET_WITH_MPI AND MPI_C_FOUND)
+    target_link_libraries(spherenet_multiway PRIVATE MPI::MPI_C)
+    target_compile_definitions(spherenet_multiway PRIVATE SPHERENET_WITH_MPI=1)
+  endif()
+endif()
 # FLANN: the kd-tree matcher it compares with
 spherenet_add_app(spherenet_microbench LINKS spherenet spherenet_flann_deps OpenMP::OpenMP_CXX)
 endif()
@@ -196,10 +216,13 @@ if(SPHERENET_BUILD_PYTHON)
 endif()
 
 # ---------------------------------------------------------------- install
-# One export set per component: find_package(spherenet COMPONENTS core eval synth training).
+# One export set per component: find_package(spherenet COMPONENTS core eval synth training multiway).
 set(spherenet_components core)
 if(SPHERENET_BUILD_APPS)
   list(APPEND spherenet_components eval synth training)
+  if(TARGET spherenet-multiway)
+    list(APPEND spherenet_components multiway)  # Ceres is private to the shared library: no dependency to find
+  endif()
 endif()
 foreach(component ${spherenet_components})
   set(target spherenet-${component})

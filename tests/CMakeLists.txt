@@ -71,6 +71,10 @@ spherenet_add_test(test_synth spherenet-synth)
 spherenet_add_test(test_synth_outdoor spherenet-synth spherenet-eval)
 spherenet_add_test(test_training_export spherenet-training)
 spherenet_add_test(test_shard_merge spherenet-training)
+if(TARGET spherenet-multiway)
+  spherenet_add_test(test_multiway spherenet-multiway spherenet-eval)
+  add_dependencies(test_multiway spherenet_synth)  # makes its synthetic scene with it
+endif()
 
 # The Python training tools' unit tests (shapes, padding, loss, shards, export round trip), with Debian's
 # python3-torch.
@@ -100,6 +104,11 @@ if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/scnn_plugin_tests.sh AND NOT SPHERENET_SAN
            ${PROJECT_SOURCE_DIR})
 endif()
 # Job arrays: spherenet_synth / spherenet_patches in parts (--shard K/N) + --merge == one run, byte for byte.
+if(TARGET spherenet_multiway)
+  add_test(NAME multiway_tests COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/multiway_tests.sh $<TARGET_FILE_DIR:spherenet_multiway>)
+  # SCNN under the sanitizers is several times slower
+  set_tests_properties(multiway_tests PROPERTIES TIMEOUT 1800 ENVIRONMENT "OMP_NUM_THREADS=2")
+endif()
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/shard_tests.sh)
   add_test(NAME shard_tests COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/shard_tests.sh $<TARGET_FILE_DIR:spherenet_synth>)
   set_tests_properties(shard_tests PROPERTIES TIMEOUT 300)
