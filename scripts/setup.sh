@@ -5,7 +5,8 @@ set -eu
 packages=(build-essential cmake ninja-build ccache clang-14 libclang-rt-14-dev clang-format clang-tidy libpcl-dev libflann-dev
           libeigen3-dev libtorch-dev python3-torch libcli11-dev nlohmann-json3-dev libstb-dev
           python3-numpy python3-venv libgtest-dev libomp-dev zlib1g-dev
-          python3-dev pybind11-dev python3-pytest colcon python3-colcon-cmake python3-colcon-ros)
+          python3-dev pybind11-dev python3-pytest colcon python3-colcon-cmake python3-colcon-ros
+          libceres-dev libopenmpi-dev openmpi-bin)
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

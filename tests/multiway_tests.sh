@@ -95,6 +95,8 @@ if command -v mpirun >/dev/null && ldd "$mw" | grep -q libmpi; then
   run "mpirun -np 2" "${mpi_env[@]}" mpirun -np 2 "$mw" --list "$tmp/list.txt" --out "$tmp/mpi" --keypoints 1000 --threads 1
   check "both ranks worked" grep -q '^rank 1: ' "$tmp/log"
   same_outputs "mpirun -np 2" "$tmp/one" "$tmp/mpi"
+elif [ "${SPHERENET_REQUIRE_DATA:-0}" = 1 ]; then
+  check "MPI in this build and mpirun installed (SPHERENET_REQUIRE_DATA=1)" false
 else
   echo "note: no MPI in this build or no mpirun: the MPI check is skipped"
 fi

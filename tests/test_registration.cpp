@@ -364,7 +364,9 @@ TEST(Registration, KeypointRoundsAddToTheRoundBeforeAndEqualTheRoundsOnPrefixes)
     ASSERT_GE(rounds, 1);
     ASSERT_LE(rounds, 3);
     // Only a trusted result stops the rounds early.
-    if (rounds < 3) EXPECT_TRUE(on_clouds.trusted);
+    if (rounds < 3) {
+      EXPECT_TRUE(on_clouds.trusted);
+    }
     EXPECT_EQ(on_clouds.diagnostics.num_source_keypoints, reg.round_counts()[static_cast<std::size_t>(rounds - 1)]);
   }
 }
