@@ -52,7 +52,8 @@ void declare_grid(cli::Parser& p, Options& o) {
   BenchmarkConfig& c = o.config;
   p.section("what is run");
   p.list("--methods", o.methods, "M,M,...", "methods: fpfh, scnn (the bundled model), scnn:<model.pt>");
-  p.list("--keypoints", c.keypoints, 1, 10000000, "keypoint counts, e.g. 5000,2500,1000,500,250 (each fixed; with --keypoint-rounds the rounds run up to each)");
+  p.list("--keypoints", c.keypoints, 1, 10000000,
+         "keypoint counts, e.g. 5000,2500,1000,500,250 (each fixed; with --keypoint-rounds the rounds run up to each)");
   p.option("--noise", o.noise, "none|1|2|3|4", "3DMatch-noise type");
   // 0 is a clean point of a sweep; type 3's ratio is further limited to 1 (see finish()).
   p.list("--noise-levels", c.noise_levels, cli::between(0.0, 10.0),
