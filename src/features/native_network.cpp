@@ -15,7 +15,9 @@ namespace {
 constexpr char kMagic[] = "SPHNATV1";
 constexpr std::size_t kMagicSize = 8;
 constexpr int kLayerHeaderInts = 16;
-constexpr int kMaxExtent = 1 << 16;
+// Every count, size, kernel, stride, dilation and padding of a record: products of two stay within int, and
+// a layer's weights are bounded by reals() against the record's own size.
+constexpr int kMaxExtent = 1 << 12;
 
 // Sequential little-endian reads of the record, each checked against its end.
 class RecordReader {
@@ -136,8 +138,11 @@ void NativeNetwork::read_layers(const std::string& record, const std::string& pa
     s.phi_out = s.phi_size - phi_span + 1;
     if (s.cin != c || s.r_out < 1 || s.theta_out < 1 || s.phi_out < 1 || l.pad_phi_lo > p || l.pad_phi_hi > p)
       in.fail("has layer " + std::to_string(i + 1) + " that does not fit its input");
-    const int taps = s.kr * s.kt * s.kp;
-    l.weights = pack_weights(in.reals(static_cast<std::size_t>(s.cout) * taps * s.cin), s.cout, taps, s.cin);
+    const std::size_t taps =
+        static_cast<std::size_t>(s.kr) * static_cast<std::size_t>(s.kt) * static_cast<std::size_t>(s.kp);
+    if (taps > static_cast<std::size_t>(kMaxExtent)) in.fail("has an implausibly large kernel");
+    l.weights = pack_weights(in.reals(static_cast<std::size_t>(s.cout) * taps * static_cast<std::size_t>(s.cin)),
+                             s.cout, static_cast<int>(taps), s.cin);
     l.bias = in.reals(static_cast<std::size_t>(s.cout));
     l.vectorised = s.cout % 8 == 0 && native::has_avx2_fma();
     largest_ = std::max(largest_, static_cast<std::size_t>(r) * s.theta_size * s.phi_size * s.cin);
