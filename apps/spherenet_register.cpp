@@ -106,7 +106,8 @@ void print_inputs(const Run& run, const Registrar& registrar) {
   }
   std::cout << "descriptor: " << to_string(c.descriptor);
   if (registrar.model())
-    std::cout << " (" << registrar.model()->info().name << ", " << registrar.model()->path() << ")";
+    std::cout << " (" << registrar.model()->info().name << ", " << registrar.model()->path() << ", "
+              << registrar.model()->engine() << ")";
   std::cout << "\nscale: R = " << std::fixed << std::setprecision(3) << run.setup.scale.radius << " m ("
             << run.setup.scale.reason << "); inlier threshold " << c.ransac.inlier_threshold << " m";
   if (c.descriptor == DescriptorKind::Fpfh)
