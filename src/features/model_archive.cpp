@@ -9,6 +9,7 @@
 #include <cstring>
 #include <fstream>
 #include <sstream>
+#include <utility>
 
 namespace spherenet {
 namespace {
@@ -61,9 +62,13 @@ std::string entry_data(const std::string& zip, std::size_t entry, const std::str
 
 }  // namespace
 
-std::optional<std::string> read_archive_extra(const std::string& path, const std::string& name) {
-  const std::string zip = read_file(path);
-  const std::size_t end = find_end_record(zip, path);
+ModelArchive::ModelArchive(std::string path)
+    : path_(std::move(path)), zip_(read_file(path_)), end_record_(find_end_record(zip_, path_)) {}
+
+std::optional<std::string> ModelArchive::extra(const std::string& name) const {
+  const std::string& zip = zip_;
+  const std::string& path = path_;
+  const std::size_t end = end_record_;
   const std::size_t count = le(zip, end + 10, 2);
   std::size_t at = le(zip, end + 16, 4);
   const std::string suffix = "/extra/" + name;

@@ -37,6 +37,14 @@ std::string to_string(NetworkEngine engine) {
 
 namespace {
 
+ModelInfo model_info_of(const ModelArchive& archive, const std::string& path) {
+  const auto json = archive.extra(kModelMetadataFile);
+  if (!json || json->empty())
+    throw InputError("model file " + path + " has no " + kModelMetadataFile +
+                     " metadata (export it with training/export_model.py)");
+  return parse_model_info(*json, path);
+}
+
 void check_model_path(const std::string& path) {
   std::error_code ec;
   if (!std::filesystem::exists(path, ec)) throw InputError("model file not found: " + path);
@@ -93,7 +101,8 @@ ScnnModel::ScnnModel(const std::string& path, InferenceConfig config, int num_th
     : path_(path), config_(config), impl_(std::make_unique<Impl>()) {
   check_model_path(path);
   if (config_.batch_size <= 0) throw InputError("InferenceConfig.batch_size must be positive");
-  info_ = read_model_info(path);
+  const ModelArchive archive(path);
+  info_ = model_info_of(archive, path);
   impl_->threads = resolve_threads(num_threads);
 #ifdef SPHERENET_WITH_TORCH
   const bool want_native =
@@ -102,7 +111,7 @@ ScnnModel::ScnnModel(const std::string& path, InferenceConfig config, int num_th
   const bool want_native = config_.engine != NetworkEngine::Libtorch;  // bf16 is libtorch's
 #endif
   if (want_native) {
-    if (const auto record = read_archive_extra(path, kNativeRecordFile)) {
+    if (const auto record = archive.extra(kNativeRecordFile)) {
       impl_->native = std::make_unique<NativeNetwork>(*record, path, info_);
       return;
     }
@@ -140,16 +149,12 @@ DescriptorMatrix ScnnModel::describe(const float* grids, int num_patches) const 
 
 bool model_has_native_form(const std::string& path) {
   check_model_path(path);
-  return read_archive_extra(path, kNativeRecordFile).has_value();
+  return ModelArchive(path).extra(kNativeRecordFile).has_value();
 }
 
 ModelInfo read_model_info(const std::string& path) {
   check_model_path(path);
-  const auto json = read_archive_extra(path, kModelMetadataFile);
-  if (!json || json->empty())
-    throw InputError("model file " + path + " has no " + kModelMetadataFile +
-                     " metadata (export it with training/export_model.py)");
-  return parse_model_info(*json, path);
+  return model_info_of(ModelArchive(path), path);
 }
 
 }  // namespace spherenet
