@@ -199,19 +199,32 @@ Features leading(const Features& f, int count) {
   return out;
 }
 
-RegistrationResult Registrar::align_rounds(const Features& source, const Features& target) const {
+RegistrationResult Registrar::run_rounds(const std::function<bool(int, Features&, Features&)>& next, Features& source,
+                                         Features& target) const {
   RegistrationResult r;
-  std::size_t used = 0;
   const std::vector<int> counts = round_counts();
   for (std::size_t i = 0; i < counts.size(); ++i) {
-    const Features s = leading(source, counts[i]), t = leading(target, counts[i]);
-    if (i > 0 && std::max(s.keypoints.size(), t.keypoints.size()) <= used) break;  // nothing new to align
-    used = std::max(s.keypoints.size(), t.keypoints.size());
-    r = align(s, t);
+    if (!next(counts[i], source, target) && i > 0) break;  // every point is a keypoint already
+    r = align(source, target);
     r.diagnostics.keypoint_rounds = static_cast<int>(i) + 1;
     if (r.trusted) break;
   }
   return r;
+}
+
+RegistrationResult Registrar::align_rounds(const Features& source, const Features& target) const {
+  std::size_t used = 0;
+  Features s, t;
+  return run_rounds(
+      [&](int count, Features& s_round, Features& t_round) {
+        s_round = leading(source, count);
+        t_round = leading(target, count);
+        const std::size_t n = std::max(s_round.keypoints.size(), t_round.keypoints.size());
+        const bool grew = n > used;
+        used = n;
+        return grew;
+      },
+      s, t);
 }
 
 Features Registrar::describe_at(const Points& cloud, Points keypoints, std::uint64_t stream) const {
@@ -294,16 +307,13 @@ RegistrationResult Registrar::align_clouds(const Points& source, const Eigen::Ve
   tgt.viewpoint = target_viewpoint;
   add_verification_surface(source, src);
   add_verification_surface(target, tgt);
-  RegistrationResult r;
-  const std::vector<int> counts = round_counts();
-  for (std::size_t i = 0; i < counts.size(); ++i) {
-    const bool grew_source = grow(source, source_draw, counts[i], src);
-    const bool grew_target = grow(target, target_draw, counts[i], tgt);
-    if (i > 0 && !grew_source && !grew_target) break;  // every point is a keypoint already
-    r = align(src, tgt);
-    r.diagnostics.keypoint_rounds = static_cast<int>(i) + 1;
-    if (r.trusted) break;
-  }
+  RegistrationResult r = run_rounds(
+      [&](int count, Features& s, Features& t) {
+        const bool grew_source = grow(source, source_draw, count, s);
+        const bool grew_target = grow(target, target_draw, count, t);
+        return grew_source || grew_target;
+      },
+      src, tgt);
   r.times.source = src.times;
   r.times.target = tgt.times;
   if (config_.refine_icp && r.converged) {

@@ -21,6 +21,7 @@
 #include <spherenet/types.hpp>
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 #include <utility>
@@ -201,6 +202,10 @@ class Registrar {
   Draw start_draw(const Points& cloud, std::uint64_t stream, Features& f) const;
   /// f grown to the first `count` keypoints of the draw, with their descriptors; whether any were added.
   bool grow(const Points& cloud, const Draw& draw, int count, Features& f) const;
+  /// The keypoint rounds, the one loop of align(clouds) and align_rounds: `next(count, s, t)` makes the
+  /// round's features in s and t and says whether either has keypoints the round before did not.
+  RegistrationResult run_rounds(const std::function<bool(int, Features&, Features&)>& next, Features& source,
+                                Features& target) const;
   /// align(Points, Points) with each cloud's sensor position (Features::viewpoint) in its frame.
   RegistrationResult align_clouds(const Points& source, const Eigen::Vector3f& source_viewpoint, const Points& target,
                                   const Eigen::Vector3f& target_viewpoint) const;
