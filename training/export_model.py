@@ -141,16 +141,7 @@ def model_from_file(path: str):
         raise model_io.InputError(f"{path} is already in inference form {meta['inference_form']}")
     if meta.get("name") not in sm.MODELS:
         raise model_io.InputError(f"{path}: model name {meta.get('name')!r} is not a registry model")
-    state = ts.state_dict()
-    net = sm.build(meta["name"])
-    if any(k.startswith("net.") for k in state):
-        mode = "log1p" if ts.log else ("linear" if ts.mul else "none")
-        model = model_io.InputNorm(net, float(ts.scale), mode)
-        model.spec = net.spec
-    else:
-        model = net
-    model.load_state_dict(state)
-    return model.eval(), meta
+    return model_io.eager_from_state(ts, meta["name"]), meta
 
 
 def read_any_checkpoint(path: str) -> Dict:

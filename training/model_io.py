@@ -70,6 +70,25 @@ class InputNorm(nn.Module):
         return f"{self.mode}(x*{self.scale:.6g})"
 
 
+def input_norm_mode(ts) -> str:
+    """The InputNorm mode of a scripted InputNorm (its `log` / `mul` flags)."""
+    return "log1p" if ts.log else ("linear" if ts.mul else "none")
+
+
+def eager_from_state(ts, name: str) -> nn.Module:
+    """Registry net `name` (inside InputNorm when the scripted file `ts` has the wrapper) with the file's
+    training-form weights, in eval mode."""
+    net = sm.build(name)
+    state = ts.state_dict()
+    if not any(k.startswith("net.") for k in state):
+        net.load_state_dict(state)
+        return net.eval()
+    model = InputNorm(net, float(ts.scale), input_norm_mode(ts))
+    model.spec = net.spec
+    model.load_state_dict(state)
+    return model.eval()
+
+
 def norm_scale(grid: Mapping) -> float:
     """cells per channel / points per patch: the mean cell value of the whole-sphere channel becomes 1."""
     return grid_layout.cells_per_channel(grid) / float(grid["points_per_patch"])

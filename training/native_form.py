@@ -137,8 +137,7 @@ def eager_from_inference_form(ts: torch.jit.ScriptModule, meta: dict) -> nn.Modu
                     getattr(layer.bn, name).copy_(getattr(f.bn, name)[:co])
     if not hasattr(ts, "net"):
         return net
-    mode = "log1p" if ts.log else ("linear" if ts.mul else "none")
-    return model_io.InputNorm(net, float(ts.scale), mode).eval()
+    return model_io.InputNorm(net, float(ts.scale), model_io.input_norm_mode(ts)).eval()
 
 
 def reference_forward(blob: bytes, x: torch.Tensor) -> torch.Tensor:
@@ -177,7 +176,7 @@ def add_record(path: str, out: str) -> float:
     meta = json.loads(extra[model_io.METADATA_FILE])
     if meta.get("name") not in sm.MODELS:
         raise model_io.InputError(f"{path}: model name {meta.get('name')!r} is not a registry model")
-    eager = eager_from_inference_form(ts, meta) if meta.get("inference_form") else _eager_training_form(ts, meta)
+    eager = eager_from_inference_form(ts, meta) if meta.get("inference_form") else model_io.eager_from_state(ts, meta["name"])
     blob = native_blob(eager)
     g = torch.Generator().manual_seed(0)
     x = torch.rand(*model_io.input_shape(meta, 8), generator=g) * 3.0
@@ -188,18 +187,6 @@ def add_record(path: str, out: str) -> float:
         raise model_io.InputError(f"{path}: the native form differs from the file by {diff:.2e}")
     torch.jit.save(ts, out, _extra_files={model_io.METADATA_FILE: extra[model_io.METADATA_FILE], RECORD: blob})
     return diff
-
-
-def _eager_training_form(ts: torch.jit.ScriptModule, meta: dict) -> nn.Module:
-    net = sm.build(meta["name"])
-    state = ts.state_dict()
-    if any(k.startswith("net.") for k in state):
-        mode = "log1p" if ts.log else ("linear" if ts.mul else "none")
-        model = model_io.InputNorm(net, float(ts.scale), mode)
-    else:
-        model = net
-    model.load_state_dict(state)
-    return model.eval()
 
 
 def main(argv=None) -> int:
