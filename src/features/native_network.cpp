@@ -19,6 +19,10 @@ constexpr int kLayerHeaderInts = 16;
 // a layer's weights are bounded by reals() against the record's own size.
 constexpr int kMaxExtent = 1 << 12;
 
+[[noreturn]] void record_error(const std::string& path, const std::string& why) {
+  throw InputError("model file " + path + ": its native form (" + kNativeRecordFile + ") " + why);
+}
+
 // Sequential little-endian reads of the record, each checked against its end.
 class RecordReader {
  public:
@@ -44,9 +48,7 @@ class RecordReader {
     at_ += n;
   }
   bool done() const { return at_ == data_.size(); }
-  [[noreturn]] void fail(const std::string& why) const {
-    throw InputError("model file " + path_ + ": its native form (" + kNativeRecordFile + ") " + why);
-  }
+  [[noreturn]] void fail(const std::string& why) const { record_error(path_, why); }
 
  private:
   void copy(void* out, std::size_t n) {
@@ -93,13 +95,13 @@ struct NativeNetwork::Scratch {
 NativeNetwork::NativeNetwork(const std::string& record, const std::string& path, const ModelInfo& info) {
   read_layers(record, path);
   const VoxelConfig& v = info.spheroid.voxel;
-  RecordReader report(record, path);
   if (channels_ != v.channels() || radial_ != v.radial_bins_out() || theta_ != v.n_theta || phi_ != v.n_phi)
-    report.fail("takes another grid than the metadata's (" + std::to_string(channels_) + " x " +
-                std::to_string(radial_) + " x " + std::to_string(theta_) + " x " + std::to_string(phi_) + ")");
+    record_error(path, "takes another grid than the metadata's (" + std::to_string(channels_) + " x " +
+                           std::to_string(radial_) + " x " + std::to_string(theta_) + " x " + std::to_string(phi_) +
+                           ")");
   if (layers_.back().shape.cout != info.descriptor_dim)
-    report.fail("gives " + std::to_string(layers_.back().shape.cout) + "-d descriptors but the metadata says " +
-                "descriptor_dim " + std::to_string(info.descriptor_dim));
+    record_error(path, "gives " + std::to_string(layers_.back().shape.cout) + "-d descriptors but the metadata says " +
+                           "descriptor_dim " + std::to_string(info.descriptor_dim));
 }
 
 void NativeNetwork::read_layers(const std::string& record, const std::string& path) {
