@@ -93,6 +93,15 @@ printf 'nan nan nan\n' >"$tmp/nan.xyz"
 check "all-NaN cloud" 2 "$reg" "$tmp/nan.xyz" "$ex/cloud_bin_5.ply" --descriptor fpfh
 contains "all-NaN cloud" "non-finite"
 check "bad number" 2 "$reg" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --keypoints many
+# Keypoint rounds: --keypoints alone means exactly that many; rounds must be positive and increasing.
+check "fixed keypoints" 0 "$reg" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --descriptor fpfh --keypoints 1200
+contains "fixed keypoints" "^keypoints: 1200 / 1200   "
+check "rounds with keypoints" 0 "$reg" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --descriptor fpfh --keypoints 1200 \
+  --keypoint-rounds 300 --output "$tmp/rounds.json"
+grep -q '"keypoint_rounds": [12]' "$tmp/rounds.json" && pass=$((pass + 1)) || { fail=$((fail + 1)); echo "FAIL: keypoint_rounds in JSON"; }
+check "rounds not increasing" 2 "$reg" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --keypoint-rounds 300,200
+contains "rounds not increasing" "positive and increasing"
+check "unknown engine" 2 "$reg" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --engine cuda
 check "bad descriptor" 2 "$reg" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --descriptor shot
 echo "not a model" >"$tmp/model.pt"
 check "corrupt model" 2 "$reg" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --model "$tmp/model.pt"

@@ -296,6 +296,9 @@ TEST(ScnnModel, BundledModelsRunNativeAsTheyRunOnLibtorch) {
 TEST(ScnnModel, AutoEngineTakesTheNativeFormWhereThereIsOne) {
   EXPECT_EQ(ScnnModel(fixture("tiny_scnn.pt"), fp32()).engine().rfind("native ", 0), 0u);
   EXPECT_EQ(ScnnModel(fixture("tiny_scnn_torchonly.pt"), fp32()).engine(), "libtorch fp32");
+  EXPECT_TRUE(model_has_native_form(fixture("tiny_scnn.pt")));
+  EXPECT_FALSE(model_has_native_form(fixture("tiny_scnn_torchonly.pt")));
+  EXPECT_THROW(model_has_native_form(fixture("no_such_model.pt")), InputError);
   InferenceConfig bf16 = fp32();
   bf16.bf16 = true;
   EXPECT_EQ(ScnnModel(fixture("tiny_scnn.pt"), bf16).engine(), "libtorch bf16");
