@@ -98,7 +98,8 @@ check "fixed keypoints" 0 "$reg" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --d
 contains "fixed keypoints" "^keypoints: 1200 / 1200   "
 check "rounds with keypoints" 0 "$reg" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --descriptor fpfh --keypoints 1200 \
   --keypoint-rounds 300 --output "$tmp/rounds.json"
-grep -q '"keypoint_rounds": [12]' "$tmp/rounds.json" && pass=$((pass + 1)) || { fail=$((fail + 1)); echo "FAIL: keypoint_rounds in JSON"; }
+cp "$tmp/rounds.json" "$tmp/out"
+contains "keypoint rounds in the JSON" '"keypoint_rounds": [12]'
 check "rounds not increasing" 2 "$reg" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --keypoint-rounds 300,200
 contains "rounds not increasing" "positive and increasing"
 check "unknown engine" 2 "$reg" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --engine cuda

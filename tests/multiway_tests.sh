@@ -12,11 +12,6 @@ tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 # shellcheck source=tests/shell_helpers.sh
 source "$(dirname "$0")/shell_helpers.sh"
-check() {  # check NAME CONDITION...
-  local name=$1
-  shift
-  if "$@"; then ok; else bad "$name"; fi
-}
 same_outputs() {  # same_outputs NAME A B: every output file identical
   local f
   for f in poses.json trajectory.log poses_kitti.txt pose_graph.g2o pose_graph.json map.ply map.png; do

@@ -10,10 +10,8 @@ ex=$source_dir/examples/redkitchen
 register=$build/spherenet_register
 # Library names, not the word: a checkout's own path may contain "torch".
 torch_libs='lib(torch|c10)[^/ ]*[.]so'
-passed=0 failed=0
-check() {  # check NAME COMMAND...: one result line per check
-  if "${@:2}"; then passed=$((passed + 1)); else echo "FAIL: $1"; failed=$((failed + 1)); fi
-}
+# shellcheck source=tests/shell_helpers.sh
+source "$(dirname "$0")/shell_helpers.sh"
 
 no_program_links_torch() {
   local f bad=0
@@ -49,5 +47,5 @@ check "spherenet_register --help maps no libtorch" help_maps_no_torch
 check "an FPFH registration maps no libtorch" fpfh_maps_no_torch
 check "an SCNN registration on the native engine maps no libtorch" native_scnn_maps_no_torch
 check "a missing plugin is exit 2 with a clear message" missing_plugin_is_exit_2
-echo "scnn plugin: $passed passed, $failed failed"
-[ "$failed" -eq 0 ]
+echo "scnn plugin: $pass passed, $fail failed"
+[ "$fail" -eq 0 ]

@@ -3,6 +3,11 @@
 pass=0 fail=0
 ok() { pass=$((pass + 1)); }
 bad() { fail=$((fail + 1)); echo "FAIL: $*"; }
+check() {  # check NAME CONDITION...: passes when the condition (a command) succeeds
+  local name=$1
+  shift
+  if "$@"; then ok; else bad "$name"; fi
+}
 run() {  # run NAME CMD... (must exit 0; output in $tmp/log)
   local name=$1
   shift
