@@ -69,7 +69,7 @@ spherenet_add_module(NAME core TARGET spherenet
     src/registration/icp.cpp src/registration/trust.cpp src/registration/confidence.cpp
     ${PROJECT_BINARY_DIR}/generated/confidence_model.cpp
     src/registration/mac_estimator.cpp src/registration/matcher.cpp
-    src/registration/pose_verifier.cpp src/registration/ransac.cpp
+    src/registration/pose_verifier.cpp src/registration/ransac.cpp src/registration/surface_evidence.cpp
     src/registration/registrar.cpp src/registration/result_json.cpp src/registration/scale.cpp
     src/registration/setup.cpp src/registration/pose_error.cpp
     src/util/json.cpp src/util/npy.cpp src/util/paths.cpp src/util/png.cpp src/util/text.cpp

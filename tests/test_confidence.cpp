@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 #include <pcl/features/pfh_tools.h>
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 #include <string>
@@ -106,12 +107,19 @@ TEST(TrustEvidence, InliersOnOnePlaneAreFlat) {
   EXPECT_EQ(e.rival_inliers, 0);
 }
 
-TrustEvidence evidence(int inliers, double ratio, double spread) {
+// Evidence of `inliers` matches; the surfaces agree (or not: `surfaces_agree` false) as they do for right (wrong)
+// poses of the synthetic fitting pairs.
+TrustEvidence evidence(int inliers, double ratio, double spread, bool surfaces_agree = true) {
   TrustEvidence e;
   e.inliers = inliers;
   e.inlier_ratio = ratio;
   e.spread = spread;
   e.flatness = 0.3;
+  e.free_space_share = surfaces_agree ? 0.01 : 0.2;
+  e.surface.on = surfaces_agree ? 0.6 : 0.1;
+  e.surface.tight = surfaces_agree ? 0.9 : 0.5;
+  e.surface.constraint = surfaces_agree ? 0.05 : 1e-4;
+  e.surface.free_space = surfaces_agree ? 0.01 : 0.2;
   return e;
 }
 
@@ -120,7 +128,7 @@ TEST(Confidence, BundledModelsLoadAndGrowWithTheEvidence) {
     const ConfidenceModel& m = bundled_confidence_model(descriptor);
     EXPECT_GE(m.threshold, 0.5) << descriptor;
     EXPECT_LE(m.threshold, 1.0) << descriptor;
-    const double weak = m.probability(confidence_features(evidence(8, 0.01, 0.02), 0.05f));
+    const double weak = m.probability(confidence_features(evidence(8, 0.01, 0.02, false), 0.05f));
     const double strong = m.probability(confidence_features(evidence(400, 0.3, 0.4), 0.05f));
     EXPECT_LT(weak, m.threshold) << descriptor;
     EXPECT_GE(strong, m.threshold) << descriptor;
@@ -130,13 +138,19 @@ TEST(Confidence, BundledModelsLoadAndGrowWithTheEvidence) {
 }
 
 TEST(Confidence, InliersOnALineOrPlaneAreNeverTrusted) {
-  // The bundled models keep the rule of R / 3 (2 trust distances) whatever the confidence.
+  // The bundled models keep a minimum spread of the inliers whatever the confidence.
+  const auto& names = confidence_feature_names();
+  const int spread_index = static_cast<int>(std::find(names.begin(), names.end(), "log_spread") - names.begin());
   for (const std::string descriptor : {"scnn", "fpfh"}) {
     const ConfidenceModel& m = bundled_confidence_model(descriptor);
-    EXPECT_DOUBLE_EQ(m.min_spread, 2.0) << descriptor;
-    EXPECT_TRUE(m.trusts(1.0, evidence(400, 0.3, 0.11), 0.05f, m.threshold)) << descriptor;
-    EXPECT_FALSE(m.trusts(1.0, evidence(400, 0.3, 0.09), 0.05f, m.threshold)) << descriptor;
-    EXPECT_FALSE(m.trusts(m.threshold - 1e-9, evidence(400, 0.3, 0.4), 0.05f, m.threshold)) << descriptor;
+    double minimum = -1.0;
+    for (const auto& [index, value] : m.minimums)
+      if (index == spread_index) minimum = (std::exp(value) - 1e-3) * 0.05;  // in metres at a 5 cm trust distance
+    ASSERT_GT(minimum, 0.0) << descriptor;
+    const auto features = [](double spread) { return confidence_features(evidence(400, 0.3, spread), 0.05f); };
+    EXPECT_TRUE(m.trusts(1.0, features(1.1 * minimum), m.threshold)) << descriptor;
+    EXPECT_FALSE(m.trusts(1.0, features(0.9 * minimum), m.threshold)) << descriptor;
+    EXPECT_FALSE(m.trusts(m.threshold - 1e-9, features(0.4), m.threshold)) << descriptor;
   }
 }
 
@@ -149,27 +163,32 @@ TEST(Confidence, FeaturesAreFreeOfScale) {
 }
 
 TEST(Confidence, ModelTextIsChecked) {
-  const std::string features =
-      R"("features": ["log_inliers", "log_inlier_ratio", "log_spread", "flatness", "rival_share",
-                      "free_space_share", "free_space_scored"])";
-  const std::string seven = "[0, 0, 0, 0, 0, 0, 0]", ones = "[1, 1, 1, 1, 1, 1, 1]";
-  const std::string good = "{" + features + R"(, "fpfh": {"mean": )" + seven + R"(, "scale": )" + ones +
-                           R"(, "weights": )" + seven + R"(, "bias": 0, "threshold": 0.9}})";
+  // A model over two of the features, with a minimum on a third.
+  const std::string good = R"({"features": ["log_inliers", "surface_tight"],
+    "fpfh": {"mean": [0, 0], "scale": [1, 1], "weights": [1, 0], "bias": 0, "threshold": 0.9,
+             "minimums": {"log_spread": 0.5}}})";
   const ConfidenceModel m = parse_confidence_model(good, "fpfh");
-  EXPECT_DOUBLE_EQ(m.probability(ConfidenceFeatures{}), 0.5);
-  EXPECT_DOUBLE_EQ(m.min_spread, 0.0);  // optional in the file
+  ConfidenceFeatures f{};
+  EXPECT_DOUBLE_EQ(m.probability(f), 0.5);
+  f[0] = std::log(3.0);  // log_inliers: z = log 3, p = 3 / 4
+  EXPECT_NEAR(m.probability(f), 0.75, 1e-12);
   EXPECT_DOUBLE_EQ(m.threshold, 0.9);
+  f[2] = 0.49;  // log_spread below its minimum
+  EXPECT_FALSE(m.trusts(1.0, f, 0.9));
+  f[2] = 0.5;
+  EXPECT_TRUE(m.trusts(1.0, f, 0.9));
+  EXPECT_FALSE(m.trusts(0.89, f, 0.9));
   EXPECT_THROW(parse_confidence_model(good, "scnn"), InputError);  // no such descriptor
   EXPECT_THROW(parse_confidence_model("{", "fpfh"), InputError);
-  std::string renamed = good;
-  renamed.replace(renamed.find("flatness"), 8, "flatnesz");
-  EXPECT_THROW(parse_confidence_model(renamed, "fpfh"), InputError);
-  std::string short_mean = good;
-  short_mean.replace(short_mean.find(seven), seven.size(), "[0, 0]");
-  EXPECT_THROW(parse_confidence_model(short_mean, "fpfh"), InputError);
-  std::string zero_scale = good;
-  zero_scale.replace(zero_scale.find(ones), ones.size(), "[1, 1, 0, 1, 1, 1, 1]");
-  EXPECT_THROW(parse_confidence_model(zero_scale, "fpfh"), InputError);
+  const auto broken = [&good](const std::string& from, const std::string& to) {
+    std::string text = good;
+    text.replace(text.find(from), from.size(), to);
+    return text;
+  };
+  EXPECT_THROW(parse_confidence_model(broken("surface_tight", "surface_tite"), "fpfh"), InputError);
+  EXPECT_THROW(parse_confidence_model(broken("\"mean\": [0, 0]", "\"mean\": [0]"), "fpfh"), InputError);
+  EXPECT_THROW(parse_confidence_model(broken("[1, 1]", "[1, 0]"), "fpfh"), InputError);
+  EXPECT_THROW(parse_confidence_model(broken("\"log_spread\"", "\"spread\""), "fpfh"), InputError);
 }
 
 }  // namespace

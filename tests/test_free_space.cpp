@@ -5,6 +5,7 @@
 // correspondences, and skips the test when a cloud's sensor cannot be at its frame origin.
 #include <spherenet/registration/pose_verifier.hpp>
 #include <spherenet/registration/registrar.hpp>
+#include <spherenet/registration/surface_evidence.hpp>
 
 #include <gtest/gtest.h>
 
@@ -229,4 +230,72 @@ TEST(FreeSpace, BadSettingsAreErrors) {
     rc.free_space = c;
     EXPECT_THROW(Registrar{rc}, InputError);
   }
+}
+
+TEST(SurfaceEvidence, ARightPoseIsOnTheSurfaceAndAWrongOneIsNot) {
+  // Two samplings of the room, the source seen from a sensor T_true away, both voxelised at the trust distance.
+  const Eigen::Matrix4d T_true = yaw_motion(20.0, {0.3, -0.2, 0.05});
+  const Points target = evidence_surface(room(0.02f), kThreshold);
+  Points source;
+  for (const Point& p : room(0.02f, 0.5f)) source.push_back(transform_point(T_true.inverse(), p));
+  source = evidence_surface(source, kThreshold);
+  const Eigen::Vector3f origin = Eigen::Vector3f::Zero();
+  const SurfaceEvidence right = surface_evidence(source, origin, target, origin, T_true, kThreshold);
+  EXPECT_GT(right.on, 0.95);
+  EXPECT_GT(right.tight, 0.95);
+  EXPECT_GT(right.constraint, 0.05);  // six walls hold every direction of motion
+  EXPECT_GE(right.free_space, 0.0);
+  EXPECT_LT(right.free_space, 0.02);
+  // Off by 2.5 trust distances along x: the side walls stay on, the end walls are near but not on.
+  const Eigen::Matrix4d shifted = yaw_motion(0.0, {2.5 * kThreshold, 0, 0}) * T_true;
+  const SurfaceEvidence off = surface_evidence(source, origin, target, origin, shifted, kThreshold);
+  EXPECT_LT(off.tight, right.tight - 0.05);
+  // Turned 90 deg: the long walls cross the room, into space the target's sensor saw through.
+  const SurfaceEvidence turned =
+      surface_evidence(source, origin, target, origin, yaw_motion(90.0, {0, 0, 0}) * T_true, kThreshold);
+  EXPECT_LT(turned.on, 0.6);
+  EXPECT_GT(turned.free_space, 0.2);
+  // No surfaces: nothing scored; a sensor that cannot be at its origin: no free space.
+  const SurfaceEvidence none = surface_evidence({}, origin, target, origin, T_true, kThreshold);
+  EXPECT_EQ(none.on, -1.0);
+  EXPECT_EQ(none.tight, -1.0);
+  EXPECT_EQ(none.free_space, -1.0);
+  const SurfaceEvidence far =
+      surface_evidence(source, origin, target, Eigen::Vector3f(1000.f, 0.f, 0.f), T_true, kThreshold);
+  EXPECT_GT(far.on, 0.95);
+  EXPECT_EQ(far.free_space, -1.0);
+}
+
+TEST(SurfaceEvidence, OnePlaneDoesNotHoldThePose) {
+  // A floor laid on a floor is on the surface everywhere, but slides along it and turns about its normal.
+  Points floor;
+  for (float x = -2.f; x <= 2.f; x += 0.02f)
+    for (float y = -2.f; y <= 2.f; y += 0.02f) floor.emplace_back(x, y, -1.f);
+  const Points surface = evidence_surface(floor, kThreshold);
+  const Eigen::Vector3f origin = Eigen::Vector3f::Zero();
+  const SurfaceEvidence e = surface_evidence(surface, origin, surface, origin, Eigen::Matrix4d::Identity(), kThreshold);
+  EXPECT_GT(e.on, 0.95);
+  EXPECT_GE(e.constraint, 0.0);
+  EXPECT_LT(e.constraint, 1e-3);
+}
+
+TEST(SurfaceEvidence, TheRegistrarJudgesOnTheCloudsSurfaces) {
+  // Features without evidence surfaces (as precomputed by hand) are judged without them; describe() adds them.
+  const RoomPair s = room_pair(40, 60, 7);
+  const RegistrationResult bare = Registrar(config(10)).align(s.source, s.target);
+  ASSERT_TRUE(bare.converged);
+  EXPECT_EQ(bare.diagnostics.trust.surface.on, -1.0);
+  RoomPair with = s;
+  const Registrar registrar(config(10));
+  registrar.add_surfaces(room(0.05f, 0.5f), with.target);
+  Points source_cloud;
+  for (const Point& p : room(0.05f)) source_cloud.push_back(transform_point(s.T_true.inverse(), p));
+  registrar.add_surfaces(source_cloud, with.source);
+  EXPECT_FALSE(with.source.evidence_surface.empty());
+  const RegistrationResult r = registrar.align(with.source, with.target);
+  ASSERT_TRUE(r.converged);
+  EXPECT_TRUE(close_to(r.T_target_source, s.T_true));
+  EXPECT_GT(r.diagnostics.trust.surface.on, 0.9);
+  EXPECT_GT(r.diagnostics.trust.surface.tight, 0.9);
+  EXPECT_LT(r.diagnostics.trust.surface.free_space, 0.02);
 }

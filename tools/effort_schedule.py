@@ -26,7 +26,7 @@ def judged(rows, model):
         p = fc.predict(m, fc.features(sub, model["features"]))
         for r, pr in zip(sub, p):
             conf = pr if r["converged"] == "1" else 0.0
-            ok = conf >= m["threshold"] and fc.spread_ok([r], m.get("min_spread", 0.0))[0]
+            ok = conf >= m["threshold"] and fc.minimums_ok([r], m.get("minimums", {}))[0]
             out[(method, r["benchmark"], r["scene"], r["i"], r["j"])] = (bool(ok), r["correct"])
     return out
 

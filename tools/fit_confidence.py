@@ -28,9 +28,6 @@ TARGET_PRECISION = 0.995
 # target still holds on data the model has not seen.
 FIT_PRECISION = 0.998
 L2 = 1e-2
-# Nor is a result trusted whose inliers spread less than this many trust distances (R / 3) in their thinnest
-# direction: collinear or coplanar inliers do not fix a rigid motion (the library applies the same rule).
-MIN_SPREAD = 2.0
 
 
 def read_runs(folders, radius):
@@ -52,23 +49,27 @@ def features(rows, names):
     return np.array([[float(r["cf_" + n]) for n in names] for r in rows], dtype=np.float64)
 
 
-# The library's features, in its order (confidence_feature_names() in src/registration/confidence.cpp; the
-# library refuses a model file with other names). Runs may hold more cf_* columns: they are not used.
-FEATURES = ["log_inliers", "log_inlier_ratio", "log_spread", "flatness", "rival_share", "free_space_share",
-            "free_space_scored"]
-# The direction a feature may move the confidence (+1 up, -1 down, 0 free): more and wider-spread matches,
-# a higher inlier share, less free-space violation and a free-space check that ran can only raise it. An
-# unconstrained fit learns confounded signs (a higher inlier share lowering it, because runs with fewer
-# keypoints have higher shares; an unscored check raising it) that trust weak evidence in configurations it
-# did not see (8 inliers, no rival, no free-space check: 0.98).
-SIGNS = [1, 1, 1, 0, 0, -1, 1]
+# The features the model uses (the library computes these and more: confidence_feature_names() in
+# src/registration/confidence.cpp, each a cf_* column of pairs.csv), and the direction each may move the
+# confidence (+1 up, -1 down, 0 free): more and wider-spread matches, a higher inlier share, a larger lead
+# over the best wrong-if-this-is-right rival, more of the surface on the other and held firmly, less
+# free-space violation and a free-space check that ran can only raise it. An unconstrained fit learns
+# confounded signs (a higher inlier share lowering it, because runs with fewer keypoints have higher shares;
+# an unscored check raising it) that trust weak evidence in configurations it did not see.
+FEATURES = {"log_inliers": 1, "log_inlier_ratio": 1, "log_spread": 1, "flatness": 0, "rival_margin": 1,
+            "free_space_share": -1, "free_space_scored": 1, "surface_on": 1, "surface_tight": 1,
+            "surface_free_space": -1, "surface_free_space_scored": 0, "log_surface_constraint": 1}
+# Nor is a result trusted below these minimums, whatever its confidence (the library applies the same rule):
+# inliers that spread less than 2 trust distances (R / 3) in their thinnest direction, collinear or coplanar,
+# do not fix a rigid motion.
+MINIMUMS = {"log_spread": math.log(2.0 + 1e-3)}
 
 
 def feature_names(rows):
     missing = [n for n in FEATURES if "cf_" + n not in rows[0]]
     if missing:
         sys.exit("the runs lack the features %s (made by an older spherenet_benchmark?)" % missing)
-    return FEATURES
+    return list(FEATURES)
 
 
 def fit_logistic(x, y, signs=None):
@@ -107,9 +108,9 @@ def predict(model, x):
     return 1.0 / (1.0 + np.exp(-(z @ np.array(model["weights"]) + model["bias"])))
 
 
-def spread_ok(rows, min_spread):
-    """Whether each row's inliers spread at least min_spread trust distances (cf_log_spread = log(s + 1e-3))."""
-    return np.array([math.exp(float(r["cf_log_spread"])) - 1e-3 >= min_spread - 1e-9 for r in rows])
+def minimums_ok(rows, minimums):
+    """Whether each row meets every minimum (feature name -> lowest value) of the model."""
+    return np.array([all(float(r["cf_" + n]) >= v - 1e-12 for n, v in minimums.items()) for r in rows], dtype=bool)
 
 
 def choose_threshold(p, y):
@@ -145,7 +146,7 @@ def judge(rows, model, method, as_run):
     m = model[method_key(method)]
     p = predict(m, features(rows, model["features"]))
     p[[r["converged"] != "1" for r in rows]] = 0.0
-    return p, (p >= m["threshold"]) & spread_ok(rows, m.get("min_spread", 0.0))
+    return p, (p >= m["threshold"]) & minimums_ok(rows, m.get("minimums", {}))
 
 
 def table(rows, model, title, as_run=False):
@@ -197,12 +198,12 @@ def fit(rows):
     for key in ("scnn", "fpfh"):
         sub = [r for r in rows if method_key(r["method"]) == key and r["converged"] == "1"]
         x, y = features(sub, names), np.array([r["correct"] for r in sub], dtype=np.float64)
-        m = fit_logistic(x, y, SIGNS)
-        m["min_spread"] = MIN_SPREAD
-        # The threshold keeps the fitting precision with the spread rule and without it (the stricter of the
+        m = fit_logistic(x, y, [FEATURES[n] for n in names])
+        m["minimums"] = MINIMUMS
+        # The threshold keeps the fitting precision with the minimums and without them (the stricter of the
         # two), so that neither part alone is what keeps a wrong result out.
         p, right = predict(m, x), y.astype(bool)
-        m["threshold"] = max(choose_threshold(np.where(spread_ok(sub, MIN_SPREAD), p, 0.0), right),
+        m["threshold"] = max(choose_threshold(np.where(minimums_ok(sub, MINIMUMS), p, 0.0), right),
                              choose_threshold(p, right))
         m["fitted_on"] = "%d converged results, %d correct" % (len(sub), int(y.sum()))
         model[key] = m

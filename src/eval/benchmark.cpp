@@ -167,9 +167,8 @@ class FragmentDescriber {
       }
       if (!file.empty()) write_cache(file, ckey, *entry);
     }
-    // Cloud-level verification needs the fragment's surface, which the descriptor cache does not hold.
-    if (reg_.config().verify.top_k > 0 && entry->features.surface.empty())
-      entry->features.surface = reg_.verification_surface(load_input(f));
+    // The verify stage and the verdict need the fragment's surfaces, which the descriptor cache does not hold.
+    if (entry->features.evidence_surface.empty()) reg_.add_surfaces(load_input(f), entry->features);
     stats.seconds_describe += entry->seconds;  // cache hits report the time it took when computed
     ++stats.fragments_described;
     return *(memory_[key] = std::move(entry));

@@ -14,7 +14,7 @@
 namespace spherenet {
 namespace {
 
-constexpr char kMagic[8] = {'S', 'N', 'F', 'C', 'A', 'C', 'H', '1'};
+constexpr char kMagic[8] = {'S', 'N', 'F', 'C', 'A', 'C', 'H', '2'};
 
 // The model file's identity without reading it: path, size and modification time.
 std::string model_identity(const std::string& path) {
@@ -79,6 +79,7 @@ std::string encode_record(const std::string& key, const ScanFeatures& s) {
   put(out, static_cast<std::uint64_t>(s.features.descriptors.cols()));
   put_floats(out, s.features.descriptors.data(), static_cast<std::size_t>(s.features.descriptors.size()));
   put_points(out, s.features.surface);
+  put_points(out, s.features.evidence_surface);
   put(out, fnv1a_64(out.data(), out.size()));  // a checksum of everything before it
   return out;
 }
@@ -103,7 +104,7 @@ bool decode_record(const std::string& bytes, const std::string& key, ScanFeature
     return false;
   s.features.descriptors.resize(static_cast<Eigen::Index>(rows), static_cast<Eigen::Index>(cols));
   if (!in.get_bytes(s.features.descriptors.data(), rows * cols * sizeof(float))) return false;
-  return get_points(in, s.features.surface) && in.at_end();
+  return get_points(in, s.features.surface) && get_points(in, s.features.evidence_surface) && in.at_end();
 }
 
 }  // namespace
@@ -147,8 +148,9 @@ std::string describe_settings_text(const RegistrarConfig& c) {
   else
     os << " fpfh_voxel=" << c.fpfh.voxel_size << " fpfh_min=" << c.fpfh.surface_min_points
        << " normal=" << c.fpfh.normal_radius_factor << " feature=" << c.fpfh.feature_radius_factor;
-  // The verification surface is stored with the features where the verify stage runs.
-  os << " verify=" << c.verify.top_k << " verify_voxel=" << c.verify.voxel_ratio * c.ransac.inlier_threshold;
+  // The surfaces are stored with the features: the verify stage's where it runs, and the verdict's.
+  os << " verify=" << c.verify.top_k << " verify_voxel=" << c.verify.voxel_ratio * c.ransac.inlier_threshold
+     << " evidence_voxel=" << c.trust.inlier_distance;
   return os.str();
 }
 

@@ -27,6 +27,7 @@ std::uint64_t features_identity(const ScanFeatures& s) {
   for (const Point& p : f.keypoints) h = fnv1a_64(p.data(), 3 * sizeof(float), h);
   h = fnv1a_64(f.descriptors.data(), static_cast<std::size_t>(f.descriptors.size()) * sizeof(float), h);
   for (const Point& p : f.surface) h = fnv1a_64(p.data(), 3 * sizeof(float), h);
+  for (const Point& p : f.evidence_surface) h = fnv1a_64(p.data(), 3 * sizeof(float), h);
   return h;
 }
 

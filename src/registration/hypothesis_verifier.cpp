@@ -57,21 +57,6 @@ Pose adopt(Candidates& c, int k, Pose pose, bool& changed) {
   return pose;
 }
 
-// The free-space test assumes the sensor at `viewpoint`; a viewpoint far from the cloud (beyond twice the
-// keypoints' bounding-box diagonal from their centroid) cannot be its sensor.
-bool plausible_viewpoint(const Points& keypoints, const Eigen::Vector3f& viewpoint) {
-  if (keypoints.empty()) return false;
-  Eigen::Vector3f lo = keypoints.front(), hi = keypoints.front();
-  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-  for (const Point& p : keypoints) {
-    lo = lo.cwiseMin(p);
-    hi = hi.cwiseMax(p);
-    sum += p.cast<double>();
-  }
-  const Eigen::Vector3f centroid = (sum / static_cast<double>(keypoints.size())).cast<float>();
-  return (viewpoint - centroid).norm() <= 2.f * (hi - lo).norm();
-}
-
 }  // namespace
 
 Pose pose_of(const Estimate& e) {

@@ -249,6 +249,19 @@ FreeSpace::Count FreeSpace::count(const Points& points, const Eigen::Matrix4d& T
   return c;
 }
 
+bool plausible_viewpoint(const Points& cloud, const Eigen::Vector3f& viewpoint) {
+  if (cloud.empty()) return false;
+  Eigen::Vector3f lo = cloud.front(), hi = cloud.front();
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  for (const Point& p : cloud) {
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+    sum += p.cast<double>();
+  }
+  const Eigen::Vector3f centroid = (sum / static_cast<double>(cloud.size())).cast<float>();
+  return (viewpoint - centroid).norm() <= 2.f * (hi - lo).norm();
+}
+
 double free_space_share(const FreeSpace& source_space, const FreeSpace& target_space, const Points& source,
                         const Points& target, const Eigen::Matrix4d& T_target_source) {
   const FreeSpace::Count a = target_space.count(source, T_target_source);

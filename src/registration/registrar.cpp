@@ -144,10 +144,10 @@ Points Registrar::verification_surface(const Points& cloud) const {
   return verifier_ ? verifier_->surface(cloud, threshold_) : Points();
 }
 
-void Registrar::add_verification_surface(const Points& cloud, Features& f) const {
-  if (!verifier_) return;
+void Registrar::add_surfaces(const Points& cloud, Features& f) const {
   Stopwatch watch;
-  f.surface = verification_surface(cloud);
+  if (verifier_) f.surface = verification_surface(cloud);
+  f.evidence_surface = evidence_surface(cloud, config_.trust.inlier_distance);
   f.times.downsample += watch.seconds();
 }
 
@@ -176,7 +176,7 @@ Features Registrar::describe(const Points& cloud, std::uint64_t stream) const {
   Features f;
   const Draw draw = start_draw(cloud, stream, f);
   grow(cloud, draw, config_.num_keypoints, f);
-  add_verification_surface(cloud, f);
+  add_surfaces(cloud, f);
   return f;
 }
 
@@ -196,6 +196,7 @@ Features leading(const Features& f, int count) {
   out.descriptors = f.descriptors.topRows(static_cast<Eigen::Index>(n));
   out.viewpoint = f.viewpoint;
   out.surface = f.surface;
+  out.evidence_surface = f.evidence_surface;
   return out;
 }
 
@@ -233,7 +234,7 @@ Features Registrar::describe_at(const Points& cloud, Points keypoints, std::uint
   f.keypoints = std::move(keypoints);
   const Points surface = describer_->surface_for_given_keypoints(cloud);
   describer_->compute(cloud, surface.empty() ? cloud : surface, mix_seed(config_.seed, stream), f, 0);
-  add_verification_surface(cloud, f);
+  add_surfaces(cloud, f);
   return f;
 }
 
@@ -288,11 +289,14 @@ void Registrar::judge(const Features& source, const Features& target, const Esti
   EvidenceContext context;
   for (const PoseCandidate& h : estimate.hypotheses) context.rivals.push_back(h.T);
   context.free_space_share = d.verification.free_space_share;
+  context.surface = surface_evidence(source.evidence_surface, source.viewpoint, target.evidence_surface,
+                                     target.viewpoint, r.T_target_source, config_.trust.inlier_distance);
   d.trust = trust_evidence(source.keypoints, target.keypoints, r.correspondences, r.T_target_source,
                            config_.trust.inlier_distance, context);
-  r.confidence = confidence_->probability(confidence_features(d.trust, config_.trust.inlier_distance));
+  const ConfidenceFeatures features = confidence_features(d.trust, config_.trust.inlier_distance);
+  r.confidence = confidence_->probability(features);
   d.confidence_threshold = trust_threshold();
-  r.trusted = confidence_->trusts(r.confidence, d.trust, config_.trust.inlier_distance, d.confidence_threshold);
+  r.trusted = confidence_->trusts(r.confidence, features, d.confidence_threshold);
 }
 
 RegistrationResult Registrar::align(const Points& source, const Points& target) const {
@@ -305,8 +309,8 @@ RegistrationResult Registrar::align_clouds(const Points& source, const Eigen::Ve
   const Draw source_draw = start_draw(source, 0, src), target_draw = start_draw(target, 1, tgt);
   src.viewpoint = source_viewpoint;
   tgt.viewpoint = target_viewpoint;
-  add_verification_surface(source, src);
-  add_verification_surface(target, tgt);
+  add_surfaces(source, src);
+  add_surfaces(target, tgt);
   RegistrationResult r = run_rounds(
       [&](int count, Features& s, Features& t) {
         const bool grew_source = grow(source, source_draw, count, s);

@@ -47,6 +47,9 @@ std::vector<Eigen::Vector3d> inlier_targets(const Points& source, const Points& 
 // A rival is another pose as the hypothesis pools tell poses apart (5 deg, 0.10 m = 2 trust distances at R = 0.3 m).
 constexpr double kRivalRotationDeg = 5.0;
 constexpr double kRivalTrustDistances = 2.0;
+// A far rival is beyond the tolerance of a right result (15 deg, R = 6 trust distances).
+constexpr double kFarRivalRotationDeg = 15.0;
+constexpr double kFarRivalTrustDistances = 6.0;
 
 }  // namespace
 
@@ -63,8 +66,11 @@ TrustEvidence trust_evidence(const Points& source, const Points& target, const C
     if (same_pose(rival, T, kRivalRotationDeg, kRivalTrustDistances * inlier_distance)) continue;
     const int n = static_cast<int>(inlier_targets(source, target, correspondences, rival, inlier_distance).size());
     e.rival_inliers = std::max(e.rival_inliers, n);
+    if (!same_pose(rival, T, kFarRivalRotationDeg, kFarRivalTrustDistances * inlier_distance))
+      e.far_rival_inliers = std::max(e.far_rival_inliers, n);
   }
   e.free_space_share = context.free_space_share;
+  e.surface = context.surface;
   return e;
 }
 

@@ -33,6 +33,9 @@ struct Features {
   /// recentred (Registrar::align with offsets sets -offset)
   Eigen::Vector3f viewpoint = Eigen::Vector3f::Zero();
   Points surface;  ///< the cloud downsampled for the surface-overlap verification; empty where it does not run
+  /// the cloud voxelised at the trust distance, which the verdict lays the other cloud onto
+  /// (surface_evidence.hpp); empty: the verdict goes without
+  Points evidence_surface;
   FeatureTimes times;
 };
 

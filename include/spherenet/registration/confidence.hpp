@@ -7,11 +7,13 @@
 
 #include <array>
 #include <string>
+#include <utility>
+#include <vector>
 
 namespace spherenet {
 
-/// The model's inputs, each free of the data's scale (distances over the trust distance).
-constexpr int kConfidenceFeatures = 7;
+/// The evidence features a model may use, each free of the data's scale (distances over the trust distance).
+constexpr int kConfidenceFeatures = 14;
 using ConfidenceFeatures = std::array<double, kConfidenceFeatures>;
 /// Their names, as in the model file and the benchmark's pairs.csv (columns "cf_<name>").
 const std::array<std::string, kConfidenceFeatures>& confidence_feature_names();
@@ -19,24 +21,26 @@ const std::array<std::string, kConfidenceFeatures>& confidence_feature_names();
 /// The features of one result's evidence; `inlier_distance` is the trust distance it was counted at.
 ConfidenceFeatures confidence_features(const TrustEvidence& evidence, float inlier_distance);
 
-/// Logistic regression on standardised features: p = 1 / (1 + exp(-(bias + sum_i weights_i (f_i - mean_i) /
-/// scale_i))).
+/// Logistic regression on standardised features, over the model's own choice of them (`used`, indices into
+/// confidence_feature_names()): p = 1 / (1 + exp(-(bias + sum_k weights_k (f[used_k] - mean_k) / scale_k))).
 struct ConfidenceModel {
-  ConfidenceFeatures mean{}, scale{}, weights{};
+  std::vector<int> used;
+  std::vector<double> mean, scale, weights;
   double bias = 0.0;
   /// A result is trusted from this confidence on: the lowest at which the fitting pairs kept at least 99.8%
   /// precision, so that >= 99.5% holds on unseen ones.
   double threshold = 1.0;
-  /// Nor is a result trusted whose inliers spread less than this many trust distances in their thinnest
-  /// direction (2: R / 3): collinear or coplanar inliers do not fix a rigid motion, whatever their number.
-  double min_spread = 0.0;
+  /// Nor is a result trusted where one of these features is below its minimum (index, value), whatever its
+  /// confidence: e.g. inliers that spread less than R / 3 in their thinnest direction (collinear or coplanar
+  /// matches do not fix a rigid motion, whatever their number).
+  std::vector<std::pair<int, double>> minimums;
   double probability(const ConfidenceFeatures& features) const;
-  /// threshold and min_spread applied to a result's confidence and evidence.
-  bool trusts(double confidence, const TrustEvidence& evidence, float inlier_distance, double threshold) const;
+  /// `threshold` (the model's, or the user's) and the minimums applied to a result.
+  bool trusts(double confidence, const ConfidenceFeatures& features, double threshold) const;
 };
 
 /// The model for `descriptor` ("scnn" or "fpfh") in the text of a model file (as tools/fit_confidence.py
-/// writes it); InputError when it is malformed or its features are not confidence_feature_names().
+/// writes it); InputError when it is malformed or names a feature confidence_feature_names() does not have.
 ConfidenceModel parse_confidence_model(const std::string& json_text, const std::string& descriptor);
 
 /// The bundled model (models/confidence.json, built into the library) for "scnn" or "fpfh".

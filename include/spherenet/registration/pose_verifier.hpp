@@ -143,6 +143,10 @@ class FreeSpace {
   std::vector<float> nearest_;
 };
 
+/// Whether `viewpoint` can be the sensor of `cloud`: within twice the cloud's bounding-box diagonal of its
+/// centroid (the free-space test assumes the sensor there).
+bool plausible_viewpoint(const Points& cloud, const Eigen::Vector3f& viewpoint);
+
 /// Violating share of a pose, both ways: the source points T lays into the target sensor's free space plus the
 /// target points T^-1 lays into the source's, over those of both that fall in a bin holding a surface point
 /// (0 when none does).

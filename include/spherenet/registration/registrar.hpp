@@ -157,6 +157,9 @@ class Registrar {
 
   /// The verification surface of a cloud (RegistrarConfig::verify's voxel), as describe() stores it.
   Points verification_surface(const Points& cloud) const;
+  /// Sets f.surface (where the verify stage needs one) and f.evidence_surface of the cloud f describes, as
+  /// describe() does (descriptor caches do not hold them); the time counts as downsampling.
+  void add_surfaces(const Points& cloud, Features& f) const;
 
   /// (a) keypoints + descriptors of one cloud. `stream` separates the random streams of different
   /// clouds under one seed (e.g. 0 for source, 1 for target). Throws InputError for too few points.
@@ -211,8 +214,6 @@ class Registrar {
                                   const Eigen::Vector3f& target_viewpoint) const;
   void check_config() const;
   void build_stages();
-  /// Features::surface for the verify stage, when it needs one (its time counts as downsampling).
-  void add_verification_surface(const Points& cloud, Features& f) const;
   void record_estimate(const Estimate& estimate, const Features& source, const Features& target,
                        RegistrationResult& r) const;
   /// The refit at the trust distance (RegistrarConfig::polish_at_trust_distance); whether it moved the pose.

@@ -3,15 +3,16 @@
 // The verdict and the refit that prepares it. The verdict is judged on the final transform at its own
 // distance, independent of the estimators' inlier threshold: a loose threshold makes an estimator accept
 // anything; it must not make the verdict do so.
+#include <spherenet/registration/surface_evidence.hpp>
 #include <spherenet/types.hpp>
 
 #include <vector>
 
 namespace spherenet {
 
-/// "trusted": converged with a confidence (confidence.hpp) of at least `min_confidence`, and inliers that
-/// spread at least R / 3 in every direction (ConfidenceModel::min_spread). The evidence is counted at
-/// `inlier_distance`, independent of the estimators' threshold.
+/// "trusted": converged with a confidence (confidence.hpp) of at least `min_confidence`, and evidence that meets
+/// the model's minimums (ConfidenceModel::minimums). The evidence is counted at `inlier_distance`, independent
+/// of the estimators' threshold.
 struct TrustRule {
   float inlier_distance = 0.05f;  ///< m; R / 6
   /// < 0: the bundled confidence model's threshold (chosen for >= 99.5% precision, docs/results/confidence.md)
@@ -30,14 +31,19 @@ struct TrustEvidence {
   /// inliers of the best rival: a hypothesis of the estimator that is a different pose (more than 5 deg or two
   /// trust distances away), counted the same way. A close rival is a symmetric or repetitive scene.
   int rival_inliers = 0;
+  /// the same over rivals that would be wrong if this pose is right (15 deg or R = 6 trust distances away): a
+  /// near copy of the pose is no other answer
+  int far_rival_inliers = 0;
   double free_space_share = -1.0;  ///< the verify stage's violating share of the pose; -1: not scored
+  SurfaceEvidence surface;         ///< what the surfaces say (surface_evidence.hpp)
 };
 
 /// What the evidence is judged against besides the mutual matches: the estimator's other hypotheses
-/// (PoseCandidate::T) and the verify stage's free-space share of T.
+/// (PoseCandidate::T), the verify stage's free-space share of T and the surfaces' evidence for T.
 struct EvidenceContext {
   std::vector<Eigen::Matrix4d> rivals;
   double free_space_share = -1.0;
+  SurfaceEvidence surface;
 };
 
 /// The evidence for T over `correspondences` (the mutual matches) of the two keypoint sets.
