@@ -136,7 +136,9 @@ void print_verdict(const Run& run) {
             << " matches within " << std::defaultfloat << run.setup.config.trust.inlier_distance
             << " m = " << std::fixed << std::setprecision(1) << 100.0 * e.inlier_ratio << "%, spread "
             << std::setprecision(3) << e.spread << " m";
-  if (e.rival_inliers > 0) std::cout << ", a rival pose with " << e.rival_inliers;
+  if (e.far_rival_inliers > 0) std::cout << ", another pose with " << e.far_rival_inliers;
+  if (e.surface.on >= 0.0)
+    std::cout << ", " << std::setprecision(0) << 100.0 * e.surface.on << "% of the surface on the other";
   std::cout << std::defaultfloat << ")\n";
   if (run.have_gt)
     std::cout << std::setprecision(3) << "RRE: " << run.error.rre_deg << " deg   RTE: " << run.error.rte_m << " m\n";

@@ -163,14 +163,14 @@ TEST(Confidence, FeaturesAreFreeOfScale) {
 }
 
 TEST(Confidence, ModelTextIsChecked) {
-  // A model over two of the features, with a minimum on a third.
+  // One tree over two features (a split on log_inliers at 1: log-odds -log 3 or +log 3), a minimum on a third.
   const std::string good = R"({"features": ["log_inliers", "surface_tight"],
-    "fpfh": {"mean": [0, 0], "scale": [1, 1], "weights": [1, 0], "bias": 0, "threshold": 0.9,
-             "minimums": {"log_spread": 0.5}}})";
+    "fpfh": {"trees": [[[0, 1.0, 1, 2, 0], [-1, 0, 0, 0, -1.0986122886681098], [-1, 0, 0, 0, 1.0986122886681098]]],
+             "bias": 0, "threshold": 0.9, "minimums": {"log_spread": 0.5}}})";
   const ConfidenceModel m = parse_confidence_model(good, "fpfh");
   ConfidenceFeatures f{};
-  EXPECT_DOUBLE_EQ(m.probability(f), 0.5);
-  f[0] = std::log(3.0);  // log_inliers: z = log 3, p = 3 / 4
+  EXPECT_NEAR(m.probability(f), 0.25, 1e-12);
+  f[0] = 1.5;
   EXPECT_NEAR(m.probability(f), 0.75, 1e-12);
   EXPECT_DOUBLE_EQ(m.threshold, 0.9);
   f[2] = 0.49;  // log_spread below its minimum
@@ -179,6 +179,13 @@ TEST(Confidence, ModelTextIsChecked) {
   EXPECT_TRUE(m.trusts(1.0, f, 0.9));
   EXPECT_FALSE(m.trusts(0.89, f, 0.9));
   EXPECT_THROW(parse_confidence_model(good, "scnn"), InputError);  // no such descriptor
+  // A descriptor's own features replace the file's.
+  const ConfidenceModel own = parse_confidence_model(
+      R"({"features": ["log_inliers"], "scnn": {"features": ["surface_tight"], "trees": [[[-1, 0, 0, 0, 0]]],
+          "bias": 0, "threshold": 0.5}})",
+      "scnn");
+  ASSERT_EQ(own.used.size(), 1u);
+  EXPECT_EQ(confidence_feature_names()[static_cast<std::size_t>(own.used[0])], "surface_tight");
   EXPECT_THROW(parse_confidence_model("{", "fpfh"), InputError);
   const auto broken = [&good](const std::string& from, const std::string& to) {
     std::string text = good;
@@ -186,8 +193,9 @@ TEST(Confidence, ModelTextIsChecked) {
     return text;
   };
   EXPECT_THROW(parse_confidence_model(broken("surface_tight", "surface_tite"), "fpfh"), InputError);
-  EXPECT_THROW(parse_confidence_model(broken("\"mean\": [0, 0]", "\"mean\": [0]"), "fpfh"), InputError);
-  EXPECT_THROW(parse_confidence_model(broken("[1, 1]", "[1, 0]"), "fpfh"), InputError);
+  EXPECT_THROW(parse_confidence_model(broken("[0, 1.0, 1, 2, 0]", "[2, 1.0, 1, 2, 0]"), "fpfh"), InputError);
+  EXPECT_THROW(parse_confidence_model(broken("[0, 1.0, 1, 2, 0]", "[0, 1.0, 0, 2, 0]"), "fpfh"), InputError);
+  EXPECT_THROW(parse_confidence_model(broken("[0, 1.0, 1, 2, 0]", "[0, 1.0, 1, 2]"), "fpfh"), InputError);
   EXPECT_THROW(parse_confidence_model(broken("\"log_spread\"", "\"spread\""), "fpfh"), InputError);
 }
 

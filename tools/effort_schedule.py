@@ -23,7 +23,7 @@ def judged(rows, model):
     for method in {r["method"] for r in rows}:
         sub = [r for r in rows if r["method"] == method]
         m = model[fc.method_key(method)]
-        p = fc.predict(m, fc.features(sub, model["features"]))
+        p = fc.predict(m, fc.features(sub, fc.model_features(model, fc.method_key(method))))
         for r, pr in zip(sub, p):
             conf = pr if r["converged"] == "1" else 0.0
             ok = conf >= m["threshold"] and fc.minimums_ok([r], m.get("minimums", {}))[0]

@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 # SPDX-License-Identifier: BSD-3-Clause
-"""Fits the confidence model (one logistic regression per descriptor) on the cf_* columns of
+"""Fits the confidence model (boosted regression trees per descriptor) on the cf_* columns of
 spherenet_benchmark pairs.csv files from synthetic pairs (tools/confidence_data.sh), writes it as the
 models/confidence.json the library embeds, and reports precision, recall and expected calibration error
 (ECE) of `trusted = confidence >= threshold` on the fitting runs and on checking runs.
@@ -11,7 +11,8 @@ indoors). Pairs of a "negatives" scene have no true transform: every result ther
 usage: fit_confidence.py --fit RUN... [--check RUN...] [--out models/confidence.json]
        fit_confidence.py --model models/confidence.json --check RUN...   (check only)
   fit_confidence.py --as-run --check RUN...   (the runs' own trusted column, e.g. an older verdict)
-  RUN: a folder with pairs.csv; --png FILE: reliability diagram of the checking runs."""
+  RUN: a folder with pairs.csv; --png FILE: reliability diagram of the checking runs; --cross-validate: the
+  leave-one-scene-out check the features and minimums were chosen by."""
 import argparse
 import csv
 import json
@@ -27,7 +28,11 @@ TARGET_PRECISION = 0.995
 # The threshold is set where the fitting runs reach this precision, stricter than the target, so that the
 # target still holds on data the model has not seen.
 FIT_PRECISION = 0.998
-L2 = 1e-2
+# Boosting: this many regression trees of this depth, each step shrunk by the learning rate; the L2 penalty on
+# leaf values and the least hessian weight per leaf keep leaves of a few results from deciding alone (chosen by
+# the leave-one-scene-out cross-validation; deeper trees trusted more wrong results there).
+TREES, DEPTH, LEARNING_RATE = 100, 2, 0.1
+LEAF_L2, MIN_LEAF_WEIGHT = 1.0, 2.0
 
 
 def read_runs(folders, radius):
@@ -56,56 +61,100 @@ def features(rows, names):
 # free-space violation and a free-space check that ran can only raise it. An unconstrained fit learns
 # confounded signs (a higher inlier share lowering it, because runs with fewer keypoints have higher shares;
 # an unscored check raising it) that trust weak evidence in configurations it did not see.
-FEATURES = {"log_inliers": 1, "log_inlier_ratio": 1, "log_spread": 1, "flatness": 0, "rival_margin": 1,
-            "free_space_share": -1, "free_space_scored": 1, "surface_on": 1, "surface_tight": 1,
-            "surface_free_space": -1, "surface_free_space_scored": 0, "log_surface_constraint": 1}
+# The evidence features of each descriptor's model (the library computes these and more:
+# confidence_feature_names() in src/registration/confidence.cpp, each a cf_* column of pairs.csv).
+EVIDENCE = ["log_inliers", "log_inlier_ratio", "log_spread", "flatness", "rival_margin", "free_space_share",
+            "free_space_scored", "surface_on", "surface_tight", "surface_free_space", "surface_free_space_scored",
+            "log_surface_constraint"]
+FEATURES = {"scnn": EVIDENCE, "fpfh": EVIDENCE}
 # Nor is a result trusted below these minimums, whatever its confidence (the library applies the same rule):
 # inliers that spread less than 2 trust distances (R / 3) in their thinnest direction, collinear or coplanar,
-# do not fix a rigid motion.
-MINIMUMS = {"log_spread": math.log(2.0 + 1e-3)}
+# do not fix a rigid motion (R / 6 trusted wrong results and negatives in the cross-validation).
+MINIMUMS = {key: {"log_spread": math.log(2.0 + 1e-3)} for key in ("scnn", "fpfh")}
 
 
-def feature_names(rows):
-    missing = [n for n in FEATURES if "cf_" + n not in rows[0]]
+def feature_names(rows, key):
+    missing = [n for n in FEATURES[key] if "cf_" + n not in rows[0]]
     if missing:
         sys.exit("the runs lack the features %s (made by an older spherenet_benchmark?)" % missing)
-    return list(FEATURES)
+    return FEATURES[key]
 
 
-def fit_logistic(x, y, signs=None):
-    """L2-regularised logistic regression by Newton steps on standardised features. With `signs`, a weight
-    of the wrong sign is fixed at 0 and the rest refit, until every weight agrees (an active-set method)."""
-    mean, scale = x.mean(axis=0), x.std(axis=0)
-    scale[scale < 1e-9] = 1.0
-    z = np.hstack([(x - mean) / scale, np.ones((len(x), 1))])
-    free = np.ones(z.shape[1], dtype=bool)
-    while True:
-        w = np.zeros(z.shape[1])
-        w[free] = newton(z[:, free], y)
-        wrong = [i for i in range(len(w) - 1) if signs is not None and free[i] and w[i] * signs[i] < 0]
-        if not wrong:
-            break
-        free[min(wrong, key=lambda i: w[i] * signs[i])] = False
-    return {"mean": mean.tolist(), "scale": scale.tolist(), "weights": w[:-1].tolist(), "bias": float(w[-1])}
+def model_features(model, key):
+    """The features of a descriptor's model (its own list, else the file's)."""
+    return model[key].get("features", model.get("features"))
 
 
-def newton(z, y):
-    w = np.zeros(z.shape[1])
-    penalty = L2 * np.r_[np.ones(len(w) - 1), 0.0]  # the last column is the bias
-    for _ in range(100):
-        p = 1.0 / (1.0 + np.exp(-z @ w))
-        grad = z.T @ (p - y) + penalty * w
-        hess = (z * (p * (1 - p))[:, None]).T @ z + np.diag(penalty)
-        step = np.linalg.solve(hess, grad)
-        w -= step
-        if np.abs(step).max() < 1e-10:
-            break
-    return w
+def fit_tree(x, g, h, depth):
+    """One regression tree on the loss's gradients g and hessians h (Newton boosting): the split of largest
+    gain at each node, leaves -sum(g) / (sum(h) + LEAF_L2). Returns its nodes [feature, threshold, left,
+    right, value] (feature -1: a leaf), root first, children after their parent."""
+    nodes = []
+
+    def grow(rows, d):
+        k = len(nodes)
+        nodes.append(None)
+        G, H = g[rows].sum(), h[rows].sum()
+        best = split(rows, G, H) if d > 0 else None
+        if best is None:
+            nodes[k] = [-1, 0.0, 0, 0, float(-G / (H + LEAF_L2))]
+            return k
+        j, t = best
+        left = rows[x[rows, j] <= t]
+        right = rows[x[rows, j] > t]
+        nodes[k] = [j, t, grow(left, d - 1), 0, 0.0]
+        nodes[k][3] = grow(right, d - 1)
+        return k
+
+    def split(rows, G, H):
+        best, gain_best = None, 1e-9
+        for j in range(x.shape[1]):
+            order = rows[np.argsort(x[rows, j], kind="stable")]
+            xs, cg, ch = x[order, j], np.cumsum(g[order]), np.cumsum(h[order])
+            ok = np.flatnonzero((xs[:-1] < xs[1:]) & (ch[:-1] >= MIN_LEAF_WEIGHT) & (H - ch[:-1] >= MIN_LEAF_WEIGHT))
+            if not len(ok):
+                continue
+            gl, hl = cg[ok], ch[ok]
+            gain = gl ** 2 / (hl + LEAF_L2) + (G - gl) ** 2 / (H - hl + LEAF_L2) - G ** 2 / (H + LEAF_L2)
+            i = int(np.argmax(gain))
+            if gain[i] > gain_best:
+                gain_best, best = gain[i], (j, float(0.5 * (xs[ok[i]] + xs[ok[i] + 1])))
+        return best
+
+    grow(np.arange(len(g)), depth)
+    return nodes
+
+
+def tree_value(nodes, x):
+    out = np.empty(len(x))
+    for i, row in enumerate(x):
+        k = 0
+        while nodes[k][0] >= 0:
+            k = nodes[k][2] if row[nodes[k][0]] <= nodes[k][1] else nodes[k][3]
+        out[i] = nodes[k][4]
+    return out
+
+
+def fit_boosted(x, y):
+    """Gradient-boosted trees on the logistic loss; each tree's leaves already shrunk by the learning rate."""
+    share = min(max(y.mean(), 1e-3), 1 - 1e-3)
+    bias = math.log(share / (1 - share))
+    z, trees = np.full(len(y), bias), []
+    for _ in range(TREES):
+        p = 1.0 / (1.0 + np.exp(-z))
+        nodes = fit_tree(x, p - y, p * (1 - p), DEPTH)
+        for n in nodes:
+            n[4] *= LEARNING_RATE
+        trees.append(nodes)
+        z += tree_value(nodes, x)
+    return {"trees": trees, "bias": bias}
 
 
 def predict(model, x):
-    z = (x - np.array(model["mean"])) / np.array(model["scale"])
-    return 1.0 / (1.0 + np.exp(-(z @ np.array(model["weights"]) + model["bias"])))
+    z = np.full(len(x), model["bias"])
+    for nodes in model["trees"]:
+        z += tree_value(nodes, x)
+    return 1.0 / (1.0 + np.exp(-z))
 
 
 def minimums_ok(rows, minimums):
@@ -144,7 +193,7 @@ def judge(rows, model, method, as_run):
         trusted = np.array([r["trusted"] == "1" for r in rows])
         return trusted.astype(float), trusted
     m = model[method_key(method)]
-    p = predict(m, features(rows, model["features"]))
+    p = predict(m, features(rows, model_features(model, method_key(method))))
     p[[r["converged"] != "1" for r in rows]] = 0.0
     return p, (p >= m["threshold"]) & minimums_ok(rows, m.get("minimums", {}))
 
@@ -190,24 +239,51 @@ def method_key(method):
 
 
 def fit(rows):
-    names = feature_names(rows)
-    model = {"about": "spherenet confidence model: logistic regression per descriptor over the evidence "
+    model = {"about": "spherenet confidence model: boosted regression trees per descriptor over the evidence "
                       "features (include/spherenet/registration/confidence.hpp), fitted by tools/fit_confidence.py "
                       "on synthetic pairs only",
-             "features": names, "target_precision": TARGET_PRECISION}
+             "target_precision": TARGET_PRECISION}
     for key in ("scnn", "fpfh"):
+        names = feature_names(rows, key)
         sub = [r for r in rows if method_key(r["method"]) == key and r["converged"] == "1"]
         x, y = features(sub, names), np.array([r["correct"] for r in sub], dtype=np.float64)
-        m = fit_logistic(x, y, [FEATURES[n] for n in names])
-        m["minimums"] = MINIMUMS
+        m = {"features": names}
+        m.update(fit_boosted(x, y))
+        m["minimums"] = MINIMUMS[key]
         # The threshold keeps the fitting precision with the minimums and without them (the stricter of the
         # two), so that neither part alone is what keeps a wrong result out.
         p, right = predict(m, x), y.astype(bool)
-        m["threshold"] = max(choose_threshold(np.where(minimums_ok(sub, MINIMUMS), p, 0.0), right),
+        m["threshold"] = max(choose_threshold(np.where(minimums_ok(sub, MINIMUMS[key]), p, 0.0), right),
                              choose_threshold(p, right))
         m["fitted_on"] = "%d converged results, %d correct" % (len(sub), int(y.sum()))
         model[key] = m
     return model
+
+
+def cross_validate(rows):
+    """Leave one fitting scene out (negatives go with the scene of their first fragment's index): each fold fits
+    on the other scenes and judges the one left out; prints the pooled precision and recall per descriptor."""
+    scenes = sorted({r["scene"] for r in rows if r["scene"] != "negatives"})
+    fold = {id(r): r["scene"] if r["scene"] != "negatives" else scenes[int(r["i"]) % len(scenes)] for r in rows}
+    print("\nLeave-one-scene-out cross-validation over %d fitting scenes\n" % len(scenes))
+    print("| method | results | correct | trusted (wrong) | precision | recall | overlap 10-30% recall | negatives trusted "
+          "| ECE |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for key in ("scnn", "fpfh"):
+        judged = []
+        for scene in scenes:
+            held = [r for r in rows if method_key(r["method"]) == key and fold[id(r)] == scene]
+            model = fit([r for r in rows if fold[id(r)] != scene])
+            judged += zip(held, *judge(held, model, key, False))
+        y = np.array([r["correct"] for r, _, _ in judged])
+        p = np.array([q for _, q, _ in judged])
+        trusted = np.array([t for _, _, t in judged])
+        low = np.array([r["scene"] != "negatives" and 0.1 <= float(r["overlap"]) < 0.3 for r, _, _ in judged])
+        negative = np.array([r["scene"] == "negatives" for r, _, _ in judged])
+        tp, fp, pos, precision, recall = scores(trusted, y)
+        print("| %s | %d | %d | %d (%d) | %s | %s | %s | %d | %.3f |" % (
+            key, len(y), pos, tp + fp, fp, pct(precision), pct(recall), pct(scores(trusted & low, y & low)[4]),
+            int((trusted & negative).sum()), ece(p, y)))
 
 
 def reliability_png(path, rows, model, bins=10):
@@ -224,7 +300,7 @@ def reliability_png(path, rows, model, bins=10):
         sub = [r for r in rows if method_key(r["method"]) == key]
         if not sub:
             continue
-        p = predict(model[key], features(sub, model["features"]))
+        p = predict(model[key], features(sub, model_features(model, key)))
         p[[r["converged"] != "1" for r in sub]] = 0.0
         y = np.array([r["correct"] for r in sub])
         for b in range(bins):
@@ -251,6 +327,8 @@ def main():
     ap.add_argument("--out", default=os.path.join(os.path.dirname(__file__), "..", "models", "confidence.json"))
     ap.add_argument("--radius", type=float, default=0.3)
     ap.add_argument("--png")
+    ap.add_argument("--cross-validate", action="store_true",
+                    help="also judge each fitting scene by a model fitted on the others")
     ap.add_argument("--as-run", action="store_true",
                     help="judge the checking runs by their own trusted column (the verdict of the build that ran them)")
     a = ap.parse_args()
@@ -270,6 +348,8 @@ def main():
         print("wrote %s (thresholds: SCNN %.3f, FPFH %.3f)" % (a.out, model["scnn"]["threshold"],
                                                               model["fpfh"]["threshold"]))
         table(fit_rows, model, "Fitting runs: " + " ".join(a.fit))
+        if a.cross_validate:
+            cross_validate(fit_rows)
     if a.check:
         check_rows = read_runs(a.check, a.radius)
         table(check_rows, model, "Checking runs: " + " ".join(a.check), a.as_run)

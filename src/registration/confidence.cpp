@@ -23,27 +23,37 @@ int feature_index(const std::string& name) {
   return static_cast<int>(it - names.begin());
 }
 
-std::vector<double> numbers(const nlohmann::json& values, std::size_t n, const std::string& what) {
-  if (!values.is_array() || values.size() != n)
-    throw InputError("confidence model: " + what + " needs " + std::to_string(n) + " numbers, one per feature");
-  return values.get<std::vector<double>>();
+// A tree as the model file holds it: a list of nodes [feature, threshold, left, right, value] (feature -1: a
+// leaf), its root first; every split must point at later nodes, so that evaluation ends.
+std::vector<ConfidenceModel::Node> parse_tree(const nlohmann::json& nodes, std::size_t num_features) {
+  if (!nodes.is_array() || nodes.empty()) throw InputError("confidence model: a tree needs nodes");
+  std::vector<ConfidenceModel::Node> tree;
+  for (const auto& n : nodes) {
+    if (!n.is_array() || n.size() != 5)
+      throw InputError("confidence model: a node is [feature, threshold, left, right, value]");
+    ConfidenceModel::Node node{n[0].get<int>(), n[1].get<double>(), n[2].get<int>(), n[3].get<int>(),
+                               n[4].get<double>()};
+    const int here = static_cast<int>(tree.size()), size = static_cast<int>(nodes.size());
+    if (node.feature >= static_cast<int>(num_features) ||
+        (node.feature >= 0 && !(node.left > here && node.left < size && node.right > here && node.right < size)))
+      throw InputError("confidence model: a node names a feature or a child the model does not have");
+    tree.push_back(node);
+  }
+  return tree;
 }
 
 ConfidenceModel parse_model(const nlohmann::json& doc, const std::string& descriptor) {
   ConfidenceModel model;
-  for (const auto& name : doc.at("features")) model.used.push_back(feature_index(name.get<std::string>()));
   const nlohmann::json& m = doc.at(descriptor);
-  const std::size_t n = model.used.size();
-  model.mean = numbers(m.at("mean"), n, "mean");
-  model.scale = numbers(m.at("scale"), n, "scale");
-  model.weights = numbers(m.at("weights"), n, "weights");
+  // Each descriptor's model may use its own features; else the file's.
+  const nlohmann::json& features = m.contains("features") ? m.at("features") : doc.at("features");
+  for (const auto& name : features) model.used.push_back(feature_index(name.get<std::string>()));
+  for (const auto& tree : m.at("trees")) model.trees.push_back(parse_tree(tree, model.used.size()));
   model.bias = m.at("bias").get<double>();
   model.threshold = m.at("threshold").get<double>();
   const nlohmann::json minimums = m.value("minimums", nlohmann::json::object());
   for (const auto& [name, value] : minimums.items())
     model.minimums.emplace_back(feature_index(name), value.get<double>());
-  for (const double s : model.scale)
-    if (!(s > 0.0)) throw InputError("confidence model: every scale must be positive");
   return model;
 }
 
@@ -98,8 +108,15 @@ ConfidenceFeatures confidence_features(const TrustEvidence& e, float inlier_dist
 
 double ConfidenceModel::probability(const ConfidenceFeatures& f) const {
   double z = bias;
-  for (std::size_t k = 0; k < used.size(); ++k)
-    z += weights[k] * (f[static_cast<std::size_t>(used[k])] - mean[k]) / scale[k];
+  for (const std::vector<Node>& tree : trees) {
+    std::size_t k = 0;
+    while (tree[k].feature >= 0)
+      k = static_cast<std::size_t>(f[static_cast<std::size_t>(used[static_cast<std::size_t>(tree[k].feature)])] <=
+                                           tree[k].threshold
+                                       ? tree[k].left
+                                       : tree[k].right);
+    z += tree[k].value;
+  }
   return 1.0 / (1.0 + std::exp(-z));
 }
 

@@ -26,6 +26,15 @@ json verification_json(const VerifyReport& v) {
   return out;
 }
 
+// What the surfaces said (surface_evidence.hpp); null where it was not scored.
+json surface_json(const SurfaceEvidence& e) {
+  const auto scored = [](double v) { return v >= 0.0 ? json(v) : json(nullptr); };
+  return {{"on", scored(e.on)},
+          {"tight", scored(e.tight)},
+          {"constraint", scored(e.constraint)},
+          {"free_space_share", scored(e.free_space)}};
+}
+
 json diagnostics_json(const RegistrationResult& r) {
   const RegistrationDiagnostics& d = r.diagnostics;
   json out = {{"num_source_keypoints", d.num_source_keypoints},
@@ -41,7 +50,9 @@ json diagnostics_json(const RegistrationResult& r) {
                 {"inlier_ratio", d.trust.inlier_ratio},
                 {"spread_m", d.trust.spread},
                 {"flatness", d.trust.flatness},
-                {"rival_inliers", d.trust.rival_inliers}}},
+                {"rival_inliers", d.trust.rival_inliers},
+                {"far_rival_inliers", d.trust.far_rival_inliers},
+                {"surface", surface_json(d.trust.surface)}}},
               {"polished", d.polished}};
   if (d.estimator_requested == "mac")
     out["mac"] = {{"candidates", d.estimate.mac_candidates},

@@ -68,8 +68,8 @@ double smallest_information(const std::vector<Eigen::Vector3d>& points, const st
     H += J * J.transpose();
   }
   H /= static_cast<double>(points.size());
-  return std::max(0.0, Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 6, 6>>(H, Eigen::EigenvaluesOnly)
-                           .eigenvalues()(0));
+  return std::max(
+      0.0, Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 6, 6>>(H, Eigen::EigenvaluesOnly).eigenvalues()(0));
 }
 
 // Sets e.on, e.tight and e.constraint from each sample's target neighbours within the near distance.

@@ -21,11 +21,20 @@ const std::array<std::string, kConfidenceFeatures>& confidence_feature_names();
 /// The features of one result's evidence; `inlier_distance` is the trust distance it was counted at.
 ConfidenceFeatures confidence_features(const TrustEvidence& evidence, float inlier_distance);
 
-/// Logistic regression on standardised features, over the model's own choice of them (`used`, indices into
-/// confidence_feature_names()): p = 1 / (1 + exp(-(bias + sum_k weights_k (f[used_k] - mean_k) / scale_k))).
+/// Boosted regression trees over the model's own choice of features (`used`, indices into
+/// confidence_feature_names()): p = 1 / (1 + exp(-(bias + the sum of every tree's leaf))). Small trees let the
+/// evidence interact (a close rival matters where the surfaces overlap little) where a logistic regression
+/// would weigh each feature alike everywhere.
 struct ConfidenceModel {
+  /// One node of a tree: a split (feature k of `used`: left when f <= threshold) or, with feature -1, a leaf.
+  struct Node {
+    int feature = -1;
+    double threshold = 0.0;
+    int left = 0, right = 0;  ///< node indices within the tree
+    double value = 0.0;       ///< a leaf's addition to the log-odds
+  };
   std::vector<int> used;
-  std::vector<double> mean, scale, weights;
+  std::vector<std::vector<Node>> trees;  ///< each tree's nodes, its root first
   double bias = 0.0;
   /// A result is trusted from this confidence on: the lowest at which the fitting pairs kept at least 99.8%
   /// precision, so that >= 99.5% holds on unseen ones.
@@ -40,7 +49,8 @@ struct ConfidenceModel {
 };
 
 /// The model for `descriptor` ("scnn" or "fpfh") in the text of a model file (as tools/fit_confidence.py
-/// writes it); InputError when it is malformed or names a feature confidence_feature_names() does not have.
+/// writes it: the descriptor's "features", else the file's); InputError when it is malformed or names a feature
+/// confidence_feature_names() does not have.
 ConfidenceModel parse_confidence_model(const std::string& json_text, const std::string& descriptor);
 
 /// The bundled model (models/confidence.json, built into the library) for "scnn" or "fpfh".
