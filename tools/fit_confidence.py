@@ -69,8 +69,9 @@ EVIDENCE = ["log_inliers", "log_inlier_ratio", "log_spread", "flatness", "rival_
 FEATURES = {"scnn": EVIDENCE, "fpfh": EVIDENCE}
 # Nor is a result trusted below these minimums, whatever its confidence (the library applies the same rule):
 # inliers that spread less than 2 trust distances (R / 3) in their thinnest direction, collinear or coplanar,
-# do not fix a rigid motion (R / 6 trusted wrong results and negatives in the cross-validation).
-MINIMUMS = {key: {"log_spread": math.log(2.0 + 1e-3)} for key in ("scnn", "fpfh")}
+# do not fix a rigid motion (R / 6 trusted wrong results and negatives in the cross-validation); nor do fewer
+# than 10 matches within the trust distance (held-out models trusted wrong poses on 4 to 8).
+MINIMUMS = {key: {"log_spread": math.log(2.0 + 1e-3), "log_inliers": math.log1p(10)} for key in ("scnn", "fpfh")}
 
 
 def feature_names(rows, key):

@@ -1,8 +1,8 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 // The confidence of a result: the probability that the alignment is right (rotation error under 15 deg and
-// translation error under R, the support radius: 30 cm indoors), from the verdict's evidence by a logistic
-// model fitted on synthetic pairs only (tools/fit_confidence.py; docs/results/confidence.md).
+// translation error under R, the support radius: 30 cm indoors), from the verdict's evidence by boosted trees
+// fitted on synthetic pairs only (tools/fit_confidence.py; docs/results/confidence.md).
 #include <spherenet/registration/trust.hpp>
 
 #include <array>
