@@ -109,9 +109,10 @@ check "corrupt model" 2 "$reg" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --mod
 contains "corrupt model" "model.pt"
 check "bad gt file" 2 "$reg" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --descriptor fpfh --gt "$tmp/bad.ply"
 
-# The demo pair: a trusted result, JSON and aligned cloud written, RRE/RTE printed.
+# The demo pair: a trusted result, JSON and aligned cloud written, RRE/RTE printed. At 5000 keypoints (the
+# default's rounds may stop at 1000, where the free-space re-ranking below does not run).
 check "fpfh demo" 0 "$reg" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --descriptor fpfh --gt "$ex/T_5_6.txt" \
-  --output "$tmp/r.json" --aligned "$tmp/aligned.ply" --strict
+  --output "$tmp/r.json" --aligned "$tmp/aligned.ply" --strict --keypoints 5000
 contains "fpfh demo" "trusted: yes"
 contains "fpfh demo" "RRE:"
 if grep -q '"T_target_source"' "$tmp/r.json" && [ -s "$tmp/aligned.ply" ]; then pass=$((pass + 1)); else
@@ -119,7 +120,7 @@ if grep -q '"T_target_source"' "$tmp/r.json" && [ -s "$tmp/aligned.ply" ]; then 
 # Indoors the best hypotheses are re-ranked by free space (the JSON's evidence); --free-space-top-k 0 turns it off.
 contains "fpfh demo" "free-space check of the best 10 poses"
 check "free space off" 0 "$reg" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --descriptor fpfh --free-space-top-k 0 \
-  --output "$tmp/nofs.json"
+  --output "$tmp/nofs.json" --keypoints 5000
 if /usr/bin/python3 -c 'import json, sys; d = json.load(open(sys.argv[1]))["diagnostics"]["verification"]
 assert d["method"] == "free_space" and d["candidates"] > 0' "$tmp/r.json" &&
   ! grep -q '"verification"' "$tmp/nofs.json" && ! grep -q "free-space check" "$tmp/out"; then pass=$((pass + 1)); else
@@ -154,7 +155,7 @@ contains "las source" "15953 points"
 contains "las source" "trusted: yes"
 # A threshold looser than the trust distance: the pose is refit on the matches within it (JSON says so too).
 check "loose threshold" 0 "$reg" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --descriptor fpfh --threshold 0.3 \
-  --output "$tmp/loose.json"
+  --output "$tmp/loose.json" --keypoints 5000
 contains "loose threshold" "refit on the matches within the trust distance"
 if grep -q '"polished": true' "$tmp/loose.json" && grep -q '"polished": false' "$tmp/r.json"; then
   pass=$((pass + 1))

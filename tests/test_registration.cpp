@@ -54,11 +54,12 @@ TEST(Registration, FpfhRegistersARealFullResolutionPairWithinTheOfficialThreshol
   const RegistrationResult r = reg.align(source, target);
   ASSERT_TRUE(r.converged);
   EXPECT_TRUE(official_success(*pair, r.T_target_source));
-  EXPECT_GT(r.num_inliers, 30);
-  // The verdict's evidence is there; whether this low-overlap pair passes the conservative rule (spread
-  // >= 0.1 m) is the rule's business (README, "Trust rule": recall is traded for precision).
-  EXPECT_GE(r.diagnostics.trust.inliers, 30);
+  // The verdict's evidence is there (the rounds may stop at 1000 keypoints, where fewer matches agree); a
+  // trusted result met the model's minimum of 10 matches within the trust distance.
+  EXPECT_GE(r.num_inliers, 10);
+  EXPECT_GE(r.diagnostics.trust.inliers, 10);
   EXPECT_GT(r.diagnostics.trust.spread, 0.0);
+  EXPECT_GE(r.diagnostics.trust.surface.on, 0.0);
 }
 
 TEST(Registration, BundledExamplePairAndDeterminism) {
