@@ -55,7 +55,8 @@ def test_keywords_are_the_cli_flags(pair, cli_run):
 
 
 def test_result_fields(pair):
-    result = spherenet.Registrar(descriptor="fpfh").register(*pair)
+    # 5000 keypoints: the default rounds may stop at 1000, where the free-space re-ranking does not run
+    result = spherenet.Registrar(descriptor="fpfh", keypoints=5000).register(*pair)
     assert result.T_target_source.shape == (4, 4) and result.T_target_source.dtype == np.float64
     assert result.trusted and result.inliers >= 30 and 0.0 < result.inlier_ratio <= 1.0
     assert result.overlap is None  # the overlap verification runs at street scale only
