@@ -19,6 +19,9 @@ ln -s "$root" "$ws/src/spherenet"
 # The package's build folder is build-colcon/ in the checkout, one level down like build/: with a ccache
 # base_dir, the compile commands are then the same relative paths as build/'s, and hit its cache.
 mkdir -p "$root/build-colcon"
+# Each run installs into a new temporary workspace; colcon configures only when its arguments change, so a
+# cache of an earlier run would install into that run's (deleted) workspace. The objects stay.
+rm -f "$root/build-colcon/CMakeCache.txt"
 ln -s "$root/build-colcon" "$ws/build/spherenet"
 cd "$ws"
 # Crawled through the link's target: CMake would keep the link's path in every compile command.
