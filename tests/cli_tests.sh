@@ -117,6 +117,12 @@ contains "fpfh demo" "trusted: yes"
 contains "fpfh demo" "RRE:"
 if grep -q '"T_target_source"' "$tmp/r.json" && [ -s "$tmp/aligned.ply" ]; then pass=$((pass + 1)); else
   fail=$((fail + 1)); echo "FAIL: JSON or aligned cloud missing"; fi
+# The verdict's surface evidence is in the JSON (scored: both clouds have surfaces and a sensor at the origin).
+if /usr/bin/python3 -c 'import json, sys; t = json.load(open(sys.argv[1]))["diagnostics"]["trust"]
+s = t["surface"]; assert isinstance(t["far_rival_inliers"], int)
+assert all(0.0 <= s[k] <= 1.0 for k in ("on", "tight", "free_space_share")) and s["constraint"] >= 0.0' "$tmp/r.json"
+then pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: surface evidence in the JSON"; fi
+contains "fpfh demo" "% of the surface on the other"
 # Indoors the best hypotheses are re-ranked by free space (the JSON's evidence); --free-space-top-k 0 turns it off.
 contains "fpfh demo" "free-space check of the best 10 poses"
 check "free space off" 0 "$reg" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --descriptor fpfh --free-space-top-k 0 \

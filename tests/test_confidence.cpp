@@ -151,6 +151,9 @@ TEST(Confidence, InliersOnALineOrPlaneAreNeverTrusted) {
     EXPECT_TRUE(m.trusts(1.0, features(1.1 * minimum), m.threshold)) << descriptor;
     EXPECT_FALSE(m.trusts(1.0, features(0.9 * minimum), m.threshold)) << descriptor;
     EXPECT_FALSE(m.trusts(m.threshold - 1e-9, features(0.4), m.threshold)) << descriptor;
+    // Nor are fewer than 10 matches, however widely they spread.
+    EXPECT_TRUE(m.trusts(1.0, confidence_features(evidence(10, 0.3, 0.4), 0.05f), m.threshold)) << descriptor;
+    EXPECT_FALSE(m.trusts(1.0, confidence_features(evidence(9, 0.3, 0.4), 0.05f), m.threshold)) << descriptor;
   }
 }
 
