@@ -60,7 +60,7 @@ file(CONFIGURE OUTPUT ${PROJECT_BINARY_DIR}/generated/confidence_model.cpp @ONLY
 spherenet_add_module(NAME core TARGET spherenet
   SOURCES
     src/io/cloud_io.cpp src/io/field_reader.cpp src/io/pcd_reader.cpp src/io/ply_reader.cpp src/io/las_reader.cpp
-    src/points/cell_index.cpp src/points/keypoints.cpp src/points/voxel_grid.cpp
+    src/points/cell_index.cpp src/points/keypoints.cpp src/points/local_normal.cpp src/points/voxel_grid.cpp
     src/features/fpfh.cpp src/features/pair_feature.cpp src/features/lrf.cpp src/features/model_info.cpp src/features/patch_extractor.cpp
     src/features/scnn_model.cpp src/features/model_archive.cpp src/features/describer.cpp
     src/features/native_network.cpp src/features/native_kernels.cpp src/features/native_kernels_avx2.cpp
@@ -141,7 +141,8 @@ spherenet_add_module(NAME training TARGET spherenet-training
 # multiway: registration of a scene of many scans through a pose graph; the only module that links Ceres.
 if(Ceres_FOUND)
   spherenet_add_module(NAME multiway TARGET spherenet-multiway
-    SOURCES src/multiway/candidate_pairs.cpp src/multiway/ceres_graph.cpp src/multiway/edge_information.cpp
+    SOURCES src/multiway/candidate_pairs.cpp src/multiway/ceres_graph.cpp src/multiway/corroboration.cpp src/multiway/edge_information.cpp
+            src/multiway/edge_refinement.cpp
             src/multiway/feature_cache.cpp src/multiway/graph_components.cpp src/multiway/pair_cache.cpp src/multiway/pose_graph.cpp
             src/multiway/scene_io.cpp src/multiway/scene_map.cpp src/multiway/scene_registrar.cpp
     LINKS spherenet PRIVATE_LINKS Ceres::ceres

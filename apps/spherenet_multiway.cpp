@@ -52,6 +52,8 @@ void declare(cli::Parser& p, Options& o) {
            "drop an edge that disagrees with the optimised poses by more than this (deg)");
   p.option("--max-translation", o.multiway.graph.max_translation_radii, cli::positive(1000.0),
            "... or moves its inliers by more than this many support radii R");
+  p.flag("--refine", o.multiway.refine,
+         "re-register the kept pairs by ICP on their points from the graph's poses, then optimise again");
   p.option("--cache", o.multiway.cache_dir, "DIR",
            "keep each scan's descriptors here; a re-run describes only new scans");
   p.option("--map-voxel", o.map_voxel, cli::between(0.0, 1000.0), "map.ply / map.png voxel (m); 0: R / 6");
@@ -324,7 +326,7 @@ std::vector<GraphEdge> merge_parts(const std::string& out_dir, const std::vector
 }
 
 void print_summary(const SceneResult& r) {
-  std::size_t registered = 0, trusted = 0, dropped = 0;
+  std::size_t registered = 0, trusted = 0, corroborated = 0, dropped = 0;
   int components = 0;
   for (const ScanPose& s : r.scans) {
     registered += s.registered;
@@ -332,11 +334,12 @@ void print_summary(const SceneResult& r) {
   }
   for (const GraphEdge& e : r.edges) {
     trusted += e.trusted;
+    corroborated += e.corroborated && e.status == EdgeStatus::Kept;
     dropped += e.status == EdgeStatus::Inconsistent;
   }
   std::cout << "registered " << registered << " of " << r.scans.size() << " scans in " << components
-            << " component(s); pairs tried " << r.edges.size() << ", trusted " << trusted
-            << ", dropped as inconsistent " << dropped << "; optimisations " << r.optimisations << "\n";
+            << " component(s); pairs tried " << r.edges.size() << ", trusted " << trusted << ", corroborated by cycles "
+            << corroborated << ", dropped as inconsistent " << dropped << "; optimisations " << r.optimisations << "\n";
   for (const ScanPose& s : r.scans)
     if (!s.registered) std::cout << "not registered: " << s.name << "\n";
   for (const GraphEdge& e : r.edges)
@@ -394,9 +397,11 @@ int describe_share(const SceneRegistrar& scene, const std::vector<ScanInput>& sc
 
 int run(int argc, char** argv, const mpi::World& world) {
   Options o;
-  cli::Parser parser("spherenet_multiway", "SCAN... --out DIR [options]",
-                     "Registers a scene of many scans into one map: pairwise registration of candidate pairs, then a "
-                     "pose graph over the trusted pairs; scans no trusted pair joins stay unregistered.");
+  cli::Parser parser(
+      "spherenet_multiway", "SCAN... --out DIR [options]",
+      "Registers a scene of many scans into one map: pairwise registration of candidate pairs, then a "
+      "pose graph over the trusted pairs and those that cycles of other pairs confirm; scans no such pair "
+      "joins stay unregistered.");
   declare(parser, o);
   if (!parser.parse(argc, argv, std::cout)) return 0;
   check_modes(parser, o, world);
@@ -429,9 +434,9 @@ int run(int argc, char** argv, const mpi::World& world) {
     if (world.size > 1) edges = gather_edges(scans, scene, pairs.size(), std::move(edges));
   }
   if (world.rank != 0) return 0;
-  std::vector<std::string> names(scans.size());
-  std::transform(scans.begin(), scans.end(), names.begin(), [](const ScanInput& s) { return s.name; });
-  const SceneResult result = scene.solve(names, std::move(edges));
+  progress(o.multiway.refine ? "optimise the pose graph, refine its edges by ICP, optimise again"
+                             : "optimise the pose graph");
+  const SceneResult result = scene.solve(scans, std::move(edges));
   write_outputs(o, result, scans);
   print_summary(result);
   return 0;

@@ -68,6 +68,15 @@ check "map.png" [ "$(head -c 4 "$tmp/one/map.png" | tail -c 3)" = "PNG" ]
 run "cached re-run" "$mw" --list "$tmp/list.txt" --out "$tmp/again" "${flags[@]}" --cache "$tmp/cache"
 check "all cached" [ "$(cached)" -eq 15 ]
 same_outputs "cached re-run" "$tmp/one" "$tmp/again"
+run "--refine" "$mw" --list "$tmp/list.txt" --out "$tmp/refined" "${flags[@]}" --cache "$tmp/cache" --refine
+check "--refine: kept edges refined by ICP, the graph optimised again, the intruder still out" /usr/bin/python3 -c '
+import json, sys
+d, plain = json.load(open(sys.argv[1])), json.load(open(sys.argv[2]))
+refined = [e for e in d["edges"] if e["refined"]]
+assert refined and all(e["status"] == "kept" and e["refined_points"] > 0 for e in refined), d["edges"]
+assert d["optimisations"] >= 2 and not d["scans"][4]["registered"]
+assert not any(e["refined"] for e in plain["edges"]) and all("corroborated" in e for e in plain["edges"])
+' "$tmp/refined/poses.json" "$tmp/one/poses.json"
 first=$(ls "$tmp/cache"/*.features | head -1)
 head -c 1000 "$first" >"$tmp/cut" && mv "$tmp/cut" "$first"
 run "damaged features" "$mw" --list "$tmp/list.txt" --out "$tmp/damaged" "${flags[@]}" --cache "$tmp/cache"

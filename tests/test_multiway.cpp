@@ -1,11 +1,13 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // The multiway module: information matrices, candidate pairs, the feature cache, the pose graph (exact
-// synthetic edges, a wrong edge, untrusted edges, components) and a synthetic scene end to end.
+// synthetic edges, a wrong edge, untrusted edges, components), corroboration by cycles, the dense refinement
+// and a synthetic scene end to end.
 #include "test_helpers.hpp"
 
 #include <spherenet/eval/datasets.hpp>
 #include <spherenet/io/cloud_io.hpp>
 #include <spherenet/multiway/candidate_pairs.hpp>
+#include <spherenet/multiway/edge_refinement.hpp>
 #include <spherenet/multiway/edge_information.hpp>
 #include <spherenet/multiway/feature_cache.hpp>
 #include <spherenet/multiway/graph_components.hpp>
@@ -176,6 +178,131 @@ TEST(PoseGraph, UntrustedEdgesNeverJoinAndComponentsGoBySize) {
   EXPECT_EQ(s.edges[5].status, EdgeStatus::NotConverged);
   EXPECT_LT(rotation_deg(s.T_anchor_scan[5], T[2].inverse() * T[5]), 1e-6);
   EXPECT_TRUE(s.T_anchor_scan[6].isIdentity());
+}
+
+namespace {
+
+// An edge the pairwise verdict held back though its confidence is high (e.g. by the spread minimum).
+GraphEdge held_back(GraphEdge e, double confidence = 0.95) {
+  e.trusted = false;
+  e.confidence = confidence;
+  return e;
+}
+
+PoseGraphConfig corroborating(double from = 0.9) {
+  PoseGraphConfig c;
+  c.corroboration_confidence = from;
+  return c;
+}
+
+}  // namespace
+
+TEST(Corroboration, TwoAgreeingEdgesJoinTwoParts) {
+  std::mt19937_64 rng(7011);
+  const std::vector<Eigen::Matrix4d> T = trajectory(6, rng);
+  // Parts {0, 1, 2} and {3, 4, 5}; 2-3 and 1-4 join them the same way, 0-5 is wrong.
+  std::vector<GraphEdge> edges = {true_edge(0, 1, T, rng),
+                                  true_edge(1, 2, T, rng),
+                                  true_edge(3, 4, T, rng),
+                                  true_edge(4, 5, T, rng),
+                                  held_back(true_edge(2, 3, T, rng)),
+                                  held_back(true_edge(1, 4, T, rng)),
+                                  held_back(true_edge(0, 5, T, rng), 0.99)};
+  edges[6].T_i_j = edges[6].T_i_j * small_motion(rng, 40.0, 0.5);
+  const GraphSolution s = solve_pose_graph(6, edges, 0.3, corroborating());
+  EXPECT_EQ(s.component, (std::vector<int>(6, 0)));
+  for (int k : {4, 5}) {
+    EXPECT_EQ(s.edges[k].status, EdgeStatus::Kept) << k;
+    EXPECT_TRUE(s.edges[k].corroborated) << k;
+    EXPECT_FALSE(s.edges[k].trusted) << k;
+  }
+  EXPECT_EQ(s.edges[6].status, EdgeStatus::Untrusted);
+  EXPECT_FALSE(s.edges[0].corroborated);
+  for (int k = 0; k < 6; ++k) EXPECT_LT(rotation_deg(s.T_anchor_scan[k], T[0].inverse() * T[k]), 1e-6) << k;
+}
+
+TEST(Corroboration, OneEdgeAloneOrARivalPlacementJoinsNothing) {
+  std::mt19937_64 rng(7012);
+  const std::vector<Eigen::Matrix4d> T = trajectory(6, rng);
+  const std::vector<GraphEdge> parts = {true_edge(0, 1, T, rng), true_edge(1, 2, T, rng), true_edge(3, 4, T, rng),
+                                        true_edge(4, 5, T, rng)};
+  std::vector<GraphEdge> one = parts;
+  one.push_back(held_back(true_edge(2, 3, T, rng)));
+  EXPECT_EQ(solve_pose_graph(6, one, 0.3, corroborating()).component, (std::vector<int>{0, 0, 0, 1, 1, 1}));
+  // Two edges place {3, 4, 5} one way and two others (a symmetric object's flip) another: no majority.
+  std::vector<GraphEdge> rival = parts;
+  rival.push_back(held_back(true_edge(2, 3, T, rng)));
+  rival.push_back(held_back(true_edge(1, 4, T, rng)));
+  Eigen::Matrix4d flip = Eigen::Matrix4d::Identity();
+  flip.topLeftCorner<3, 3>() = Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  for (auto [i, j] : {std::pair{0, 5}, std::pair{2, 4}}) {
+    GraphEdge e = held_back(true_edge(i, j, T, rng));
+    e.T_i_j = T[i].inverse() * T[0] * flip * T[0].inverse() * T[j];  // part {3, 4, 5} turned about scan 0
+    rival.push_back(e);
+  }
+  const GraphSolution s = solve_pose_graph(6, rival, 0.3, corroborating());
+  EXPECT_EQ(s.component, (std::vector<int>{0, 0, 0, 1, 1, 1}));
+  for (std::size_t k = 4; k < s.edges.size(); ++k) EXPECT_EQ(s.edges[k].status, EdgeStatus::Untrusted) << k;
+}
+
+TEST(Corroboration, ClosesCyclesInsideAPartFromItsConfidenceOn) {
+  std::mt19937_64 rng(7013);
+  const std::vector<Eigen::Matrix4d> T = trajectory(4, rng);
+  std::vector<GraphEdge> edges = {true_edge(0, 1, T, rng),
+                                  true_edge(1, 2, T, rng),
+                                  true_edge(2, 3, T, rng),
+                                  held_back(true_edge(0, 2, T, rng)),
+                                  held_back(true_edge(1, 3, T, rng), 0.5),
+                                  held_back(true_edge(0, 3, T, rng))};
+  edges[5].T_i_j = edges[5].T_i_j * small_motion(rng, 20.0, 0.3);  // disagrees with the path 0-1-2-3
+  const GraphSolution s = solve_pose_graph(4, edges, 0.3, corroborating());
+  EXPECT_EQ(s.edges[3].status, EdgeStatus::Kept);
+  EXPECT_TRUE(s.edges[3].corroborated);
+  EXPECT_EQ(s.edges[4].status, EdgeStatus::Untrusted);  // below the confidence asked for
+  EXPECT_EQ(s.edges[5].status, EdgeStatus::Untrusted);
+  // Without a corroboration confidence (the library's default) nothing is kept that the verdict did not trust.
+  for (const GraphEdge& e : solve_pose_graph(4, edges, 0.3).edges) EXPECT_EQ(e.status == EdgeStatus::Kept, e.trusted);
+}
+
+TEST(EdgeRefinement, IcpFromTheGraphsPosesRecoversTheTrueTransform) {
+  // Two views of a bumpy surface (1 cm grid, 2 m x 2 m), scan 1 moved by T_true; the graph is 1.5 deg and
+  // 2 cm off.
+  std::mt19937_64 rng(7014);
+  PointsD surface;
+  for (double x = -1.0; x <= 1.0; x += 0.01)
+    for (double y = -1.0; y <= 1.0; y += 0.01) surface.emplace_back(x, y, 0.15 * std::sin(3 * x) * std::cos(2 * y));
+  const Eigen::Matrix4d T_true = small_motion(rng, 10.0, 0.3);
+  PointsD scan0, scan1;
+  for (const Eigen::Vector3d& p : surface) {
+    if (p.x() < 0.5) scan0.push_back(p);
+    if (p.x() > -0.5) scan1.push_back((T_true.inverse() * p.homogeneous()).head<3>());  // in scan 1's frame
+  }
+  IcpConfig icp;  // the defaults at R = 0.3 m: voxel 2.5 cm, distance 5 cm
+  const std::vector<RefinementScan> scans = {refinement_scan(scan0, icp), refinement_scan(scan1, icp)};
+  GraphSolution solution;
+  solution.component = {0, 0};
+  solution.T_anchor_scan = {Eigen::Matrix4d::Identity(), T_true * small_motion(rng, 1.5, 0.02)};
+  std::vector<GraphEdge> edges = {true_edge(0, 1, {Eigen::Matrix4d::Identity(), T_true}, rng)};
+  edges[0].T_i_j = solution.T_anchor_scan[1];  // the pairwise result the graph took
+  edges[0].status = EdgeStatus::Kept;
+  ASSERT_EQ(refine_edges(scans, solution, edges, 0.3, 0.05, icp, PoseGraphConfig{}), 1);
+  EXPECT_TRUE(edges[0].refined);
+  EXPECT_GT(edges[0].refined_points, 1000);
+  EXPECT_LT(rotation_deg(edges[0].T_i_j, T_true), 0.1);
+  EXPECT_LT((edges[0].T_i_j.topRightCorner<3, 1>() - T_true.topRightCorner<3, 1>()).norm(), 0.003);
+  // Its information is the overlap's: every direction held (a bumpy surface), far more than 50 points give.
+  const Eigen::SelfAdjointEigenSolver<Matrix6d> eig(edges[0].information);
+  EXPECT_GT(eig.eigenvalues()(0), 0.0);
+  // An untrusted edge is left alone, and a pose beyond the consistency bounds keeps its pairwise transform.
+  std::vector<GraphEdge> others = edges;
+  others[0].refined = false;
+  others[0].status = EdgeStatus::Untrusted;
+  EXPECT_EQ(refine_edges(scans, solution, others, 0.3, 0.05, icp, PoseGraphConfig{}), 0);
+  PoseGraphConfig tight;
+  tight.max_rotation_deg = 0.1;
+  others[0].status = EdgeStatus::Kept;
+  EXPECT_EQ(refine_edges(scans, solution, others, 0.3, 0.05, icp, tight), 0);
+  EXPECT_FALSE(others[0].refined);
 }
 
 TEST(FeatureCache, RoundTripsExactlyAndIgnoresDamagedFiles) {

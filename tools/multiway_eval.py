@@ -7,7 +7,8 @@ also scores the pairwise edges' own T_i_j, the baseline without the pose graph.
            T_i_j = T_map_i^-1 T_map_j, the official error (RMSE under gt.info, success <= 0.2 m); scans are
            matched by their cloud_bin_N number; a pair with an unregistered scan (or scans in different
            components) counts as a failure
-  bunny    --poses P --conf bun.conf: every scan pair's RRE (deg) and RTE (mm) against bun.conf
+  bunny    --poses P --conf bun.conf: each map scan's RRE (deg) and RTE (mm) against bun.conf (the map put in
+           bun.conf's frame by its first scan), and every scan pair's
   log      --poses P --gt-log poses.log: synthetic trajectories (spherenet_synth's poses/<scene>.log): ATE
            (rms of the scan positions after mapping the gt into the map frame by scan 0 of the map)
 Prints one markdown block.
@@ -84,12 +85,13 @@ def eval_3dmatch(args) -> None:
         if e["converged"]:
             T = np.array(e["T_i_j"])
             edges[(e["i"], e["j"])], edges[(e["j"], e["i"])] = T, np.linalg.inv(T)
-    print("| benchmark | pairs | registered (RMSE <= 0.2 m) | mean RRE (deg) | mean RTE (m) |\n|---|---|---|---|---|")
+    print("| benchmark | pairs | registered (RMSE <= 0.2 m) | mean RRE (deg) | mean RTE (m) | mean RMSE (m) |\n"
+          "|---|---|---|---|---|---|")
     for bench in ("3DMatch", "3DLoMatch"):
         root = f"{args.gt_root}/{bench}/{args.scene}"
         gt, info = read_log(f"{root}/gt.log", 4), read_log(f"{root}/gt.info", 6)
         for source in ("global poses", "pairwise edges"):
-            ok, rre, rte, n = 0, [], [], 0
+            ok, rre, rte, rmse, n = 0, [], [], [], 0
             for (i, j), T_gt in sorted(gt.items()):
                 if i not in by_number or j not in by_number:
                     continue
@@ -98,11 +100,13 @@ def eval_3dmatch(args) -> None:
                     edges.get((index[by_number[i]], index[by_number[j]]))
                 if T is None:
                     continue
-                ok += official_error(T_gt, T, info[(i, j)]) <= 0.04
+                error = official_error(T_gt, T, info[(i, j)])
+                ok += error <= 0.04
+                rmse.append(math.sqrt(max(0.0, error)))
                 rre.append(rre_deg(T_gt, T))
                 rte.append(float(np.linalg.norm(T_gt[:3, 3] - T[:3, 3])))
             mean = lambda v: f"{sum(v) / len(v):.3f}" if v else "-"
-            print(f"| {bench}, {source} | {n} | {ok} | {mean(rre)} | {mean(rte)} |")
+            print(f"| {bench}, {source} | {n} | {ok} | {mean(rre)} | {mean(rte)} | {mean(rmse)} |")
 
 
 def eval_bunny(args) -> None:
@@ -116,6 +120,19 @@ def eval_bunny(args) -> None:
             T[:3, 3] = [float(v) for v in f[2:5]]
             world[f[1]] = T
     name_of = {k: next((w for w in world if k.endswith("/" + w)), None) for k in poses}
+    # Per scan: the map put into bun.conf's frame by its anchor (the map's first scan).
+    in_map = [k for k in poses if name_of[k] and poses[k][1] == 0]
+    if in_map:
+        anchor = in_map[0]
+        world_map = world[name_of[anchor]] @ np.linalg.inv(poses[anchor][0])
+        print("| scan | RRE (deg) | RTE (mm) |\n|---|---|---|")
+        for k in sorted(k for k in poses if name_of[k]):
+            if poses[k][1] != 0:
+                print(f"| {name_of[k]} | not in the map | |")
+                continue
+            T, T_gt = world_map @ poses[k][0], world[name_of[k]]
+            print(f"| {name_of[k]} | {rre_deg(T_gt, T):.2f} | {1000 * np.linalg.norm(T_gt[:3, 3] - T[:3, 3]):.2f} |")
+        print()
     print("| pair | RRE (deg) | RTE (mm) |\n|---|---|---|")
     keys = sorted(k for k in poses if name_of[k])
     for a_index, a in enumerate(keys):

@@ -79,7 +79,8 @@ void optimise_poses(const std::vector<GraphEdge>& edges, const std::vector<int>&
         new ceres::AutoDiffCostFunction<EdgeCost, 6, 4, 3, 4, 3>(new EdgeCost(e.T_i_j, whitening(e.information)));
     // The loss acts on the squared whitened norm, the sum over inliers of (displacement / trust distance)^2:
     // its width in the rms displacement is huber_width trust distances.
-    auto* loss = new ceres::HuberLoss(config.huber_width * std::sqrt(std::max(1, e.num_inliers)));
+    auto* loss =
+        new ceres::HuberLoss(config.huber_width * std::sqrt(std::max(1, e.refined ? e.refined_points : e.num_inliers)));
     problem.AddResidualBlock(cost, loss, a.q.coeffs().data(), a.t.data(), b.q.coeffs().data(), b.t.data());
   }
   for (int scan : fixed) {

@@ -1,4 +1,5 @@
 // SPDX-License-Identifier: BSD-3-Clause
+#include <spherenet/multiway/corroboration.hpp>
 #include <spherenet/multiway/graph_components.hpp>
 #include <spherenet/multiway/pose_graph.hpp>
 
@@ -69,8 +70,14 @@ std::string to_string(EdgeStatus status) {
 
 GraphSolution solve_pose_graph(int num_scans, std::vector<GraphEdge> edges, double radius,
                                const PoseGraphConfig& config) {
-  GraphSolution s;
   initial_status(edges);
+  corroborate_edges(num_scans, edges, radius, config);
+  return optimise_graph(num_scans, std::move(edges), radius, config);
+}
+
+GraphSolution optimise_graph(int num_scans, std::vector<GraphEdge> edges, double radius,
+                             const PoseGraphConfig& config) {
+  GraphSolution s;
   const double max_translation = config.max_translation_radii * radius;
   PoseList poses;
   // Drop the worst offender, then start again from the spanning tree: a wrong edge bends the poses around

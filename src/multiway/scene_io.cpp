@@ -54,6 +54,9 @@ json edge_json(const GraphEdge& e) {
           {"overlap", e.overlap},
           {"inlier_centroid", {e.inlier_centroid.x(), e.inlier_centroid.y(), e.inlier_centroid.z()}},
           {"status", to_string(e.status)},
+          {"corroborated", e.corroborated},
+          {"refined", e.refined},
+          {"refined_points", e.refined_points},
           {"reason", e.reason},
           {"residual_rotation_deg", e.residual_rotation_deg},
           {"residual_translation_m", e.residual_translation}};

@@ -116,8 +116,8 @@ void write_map_png(const std::string& path, const SceneResult& result, const Sce
   for (const GraphEdge& e : result.edges) {
     const bool drawn = e.status == EdgeStatus::Kept || e.status == EdgeStatus::Inconsistent;
     if (!drawn || result.scans[e.i].component != 0 || result.scans[e.j].component != 0) continue;
-    const std::array<std::uint8_t, 3> colour =
-        e.status == EdgeStatus::Kept ? std::array<std::uint8_t, 3>{0, 0, 0} : std::array<std::uint8_t, 3>{220, 0, 0};
+    using Rgb = std::array<std::uint8_t, 3>;
+    const Rgb colour = e.status != EdgeStatus::Kept ? Rgb{220, 0, 0} : e.corroborated ? Rgb{0, 90, 220} : Rgb{0, 0, 0};
     draw_line(image, view.pixel(map.scan_centres[e.i]), view.pixel(map.scan_centres[e.j]), colour);
   }
   for (std::size_t s = 0; s < map.scan_centres.size(); ++s) {

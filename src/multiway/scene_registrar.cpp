@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #include <spherenet/io/cloud_io.hpp>
 #include <spherenet/multiway/edge_information.hpp>
+#include <spherenet/multiway/edge_refinement.hpp>
 #include <spherenet/multiway/scene_registrar.hpp>
 
 #include <sstream>
@@ -101,17 +102,34 @@ GraphEdge SceneRegistrar::register_pair(int i, int j, const ScanFeatures& scan_i
   return e;
 }
 
-SceneResult SceneRegistrar::solve(const std::vector<std::string>& names, std::vector<GraphEdge> edges) const {
-  const int n = static_cast<int>(names.size());
-  GraphSolution g = solve_pose_graph(n, std::move(edges), setup_.scale.radius, config_.graph);
+GraphSolution SceneRegistrar::solve_graph(const std::vector<ScanInput>& scans, std::vector<GraphEdge> edges) const {
+  const int n = static_cast<int>(scans.size());
+  const double radius = setup_.scale.radius;
+  PoseGraphConfig graph = config_.graph;
+  if (graph.corroboration_confidence < 0.0) graph.corroboration_confidence = registrar_->trust_threshold();
+  GraphSolution g = solve_pose_graph(n, std::move(edges), radius, graph);
+  if (!config_.refine) return g;
+  std::vector<RefinementScan> points;
+  points.reserve(scans.size());
+  for (const ScanInput& s : scans) points.push_back(refinement_scan(s.points, setup_.config.icp));
+  if (refine_edges(points, g, g.edges, radius, setup_.config.trust.inlier_distance, setup_.config.icp, graph) == 0)
+    return g;
+  const int optimisations = g.optimisations;
+  g = optimise_graph(n, std::move(g.edges), radius, graph);
+  g.optimisations += optimisations;
+  return g;
+}
+
+SceneResult SceneRegistrar::solve(const std::vector<ScanInput>& scans, std::vector<GraphEdge> edges) const {
+  GraphSolution g = solve_graph(scans, std::move(edges));
   SceneResult result;
   result.radius = setup_.scale.radius;
   result.optimisations = g.optimisations;
   result.edges = std::move(g.edges);
-  result.scans.resize(n);
-  for (int s = 0; s < n; ++s) {
+  result.scans.resize(scans.size());
+  for (std::size_t s = 0; s < scans.size(); ++s) {
     ScanPose& p = result.scans[s];
-    p.name = names[s];
+    p.name = scans[s].name;
     p.component = g.component[s];
     p.registered = p.component >= 0;
     if (p.registered) p.T_map_scan = g.T_anchor_scan[s];
@@ -124,11 +142,9 @@ SceneResult SceneRegistrar::register_scans(const std::vector<ScanInput>& scans, 
     if (progress) progress(line);
   };
   std::vector<ScanFeatures> features;
-  std::vector<std::string> names;
   for (std::size_t k = 0; k < scans.size(); ++k) {
     say("[" + std::to_string(k + 1) + "/" + std::to_string(scans.size()) + "] describe scan " + scans[k].name);
     features.push_back(describe(scans[k]));
-    names.push_back(scans[k].name);
   }
   const auto pair_list = pairs(features);
   std::vector<GraphEdge> edges;
@@ -142,7 +158,8 @@ SceneResult SceneRegistrar::register_scans(const std::vector<ScanInput>& scans, 
          << (cached ? " (cached)" : "");
     say(line.str());
   }
-  return solve(names, std::move(edges));
+  say(config_.refine ? "optimise the pose graph, refine its edges by ICP, optimise again" : "optimise the pose graph");
+  return solve(scans, std::move(edges));
 }
 
 }  // namespace spherenet

@@ -2,6 +2,7 @@
 #include <spherenet/registration/surface_evidence.hpp>
 
 #include <spherenet/points/cell_index.hpp>
+#include <spherenet/points/local_normal.hpp>
 #include <spherenet/points/voxel_grid.hpp>
 #include <spherenet/registration/pose_verifier.hpp>
 
@@ -34,23 +35,6 @@ Points strided_samples(const Points& cloud) {
   out.reserve(cloud.size() / step + 1);
   for (std::size_t i = 0; i < cloud.size(); i += step) out.push_back(cloud[i]);
   return out;
-}
-
-// The unit normal of the target points `ids` (positions in index.sorted()) within `radius` of q; false for
-// too few of them.
-bool fit_normal(const CellIndex& index, const std::vector<int>& ids, const std::vector<float>& d2, float radius,
-                Eigen::Vector3d& normal) {
-  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-  std::vector<Eigen::Vector3d> near;
-  for (std::size_t k = 0; k < ids.size(); ++k)
-    if (d2[k] <= radius * radius) near.push_back(index.sorted()[static_cast<std::size_t>(ids[k])].cast<double>());
-  if (near.size() < kMinNormalPoints) return false;
-  for (const auto& q : near) mean += q;
-  mean /= static_cast<double>(near.size());
-  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
-  for (const auto& q : near) cov += (q - mean) * (q - mean).transpose();
-  normal = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(cov).eigenvectors().col(0);
-  return true;
 }
 
 // The smallest eigenvalue of the mean of J J^T, J = [n, (p - centroid) x n / lever], over on-surface samples.
@@ -89,7 +73,7 @@ void score_closeness(const Points& samples, const Points& target, const Eigen::M
     if (*std::min_element(d2.begin(), d2.end()) > d * d) continue;
     ++on;
     Eigen::Vector3d normal;
-    if (!fit_normal(index, ids, d2, kNormalTrustDistances * d, normal)) continue;
+    if (!fit_normal(index, ids, d2, kNormalTrustDistances * d, kMinNormalPoints, normal)) continue;
     on_points.push_back(p.cast<double>());
     on_normals.push_back(normal);
   }

@@ -1,8 +1,9 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 // The pose graph of a scene: one node per scan, one edge per registered pair. Trusted edges enter a
-// least-squares problem over SE(3) (Ceres, in src/multiway/ceres_graph.cpp only); edges that disagree with
-// the optimised poses beyond a bound are dropped one at a time, worst first, and the graph re-optimised.
+// least-squares problem over SE(3) (Ceres, in src/multiway/ceres_graph.cpp only), with the untrusted edges
+// that cycles confirm (corroboration.hpp); edges that disagree with the optimised poses beyond a bound are
+// dropped one at a time, worst first, and the graph re-optimised.
 #include <spherenet/types.hpp>
 
 #include <string>
@@ -37,6 +38,13 @@ struct GraphEdge {
   double overlap = 0.0;  ///< share of scan j's keypoints with a correspondence within the trust distance
   Eigen::Vector3d inlier_centroid = Eigen::Vector3d::Zero();  ///< of the inliers, in scan i's frame
   EdgeStatus status = EdgeStatus::Untrusted;
+  /// Kept though the pairwise verdict did not trust it: cycles of other edges confirm it (corroboration.hpp),
+  /// or, refined, the map's poses put its scans in an overlap that ICP confirmed (edge_refinement.hpp)
+  bool corroborated = false;
+  /// T_i_j, information and inlier_centroid are those of the dense re-registration of the scans from the
+  /// graph's poses (edge_refinement.hpp), not of the pairwise result
+  bool refined = false;
+  int refined_points = 0;             ///< with refined: the overlap points behind the information
   std::string reason;                 ///< why it was dropped (empty when kept)
   double residual_rotation_deg = -1;  ///< against the final poses (-1: its scans are not both posed)
   double residual_translation = -1;   ///< displacement (m) at the inlier centroid against the final poses
@@ -52,6 +60,13 @@ struct PoseGraphConfig {
   /// pulls linearly, not quadratically, until the rejection removes it.
   double huber_width = 1.0;
   int max_iterations = 100;  ///< Ceres iterations per optimisation
+  /// Untrusted edges from this confidence on are kept where cycles confirm them (corroboration.hpp). Negative:
+  /// solve_pose_graph corroborates none, and SceneRegistrar uses the pairwise verdict's trust threshold.
+  double corroboration_confidence = -1.0;
+  /// ... and from this many inliers on: cycles stand in for the inliers' spread, not for their number (the
+  /// pairwise verdict's own minimum, models/confidence.json). Two wrong edges of 4 and 8 inliers that agree
+  /// turned one synthetic room by 90 degrees.
+  int corroboration_min_inliers = 10;
 };
 
 /// The optimised scene. Components come from the kept edges; component 0 is the largest (ties: the one
@@ -64,8 +79,12 @@ struct GraphSolution {
   int optimisations = 0;         ///< Ceres runs (1 + one per dropped edge)
 };
 
-/// Optimises the scene of `num_scans` scans; `radius` is R (m), the unit of the translation bound.
+/// Optimises the scene of `num_scans` scans; `radius` is R (m), the unit of the translation bound. The edges'
+/// status comes from their pairwise verdict (and corroboration.hpp).
 GraphSolution solve_pose_graph(int num_scans, std::vector<GraphEdge> edges, double radius,
                                const PoseGraphConfig& config = {});
+/// The same over the edges' status as given (the Kept edges enter), e.g. after their transforms were refined.
+GraphSolution optimise_graph(int num_scans, std::vector<GraphEdge> edges, double radius,
+                             const PoseGraphConfig& config = {});
 
 }  // namespace spherenet

@@ -2,7 +2,8 @@
 #pragma once
 // Multiway registration: N scans of one scene in, one pose per scan out.
 //   describe each scan once (one Registrar, optionally a disk cache) -> candidate pairs -> pairwise align
-//   of the precomputed features -> pose graph over the trusted edges (pose_graph.hpp) -> poses per component
+//   of the precomputed features -> pose graph over the trusted edges and those cycles confirm (pose_graph.hpp)
+//   -> optionally each kept edge refined by ICP on the points and the graph optimised again -> poses per component
 // The stages are public so that an app can spread describe and align over processes and join them again.
 #include <spherenet/multiway/candidate_pairs.hpp>
 #include <spherenet/multiway/feature_cache.hpp>
@@ -28,6 +29,10 @@ struct MultiwayConfig {
   /// its resolved pipeline flags); pair results are then cached under it too (pair_cache.hpp). Empty: only
   /// the descriptors are cached, since the library cannot tell which of its settings a caller varies.
   std::string pair_settings;
+  /// Re-register the kept edges by ICP on the scans' points from the graph's poses, and optimise again
+  /// (edge_refinement.hpp). Off by default: it made the bunny map more accurate, but the 3dmatch-mini
+  /// kitchen less and synthetic sequences either way (docs/results/multiway.md).
+  bool refine = false;
 };
 
 /// One scan: a name for the outputs, its points in double, and the identity of its content for the cache
@@ -83,14 +88,16 @@ class SceneRegistrar {
   /// it has it (`cached` says whether it did).
   GraphEdge align_pair(int i, int j, const ScanFeatures& scan_i, const ScanFeatures& scan_j,
                        bool* cached = nullptr) const;
-  /// The pose graph over `edges` and the poses of `names.size()` scans.
-  SceneResult solve(const std::vector<std::string>& names, std::vector<GraphEdge> edges) const;
+  /// The pose graph over `edges` (corroboration.hpp), refined on the scans' points with config.refine
+  /// (edge_refinement.hpp), and the poses of the scans.
+  SceneResult solve(const std::vector<ScanInput>& scans, std::vector<GraphEdge> edges) const;
 
   /// All stages in one process.
   SceneResult register_scans(const std::vector<ScanInput>& scans, const ProgressFn& progress = {}) const;
 
  private:
   std::string cache_key(const ScanInput& scan) const;
+  GraphSolution solve_graph(const std::vector<ScanInput>& scans, std::vector<GraphEdge> edges) const;
   GraphEdge register_pair(int i, int j, const ScanFeatures& scan_i, const ScanFeatures& scan_j) const;
 
   MultiwayConfig config_;
