@@ -189,6 +189,17 @@ GraphEdge held_back(GraphEdge e, double confidence = 0.95) {
   return e;
 }
 
+// True edges for the pairs, in order; those from `held` on are held back.
+std::vector<GraphEdge> true_edges(const std::vector<std::pair<int, int>>& pairs, std::size_t held,
+                                  const std::vector<Eigen::Matrix4d>& T, std::mt19937_64& rng) {
+  std::vector<GraphEdge> edges;
+  for (const auto& [i, j] : pairs) {
+    edges.push_back(true_edge(i, j, T, rng));
+    if (edges.size() > held) edges.back() = held_back(edges.back());
+  }
+  return edges;
+}
+
 PoseGraphConfig corroborating(double from = 0.9) {
   PoseGraphConfig c;
   c.corroboration_confidence = from;
@@ -201,13 +212,8 @@ TEST(Corroboration, TwoAgreeingEdgesJoinTwoParts) {
   std::mt19937_64 rng(7011);
   const std::vector<Eigen::Matrix4d> T = trajectory(6, rng);
   // Parts {0, 1, 2} and {3, 4, 5}; 2-3 and 1-4 join them the same way, 0-5 is wrong.
-  std::vector<GraphEdge> edges = {true_edge(0, 1, T, rng),
-                                  true_edge(1, 2, T, rng),
-                                  true_edge(3, 4, T, rng),
-                                  true_edge(4, 5, T, rng),
-                                  held_back(true_edge(2, 3, T, rng)),
-                                  held_back(true_edge(1, 4, T, rng)),
-                                  held_back(true_edge(0, 5, T, rng), 0.99)};
+  std::vector<GraphEdge> edges = true_edges({{0, 1}, {1, 2}, {3, 4}, {4, 5}, {2, 3}, {1, 4}, {0, 5}}, 4, T, rng);
+  edges[6].confidence = 0.99;
   edges[6].T_i_j = edges[6].T_i_j * small_motion(rng, 40.0, 0.5);
   const GraphSolution s = solve_pose_graph(6, edges, 0.3, corroborating());
   EXPECT_EQ(s.component, (std::vector<int>(6, 0)));
@@ -224,8 +230,7 @@ TEST(Corroboration, TwoAgreeingEdgesJoinTwoParts) {
 TEST(Corroboration, OneEdgeAloneOrARivalPlacementJoinsNothing) {
   std::mt19937_64 rng(7012);
   const std::vector<Eigen::Matrix4d> T = trajectory(6, rng);
-  const std::vector<GraphEdge> parts = {true_edge(0, 1, T, rng), true_edge(1, 2, T, rng), true_edge(3, 4, T, rng),
-                                        true_edge(4, 5, T, rng)};
+  const std::vector<GraphEdge> parts = true_edges({{0, 1}, {1, 2}, {3, 4}, {4, 5}}, 4, T, rng);
   std::vector<GraphEdge> one = parts;
   one.push_back(held_back(true_edge(2, 3, T, rng)));
   EXPECT_EQ(solve_pose_graph(6, one, 0.3, corroborating()).component, (std::vector<int>{0, 0, 0, 1, 1, 1}));
@@ -248,12 +253,8 @@ TEST(Corroboration, OneEdgeAloneOrARivalPlacementJoinsNothing) {
 TEST(Corroboration, ClosesCyclesInsideAPartFromItsConfidenceOn) {
   std::mt19937_64 rng(7013);
   const std::vector<Eigen::Matrix4d> T = trajectory(4, rng);
-  std::vector<GraphEdge> edges = {true_edge(0, 1, T, rng),
-                                  true_edge(1, 2, T, rng),
-                                  true_edge(2, 3, T, rng),
-                                  held_back(true_edge(0, 2, T, rng)),
-                                  held_back(true_edge(1, 3, T, rng), 0.5),
-                                  held_back(true_edge(0, 3, T, rng))};
+  std::vector<GraphEdge> edges = true_edges({{0, 1}, {1, 2}, {2, 3}, {0, 2}, {1, 3}, {0, 3}}, 3, T, rng);
+  edges[4].confidence = 0.5;
   edges[5].T_i_j = edges[5].T_i_j * small_motion(rng, 20.0, 0.3);  // disagrees with the path 0-1-2-3
   const GraphSolution s = solve_pose_graph(4, edges, 0.3, corroborating());
   EXPECT_EQ(s.edges[3].status, EdgeStatus::Kept);

@@ -84,7 +84,8 @@ std::vector<int> supported_join(const std::vector<GraphEdge>& edges, const std::
                                 const Bounds& bounds) {
   const int part_a = parts.id[edges[group.front()].i];
   std::vector<std::vector<int>> clusters;
-  for (int k : group) clusters.push_back(agreeing(edges, group, parts, part_a, placement(edges[k], parts, part_a), bounds));
+  for (int k : group)
+    clusters.push_back(agreeing(edges, group, parts, part_a, placement(edges[k], parts, part_a), bounds));
   const auto best = std::max_element(clusters.begin(), clusters.end(),
                                      [](const auto& x, const auto& y) { return x.size() < y.size(); });
   std::size_t rival = 0;

@@ -60,7 +60,8 @@ Overlap dense_overlap(const RefinementScan& scan_i, const CellIndex& index_i, co
 }
 
 bool refinable(const GraphEdge& e, const GraphSolution& solution) {
-  return e.status == EdgeStatus::Kept && solution.component[e.i] >= 0 && solution.component[e.i] == solution.component[e.j];
+  return e.status == EdgeStatus::Kept && solution.component[e.i] >= 0 &&
+         solution.component[e.i] == solution.component[e.j];
 }
 
 }  // namespace
