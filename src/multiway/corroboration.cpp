@@ -84,6 +84,7 @@ std::vector<int> supported_join(const std::vector<GraphEdge>& edges, const std::
                                 const Bounds& bounds) {
   const int part_a = parts.id[edges[group.front()].i];
   std::vector<std::vector<int>> clusters;
+  clusters.reserve(group.size());
   for (int k : group)
     clusters.push_back(agreeing(edges, group, parts, part_a, placement(edges[k], parts, part_a), bounds));
   const auto best = std::max_element(clusters.begin(), clusters.end(),
