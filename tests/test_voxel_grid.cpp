@@ -4,7 +4,11 @@
 
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
+#include <map>
+#include <random>
+#include <vector>
 
 #include "test_helpers.hpp"
 
@@ -18,7 +22,46 @@ std::size_t off_plane(const Points& p) {
   return n;
 }
 
+// voxel_downsample by its definition: the voxels in (x, y, z) index order, each the mean (in double) of its
+// points in point order.
+Points reference_downsample(const Points& points, float voxel) {
+  std::map<std::array<std::int64_t, 3>, std::vector<std::size_t>> voxels;
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    const Point& p = points[i];
+    voxels[{static_cast<std::int64_t>(std::floor(p.x() * (1.f / voxel))),
+            static_cast<std::int64_t>(std::floor(p.y() * (1.f / voxel))),
+            static_cast<std::int64_t>(std::floor(p.z() * (1.f / voxel)))}]
+        .push_back(i);
+  }
+  Points out;
+  for (const auto& [key, members] : voxels) {
+    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+    for (std::size_t i : members) sum += points[i].cast<double>();
+    out.push_back((sum / static_cast<double>(members.size())).cast<float>());
+  }
+  return out;
+}
+
 }  // namespace
+
+TEST(VoxelGrid, EqualsItsDefinitionBitForBitOnEitherSortingPath) {
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<float> u(-3.f, 3.f);
+  Points cloud(20000);
+  for (auto& p : cloud) p = {u(rng), u(rng), 0.5f * u(rng)};
+  for (float voxel : {0.05f, 0.3f, 10.f}) {  // packed keys (radix sort), down to one voxel
+    const Points expected = reference_downsample(cloud, voxel);
+    const Points got = voxel_downsample(cloud, voxel);
+    ASSERT_EQ(got.size(), expected.size()) << voxel;
+    for (std::size_t i = 0; i < got.size(); ++i) ASSERT_EQ(got[i], expected[i]) << voxel << " " << i;
+  }
+  // Voxel indices over 2^40 on each axis do not pack into 64 bits: the comparison sort, same result.
+  Points far = {{-1e6f, 2e6f, 3e6f}, {1e6f, -2e6f, -3e6f}, {1e6f, -2e6f, -3e6f}, {0.f, 0.f, 0.f}, {-1e6f, 2e6f, 3e6f}};
+  const Points expected = reference_downsample(far, 1e-6f);
+  const Points got = voxel_downsample(far, 1e-6f);
+  ASSERT_EQ(got.size(), 3u);
+  for (std::size_t i = 0; i < got.size(); ++i) EXPECT_EQ(got[i], expected[i]) << i;
+}
 
 TEST(VoxelGrid, OneCentroidPerOccupiedVoxelInVoxelOrder) {
   const Points p = {{0.01f, 0.01f, 0.01f}, {0.2f, 0.f, 0.f}, {0.03f, 0.03f, 0.03f}, {-0.01f, 0.f, 0.f}};

@@ -14,6 +14,56 @@ struct Keyed {
   bool same_voxel(const Keyed& o) const { return ix == o.ix && iy == o.iy && iz == o.iz; }
 };
 
+// Bits needed for the values 0..range.
+int bit_width(std::uint64_t range) {
+  int bits = 0;
+  while (bits < 64 && (range >> bits) != 0) ++bits;
+  return bits;
+}
+
+// Sorts keyed (in point order) by (ix, iy, iz, index) in a few linear passes, where the voxel indices, less
+// their minimums, pack into one 64-bit key (any cloud short of 2^21 voxels a side): a stable LSD radix sort of
+// the packed keys keeps equal voxels in point order, so the result is the comparison sort's exactly. It sorts
+// each cloud twice per pair (keypoint copy, evidence surface); the comparison sort took about 7% of a
+// 1000-keypoint pair. False (nothing done) where the keys do not pack.
+bool radix_sort(std::vector<Keyed>& keyed) {
+  if (keyed.size() < 2) return true;
+  Keyed lo = keyed.front(), hi = keyed.front();
+  for (const Keyed& k : keyed) {
+    lo = {std::min(lo.ix, k.ix), std::min(lo.iy, k.iy), std::min(lo.iz, k.iz), 0};
+    hi = {std::max(hi.ix, k.ix), std::max(hi.iy, k.iy), std::max(hi.iz, k.iz), 0};
+  }
+  const auto range = [](std::int64_t a, std::int64_t b) {
+    return static_cast<std::uint64_t>(b) - static_cast<std::uint64_t>(a);
+  };
+  const int bx = bit_width(range(lo.ix, hi.ix)), by = bit_width(range(lo.iy, hi.iy)),
+            bz = bit_width(range(lo.iz, hi.iz));
+  if (bx + by + bz > 64) return false;
+  struct Packed {
+    std::uint64_t key;
+    std::uint32_t position;  // in keyed
+  };
+  std::vector<Packed> a(keyed.size()), b(keyed.size());
+  for (std::size_t i = 0; i < keyed.size(); ++i) {
+    const Keyed& k = keyed[i];
+    const std::uint64_t x = range(lo.ix, k.ix), y = range(lo.iy, k.iy), z = range(lo.iz, k.iz);
+    a[i] = {(bx ? x << (by + bz) : 0) | (by ? y << bz : 0) | z, static_cast<std::uint32_t>(i)};
+  }
+  constexpr int kDigitBits = 11;
+  constexpr std::size_t kBuckets = std::size_t{1} << kDigitBits;
+  for (int shift = 0; shift < bx + by + bz; shift += kDigitBits) {
+    std::vector<std::size_t> start(kBuckets + 1, 0);
+    for (const Packed& p : a) ++start[((p.key >> shift) & (kBuckets - 1)) + 1];
+    for (std::size_t d = 0; d < kBuckets; ++d) start[d + 1] += start[d];
+    for (const Packed& p : a) b[start[(p.key >> shift) & (kBuckets - 1)]++] = p;
+    a.swap(b);
+  }
+  std::vector<Keyed> sorted(keyed.size());
+  for (std::size_t i = 0; i < a.size(); ++i) sorted[i] = keyed[a[i].position];
+  keyed.swap(sorted);
+  return true;
+}
+
 // The points keyed by voxel index and sorted by it (then by point index): sorting instead of hashing gives a
 // deterministic output order without hash-map overhead.
 std::vector<Keyed> sorted_by_voxel(const Points& points, float voxel_size) {
@@ -31,12 +81,13 @@ std::vector<Keyed> sorted_by_voxel(const Points& points, float voxel_size) {
     keyed[i] = {static_cast<std::int64_t>(std::floor(p.x() * inv)), static_cast<std::int64_t>(std::floor(p.y() * inv)),
                 static_cast<std::int64_t>(std::floor(p.z() * inv)), static_cast<std::uint32_t>(i)};
   }
-  std::sort(keyed.begin(), keyed.end(), [](const Keyed& a, const Keyed& b) {
-    if (a.ix != b.ix) return a.ix < b.ix;
-    if (a.iy != b.iy) return a.iy < b.iy;
-    if (a.iz != b.iz) return a.iz < b.iz;
-    return a.index < b.index;
-  });
+  if (!radix_sort(keyed))
+    std::sort(keyed.begin(), keyed.end(), [](const Keyed& a, const Keyed& b) {
+      if (a.ix != b.ix) return a.ix < b.ix;
+      if (a.iy != b.iy) return a.iy < b.iy;
+      if (a.iz != b.iz) return a.iz < b.iz;
+      return a.index < b.index;
+    });
   return keyed;
 }
 
