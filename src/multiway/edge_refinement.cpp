@@ -67,10 +67,10 @@ bool refinable(const GraphEdge& e, const GraphSolution& solution) {
 }  // namespace
 
 RefinementScan refinement_scan(const PointsD& points, const IcpConfig& icp) {
-  RefinementScan s;
-  s.offset = recentring_offset(points);
-  s.points = voxel_downsample(to_float(points, s.offset), icp.voxel_size);
-  return s;
+  const Eigen::Vector3d offset = recentring_offset(points);
+  Points down = voxel_downsample(to_float(points, offset), icp.voxel_size);
+  IcpCloud prepared(down, icp);
+  return {offset, std::move(down), std::move(prepared)};
 }
 
 int refine_edges(const std::vector<RefinementScan>& scans, const GraphSolution& solution, std::vector<GraphEdge>& edges,
@@ -86,7 +86,7 @@ int refine_edges(const std::vector<RefinementScan>& scans, const GraphSolution& 
     // In the recentred frames: original = offset + local.
     const Eigen::Matrix4d from_graph =
         translation(-scans[e.i].offset) * T_i.inverse() * T_j * translation(scans[e.j].offset);
-    const IcpResult r = refine_icp(scans[e.j].points, scans[e.i].points, from_graph, icp);
+    const IcpResult r = refine_icp(scans[e.j].icp, scans[e.i].icp, from_graph, icp);
     if (!r.converged) continue;
     if (!index[e.i]) index[e.i] = std::make_unique<CellIndex>(scans[e.i].points, normal_radius);
     const Overlap o = dense_overlap(scans[e.i], *index[e.i], scans[e.j], r.T_target_source,

@@ -46,18 +46,32 @@ CloudN::Ptr with_normals(const Points& points, float voxel, float normal_radius)
 
 }  // namespace
 
-IcpResult refine_icp(const Points& source, const Points& target, const Eigen::Matrix4d& initial,
+struct IcpCloud::Data {
+  CloudN::Ptr cloud;
+  pcl::search::KdTree<pcl::PointNormal>::Ptr tree;
+};
+
+IcpCloud::IcpCloud(const Points& points, const IcpConfig& config) {
+  const PclQuiet quiet;
+  auto data = std::make_shared<Data>();
+  data->cloud = with_normals(points, config.voxel_size, 2.5f * config.voxel_size);
+  data->tree.reset(new pcl::search::KdTree<pcl::PointNormal>);
+  if (!data->cloud->empty()) data->tree->setInputCloud(data->cloud);
+  data_ = std::move(data);
+}
+
+std::size_t IcpCloud::size() const { return data_->cloud->size(); }
+
+IcpResult refine_icp(const IcpCloud& source, const IcpCloud& target, const Eigen::Matrix4d& initial,
                      const IcpConfig& config) {
   const PclQuiet quiet;  // our results report what PCL would print
   IcpResult result;
   result.T_target_source = initial;
-  const float normal_radius = 2.5f * config.voxel_size;
-  auto src = with_normals(source, config.voxel_size, normal_radius);
-  auto tgt = with_normals(target, config.voxel_size, normal_radius);
-  if (src->size() < 10 || tgt->size() < 10) return result;
+  if (source.size() < 10 || target.size() < 10) return result;
   pcl::IterativeClosestPointWithNormals<pcl::PointNormal, pcl::PointNormal> icp;  // point-to-plane
-  icp.setInputSource(src);
-  icp.setInputTarget(tgt);
+  icp.setInputSource(source.data().cloud);
+  icp.setInputTarget(target.data().cloud);
+  icp.setSearchMethodTarget(target.data().tree, true);  // the target's tree, built once
   icp.setMaxCorrespondenceDistance(config.max_correspondence_distance);
   icp.setMaximumIterations(config.max_iterations);
   icp.setTransformationEpsilon(1e-8);
@@ -69,6 +83,11 @@ IcpResult refine_icp(const Points& source, const Points& target, const Eigen::Ma
   result.fitness = icp.getFitnessScore(config.max_correspondence_distance);
   result.rmse = std::sqrt(result.fitness);
   return result;
+}
+
+IcpResult refine_icp(const Points& source, const Points& target, const Eigen::Matrix4d& initial,
+                     const IcpConfig& config) {
+  return refine_icp(IcpCloud(source, config), IcpCloud(target, config), initial, config);
 }
 
 }  // namespace spherenet

@@ -11,10 +11,12 @@
 
 namespace spherenet {
 
-/// A scan as the refinement uses it: recentred (original = offset + point) and downsampled to the ICP voxel.
+/// A scan as the refinement uses it: recentred (original = offset + point), downsampled to the ICP voxel, and
+/// prepared for ICP once for all its edges.
 struct RefinementScan {
-  Eigen::Vector3d offset = Eigen::Vector3d::Zero();
+  Eigen::Vector3d offset;
   Points points;
+  IcpCloud icp;
 };
 RefinementScan refinement_scan(const PointsD& points, const IcpConfig& icp);
 

@@ -2,6 +2,8 @@
 #pragma once
 #include <spherenet/types.hpp>
 
+#include <memory>
+
 namespace spherenet {
 
 struct IcpConfig {
@@ -17,7 +19,23 @@ struct IcpResult {
   double rmse = 0.0;     ///< sqrt(fitness), metres
 };
 
+/// A cloud prepared for point-to-plane ICP once: downsampled to config.voxel_size, with normals and a
+/// search tree. A cloud that takes part in several registrations (a scan of a scene) is prepared once.
+class IcpCloud {
+ public:
+  IcpCloud(const Points& points, const IcpConfig& config);
+  std::size_t size() const;
+  struct Data;  ///< the PCL cloud and tree (icp.cpp)
+  const Data& data() const { return *data_; }
+
+ private:
+  std::shared_ptr<const Data> data_;
+};
+
 /// Point-to-plane ICP (PCL IterativeClosestPointWithNormals) starting from `initial`.
+IcpResult refine_icp(const IcpCloud& source, const IcpCloud& target, const Eigen::Matrix4d& initial,
+                     const IcpConfig& config = {});
+/// The same, preparing both clouds.
 IcpResult refine_icp(const Points& source, const Points& target, const Eigen::Matrix4d& initial,
                      const IcpConfig& config = {});
 
