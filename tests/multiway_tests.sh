@@ -77,6 +77,13 @@ assert refined and all(e["status"] == "kept" and e["refined_points"] > 0 for e i
 assert d["optimisations"] >= 2 and not d["scans"][4]["registered"]
 assert not any(e["refined"] for e in plain["edges"]) and all("corroborated" in e for e in plain["edges"])
 ' "$tmp/refined/poses.json" "$tmp/one/poses.json"
+run "--corroboration 2" "$mw" --list "$tmp/list.txt" --out "$tmp/strict" "${flags[@]}" --cache "$tmp/cache" --corroboration 2
+check "--corroboration 2: only trusted edges kept" /usr/bin/python3 -c '
+import json, sys
+d = json.load(open(sys.argv[1]))
+assert all(not e["corroborated"] and (e["status"] != "kept" or e["trusted"]) for e in d["edges"]), d["edges"]
+' "$tmp/strict/poses.json"
+check "--corroboration 2: the summary says so" grep -q 'corroborated by cycles 0,' "$tmp/log"
 first=$(ls "$tmp/cache"/*.features | head -1)
 head -c 1000 "$first" >"$tmp/cut" && mv "$tmp/cut" "$first"
 run "damaged features" "$mw" --list "$tmp/list.txt" --out "$tmp/damaged" "${flags[@]}" --cache "$tmp/cache"
