@@ -10,7 +10,8 @@ also scores the pairwise edges' own T_i_j, the baseline without the pose graph.
   bunny    --poses P --conf bun.conf: each map scan's RRE (deg) and RTE (mm) against bun.conf (the map put in
            bun.conf's frame by its first scan), and every scan pair's
   log      --poses P --gt-log poses.log: synthetic trajectories (spherenet_synth's poses/<scene>.log): ATE
-           (rms of the scan positions after mapping the gt into the map frame by scan 0 of the map)
+           (rms of the scan positions after mapping the gt into the map frame by scan 0 of the map), and the
+           same after the best rigid fit of the positions
 Prints one markdown block.
 """
 from __future__ import annotations
@@ -156,8 +157,17 @@ def eval_log(args) -> None:
         T_gt = np.linalg.inv(gt[anchor]) @ gt[k]
         errors.append(float(np.linalg.norm(np.array(scans[k]["T_map_scan"])[:3, 3] - T_gt[:3, 3])))
     ate = math.sqrt(sum(e * e for e in errors) / len(errors))
-    print(f"| scans | in the map | ATE rms (m) | max position error (m) |\n|---|---|---|---|\n"
-          f"| {len(scans)} | {len(mapped)} | {ate:.4f} | {max(errors):.4f} |")
+    # The same after the rigid motion that fits the map's positions to the gt's best (Horn / Umeyama, no
+    # scale), as the TUM RGB-D benchmark's ATE: the map's shape, without the error of its first scan's edges.
+    P = np.array([np.array(scans[k]["T_map_scan"])[:3, 3] for k in mapped])
+    Q = np.array([(np.linalg.inv(gt[anchor]) @ gt[k])[:3, 3] for k in mapped])
+    U, _, Vt = np.linalg.svd((Q - Q.mean(0)).T @ (P - P.mean(0)))
+    R = U @ np.diag([1, 1, np.sign(np.linalg.det(U @ Vt))]) @ Vt
+    fitted = (R @ (P - P.mean(0)).T).T + Q.mean(0)
+    ate_fit = math.sqrt(float(np.mean(np.sum((fitted - Q) ** 2, axis=1))))
+    print(f"| scans | in the map | ATE rms (m) | max position error (m) | ATE rms, best rigid fit (m) |\n"
+          f"|---|---|---|---|---|\n"
+          f"| {len(scans)} | {len(mapped)} | {ate:.4f} | {max(errors):.4f} | {ate_fit:.4f} |")
 
 
 def main() -> None:

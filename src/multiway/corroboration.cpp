@@ -11,6 +11,11 @@ namespace {
 
 using PoseList = std::vector<Eigen::Matrix4d, Eigen::aligned_allocator<Eigen::Matrix4d>>;
 
+// To enter, an edge must agree this much more closely than a kept edge must to stay (the consistency
+// bounds): at the full bounds a 200-scan synthetic sequence took in an edge 9.9 deg and 0.48 m off, which
+// stays within them beside the right edges around it.
+constexpr double kAgreement = 0.5;
+
 // The connected parts of the kept edges: an id per scan (a scan no kept edge touches is a part of its own)
 // and each scan's pose in its part's frame.
 struct Parts {
@@ -117,7 +122,7 @@ std::vector<int> best_join(const std::vector<GraphEdge>& edges, const std::vecto
 
 int corroborate_edges(int num_scans, std::vector<GraphEdge>& edges, double radius, const PoseGraphConfig& config) {
   if (config.corroboration_confidence < 0.0) return 0;
-  const Bounds bounds{config.max_rotation_deg, config.max_translation_radii * radius};
+  const Bounds bounds{kAgreement * config.max_rotation_deg, kAgreement * config.max_translation_radii * radius};
   const auto candidates_left = [&] {
     std::vector<int> out;
     for (std::size_t k = 0; k < edges.size(); ++k) {

@@ -13,7 +13,7 @@ namespace spherenet {
 
 /// Marks as Kept (corroborated = true) the untrusted converged edges with a confidence of at least
 /// config.corroboration_confidence and at least config.corroboration_min_inliers inliers that cycles confirm, within
-/// the bounds of the consistency check (config.max_rotation_deg, config.max_translation_radii * radius):
+/// half the bounds of the consistency check (config.max_rotation_deg, config.max_translation_radii * radius):
 ///  - an edge inside a part (a connected component of the kept edges) that agrees with the part's poses;
 ///  - the edges joining two parts (a scan no kept edge touches is a part of its own) whose placements of one
 ///    part in the other agree, at least two of them and at least twice as many as any other placement has.
