@@ -11,9 +11,9 @@ namespace {
 
 using PoseList = std::vector<Eigen::Matrix4d, Eigen::aligned_allocator<Eigen::Matrix4d>>;
 
-// To enter, an edge must agree this much more closely than a kept edge must to stay (the consistency
-// bounds): at the full bounds a 200-scan synthetic sequence took in an edge 9.9 deg and 0.48 m off, which
-// stays within them beside the right edges around it.
+// To enter, an edge must agree within this share of the consistency bounds, which a kept edge must stay
+// within: at the full bounds a 200-scan synthetic sequence took in an edge 9.9 deg and 0.48 m off, which then
+// stays beside the right edges around it.
 constexpr double kAgreement = 0.5;
 
 // The connected parts of the kept edges: an id per scan (a scan no kept edge touches is a part of its own)
