@@ -227,7 +227,7 @@ TEST(Corroboration, TwoAgreeingEdgesJoinTwoParts) {
   for (int k = 0; k < 6; ++k) EXPECT_LT(rotation_deg(s.T_anchor_scan[k], T[0].inverse() * T[k]), 1e-6) << k;
 }
 
-TEST(Corroboration, OneEdgeAloneOrARivalPlacementJoinsNothing) {
+TEST(Corroboration, OneEdgeAloneARivalPlacementOrFewInliersJoinNothing) {
   std::mt19937_64 rng(7012);
   const std::vector<Eigen::Matrix4d> T = trajectory(6, rng);
   const std::vector<GraphEdge> parts = true_edges({{0, 1}, {1, 2}, {3, 4}, {4, 5}}, 4, T, rng);
@@ -248,6 +248,16 @@ TEST(Corroboration, OneEdgeAloneOrARivalPlacementJoinsNothing) {
   const GraphSolution s = solve_pose_graph(6, rival, 0.3, corroborating());
   EXPECT_EQ(s.component, (std::vector<int>{0, 0, 0, 1, 1, 1}));
   for (std::size_t k = 4; k < s.edges.size(); ++k) EXPECT_EQ(s.edges[k].status, EdgeStatus::Untrusted) << k;
+  // Two agreeing edges of fewer than 10 inliers each join nothing either: cycles stand in for the spread of
+  // the inliers, not for their number.
+  std::vector<GraphEdge> few = parts;
+  for (auto [i, j] : {std::pair{2, 3}, std::pair{1, 4}}) {
+    few.push_back(held_back(true_edge(i, j, T, rng)));
+    few.back().num_inliers = 8;
+  }
+  EXPECT_EQ(solve_pose_graph(6, few, 0.3, corroborating()).component, (std::vector<int>{0, 0, 0, 1, 1, 1}));
+  few[4].num_inliers = few[5].num_inliers = 10;
+  EXPECT_EQ(solve_pose_graph(6, few, 0.3, corroborating()).component, (std::vector<int>(6, 0)));
 }
 
 TEST(Corroboration, ClosesCyclesInsideAPartFromItsConfidenceOn) {
@@ -255,7 +265,8 @@ TEST(Corroboration, ClosesCyclesInsideAPartFromItsConfidenceOn) {
   const std::vector<Eigen::Matrix4d> T = trajectory(4, rng);
   std::vector<GraphEdge> edges = true_edges({{0, 1}, {1, 2}, {2, 3}, {0, 2}, {1, 3}, {0, 3}}, 3, T, rng);
   edges[4].confidence = 0.5;
-  edges[5].T_i_j = edges[5].T_i_j * small_motion(rng, 20.0, 0.3);  // disagrees with the path 0-1-2-3
+  // 7 deg off the path 0-1-2-3: within the consistency bounds (10 deg) but not within half of them
+  edges[5].T_i_j = edges[5].T_i_j * small_motion(rng, 7.0, 0.0);
   const GraphSolution s = solve_pose_graph(4, edges, 0.3, corroborating());
   EXPECT_EQ(s.edges[3].status, EdgeStatus::Kept);
   EXPECT_TRUE(s.edges[3].corroborated);
