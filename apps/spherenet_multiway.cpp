@@ -52,8 +52,6 @@ void declare(cli::Parser& p, Options& o) {
            "drop an edge that disagrees with the optimised poses by more than this (deg)");
   p.option("--max-translation", o.multiway.graph.max_translation_radii, cli::positive(1000.0),
            "... or moves its inliers by more than this many support radii R");
-  p.flag("--refine", o.multiway.refine,
-         "re-register the kept pairs by ICP on their points from the graph's poses, then optimise again");
   p.option("--cache", o.multiway.cache_dir, "DIR",
            "keep each scan's descriptors here; a re-run describes only new scans");
   p.option("--map-voxel", o.map_voxel, cli::between(0.0, 1000.0), "map.ply / map.png voxel (m); 0: R / 6");
@@ -240,7 +238,8 @@ std::vector<GraphEdge> align_stage(const SceneRegistrar& scene, const std::vecto
 }
 
 // Every pipeline setting as resolved for the run (the scale as a number), as --write-config writes them, less
-// the thread count (results do not depend on it): what the pair cache keys results by.
+// the thread count and --icp (pair results depend on neither; --icp refines the graph's edges after the pairs):
+// what the pair cache keys results by.
 std::string pipeline_settings(const RunSetup& setup) {
   cli::PipelineOptions o;
   cli::Parser p("spherenet_multiway", "", "");
@@ -249,7 +248,7 @@ std::string pipeline_settings(const RunSetup& setup) {
   std::string text;
   std::istringstream lines(p.config_text());
   for (std::string line; std::getline(lines, line);)
-    if (line.rfind("threads =", 0) != 0) text += line + "\n";
+    if (line.rfind("threads =", 0) != 0 && line.rfind("icp =", 0) != 0) text += line + "\n";
   return text;
 }
 
@@ -410,6 +409,7 @@ int run(int argc, char** argv, const mpi::World& world) {
   if (!parser.parse(argc, argv, std::cout)) return 0;
   check_modes(parser, o, world);
   const RegistrationOptions options = cli::registration_options(parser, o.pipeline);
+  o.multiway.refine = options.refine_icp;  // --icp: the kept pairs, once the graph is solved (edge_refinement.hpp)
   const JobPart part = shard_part(o);
   const std::string part_dir = part_folder(o.out, part, "--shard");
   // On every rank: one that cannot write fails before the exchanges. A describe part writes only the cache.

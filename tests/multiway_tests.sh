@@ -68,8 +68,9 @@ check "map.png" [ "$(head -c 4 "$tmp/one/map.png" | tail -c 3)" = "PNG" ]
 run "cached re-run" "$mw" --list "$tmp/list.txt" --out "$tmp/again" "${flags[@]}" --cache "$tmp/cache"
 check "all cached" [ "$(cached)" -eq 15 ]
 same_outputs "cached re-run" "$tmp/one" "$tmp/again"
-run "--refine" "$mw" --list "$tmp/list.txt" --out "$tmp/refined" "${flags[@]}" --cache "$tmp/cache" --refine
-check "--refine: kept edges refined by ICP, the graph optimised again, the intruder still out" /usr/bin/python3 -c '
+run "--icp" "$mw" --list "$tmp/list.txt" --out "$tmp/refined" "${flags[@]}" --cache "$tmp/cache" --icp
+check "--icp: every scan and pair from the cache (the refinement comes after the pairs)" [ "$(cached)" -eq 15 ]
+check "--icp: kept edges refined by ICP, the graph optimised again, the intruder still out" /usr/bin/python3 -c '
 import json, sys
 d, plain = json.load(open(sys.argv[1])), json.load(open(sys.argv[2]))
 refined = [e for e in d["edges"] if e["refined"]]

@@ -2,7 +2,7 @@
 # SPDX-License-Identifier: BSD-3-Clause
 # The measurements of docs/results/multiway.md: spherenet_multiway on 3dmatch-mini's 7 redkitchen fragments
 # (every gt pair scored from the global poses and from its own pairwise edge), on the 10 Stanford bunny scans
-# (--preset object, RRE / RTE against bun.conf), each with and without --refine, and on synthetic sequences of 10, 50 and 200 fragments
+# (--preset object, RRE / RTE against bun.conf), each with and without --icp, and on synthetic sequences of 10, 50 and 200 fragments
 # (window 5 + 5 loop candidates, SCNN with 1000 keypoints; ATE, wall time, peak memory).
 # usage: tools/multiway_eval.sh [BUILD_DIR] [OUT_DIR]     (defaults: build, out/multiway_eval)
 set -eu
@@ -14,7 +14,7 @@ mkdir -p "$out"
 timed() { /usr/bin/time -f "%e s wall, %U s user, %M KB peak" "$@"; }
 
 echo "## 3dmatch-mini, 7-scenes-redkitchen (SCNN, defaults)"
-for refine in "" --refine; do
+for refine in "" --icp; do
   echo "### ${refine:-default}"
   timed "$mw" "$shared/benchmarks/3dmatch-mini/fragments/7-scenes-redkitchen" --out "$out/kitchen$refine" \
     --cache "$out/cache" --quiet $refine
@@ -24,7 +24,7 @@ done
 
 echo "## Stanford bunny, 10 scans (SCNN, --preset object)"
 b=$shared/data/stanford_bunny/data
-for refine in "" --refine; do
+for refine in "" --icp; do
   echo "### ${refine:-default}"
   timed "$mw" "$b"/bun000.ply "$b"/bun045.ply "$b"/bun090.ply "$b"/bun180.ply "$b"/bun270.ply "$b"/bun315.ply \
     "$b"/chin.ply "$b"/ear_back.ply "$b"/top2.ply "$b"/top3.ply --preset object --out "$out/bunny$refine" \
