@@ -383,8 +383,6 @@ void check_modes(const cli::Parser& p, const Options& o, const mpi::World& world
     throw InputError("--merge and --shard exclude each other (merge after all parts ran)");
   if (o.describe_only && (!p.given("--shard") || o.multiway.cache_dir.empty()))
     throw InputError("--describe-only needs --shard K/N and --cache DIR (the parts that align read the cache)");
-  if (p.given("--icp"))
-    std::cerr << "spherenet_multiway: warning: --icp is ignored (scans are aligned by their features)\n";
 }
 
 // --describe-only: this part's scans into the cache, for the pair parts that follow.
