@@ -8,11 +8,22 @@
 namespace spherenet {
 namespace {
 
-struct Keyed {
-  std::int64_t ix, iy, iz;
-  std::uint32_t index;
-  bool same_voxel(const Keyed& o) const { return ix == o.ix && iy == o.iy && iz == o.iz; }
+// The points in voxel order (voxel index x, then y, then z; within a voxel, point order) and each voxel's
+// [begin, end) in that order. Sorting instead of hashing gives a deterministic output order without
+// hash-map overhead.
+struct VoxelOrder {
+  std::vector<std::uint32_t> index;
+  std::vector<std::pair<std::size_t, std::size_t>> runs;
 };
+
+struct VoxelIndex {
+  std::int64_t x, y, z;
+};
+
+VoxelIndex voxel_of(const Point& p, float inv) {
+  return {static_cast<std::int64_t>(std::floor(p.x() * inv)), static_cast<std::int64_t>(std::floor(p.y() * inv)),
+          static_cast<std::int64_t>(std::floor(p.z() * inv))};
+}
 
 // Bits needed for the values 0..range.
 int bit_width(std::uint64_t range) {
@@ -21,52 +32,71 @@ int bit_width(std::uint64_t range) {
   return bits;
 }
 
-// Sorts keyed (in point order) by (ix, iy, iz, index) in a few linear passes, where the voxel indices, less
-// their minimums, pack into one 64-bit key (any cloud short of 2^21 voxels a side): a stable LSD radix sort of
-// the packed keys keeps equal voxels in point order, so the result is the comparison sort's exactly. It sorts
-// each cloud twice per pair (keypoint copy, evidence surface); the comparison sort took about 7% of a
-// 1000-keypoint pair. False (nothing done) where the keys do not pack.
-bool radix_sort(std::vector<Keyed>& keyed) {
-  if (keyed.size() < 2) return true;
-  Keyed lo = keyed.front(), hi = keyed.front();
-  for (const Keyed& k : keyed) {
-    lo = {std::min(lo.ix, k.ix), std::min(lo.iy, k.iy), std::min(lo.iz, k.iz), 0};
-    hi = {std::max(hi.ix, k.ix), std::max(hi.iy, k.iy), std::max(hi.iz, k.iz), 0};
-  }
-  const auto range = [](std::int64_t a, std::int64_t b) {
-    return static_cast<std::uint64_t>(b) - static_cast<std::uint64_t>(a);
-  };
-  const int bx = bit_width(range(lo.ix, hi.ix)), by = bit_width(range(lo.iy, hi.iy)),
-            bz = bit_width(range(lo.iz, hi.iz));
-  if (bx + by + bz > 64) return false;
+std::uint64_t offset_of(std::int64_t v, std::int64_t lo) {
+  return static_cast<std::uint64_t>(v) - static_cast<std::uint64_t>(lo);
+}
+
+// Where the voxel indices, less their minimums, pack into one 64-bit key (any cloud short of 2^21 voxels a
+// side): a stable LSD radix sort of (key, point) in point order, a few linear passes over 16 bytes a point.
+// It gives the comparison sort's order exactly; a voxel copy took about 7% of a 1000-keypoint pair that way,
+// and each cloud is copied twice per pair (keypoint copy, evidence surface).
+VoxelOrder packed_order(const Points& points, float inv, const VoxelIndex& lo, int bx, int by, int bz) {
   struct Packed {
     std::uint64_t key;
-    std::uint32_t position;  // in keyed
+    std::uint32_t point;
   };
-  std::vector<Packed> a(keyed.size()), b(keyed.size());
-  for (std::size_t i = 0; i < keyed.size(); ++i) {
-    const Keyed& k = keyed[i];
-    const std::uint64_t x = range(lo.ix, k.ix), y = range(lo.iy, k.iy), z = range(lo.iz, k.iz);
+  std::vector<Packed> a(points.size()), b(points.size());
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    const VoxelIndex v = voxel_of(points[i], inv);
+    const std::uint64_t x = offset_of(v.x, lo.x), y = offset_of(v.y, lo.y), z = offset_of(v.z, lo.z);
     a[i] = {(bx ? x << (by + bz) : 0) | (by ? y << bz : 0) | z, static_cast<std::uint32_t>(i)};
   }
   constexpr int kDigitBits = 11;
   constexpr std::size_t kBuckets = std::size_t{1} << kDigitBits;
+  std::vector<std::size_t> start(kBuckets + 1);
   for (int shift = 0; shift < bx + by + bz; shift += kDigitBits) {
-    std::vector<std::size_t> start(kBuckets + 1, 0);
+    std::fill(start.begin(), start.end(), 0);
     for (const Packed& p : a) ++start[((p.key >> shift) & (kBuckets - 1)) + 1];
     for (std::size_t d = 0; d < kBuckets; ++d) start[d + 1] += start[d];
     for (const Packed& p : a) b[start[(p.key >> shift) & (kBuckets - 1)]++] = p;
     a.swap(b);
   }
-  std::vector<Keyed> sorted(keyed.size());
-  for (std::size_t i = 0; i < a.size(); ++i) sorted[i] = keyed[a[i].position];
-  keyed.swap(sorted);
-  return true;
+  VoxelOrder order;
+  order.index.resize(a.size());
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    order.index[i] = a[i].point;
+    if (i == 0 || a[i].key != a[i - 1].key) order.runs.emplace_back(i, i);
+    order.runs.back().second = i + 1;
+  }
+  return order;
 }
 
-// The points keyed by voxel index and sorted by it (then by point index): sorting instead of hashing gives a
-// deterministic output order without hash-map overhead.
-std::vector<Keyed> sorted_by_voxel(const Points& points, float voxel_size) {
+// The same by a comparison sort of the voxel indices, where they do not pack.
+VoxelOrder compared_order(const Points& points, float inv) {
+  struct Keyed {
+    VoxelIndex v;
+    std::uint32_t point;
+  };
+  std::vector<Keyed> keyed(points.size());
+  for (std::size_t i = 0; i < points.size(); ++i) keyed[i] = {voxel_of(points[i], inv), static_cast<std::uint32_t>(i)};
+  const auto same = [](const VoxelIndex& a, const VoxelIndex& b) { return a.x == b.x && a.y == b.y && a.z == b.z; };
+  std::sort(keyed.begin(), keyed.end(), [](const Keyed& a, const Keyed& b) {
+    if (a.v.x != b.v.x) return a.v.x < b.v.x;
+    if (a.v.y != b.v.y) return a.v.y < b.v.y;
+    if (a.v.z != b.v.z) return a.v.z < b.v.z;
+    return a.point < b.point;
+  });
+  VoxelOrder order;
+  order.index.resize(keyed.size());
+  for (std::size_t i = 0; i < keyed.size(); ++i) {
+    order.index[i] = keyed[i].point;
+    if (i == 0 || !same(keyed[i].v, keyed[i - 1].v)) order.runs.emplace_back(i, i);
+    order.runs.back().second = i + 1;
+  }
+  return order;
+}
+
+VoxelOrder voxel_order(const Points& points, float voxel_size) {
   // A voxel index must fit its integer: beyond 2^62 the float-to-int conversion is undefined behaviour
   // (a 1e-30 m voxel, or a 1e38 m coordinate). Such a grid means nothing anyway.
   float extent = 0.f;
@@ -74,33 +104,16 @@ std::vector<Keyed> sorted_by_voxel(const Points& points, float voxel_size) {
   if (!(static_cast<double>(extent) / voxel_size < 4.6e18))
     throw InputError("voxel size " + std::to_string(voxel_size) + " m is too small for coordinates up to " +
                      std::to_string(extent) + " m");
-  std::vector<Keyed> keyed(points.size());
   const float inv = 1.f / voxel_size;
-  for (std::size_t i = 0; i < points.size(); ++i) {
-    const auto& p = points[i];
-    keyed[i] = {static_cast<std::int64_t>(std::floor(p.x() * inv)), static_cast<std::int64_t>(std::floor(p.y() * inv)),
-                static_cast<std::int64_t>(std::floor(p.z() * inv)), static_cast<std::uint32_t>(i)};
+  VoxelIndex lo = voxel_of(points.front(), inv), hi = lo;
+  for (const Point& p : points) {
+    const VoxelIndex v = voxel_of(p, inv);
+    lo = {std::min(lo.x, v.x), std::min(lo.y, v.y), std::min(lo.z, v.z)};
+    hi = {std::max(hi.x, v.x), std::max(hi.y, v.y), std::max(hi.z, v.z)};
   }
-  if (!radix_sort(keyed))
-    std::sort(keyed.begin(), keyed.end(), [](const Keyed& a, const Keyed& b) {
-      if (a.ix != b.ix) return a.ix < b.ix;
-      if (a.iy != b.iy) return a.iy < b.iy;
-      if (a.iz != b.iz) return a.iz < b.iz;
-      return a.index < b.index;
-    });
-  return keyed;
-}
-
-// [begin, end) of each voxel's run in the sorted list.
-std::vector<std::pair<std::size_t, std::size_t>> voxel_runs(const std::vector<Keyed>& keyed) {
-  std::vector<std::pair<std::size_t, std::size_t>> runs;
-  for (std::size_t i = 0; i < keyed.size();) {
-    std::size_t j = i + 1;
-    while (j < keyed.size() && keyed[j].same_voxel(keyed[i])) ++j;
-    runs.emplace_back(i, j);
-    i = j;
-  }
-  return runs;
+  const int bx = bit_width(offset_of(hi.x, lo.x)), by = bit_width(offset_of(hi.y, lo.y)),
+            bz = bit_width(offset_of(hi.z, lo.z));
+  return bx + by + bz <= 64 ? packed_order(points, inv, lo, bx, by, bz) : compared_order(points, inv);
 }
 
 // The number of points in the voxel of a random point (the median over points, not over voxels: stray points
@@ -118,14 +131,13 @@ std::size_t typical_occupancy(const std::vector<std::pair<std::size_t, std::size
   return sizes.empty() ? 0 : sizes.back();
 }
 
-Points centroids(const Points& points, const std::vector<Keyed>& keyed,
-                 const std::vector<std::pair<std::size_t, std::size_t>>& runs, std::size_t min_points) {
+Points centroids(const Points& points, const VoxelOrder& order, std::size_t min_points) {
   Points out;
-  out.reserve(runs.size());
-  for (const auto& [b, e] : runs) {
+  out.reserve(order.runs.size());
+  for (const auto& [b, e] : order.runs) {
     if (e - b < min_points) continue;
     Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-    for (std::size_t j = b; j < e; ++j) sum += points[keyed[j].index].cast<double>();
+    for (std::size_t j = b; j < e; ++j) sum += points[order.index[j]].cast<double>();
     out.push_back((sum / static_cast<double>(e - b)).cast<float>());
   }
   return out;
@@ -144,8 +156,7 @@ int stray_voxel_min_points(std::size_t typical_occupancy) {
 Points voxel_downsample(const Points& points, float voxel_size) {
   check_voxel_size(voxel_size);
   if (voxel_size <= 0.f || points.empty()) return points;
-  const std::vector<Keyed> keyed = sorted_by_voxel(points, voxel_size);
-  return centroids(points, keyed, voxel_runs(keyed), 1);
+  return centroids(points, voxel_order(points, voxel_size), 1);
 }
 
 SurfaceVoxels voxel_downsample_surface(const Points& points, float voxel_size, int min_points) {
@@ -156,12 +167,11 @@ SurfaceVoxels voxel_downsample_surface(const Points& points, float voxel_size, i
     s.points = points;
     return s;
   }
-  const std::vector<Keyed> keyed = sorted_by_voxel(points, voxel_size);
-  const auto runs = voxel_runs(keyed);
-  s.typical_occupancy = typical_occupancy(runs, points.size());
+  const VoxelOrder order = voxel_order(points, voxel_size);
+  s.typical_occupancy = typical_occupancy(order.runs, points.size());
   s.min_points = min_points > 0 ? min_points : stray_voxel_min_points(s.typical_occupancy);
-  s.points = centroids(points, keyed, runs, static_cast<std::size_t>(s.min_points));
-  s.dropped_voxels = runs.size() - s.points.size();
+  s.points = centroids(points, order, static_cast<std::size_t>(s.min_points));
+  s.dropped_voxels = order.runs.size() - s.points.size();
   return s;
 }
 
