@@ -436,8 +436,7 @@ int run(int argc, char** argv, const mpi::World& world) {
     if (world.size > 1) edges = gather_edges(scans, scene, pairs.size(), std::move(edges));
   }
   if (world.rank != 0) return 0;
-  progress(o.multiway.refine ? "optimise the pose graph, refine its edges by ICP, optimise again"
-                             : "optimise the pose graph");
+  progress(scene.solve_step());
   const SceneResult result = scene.solve(scans, std::move(edges));
   write_outputs(o, result, scans);
   print_summary(result);

@@ -54,13 +54,6 @@ def features(rows, names):
     return np.array([[float(r["cf_" + n]) for n in names] for r in rows], dtype=np.float64)
 
 
-# The features the model uses (the library computes these and more: confidence_feature_names() in
-# src/registration/confidence.cpp, each a cf_* column of pairs.csv), and the direction each may move the
-# confidence (+1 up, -1 down, 0 free): more and wider-spread matches, a higher inlier share, a larger lead
-# over the best wrong-if-this-is-right rival, more of the surface on the other and held firmly, less
-# free-space violation and a free-space check that ran can only raise it. An unconstrained fit learns
-# confounded signs (a higher inlier share lowering it, because runs with fewer keypoints have higher shares;
-# an unscored check raising it) that trust weak evidence in configurations it did not see.
 # The evidence features of each descriptor's model (the library computes these and more:
 # confidence_feature_names() in src/registration/confidence.cpp, each a cf_* column of pairs.csv).
 EVIDENCE = ["log_inliers", "log_inlier_ratio", "log_spread", "flatness", "rival_margin", "free_space_share",

@@ -18,12 +18,6 @@ namespace {
 constexpr float kNormalVoxels = 2.5f;
 constexpr std::size_t kMinNormalPoints = 5;
 
-Eigen::Matrix4d translation(const Eigen::Vector3d& t) {
-  Eigen::Matrix4d T = Eigen::Matrix4d::Identity();
-  T.topRightCorner<3, 1>() = t;
-  return T;
-}
-
 // The overlap of scan j (moved by T_local into scan i's recentred frame) with scan i: its points within the
 // trust distance of scan i, their centroid and their point-to-plane information in scan i's original frame.
 struct Overlap {
@@ -83,9 +77,8 @@ int refine_edges(const std::vector<RefinementScan>& scans, const GraphSolution& 
     if (!refinable(e, solution) || scans[e.i].points.empty() || scans[e.j].points.empty()) continue;
     const Eigen::Matrix4d& T_i = solution.T_anchor_scan[e.i];
     const Eigen::Matrix4d& T_j = solution.T_anchor_scan[e.j];
-    // In the recentred frames: original = offset + local.
-    const Eigen::Matrix4d from_graph =
-        translation(-scans[e.i].offset) * T_i.inverse() * T_j * translation(scans[e.j].offset);
+    // In the recentred frames (local = original - offset): the frame change of in_original_frames, backwards.
+    const Eigen::Matrix4d from_graph = in_original_frames(T_i.inverse() * T_j, -scans[e.j].offset, -scans[e.i].offset);
     const IcpResult r = refine_icp(scans[e.j].icp, scans[e.i].icp, from_graph, icp);
     if (!r.converged) continue;
     if (!index[e.i]) index[e.i] = std::make_unique<CellIndex>(scans[e.i].points, normal_radius);

@@ -120,6 +120,11 @@ GraphSolution SceneRegistrar::solve_graph(const std::vector<ScanInput>& scans, s
   return g;
 }
 
+std::string SceneRegistrar::solve_step() const {
+  return config_.refine ? "optimise the pose graph, refine its edges by ICP, optimise again"
+                        : "optimise the pose graph";
+}
+
 SceneResult SceneRegistrar::solve(const std::vector<ScanInput>& scans, std::vector<GraphEdge> edges) const {
   GraphSolution g = solve_graph(scans, std::move(edges));
   SceneResult result;
@@ -158,7 +163,7 @@ SceneResult SceneRegistrar::register_scans(const std::vector<ScanInput>& scans, 
          << (cached ? " (cached)" : "");
     say(line.str());
   }
-  say(config_.refine ? "optimise the pose graph, refine its edges by ICP, optimise again" : "optimise the pose graph");
+  say(solve_step());
   return solve(scans, std::move(edges));
 }
 

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #include <spherenet/registration/trust.hpp>
 
+#include <spherenet/points/local_normal.hpp>
 #include <spherenet/registration/pose_verifier.hpp>
 
 #include <Eigen/Eigenvalues>
@@ -17,12 +18,7 @@ constexpr int kRefitRounds = 10;
 // Principal standard deviations of a point set, ascending (zeros for fewer than 3 points).
 Eigen::Vector3d principal_stds(const std::vector<Eigen::Vector3d>& points) {
   if (points.size() < 3) return Eigen::Vector3d::Zero();
-  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-  for (const auto& q : points) mean += q;
-  mean /= static_cast<double>(points.size());
-  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
-  for (const auto& q : points) cov += (q - mean) * (q - mean).transpose();
-  cov /= static_cast<double>(points.size());
+  const Eigen::Matrix3d cov = scatter_matrix(points) / static_cast<double>(points.size());
   const Eigen::Vector3d values =
       Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(cov, Eigen::EigenvaluesOnly).eigenvalues();
   return values.cwiseMax(0.0).cwiseSqrt();

@@ -38,8 +38,7 @@ struct GraphEdge {
   double overlap = 0.0;  ///< share of scan j's keypoints with a correspondence within the trust distance
   Eigen::Vector3d inlier_centroid = Eigen::Vector3d::Zero();  ///< of the inliers, in scan i's frame
   EdgeStatus status = EdgeStatus::Untrusted;
-  /// Kept though the pairwise verdict did not trust it: cycles of other edges confirm it (corroboration.hpp),
-  /// or, refined, the map's poses put its scans in an overlap that ICP confirmed (edge_refinement.hpp)
+  /// Kept though the pairwise verdict did not trust it: cycles of other edges confirm it (corroboration.hpp)
   bool corroborated = false;
   /// T_i_j, information and inlier_centroid are those of the dense re-registration of the scans from the
   /// graph's poses (edge_refinement.hpp), not of the pairwise result

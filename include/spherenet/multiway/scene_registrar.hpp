@@ -91,6 +91,8 @@ class SceneRegistrar {
   /// The pose graph over `edges` (corroboration.hpp), refined on the scans' points with config.refine
   /// (edge_refinement.hpp), and the poses of the scans.
   SceneResult solve(const std::vector<ScanInput>& scans, std::vector<GraphEdge> edges) const;
+  /// What solve() does, as a progress line.
+  std::string solve_step() const;
 
   /// All stages in one process.
   SceneResult register_scans(const std::vector<ScanInput>& scans, const ProgressFn& progress = {}) const;
