@@ -140,6 +140,7 @@ expect_error "merge without parts" "no part" "$mw" "$intruder" "$scene/cloud_bin
 expect_error "describe-only without cache" "--cache" "$mw" "$intruder" "$scene/cloud_bin_0.ply" --out "$tmp/x" --shard 0/2 --describe-only
 expect_error "bad shard" "shard" "$mw" "$intruder" "$scene/cloud_bin_0.ply" --out "$tmp/x" --shard 2/2
 expect_error "bad --sequential" "sequential" "$mw" "$intruder" "$scene/cloud_bin_0.ply" --out "$tmp/x" --sequential 0
+expect_error "bad --corroboration" "out of range" "$mw" "$intruder" "$scene/cloud_bin_0.ply" --out "$tmp/x" --corroboration 3
 run "--write-config" "$mw" "$scene" --out "$tmp/wc" "${flags[@]}" --cache "$tmp/cache" --write-config "$tmp/run.toml" --quiet
 check "--write-config: R as a number" grep -q '^radius = "0.3' "$tmp/run.toml"
 run "--config of it" "$mw" "$scene" --out "$tmp/wc2" --config "$tmp/run.toml" --cache "$tmp/cache" --quiet
