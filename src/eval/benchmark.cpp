@@ -270,6 +270,7 @@ void refine_kitti_gt(std::vector<Dataset>& datasets) {
   icp.voxel_size = 0.05f;
   icp.max_correspondence_distance = 0.2f;
   icp.max_iterations = 100;
+  icp.fine_stage = false;  // the protocol's one gate
   for (auto& d : datasets)
     for (auto& p : d.pairs) {
       const int a = d.fragment_index(p.scene, p.source), b = d.fragment_index(p.scene, p.target);

@@ -72,15 +72,20 @@ IcpResult refine_icp(const IcpCloud& source, const IcpCloud& target, const Eigen
   icp.setInputSource(source.data().cloud);
   icp.setInputTarget(target.data().cloud);
   icp.setSearchMethodTarget(target.data().tree, true);  // the target's tree, built once
-  icp.setMaxCorrespondenceDistance(config.max_correspondence_distance);
   icp.setMaximumIterations(config.max_iterations);
   icp.setTransformationEpsilon(1e-8);
+  std::vector<float> gates{config.max_correspondence_distance};
+  if (config.fine_stage && config.voxel_size < config.max_correspondence_distance) gates.push_back(config.voxel_size);
   CloudN aligned;
-  icp.align(aligned, initial.cast<float>());
-  if (!icp.hasConverged()) return result;
+  for (const float gate : gates) {
+    icp.setMaxCorrespondenceDistance(gate);
+    icp.align(aligned, result.T_target_source.cast<float>());
+    if (!icp.hasConverged()) return IcpResult{false, initial};
+    result.T_target_source = icp.getFinalTransformation().cast<double>();
+  }
   result.converged = true;
-  result.T_target_source = icp.getFinalTransformation().cast<double>();
-  result.fitness = icp.getFitnessScore(config.max_correspondence_distance);
+  // PCL compares this range with squared distances: the square keeps the gate a distance.
+  result.fitness = icp.getFitnessScore(double(gates.back()) * gates.back());
   result.rmse = std::sqrt(result.fitness);
   return result;
 }
