@@ -134,7 +134,7 @@ void declare_pipeline_flags(Parser& p, PipelineOptions& o) {
            "SphereNet TorchScript model (default: the bundled model trained nearest the run's scale)");
   p.option("--keypoints", c.num_keypoints, 1, 10000000,
            "random keypoints per cloud, the most a pair gets; given, every pair gets exactly this many (default: "
-           "1000, then 2500, then 5000 while the result is not trusted; --keypoint-rounds)");
+           "500, 1000, 2500, then 5000 while the result is not trusted; --keypoint-rounds)");
   declare_estimate_choice_flags(p, o);
   p.flag("--icp", c.refine_icp, "refine with point-to-plane ICP on the full clouds");
   p.option("--seed", c.seed, "seed for keypoints, patches and RANSAC");

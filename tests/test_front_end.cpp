@@ -14,6 +14,7 @@
 #include <cmath>
 #include <map>
 #include <numeric>
+#include <numeric>
 #include <random>
 #include <set>
 
@@ -105,6 +106,26 @@ TEST(CellIndex, BallIsExactlyThePointsStrictlyWithinTheRadius) {
         if ((cloud[i] - q).squaredNorm() < 0.09f) brute.push_back(static_cast<int>(i));
       EXPECT_EQ(found, brute) << "cell " << cell << " query " << k;
     }
+  }
+}
+
+TEST(CellIndex, SortsByPackedCellKeepingTheInputOrderInsideACell) {
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<float> u(-3.f, 2.f);
+  Points cloud;
+  for (int i = 0; i < 5000; ++i) cloud.emplace_back(u(rng), u(rng), u(rng));
+  // Cells as far apart as the index allows (~1e6 cells each way), and a cloud in one cell.
+  cloud.emplace_back(-1048.5f, 1048.5f, -1048.5f);
+  cloud.emplace_back(1048.5f, -1048.5f, 1048.5f);
+  for (const auto& [points, cell] : {std::make_pair(cloud, 0.3f), std::make_pair(cloud, 1e-3f),
+                                     std::make_pair(Points(40, Point(0.1f, 0.1f, 0.1f)), 0.3f)}) {
+    std::vector<int> expected(points.size());
+    std::iota(expected.begin(), expected.end(), 0);
+    std::stable_sort(expected.begin(), expected.end(), [&](int a, int b) {
+      return pack(cell_key(points[std::size_t(a)], 1.f / cell)) < pack(cell_key(points[std::size_t(b)], 1.f / cell));
+    });
+    const CellIndex index(points, cell);
+    for (std::size_t i = 0; i < points.size(); ++i) ASSERT_EQ(index.original(int(i)), expected[i]) << cell << " " << i;
   }
 }
 

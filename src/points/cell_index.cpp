@@ -3,10 +3,11 @@
 
 #include <spherenet/points/cell_key.hpp>
 
+#include "points/radix_sort.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <numeric>
 #include <unordered_map>
 
 namespace spherenet {
@@ -25,7 +26,7 @@ CellIndex::CellIndex(const Points& cloud, float cell) : cell_(cell), table_(std:
   if (cloud.empty()) throw InputError("CellIndex: empty cloud");
   if (!(cell > 0.f) || !std::isfinite(cell)) throw InputError("CellIndex: cell edge must be positive");
   const float inv = 1.f / cell;
-  std::vector<std::uint64_t> keys(cloud.size());
+  std::vector<CellKey> cells(cloud.size());
   for (std::size_t i = 0; i < cloud.size(); ++i) {
     const Point& p = cloud[i];
     if (!(std::abs(p.x() * inv) < kMaxCellCoordinate && std::abs(p.y() * inv) < kMaxCellCoordinate &&
@@ -33,28 +34,46 @@ CellIndex::CellIndex(const Points& cloud, float cell) : cell_(cell), table_(std:
       throw InputError(
           "CellIndex: a point lies more than ~1e6 cells of this size from the origin (or is not finite); the "
           "reference patch front end (FrontEnd::Reference, --front-end reference) has no such limit");
-    keys[i] = pack(cell_key(p, inv));
+    cells[i] = cell_key(p, inv);
   }
+  sort_by_cell(cloud, cells);
+}
+
+// Stable: inside a cell the points keep their input order, so the index is a function of the cloud. The
+// order is pack()'s (x, then y, then z), sorted on the cells' offsets from their minimum, which need fewer
+// radix passes than the packed keys.
+void CellIndex::sort_by_cell(const Points& cloud, const std::vector<CellKey>& cells) {
+  CellKey lo = cells.front(), hi = cells.front();
+  for (const CellKey& c : cells) {
+    lo = {std::min(lo.x, c.x), std::min(lo.y, c.y), std::min(lo.z, c.z)};
+    hi = {std::max(hi.x, c.x), std::max(hi.y, c.y), std::max(hi.z, c.z)};
+  }
+  const auto span = [](std::int32_t l, std::int32_t h) { return static_cast<std::uint64_t>(std::int64_t{h} - l); };
+  // Each span is under 2^21 (the constructor's limit on cell coordinates), so the key has 63 bits at most.
+  const int bx = bit_width(span(lo.x, hi.x)), by = bit_width(span(lo.y, hi.y)), bz = bit_width(span(lo.z, hi.z));
+  std::vector<KeyedIndex> order(cloud.size());
+  for (std::size_t i = 0; i < cloud.size(); ++i) {
+    const CellKey& c = cells[i];
+    order[i] = {span(lo.x, c.x) << (by + bz) | span(lo.y, c.y) << bz | span(lo.z, c.z), static_cast<std::uint32_t>(i)};
+  }
+  radix_sort(order, bx + by + bz);
   original_.resize(cloud.size());
-  std::iota(original_.begin(), original_.end(), 0);
-  // Stable: inside a cell the points keep their input order, so the index is a function of the cloud.
-  std::stable_sort(original_.begin(), original_.end(), [&](int a, int b) { return keys[a] < keys[b]; });
   sorted_.resize(cloud.size());
   xs_.resize(cloud.size());
   ys_.resize(cloud.size());
   zs_.resize(cloud.size());
   for (std::size_t i = 0; i < cloud.size(); ++i) {
-    const Point& p = cloud[static_cast<std::size_t>(original_[i])];
+    original_[i] = static_cast<int>(order[i].index);
+    const Point& p = cloud[order[i].index];
     sorted_[i] = p;
     xs_[i] = p.x();
     ys_[i] = p.y();
     zs_[i] = p.z();
   }
   for (std::size_t i = 0; i < cloud.size();) {
-    const std::uint64_t k = keys[static_cast<std::size_t>(original_[i])];
     std::size_t j = i + 1;
-    while (j < cloud.size() && keys[static_cast<std::size_t>(original_[j])] == k) ++j;
-    table_->runs.emplace(k, std::make_pair(static_cast<int>(i), static_cast<int>(j)));
+    while (j < cloud.size() && order[j].key == order[i].key) ++j;
+    table_->runs.emplace(pack(cells[order[i].index]), std::make_pair(static_cast<int>(i), static_cast<int>(j)));
     i = j;
   }
 }

@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #include <spherenet/points/voxel_grid.hpp>
 
+#include "points/radix_sort.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -25,13 +27,6 @@ VoxelIndex voxel_of(const Point& p, float inv) {
           static_cast<std::int64_t>(std::floor(p.z() * inv))};
 }
 
-// Bits needed for the values 0..range.
-int bit_width(std::uint64_t range) {
-  int bits = 0;
-  while (bits < 64 && (range >> bits) != 0) ++bits;
-  return bits;
-}
-
 std::uint64_t offset_of(std::int64_t v, std::int64_t lo) {
   return static_cast<std::uint64_t>(v) - static_cast<std::uint64_t>(lo);
 }
@@ -41,30 +36,17 @@ std::uint64_t offset_of(std::int64_t v, std::int64_t lo) {
 // It gives the comparison sort's order exactly; a voxel copy took about 7% of a 1000-keypoint pair that way,
 // and each cloud is copied twice per pair (keypoint copy, evidence surface).
 VoxelOrder packed_order(const Points& points, float inv, const VoxelIndex& lo, int bx, int by, int bz) {
-  struct Packed {
-    std::uint64_t key;
-    std::uint32_t point;
-  };
-  std::vector<Packed> a(points.size()), b(points.size());
+  std::vector<KeyedIndex> a(points.size());
   for (std::size_t i = 0; i < points.size(); ++i) {
     const VoxelIndex v = voxel_of(points[i], inv);
     const std::uint64_t x = offset_of(v.x, lo.x), y = offset_of(v.y, lo.y), z = offset_of(v.z, lo.z);
     a[i] = {(bx ? x << (by + bz) : 0) | (by ? y << bz : 0) | z, static_cast<std::uint32_t>(i)};
   }
-  constexpr int kDigitBits = 11;
-  constexpr std::size_t kBuckets = std::size_t{1} << kDigitBits;
-  std::vector<std::size_t> start(kBuckets + 1);
-  for (int shift = 0; shift < bx + by + bz; shift += kDigitBits) {
-    std::fill(start.begin(), start.end(), 0);
-    for (const Packed& p : a) ++start[((p.key >> shift) & (kBuckets - 1)) + 1];
-    for (std::size_t d = 0; d < kBuckets; ++d) start[d + 1] += start[d];
-    for (const Packed& p : a) b[start[(p.key >> shift) & (kBuckets - 1)]++] = p;
-    a.swap(b);
-  }
+  radix_sort(a, bx + by + bz);
   VoxelOrder order;
   order.index.resize(a.size());
   for (std::size_t i = 0; i < a.size(); ++i) {
-    order.index[i] = a[i].point;
+    order.index[i] = a[i].index;
     if (i == 0 || a[i].key != a[i - 1].key) order.runs.emplace_back(i, i);
     order.runs.back().second = i + 1;
   }

@@ -114,6 +114,6 @@ def test_keypoints_adapt_unless_given(pair):
     adaptive = spherenet.Registrar(descriptor="fpfh", threads=1).register(*pair)
     assert adaptive.diagnostics["keypoint_rounds"] >= 1
     rounds = adaptive.diagnostics["keypoint_rounds"]
-    assert adaptive.diagnostics["num_source_keypoints"] <= (1000, 2500, 5000)[rounds - 1]
+    assert adaptive.diagnostics["num_source_keypoints"] <= (500, 1000, 2500, 5000)[rounds - 1]
     fixed = spherenet.Registrar(descriptor="fpfh", keypoints=1200, threads=1).register(*pair)
     assert fixed.diagnostics["keypoint_rounds"] == 1 and fixed.diagnostics["num_source_keypoints"] == 1200

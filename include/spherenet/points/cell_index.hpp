@@ -3,6 +3,7 @@
 // A uniform-grid index for fixed-radius ball queries: the cloud is copied once, sorted by cell, so a
 // query reads a few contiguous runs of points instead of chasing a kd-tree's scattered indices. Built
 // for the patch front end, where every query has the same radius and returns thousands of points.
+#include <spherenet/points/cell_key.hpp>
 #include <spherenet/types.hpp>
 
 #include <cstdint>
@@ -30,6 +31,7 @@ class CellIndex {
   float cell() const { return cell_; }
 
  private:
+  void sort_by_cell(const Points& cloud, const std::vector<CellKey>& cells);
   struct Table;
   float cell_;
   Points sorted_;

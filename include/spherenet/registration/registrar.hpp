@@ -55,7 +55,7 @@ struct RegistrarConfig {
   /// Effort that adapts: the keypoint counts tried first, each round only while the result is not trusted,
   /// then num_keypoints. A round keeps the keypoints and descriptors of the one before and adds to them
   /// (the draw is prefix-stable). Counts at or above num_keypoints are skipped; empty: num_keypoints at once.
-  std::vector<int> keypoint_rounds = {1000, 2500};
+  std::vector<int> keypoint_rounds = {500, 1000, 2500};
   std::uint64_t seed = 42;                ///< keypoints, patch sampling and RANSAC all derive from it
   int num_threads = 0;                    ///< OpenMP and libtorch threads; <= 0: resolve_threads (OMP_NUM_THREADS/all)
   FpfhConfig fpfh;                        ///< FPFH mode: keypoints are drawn from the fpfh.voxel_size cloud

@@ -56,7 +56,7 @@ struct RegistrationOptions {
   float radius = 0.f;        ///< > 0: this support radius R (m); 0: auto or the preset
   std::string model_path;    ///< SCNN model; empty: the bundled model trained nearest the run's scale
   int num_keypoints = 5000;  ///< keypoints per cloud: the most a pair gets
-  /// Effort that adapts: fewer keypoints first (advanced.keypoint_rounds, 1000 then 2500), more only while
+  /// Effort that adapts: fewer keypoints first (advanced.keypoint_rounds, 500, 1000, 2500), more only while
   /// the result is not trusted; false: num_keypoints for every pair.
   bool adaptive_keypoints = true;
   /// empty: the scale's default (MAC; RANSAC at street scale)
