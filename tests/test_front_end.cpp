@@ -90,7 +90,7 @@ TEST(CellIndex, BallIsExactlyThePointsStrictlyWithinTheRadius) {
     std::vector<int> ids;
     std::vector<float> d2;
     for (int k = 0; k < 20; ++k) {
-      const Point q = k < 18 ? cloud[static_cast<std::size_t>(k * 997)] : Point(9.f, 9.f, 9.f);
+      const Point q = k < 18 ? cloud[static_cast<std::size_t>(k) * 997] : Point(9.f, 9.f, 9.f);
       index.ball(q, 0.3f, ids, d2);
       ASSERT_EQ(ids.size(), d2.size());
       std::vector<int> found;
@@ -117,13 +117,16 @@ TEST(CellIndex, SortsByPackedCellKeepingTheInputOrderInsideACell) {
   // Cells as far apart as the index allows (~1e6 cells each way), and a cloud in one cell.
   cloud.emplace_back(-1048.5f, 1048.5f, -1048.5f);
   cloud.emplace_back(1048.5f, -1048.5f, 1048.5f);
-  for (const auto& [points, cell] : {std::make_pair(cloud, 0.3f), std::make_pair(cloud, 1e-3f),
-                                     std::make_pair(Points(40, Point(0.1f, 0.1f, 0.1f)), 0.3f)}) {
+  for (const auto& grid : {std::make_pair(cloud, 0.3f), std::make_pair(cloud, 1e-3f),
+                           std::make_pair(Points(40, Point(0.1f, 0.1f, 0.1f)), 0.3f)}) {
+    const Points& points = grid.first;
+    const float cell = grid.second;
+    std::vector<std::uint64_t> keys;
+    for (const Point& p : points) keys.push_back(pack(cell_key(p, 1.f / cell)));
     std::vector<int> expected(points.size());
     std::iota(expected.begin(), expected.end(), 0);
-    std::stable_sort(expected.begin(), expected.end(), [&](int a, int b) {
-      return pack(cell_key(points[std::size_t(a)], 1.f / cell)) < pack(cell_key(points[std::size_t(b)], 1.f / cell));
-    });
+    std::stable_sort(expected.begin(), expected.end(),
+                     [&](int a, int b) { return keys[std::size_t(a)] < keys[std::size_t(b)]; });
     const CellIndex index(points, cell);
     for (std::size_t i = 0; i < points.size(); ++i) ASSERT_EQ(index.original(int(i)), expected[i]) << cell << " " << i;
   }
