@@ -3,6 +3,8 @@
 // A stable LSD radix sort of (key, index) pairs, for the grids that order a cloud by cell (voxel_grid,
 // cell_index): a few linear passes over 16 bytes a point, where a comparison sort of a full-resolution
 // fragment takes several times as long.
+#include <algorithm>
+#include <cstddef>
 #include <cstdint>
 #include <vector>
 

@@ -51,6 +51,30 @@ struct IcpCloud::Data {
   pcl::search::KdTree<pcl::PointNormal>::Ptr tree;
 };
 
+namespace {
+
+// The mean squared distance from the moved source points to their nearest target point, of those within
+// `gate`. (PCL's getFitnessScore compares its range with squared distances, and scores its own last pose.)
+double fitness(const IcpCloud& source, const IcpCloud& target, const Eigen::Matrix4d& T, float gate) {
+  const Eigen::Matrix3f R = T.topLeftCorner<3, 3>().cast<float>();
+  const Eigen::Vector3f t = T.topRightCorner<3, 1>().cast<float>();
+  pcl::Indices nearest(1);
+  std::vector<float> d2(1);
+  double sum = 0.0;
+  std::size_t n = 0;
+  for (const pcl::PointNormal& p : *source.data().cloud) {
+    pcl::PointNormal q;
+    q.getVector3fMap() = R * p.getVector3fMap() + t;
+    if (target.data().tree->nearestKSearch(q, 1, nearest, d2) == 1 && d2[0] <= gate * gate) {
+      sum += d2[0];
+      ++n;
+    }
+  }
+  return n > 0 ? sum / static_cast<double>(n) : 0.0;
+}
+
+}  // namespace
+
 IcpCloud::IcpCloud(const Points& points, const IcpConfig& config) {
   const PclQuiet quiet;
   auto data = std::make_shared<Data>();
@@ -77,15 +101,17 @@ IcpResult refine_icp(const IcpCloud& source, const IcpCloud& target, const Eigen
   std::vector<float> gates{config.max_correspondence_distance};
   if (config.fine_stage && config.voxel_size < config.max_correspondence_distance) gates.push_back(config.voxel_size);
   CloudN aligned;
-  for (const float gate : gates) {
+  float last_gate = 0.f;
+  for (const float gate : gates) {  // a fine stage that fails keeps the wide stage's result
     icp.setMaxCorrespondenceDistance(gate);
     icp.align(aligned, result.T_target_source.cast<float>());
-    if (!icp.hasConverged()) return IcpResult{false, initial};
+    if (!icp.hasConverged()) break;
     result.T_target_source = icp.getFinalTransformation().cast<double>();
+    last_gate = gate;
   }
+  if (last_gate == 0.f) return IcpResult{false, initial};
   result.converged = true;
-  // PCL compares this range with squared distances: the square keeps the gate a distance.
-  result.fitness = icp.getFitnessScore(double(gates.back()) * gates.back());
+  result.fitness = fitness(source, target, result.T_target_source, last_gate);
   result.rmse = std::sqrt(result.fitness);
   return result;
 }
