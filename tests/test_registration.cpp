@@ -3,6 +3,7 @@
 #include <spherenet/eval/datasets.hpp>
 #include <spherenet/eval/metrics.hpp>
 #include <spherenet/io/cloud_io.hpp>
+#include <spherenet/points/voxel_grid.hpp>
 #include <spherenet/registration/registrar.hpp>
 #include <spherenet/util/random.hpp>
 
@@ -146,10 +147,16 @@ TEST(Registration, ScnnKeypointsComeFromTheVoxelCopyWithoutStrayPoints) {
   const Features f = Registrar(cfg).describe(cloud, 0);
   EXPECT_EQ(f.keypoints.size(), 400u);  // one per surface voxel, none for the stray points
   for (const auto& k : f.keypoints) ASSERT_LT(std::abs(k.z()), 0.01f);
+  // The evidence surface comes from the same grid and keeps every voxel, the strays' too.
+  const Points evidence = voxel_downsample(cloud, cfg.trust.inlier_distance);
+  EXPECT_GT(evidence.size(), 800u);
+  EXPECT_EQ(f.evidence_surface, evidence);
   cfg.keypoint_voxel_min_points = 1;  // every voxel: the strays are keypoints too
   EXPECT_GT(Registrar(cfg).describe(cloud, 0).keypoints.size(), 800u);
-  cfg.keypoint_voxel_size = 0.f;  // the full cloud
-  EXPECT_EQ(Registrar(cfg).describe(cloud, 0).keypoints.size(), cloud.size());
+  cfg.keypoint_voxel_size = 0.f;  // the full cloud, and an evidence surface of its own
+  const Features full = Registrar(cfg).describe(cloud, 0);
+  EXPECT_EQ(full.keypoints.size(), cloud.size());
+  EXPECT_EQ(full.evidence_surface, evidence);
 }
 
 // FPFH's surface (and so its keypoints) keeps every voxel by default, the classic baseline; with

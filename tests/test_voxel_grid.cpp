@@ -113,3 +113,14 @@ TEST(VoxelGrid, ACloudAtTheGridsResolutionKeepsEveryVoxel) {
   EXPECT_EQ(s.points, voxel_downsample(sparse, 0.05f));
   EXPECT_TRUE(voxel_downsample_surface(Points{}, 0.05f).points.empty());
 }
+
+TEST(VoxelGrid, TheSurfaceCopyKeepsEveryVoxelFromTheSameSortWhenAsked) {
+  const Points cloud = test::plane_with_strays(0.01f, 0.05, 0.5, 5);
+  const SurfaceVoxels plain = voxel_downsample_surface(cloud, 0.05f);
+  EXPECT_TRUE(plain.every_voxel.empty());
+  for (const int min_points : {0, 1, 3}) {
+    const SurfaceVoxels s = voxel_downsample_surface(cloud, 0.05f, min_points, true);
+    EXPECT_EQ(s.points, voxel_downsample_surface(cloud, 0.05f, min_points).points);
+    EXPECT_EQ(s.every_voxel, voxel_downsample(cloud, 0.05f));
+  }
+}

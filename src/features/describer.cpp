@@ -18,10 +18,10 @@ constexpr std::uint64_t kPatchStream = 2;
 
 // A voxel copy for keypoint sampling: every voxel for min_points 1 (the plain grid), else without the voxels
 // of stray points; voxel <= 0: none (the cloud itself).
-Points voxel_copy(const Points& cloud, float voxel, int min_points) {
+SamplingCopy voxel_copy(const Points& cloud, float voxel, int min_points) {
   if (voxel <= 0.f) return {};
-  if (min_points == 1) return voxel_downsample(cloud, voxel);
-  return voxel_downsample_surface(cloud, voxel, min_points).points;
+  SurfaceVoxels s = voxel_downsample_surface(cloud, voxel, min_points, true);
+  return {std::move(s.points), std::move(s.every_voxel), voxel};
 }
 
 Points tail(const Points& points, std::size_t first) {
@@ -44,7 +44,7 @@ void append_rows(DescriptorMatrix& m, const DescriptorMatrix& rows) {
 
 FpfhDescriber::FpfhDescriber(FpfhConfig config, int num_threads) : config_(config), threads_(num_threads) {}
 
-Points FpfhDescriber::sampling_copy(const Points& cloud) const {
+SamplingCopy FpfhDescriber::sampling_copy(const Points& cloud) const {
   return voxel_copy(cloud, config_.voxel_size, config_.surface_min_points);
 }
 
@@ -62,7 +62,7 @@ ScnnDescriber::ScnnDescriber(std::shared_ptr<const ScnnModel> model, SpheroidCon
                              int num_threads)
     : model_(std::move(model)), spheroid_(spheroid), sampling_(sampling), threads_(num_threads) {}
 
-Points ScnnDescriber::sampling_copy(const Points& cloud) const {
+SamplingCopy ScnnDescriber::sampling_copy(const Points& cloud) const {
   return voxel_copy(cloud, sampling_.voxel_size, sampling_.min_points);
 }
 

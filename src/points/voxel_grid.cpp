@@ -141,7 +141,7 @@ Points voxel_downsample(const Points& points, float voxel_size) {
   return centroids(points, voxel_order(points, voxel_size), 1);
 }
 
-SurfaceVoxels voxel_downsample_surface(const Points& points, float voxel_size, int min_points) {
+SurfaceVoxels voxel_downsample_surface(const Points& points, float voxel_size, int min_points, bool keep_every_voxel) {
   check_voxel_size(voxel_size);
   if (min_points < 0) throw InputError("voxel_downsample_surface: min_points must be >= 0 (0: from the cloud)");
   SurfaceVoxels s;
@@ -154,6 +154,7 @@ SurfaceVoxels voxel_downsample_surface(const Points& points, float voxel_size, i
   s.min_points = min_points > 0 ? min_points : stray_voxel_min_points(s.typical_occupancy);
   s.points = centroids(points, order, static_cast<std::size_t>(s.min_points));
   s.dropped_voxels = order.runs.size() - s.points.size();
+  if (keep_every_voxel) s.every_voxel = s.min_points == 1 ? s.points : centroids(points, order, 1);
   return s;
 }
 

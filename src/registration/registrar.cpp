@@ -147,14 +147,18 @@ Points Registrar::verification_surface(const Points& cloud) const {
 void Registrar::add_surfaces(const Points& cloud, Features& f) const {
   Stopwatch watch;
   if (verifier_) f.surface = verification_surface(cloud);
-  f.evidence_surface = evidence_surface(cloud, config_.trust.inlier_distance);
+  if (f.evidence_surface.empty()) f.evidence_surface = evidence_surface(cloud, config_.trust.inlier_distance);
   f.times.downsample += watch.seconds();
 }
 
 Registrar::Draw Registrar::start_draw(const Points& cloud, std::uint64_t stream, Features& f) const {
   check_cloud_size(cloud);
   Stopwatch watch;
-  Draw d{describer_->sampling_copy(cloud), mix_seed(config_.seed, stream)};
+  SamplingCopy copy = describer_->sampling_copy(cloud);
+  // By default the keypoints' grid is the evidence surface's (both R / 6): one sort of the cloud serves both.
+  if (copy.voxel_size > 0.f && copy.voxel_size == config_.trust.inlier_distance)
+    f.evidence_surface = std::move(copy.every_voxel);
+  Draw d{std::move(copy.points), mix_seed(config_.seed, stream)};
   f.times.downsample += watch.seconds();
   return d;
 }

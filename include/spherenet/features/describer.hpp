@@ -39,12 +39,20 @@ struct Features {
   FeatureTimes times;
 };
 
+/// The copy of a cloud keypoints are drawn from (points; empty: the cloud itself), and from the same sort of
+/// the cloud every occupied voxel of its grid (what voxel_downsample(cloud, voxel_size) returns), so that a
+/// caller who needs that grid too (the evidence surface) need not voxelise the cloud again.
+struct SamplingCopy {
+  Points points;
+  Points every_voxel;
+  float voxel_size = 0.f;  ///< 0: no grid (points and every_voxel empty)
+};
+
 class Describer {
  public:
   virtual ~Describer() = default;
   virtual std::string name() const = 0;  ///< "scnn", "fpfh"
-  /// The copy of the cloud keypoints are drawn from; empty means the cloud itself.
-  virtual Points sampling_copy(const Points& cloud) const = 0;
+  virtual SamplingCopy sampling_copy(const Points& cloud) const = 0;
   /// The surface describe_at() hands to compute() for keypoints given from outside; empty: the cloud.
   virtual Points surface_for_given_keypoints(const Points& cloud) const = 0;
   /// Appends to f.descriptors (and adds to its times) the rows of f.keypoints[first..), keeping the rows
@@ -59,7 +67,7 @@ class FpfhDescriber final : public Describer {
  public:
   FpfhDescriber(FpfhConfig config, int num_threads);
   std::string name() const override { return "fpfh"; }
-  Points sampling_copy(const Points& cloud) const override;
+  SamplingCopy sampling_copy(const Points& cloud) const override;
   Points surface_for_given_keypoints(const Points& cloud) const override;
   void compute(const Points& cloud, const Points& surface, std::uint64_t seed, Features& f,
                std::size_t first) const override;
@@ -84,7 +92,7 @@ class ScnnDescriber final : public Describer {
   ScnnDescriber(std::shared_ptr<const ScnnModel> model, SpheroidConfig spheroid, KeypointSampling sampling,
                 int num_threads);
   std::string name() const override { return "scnn"; }
-  Points sampling_copy(const Points& cloud) const override;
+  SamplingCopy sampling_copy(const Points& cloud) const override;
   Points surface_for_given_keypoints(const Points& cloud) const override { return {}; }
   void compute(const Points& cloud, const Points& surface, std::uint64_t seed, Features& f,
                std::size_t first) const override;

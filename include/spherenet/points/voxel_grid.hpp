@@ -28,11 +28,14 @@ struct SurfaceVoxels {
   std::size_t typical_occupancy = 0;  ///< points in the voxel of a random point (median over points)
   int min_points = 1;                 ///< the threshold used
   std::size_t dropped_voxels = 0;     ///< occupied voxels with fewer points
+  Points every_voxel;  ///< with keep_every_voxel: every occupied voxel's centroid (voxel_downsample's output)
 };
 
 /// voxel_downsample without the voxels of stray points: voxels holding fewer than min_points points are dropped
 /// (min_points 0: stray_voxel_min_points of the cloud's typical occupancy; 1: every voxel, voxel_downsample's
-/// output). The keypoint sampling cloud of the SCNN descriptor.
-SurfaceVoxels voxel_downsample_surface(const Points& points, float voxel_size, int min_points = 0);
+/// output). The keypoint sampling cloud of the SCNN descriptor. keep_every_voxel: also every_voxel, from the
+/// same sort of the cloud.
+SurfaceVoxels voxel_downsample_surface(const Points& points, float voxel_size, int min_points = 0,
+                                       bool keep_every_voxel = false);
 
 }  // namespace spherenet

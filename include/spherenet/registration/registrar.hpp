@@ -158,7 +158,8 @@ class Registrar {
   /// The verification surface of a cloud (RegistrarConfig::verify's voxel), as describe() stores it.
   Points verification_surface(const Points& cloud) const;
   /// Sets f.surface (where the verify stage needs one) and f.evidence_surface of the cloud f describes, as
-  /// describe() does (descriptor caches do not hold them); the time counts as downsampling.
+  /// describe() does (descriptor caches do not hold them); the time counts as downsampling. An evidence
+  /// surface already there (made from the keypoints' grid when both are at the trust distance) is kept.
   void add_surfaces(const Points& cloud, Features& f) const;
 
   /// (a) keypoints + descriptors of one cloud. `stream` separates the random streams of different
