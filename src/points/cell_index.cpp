@@ -39,24 +39,13 @@ CellIndex::CellIndex(const Points& cloud, float cell) : cell_(cell), table_(std:
   sort_by_cell(cloud, cells);
 }
 
-// Stable: inside a cell the points keep their input order, so the index is a function of the cloud. The
-// order is pack()'s (x, then y, then z), sorted on the cells' offsets from their minimum, which need fewer
-// radix passes than the packed keys.
+// Stable: inside a cell the points keep their input order, so the index is a function of the cloud. The order
+// is pack()'s (x, then y, then z), by radix on the cells' offsets from their minimum (cell_order), which need
+// fewer passes than the packed keys. Each offset is under 2^21 (the constructor's limit), so they always pack.
 void CellIndex::sort_by_cell(const Points& cloud, const std::vector<CellKey>& cells) {
-  CellKey lo = cells.front(), hi = cells.front();
-  for (const CellKey& c : cells) {
-    lo = {std::min(lo.x, c.x), std::min(lo.y, c.y), std::min(lo.z, c.z)};
-    hi = {std::max(hi.x, c.x), std::max(hi.y, c.y), std::max(hi.z, c.z)};
-  }
-  const auto span = [](std::int32_t l, std::int32_t h) { return static_cast<std::uint64_t>(std::int64_t{h} - l); };
-  // Each span is under 2^21 (the constructor's limit on cell coordinates), so the key has 63 bits at most.
-  const int bx = bit_width(span(lo.x, hi.x)), by = bit_width(span(lo.y, hi.y)), bz = bit_width(span(lo.z, hi.z));
-  std::vector<KeyedIndex> order(cloud.size());
-  for (std::size_t i = 0; i < cloud.size(); ++i) {
-    const CellKey& c = cells[i];
-    order[i] = {span(lo.x, c.x) << (by + bz) | span(lo.y, c.y) << bz | span(lo.z, c.z), static_cast<std::uint32_t>(i)};
-  }
-  radix_sort(order, bx + by + bz);
+  std::vector<KeyedIndex> order;
+  cell_order(
+      cells.size(), [&](std::size_t i) { return cells[i]; }, order);
   original_.resize(cloud.size());
   sorted_.resize(cloud.size());
   xs_.resize(cloud.size());

@@ -27,33 +27,19 @@ VoxelIndex voxel_of(const Point& p, float inv) {
           static_cast<std::int64_t>(std::floor(p.z() * inv))};
 }
 
-std::uint64_t offset_of(std::int64_t v, std::int64_t lo) {
-  return static_cast<std::uint64_t>(v) - static_cast<std::uint64_t>(lo);
-}
-
-// Where the voxel indices, less their minimums, pack into one 64-bit key (any cloud short of 2^21 voxels a
-// side): a stable LSD radix sort of (key, point) in point order, a few linear passes over 16 bytes a point.
-// It gives the comparison sort's order exactly; a voxel copy took about 7% of a 1000-keypoint pair that way,
-// and each cloud is copied twice per pair (keypoint copy, evidence surface).
-VoxelOrder packed_order(const Points& points, float inv, const VoxelIndex& lo, int bx, int by, int bz) {
-  std::vector<KeyedIndex> a(points.size());
-  for (std::size_t i = 0; i < points.size(); ++i) {
-    const VoxelIndex v = voxel_of(points[i], inv);
-    const std::uint64_t x = offset_of(v.x, lo.x), y = offset_of(v.y, lo.y), z = offset_of(v.z, lo.z);
-    a[i] = {(bx ? x << (by + bz) : 0) | (by ? y << bz : 0) | z, static_cast<std::uint32_t>(i)};
-  }
-  radix_sort(a, bx + by + bz);
+// The cell order's keys as the voxels' runs.
+VoxelOrder runs_of(const std::vector<KeyedIndex>& sorted) {
   VoxelOrder order;
-  order.index.resize(a.size());
-  for (std::size_t i = 0; i < a.size(); ++i) {
-    order.index[i] = a[i].index;
-    if (i == 0 || a[i].key != a[i - 1].key) order.runs.emplace_back(i, i);
+  order.index.resize(sorted.size());
+  for (std::size_t i = 0; i < sorted.size(); ++i) {
+    order.index[i] = sorted[i].index;
+    if (i == 0 || sorted[i].key != sorted[i - 1].key) order.runs.emplace_back(i, i);
     order.runs.back().second = i + 1;
   }
   return order;
 }
 
-// The same by a comparison sort of the voxel indices, where they do not pack.
+// The voxel order by a comparison sort of the voxel indices, where they do not pack into one key.
 VoxelOrder compared_order(const Points& points, float inv) {
   struct Keyed {
     VoxelIndex v;
@@ -87,15 +73,14 @@ VoxelOrder voxel_order(const Points& points, float voxel_size) {
     throw InputError("voxel size " + std::to_string(voxel_size) + " m is too small for coordinates up to " +
                      std::to_string(extent) + " m");
   const float inv = 1.f / voxel_size;
-  VoxelIndex lo = voxel_of(points.front(), inv), hi = lo;
-  for (const Point& p : points) {
-    const VoxelIndex v = voxel_of(p, inv);
-    lo = {std::min(lo.x, v.x), std::min(lo.y, v.y), std::min(lo.z, v.z)};
-    hi = {std::max(hi.x, v.x), std::max(hi.y, v.y), std::max(hi.z, v.z)};
-  }
-  const int bx = bit_width(offset_of(hi.x, lo.x)), by = bit_width(offset_of(hi.y, lo.y)),
-            bz = bit_width(offset_of(hi.z, lo.z));
-  return bx + by + bz <= 64 ? packed_order(points, inv, lo, bx, by, bz) : compared_order(points, inv);
+  // Where the voxel indices, less their minimums, pack into one key (any cloud short of 2^21 voxels a side),
+  // by radix; it gives the comparison sort's order exactly. A voxel copy took about 7% of a 1000-keypoint
+  // pair by the comparison sort.
+  std::vector<KeyedIndex> sorted;
+  if (cell_order(
+          points.size(), [&](std::size_t i) { return voxel_of(points[i], inv); }, sorted))
+    return runs_of(sorted);
+  return compared_order(points, inv);
 }
 
 // The number of points in the voxel of a random point (the median over points, not over voxels: stray points

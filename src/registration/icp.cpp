@@ -101,17 +101,17 @@ IcpResult refine_icp(const IcpCloud& source, const IcpCloud& target, const Eigen
   std::vector<float> gates{config.max_correspondence_distance};
   if (config.fine_stage && config.voxel_size < config.max_correspondence_distance) gates.push_back(config.voxel_size);
   CloudN aligned;
-  float last_gate = 0.f;
+  float gate_used = 0.f;
   for (const float gate : gates) {  // a fine stage that fails keeps the wide stage's result
     icp.setMaxCorrespondenceDistance(gate);
     icp.align(aligned, result.T_target_source.cast<float>());
     if (!icp.hasConverged()) break;
     result.T_target_source = icp.getFinalTransformation().cast<double>();
-    last_gate = gate;
+    result.converged = true;
+    gate_used = gate;
   }
-  if (last_gate == 0.f) return IcpResult{false, initial};
-  result.converged = true;
-  result.fitness = fitness(source, target, result.T_target_source, last_gate);
+  if (!result.converged) return result;  // still `initial`
+  result.fitness = fitness(source, target, result.T_target_source, gate_used);
   result.rmse = std::sqrt(result.fitness);
   return result;
 }
