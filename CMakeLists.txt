@@ -64,6 +64,7 @@ spherenet_add_module(NAME core TARGET spherenet
     src/features/fpfh.cpp src/features/pair_feature.cpp src/features/lrf.cpp src/features/model_info.cpp src/features/patch_extractor.cpp
     src/features/scnn_model.cpp src/features/model_archive.cpp src/features/describer.cpp
     src/features/native_network.cpp src/features/native_kernels.cpp src/features/native_kernels_avx2.cpp
+    src/features/patch_kernels.cpp src/features/patch_kernels_avx2.cpp
     src/features/spherical_voxelizer.cpp src/features/spheroid_generator.cpp
     src/registration/compat_graph.cpp src/registration/estimator.cpp src/registration/hypothesis_verifier.cpp
     src/registration/icp.cpp src/registration/trust.cpp src/registration/confidence.cpp
@@ -86,8 +87,11 @@ set_source_files_properties(src/features/fpfh.cpp src/registration/pose_verifier
 # them call it (native::has_avx2_fma); everything else stays baseline x86-64 (see -march above).
 if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
   set_source_files_properties(src/features/native_kernels_avx2.cpp PROPERTIES COMPILE_OPTIONS "-mavx2;-mfma")
+  # The patch front end's AVX2 loops give the portable loops' bits: no FMA, and no contraction either.
+  set_source_files_properties(src/features/patch_kernels_avx2.cpp PROPERTIES COMPILE_OPTIONS "-mavx2;-ffp-contract=off")
 else()
-  set_source_files_properties(src/features/native_kernels_avx2.cpp PROPERTIES HEADER_FILE_ONLY ON)
+  set_source_files_properties(src/features/native_kernels_avx2.cpp src/features/patch_kernels_avx2.cpp
+    PROPERTIES HEADER_FILE_ONLY ON)
 endif()
 # The SCNN descriptor's libtorch half, a plugin beside libspherenet that ScnnModel opens with dlopen on
 # first use (src/features/scnn_plugin.hpp): loading libtorch costs ~0.8 s, which no FPFH run or --help
@@ -115,8 +119,8 @@ function(spherenet_uses_scnn target)
 endfunction()
 # The patch front end's inner loops: without errno and FP-trap semantics the compiler may use vector
 # square roots and branch-free divisions. Neither flag changes any computed value (no fast-math).
-set_source_files_properties(src/features/spherical_voxelizer.cpp src/features/lrf.cpp src/points/cell_index.cpp
-  PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math")
+set_source_files_properties(src/features/patch_kernels.cpp src/features/spherical_voxelizer.cpp src/features/lrf.cpp
+  src/points/cell_index.cpp PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math")
 if(SPHERENET_BUILD_APPS)  # up to "install": the non-core libraries and the apps
 # eval: metrics, dataset readers, 3DMatch-noise, the benchmark runner and its reports.
 spherenet_add_module(NAME eval TARGET spherenet-eval

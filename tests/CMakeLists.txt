@@ -53,6 +53,7 @@ spherenet_add_test(test_confidence spherenet spherenet_pcl_deps)  # our FPFH pai
 spherenet_add_test(test_mac_estimator spherenet)
 spherenet_add_test(test_scnn_model spherenet)
 spherenet_add_test(test_native_kernels spherenet)
+spherenet_add_test(test_patch_kernels spherenet)
 spherenet_add_test(test_scnn_plugin spherenet)  # links libspherenet only: libtorch comes with the plugin
 if(TARGET spherenet_scnn)
   target_compile_definitions(test_scnn_plugin PRIVATE SPHERENET_TEST_HAS_SCNN_PLUGIN=1)

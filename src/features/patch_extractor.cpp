@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #include <spherenet/features/patch_extractor.hpp>
 
+#include "features/patch_kernels.hpp"
+
 #include <flann/flann.hpp>
 
 #include <algorithm>
@@ -117,16 +119,7 @@ class NeighbourSink : public flann::ResultSet<float> {
 }  // namespace
 
 int nearest_neighbour(const std::vector<int>& neighbours, const std::vector<float>& squared_distances) {
-  int nearest = -1;
-  float best = std::numeric_limits<float>::max();
-  for (std::size_t i = 0; i < neighbours.size(); ++i) {
-    const float d2 = squared_distances[i];
-    if (d2 < best || (d2 == best && neighbours[i] < nearest)) {
-      best = d2;
-      nearest = neighbours[i];
-    }
-  }
-  return nearest;
+  return patch_kernels::nearest(neighbours.data(), squared_distances.data(), neighbours.size());
 }
 
 void PatchExtractor::extract(const Point& keypoint, std::uint64_t seed, Patch& out) const {

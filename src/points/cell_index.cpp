@@ -3,6 +3,7 @@
 
 #include <spherenet/points/cell_key.hpp>
 
+#include "features/patch_kernels.hpp"
 #include "points/radix_sort.hpp"
 
 #include <algorithm>
@@ -77,31 +78,20 @@ void CellIndex::ball(const Point& q, float radius, std::vector<int>& ids, std::v
   const float r2 = radius * radius;
   const CellKey lo = cell_key(q - Point::Constant(radius), inv);
   const CellKey hi = cell_key(q + Point::Constant(radius), inv);
-  const float qx = q.x(), qy = q.y(), qz = q.z();
   for (std::int32_t cx = lo.x; cx <= hi.x; ++cx)
     for (std::int32_t cy = lo.y; cy <= hi.y; ++cy)
       for (std::int32_t cz = lo.z; cz <= hi.z; ++cz) {
         const auto it = table_->runs.find(pack({cx, cy, cz}));
         if (it == table_->runs.end()) continue;
         const auto [begin, end] = it->second;
-        // Distances of a chunk first (a loop the compiler vectorises), then the ones inside kept.
-        constexpr int kChunk = 256;
-        float d2[kChunk];
-        for (int first = begin; first < end; first += kChunk) {
-          const int count = std::min(kChunk, end - first);
-          const float* x = xs_.data() + first;
-          const float* y = ys_.data() + first;
-          const float* z = zs_.data() + first;
-          for (int i = 0; i < count; ++i) {
-            const float dx = x[i] - qx, dy = y[i] - qy, dz = z[i] - qz;
-            d2[i] = dx * dx + dy * dy + dz * dz;
-          }
-          for (int i = 0; i < count; ++i)
-            if (d2[i] < r2) {
-              ids.push_back(first + i);
-              squared_distances.push_back(d2[i]);
-            }
-        }
+        const std::size_t had = ids.size();
+        ids.resize(had + static_cast<std::size_t>(end - begin));
+        squared_distances.resize(ids.size());
+        const std::size_t kept =
+            patch_kernels::ball_run(xs_.data(), ys_.data(), zs_.data(), begin, end - begin, q.data(), r2,
+                                    ids.data() + had, squared_distances.data() + had);
+        ids.resize(had + kept);
+        squared_distances.resize(had + kept);
       }
 }
 

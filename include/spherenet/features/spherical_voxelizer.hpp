@@ -55,13 +55,6 @@ class SphericalVoxelizer {
   std::vector<float> voxelize(const Points& local) const;
 
  private:
-  struct Spherical {
-    float r, theta, phi;  ///< phi in [0, 2 pi); 0 when on_axis
-    bool on_axis;         ///< azimuth undefined (the point is on the LRF's z axis)
-  };
-  Spherical spherical(const Point& q) const;                                        // libm angles, one point
-  static void polynomial_block(const Point* q, std::size_t count, Spherical* out);  // count <= 64
-  void vote(const Spherical& s, float* grid) const;
   VoxelConfig config_;
   Angles angles_;
 };
