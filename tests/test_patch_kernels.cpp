@@ -14,8 +14,8 @@
 namespace spherenet::patch_kernels {
 namespace {
 
-#define SKIP_WITHOUT_AVX2()                                                      \
-  if (!has_avx2()) {                                                             \
+#define SKIP_WITHOUT_AVX2()                                                   \
+  if (!has_avx2()) {                                                          \
     GTEST_SKIP() << "this CPU has no AVX2: only the portable loops run here"; \
   }
 
@@ -42,7 +42,8 @@ TEST(PatchKernels, BallRunsAreTheSame) {
     const float r2 = trial % 3 == 0 ? 0.f : uniform(1, 0.f, 2.f, rng)[0];
     std::vector<int> ids_a(static_cast<std::size_t>(count)), ids_b(ids_a.size());
     std::vector<float> d2_a(ids_a.size()), d2_b(ids_a.size());
-    const std::size_t ka = portable::ball_run(x.data(), y.data(), z.data(), first, count, q, r2, ids_a.data(), d2_a.data());
+    const std::size_t ka =
+        portable::ball_run(x.data(), y.data(), z.data(), first, count, q, r2, ids_a.data(), d2_a.data());
     const std::size_t kb = avx2::ball_run(x.data(), y.data(), z.data(), first, count, q, r2, ids_b.data(), d2_b.data());
     ASSERT_EQ(ka, kb);
     ASSERT_TRUE(same_bits(ids_a.data(), ids_b.data(), ka));
@@ -60,7 +61,7 @@ TEST(PatchKernels, NearestIsTheSameWithTies) {
     std::vector<int> ids(n);
     std::vector<float> d2(n);
     for (std::size_t i = 0; i < n; ++i) {
-      ids[i] = static_cast<int>(rng() % 50);                // repeated and unordered indices
+      ids[i] = static_cast<int>(rng() % 50);          // repeated and unordered indices
       d2[i] = static_cast<float>(rng() % 4) * 0.25f;  // many equal distances
     }
     ASSERT_EQ(portable::nearest(ids.data(), d2.data(), n), avx2::nearest(ids.data(), d2.data(), n)) << n;
@@ -93,7 +94,7 @@ TEST(PatchKernels, LrfSumsAreTheSame) {
 // negative x axis (azimuth pi), just below the positive x axis (azimuth just under 2 pi).
 std::vector<float> angle_points(std::mt19937& rng) {
   std::vector<float> xyz = uniform(3 * 300, -0.35f, 0.35f, rng);
-  const float special[][3] = {{0, 0, 0},   {0, 0, 0.1f}, {0, 0, -0.1f}, {1e-9f, 0, 0.2f}, {0.1f, 0, 0},
+  const float special[][3] = {{0, 0, 0},     {0, 0, 0.1f}, {0, 0, -0.1f}, {1e-9f, 0, 0.2f},  {0.1f, 0, 0},
                               {-0.1f, 0, 0}, {0, 0.1f, 0}, {0, -0.1f, 0}, {0.1f, -1e-8f, 0}, {0.1f, 0.1f, 0.1f}};
   for (const auto& p : special) xyz.insert(xyz.end(), p, p + 3);
   return xyz;
@@ -138,7 +139,8 @@ TEST(PatchKernels, VotesAreTheSame) {
       std::vector<float> a(cells, 0.f), b(cells, 0.f);
       portable::vote(r.data(), theta.data(), phi.data(), axis.data(), count, g, a.data());
       avx2::vote(r.data(), theta.data(), phi.data(), axis.data(), count, g, b.data());
-      ASSERT_TRUE(same_bits(a.data(), b.data(), cells)) << g.n_r << " x " << g.n_theta << " x " << g.n_phi << ", " << count;
+      ASSERT_TRUE(same_bits(a.data(), b.data(), cells))
+          << g.n_r << " x " << g.n_theta << " x " << g.n_phi << ", " << count;
     }
   }
 }

@@ -52,7 +52,19 @@ void conv_block(const ConvShape& s, const float* x0, const float* weights, int c
                        s.relu ? _mm256_max_ps(acc[k][v], zero) : acc[k][v]);
 }
 
-// One output row (fixed r and theta) over all phi cells: blocks of NP cells, the last few one at a time.
+// The last `count` (< NP) cells of a row as one block of that many: one cell at a time, each weight
+// vector would feed a single chain of dependent FMAs, several times slower. A cell's sum is the same
+// chain of FMAs in any block, so the outputs do not change.
+template <int NP, int COV>
+void conv_rest(int count, const ConvShape& s, const float* x, const float* weights, int co0, const float* bias,
+               float* y) {
+  if constexpr (NP > 1) {
+    if (count == NP - 1) return conv_block<NP - 1, COV>(s, x, weights, co0, bias, y);
+    conv_rest<NP - 1, COV>(count, s, x, weights, co0, bias, y);
+  }
+}
+
+// One output row (fixed r and theta) over all phi cells: blocks of NP cells, then one block of the rest.
 template <int NP, int COV>
 void conv_row(const ConvShape& s, const float* x_row, const float* weights, const float* bias, float* y_row) {
   const Index cin = static_cast<Index>(s.cin), cout = static_cast<Index>(s.cout);
@@ -61,8 +73,8 @@ void conv_row(const ConvShape& s, const float* x_row, const float* weights, cons
     for (; po + NP <= s.phi_out; po += NP)
       conv_block<NP, COV>(s, x_row + static_cast<Index>(po) * cin, weights, co0, bias,
                           y_row + static_cast<Index>(po) * cout);
-    for (; po < s.phi_out; ++po)
-      conv_block<1, COV>(s, x_row + static_cast<Index>(po) * cin, weights, co0, bias,
+    if (po < s.phi_out)
+      conv_rest<NP, COV>(s.phi_out - po, s, x_row + static_cast<Index>(po) * cin, weights, co0, bias,
                          y_row + static_cast<Index>(po) * cout);
   }
 }

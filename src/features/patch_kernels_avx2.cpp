@@ -102,7 +102,8 @@ std::size_t ball_run(const float* x, const float* y, const float* z, int first, 
       alignas(32) float td[8];
       _mm256_store_si256(reinterpret_cast<__m256i*>(ti), _mm256_permutevar8x32_epi32(index, order));
       _mm256_store_ps(td, _mm256_permutevar8x32_ps(dist, order));
-      for (int l = 0; l < n; ++l) ids[kept + static_cast<std::size_t>(l)] = ti[l], d2[kept + static_cast<std::size_t>(l)] = td[l];
+      for (int l = 0; l < n; ++l)
+        ids[kept + static_cast<std::size_t>(l)] = ti[l], d2[kept + static_cast<std::size_t>(l)] = td[l];
     }
     kept += static_cast<std::size_t>(n);
   }
@@ -319,8 +320,8 @@ bool circular_votes(__m256 u, int n, AxisVotes& v) {
   const __m256i above = _mm256_cmpgt_epi32(i, _mm256_set1_epi32(n - 1));
   i = _mm256_add_epi32(i, _mm256_and_si256(below, nv));
   i = _mm256_sub_epi32(i, _mm256_and_si256(above, nv));
-  const __m256i still_out = _mm256_or_si256(_mm256_cmpgt_epi32(_mm256_setzero_si256(), i),
-                                            _mm256_cmpgt_epi32(i, _mm256_set1_epi32(n - 1)));
+  const __m256i still_out =
+      _mm256_or_si256(_mm256_cmpgt_epi32(_mm256_setzero_si256(), i), _mm256_cmpgt_epi32(i, _mm256_set1_epi32(n - 1)));
   if (!_mm256_testz_si256(still_out, still_out)) return false;
   const __m256i next = _mm256_add_epi32(i, _mm256_set1_epi32(1));
   v.i0 = i;
