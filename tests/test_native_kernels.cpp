@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // The native network's kernels: the AVX2 + FMA build against the portable one on every block shape it
-// picks (8, 16, 24, 32 and 40 output channels), with strides, dilations and kernels of the bundled nets;
+// picks (8, 16, 24, 32 and 40 output channels, and the one for a single input channel), with strides,
+// dilations and kernels of the bundled nets, on rows that end in a partial block and rows that do not;
 // the vectorised log1p against libm.
 #include "features/native_kernels.hpp"
 
@@ -43,22 +44,23 @@ TEST(NativeKernels, Avx2ConvolutionEqualsThePortableOne) {
   std::mt19937 rng(5);
   const Case cases[] = {{1, 8, 3, 3, 3, 2, 2, 1, 1},   {8, 16, 3, 3, 3, 2, 2, 1, 1},  {16, 32, 3, 3, 3, 1, 1, 1, 1},
                         {32, 32, 1, 3, 3, 1, 1, 2, 2}, {32, 32, 1, 3, 3, 1, 1, 4, 4}, {32, 32, 1, 2, 2, 1, 1, 8, 8},
-                        {5, 24, 1, 3, 3, 1, 1, 1, 1},  {3, 40, 2, 2, 3, 1, 2, 1, 2}};
+                        {5, 24, 1, 3, 3, 1, 1, 1, 1},  {3, 40, 2, 2, 3, 1, 2, 1, 2},  {1, 16, 2, 3, 2, 1, 1, 1, 2}};
   for (const Case& c : cases)
-    for (const bool relu : {false, true}) {
-      const ConvShape s = shape_of(c, c.kr == 1 ? 1 : 7, 10, 40, relu);
-      const auto in =
-          random_values(static_cast<std::size_t>(c.kr == 1 ? 1 : 7) * s.theta_size * s.phi_size * c.cin, rng);
-      const auto w = random_values(static_cast<std::size_t>(c.kr) * c.kt * c.kp * c.cin * c.cout, rng);
-      const auto b = random_values(static_cast<std::size_t>(c.cout), rng);
-      const std::size_t n = static_cast<std::size_t>(s.r_out) * s.theta_out * s.phi_out * c.cout;
-      std::vector<float> ref(n), got(n, -7.f);
-      conv_portable(s, in.data(), w.data(), b.data(), ref.data());
-      conv_avx2(s, in.data(), w.data(), b.data(), got.data());
-      const float tol = 1e-5f * std::sqrt(static_cast<float>(c.kr * c.kt * c.kp * c.cin));
-      for (std::size_t i = 0; i < n; ++i)
-        ASSERT_NEAR(got[i], ref[i], tol * (1.f + std::fabs(ref[i]))) << "cout " << c.cout << " at " << i;
-    }
+    for (const int phi : {40, 37})  // 37: rows that end in a partial block
+      for (const bool relu : {false, true}) {
+        const ConvShape s = shape_of(c, c.kr == 1 ? 1 : 7, 10, phi, relu);
+        const auto in =
+            random_values(static_cast<std::size_t>(c.kr == 1 ? 1 : 7) * s.theta_size * s.phi_size * c.cin, rng);
+        const auto w = random_values(static_cast<std::size_t>(c.kr) * c.kt * c.kp * c.cin * c.cout, rng);
+        const auto b = random_values(static_cast<std::size_t>(c.cout), rng);
+        const std::size_t n = static_cast<std::size_t>(s.r_out) * s.theta_out * s.phi_out * c.cout;
+        std::vector<float> ref(n), got(n, -7.f);
+        conv_portable(s, in.data(), w.data(), b.data(), ref.data());
+        conv_avx2(s, in.data(), w.data(), b.data(), got.data());
+        const float tol = 1e-5f * std::sqrt(static_cast<float>(c.kr * c.kt * c.kp * c.cin));
+        for (std::size_t i = 0; i < n; ++i)
+          ASSERT_NEAR(got[i], ref[i], tol * (1.f + std::fabs(ref[i]))) << "cout " << c.cout << " at " << i;
+      }
 }
 
 TEST(NativeKernels, VectorisedLog1pMatchesLibm) {

@@ -79,10 +79,65 @@ void conv_row(const ConvShape& s, const float* x_row, const float* weights, cons
   }
 }
 
+// 8 registers (8 output channels of one cell each) -> 8 cells' channel vectors, and back: a transpose.
+inline void transpose8(__m256 r[8]) {
+  const __m256 t0 = _mm256_unpacklo_ps(r[0], r[1]), t1 = _mm256_unpackhi_ps(r[0], r[1]);
+  const __m256 t2 = _mm256_unpacklo_ps(r[2], r[3]), t3 = _mm256_unpackhi_ps(r[2], r[3]);
+  const __m256 t4 = _mm256_unpacklo_ps(r[4], r[5]), t5 = _mm256_unpackhi_ps(r[4], r[5]);
+  const __m256 t6 = _mm256_unpacklo_ps(r[6], r[7]), t7 = _mm256_unpackhi_ps(r[6], r[7]);
+  const __m256 u0 = _mm256_shuffle_ps(t0, t2, 0x44), u1 = _mm256_shuffle_ps(t0, t2, 0xEE);
+  const __m256 u2 = _mm256_shuffle_ps(t1, t3, 0x44), u3 = _mm256_shuffle_ps(t1, t3, 0xEE);
+  const __m256 u4 = _mm256_shuffle_ps(t4, t6, 0x44), u5 = _mm256_shuffle_ps(t4, t6, 0xEE);
+  const __m256 u6 = _mm256_shuffle_ps(t5, t7, 0x44), u7 = _mm256_shuffle_ps(t5, t7, 0xEE);
+  r[0] = _mm256_permute2f128_ps(u0, u4, 0x20), r[1] = _mm256_permute2f128_ps(u1, u5, 0x20);
+  r[2] = _mm256_permute2f128_ps(u2, u6, 0x20), r[3] = _mm256_permute2f128_ps(u3, u7, 0x20);
+  r[4] = _mm256_permute2f128_ps(u0, u4, 0x31), r[5] = _mm256_permute2f128_ps(u1, u5, 0x31);
+  r[6] = _mm256_permute2f128_ps(u2, u6, 0x31), r[7] = _mm256_permute2f128_ps(u3, u7, 0x31);
+}
+
+// A single input channel (the first layer): the 8 inputs of 8 neighbouring cells under one tap are
+// contiguous, so one load feeds 8 FMAs, one per output channel, each register holding a channel for 8
+// cells; a transpose stores them channels-last. conv_block broadcasts each input instead, which for one
+// input channel leaves more loop than arithmetic. Every output is the same chain of FMAs as there.
+void conv_block_single_input(const ConvShape& s, const float* x0, const float* weights, int co0, const float* bias,
+                             float* y) {
+  __m256 acc[8];
+  for (int c = 0; c < 8; ++c) acc[c] = _mm256_set1_ps(bias[co0 + c]);
+  const Index cout = static_cast<Index>(s.cout);
+  const Index row = static_cast<Index>(s.phi_size), plane = static_cast<Index>(s.theta_size) * row;
+  const float* w = weights + co0;
+  for (int j = 0; j < s.kr; ++j)
+    for (int a = 0; a < s.kt; ++a)
+      for (int b = 0; b < s.kp; ++b, w += cout) {
+        const __m256 xv = _mm256_loadu_ps(x0 + static_cast<Index>(j) * plane + static_cast<Index>(a * s.dt) * row +
+                                          static_cast<Index>(b * s.dp));
+#pragma GCC unroll 8
+        for (int c = 0; c < 8; ++c) acc[c] = _mm256_fmadd_ps(xv, _mm256_broadcast_ss(w + c), acc[c]);
+      }
+  const __m256 zero = _mm256_setzero_ps();
+  for (__m256& v : acc) v = s.relu ? _mm256_max_ps(v, zero) : v;
+  transpose8(acc);
+  for (int k = 0; k < 8; ++k) _mm256_storeu_ps(y + static_cast<Index>(k) * cout + static_cast<Index>(co0), acc[k]);
+}
+
+void conv_row_single_input(const ConvShape& s, const float* x_row, const float* weights, const float* bias,
+                           float* y_row) {
+  const Index cout = static_cast<Index>(s.cout);
+  for (int co0 = 0; co0 < s.cout; co0 += 8) {
+    int po = 0;
+    for (; po + 8 <= s.phi_out; po += 8)
+      conv_block_single_input(s, x_row + po, weights, co0, bias, y_row + static_cast<Index>(po) * cout);
+    if (po < s.phi_out)
+      conv_rest<8, 1>(s.phi_out - po, s, x_row + po, weights, co0, bias, y_row + static_cast<Index>(po) * cout);
+  }
+}
+
 using RowKernel = void (*)(const ConvShape&, const float*, const float*, const float*, float*);
 
-// The widest channel block that divides cout (cout % 8 == 0), with as many cells as registers allow.
-RowKernel row_kernel(int cout) {
+// One input channel: its own kernel; else the widest channel block that divides cout (cout % 8 == 0), with
+// as many cells as registers allow.
+RowKernel row_kernel(int cin, int cout) {
+  if (cin == 1) return conv_row_single_input;
   const int vectors = cout / 8;
   if (vectors % 4 == 0) return conv_row<3, 4>;
   if (vectors % 3 == 0) return conv_row<4, 3>;
@@ -124,7 +179,7 @@ __m256 log1p_ps(__m256 y) {
 }  // namespace
 
 void conv_avx2(const ConvShape& s, const float* in, const float* weights, const float* bias, float* out) {
-  const RowKernel kernel = row_kernel(s.cout);
+  const RowKernel kernel = row_kernel(s.cin, s.cout);
   const Index cin = static_cast<Index>(s.cin), cout = static_cast<Index>(s.cout);
   for (int ro = 0; ro < s.r_out; ++ro)
     for (int to = 0; to < s.theta_out; ++to) {
