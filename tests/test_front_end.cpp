@@ -233,6 +233,35 @@ TEST(Spheroids, FastFrontEndHandlesIsolatedKeypointsAndSmallClouds) {
   EXPECT_THROW(compute_spheroids(Points{}, keypoints, fast, 1, grids, 1), InputError);
 }
 
+// The describer runs the generator a chunk at a time into one reused buffer: chunks, each seeded by its
+// first keypoint's place, give one call's grids, and a keypoint without neighbours gets zeros over whatever
+// the buffer held.
+TEST(Spheroids, ChunksOfOneGeneratorGiveOneCallsGrids) {
+  const Points cloud = scan_like(20000, 4);
+  Points keypoints = gather(cloud, random_keypoint_indices(cloud.size(), 70, 3));
+  keypoints[33] = Point(50.f, 50.f, 50.f);
+  for (const FrontEnd front_end : {FrontEnd::Fast, FrontEnd::Reference}) {
+    SpheroidConfig config;
+    config.front_end = front_end;
+    config.points_per_patch = 256;
+    std::vector<float> whole;
+    compute_spheroids(cloud, keypoints, config, 9, whole, 2);
+    const SpheroidGenerator generator(cloud, config, 2);
+    const std::size_t g = generator.grid_size();
+    std::vector<float> chunked(whole.size()), buffer(16 * g);
+    for (std::size_t at = 0; at < keypoints.size(); at += 16) {
+      const std::size_t count = std::min<std::size_t>(16, keypoints.size() - at);
+      std::fill(buffer.begin(), buffer.end(), 7.f);
+      generator.compute(keypoints.data() + at, count, 9, at, buffer.data());
+      std::copy(buffer.begin(), buffer.begin() + static_cast<long>(count * g),
+                chunked.begin() + static_cast<long>(at * g));
+    }
+    EXPECT_EQ(chunked, whole);
+    EXPECT_TRUE(std::all_of(whole.begin() + static_cast<long>(33 * g), whole.begin() + static_cast<long>(34 * g),
+                            [](float v) { return v == 0.f; }));
+  }
+}
+
 // The reference front end must keep the grids every published number was measured with (the speed
 // work changed its loops, not its arithmetic): a fixed hash of 300 patches of a real fragment.
 TEST(Spheroids, ReferenceFrontEndKeepsItsGridsBitForBit) {

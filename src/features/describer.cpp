@@ -4,6 +4,7 @@
 #include <spherenet/features/scnn_model.hpp>
 #include <spherenet/points/voxel_grid.hpp>
 #include <spherenet/util/random.hpp>
+#include <spherenet/util/threads.hpp>
 #include <spherenet/util/timer.hpp>
 
 #include <algorithm>
@@ -28,15 +29,25 @@ Points tail(const Points& points, std::size_t first) {
   return Points(points.begin() + static_cast<std::ptrdiff_t>(std::min(first, points.size())), points.end());
 }
 
-// `rows` below `m` (m may be empty: its width is taken from `rows`).
-void append_rows(DescriptorMatrix& m, const DescriptorMatrix& rows) {
-  if (m.rows() == 0) {
-    m = rows;
+// Each of `blocks` below `m`, in order (m may be empty: its width is taken from the blocks).
+void append_rows(DescriptorMatrix& m, const std::vector<DescriptorMatrix>& blocks) {
+  Eigen::Index total = m.rows(), cols = m.cols();
+  for (const DescriptorMatrix& b : blocks) {
+    total += b.rows();
+    if (m.rows() == 0) cols = std::max(cols, b.cols());
+  }
+  if (total == m.rows()) {
+    if (total == 0) m.resize(0, cols);  // no rows yet, but the width known
     return;
   }
-  DescriptorMatrix out(m.rows() + rows.rows(), m.cols());
-  out.topRows(m.rows()) = m;
-  out.bottomRows(rows.rows()) = rows;
+  DescriptorMatrix out(total, cols);
+  Eigen::Index at = m.rows();
+  if (at > 0) out.topRows(at) = m;
+  for (const DescriptorMatrix& b : blocks) {
+    if (b.rows() == 0) continue;
+    out.middleRows(at, b.rows()) = b;
+    at += b.rows();
+  }
   m = std::move(out);
 }
 
@@ -54,7 +65,7 @@ Points FpfhDescriber::surface_for_given_keypoints(const Points& cloud) const {
 
 void FpfhDescriber::compute(const Points&, const Points& surface, std::uint64_t, Features& f, std::size_t first) const {
   Stopwatch watch;
-  append_rows(f.descriptors, compute_fpfh(surface, tail(f.keypoints, first), config_, threads_));
+  append_rows(f.descriptors, {compute_fpfh(surface, tail(f.keypoints, first), config_, threads_)});
   f.times.fpfh += watch.seconds();
 }
 
@@ -66,17 +77,28 @@ SamplingCopy ScnnDescriber::sampling_copy(const Points& cloud) const {
   return voxel_copy(cloud, sampling_.voxel_size, sampling_.min_points);
 }
 
-// Patches always come from the full cloud, whatever copy the keypoints were drawn from.
+// Patches always come from the full cloud, whatever copy the keypoints were drawn from. They go through the
+// network a chunk at a time, so that one buffer of a few MB holds the grids (hot in cache when the network
+// reads them) rather than one for every keypoint (25 MB for 500, written once and read back from memory).
 void ScnnDescriber::compute(const Points& cloud, const Points&, std::uint64_t seed, Features& f,
                             std::size_t first) const {
   Stopwatch watch;
-  const Points keypoints = tail(f.keypoints, first);
-  std::vector<float> grids;
-  compute_spheroids(cloud, keypoints, spheroid_, mix_seed(seed, kPatchStream), grids, threads_, first);
+  const SpheroidGenerator generator(cloud, spheroid_, threads_);
   f.times.spheroids += watch.seconds();
-  watch.reset();
-  append_rows(f.descriptors, model_->describe(grids.data(), static_cast<int>(keypoints.size())));
-  f.times.network += watch.seconds();
+  const std::size_t chunk = 32 * static_cast<std::size_t>(resolve_threads(threads_));
+  std::vector<float> grids;
+  std::vector<DescriptorMatrix> rows{DescriptorMatrix(0, model_->info().descriptor_dim)};
+  for (std::size_t at = first; at < f.keypoints.size(); at += chunk) {
+    const std::size_t count = std::min(chunk, f.keypoints.size() - at);
+    watch.reset();
+    grids.resize(count * generator.grid_size());
+    generator.compute(f.keypoints.data() + at, count, mix_seed(seed, kPatchStream), at, grids.data());
+    f.times.spheroids += watch.seconds();
+    watch.reset();
+    rows.push_back(model_->describe(grids.data(), static_cast<int>(count)));
+    f.times.network += watch.seconds();
+  }
+  append_rows(f.descriptors, rows);
 }
 
 }  // namespace spherenet

@@ -9,6 +9,9 @@
 
 #include <omp.h>
 
+#include <algorithm>
+#include <memory>
+
 namespace spherenet {
 
 void voxelize_patch(const Points& cloud, const Patch& patch, const Point& keypoint, const SphericalVoxelizer& voxelizer,
@@ -23,15 +26,15 @@ void voxelize_patch(const Points& cloud, const Patch& patch, const Point& keypoi
 
 namespace {
 
-// Shared by both front ends: per-thread buffers reused across patches (no allocation in the steady
-// state); `patch_of(k, patch)` fills keypoint k's patch with indices into `source`.
+// Per-thread buffers reused across patches (no allocation in the steady state); `patch_of(k, patch)` fills
+// keypoint k's patch with indices into `source`. A keypoint without neighbours gets an all-zero grid.
 template <class PatchOf>
-void spheroids_loop(const Points& source, const Points& keypoints, const SphericalVoxelizer& voxelizer,
-                    LrfSummation summation, int threads, PatchOf&& patch_of, std::vector<float>& grids) {
+void spheroids_loop(const Points& source, const Point* keypoints, std::size_t count,
+                    const SphericalVoxelizer& voxelizer, LrfSummation summation, int threads, PatchOf&& patch_of,
+                    float* grids) {
   const VoxelConfig& voxel = voxelizer.config();
   const std::size_t grid_size = static_cast<std::size_t>(voxel.grid_size());
-  grids.assign(keypoints.size() * grid_size, 0.f);
-  const long n = static_cast<long>(keypoints.size());
+  const long n = static_cast<long>(count);
 #pragma omp parallel num_threads(threads)
   {
     Patch patch;
@@ -39,46 +42,82 @@ void spheroids_loop(const Points& source, const Points& keypoints, const Spheric
     std::vector<float> scratch(static_cast<std::size_t>(voxel.n_r * voxel.n_theta * voxel.n_phi));
 #pragma omp for schedule(dynamic, 16)
     for (long k = 0; k < n; ++k) {
+      float* out = grids + static_cast<std::size_t>(k) * grid_size;
       patch_of(k, patch);
-      voxelize_patch(source, patch, keypoints[static_cast<std::size_t>(k)], voxelizer, local, scratch.data(),
-                     grids.data() + static_cast<std::size_t>(k) * grid_size, summation);
+      if (patch.sampled.empty()) std::fill(out, out + grid_size, 0.f);
+      voxelize_patch(source, patch, keypoints[k], voxelizer, local, scratch.data(), out, summation);
     }
   }
 }
 
+VoxelConfig voxels_of(const SpheroidConfig& config) {
+  VoxelConfig voxel = config.voxel;
+  voxel.radius = config.radius;
+  return voxel;
+}
+
 }  // namespace
+
+// Reference: FLANN's kd-tree over the cloud. Fast: cells of edge R, so a ball query reads the 27 cells
+// around the keypoint (a few contiguous runs of the sorted copy), and the LRF and the sample read that copy.
+struct SpheroidGenerator::Impl {
+  Impl(const Points& cloud, const SpheroidConfig& c, int num_threads)
+      : config(c),
+        threads(resolve_threads(num_threads)),
+        voxelizer(voxels_of(c), c.front_end == FrontEnd::Fast ? SphericalVoxelizer::Angles::Polynomial
+                                                              : SphericalVoxelizer::Angles::Libm),
+        source(cloud) {
+    if (cloud.empty()) throw InputError("spheroid generator: empty cloud");
+    if (c.front_end == FrontEnd::Reference)
+      extractor = std::make_unique<PatchExtractor>(cloud, PatchConfig{c.radius, c.points_per_patch});
+    else
+      index = std::make_unique<CellIndex>(cloud, c.radius);
+  }
+  SpheroidConfig config;
+  int threads;
+  SphericalVoxelizer voxelizer;
+  const Points& source;
+  std::unique_ptr<PatchExtractor> extractor;
+  std::unique_ptr<CellIndex> index;
+};
+
+SpheroidGenerator::SpheroidGenerator(const Points& cloud, const SpheroidConfig& config, int num_threads)
+    : impl_(std::make_unique<Impl>(cloud, config, num_threads)) {}
+
+SpheroidGenerator::~SpheroidGenerator() = default;
+
+std::size_t SpheroidGenerator::grid_size() const {
+  return static_cast<std::size_t>(impl_->voxelizer.config().grid_size());
+}
+
+void SpheroidGenerator::compute(const Point* keypoints, std::size_t count, std::uint64_t seed,
+                                std::uint64_t first_index, float* grids) const {
+  const Impl& m = *impl_;
+  const auto patch_seed = [&](long k) { return mix_seed(seed, first_index + static_cast<std::uint64_t>(k)); };
+  if (m.extractor) {
+    spheroids_loop(
+        m.source, keypoints, count, m.voxelizer, LrfSummation::Sequential, m.threads,
+        [&](long k, Patch& patch) { m.extractor->extract(keypoints[k], patch_seed(k), patch); }, grids);
+    return;
+  }
+  const float radius = m.config.radius;
+  const int sample = m.config.points_per_patch;
+  spheroids_loop(
+      m.index->sorted(), keypoints, count, m.voxelizer, LrfSummation::Lanes, m.threads,
+      [&](long k, Patch& patch) {
+        m.index->ball(keypoints[k], radius, patch.neighbours, patch.squared_distances);
+        sample_patch_indices_fast(patch.neighbours, sample,
+                                  nearest_neighbour(patch.neighbours, patch.squared_distances), patch_seed(k),
+                                  patch.sampled);
+      },
+      grids);
+}
 
 void compute_spheroids(const Points& cloud, const Points& keypoints, const SpheroidConfig& config, std::uint64_t seed,
                        std::vector<float>& grids, int num_threads, std::uint64_t first_index) {
-  VoxelConfig voxel = config.voxel;
-  voxel.radius = config.radius;
-  const int threads = resolve_threads(num_threads);
-  if (config.front_end == FrontEnd::Reference) {
-    const SphericalVoxelizer voxelizer(voxel);
-    const PatchExtractor extractor(cloud, PatchConfig{config.radius, config.points_per_patch});
-    spheroids_loop(
-        cloud, keypoints, voxelizer, LrfSummation::Sequential, threads,
-        [&](long k, Patch& patch) {
-          extractor.extract(keypoints[static_cast<std::size_t>(k)],
-                            mix_seed(seed, first_index + static_cast<std::uint64_t>(k)), patch);
-        },
-        grids);
-    return;
-  }
-  // Fast: cells of edge R, so a ball query reads the 27 cells around the keypoint (a few contiguous
-  // runs of the sorted copy), and the LRF and the sample read that copy too.
-  if (cloud.empty()) throw InputError("compute_spheroids: empty cloud");
-  const SphericalVoxelizer voxelizer(voxel, SphericalVoxelizer::Angles::Polynomial);
-  const CellIndex index(cloud, config.radius);
-  spheroids_loop(
-      index.sorted(), keypoints, voxelizer, LrfSummation::Lanes, threads,
-      [&](long k, Patch& patch) {
-        index.ball(keypoints[static_cast<std::size_t>(k)], config.radius, patch.neighbours, patch.squared_distances);
-        sample_patch_indices_fast(patch.neighbours, config.points_per_patch,
-                                  nearest_neighbour(patch.neighbours, patch.squared_distances),
-                                  mix_seed(seed, first_index + static_cast<std::uint64_t>(k)), patch.sampled);
-      },
-      grids);
+  const SpheroidGenerator generator(cloud, config, num_threads);
+  grids.resize(keypoints.size() * generator.grid_size());
+  generator.compute(keypoints.data(), keypoints.size(), seed, first_index, grids.data());
 }
 
 }  // namespace spherenet

@@ -8,6 +8,7 @@
 #include <spherenet/types.hpp>
 
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 namespace spherenet {
@@ -41,6 +42,26 @@ class SphericalVoxelizer;
 /// are caller-owned buffers reused across patches. An empty sample leaves `out` untouched.
 void voxelize_patch(const Points& cloud, const Patch& patch, const Point& keypoint, const SphericalVoxelizer& voxelizer,
                     Points& local, float* scratch, float* out, LrfSummation summation = LrfSummation::Sequential);
+
+/// The spheroid generator over one cloud, whose search structure (kd-tree or cell index) is built once for
+/// any number of calls. The cloud must outlive the generator.
+class SpheroidGenerator {
+ public:
+  /// InputError for an empty cloud (or one the fast front end's cell index refuses).
+  SpheroidGenerator(const Points& cloud, const SpheroidConfig& config, int num_threads = 0);
+  ~SpheroidGenerator();
+  SpheroidGenerator(const SpheroidGenerator&) = delete;
+  SpheroidGenerator& operator=(const SpheroidGenerator&) = delete;
+
+  std::size_t grid_size() const;  ///< floats per patch
+  /// count x grid_size() floats into `grids`, as compute_spheroids() describes.
+  void compute(const Point* keypoints, std::size_t count, std::uint64_t seed, std::uint64_t first_index,
+               float* grids) const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
 
 /// Fills `grids` with keypoints.size() x grid_size floats (layout in spherical_voxelizer.hpp). The
 /// patch of keypoint k is sampled with seed mix_seed(seed, first_index + k), so output does not depend on
