@@ -218,7 +218,7 @@ DescriptorMatrix NativeNetwork::describe(const float* grids, int num_patches, in
   {
     Scratch scratch{std::vector<float>(largest_), std::vector<float>(largest_),
                     std::vector<float>(channels_ > 1 ? grid_size : 0)};
-#pragma omp for schedule(dynamic, 8)
+#pragma omp for schedule(dynamic, 1)
     for (int i = 0; i < num_patches; ++i)
       forward(grids + static_cast<std::size_t>(i) * grid_size, scratch, out.row(i).data());
   }

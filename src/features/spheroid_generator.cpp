@@ -40,7 +40,7 @@ void spheroids_loop(const Points& source, const Point* keypoints, std::size_t co
     Patch patch;
     Points local;
     std::vector<float> scratch(static_cast<std::size_t>(voxel.n_r * voxel.n_theta * voxel.n_phi));
-#pragma omp for schedule(dynamic, 16)
+#pragma omp for schedule(dynamic, 1)
     for (long k = 0; k < n; ++k) {
       float* out = grids + static_cast<std::size_t>(k) * grid_size;
       patch_of(k, patch);
