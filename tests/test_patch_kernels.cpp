@@ -1,13 +1,14 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// The patch front end's AVX2 loops against the portable ones, bit for bit: the ball query's distance test,
-// the nearest point, the LRF's sums, the polynomial angles and the votes, on random input and on the edge
-// cases each loop has a rule for (points beyond the radius, on the z axis, at the azimuth's wrap, at the
+// The patch front end's AVX2 loops against the portable ones, bit for bit: the cell index's cells, the ball
+// query's distance test, the nearest point, the LRF's sums, the polynomial angles and the votes, on random input and on
+// the edge cases each loop has a rule for (points beyond the radius, on the z axis, at the azimuth's wrap, at the
 // poles, one-bin axes, counts that are not multiples of the vector width).
 #include "features/patch_kernels.hpp"
 
 #include <gtest/gtest.h>
 
 #include <cstring>
+#include <limits>
 #include <random>
 #include <vector>
 
@@ -29,6 +30,21 @@ std::vector<float> uniform(std::size_t n, float lo, float hi, std::mt19937& rng)
 template <class T>
 bool same_bits(const T* a, const T* b, std::size_t n) {
   return std::memcmp(a, b, n * sizeof(T)) == 0;
+}
+
+TEST(PatchKernels, CellKeysAreTheSame) {
+  SKIP_WITHOUT_AVX2();
+  std::mt19937 rng(6);
+  std::vector<float> xyz = uniform(3 * 1003, -50.f, 50.f, rng);
+  xyz[4] = -0.f, xyz[7] = 1e9f, xyz[11] = std::numeric_limits<float>::quiet_NaN(), xyz[20] = -2.5f;  // edge values
+  for (const std::size_t n : {std::size_t{1003}, std::size_t{8}, std::size_t{5}}) {
+    std::vector<int> a(3 * n, 7), b(3 * n, 9);
+    const std::size_t out_a = portable::cell_keys(xyz.data(), n, 1.f / 0.3f, 1e6f, a.data());
+    const std::size_t out_b = avx2::cell_keys(xyz.data(), n, 1.f / 0.3f, 1e6f, b.data());
+    EXPECT_EQ(out_a, 2u);  // the 1e9 and the NaN point
+    EXPECT_EQ(out_a, out_b);
+    EXPECT_EQ(a, b) << n;
+  }
 }
 
 TEST(PatchKernels, BallRunsAreTheSame) {
@@ -74,8 +90,14 @@ TEST(PatchKernels, LrfSumsAreTheSame) {
   const std::size_t points = 20000;
   const auto xyz = uniform(3 * points, -0.4f, 0.4f, rng);  // many beyond the 0.3 radius: the filter runs
   for (const std::size_t n : {0, 1, 3, 7, 8, 9, 63, 64, 65, 100, 129, 10000}) {
+    // Runs of consecutive points (what a ball query returns) broken by scattered ones, up to the last point.
     std::vector<int> support(n);
-    for (int& s : support) s = static_cast<int>(rng() % points);
+    int next = static_cast<int>(rng() % points);
+    for (int& s : support) {
+      if (rng() % 16 == 0 || next >= static_cast<int>(points)) next = static_cast<int>(rng() % points);
+      s = next++;
+    }
+    if (n > 0) support.back() = static_cast<int>(points) - 1;
     const float keypoint[3] = {0.01f, -0.02f, 0.03f};
     LrfSums a, b;
     portable::lrf_sums(xyz.data(), support.data(), n, keypoint, 0.3f, a);

@@ -18,6 +18,10 @@ bool has_avx2() {
 #endif
 }
 
+std::size_t cell_keys(const float* xyz, std::size_t n, float inv, float limit, int* keys) {
+  return (has_avx2() ? avx2::cell_keys : portable::cell_keys)(xyz, n, inv, limit, keys);
+}
+
 std::size_t ball_run(const float* x, const float* y, const float* z, int first, int count, const float* q, float r2,
                      int* ids, float* d2) {
   return (has_avx2() ? avx2::ball_run : portable::ball_run)(x, y, z, first, count, q, r2, ids, d2);
@@ -41,6 +45,19 @@ void vote(const float* r, const float* theta, const float* phi, const unsigned c
 }
 
 namespace portable {
+
+std::size_t cell_keys(const float* xyz, std::size_t n, float inv, float limit, int* keys) {
+  std::size_t outside = 0;
+  for (std::size_t i = 0; i < 3 * n; i += 3) {
+    const float x = xyz[i] * inv, y = xyz[i + 1] * inv, z = xyz[i + 2] * inv;
+    const bool inside = std::abs(x) < limit && std::abs(y) < limit && std::abs(z) < limit;
+    outside += !inside;
+    keys[i] = inside ? static_cast<int>(std::floor(x)) : 0;
+    keys[i + 1] = inside ? static_cast<int>(std::floor(y)) : 0;
+    keys[i + 2] = inside ? static_cast<int>(std::floor(z)) : 0;
+  }
+  return outside;
+}
 
 // Distances of a chunk first (a loop the compiler vectorises), then the ones inside kept.
 std::size_t ball_run(const float* x, const float* y, const float* z, int first, int count, const float* q, float r2,
@@ -261,6 +278,9 @@ void vote(const float* r, const float* theta, const float* phi, const unsigned c
 #if !defined(__x86_64__)
 // Never called (has_avx2() is false): the portable loops stand in so that other CPUs link.
 namespace avx2 {
+std::size_t cell_keys(const float* xyz, std::size_t n, float inv, float limit, int* keys) {
+  return portable::cell_keys(xyz, n, inv, limit, keys);
+}
 std::size_t ball_run(const float* x, const float* y, const float* z, int first, int count, const float* q, float r2,
                      int* ids, float* d2) {
   return portable::ball_run(x, y, z, first, count, q, r2, ids, d2);

@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #pragma once
-// The patch front end's inner loops (the ball query's distance test, the patch's nearest point, the LRF's
-// sums, the voxeliser's angles and votes) in two builds: portable C++ (patch_kernels.cpp) and AVX2
+// The patch front end's inner loops (the cell index's cells, the ball query's distance test, the patch's nearest point,
+// the LRF's sums, the voxeliser's angles and votes) in two builds: portable C++ (patch_kernels.cpp) and AVX2
 // (patch_kernels_avx2.cpp, called only on a CPU that has it). The AVX2 file is compiled without FMA and
 // its intrinsics round every product and sum as the portable loops do, in the same order, so both builds
 // give the same bits: grids and descriptors do not depend on the CPU. Plain arrays only, for the reason
@@ -15,6 +15,10 @@ namespace spherenet::patch_kernels {
 /// more); returns how many were appended.
 std::size_t ball_run(const float* x, const float* y, const float* z, int first, int count, const float* q, float r2,
                      int* ids, float* d2);
+
+/// The integer cells floor(p * inv) of n points (3 floats each) into keys (3 ints each); returns how many
+/// points had a coordinate with |p * inv| not below `limit` (not finite included), whose keys are 0.
+std::size_t cell_keys(const float* xyz, std::size_t n, float inv, float limit, int* keys);
 
 /// The index with the smallest squared distance, the smallest index among equal ones; -1 when n == 0.
 int nearest(const int* ids, const float* d2, std::size_t n);
@@ -46,6 +50,7 @@ void vote(const float* r, const float* theta, const float* phi, const unsigned c
 
 /// The builds themselves, for the tests that compare them; has_avx2() says whether the AVX2 one may run.
 namespace portable {
+std::size_t cell_keys(const float* xyz, std::size_t n, float inv, float limit, int* keys);
 std::size_t ball_run(const float* x, const float* y, const float* z, int first, int count, const float* q, float r2,
                      int* ids, float* d2);
 int nearest(const int* ids, const float* d2, std::size_t n);
@@ -55,6 +60,7 @@ void vote(const float* r, const float* theta, const float* phi, const unsigned c
           const VoteGrid& g, float* grid);
 }  // namespace portable
 namespace avx2 {
+std::size_t cell_keys(const float* xyz, std::size_t n, float inv, float limit, int* keys);
 std::size_t ball_run(const float* x, const float* y, const float* z, int first, int count, const float* q, float r2,
                      int* ids, float* d2);
 int nearest(const int* ids, const float* d2, std::size_t n);

@@ -64,7 +64,45 @@ inline void gather_xyz8(const float* xyz, const int* index, __m256& x, __m256& y
   z = _mm256_shuffle_ps(t1, t3, 0x44);
 }
 
+// Whether index[0..8) are index[0], index[0] + 1, ..., index[0] + 7.
+inline bool consecutive8(const int* index) {
+  const __m256i v = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(index));
+  const __m256i run = _mm256_add_epi32(_mm256_set1_epi32(index[0]), _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7));
+  return _mm256_movemask_epi8(_mm256_cmpeq_epi32(v, run)) == -1;
+}
+
 }  // namespace
+
+std::size_t cell_keys(const float* xyz, std::size_t n, float inv, float limit, int* keys) {
+  const __m256 iv = _mm256_set1_ps(inv), lim = _mm256_set1_ps(limit);
+  std::size_t outside = 0;
+  for (std::size_t i = 0; i < n; i += 8) {
+    const std::size_t valid = n - i < 8 ? n - i : 8;
+    __m256 v[3];
+    if (valid == 8) {
+      load_xyz8(xyz + 3 * i, v[0], v[1], v[2]);
+    } else {
+      float tail[24] = {};
+      for (std::size_t k = 0; k < 3 * valid; ++k) tail[k] = xyz[3 * i + k];
+      load_xyz8(tail, v[0], v[1], v[2]);
+    }
+    __m256 inside = _mm256_castsi256_ps(_mm256_set1_epi32(-1));
+    for (__m256& c : v) {
+      c = _mm256_mul_ps(c, iv);
+      inside = _mm256_and_ps(inside, _mm256_cmp_ps(abs_ps(c), lim, _CMP_LT_OQ));  // false for NaN, as there
+    }
+    alignas(32) int k[3][8];
+    for (int a = 0; a < 3; ++a)
+      _mm256_store_si256(reinterpret_cast<__m256i*>(k[a]),
+                         _mm256_cvttps_epi32(_mm256_and_ps(inside, _mm256_floor_ps(v[a]))));
+    const int bits = _mm256_movemask_ps(inside);
+    for (std::size_t l = 0; l < valid; ++l) {
+      outside += !((bits >> l) & 1);
+      keys[3 * (i + l)] = k[0][l], keys[3 * (i + l) + 1] = k[1][l], keys[3 * (i + l) + 2] = k[2][l];
+    }
+  }
+  return outside;
+}
 
 std::size_t ball_run(const float* x, const float* y, const float* z, int first, int count, const float* q, float r2,
                      int* ids, float* d2) {
@@ -195,11 +233,15 @@ void lrf_sums(const float* xyz, const int* support, std::size_t n, const float* 
     for (int k = 0; k < count; k += 8) {
       const int valid = count - k < 8 ? count - k : 8;
       const int* index = support + first + static_cast<std::size_t>(k);
-      int tail[8] = {};  // a short last group repeats the first point in its unused lanes
-      if (valid < 8)
-        for (int l = 0; l < 8; ++l) tail[l] = index[l < valid ? l : 0];
       __m256 px, py, pz;
-      gather_xyz8(xyz, valid < 8 ? tail : index, px, py, pz);
+      if (valid == 8 && consecutive8(index)) {  // most of a ball query's output: runs of the sorted cloud
+        load_xyz8(xyz + 3 * static_cast<std::size_t>(index[0]), px, py, pz);
+      } else {
+        int tail[8] = {};  // a short last group repeats the first point in its unused lanes
+        if (valid < 8)
+          for (int l = 0; l < 8; ++l) tail[l] = index[l < valid ? l : 0];
+        gather_xyz8(xyz, valid < 8 ? tail : index, px, py, pz);
+      }
       const __m256 qx = _mm256_sub_ps(px, kx), qy = _mm256_sub_ps(py, ky), qz = _mm256_sub_ps(pz, kz);
       const __m256 d = _mm256_sqrt_ps(
           _mm256_add_ps(_mm256_mul_ps(qx, qx), _mm256_add_ps(_mm256_mul_ps(qy, qy), _mm256_mul_ps(qz, qz))));

@@ -28,15 +28,11 @@ CellIndex::CellIndex(const Points& cloud, float cell) : cell_(cell), table_(std:
   if (!(cell > 0.f) || !std::isfinite(cell)) throw InputError("CellIndex: cell edge must be positive");
   const float inv = 1.f / cell;
   std::vector<CellKey> cells(cloud.size());
-  for (std::size_t i = 0; i < cloud.size(); ++i) {
-    const Point& p = cloud[i];
-    if (!(std::abs(p.x() * inv) < kMaxCellCoordinate && std::abs(p.y() * inv) < kMaxCellCoordinate &&
-          std::abs(p.z() * inv) < kMaxCellCoordinate))
-      throw InputError(
-          "CellIndex: a point lies more than ~1e6 cells of this size from the origin (or is not finite); the "
-          "reference patch front end (FrontEnd::Reference, --front-end reference) has no such limit");
-    cells[i] = cell_key(p, inv);
-  }
+  static_assert(sizeof(CellKey) == 3 * sizeof(int));
+  if (patch_kernels::cell_keys(cloud.front().data(), cloud.size(), inv, kMaxCellCoordinate, &cells.front().x) > 0)
+    throw InputError(
+        "CellIndex: a point lies more than ~1e6 cells of this size from the origin (or is not finite); the "
+        "reference patch front end (FrontEnd::Reference, --front-end reference) has no such limit");
   sort_by_cell(cloud, cells);
 }
 
@@ -78,9 +74,20 @@ void CellIndex::ball(const Point& q, float radius, std::vector<int>& ids, std::v
   const float r2 = radius * radius;
   const CellKey lo = cell_key(q - Point::Constant(radius), inv);
   const CellKey hi = cell_key(q + Point::Constant(radius), inv);
+  // A cell whose box lies farther than the radius holds no point of the ball: skipped unread. A point's
+  // cell is floor(p / cell) in float, so it may sit a rounding error outside its box; the reach below is
+  // widened by far more than that (1e-4 of a cell and of the coordinates' size), so the ball is the same.
+  const Eigen::Vector3f u = q * inv;
+  const float slack = 1e-4f * (1.f + u.cwiseAbs().sum());
+  const float reach = radius * inv * 1.0001f + slack;
+  const auto gap = [](float at, std::int32_t c) {
+    return std::max({0.f, static_cast<float>(c) - at, at - static_cast<float>(c) - 1.f});
+  };
   for (std::int32_t cx = lo.x; cx <= hi.x; ++cx)
     for (std::int32_t cy = lo.y; cy <= hi.y; ++cy)
       for (std::int32_t cz = lo.z; cz <= hi.z; ++cz) {
+        const float gx = gap(u.x(), cx), gy = gap(u.y(), cy), gz = gap(u.z(), cz);
+        if (gx * gx + gy * gy + gz * gz > reach * reach) continue;
         const auto it = table_->runs.find(pack({cx, cy, cz}));
         if (it == table_->runs.end()) continue;
         const auto [begin, end] = it->second;
