@@ -10,13 +10,13 @@
 #     --keypoints 5000, fixed 5000 on libtorch: the default before the native engine), RUNS rounds, medians
 #     per pair and the ratio to FPFH;
 #  5. one default and one fixed-5000 process's own stage times per pair.
-# usage: tools/speed_benchmark.sh [OUT_DIR=out/speed_benchmark]   (RUNS=5, PAIRS='s:t s:t' fragment ids)
+# usage: tools/speed_benchmark.sh [OUT_DIR=out/speed_benchmark]   (RUNS=7, PAIRS='s:t s:t' fragment ids)
 set -eu
 root=$(cd "$(dirname "$0")/.." && pwd)
 out=${1:-$root/out/speed_benchmark}
 build=${SPHERENET_BUILD_DIR:-$root/build}
 frag=${SPHERENET_SHARED_DIR:-$root/../shared}/benchmarks/3dmatch-mini/fragments/7-scenes-redkitchen
-runs=${RUNS:-5}
+runs=${RUNS:-7}
 pairs=${PAIRS:-1:0 5:4 7:6 59:7}
 reg=$build/spherenet_register
 mkdir -p "$out"
@@ -63,8 +63,8 @@ echo "## Whole process, $runs interleaved rounds per pair (medians, s)"
 echo
 variants=("" "--descriptor fpfh" "--keypoints 5000" "--keypoints 5000 --engine libtorch")
 names=("default" "fpfh" "fixed 5000" "fixed 5000, libtorch fp32")
-echo "| pair | default | fpfh | fixed 5000 | fixed 5000, libtorch fp32 | default / fpfh | fixed 5000 / fpfh | libtorch / native (fixed 5000) |"
-echo "|---|---|---|---|---|---|---|---|"
+echo "| pair | default | fpfh | fixed 5000 | fixed 5000, libtorch fp32 | default / fpfh | its range over the rounds | fixed 5000 / fpfh | libtorch / native (fixed 5000) |"
+echo "|---|---|---|---|---|---|---|---|---|"
 for pair in $pairs; do
   s=${pair%:*} t=${pair#*:}
   args=("$frag/cloud_bin_$s.ply" "$frag/cloud_bin_$t.ply")
@@ -85,7 +85,11 @@ for pair in $pairs; do
     med+=("$(sort -g "$out/times_${s}_${t}_$v.txt" | awk '{a[NR] = $1} END {print (NR % 2) ? a[(NR + 1) / 2] : (a[NR / 2] + a[NR / 2 + 1]) / 2}')")
   done
   ratio() { awk -v a="$1" -v b="$2" 'BEGIN {printf "%.2f", a / b}'; }
-  echo "| $s -> $t | ${med[0]} | ${med[1]} | ${med[2]} | ${med[3]} | $(ratio "${med[0]}" "${med[1]}") |" \
+  # Each round's default / fpfh, from the two processes run next to each other: how far the machine's
+  # noise moves the ratio.
+  range=$(paste "$out/times_${s}_${t}_0.txt" "$out/times_${s}_${t}_1.txt" |
+    awk '{r = $1 / $2; lo = NR == 1 || r < lo ? r : lo; hi = NR == 1 || r > hi ? r : hi} END {printf "%.2f-%.2f", lo, hi}')
+  echo "| $s -> $t | ${med[0]} | ${med[1]} | ${med[2]} | ${med[3]} | $(ratio "${med[0]}" "${med[1]}") | $range |" \
     "$(ratio "${med[2]}" "${med[1]}") | $(ratio "${med[3]}" "${med[2]}") |"
 done
 echo
