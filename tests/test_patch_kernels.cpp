@@ -35,12 +35,12 @@ bool same_bits(const T* a, const T* b, std::size_t n) {
 TEST(PatchKernels, CellKeysAreTheSame) {
   SKIP_WITHOUT_AVX2();
   std::mt19937 rng(6);
-  std::vector<float> xyz = uniform(3 * 1003, -50.f, 50.f, rng);
+  std::vector<float> xyz = uniform(std::size_t{3} * 1003, -50.f, 50.f, rng);
   xyz[4] = -0.f, xyz[7] = 1e9f, xyz[11] = std::numeric_limits<float>::quiet_NaN(), xyz[20] = -2.5f;  // edge values
   for (const std::size_t n : {std::size_t{1003}, std::size_t{8}, std::size_t{5}}) {
     std::vector<int> a(3 * n, 7), b(3 * n, 9);
-    const std::size_t out_a = portable::cell_keys(xyz.data(), n, 1.f / 0.3f, 1e6f, a.data());
-    const std::size_t out_b = avx2::cell_keys(xyz.data(), n, 1.f / 0.3f, 1e6f, b.data());
+    const std::size_t out_a = portable().cell_keys(xyz.data(), n, 1.f / 0.3f, 1e6f, a.data());
+    const std::size_t out_b = avx2().cell_keys(xyz.data(), n, 1.f / 0.3f, 1e6f, b.data());
     EXPECT_EQ(out_a, 2u);  // the 1e9 and the NaN point
     EXPECT_EQ(out_a, out_b);
     EXPECT_EQ(a, b) << n;
@@ -59,8 +59,9 @@ TEST(PatchKernels, BallRunsAreTheSame) {
     std::vector<int> ids_a(static_cast<std::size_t>(count)), ids_b(ids_a.size());
     std::vector<float> d2_a(ids_a.size()), d2_b(ids_a.size());
     const std::size_t ka =
-        portable::ball_run(x.data(), y.data(), z.data(), first, count, q, r2, ids_a.data(), d2_a.data());
-    const std::size_t kb = avx2::ball_run(x.data(), y.data(), z.data(), first, count, q, r2, ids_b.data(), d2_b.data());
+        portable().ball_run(x.data(), y.data(), z.data(), first, count, q, r2, ids_a.data(), d2_a.data());
+    const std::size_t kb =
+        avx2().ball_run(x.data(), y.data(), z.data(), first, count, q, r2, ids_b.data(), d2_b.data());
     ASSERT_EQ(ka, kb);
     ASSERT_TRUE(same_bits(ids_a.data(), ids_b.data(), ka));
     ASSERT_TRUE(same_bits(d2_a.data(), d2_b.data(), ka));
@@ -70,8 +71,8 @@ TEST(PatchKernels, BallRunsAreTheSame) {
 TEST(PatchKernels, NearestIsTheSameWithTies) {
   SKIP_WITHOUT_AVX2();
   std::mt19937 rng(2);
-  EXPECT_EQ(portable::nearest(nullptr, nullptr, 0), -1);
-  EXPECT_EQ(avx2::nearest(nullptr, nullptr, 0), -1);
+  EXPECT_EQ(portable().nearest(nullptr, nullptr, 0), -1);
+  EXPECT_EQ(avx2().nearest(nullptr, nullptr, 0), -1);
   for (int trial = 0; trial < 300; ++trial) {
     const std::size_t n = 1 + rng() % 100;
     std::vector<int> ids(n);
@@ -80,7 +81,7 @@ TEST(PatchKernels, NearestIsTheSameWithTies) {
       ids[i] = static_cast<int>(rng() % 50);          // repeated and unordered indices
       d2[i] = static_cast<float>(rng() % 4) * 0.25f;  // many equal distances
     }
-    ASSERT_EQ(portable::nearest(ids.data(), d2.data(), n), avx2::nearest(ids.data(), d2.data(), n)) << n;
+    ASSERT_EQ(portable().nearest(ids.data(), d2.data(), n), avx2().nearest(ids.data(), d2.data(), n)) << n;
   }
 }
 
@@ -100,11 +101,9 @@ TEST(PatchKernels, LrfSumsAreTheSame) {
     if (n > 0) support.back() = static_cast<int>(points) - 1;
     const float keypoint[3] = {0.01f, -0.02f, 0.03f};
     LrfSums a, b;
-    portable::lrf_sums(xyz.data(), support.data(), n, keypoint, 0.3f, a);
-    avx2::lrf_sums(xyz.data(), support.data(), n, keypoint, 0.3f, b);
-    const double sa[10] = {a.m00, a.m10, a.m11, a.m20, a.m21, a.m22, a.mx, a.my, a.mz, a.weight};
-    const double sb[10] = {b.m00, b.m10, b.m11, b.m20, b.m21, b.m22, b.mx, b.my, b.mz, b.weight};
-    EXPECT_TRUE(same_bits(sa, sb, 10)) << n;
+    portable().lrf_sums(xyz.data(), support.data(), n, keypoint, 0.3f, a);
+    avx2().lrf_sums(xyz.data(), support.data(), n, keypoint, 0.3f, b);
+    EXPECT_TRUE(same_bits(a.sum, b.sum, 10)) << n;
     EXPECT_EQ(a.used, b.used) << n;
     if (n == 10000) {
       EXPECT_LT(a.used, 10000);  // some neighbours were beyond the radius
@@ -115,7 +114,7 @@ TEST(PatchKernels, LrfSumsAreTheSame) {
 // Random points plus the special ones: the origin, on the z axis both ways, on each half axis, the
 // negative x axis (azimuth pi), just below the positive x axis (azimuth just under 2 pi).
 std::vector<float> angle_points(std::mt19937& rng) {
-  std::vector<float> xyz = uniform(3 * 300, -0.35f, 0.35f, rng);
+  std::vector<float> xyz = uniform(std::size_t{3} * 300, -0.35f, 0.35f, rng);
   const float special[][3] = {{0, 0, 0},     {0, 0, 0.1f}, {0, 0, -0.1f}, {1e-9f, 0, 0.2f},  {0.1f, 0, 0},
                               {-0.1f, 0, 0}, {0, 0.1f, 0}, {0, -0.1f, 0}, {0.1f, -1e-8f, 0}, {0.1f, 0.1f, 0.1f}};
   for (const auto& p : special) xyz.insert(xyz.end(), p, p + 3);
@@ -131,14 +130,14 @@ TEST(PatchKernels, PolynomialAnglesAreTheSame) {
     const std::size_t n = std::min<std::size_t>(total - first, 1 + first % 64);
     float ra[64], ta[64], pa[64], rb[64], tb[64], pb[64];
     unsigned char axa[64], axb[64];
-    portable::polynomial_angles(xyz.data() + 3 * first, n, ra, ta, pa, axa);
-    avx2::polynomial_angles(xyz.data() + 3 * first, n, rb, tb, pb, axb);
+    portable().polynomial_angles(xyz.data() + 3 * first, n, ra, ta, pa, axa);
+    avx2().polynomial_angles(xyz.data() + 3 * first, n, rb, tb, pb, axb);
     ASSERT_TRUE(same_bits(ra, rb, n) && same_bits(ta, tb, n) && same_bits(pa, pb, n) && same_bits(axa, axb, n));
   }
   // The last block holds the special points: the z axis ones are flagged.
   float r[10], t[10], p[10];
   unsigned char axis[10];
-  avx2::polynomial_angles(xyz.data() + 3 * (total - 10), 10, r, t, p, axis);
+  avx2().polynomial_angles(xyz.data() + 3 * (total - 10), 10, r, t, p, axis);
   EXPECT_EQ(axis[1] + axis[2] + axis[3], 3);
   EXPECT_EQ(axis[4] + axis[5] + axis[6] + axis[7], 0);
 }
@@ -151,16 +150,16 @@ TEST(PatchKernels, VotesAreTheSame) {
   std::vector<float> r(n), theta(n), phi(n);
   std::vector<unsigned char> axis(n);
   for (std::size_t first = 0; first < n; first += 64)
-    portable::polynomial_angles(xyz.data() + 3 * first, std::min<std::size_t>(64, n - first), r.data() + first,
-                                theta.data() + first, phi.data() + first, axis.data() + first);
+    portable().polynomial_angles(xyz.data() + 3 * first, std::min<std::size_t>(64, n - first), r.data() + first,
+                                 theta.data() + first, phi.data() + first, axis.data() + first);
   phi[0] = 6.28318530717958647692f;  // the azimuth's upper end: the last bin wraps to the first
   theta[1] = 3.14159265358979323846f;
   for (const VoteGrid g : {VoteGrid{0.3f, 15, 20, 40}, VoteGrid{0.3f, 1, 1, 1}, VoteGrid{0.25f, 4, 3, 7}}) {
     const std::size_t cells = static_cast<std::size_t>(g.n_r) * g.n_theta * g.n_phi;
     for (const std::size_t count : {n, std::size_t{13}, std::size_t{8}, std::size_t{1}}) {
       std::vector<float> a(cells, 0.f), b(cells, 0.f);
-      portable::vote(r.data(), theta.data(), phi.data(), axis.data(), count, g, a.data());
-      avx2::vote(r.data(), theta.data(), phi.data(), axis.data(), count, g, b.data());
+      portable().vote(r.data(), theta.data(), phi.data(), axis.data(), count, g, a.data());
+      avx2().vote(r.data(), theta.data(), phi.data(), axis.data(), count, g, b.data());
       ASSERT_TRUE(same_bits(a.data(), b.data(), cells))
           << g.n_r << " x " << g.n_theta << " x " << g.n_phi << ", " << count;
     }

@@ -16,16 +16,8 @@ using patch_kernels::LrfSums;
 
 void add_neighbour(LrfSums& s, double w, double qx, double qy, double qz) {
   const double wx = w * qx, wy = w * qy, wz = w * qz;
-  s.m00 += qx * wx;
-  s.m10 += qx * wy;
-  s.m11 += qy * wy;
-  s.m20 += qx * wz;
-  s.m21 += qy * wz;
-  s.m22 += qz * wz;
-  s.mx += wx;
-  s.my += wy;
-  s.mz += wz;
-  s.weight += w;
+  const double terms[10] = {qx * wx, qx * wy, qy * wy, qx * wz, qy * wz, qz * wz, wx, wy, wz, w};
+  for (int i = 0; i < 10; ++i) s.sum[i] += terms[i];
 }
 
 // Neighbour after neighbour, in float for the offsets and the distance and in double for the sums.
@@ -52,10 +44,10 @@ Eigen::Vector3f lrf_z_axis(const Points& cloud, const std::vector<int>& support,
   if (summation == LrfSummation::Sequential)
     sequential_sums(cloud, support, keypoint, radius, s);
   else if (!support.empty())
-    patch_kernels::lrf_sums(cloud.front().data(), support.data(), support.size(), keypoint.data(), radius, s);
-  const double m00 = s.m00, m10 = s.m10, m11 = s.m11, m20 = s.m20, m21 = s.m21, m22 = s.m22;
-  const Eigen::Vector3d moment(s.mx, s.my, s.mz);
-  const double weight_sum = s.weight;
+    patch_kernels::best().lrf_sums(cloud.front().data(), support.data(), support.size(), keypoint.data(), radius, s);
+  const double m00 = s.sum[0], m10 = s.sum[1], m11 = s.sum[2], m20 = s.sum[3], m21 = s.sum[4], m22 = s.sum[5];
+  const Eigen::Vector3d moment(s.sum[6], s.sum[7], s.sum[8]);
+  const double weight_sum = s.sum[9];
   const long used = s.used;
   if (used < 3 || weight_sum <= 0.0) return Eigen::Vector3f::UnitZ();
   Eigen::Matrix3d M;

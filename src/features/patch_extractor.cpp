@@ -119,7 +119,7 @@ class NeighbourSink : public flann::ResultSet<float> {
 }  // namespace
 
 int nearest_neighbour(const std::vector<int>& neighbours, const std::vector<float>& squared_distances) {
-  return patch_kernels::nearest(neighbours.data(), squared_distances.data(), neighbours.size());
+  return patch_kernels::best().nearest(neighbours.data(), squared_distances.data(), neighbours.size());
 }
 
 void PatchExtractor::extract(const Point& keypoint, std::uint64_t seed, Patch& out) const {

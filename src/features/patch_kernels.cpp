@@ -18,33 +18,7 @@ bool has_avx2() {
 #endif
 }
 
-std::size_t cell_keys(const float* xyz, std::size_t n, float inv, float limit, int* keys) {
-  return (has_avx2() ? avx2::cell_keys : portable::cell_keys)(xyz, n, inv, limit, keys);
-}
-
-std::size_t ball_run(const float* x, const float* y, const float* z, int first, int count, const float* q, float r2,
-                     int* ids, float* d2) {
-  return (has_avx2() ? avx2::ball_run : portable::ball_run)(x, y, z, first, count, q, r2, ids, d2);
-}
-
-int nearest(const int* ids, const float* d2, std::size_t n) {
-  return (has_avx2() ? avx2::nearest : portable::nearest)(ids, d2, n);
-}
-
-void lrf_sums(const float* xyz, const int* support, std::size_t n, const float* keypoint, float radius, LrfSums& s) {
-  (has_avx2() ? avx2::lrf_sums : portable::lrf_sums)(xyz, support, n, keypoint, radius, s);
-}
-
-void polynomial_angles(const float* xyz, std::size_t n, float* r, float* theta, float* phi, unsigned char* on_axis) {
-  (has_avx2() ? avx2::polynomial_angles : portable::polynomial_angles)(xyz, n, r, theta, phi, on_axis);
-}
-
-void vote(const float* r, const float* theta, const float* phi, const unsigned char* on_axis, std::size_t n,
-          const VoteGrid& g, float* grid) {
-  (has_avx2() ? avx2::vote : portable::vote)(r, theta, phi, on_axis, n, g, grid);
-}
-
-namespace portable {
+namespace {
 
 std::size_t cell_keys(const float* xyz, std::size_t n, float inv, float limit, int* keys) {
   std::size_t outside = 0;
@@ -93,8 +67,6 @@ int nearest(const int* ids, const float* d2, std::size_t n) {
   return best_id;
 }
 
-namespace {
-
 // Neighbours are read in blocks: first the float part (offsets, distances, weights) into a small buffer,
 // then the double sums over four interleaved lanes (kept in vector registers), added into s at the end of
 // the block. Split this way the sums keep their registers; padding entries have w = 0 and add exact zeros.
@@ -120,21 +92,8 @@ void add_block_in_lanes(LrfSums& s, int kept, float* w_f, float* qx_f, float* qy
       a[8][l] += wz;
       a[9][l] += w;
     }
-  double t[10];
-  for (int i = 0; i < 10; ++i) t[i] = (a[i][0] + a[i][1]) + (a[i][2] + a[i][3]);
-  s.m00 += t[0];
-  s.m10 += t[1];
-  s.m11 += t[2];
-  s.m20 += t[3];
-  s.m21 += t[4];
-  s.m22 += t[5];
-  s.mx += t[6];
-  s.my += t[7];
-  s.mz += t[8];
-  s.weight += t[9];
+  for (int i = 0; i < 10; ++i) s.sum[i] += (a[i][0] + a[i][1]) + (a[i][2] + a[i][3]);
 }
-
-}  // namespace
 
 void lrf_sums(const float* xyz, const int* support, std::size_t n, const float* keypoint, float radius, LrfSums& s) {
   float qx_f[kBlock + kLanes], qy_f[kBlock + kLanes], qz_f[kBlock + kLanes], w_f[kBlock + kLanes];
@@ -157,12 +116,6 @@ void lrf_sums(const float* xyz, const int* support, std::size_t n, const float* 
   }
 }
 
-namespace {
-
-constexpr float kTwoPi = 6.28318530717958647692f;
-constexpr float kPi = 3.14159265358979323846f;
-constexpr float kHalfPi = 1.57079632679489661923f;
-
 // atan(t) for t in [0, 1]: one reduction at tan(pi/8) (atan t = pi/4 + atan((t - 1) / (t + 1))), then
 // the odd degree-9 minimax polynomial of the Cephes library's atanf (S. L. Moshier): |error| < 2e-7 rad,
 // about 1e-6 of an angular bin. Branch-free, a few multiplies: no libm call.
@@ -174,8 +127,6 @@ inline float atan_unit(float t) {
   const float p = (((8.05374449538e-2f * z - 1.38776856032e-1f) * z + 1.99777106478e-1f) * z - 3.33329491539e-1f) * z;
   return (reduced ? 0.785398163f : 0.f) + (u + u * p);
 }
-
-}  // namespace
 
 // Straight-line array code (no calls, selects instead of branches), which the compiler vectorises. The
 // polar angle is atan2(rho, z) in [0, pi] (acos(z / r) without its cancellation near the poles), the
@@ -212,8 +163,6 @@ void polynomial_angles(const float* xyz, std::size_t n, float* r, float* theta, 
   }
 }
 
-namespace {
-
 // Two-bin linear interpolation along a clamped axis: u is the coordinate in units of the bin step,
 // measured from the first bin centre. Outside the first/last centre the edge bin takes everything.
 struct AxisVote {
@@ -241,8 +190,6 @@ inline AxisVote circular_vote(float u, int n) {
   }
   return {i0, i0 + 1 == n ? 0 : i0 + 1, 1.f - f, f};
 }
-
-}  // namespace
 
 void vote(const float* r, const float* theta, const float* phi, const unsigned char* on_axis, std::size_t n,
           const VoteGrid& g, float* grid) {
@@ -273,30 +220,18 @@ void vote(const float* r, const float* theta, const float* phi, const unsigned c
   }
 }
 
-}  // namespace portable
+}  // namespace
+
+const Kernels& portable() {
+  static const Kernels k{cell_keys, ball_run, nearest, lrf_sums, polynomial_angles, vote};
+  return k;
+}
+
+const Kernels& best() { return has_avx2() ? avx2() : portable(); }
 
 #if !defined(__x86_64__)
 // Never called (has_avx2() is false): the portable loops stand in so that other CPUs link.
-namespace avx2 {
-std::size_t cell_keys(const float* xyz, std::size_t n, float inv, float limit, int* keys) {
-  return portable::cell_keys(xyz, n, inv, limit, keys);
-}
-std::size_t ball_run(const float* x, const float* y, const float* z, int first, int count, const float* q, float r2,
-                     int* ids, float* d2) {
-  return portable::ball_run(x, y, z, first, count, q, r2, ids, d2);
-}
-int nearest(const int* ids, const float* d2, std::size_t n) { return portable::nearest(ids, d2, n); }
-void lrf_sums(const float* xyz, const int* support, std::size_t n, const float* keypoint, float radius, LrfSums& s) {
-  portable::lrf_sums(xyz, support, n, keypoint, radius, s);
-}
-void polynomial_angles(const float* xyz, std::size_t n, float* r, float* theta, float* phi, unsigned char* on_axis) {
-  portable::polynomial_angles(xyz, n, r, theta, phi, on_axis);
-}
-void vote(const float* r, const float* theta, const float* phi, const unsigned char* on_axis, std::size_t n,
-          const VoteGrid& g, float* grid) {
-  portable::vote(r, theta, phi, on_axis, n, g, grid);
-}
-}  // namespace avx2
+const Kernels& avx2() { return portable(); }
 #endif
 
 }  // namespace spherenet::patch_kernels

@@ -8,7 +8,7 @@
 
 #include <immintrin.h>
 
-namespace spherenet::patch_kernels::avx2 {
+namespace spherenet::patch_kernels {
 namespace {
 
 // For each 8-bit mask, the lane order that moves the set lanes to the front (a compress by permute).
@@ -70,8 +70,6 @@ inline bool consecutive8(const int* index) {
   const __m256i run = _mm256_add_epi32(_mm256_set1_epi32(index[0]), _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7));
   return _mm256_movemask_epi8(_mm256_cmpeq_epi32(v, run)) == -1;
 }
-
-}  // namespace
 
 std::size_t cell_keys(const float* xyz, std::size_t n, float inv, float limit, int* keys) {
   const __m256 iv = _mm256_set1_ps(inv), lim = _mm256_set1_ps(limit);
@@ -176,8 +174,6 @@ int nearest(const int* ids, const float* d2, std::size_t n) {
   return best_id;
 }
 
-namespace {
-
 constexpr int kBlock = 64;
 
 // The portable add_block_in_lanes with its four lanes as the four doubles of a register.
@@ -203,25 +199,12 @@ void add_block_in_lanes(LrfSums& s, int kept, float* w_f, float* qx_f, float* qy
     a[8] = _mm256_add_pd(a[8], wz);
     a[9] = _mm256_add_pd(a[9], w);
   }
-  double t[10];
   for (int i = 0; i < 10; ++i) {
     alignas(32) double l[4];
     _mm256_store_pd(l, a[i]);
-    t[i] = (l[0] + l[1]) + (l[2] + l[3]);
+    s.sum[i] += (l[0] + l[1]) + (l[2] + l[3]);
   }
-  s.m00 += t[0];
-  s.m10 += t[1];
-  s.m11 += t[2];
-  s.m20 += t[3];
-  s.m21 += t[4];
-  s.m22 += t[5];
-  s.mx += t[6];
-  s.my += t[7];
-  s.mz += t[8];
-  s.weight += t[9];
 }
-
-}  // namespace
 
 void lrf_sums(const float* xyz, const int* support, std::size_t n, const float* keypoint, float radius, LrfSums& s) {
   alignas(32) float qx_f[kBlock + 8], qy_f[kBlock + 8], qz_f[kBlock + 8], w_f[kBlock + 8];
@@ -260,12 +243,6 @@ void lrf_sums(const float* xyz, const int* support, std::size_t n, const float* 
   }
 }
 
-namespace {
-
-constexpr float kTwoPi = 6.28318530717958647692f;
-constexpr float kPi = 3.14159265358979323846f;
-constexpr float kHalfPi = 1.57079632679489661923f;
-
 // The portable atan_unit, lane by lane.
 inline __m256 atan_unit(__m256 t) {
   const __m256 one = _mm256_set1_ps(1.f);
@@ -280,8 +257,6 @@ inline __m256 atan_unit(__m256 t) {
   const __m256 base = select(reduced, _mm256_set1_ps(0.785398163f), _mm256_setzero_ps());
   return _mm256_add_ps(base, _mm256_add_ps(u, _mm256_mul_ps(u, p)));
 }
-
-}  // namespace
 
 void polynomial_angles(const float* xyz, std::size_t n, float* r, float* theta, float* phi, unsigned char* on_axis) {
   const __m256 zero = _mm256_setzero_ps(), tiny = _mm256_set1_ps(1e-30f);
@@ -323,8 +298,6 @@ void polynomial_angles(const float* xyz, std::size_t n, float* r, float* theta, 
     }
   }
 }
-
-namespace {
 
 // The portable clamped_vote of 8 coordinates: bins i0, i1 and weights w0, w1.
 struct AxisVotes {
@@ -373,8 +346,6 @@ bool circular_votes(__m256 u, int n, AxisVotes& v) {
   return true;
 }
 
-}  // namespace
-
 void vote(const float* r, const float* theta, const float* phi, const unsigned char* on_axis, std::size_t n,
           const VoteGrid& g, float* grid) {
   const int plane = g.n_theta * g.n_phi;
@@ -400,7 +371,7 @@ void vote(const float* r, const float* theta, const float* phi, const unsigned c
     bool axis_any = false;
     for (std::size_t l = 0; l < valid; ++l) axis_any = axis_any || on_axis[i + l];
     if (axis_any || !circular_votes(up, g.n_phi, vp)) {  // rare: the portable loop, point by point
-      portable::vote(r + i, theta + i, phi + i, on_axis + i, valid, g, grid);
+      portable().vote(r + i, theta + i, phi + i, on_axis + i, valid, g, grid);
       continue;
     }
     const AxisVotes vr = clamped_votes(ur, g.n_r), vt = clamped_votes(ut, g.n_theta);
@@ -412,7 +383,7 @@ void vote(const float* r, const float* theta, const float* phi, const unsigned c
                            _mm256_mul_ps(vr.w1, vt.w1)};
     alignas(32) int cell[8][8];  // [k: row, then i0 / i1][lane]
     alignas(32) float weight[8][8];
-    for (int k = 0; k < 4; ++k) {
+    for (std::size_t k = 0; k < 4; ++k) {
       _mm256_store_si256(reinterpret_cast<__m256i*>(cell[2 * k]), _mm256_add_epi32(rows[k], vp.i0));
       _mm256_store_si256(reinterpret_cast<__m256i*>(cell[2 * k + 1]), _mm256_add_epi32(rows[k], vp.i1));
       _mm256_store_ps(weight[2 * k], _mm256_mul_ps(wrt[k], vp.w0));
@@ -425,4 +396,11 @@ void vote(const float* r, const float* theta, const float* phi, const unsigned c
   }
 }
 
-}  // namespace spherenet::patch_kernels::avx2
+}  // namespace
+
+const Kernels& avx2() {
+  static const Kernels k{cell_keys, ball_run, nearest, lrf_sums, polynomial_angles, vote};
+  return k;
+}
+
+}  // namespace spherenet::patch_kernels

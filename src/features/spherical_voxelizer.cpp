@@ -20,9 +20,7 @@ SphericalVoxelizer::SphericalVoxelizer(VoxelConfig config, Angles angles) : conf
 
 namespace {
 
-constexpr float kTwoPi = 6.28318530717958647692f;
-
-// libm's angles of a block of points (the reference grids), as patch_kernels::polynomial_angles gives them.
+// libm's angles of a block of points (the reference grids), as the polynomial angles kernel gives them.
 void libm_angles(const Point* q, std::size_t n, float* r, float* theta, float* phi, unsigned char* on_axis) {
   for (std::size_t i = 0; i < n; ++i) {
     r[i] = q[i].norm();
@@ -33,7 +31,7 @@ void libm_angles(const Point* q, std::size_t n, float* r, float* theta, float* p
     phi[i] = 0.f;
     if (!on_axis[i]) {
       phi[i] = std::atan2(q[i].y(), q[i].x());
-      if (phi[i] < 0.f) phi[i] += kTwoPi;
+      if (phi[i] < 0.f) phi[i] += patch_kernels::kTwoPi;
     }
   }
 }
@@ -54,13 +52,14 @@ void SphericalVoxelizer::voxelize(const Points& local, float* out, float* scratc
   float r[kBlock], theta[kBlock], phi[kBlock];
   unsigned char on_axis[kBlock];
   const patch_kernels::VoteGrid vote_grid{c.radius, c.n_r, c.n_theta, c.n_phi};
+  const patch_kernels::Kernels& kernels = patch_kernels::best();
   for (std::size_t first = 0; first < local.size(); first += kBlock) {
     const std::size_t count = std::min(kBlock, local.size() - first);
     if (angles_ == Angles::Polynomial)
-      patch_kernels::polynomial_angles(local[first].data(), count, r, theta, phi, on_axis);
+      kernels.polynomial_angles(local[first].data(), count, r, theta, phi, on_axis);
     else
       libm_angles(local.data() + first, count, r, theta, phi, on_axis);
-    patch_kernels::vote(r, theta, phi, on_axis, count, vote_grid, grid);
+    kernels.vote(r, theta, phi, on_axis, count, vote_grid, grid);
   }
   if (!c.msf) return;
   // Multiscale fusion: the same sphere seen with 1-, 2- and 3-bin radial shells (inner third, inner
@@ -70,10 +69,10 @@ void SphericalVoxelizer::voxelize(const Points& local, float* out, float* scratc
   for (int ch = 0; ch < 3; ++ch) {
     const int width = ch + 1;
     for (int i = 0; i < n_out; ++i) {
-      float* dst = out + (ch * n_out + i) * plane;
+      float* dst = out + static_cast<std::size_t>(ch * n_out + i) * static_cast<std::size_t>(plane);
       std::fill(dst, dst + plane, 0.f);
       for (int b = 0; b < width; ++b) {
-        const float* src = grid + (i * width + b) * plane;
+        const float* src = grid + static_cast<std::size_t>(i * width + b) * static_cast<std::size_t>(plane);
         for (int k = 0; k < plane; ++k) dst[k] += src[k];
       }
     }

@@ -29,7 +29,8 @@ CellIndex::CellIndex(const Points& cloud, float cell) : cell_(cell), table_(std:
   const float inv = 1.f / cell;
   std::vector<CellKey> cells(cloud.size());
   static_assert(sizeof(CellKey) == 3 * sizeof(int));
-  if (patch_kernels::cell_keys(cloud.front().data(), cloud.size(), inv, kMaxCellCoordinate, &cells.front().x) > 0)
+  if (patch_kernels::best().cell_keys(cloud.front().data(), cloud.size(), inv, kMaxCellCoordinate, &cells.front().x) >
+      0)
     throw InputError(
         "CellIndex: a point lies more than ~1e6 cells of this size from the origin (or is not finite); the "
         "reference patch front end (FrontEnd::Reference, --front-end reference) has no such limit");
@@ -95,8 +96,8 @@ void CellIndex::ball(const Point& q, float radius, std::vector<int>& ids, std::v
         ids.resize(had + static_cast<std::size_t>(end - begin));
         squared_distances.resize(ids.size());
         const std::size_t kept =
-            patch_kernels::ball_run(xs_.data(), ys_.data(), zs_.data(), begin, end - begin, q.data(), r2,
-                                    ids.data() + had, squared_distances.data() + had);
+            patch_kernels::best().ball_run(xs_.data(), ys_.data(), zs_.data(), begin, end - begin, q.data(), r2,
+                                           ids.data() + had, squared_distances.data() + had);
         ids.resize(had + kept);
         squared_distances.resize(had + kept);
       }
