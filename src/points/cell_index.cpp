@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <memory>
 #include <unordered_map>
 
 namespace spherenet {
@@ -16,6 +17,25 @@ namespace spherenet {
 namespace {
 
 constexpr float kMaxCellCoordinate = static_cast<float>((1 << 20) - 2);
+
+// What the distance test writes into before the kept points are copied out (one per thread): growing the
+// caller's vectors to every candidate would zero-fill them first, about 200 KB a query at full resolution.
+struct BallScratch {
+  std::unique_ptr<int[]> ids;
+  std::unique_ptr<float[]> d2;
+  std::size_t capacity = 0;
+  // Room for `more` after the first `used` entries, which a reallocation keeps.
+  void make_room(std::size_t used, std::size_t more) {
+    if (used + more <= capacity) return;
+    const std::size_t grown = std::max(2 * capacity, used + more);
+    auto new_ids = std::make_unique<int[]>(grown);
+    auto new_d2 = std::make_unique<float[]>(grown);
+    std::copy(ids.get(), ids.get() + used, new_ids.get());
+    std::copy(d2.get(), d2.get() + used, new_d2.get());
+    ids = std::move(new_ids), d2 = std::move(new_d2), capacity = grown;
+  }
+};
+thread_local BallScratch ball_scratch;
 
 }  // namespace
 
@@ -84,6 +104,9 @@ void CellIndex::ball(const Point& q, float radius, std::vector<int>& ids, std::v
   const auto gap = [](float at, std::int32_t c) {
     return std::max({0.f, static_cast<float>(c) - at, at - static_cast<float>(c) - 1.f});
   };
+  BallScratch& scratch = ball_scratch;
+  const patch_kernels::Kernels& kernels = patch_kernels::best();
+  std::size_t kept = 0;
   for (std::int32_t cx = lo.x; cx <= hi.x; ++cx)
     for (std::int32_t cy = lo.y; cy <= hi.y; ++cy)
       for (std::int32_t cz = lo.z; cz <= hi.z; ++cz) {
@@ -92,15 +115,12 @@ void CellIndex::ball(const Point& q, float radius, std::vector<int>& ids, std::v
         const auto it = table_->runs.find(pack({cx, cy, cz}));
         if (it == table_->runs.end()) continue;
         const auto [begin, end] = it->second;
-        const std::size_t had = ids.size();
-        ids.resize(had + static_cast<std::size_t>(end - begin));
-        squared_distances.resize(ids.size());
-        const std::size_t kept =
-            patch_kernels::best().ball_run(xs_.data(), ys_.data(), zs_.data(), begin, end - begin, q.data(), r2,
-                                           ids.data() + had, squared_distances.data() + had);
-        ids.resize(had + kept);
-        squared_distances.resize(had + kept);
+        scratch.make_room(kept, static_cast<std::size_t>(end - begin));
+        kept += kernels.ball_run(xs_.data(), ys_.data(), zs_.data(), begin, end - begin, q.data(), r2,
+                                 scratch.ids.get() + kept, scratch.d2.get() + kept);
       }
+  ids.assign(scratch.ids.get(), scratch.ids.get() + kept);
+  squared_distances.assign(scratch.d2.get(), scratch.d2.get() + kept);
 }
 
 }  // namespace spherenet
