@@ -79,7 +79,7 @@ void conv_row(const ConvShape& s, const float* x_row, const float* weights, cons
   }
 }
 
-// 8 registers (8 output channels of one cell each) -> 8 cells' channel vectors, and back: a transpose.
+// An 8 x 8 transpose: r[c] holding one output channel of 8 cells becomes r[k] holding the 8 channels of cell k.
 inline void transpose8(__m256 r[8]) {
   const __m256 t0 = _mm256_unpacklo_ps(r[0], r[1]), t1 = _mm256_unpackhi_ps(r[0], r[1]);
   const __m256 t2 = _mm256_unpacklo_ps(r[2], r[3]), t3 = _mm256_unpackhi_ps(r[2], r[3]);

@@ -6,7 +6,6 @@
 #include <flann/flann.hpp>
 
 #include <algorithm>
-#include <limits>
 #include <random>
 
 #include <spherenet/util/random.hpp>

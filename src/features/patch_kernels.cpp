@@ -1,7 +1,9 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// The portable build of the patch front end's loops (patch_kernels.hpp) and the entry points that pick a
-// build. patch_kernels_avx2.cpp repeats each loop with AVX2 intrinsics, operation for operation.
+// The portable build of the patch front end's loops (patch_kernels.hpp), and best(), which picks a build.
+// patch_kernels_avx2.cpp repeats each loop with AVX2 intrinsics, operation for operation.
 #include "features/patch_kernels.hpp"
+
+#include <spherenet/points/cell_key.hpp>
 
 #include <algorithm>
 #include <cmath>
@@ -23,12 +25,11 @@ namespace {
 std::size_t cell_keys(const float* xyz, std::size_t n, float inv, float limit, int* keys) {
   std::size_t outside = 0;
   for (std::size_t i = 0; i < 3 * n; i += 3) {
-    const float x = xyz[i] * inv, y = xyz[i + 1] * inv, z = xyz[i + 2] * inv;
-    const bool inside = std::abs(x) < limit && std::abs(y) < limit && std::abs(z) < limit;
+    const Point p(xyz[i], xyz[i + 1], xyz[i + 2]);
+    const bool inside = std::abs(p.x() * inv) < limit && std::abs(p.y() * inv) < limit && std::abs(p.z() * inv) < limit;
     outside += !inside;
-    keys[i] = inside ? static_cast<int>(std::floor(x)) : 0;
-    keys[i + 1] = inside ? static_cast<int>(std::floor(y)) : 0;
-    keys[i + 2] = inside ? static_cast<int>(std::floor(z)) : 0;
+    const CellKey k = inside ? cell_key(p, inv) : CellKey{0, 0, 0};
+    keys[i] = k.x, keys[i + 1] = k.y, keys[i + 2] = k.z;
   }
   return outside;
 }

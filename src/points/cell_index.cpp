@@ -9,7 +9,6 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <memory>
 #include <unordered_map>
 
 namespace spherenet {
@@ -21,18 +20,14 @@ constexpr float kMaxCellCoordinate = static_cast<float>((1 << 20) - 2);
 // What the distance test writes into before the kept points are copied out (one per thread): growing the
 // caller's vectors to every candidate would zero-fill them first, about 200 KB a query at full resolution.
 struct BallScratch {
-  std::unique_ptr<int[]> ids;
-  std::unique_ptr<float[]> d2;
-  std::size_t capacity = 0;
-  // Room for `more` after the first `used` entries, which a reallocation keeps.
+  std::vector<int> ids;
+  std::vector<float> d2;
+  // Room for `more` after the first `used` entries (a resize keeps them).
   void make_room(std::size_t used, std::size_t more) {
-    if (used + more <= capacity) return;
-    const std::size_t grown = std::max(2 * capacity, used + more);
-    auto new_ids = std::make_unique<int[]>(grown);
-    auto new_d2 = std::make_unique<float[]>(grown);
-    std::copy(ids.get(), ids.get() + used, new_ids.get());
-    std::copy(d2.get(), d2.get() + used, new_d2.get());
-    ids = std::move(new_ids), d2 = std::move(new_d2), capacity = grown;
+    if (used + more <= ids.size()) return;
+    const std::size_t grown = std::max(2 * ids.size(), used + more);
+    ids.resize(grown);
+    d2.resize(grown);
   }
 };
 thread_local BallScratch ball_scratch;
@@ -117,10 +112,10 @@ void CellIndex::ball(const Point& q, float radius, std::vector<int>& ids, std::v
         const auto [begin, end] = it->second;
         scratch.make_room(kept, static_cast<std::size_t>(end - begin));
         kept += kernels.ball_run(xs_.data(), ys_.data(), zs_.data(), begin, end - begin, q.data(), r2,
-                                 scratch.ids.get() + kept, scratch.d2.get() + kept);
+                                 scratch.ids.data() + kept, scratch.d2.data() + kept);
       }
-  ids.assign(scratch.ids.get(), scratch.ids.get() + kept);
-  squared_distances.assign(scratch.d2.get(), scratch.d2.get() + kept);
+  ids.assign(scratch.ids.begin(), scratch.ids.begin() + static_cast<std::ptrdiff_t>(kept));
+  squared_distances.assign(scratch.d2.begin(), scratch.d2.begin() + static_cast<std::ptrdiff_t>(kept));
 }
 
 }  // namespace spherenet
