@@ -39,6 +39,32 @@ std::vector<float> random_values(std::size_t n, std::mt19937& rng) {
   return v;
 }
 
+// One layer's random input, weights and bias, and the portable kernel's output for them.
+struct LayerData {
+  ConvShape s;
+  std::vector<float> in, w, b, ref;
+};
+
+LayerData layer_data(const Case& c, int phi, bool relu, std::mt19937& rng) {
+  LayerData d;
+  const int r = c.kr == 1 ? 1 : 7;
+  d.s = shape_of(c, r, 10, phi, relu);
+  d.in = random_values(static_cast<std::size_t>(r) * d.s.theta_size * d.s.phi_size * c.cin, rng);
+  d.w = random_values(static_cast<std::size_t>(c.kr) * c.kt * c.kp * c.cin * c.cout, rng);
+  d.b = random_values(static_cast<std::size_t>(c.cout), rng);
+  d.ref.resize(static_cast<std::size_t>(d.s.r_out) * d.s.theta_out * d.s.phi_out * c.cout);
+  conv_portable(d.s, d.in.data(), d.w.data(), d.b.data(), d.ref.data());
+  return d;
+}
+
+void expect_near_reference(const LayerData& d, const std::vector<float>& got, float tol, const char* what) {
+  ASSERT_EQ(got.size(), d.ref.size());
+  for (std::size_t i = 0; i < got.size(); ++i)
+    ASSERT_NEAR(got[i], d.ref[i], tol * (1.f + std::fabs(d.ref[i])))
+        << what << ", cin " << d.s.cin << " cout " << d.s.cout << " dilation " << d.s.dp << " phi " << d.s.phi_out
+        << " at " << i;
+}
+
 TEST(NativeKernels, Avx2ConvolutionEqualsThePortableOne) {
   if (!has_avx2_fma()) GTEST_SKIP() << "this CPU has no AVX2 + FMA: only the portable kernels run here";
   std::mt19937 rng(5);
@@ -48,19 +74,40 @@ TEST(NativeKernels, Avx2ConvolutionEqualsThePortableOne) {
   for (const Case& c : cases)
     for (const int phi : {40, 37})  // 37: rows that end in a partial block
       for (const bool relu : {false, true}) {
-        const ConvShape s = shape_of(c, c.kr == 1 ? 1 : 7, 10, phi, relu);
-        const auto in =
-            random_values(static_cast<std::size_t>(c.kr == 1 ? 1 : 7) * s.theta_size * s.phi_size * c.cin, rng);
-        const auto w = random_values(static_cast<std::size_t>(c.kr) * c.kt * c.kp * c.cin * c.cout, rng);
-        const auto b = random_values(static_cast<std::size_t>(c.cout), rng);
-        const std::size_t n = static_cast<std::size_t>(s.r_out) * s.theta_out * s.phi_out * c.cout;
-        std::vector<float> ref(n), got(n, -7.f);
-        conv_portable(s, in.data(), w.data(), b.data(), ref.data());
-        conv_avx2(s, in.data(), w.data(), b.data(), got.data());
-        const float tol = 1e-5f * std::sqrt(static_cast<float>(c.kr * c.kt * c.kp * c.cin));
-        for (std::size_t i = 0; i < n; ++i)
-          ASSERT_NEAR(got[i], ref[i], tol * (1.f + std::fabs(ref[i]))) << "cout " << c.cout << " at " << i;
+        const LayerData d = layer_data(c, phi, relu, rng);
+        std::vector<float> got(d.ref.size(), -7.f);
+        conv_avx2(d.s, d.in.data(), d.w.data(), d.b.data(), got.data());
+        expect_near_reference(d, got, 1e-5f * std::sqrt(static_cast<float>(c.kr * c.kt * c.kp * c.cin)), "direct");
       }
+}
+
+// The bundled nets' 3-tap layers and others: dilations whose classes are not a multiple of 4 long (tiles
+// that overlap), a class of exactly one tile (phi 16 at dilation 4), classes of different lengths (37).
+TEST(NativeKernels, WinogradConvolutionEqualsThePortableOne) {
+  if (!has_avx2_fma()) GTEST_SKIP() << "this CPU has no AVX2 + FMA: only the portable kernels run here";
+  std::mt19937 rng(7);
+  const Case cases[] = {{8, 16, 3, 3, 3, 2, 2, 1, 1},  {16, 32, 3, 3, 3, 1, 1, 1, 1}, {32, 32, 1, 3, 3, 1, 1, 2, 2},
+                        {32, 32, 1, 3, 3, 1, 1, 4, 4}, {8, 24, 1, 3, 3, 1, 2, 2, 3},  {16, 40, 2, 1, 3, 1, 1, 1, 1}};
+  for (const Case& c : cases)
+    for (const int phi : {40, 37, 16})
+      for (const bool relu : {false, true}) {
+        const LayerData d = layer_data(c, phi, relu, rng);
+        ASSERT_TRUE(winograd_fits(d.s));
+        std::vector<float> u(winograd_weight_size(d.s)), scratch(winograd_scratch_size(d.s), 3.f);
+        winograd_weights(d.s, d.w.data(), u.data());
+        std::vector<float> got(d.ref.size(), -7.f);
+        conv_winograd_avx2(d.s, d.in.data(), u.data(), d.b.data(), got.data(), scratch.data());
+        expect_near_reference(d, got, 2e-5f * std::sqrt(static_cast<float>(c.kr * c.kt * c.kp * c.cin)), "winograd");
+      }
+}
+
+TEST(NativeKernels, WinogradTakesOnlyThreeTapLayersWithFourOutputsPerClass) {
+  std::mt19937 rng(9);
+  EXPECT_TRUE(winograd_fits(layer_data({8, 16, 3, 3, 3, 2, 2, 1, 1}, 40, true, rng).s));
+  EXPECT_FALSE(winograd_fits(layer_data({1, 8, 3, 3, 3, 2, 2, 1, 1}, 40, true, rng).s));      // one input channel
+  EXPECT_FALSE(winograd_fits(layer_data({32, 32, 1, 2, 2, 1, 1, 8, 8}, 40, true, rng).s));    // 2 taps
+  EXPECT_FALSE(winograd_fits(layer_data({32, 32, 1, 3, 3, 1, 1, 4, 4}, 15, true, rng).s));    // 3 or 4 per class
+  EXPECT_EQ(winograd_tiles(layer_data({32, 32, 1, 3, 3, 1, 1, 4, 4}, 40, true, rng).s), 12);  // 4 classes of 10
 }
 
 TEST(NativeKernels, VectorisedLog1pMatchesLibm) {

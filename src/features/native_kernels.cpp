@@ -41,6 +41,47 @@ void conv_portable(const ConvShape& s, const float* in, const float* weights, co
       }
 }
 
+bool winograd_fits(const ConvShape& s) {
+  return s.kp == 3 && s.cin % 8 == 0 && s.cout % 8 == 0 && s.phi_out >= 4 * s.dp;
+}
+
+int winograd_tiles(const ConvShape& s) {
+  int tiles = 0;
+  for (int c = 0; c < s.dp; ++c) tiles += ((s.phi_out - c + s.dp - 1) / s.dp + 3) / 4;
+  return tiles;
+}
+
+std::size_t winograd_weight_size(const ConvShape& s) {
+  return std::size_t{6} * static_cast<std::size_t>(s.kr) * static_cast<std::size_t>(s.kt) *
+         static_cast<std::size_t>(s.cin) * static_cast<std::size_t>(s.cout);
+}
+
+std::size_t winograd_scratch_size(const ConvShape& s) {
+  const std::size_t rows =
+      static_cast<std::size_t>((s.r_out - 1) * s.sr + s.kr) * static_cast<std::size_t>(s.theta_size);
+  const std::size_t tiles6 = std::size_t{6} * static_cast<std::size_t>(winograd_tiles(s));
+  return rows * tiles6 * static_cast<std::size_t>(s.cin) + (tiles6 + 1) * static_cast<std::size_t>(s.cout);
+}
+
+// u = G g per (tap row, cin, cout), G the 6 x 3 matrix of F(4, 3) with points 0, 1, -1, 2, -2 and infinity.
+void winograd_weights(const ConvShape& s, const float* weights, float* u) {
+  static constexpr double kG[6][3] = {{1 / 4.0, 0, 0},
+                                      {-1 / 6.0, -1 / 6.0, -1 / 6.0},
+                                      {-1 / 6.0, 1 / 6.0, -1 / 6.0},
+                                      {1 / 24.0, 1 / 12.0, 1 / 6.0},
+                                      {1 / 24.0, -1 / 12.0, 1 / 6.0},
+                                      {0, 0, 1}};
+  const std::size_t tap = static_cast<std::size_t>(s.cin) * static_cast<std::size_t>(s.cout);
+  const std::size_t rows = static_cast<std::size_t>(s.kr) * static_cast<std::size_t>(s.kt);
+  for (std::size_t row = 0; row < rows; ++row)
+    for (std::size_t i = 0; i < tap; ++i) {
+      const float* g = weights + row * 3 * tap + i;
+      for (int f = 0; f < 6; ++f)
+        u[(static_cast<std::size_t>(f) * rows + row) * tap + i] =
+            static_cast<float>(kG[f][0] * g[0] + kG[f][1] * g[tap] + kG[f][2] * g[2 * tap]);
+    }
+}
+
 void log1p_scaled_portable(const float* in, float* out, std::size_t n, float scale) {
   for (std::size_t i = 0; i < n; ++i) out[i] = std::log1p(in[i] * scale);
 }
@@ -59,6 +100,7 @@ bool has_avx2_fma() {
 void conv_avx2(const ConvShape& s, const float* in, const float* weights, const float* bias, float* out) {
   conv_portable(s, in, weights, bias, out);
 }
+void conv_winograd_avx2(const ConvShape&, const float*, const float*, const float*, float*, float*) {}
 void log1p_scaled_avx2(const float* in, float* out, std::size_t n, float scale) {
   log1p_scaled_portable(in, out, n, scale);
 }

@@ -25,6 +25,20 @@ void conv_portable(const ConvShape& s, const float* in, const float* weights, co
 /// The same with AVX2 + FMA; needs cout % 8 == 0 and a CPU with both (has_avx2_fma()).
 void conv_avx2(const ConvShape& s, const float* in, const float* weights, const float* bias, float* out);
 
+/// Winograd F(4, 3) along phi (Lavin and Gray, CVPR 2016): for a 3-tap phi kernel at any phi dilation d,
+/// each run of 4 outputs of one residue class (phi mod d) comes from 6 transformed inputs, 6 products per
+/// run where the direct sum has 12. The transformed weights u are [6][kr][kt][cin][cout], transformed
+/// inputs [row][6][tile][cin]; a class with n outputs has ceil(n / 4) tiles, the last one moved back to
+/// end at n (its overlap is computed twice). Outputs equal conv_portable's up to rounding (~1e-6 relative).
+bool winograd_fits(const ConvShape& s);  // kp == 3, cin and cout % 8 == 0, >= 4 outputs per class
+int winograd_tiles(const ConvShape& s);  // tiles of one row, all classes
+std::size_t winograd_weight_size(const ConvShape& s);
+std::size_t winograd_scratch_size(const ConvShape& s);  // floats of conv_winograd_avx2's scratch
+void winograd_weights(const ConvShape& s, const float* weights, float* u);
+/// The same layer as conv_avx2 (needs winograd_fits(s) and an AVX2 + FMA CPU).
+void conv_winograd_avx2(const ConvShape& s, const float* in, const float* u, const float* bias, float* out,
+                        float* scratch);
+
 /// out[i] = log1p(in[i] * scale), for in[i] >= 0 (vote sums).
 void log1p_scaled_portable(const float* in, float* out, std::size_t n, float scale);
 void log1p_scaled_avx2(const float* in, float* out, std::size_t n, float scale);

@@ -145,6 +145,58 @@ RowKernel row_kernel(int cin, int cout) {
   return conv_row<12, 1>;
 }
 
+// Calls f(tile, phi) for every Winograd tile of a row in order: phi is the padded input (and output) cell of
+// its first output; its 4 outputs and 6 inputs are dp cells apart.
+template <typename F>
+void for_each_tile(const ConvShape& s, F f) {
+  int tile = 0;
+  for (int c = 0; c < s.dp; ++c) {
+    const int n = (s.phi_out - c + s.dp - 1) / s.dp;
+    for (int m = 0; m < n; m += 4) f(tile++, c + s.dp * (m + 4 <= n ? m : n - 4));
+  }
+}
+
+// B^T d for 8 channels of one tile: x its first input, `step` floats between inputs; v[f * stride].
+inline void winograd_input8(const float* x, Index step, float* v, Index stride) {
+  const __m256 d0 = _mm256_loadu_ps(x), d1 = _mm256_loadu_ps(x + step), d2 = _mm256_loadu_ps(x + 2 * step);
+  const __m256 d3 = _mm256_loadu_ps(x + 3 * step), d4 = _mm256_loadu_ps(x + 4 * step);
+  const __m256 d5 = _mm256_loadu_ps(x + 5 * step);
+  const __m256 two = _mm256_set1_ps(2.f), four = _mm256_set1_ps(4.f), five = _mm256_set1_ps(5.f);
+  _mm256_storeu_ps(v, _mm256_fmadd_ps(four, d0, _mm256_fnmadd_ps(five, d2, d4)));
+  _mm256_storeu_ps(v + stride, _mm256_fnmadd_ps(four, _mm256_add_ps(d1, d2), _mm256_add_ps(d3, d4)));
+  _mm256_storeu_ps(v + 2 * stride, _mm256_fmadd_ps(four, _mm256_sub_ps(d1, d2), _mm256_sub_ps(d4, d3)));
+  _mm256_storeu_ps(v + 3 * stride, _mm256_fmadd_ps(two, _mm256_sub_ps(d3, d1), _mm256_sub_ps(d4, d2)));
+  _mm256_storeu_ps(v + 4 * stride, _mm256_fmadd_ps(two, _mm256_sub_ps(d1, d3), _mm256_sub_ps(d4, d2)));
+  _mm256_storeu_ps(v + 5 * stride, _mm256_fmadd_ps(four, d1, _mm256_fnmadd_ps(five, d3, d5)));
+}
+
+// A^T m + bias (then ReLU) for 8 channels of one tile: m[f * stride], y its first output, `step` apart.
+inline void winograd_output8(const float* m, Index stride, __m256 bias, bool relu, float* y, Index step) {
+  const __m256 m0 = _mm256_loadu_ps(m), m1 = _mm256_loadu_ps(m + stride), m2 = _mm256_loadu_ps(m + 2 * stride);
+  const __m256 m3 = _mm256_loadu_ps(m + 3 * stride), m4 = _mm256_loadu_ps(m + 4 * stride);
+  const __m256 m5 = _mm256_loadu_ps(m + 5 * stride);
+  const __m256 a = _mm256_add_ps(m1, m2), b = _mm256_sub_ps(m1, m2);
+  const __m256 c = _mm256_add_ps(m3, m4), d = _mm256_sub_ps(m3, m4);
+  __m256 y4[4] = {_mm256_add_ps(_mm256_add_ps(m0, a), c), _mm256_fmadd_ps(_mm256_set1_ps(2.f), d, b),
+                  _mm256_fmadd_ps(_mm256_set1_ps(4.f), c, a),
+                  _mm256_add_ps(_mm256_fmadd_ps(_mm256_set1_ps(8.f), d, b), m5)};
+  for (int i = 0; i < 4; ++i) {
+    const __m256 v = _mm256_add_ps(y4[i], bias);
+    _mm256_storeu_ps(y + static_cast<Index>(i) * step, relu ? _mm256_max_ps(v, _mm256_setzero_ps()) : v);
+  }
+}
+
+// Every used input row's transformed tiles: [row][6][tile][cin].
+void winograd_inputs(const ConvShape& s, const float* in, int rows, Index tiles, float* v) {
+  const Index cin = static_cast<Index>(s.cin), step = static_cast<Index>(s.dp) * cin;
+  const Index in_row = static_cast<Index>(s.phi_size) * cin, stride = tiles * cin;
+  for (int r = 0; r < rows; ++r, in += in_row, v += 6 * stride)
+    for_each_tile(s, [&](int tile, int phi) {
+      for (Index ci = 0; ci < cin; ci += kLanes)
+        winograd_input8(in + static_cast<Index>(phi) * cin + ci, step, v + static_cast<Index>(tile) * cin + ci, stride);
+    });
+}
+
 // log(u) for u >= 1 (finite): u = m 2^e with m in [sqrt(1/2), sqrt(2)), log m = 2 atanh(t), t = (m-1)/(m+1),
 // |t| <= 0.172, by its series to t^9 (relative error ~1e-9, below float rounding).
 __m256 log_ps(__m256 u) {
@@ -188,6 +240,40 @@ void conv_avx2(const ConvShape& s, const float* in, const float* weights, const 
       const Index out_cell = static_cast<Index>(ro) * static_cast<Index>(s.theta_out) + static_cast<Index>(to);
       kernel(s, in + in_cell * static_cast<Index>(s.phi_size) * cin, weights, bias,
              out + out_cell * static_cast<Index>(s.phi_out) * cout);
+    }
+}
+
+// The transformed inputs, then per output row six products (one per transform point, each a 1-tap-wide
+// convolution of conv_avx2's row kernel over the tiles), then their output transform.
+void conv_winograd_avx2(const ConvShape& s, const float* in, const float* u, const float* bias, float* out,
+                        float* scratch) {
+  const Index tiles = static_cast<Index>(winograd_tiles(s));
+  const Index cin = static_cast<Index>(s.cin), cout = static_cast<Index>(s.cout);
+  const int rows = ((s.r_out - 1) * s.sr + s.kr) * s.theta_size;
+  float* v = scratch;
+  float* m = v + static_cast<Index>(rows) * 6 * tiles * cin;
+  float* zero = m + 6 * tiles * cout;
+  for (Index c = 0; c < cout; ++c) zero[c] = 0.f;
+  winograd_inputs(s, in, rows, tiles, v);
+  ConvShape g = s;
+  g.kp = 1, g.dp = 1, g.phi_size = static_cast<int>(6 * tiles), g.phi_out = static_cast<int>(tiles), g.relu = false;
+  // Rows of 5 or 10 tiles (40 phi cells at dilation 1 or 2) fill blocks of 5 cells exactly.
+  const RowKernel kernel = tiles % 5 == 0 && s.cout % 16 == 0 ? conv_row<5, 2> : row_kernel(s.cin, s.cout);
+  const Index u_size = static_cast<Index>(s.kr) * static_cast<Index>(s.kt) * cin * cout;
+  const Index step = static_cast<Index>(s.dp) * cout;
+  for (int ro = 0; ro < s.r_out; ++ro)
+    for (int to = 0; to < s.theta_out; ++to) {
+      const Index in_row =
+          static_cast<Index>(ro * s.sr) * static_cast<Index>(s.theta_size) + static_cast<Index>(to * s.st);
+      const float* x = v + in_row * 6 * tiles * cin;
+      for (Index f = 0; f < 6; ++f) kernel(g, x + f * tiles * cin, u + f * u_size, zero, m + f * tiles * cout);
+      float* y = out + (static_cast<Index>(ro) * static_cast<Index>(s.theta_out) + static_cast<Index>(to)) *
+                           static_cast<Index>(s.phi_out) * cout;
+      for_each_tile(s, [&](int tile, int phi) {
+        for (Index co = 0; co < cout; co += kLanes)
+          winograd_output8(m + static_cast<Index>(tile) * cout + co, tiles * cout, _mm256_loadu_ps(bias + co), s.relu,
+                           y + static_cast<Index>(phi) * cout + co, step);
+      });
     }
 }
 

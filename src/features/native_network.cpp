@@ -89,7 +89,7 @@ void l2_normalise(float* v, int n) {
 }  // namespace
 
 struct NativeNetwork::Scratch {
-  std::vector<float> a, b, input;
+  std::vector<float> a, b, input, winograd;
 };
 
 NativeNetwork::NativeNetwork(const std::string& record, const std::string& path, const ModelInfo& info) {
@@ -147,6 +147,11 @@ void NativeNetwork::read_layers(const std::string& record, const std::string& pa
                              s.cout, static_cast<int>(taps), s.cin);
     l.bias = in.reals(static_cast<std::size_t>(s.cout));
     l.vectorised = s.cout % 8 == 0 && native::has_avx2_fma();
+    if (l.vectorised && native::winograd_fits(s)) {
+      l.winograd.resize(native::winograd_weight_size(s));
+      native::winograd_weights(s, l.weights.data(), l.winograd.data());
+      winograd_scratch_ = std::max(winograd_scratch_, native::winograd_scratch_size(s));
+    }
     largest_ = std::max(largest_, static_cast<std::size_t>(r) * s.theta_size * s.phi_size * s.cin);
     c = s.cout, r = s.r_out, t = s.theta_out, p = s.phi_out;
     largest_ = std::max(largest_, static_cast<std::size_t>(c) * r * t * p);
@@ -197,8 +202,11 @@ void NativeNetwork::forward(const float* grid, Scratch& s, float* descriptor) co
     const native::ConvShape& sh = l.shape;
     pad_input(s.a.data(), r, l.theta_in, l.phi_in, sh.cin, l.pad_theta_lo, l.pad_theta_hi, l.pad_phi_lo, l.pad_phi_hi,
               s.b.data());
-    (l.vectorised ? native::conv_avx2 : native::conv_portable)(sh, s.b.data(), l.weights.data(), l.bias.data(),
-                                                               s.a.data());
+    if (!l.winograd.empty())
+      native::conv_winograd_avx2(sh, s.b.data(), l.winograd.data(), l.bias.data(), s.a.data(), s.winograd.data());
+    else
+      (l.vectorised ? native::conv_avx2 : native::conv_portable)(sh, s.b.data(), l.weights.data(), l.bias.data(),
+                                                                 s.a.data());
     r = sh.r_out;
   }
   const native::ConvShape& last = layers_.back().shape;
@@ -217,7 +225,7 @@ DescriptorMatrix NativeNetwork::describe(const float* grids, int num_patches, in
 #pragma omp parallel num_threads(threads)
   {
     Scratch scratch{std::vector<float>(largest_), std::vector<float>(largest_),
-                    std::vector<float>(channels_ > 1 ? grid_size : 0)};
+                    std::vector<float>(channels_ > 1 ? grid_size : 0), std::vector<float>(winograd_scratch_)};
 #pragma omp for schedule(dynamic, 1)
     for (int i = 0; i < num_patches; ++i)
       forward(grids + static_cast<std::size_t>(i) * grid_size, scratch, out.row(i).data());

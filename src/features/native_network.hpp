@@ -3,7 +3,8 @@
 // The SCNN network run by spherenet's own kernels, without libtorch: the training-form convolutions with
 // BatchNorm folded in, read from the model file's "spherenet_native.bin" record (the format is in
 // training/native_form.py, which writes it). Per patch: the input normalisation, each layer's spherical
-// padding (phi wraps around, theta gets zeros) and convolution in channels-last layout, global max, L2.
+// padding (phi wraps around, theta gets zeros) and convolution in channels-last layout, global max, L2. On
+// AVX2 a layer that native::winograd_fits runs as conv_winograd_avx2, its weights transformed at load.
 #include <spherenet/types.hpp>
 
 #include "features/native_kernels.hpp"
@@ -37,7 +38,8 @@ class NativeNetwork {
     int pad_theta_hi = 0, pad_phi_hi = 0;
     std::vector<float> weights;  // [kr][kt][kp][cin][cout]
     std::vector<float> bias;
-    bool vectorised = false;  // cout % 8 == 0 on an AVX2 CPU
+    std::vector<float> winograd;  // the weights transformed for conv_winograd_avx2; empty: the direct kernels
+    bool vectorised = false;      // cout % 8 == 0 on an AVX2 CPU
   };
   struct Scratch;
   void read_layers(const std::string& record, const std::string& path);
@@ -46,7 +48,8 @@ class NativeNetwork {
   int channels_ = 0, radial_ = 0, theta_ = 0, phi_ = 0;
   int norm_ = 0;  // 0 none, 1 x * scale, 2 log1p(x * scale)
   float scale_ = 1.f;
-  std::size_t largest_ = 0;  // floats of the largest padded input or output of a layer
+  std::size_t largest_ = 0;           // floats of the largest padded input or output of a layer
+  std::size_t winograd_scratch_ = 0;  // floats of the largest Winograd layer's scratch
   std::vector<Layer> layers_;
 };
 
