@@ -323,8 +323,10 @@ DescriptorMatrix time_network(const Options& o, const std::string& path, Network
                            (net_n < n ? " (from " + std::to_string(net_n) + " patches)" : "");
   row(name + ", first call", n, t_first);
   row(name, n, t_net);
+  // The net's own count: the native engine's Winograd layers do fewer products for the same function, so on
+  // AVX2 this is the rate of a direct convolution that took as long.
   if (model.info().flops_per_patch > 0.0)
-    std::printf("|   -> achieved GFLOP/s (%.1f MFLOP/patch)       | %9.1f |              |\n",
+    std::printf("|   -> GFLOP/s of the net's %.1f MFLOP/patch    | %9.1f |              |\n",
                 model.info().flops_per_patch * 1e-6, model.info().flops_per_patch * n / t_net * 1e-9);
   if (model.info().inference_flops_per_patch > 0.0 && model.engine().rfind("libtorch", 0) == 0)
     std::printf("|   -> %s form, dense GFLOP/s (%.1f MFLOP) | %9.1f |              |\n",
