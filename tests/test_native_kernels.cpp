@@ -7,6 +7,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 #include <vector>
@@ -45,11 +46,18 @@ struct LayerData {
   std::vector<float> in, w, b, ref;
 };
 
-LayerData layer_data(const Case& c, int phi, bool relu, std::mt19937& rng) {
+// sparse: most runs of cells zero, as in a patch's grid (the single-input kernel skips tap rows of zeros).
+LayerData layer_data(const Case& c, int phi, bool relu, std::mt19937& rng, bool sparse = false) {
   LayerData d;
   const int r = c.kr == 1 ? 1 : 7;
   d.s = shape_of(c, r, 10, phi, relu);
   d.in = random_values(static_cast<std::size_t>(r) * d.s.theta_size * d.s.phi_size * c.cin, rng);
+  if (sparse)
+    for (std::size_t at = 0; at < d.in.size(); at += 5) {
+      const std::size_t end = std::min(d.in.size(), at + 5);
+      if (rng() % 4 != 0)
+        std::fill(d.in.begin() + static_cast<std::ptrdiff_t>(at), d.in.begin() + static_cast<std::ptrdiff_t>(end), 0.f);
+    }
   d.w = random_values(static_cast<std::size_t>(c.kr) * c.kt * c.kp * c.cin * c.cout, rng);
   d.b = random_values(static_cast<std::size_t>(c.cout), rng);
   d.ref.resize(static_cast<std::size_t>(d.s.r_out) * d.s.theta_out * d.s.phi_out * c.cout);
@@ -73,12 +81,14 @@ TEST(NativeKernels, Avx2ConvolutionEqualsThePortableOne) {
                         {5, 24, 1, 3, 3, 1, 1, 1, 1},  {3, 40, 2, 2, 3, 1, 2, 1, 2},  {1, 16, 2, 3, 2, 1, 1, 1, 2}};
   for (const Case& c : cases)
     for (const int phi : {40, 37})  // 37: rows that end in a partial block
-      for (const bool relu : {false, true}) {
-        const LayerData d = layer_data(c, phi, relu, rng);
-        std::vector<float> got(d.ref.size(), -7.f);
-        conv_avx2(d.s, d.in.data(), d.w.data(), d.b.data(), got.data());
-        expect_near_reference(d, got, 1e-5f * std::sqrt(static_cast<float>(c.kr * c.kt * c.kp * c.cin)), "direct");
-      }
+      for (const bool relu : {false, true})
+        for (const bool sparse : {false, true}) {
+          const LayerData d = layer_data(c, phi, relu, rng, sparse);
+          std::vector<float> got(d.ref.size(), -7.f);
+          conv_avx2(d.s, d.in.data(), d.w.data(), d.b.data(), got.data());
+          expect_near_reference(d, got, 1e-5f * std::sqrt(static_cast<float>(c.kr * c.kt * c.kp * c.cin)),
+                                sparse ? "direct, sparse input" : "direct");
+        }
 }
 
 // The bundled nets' 3-tap layers and others: dilations whose classes are not a multiple of 4 long (tiles

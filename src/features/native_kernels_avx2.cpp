@@ -95,6 +95,25 @@ inline void transpose8(__m256 r[8]) {
   r[6] = _mm256_permute2f128_ps(u2, u6, 0x31), r[7] = _mm256_permute2f128_ps(u3, u7, 0x31);
 }
 
+// Bit k set: tap row k (radial j = k / kt, theta a = k % kt; kr * kt <= 64) of the block of 8 cells at x0
+// reads an input that is not +0. A patch's grid is mostly empty space: on real fragments 87% of its cells
+// are zero, and 77% of its runs of 8 cells along phi. A row of zero inputs adds only exact zeros to every
+// sum, so leaving it out keeps every sum as it was (but for the sign of a zero sum, which the ReLU's max
+// with +0 erases).
+unsigned long long live_rows(const ConvShape& s, const float* x0) {
+  const Index row = static_cast<Index>(s.phi_size), plane = static_cast<Index>(s.theta_size) * row;
+  unsigned long long live = 0;
+  for (int j = 0, k = 0; j < s.kr; ++j)
+    for (int a = 0; a < s.kt; ++a, ++k) {
+      const float* x = x0 + static_cast<Index>(j) * plane + static_cast<Index>(a * s.dt) * row;
+      __m256i any = _mm256_setzero_si256();
+      for (int b = 0; b < s.kp; ++b)
+        any = _mm256_or_si256(any, _mm256_castps_si256(_mm256_loadu_ps(x + static_cast<Index>(b * s.dp))));
+      live |= static_cast<unsigned long long>(_mm256_testz_si256(any, any) == 0) << k;
+    }
+  return live;
+}
+
 // A single input channel (the first layer): the 8 inputs of 8 neighbouring cells under one tap are
 // contiguous, so one load feeds 8 FMAs, one per output channel, each register holding a channel for 8
 // cells; a transpose stores them channels-last. conv_block broadcasts each input instead, which for one
@@ -105,15 +124,19 @@ void conv_block_single_input(const ConvShape& s, const float* x0, const float* w
   for (int c = 0; c < 8; ++c) acc[c] = _mm256_set1_ps(bias[co0 + c]);
   const Index cout = static_cast<Index>(s.cout);
   const Index row = static_cast<Index>(s.phi_size), plane = static_cast<Index>(s.theta_size) * row;
-  const float* w = weights + co0;
-  for (int j = 0; j < s.kr; ++j)
-    for (int a = 0; a < s.kt; ++a)
-      for (int b = 0; b < s.kp; ++b, w += cout) {
-        const __m256 xv = _mm256_loadu_ps(x0 + static_cast<Index>(j) * plane + static_cast<Index>(a * s.dt) * row +
-                                          static_cast<Index>(b * s.dp));
+  const Index taps = static_cast<Index>(s.kp) * cout;
+  // The rows in order, as the direct loop has them: each sum is the same chain of FMAs less its zero terms.
+  for (unsigned long long live = live_rows(s, x0); live != 0; live &= live - 1) {
+    const int k = __builtin_ctzll(live);
+    const float* x = x0 + static_cast<Index>(k / s.kt) * plane + static_cast<Index>(k % s.kt * s.dt) * row;
+    const float* w = weights + co0 + static_cast<Index>(k) * taps;
+    for (int b = 0; b < s.kp; ++b) {
+      const __m256 xv = _mm256_loadu_ps(x + static_cast<Index>(b * s.dp));
+      const float* wb = w + static_cast<Index>(b) * cout;
 #pragma GCC unroll 8
-        for (int c = 0; c < 8; ++c) acc[c] = _mm256_fmadd_ps(xv, _mm256_broadcast_ss(w + c), acc[c]);
-      }
+      for (int c = 0; c < 8; ++c) acc[c] = _mm256_fmadd_ps(xv, _mm256_broadcast_ss(wb + c), acc[c]);
+    }
+  }
   const __m256 zero = _mm256_setzero_ps();
   for (__m256& v : acc) v = s.relu ? _mm256_max_ps(v, zero) : v;
   transpose8(acc);
@@ -134,10 +157,10 @@ void conv_row_single_input(const ConvShape& s, const float* x_row, const float* 
 
 using RowKernel = void (*)(const ConvShape&, const float*, const float*, const float*, float*);
 
-// One input channel: its own kernel; else the widest channel block that divides cout (cout % 8 == 0), with
-// as many cells as registers allow.
-RowKernel row_kernel(int cin, int cout) {
-  if (cin == 1) return conv_row_single_input;
+// One input channel (at most 64 tap rows): its own kernel; else the widest channel block that divides cout (cout % 8 ==
+// 0), with as many cells as registers allow.
+RowKernel row_kernel(int cin, int cout, int kr, int kt) {
+  if (cin == 1 && kr * kt <= 64) return conv_row_single_input;
   const int vectors = cout / 8;
   if (vectors % 4 == 0) return conv_row<3, 4>;
   if (vectors % 3 == 0) return conv_row<4, 3>;
@@ -231,7 +254,7 @@ __m256 log1p_ps(__m256 y) {
 }  // namespace
 
 void conv_avx2(const ConvShape& s, const float* in, const float* weights, const float* bias, float* out) {
-  const RowKernel kernel = row_kernel(s.cin, s.cout);
+  const RowKernel kernel = row_kernel(s.cin, s.cout, s.kr, s.kt);
   const Index cin = static_cast<Index>(s.cin), cout = static_cast<Index>(s.cout);
   for (int ro = 0; ro < s.r_out; ++ro)
     for (int to = 0; to < s.theta_out; ++to) {
@@ -258,7 +281,7 @@ void conv_winograd_avx2(const ConvShape& s, const float* in, const float* u, con
   ConvShape g = s;
   g.kp = 1, g.dp = 1, g.phi_size = static_cast<int>(6 * tiles), g.phi_out = static_cast<int>(tiles), g.relu = false;
   // Rows of 5 or 10 tiles (40 phi cells at dilation 1 or 2) fill blocks of 5 cells exactly.
-  const RowKernel kernel = tiles % 5 == 0 && s.cout % 16 == 0 ? conv_row<5, 2> : row_kernel(s.cin, s.cout);
+  const RowKernel kernel = tiles % 5 == 0 && s.cout % 16 == 0 ? conv_row<5, 2> : row_kernel(s.cin, s.cout, s.kr, s.kt);
   const Index u_size = static_cast<Index>(s.kr) * static_cast<Index>(s.kt) * cin * cout;
   const Index step = static_cast<Index>(s.dp) * cout;
   for (int ro = 0; ro < s.r_out; ++ro)
@@ -280,7 +303,11 @@ void conv_winograd_avx2(const ConvShape& s, const float* in, const float* u, con
 void log1p_scaled_avx2(const float* in, float* out, std::size_t n, float scale) {
   const __m256 sv = _mm256_set1_ps(scale);
   std::size_t i = 0;
-  for (; i + 8 <= n; i += 8) _mm256_storeu_ps(out + i, log1p_ps(_mm256_mul_ps(_mm256_loadu_ps(in + i), sv)));
+  for (; i + 8 <= n; i += 8) {  // most cells of a grid are empty: log1p(+0) is +0
+    const __m256 x = _mm256_loadu_ps(in + i);
+    const __m256i bits = _mm256_castps_si256(x);
+    _mm256_storeu_ps(out + i, _mm256_testz_si256(bits, bits) ? x : log1p_ps(_mm256_mul_ps(x, sv)));
+  }
   if (i < n) {
     float tail[8] = {0.f, 0.f, 0.f, 0.f, 0.f, 0.f, 0.f, 0.f};
     for (std::size_t k = 0; i + k < n; ++k) tail[k] = in[i + k];
