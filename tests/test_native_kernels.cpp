@@ -19,12 +19,14 @@ struct Case {
   int cin, cout, kr, kt, kp, sr, st, dt, dp;
 };
 
-// Input extents r x theta x phi before padding; theta padded by (kt - 1) * dt, phi by (kp - 1) * dp.
+// Input extents r x theta x phi before padding; theta padded by (kt - 1) * dt (half of it, rounded down,
+// before the first row: rows [theta_lo, theta_hi) hold input), phi by (kp - 1) * dp.
 ConvShape shape_of(const Case& c, int r, int t, int p, bool relu) {
   ConvShape s;
   s.cin = c.cin, s.cout = c.cout, s.kr = c.kr, s.kt = c.kt, s.kp = c.kp, s.sr = c.sr, s.st = c.st, s.dt = c.dt,
   s.dp = c.dp;
   s.theta_size = t + (c.kt - 1) * c.dt;
+  s.theta_lo = (c.kt - 1) * c.dt / 2, s.theta_hi = s.theta_lo + t;
   s.phi_size = p + (c.kp - 1) * c.dp;
   s.r_out = (r - c.kr) / c.sr + 1;
   s.theta_out = (s.theta_size - (c.kt - 1) * c.dt - 1) / c.st + 1;
@@ -47,11 +49,19 @@ struct LayerData {
 };
 
 // sparse: most runs of cells zero, as in a patch's grid (the single-input kernel skips tap rows of zeros).
-LayerData layer_data(const Case& c, int phi, bool relu, std::mt19937& rng, bool sparse = false) {
+// theta 5 (the nets' last layers): with dilations 4 and 8 some output rows have no tap inside the input.
+LayerData layer_data(const Case& c, int phi, bool relu, std::mt19937& rng, bool sparse = false, int theta = 10) {
   LayerData d;
   const int r = c.kr == 1 ? 1 : 7;
-  d.s = shape_of(c, r, 10, phi, relu);
+  d.s = shape_of(c, r, theta, phi, relu);
   d.in = random_values(static_cast<std::size_t>(r) * d.s.theta_size * d.s.phi_size * c.cin, rng);
+  const std::size_t row = static_cast<std::size_t>(d.s.phi_size) * c.cin;
+  for (std::size_t at = 0; at < d.in.size(); at += row) {  // the theta padding's rows are zeros
+    const int theta = static_cast<int>(at / row % static_cast<std::size_t>(d.s.theta_size));
+    if (theta < d.s.theta_lo || theta >= d.s.theta_hi)
+      std::fill(d.in.begin() + static_cast<std::ptrdiff_t>(at), d.in.begin() + static_cast<std::ptrdiff_t>(at + row),
+                0.f);
+  }
   if (sparse)
     for (std::size_t at = 0; at < d.in.size(); at += 5) {
       const std::size_t end = std::min(d.in.size(), at + 5);
@@ -83,7 +93,7 @@ TEST(NativeKernels, Avx2ConvolutionEqualsThePortableOne) {
     for (const int phi : {40, 37})  // 37: rows that end in a partial block
       for (const bool relu : {false, true})
         for (const bool sparse : {false, true}) {
-          const LayerData d = layer_data(c, phi, relu, rng, sparse);
+          const LayerData d = layer_data(c, phi, relu, rng, sparse, sparse ? 5 : 10);
           std::vector<float> got(d.ref.size(), -7.f);
           conv_avx2(d.s, d.in.data(), d.w.data(), d.b.data(), got.data());
           expect_near_reference(d, got, 1e-5f * std::sqrt(static_cast<float>(c.kr * c.kt * c.kp * c.cin)),
@@ -101,7 +111,7 @@ TEST(NativeKernels, WinogradConvolutionEqualsThePortableOne) {
   for (const Case& c : cases)
     for (const int phi : {40, 37, 16})
       for (const bool relu : {false, true}) {
-        const LayerData d = layer_data(c, phi, relu, rng);
+        const LayerData d = layer_data(c, phi, relu, rng, false, relu ? 10 : 5);
         ASSERT_TRUE(winograd_fits(d.s));
         std::vector<float> u(winograd_weight_size(d.s)), scratch(winograd_scratch_size(d.s), 3.f);
         winograd_weights(d.s, d.w.data(), u.data());

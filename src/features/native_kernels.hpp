@@ -17,6 +17,9 @@ struct ConvShape {
   int dt = 1, dp = 1;          // dilations: theta, phi
   int theta_size = 0, phi_size = 0;
   int r_out = 0, theta_out = 0, phi_out = 0;
+  // Padded theta rows [theta_lo, theta_hi) hold the input, the others are the zeros of theta padding:
+  // the AVX2 kernels leave out the taps that read them (exact zeros), the portable one adds them.
+  int theta_lo = 0, theta_hi = 1 << 30;
   bool relu = false;
 };
 

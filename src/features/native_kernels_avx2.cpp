@@ -14,8 +14,24 @@ namespace {
 using Index = std::size_t;
 constexpr Index kLanes = 8;  // floats per ymm register
 
+// The theta taps [begin, end) of one output row that read input rows rather than theta padding.
+struct TapRows {
+  int begin = 0, end = 0;
+};
+
+TapRows theta_taps(const ConvShape& s, int to) {
+  const int first = to * s.st;  // the padded input row of tap 0
+  TapRows t;
+  t.begin = first >= s.theta_lo ? 0 : (s.theta_lo - first + s.dt - 1) / s.dt;
+  t.end = first >= s.theta_hi ? 0 : (s.theta_hi - 1 - first) / s.dt + 1;
+  t.end = t.end < s.kt ? t.end : s.kt;
+  t.begin = t.begin < t.end ? t.begin : t.end;
+  return t;
+}
+
 template <int NP, int COV>
-void conv_block(const ConvShape& s, const float* x0, const float* weights, int co0, const float* bias, float* y) {
+void conv_block(const ConvShape& s, const float* x0, const float* weights, int co0, const float* bias, float* y,
+                TapRows taps) {
   __m256 acc[NP][COV];
 #pragma GCC unroll 4
   for (int v = 0; v < COV; ++v) {
@@ -25,9 +41,9 @@ void conv_block(const ConvShape& s, const float* x0, const float* weights, int c
   }
   const Index cin = static_cast<Index>(s.cin), cout = static_cast<Index>(s.cout);
   const Index row = static_cast<Index>(s.phi_size) * cin, plane = static_cast<Index>(s.theta_size) * row;
-  const float* w = weights + co0;
   for (int j = 0; j < s.kr; ++j)
-    for (int a = 0; a < s.kt; ++a)
+    for (int a = taps.begin; a < taps.end; ++a) {
+      const float* w = weights + co0 + static_cast<Index>((j * s.kt + a) * s.kp) * cin * cout;
       for (int b = 0; b < s.kp; ++b) {
         const float* x = x0 + static_cast<Index>(j) * plane + static_cast<Index>(a * s.dt) * row +
                          static_cast<Index>(b * s.dp) * cin;
@@ -43,6 +59,7 @@ void conv_block(const ConvShape& s, const float* x0, const float* weights, int c
           }
         }
       }
+    }
   const __m256 zero = _mm256_setzero_ps();
 #pragma GCC unroll 12
   for (int k = 0; k < NP; ++k)
@@ -57,25 +74,26 @@ void conv_block(const ConvShape& s, const float* x0, const float* weights, int c
 // chain of FMAs in any block, so the outputs do not change.
 template <int NP, int COV>
 void conv_rest(int count, const ConvShape& s, const float* x, const float* weights, int co0, const float* bias,
-               float* y) {
+               float* y, TapRows taps) {
   if constexpr (NP > 1) {
-    if (count == NP - 1) return conv_block<NP - 1, COV>(s, x, weights, co0, bias, y);
-    conv_rest<NP - 1, COV>(count, s, x, weights, co0, bias, y);
+    if (count == NP - 1) return conv_block<NP - 1, COV>(s, x, weights, co0, bias, y, taps);
+    conv_rest<NP - 1, COV>(count, s, x, weights, co0, bias, y, taps);
   }
 }
 
 // One output row (fixed r and theta) over all phi cells: blocks of NP cells, then one block of the rest.
 template <int NP, int COV>
-void conv_row(const ConvShape& s, const float* x_row, const float* weights, const float* bias, float* y_row) {
+void conv_row(const ConvShape& s, const float* x_row, const float* weights, const float* bias, float* y_row,
+              TapRows taps) {
   const Index cin = static_cast<Index>(s.cin), cout = static_cast<Index>(s.cout);
   for (int co0 = 0; co0 < s.cout; co0 += 8 * COV) {
     int po = 0;
     for (; po + NP <= s.phi_out; po += NP)
       conv_block<NP, COV>(s, x_row + static_cast<Index>(po) * cin, weights, co0, bias,
-                          y_row + static_cast<Index>(po) * cout);
+                          y_row + static_cast<Index>(po) * cout, taps);
     if (po < s.phi_out)
       conv_rest<NP, COV>(s.phi_out - po, s, x_row + static_cast<Index>(po) * cin, weights, co0, bias,
-                         y_row + static_cast<Index>(po) * cout);
+                         y_row + static_cast<Index>(po) * cout, taps);
   }
 }
 
@@ -100,11 +118,11 @@ inline void transpose8(__m256 r[8]) {
 // are zero, and 77% of its runs of 8 cells along phi. A row of zero inputs adds only exact zeros to every
 // sum, so leaving it out keeps every sum as it was (but for the sign of a zero sum, which the ReLU's max
 // with +0 erases).
-unsigned long long live_rows(const ConvShape& s, const float* x0) {
+unsigned long long live_rows(const ConvShape& s, const float* x0, TapRows taps) {
   const Index row = static_cast<Index>(s.phi_size), plane = static_cast<Index>(s.theta_size) * row;
   unsigned long long live = 0;
-  for (int j = 0, k = 0; j < s.kr; ++j)
-    for (int a = 0; a < s.kt; ++a, ++k) {
+  for (int j = 0; j < s.kr; ++j)
+    for (int a = taps.begin, k = j * s.kt + a; a < taps.end; ++a, ++k) {
       const float* x = x0 + static_cast<Index>(j) * plane + static_cast<Index>(a * s.dt) * row;
       __m256i any = _mm256_setzero_si256();
       for (int b = 0; b < s.kp; ++b)
@@ -119,17 +137,17 @@ unsigned long long live_rows(const ConvShape& s, const float* x0) {
 // cells; a transpose stores them channels-last. conv_block broadcasts each input instead, which for one
 // input channel leaves more loop than arithmetic. Every output is the same chain of FMAs as there.
 void conv_block_single_input(const ConvShape& s, const float* x0, const float* weights, int co0, const float* bias,
-                             float* y) {
+                             float* y, TapRows taps) {
   __m256 acc[8];
   for (int c = 0; c < 8; ++c) acc[c] = _mm256_set1_ps(bias[co0 + c]);
   const Index cout = static_cast<Index>(s.cout);
   const Index row = static_cast<Index>(s.phi_size), plane = static_cast<Index>(s.theta_size) * row;
-  const Index taps = static_cast<Index>(s.kp) * cout;
+  const Index row_weights = static_cast<Index>(s.kp) * cout;
   // The rows in order, as the direct loop has them: each sum is the same chain of FMAs less its zero terms.
-  for (unsigned long long live = live_rows(s, x0); live != 0; live &= live - 1) {
+  for (unsigned long long live = live_rows(s, x0, taps); live != 0; live &= live - 1) {
     const int k = __builtin_ctzll(live);
     const float* x = x0 + static_cast<Index>(k / s.kt) * plane + static_cast<Index>(k % s.kt * s.dt) * row;
-    const float* w = weights + co0 + static_cast<Index>(k) * taps;
+    const float* w = weights + co0 + static_cast<Index>(k) * row_weights;
     for (int b = 0; b < s.kp; ++b) {
       const __m256 xv = _mm256_loadu_ps(x + static_cast<Index>(b * s.dp));
       const float* wb = w + static_cast<Index>(b) * cout;
@@ -144,18 +162,18 @@ void conv_block_single_input(const ConvShape& s, const float* x0, const float* w
 }
 
 void conv_row_single_input(const ConvShape& s, const float* x_row, const float* weights, const float* bias,
-                           float* y_row) {
+                           float* y_row, TapRows taps) {
   const Index cout = static_cast<Index>(s.cout);
   for (int co0 = 0; co0 < s.cout; co0 += 8) {
     int po = 0;
     for (; po + 8 <= s.phi_out; po += 8)
-      conv_block_single_input(s, x_row + po, weights, co0, bias, y_row + static_cast<Index>(po) * cout);
+      conv_block_single_input(s, x_row + po, weights, co0, bias, y_row + static_cast<Index>(po) * cout, taps);
     if (po < s.phi_out)
-      conv_rest<8, 1>(s.phi_out - po, s, x_row + po, weights, co0, bias, y_row + static_cast<Index>(po) * cout);
+      conv_rest<8, 1>(s.phi_out - po, s, x_row + po, weights, co0, bias, y_row + static_cast<Index>(po) * cout, taps);
   }
 }
 
-using RowKernel = void (*)(const ConvShape&, const float*, const float*, const float*, float*);
+using RowKernel = void (*)(const ConvShape&, const float*, const float*, const float*, float*, TapRows);
 
 // One input channel (at most 64 tap rows): its own kernel; else the widest channel block that divides cout (cout % 8 ==
 // 0), with as many cells as registers allow.
@@ -213,11 +231,14 @@ inline void winograd_output8(const float* m, Index stride, __m256 bias, bool rel
 void winograd_inputs(const ConvShape& s, const float* in, int rows, Index tiles, float* v) {
   const Index cin = static_cast<Index>(s.cin), step = static_cast<Index>(s.dp) * cin;
   const Index in_row = static_cast<Index>(s.phi_size) * cin, stride = tiles * cin;
-  for (int r = 0; r < rows; ++r, in += in_row, v += 6 * stride)
+  for (int r = 0; r < rows; ++r, in += in_row, v += 6 * stride) {
+    const int theta = r % s.theta_size;
+    if (theta < s.theta_lo || theta >= s.theta_hi) continue;  // theta padding: no tap reads it
     for_each_tile(s, [&](int tile, int phi) {
       for (Index ci = 0; ci < cin; ci += kLanes)
         winograd_input8(in + static_cast<Index>(phi) * cin + ci, step, v + static_cast<Index>(tile) * cin + ci, stride);
     });
+  }
 }
 
 // log(u) for u >= 1 (finite): u = m 2^e with m in [sqrt(1/2), sqrt(2)), log m = 2 atanh(t), t = (m-1)/(m+1),
@@ -262,7 +283,7 @@ void conv_avx2(const ConvShape& s, const float* in, const float* weights, const 
           static_cast<Index>(ro * s.sr) * static_cast<Index>(s.theta_size) + static_cast<Index>(to * s.st);
       const Index out_cell = static_cast<Index>(ro) * static_cast<Index>(s.theta_out) + static_cast<Index>(to);
       kernel(s, in + in_cell * static_cast<Index>(s.phi_size) * cin, weights, bias,
-             out + out_cell * static_cast<Index>(s.phi_out) * cout);
+             out + out_cell * static_cast<Index>(s.phi_out) * cout, theta_taps(s, to));
     }
 }
 
@@ -289,7 +310,8 @@ void conv_winograd_avx2(const ConvShape& s, const float* in, const float* u, con
       const Index in_row =
           static_cast<Index>(ro * s.sr) * static_cast<Index>(s.theta_size) + static_cast<Index>(to * s.st);
       const float* x = v + in_row * 6 * tiles * cin;
-      for (Index f = 0; f < 6; ++f) kernel(g, x + f * tiles * cin, u + f * u_size, zero, m + f * tiles * cout);
+      const TapRows taps = theta_taps(s, to);
+      for (Index f = 0; f < 6; ++f) kernel(g, x + f * tiles * cin, u + f * u_size, zero, m + f * tiles * cout, taps);
       float* y = out + (static_cast<Index>(ro) * static_cast<Index>(s.theta_out) + static_cast<Index>(to)) *
                            static_cast<Index>(s.phi_out) * cout;
       for_each_tile(s, [&](int tile, int phi) {

@@ -133,6 +133,7 @@ void NativeNetwork::read_layers(const std::string& record, const std::string& pa
     in.skip(2 * sizeof(std::int32_t));
     l.theta_in = t, l.phi_in = p;
     s.theta_size = t + l.pad_theta_lo + l.pad_theta_hi;
+    s.theta_lo = l.pad_theta_lo, s.theta_hi = l.pad_theta_lo + t;
     s.phi_size = p + l.pad_phi_lo + l.pad_phi_hi;
     s.r_out = r >= s.kr ? (r - s.kr) / s.sr + 1 : 0;
     const int theta_span = s.dt * (s.kt - 1) + 1, phi_span = s.dp * (s.kp - 1) + 1;
