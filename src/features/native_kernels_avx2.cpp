@@ -138,13 +138,20 @@ unsigned long long live_rows(const ConvShape& s, const float* x0, TapRows taps) 
 // input channel leaves more loop than arithmetic. Every output is the same chain of FMAs as there.
 void conv_block_single_input(const ConvShape& s, const float* x0, const float* weights, int co0, const float* bias,
                              float* y, TapRows taps) {
+  const Index cout = static_cast<Index>(s.cout);
+  const __m256 zero = _mm256_setzero_ps();
+  unsigned long long live = live_rows(s, x0, taps);
+  if (live == 0) {  // every input zero (most blocks of a patch): each cell's outputs are the bias
+    const __m256 b = _mm256_loadu_ps(bias + co0), v = s.relu ? _mm256_max_ps(b, zero) : b;
+    for (int k = 0; k < 8; ++k) _mm256_storeu_ps(y + static_cast<Index>(k) * cout + static_cast<Index>(co0), v);
+    return;
+  }
   __m256 acc[8];
   for (int c = 0; c < 8; ++c) acc[c] = _mm256_set1_ps(bias[co0 + c]);
-  const Index cout = static_cast<Index>(s.cout);
   const Index row = static_cast<Index>(s.phi_size), plane = static_cast<Index>(s.theta_size) * row;
   const Index row_weights = static_cast<Index>(s.kp) * cout;
   // The rows in order, as the direct loop has them: each sum is the same chain of FMAs less its zero terms.
-  for (unsigned long long live = live_rows(s, x0, taps); live != 0; live &= live - 1) {
+  for (; live != 0; live &= live - 1) {
     const int k = __builtin_ctzll(live);
     const float* x = x0 + static_cast<Index>(k / s.kt) * plane + static_cast<Index>(k % s.kt * s.dt) * row;
     const float* w = weights + co0 + static_cast<Index>(k) * row_weights;
@@ -155,7 +162,6 @@ void conv_block_single_input(const ConvShape& s, const float* x0, const float* w
       for (int c = 0; c < 8; ++c) acc[c] = _mm256_fmadd_ps(xv, _mm256_broadcast_ss(wb + c), acc[c]);
     }
   }
-  const __m256 zero = _mm256_setzero_ps();
   for (__m256& v : acc) v = s.relu ? _mm256_max_ps(v, zero) : v;
   transpose8(acc);
   for (int k = 0; k < 8; ++k) _mm256_storeu_ps(y + static_cast<Index>(k) * cout + static_cast<Index>(co0), acc[k]);
