@@ -19,8 +19,8 @@ struct Case {
   int cin, cout, kr, kt, kp, sr, st, dt, dp;
 };
 
-// Input extents r x theta x phi before padding; theta padded by (kt - 1) * dt (half of it, rounded down,
-// before the first row: rows [theta_lo, theta_hi) hold input), phi by (kp - 1) * dp.
+// Input extents r x theta x phi before padding; theta padded by (kt - 1) * dt, phi by (kp - 1) * dp, each
+// with half of it (rounded down) before the input.
 ConvShape shape_of(const Case& c, int r, int t, int p, bool relu) {
   ConvShape s;
   s.cin = c.cin, s.cout = c.cout, s.kr = c.kr, s.kt = c.kt, s.kp = c.kp, s.sr = c.sr, s.st = c.st, s.dt = c.dt,
@@ -28,6 +28,7 @@ ConvShape shape_of(const Case& c, int r, int t, int p, bool relu) {
   s.theta_size = t + (c.kt - 1) * c.dt;
   s.theta_lo = (c.kt - 1) * c.dt / 2, s.theta_hi = s.theta_lo + t;
   s.phi_size = p + (c.kp - 1) * c.dp;
+  s.phi_lo = (c.kp - 1) * c.dp / 2, s.phi_in = p;
   s.r_out = (r - c.kr) / c.sr + 1;
   s.theta_out = (s.theta_size - (c.kt - 1) * c.dt - 1) / c.st + 1;
   s.phi_out = p;
@@ -42,11 +43,27 @@ std::vector<float> random_values(std::size_t n, std::mt19937& rng) {
   return v;
 }
 
-// One layer's random input, weights and bias, and the portable kernel's output for them.
+// One layer's random input (unpadded: core, and padded as the network pads it: in), weights and bias, and
+// the portable kernel's output for them.
 struct LayerData {
   ConvShape s;
-  std::vector<float> in, w, b, ref;
+  std::vector<float> core, in, w, b, ref;
 };
+
+// core [r][theta_in][phi_in][cin] -> [r][theta_size][phi_size][cin]: zero theta rows, phi wrapped around.
+std::vector<float> padded(const ConvShape& s, int r, const std::vector<float>& core) {
+  const int theta_in = s.theta_hi - s.theta_lo;
+  std::vector<float> out(static_cast<std::size_t>(r) * s.theta_size * s.phi_size * s.cin, 0.f);
+  for (int ri = 0; ri < r; ++ri)
+    for (int t = 0; t < theta_in; ++t)
+      for (int p = 0; p < s.phi_size; ++p) {
+        const int q = ((p - s.phi_lo) % s.phi_in + s.phi_in) % s.phi_in;
+        for (int c = 0; c < s.cin; ++c)
+          out[((static_cast<std::size_t>(ri) * s.theta_size + s.theta_lo + t) * s.phi_size + p) * s.cin + c] =
+              core[((static_cast<std::size_t>(ri) * theta_in + t) * s.phi_in + q) * s.cin + c];
+      }
+  return out;
+}
 
 // sparse: most runs of cells zero, as in a patch's grid (the single-input kernel skips tap rows of zeros).
 // theta 5 (the nets' last layers): with dilations 4 and 8 some output rows have no tap inside the input.
@@ -54,20 +71,15 @@ LayerData layer_data(const Case& c, int phi, bool relu, std::mt19937& rng, bool 
   LayerData d;
   const int r = c.kr == 1 ? 1 : 7;
   d.s = shape_of(c, r, theta, phi, relu);
-  d.in = random_values(static_cast<std::size_t>(r) * d.s.theta_size * d.s.phi_size * c.cin, rng);
-  const std::size_t row = static_cast<std::size_t>(d.s.phi_size) * c.cin;
-  for (std::size_t at = 0; at < d.in.size(); at += row) {  // the theta padding's rows are zeros
-    const int theta = static_cast<int>(at / row % static_cast<std::size_t>(d.s.theta_size));
-    if (theta < d.s.theta_lo || theta >= d.s.theta_hi)
-      std::fill(d.in.begin() + static_cast<std::ptrdiff_t>(at), d.in.begin() + static_cast<std::ptrdiff_t>(at + row),
-                0.f);
-  }
+  d.core = random_values(static_cast<std::size_t>(r) * theta * phi * c.cin, rng);
   if (sparse)
-    for (std::size_t at = 0; at < d.in.size(); at += 5) {
-      const std::size_t end = std::min(d.in.size(), at + 5);
+    for (std::size_t at = 0; at < d.core.size(); at += 5) {
+      const std::size_t end = std::min(d.core.size(), at + 5);
       if (rng() % 4 != 0)
-        std::fill(d.in.begin() + static_cast<std::ptrdiff_t>(at), d.in.begin() + static_cast<std::ptrdiff_t>(end), 0.f);
+        std::fill(d.core.begin() + static_cast<std::ptrdiff_t>(at), d.core.begin() + static_cast<std::ptrdiff_t>(end),
+                  0.f);
     }
+  d.in = padded(d.s, r, d.core);
   d.w = random_values(static_cast<std::size_t>(c.kr) * c.kt * c.kp * c.cin * c.cout, rng);
   d.b = random_values(static_cast<std::size_t>(c.cout), rng);
   d.ref.resize(static_cast<std::size_t>(d.s.r_out) * d.s.theta_out * d.s.phi_out * c.cout);
@@ -116,7 +128,7 @@ TEST(NativeKernels, WinogradConvolutionEqualsThePortableOne) {
         std::vector<float> u(winograd_weight_size(d.s)), scratch(winograd_scratch_size(d.s), 3.f);
         winograd_weights(d.s, d.w.data(), u.data());
         std::vector<float> got(d.ref.size(), -7.f);
-        conv_winograd_avx2(d.s, d.in.data(), u.data(), d.b.data(), got.data(), scratch.data());
+        conv_winograd_avx2(d.s, d.core.data(), u.data(), d.b.data(), got.data(), scratch.data());
         expect_near_reference(d, got, 2e-5f * std::sqrt(static_cast<float>(c.kr * c.kt * c.kp * c.cin)), "winograd");
       }
 }

@@ -20,6 +20,9 @@ struct ConvShape {
   // Padded theta rows [theta_lo, theta_hi) hold the input, the others are the zeros of theta padding:
   // the AVX2 kernels leave out the taps that read them (exact zeros), the portable one adds them.
   int theta_lo = 0, theta_hi = 1 << 30;
+  // Padded phi cells [phi_lo, phi_lo + phi_in) are the input's own, the others wrap around it (read only by
+  // conv_winograd_avx2, which takes the input unpadded).
+  int phi_lo = 0, phi_in = 0;
   bool relu = false;
 };
 
@@ -38,7 +41,8 @@ int winograd_tiles(const ConvShape& s);  // tiles of one row, all classes
 std::size_t winograd_weight_size(const ConvShape& s);
 std::size_t winograd_scratch_size(const ConvShape& s);  // floats of conv_winograd_avx2's scratch
 void winograd_weights(const ConvShape& s, const float* weights, float* u);
-/// The same layer as conv_avx2 (needs winograd_fits(s) and an AVX2 + FMA CPU).
+/// The same layer as conv_avx2 (needs winograd_fits(s) and an AVX2 + FMA CPU), from the input without its
+/// padding: [r][theta_hi - theta_lo][phi_in][cin].
 void conv_winograd_avx2(const ConvShape& s, const float* in, const float* u, const float* bias, float* out,
                         float* scratch);
 

@@ -203,11 +203,10 @@ void for_each_tile(const ConvShape& s, F f) {
   }
 }
 
-// B^T d for 8 channels of one tile: x its first input, `step` floats between inputs; v[f * stride].
-inline void winograd_input8(const float* x, Index step, float* v, Index stride) {
-  const __m256 d0 = _mm256_loadu_ps(x), d1 = _mm256_loadu_ps(x + step), d2 = _mm256_loadu_ps(x + 2 * step);
-  const __m256 d3 = _mm256_loadu_ps(x + 3 * step), d4 = _mm256_loadu_ps(x + 4 * step);
-  const __m256 d5 = _mm256_loadu_ps(x + 5 * step);
+// B^T d for channels [ci, ci + 8) of one tile: x its six input cells; v[f * stride].
+inline void winograd_input8(const float* const x[6], Index ci, float* v, Index stride) {
+  const __m256 d0 = _mm256_loadu_ps(x[0] + ci), d1 = _mm256_loadu_ps(x[1] + ci), d2 = _mm256_loadu_ps(x[2] + ci);
+  const __m256 d3 = _mm256_loadu_ps(x[3] + ci), d4 = _mm256_loadu_ps(x[4] + ci), d5 = _mm256_loadu_ps(x[5] + ci);
   const __m256 two = _mm256_set1_ps(2.f), four = _mm256_set1_ps(4.f), five = _mm256_set1_ps(5.f);
   _mm256_storeu_ps(v, _mm256_fmadd_ps(four, d0, _mm256_fnmadd_ps(five, d2, d4)));
   _mm256_storeu_ps(v + stride, _mm256_fnmadd_ps(four, _mm256_add_ps(d1, d2), _mm256_add_ps(d3, d4)));
@@ -233,16 +232,25 @@ inline void winograd_output8(const float* m, Index stride, __m256 bias, bool rel
   }
 }
 
-// Every used input row's transformed tiles: [row][6][tile][cin].
+// The transformed tiles of every padded row a tap reads, [row][6][tile][cin], from the unpadded input (see
+// conv_winograd_avx2): padded phi cell p is input cell p - phi_lo, wrapped around once.
 void winograd_inputs(const ConvShape& s, const float* in, int rows, Index tiles, float* v) {
-  const Index cin = static_cast<Index>(s.cin), step = static_cast<Index>(s.dp) * cin;
-  const Index in_row = static_cast<Index>(s.phi_size) * cin, stride = tiles * cin;
-  for (int r = 0; r < rows; ++r, in += in_row, v += 6 * stride) {
-    const int theta = r % s.theta_size;
-    if (theta < s.theta_lo || theta >= s.theta_hi) continue;  // theta padding: no tap reads it
+  const Index cin = static_cast<Index>(s.cin), stride = tiles * cin;
+  const Index in_row = static_cast<Index>(s.phi_in) * cin;
+  const int theta_in = s.theta_hi - s.theta_lo;
+  for (int r = 0; r < rows; ++r, v += 6 * stride) {
+    const int radial = r / s.theta_size, theta = r % s.theta_size - s.theta_lo;
+    if (theta < 0 || theta >= theta_in) continue;  // theta padding: no tap reads it
+    const float* x_row =
+        in + (static_cast<Index>(radial) * static_cast<Index>(theta_in) + static_cast<Index>(theta)) * in_row;
     for_each_tile(s, [&](int tile, int phi) {
+      const float* x[6];
+      for (int k = 0; k < 6; ++k) {
+        const int p = phi + k * s.dp - s.phi_lo;
+        x[k] = x_row + static_cast<Index>(p < 0 ? p + s.phi_in : (p >= s.phi_in ? p - s.phi_in : p)) * cin;
+      }
       for (Index ci = 0; ci < cin; ci += kLanes)
-        winograd_input8(in + static_cast<Index>(phi) * cin + ci, step, v + static_cast<Index>(tile) * cin + ci, stride);
+        winograd_input8(x, ci, v + static_cast<Index>(tile) * cin + ci, stride);
     });
   }
 }

@@ -134,6 +134,7 @@ void NativeNetwork::read_layers(const std::string& record, const std::string& pa
     l.theta_in = t, l.phi_in = p;
     s.theta_size = t + l.pad_theta_lo + l.pad_theta_hi;
     s.theta_lo = l.pad_theta_lo, s.theta_hi = l.pad_theta_lo + t;
+    s.phi_lo = l.pad_phi_lo, s.phi_in = p;
     s.phi_size = p + l.pad_phi_lo + l.pad_phi_hi;
     s.r_out = r >= s.kr ? (r - s.kr) / s.sr + 1 : 0;
     const int theta_span = s.dt * (s.kt - 1) + 1, phi_span = s.dp * (s.kp - 1) + 1;
@@ -198,24 +199,27 @@ void NativeNetwork::forward(const float* grid, Scratch& s, float* descriptor) co
   if (channels_ > 1)  // [c][cells] -> [cells][c]
     for (std::size_t i = 0; i < cells; ++i)
       for (int c = 0; c < channels_; ++c) s.a[i * channels_ + c] = normalised[c * cells + i];
+  // Each layer reads `x` and leaves its output in `x`; a Winograd layer reads it unpadded into the other
+  // buffer, a direct one pads it into the other buffer and writes back.
+  float *x = s.a.data(), *other = s.b.data();
   int r = radial_;
   for (const Layer& l : layers_) {
     const native::ConvShape& sh = l.shape;
-    pad_input(s.a.data(), r, l.theta_in, l.phi_in, sh.cin, l.pad_theta_lo, l.pad_theta_hi, l.pad_phi_lo, l.pad_phi_hi,
-              s.b.data());
-    if (!l.winograd.empty())
-      native::conv_winograd_avx2(sh, s.b.data(), l.winograd.data(), l.bias.data(), s.a.data(), s.winograd.data());
-    else
-      (l.vectorised ? native::conv_avx2 : native::conv_portable)(sh, s.b.data(), l.weights.data(), l.bias.data(),
-                                                                 s.a.data());
+    if (!l.winograd.empty()) {
+      native::conv_winograd_avx2(sh, x, l.winograd.data(), l.bias.data(), other, s.winograd.data());
+      std::swap(x, other);
+    } else {
+      pad_input(x, r, l.theta_in, l.phi_in, sh.cin, l.pad_theta_lo, l.pad_theta_hi, l.pad_phi_lo, l.pad_phi_hi, other);
+      (l.vectorised ? native::conv_avx2 : native::conv_portable)(sh, other, l.weights.data(), l.bias.data(), x);
+    }
     r = sh.r_out;
   }
   const native::ConvShape& last = layers_.back().shape;
   const std::size_t out_cells = static_cast<std::size_t>(last.r_out) * last.theta_out * last.phi_out;
   const int dim = last.cout;
-  std::copy(s.a.begin(), s.a.begin() + dim, descriptor);
+  std::copy(x, x + dim, descriptor);
   for (std::size_t i = 1; i < out_cells; ++i)
-    for (int c = 0; c < dim; ++c) descriptor[c] = std::max(descriptor[c], s.a[i * dim + c]);
+    for (int c = 0; c < dim; ++c) descriptor[c] = std::max(descriptor[c], x[i * dim + c]);
   l2_normalise(descriptor, dim);
 }
 
