@@ -3,7 +3,9 @@
 // include). A convolution block keeps NP output cells x COV vectors of 8 output channels in registers
 // (NP * COV = 12 of the 16 ymm registers; the rest hold the weights of one input channel) and streams
 // every tap and input channel through them: each input value is broadcast once per block and each
-// weight vector loaded once per block, so the loop is bound by the FMA units, not by loads.
+// weight vector loaded once per block, so the loop is bound by the FMA units, not by loads. A Winograd
+// layer (conv_winograd_avx2) runs its products through the same blocks; taps that read theta padding are
+// left out everywhere (their inputs are zeros).
 #include "features/native_kernels.hpp"
 
 #include <immintrin.h>
@@ -181,8 +183,8 @@ void conv_row_single_input(const ConvShape& s, const float* x_row, const float* 
 
 using RowKernel = void (*)(const ConvShape&, const float*, const float*, const float*, float*, TapRows);
 
-// One input channel (at most 64 tap rows): its own kernel; else the widest channel block that divides cout (cout % 8 ==
-// 0), with as many cells as registers allow.
+// One input channel (at most 64 tap rows, live_rows' mask): its own kernel. Else the widest channel block
+// that divides cout (cout % 8 == 0), with as many cells as registers allow.
 RowKernel row_kernel(int cin, int cout, int kr, int kt) {
   if (cin == 1 && kr * kt <= 64) return conv_row_single_input;
   const int vectors = cout / 8;
