@@ -10,6 +10,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <memory>
+#include <stdexcept>
 #include <utility>
 
 #include "test_helpers.hpp"
@@ -339,6 +341,36 @@ TEST(Registration, GeoreferencedPairGivesTheSameResult) {
 
 // Effort that adapts: a round keeps the keypoints and descriptors of the round before (the draw and the patch
 // seeds are prefix-stable), so the rounds on clouds equal the rounds on prefixes of one full describe.
+// The registrar's rounds describe each cloud through one prepared state (the spheroid generator's index):
+// rows in two calls through it equal one call without it, and another cloud's state is refused.
+TEST(Registration, ScnnDescriberGivesTheSameRowsThroughItsPreparedCloud) {
+  const std::string path = test::fixture_dir() + "/tiny_scnn.pt";
+  if (!test::exists(path)) SPHERENET_MISSING_DATA("fixture model missing: " << path);
+  const Points cloud = load_cloud(test::source_dir() + "/examples/redkitchen/cloud_bin_6.ply").points;
+  InferenceConfig ic;
+  ic.bf16 = false;
+  const auto model = std::make_shared<const ScnnModel>(path, ic, 2);
+  const ScnnDescriber describer(model, model->info().spheroid, KeypointSampling{}, 2);
+  Features once, twice;
+  for (std::size_t i = 0; i < cloud.size() && once.keypoints.size() < 200; i += 97) once.keypoints.push_back(cloud[i]);
+  describer.compute(cloud, cloud, 7, once, 0, nullptr);
+  const std::unique_ptr<PreparedCloud> prepared = describer.prepare(cloud);
+  ASSERT_NE(prepared, nullptr);
+  twice.keypoints.assign(once.keypoints.begin(), once.keypoints.begin() + 120);
+  describer.compute(cloud, cloud, 7, twice, 0, prepared.get());
+  twice.keypoints.insert(twice.keypoints.end(), once.keypoints.begin() + 120, once.keypoints.end());
+  describer.compute(cloud, cloud, 7, twice, 120, prepared.get());
+  ASSERT_EQ(twice.descriptors.rows(), once.descriptors.rows());
+  EXPECT_EQ((twice.descriptors - once.descriptors).cwiseAbs().maxCoeff(), 0.f);
+
+  const Points other(cloud.begin(), cloud.end());  // equal points, another cloud
+  const std::unique_ptr<PreparedCloud> wrong = describer.prepare(other);
+  Features f;
+  f.keypoints = once.keypoints;
+  EXPECT_THROW(describer.compute(cloud, cloud, 7, f, 0, wrong.get()), std::invalid_argument);
+  EXPECT_EQ(FpfhDescriber(FpfhConfig{}, 2).prepare(cloud), nullptr);  // FPFH keeps nothing between rounds
+}
+
 TEST(Registration, KeypointRoundsAddToTheRoundBeforeAndEqualTheRoundsOnPrefixes) {
   const std::string dir = test::source_dir() + "/examples/redkitchen";
   const Points target = load_cloud(dir + "/cloud_bin_5.ply").points;

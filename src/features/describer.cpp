@@ -8,6 +8,8 @@
 #include <spherenet/util/timer.hpp>
 
 #include <algorithm>
+#include <memory>
+#include <stdexcept>
 #include <utility>
 #include <vector>
 
@@ -51,7 +53,16 @@ void append_rows(DescriptorMatrix& m, const std::vector<DescriptorMatrix>& block
   m = std::move(out);
 }
 
+// The spheroid generator kept between rounds, with the cloud it was built over.
+struct ScnnPrepared final : PreparedCloud {
+  ScnnPrepared(const Points& c, const SpheroidConfig& config, int threads) : cloud(&c), generator(c, config, threads) {}
+  const Points* cloud;
+  SpheroidGenerator generator;
+};
+
 }  // namespace
+
+std::unique_ptr<PreparedCloud> Describer::prepare(const Points&) const { return nullptr; }
 
 FpfhDescriber::FpfhDescriber(FpfhConfig config, int num_threads) : config_(config), threads_(num_threads) {}
 
@@ -63,7 +74,8 @@ Points FpfhDescriber::surface_for_given_keypoints(const Points& cloud) const {
   return config_.voxel_size > 0.f ? voxel_downsample(cloud, config_.voxel_size) : Points();
 }
 
-void FpfhDescriber::compute(const Points&, const Points& surface, std::uint64_t, Features& f, std::size_t first) const {
+void FpfhDescriber::compute(const Points&, const Points& surface, std::uint64_t, Features& f, std::size_t first,
+                            const PreparedCloud*) const {
   Stopwatch watch;
   append_rows(f.descriptors, {compute_fpfh(surface, tail(f.keypoints, first), config_, threads_)});
   f.times.fpfh += watch.seconds();
@@ -80,10 +92,19 @@ SamplingCopy ScnnDescriber::sampling_copy(const Points& cloud) const {
 // Patches always come from the full cloud, whatever copy the keypoints were drawn from. They go through the
 // network a chunk at a time, so that one buffer of a few MB holds the grids (hot in cache when the network
 // reads them) rather than one for every keypoint (25 MB for 500, written once and read back from memory).
-void ScnnDescriber::compute(const Points& cloud, const Points&, std::uint64_t seed, Features& f,
-                            std::size_t first) const {
+std::unique_ptr<PreparedCloud> ScnnDescriber::prepare(const Points& cloud) const {
+  return std::make_unique<ScnnPrepared>(cloud, spheroid_, threads_);
+}
+
+void ScnnDescriber::compute(const Points& cloud, const Points&, std::uint64_t seed, Features& f, std::size_t first,
+                            const PreparedCloud* prepared) const {
   Stopwatch watch;
-  const SpheroidGenerator generator(cloud, spheroid_, threads_);
+  const auto* kept = dynamic_cast<const ScnnPrepared*>(prepared);
+  if (prepared != nullptr && (kept == nullptr || kept->cloud != &cloud))
+    throw std::invalid_argument("ScnnDescriber::compute: `prepared` is not this describer's prepare(cloud)");
+  const std::unique_ptr<PreparedCloud> own = kept != nullptr ? nullptr : prepare(cloud);
+  const SpheroidGenerator& generator =
+      (kept != nullptr ? kept : static_cast<const ScnnPrepared*>(own.get()))->generator;
   f.times.spheroids += watch.seconds();
   const std::size_t chunk = 32 * static_cast<std::size_t>(resolve_threads(threads_));
   std::vector<float> grids;

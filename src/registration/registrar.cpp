@@ -158,8 +158,11 @@ Registrar::Draw Registrar::start_draw(const Points& cloud, std::uint64_t stream,
   // By default the keypoints' grid is the evidence surface's (both R / 6): one sort of the cloud serves both.
   if (copy.voxel_size > 0.f && copy.voxel_size == config_.trust.inlier_distance)
     f.evidence_surface = std::move(copy.every_voxel);
-  Draw d{std::move(copy.points), mix_seed(config_.seed, stream)};
+  Draw d{std::move(copy.points), mix_seed(config_.seed, stream), nullptr};
   f.times.downsample += watch.seconds();
+  watch.reset();
+  d.prepared = describer_->prepare(cloud);
+  f.times.spheroids += watch.seconds();
   return d;
 }
 
@@ -172,7 +175,7 @@ bool Registrar::grow(const Points& cloud, const Draw& draw, int count, Features&
   for (std::size_t i = first; i < indices.size(); ++i)
     f.keypoints.push_back(base[static_cast<std::size_t>(indices[i])]);
   f.times.keypoints += watch.seconds();
-  describer_->compute(cloud, base, draw.seed, f, first);
+  describer_->compute(cloud, base, draw.seed, f, first, draw.prepared.get());
   return true;
 }
 
@@ -237,7 +240,7 @@ Features Registrar::describe_at(const Points& cloud, Points keypoints, std::uint
   Features f;
   f.keypoints = std::move(keypoints);
   const Points surface = describer_->surface_for_given_keypoints(cloud);
-  describer_->compute(cloud, surface.empty() ? cloud : surface, mix_seed(config_.seed, stream), f, 0);
+  describer_->compute(cloud, surface.empty() ? cloud : surface, mix_seed(config_.seed, stream), f, 0, nullptr);
   add_surfaces(cloud, f);
   return f;
 }

@@ -48,6 +48,13 @@ struct SamplingCopy {
   float voxel_size = 0.f;  ///< 0: no grid (points and every_voxel empty)
 };
 
+/// What a describer keeps of one cloud between calls of compute() for it (SCNN: the patch search index),
+/// from Describer::prepare(cloud); the cloud must outlive it.
+class PreparedCloud {
+ public:
+  virtual ~PreparedCloud() = default;
+};
+
 class Describer {
  public:
   virtual ~Describer() = default;
@@ -55,11 +62,15 @@ class Describer {
   virtual SamplingCopy sampling_copy(const Points& cloud) const = 0;
   /// The surface describe_at() hands to compute() for keypoints given from outside; empty: the cloud.
   virtual Points surface_for_given_keypoints(const Points& cloud) const = 0;
+  /// State that compute() reuses for `cloud` over several calls (the registrar's keypoint rounds), so that
+  /// a round does not rebuild it; null where the describer keeps none (the default).
+  virtual std::unique_ptr<PreparedCloud> prepare(const Points& cloud) const;
   /// Appends to f.descriptors (and adds to its times) the rows of f.keypoints[first..), keeping the rows
   /// before: each keypoint gets the descriptor it would get in one call over all of them. `surface` is what
   /// sampling_copy() or surface_for_given_keypoints() returned, or the cloud where they returned nothing.
-  virtual void compute(const Points& cloud, const Points& surface, std::uint64_t seed, Features& f,
-                       std::size_t first) const = 0;
+  /// `prepared`: this describer's prepare(cloud), or null. Either way the descriptors are the same.
+  virtual void compute(const Points& cloud, const Points& surface, std::uint64_t seed, Features& f, std::size_t first,
+                       const PreparedCloud* prepared) const = 0;
 };
 
 /// FPFH (PCL) on a voxel surface of the cloud; keypoints are drawn from that surface.
@@ -69,8 +80,8 @@ class FpfhDescriber final : public Describer {
   std::string name() const override { return "fpfh"; }
   SamplingCopy sampling_copy(const Points& cloud) const override;
   Points surface_for_given_keypoints(const Points& cloud) const override;
-  void compute(const Points& cloud, const Points& surface, std::uint64_t seed, Features& f,
-               std::size_t first) const override;
+  void compute(const Points& cloud, const Points& surface, std::uint64_t seed, Features& f, std::size_t first,
+               const PreparedCloud* prepared) const override;
 
  private:
   FpfhConfig config_;
@@ -94,8 +105,10 @@ class ScnnDescriber final : public Describer {
   std::string name() const override { return "scnn"; }
   SamplingCopy sampling_copy(const Points& cloud) const override;
   Points surface_for_given_keypoints(const Points& cloud) const override { return {}; }
-  void compute(const Points& cloud, const Points& surface, std::uint64_t seed, Features& f,
-               std::size_t first) const override;
+  /// The spheroid generator over `cloud` (its cell index or kd-tree).
+  std::unique_ptr<PreparedCloud> prepare(const Points& cloud) const override;
+  void compute(const Points& cloud, const Points& surface, std::uint64_t seed, Features& f, std::size_t first,
+               const PreparedCloud* prepared) const override;
 
  private:
   std::shared_ptr<const ScnnModel> model_;

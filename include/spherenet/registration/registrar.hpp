@@ -198,10 +198,12 @@ class Registrar {
   // serialised inside ScnnModel; everything else is stateless).
 
  private:
-  /// A cloud's keypoint sampling, kept between rounds: the describer's copy (empty: the cloud) and the seed.
+  /// A cloud's keypoint sampling, kept between rounds: the describer's copy (empty: the cloud), the seed,
+  /// and what the describer keeps of the cloud (Describer::prepare).
   struct Draw {
     Points copy;
     std::uint64_t seed = 0;
+    std::unique_ptr<PreparedCloud> prepared;
   };
   Draw start_draw(const Points& cloud, std::uint64_t stream, Features& f) const;
   /// f grown to the first `count` keypoints of the draw, with their descriptors; whether any were added.
