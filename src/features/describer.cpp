@@ -102,9 +102,12 @@ void ScnnDescriber::compute(const Points& cloud, const Points&, std::uint64_t se
   const auto* kept = dynamic_cast<const ScnnPrepared*>(prepared);
   if (prepared != nullptr && (kept == nullptr || kept->cloud != &cloud))
     throw std::invalid_argument("ScnnDescriber::compute: `prepared` is not this describer's prepare(cloud)");
-  const std::unique_ptr<PreparedCloud> own = kept != nullptr ? nullptr : prepare(cloud);
-  const SpheroidGenerator& generator =
-      (kept != nullptr ? kept : static_cast<const ScnnPrepared*>(own.get()))->generator;
+  std::unique_ptr<ScnnPrepared> own;  // no prepared state given: this call's own
+  if (kept == nullptr) {
+    own = std::make_unique<ScnnPrepared>(cloud, spheroid_, threads_);
+    kept = own.get();
+  }
+  const SpheroidGenerator& generator = kept->generator;
   f.times.spheroids += watch.seconds();
   const std::size_t chunk = 32 * static_cast<std::size_t>(resolve_threads(threads_));
   std::vector<float> grids;

@@ -22,12 +22,12 @@ constexpr float kMaxCellCoordinate = static_cast<float>((1 << 20) - 2);
 struct BallScratch {
   std::vector<int> ids;
   std::vector<float> d2;
-  // Room for `more` after the first `used` entries (a resize keeps them).
+  // Room for `more` after the first `used` entries (a resize keeps them; the vectors never shrink, so only
+  // a query larger than every one before grows them).
   void make_room(std::size_t used, std::size_t more) {
     if (used + more <= ids.size()) return;
-    const std::size_t grown = std::max(2 * ids.size(), used + more);
-    ids.resize(grown);
-    d2.resize(grown);
+    ids.resize(used + more);
+    d2.resize(used + more);
   }
 };
 thread_local BallScratch ball_scratch;
