@@ -81,7 +81,7 @@ void declare_describe_flags(Parser& p, PipelineOptions& o) {
          "effort that adapts: keypoint counts tried before --keypoints, each round only while the result is not "
          "trusted, keeping the descriptors of the round before (--keypoints given without this flag: no rounds)");
   p.option("--batch", c.inference.batch_size, 1, 65536, "scnn: libtorch network batch size");
-  p.flag("--bf16", o.bf16, "scnn: network in bfloat16 (default where the CPU has native bf16: AVX-512 BF16 or AMX)");
+  p.flag("--bf16", o.bf16, "scnn: network in bfloat16 on libtorch (default: float32 on the native engine)");
   p.flag("--fp32", o.fp32, "scnn: network in float32");
   p.choice("--engine", o.engine, {"auto", "native", "libtorch"},
            "scnn: who runs the network: native = spherenet's fp32 kernels (AVX2 + FMA where the CPU has them), "

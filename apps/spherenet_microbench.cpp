@@ -59,7 +59,7 @@ void declare(cli::Parser& p, Options& o) {
   p.list("--model", o.models, "FILE,...", "TorchScript models to time (default: the bundled default model)");
   p.option("--threads", o.threads, 0, 4096, "threads (0: OMP_NUM_THREADS or all cores)");
   p.option("--batch", o.batch, 1, 65536, "network batch size");
-  p.flag("--bf16", o.bf16, "time the network in both fp32 and bfloat16 (default: the precision registration uses)");
+  p.flag("--bf16", o.bf16, "also time libtorch's bfloat16 network (registration uses it only when asked: --bf16)");
   p.option("--net-patches", o.net_patches, 0, 10000000,
            "time each network on the first N patches only (0: all); patches/s is then extrapolated, which keeps "
            "the paper-size network (~0.1 s a patch) affordable");
@@ -368,11 +368,11 @@ int time_stages(const Options& o) {
               std::string(11, '-').c_str(), std::string(14, '-').c_str());
   const FrontEndTimes front_end = time_front_end(cloud, keypoints, threads, o.repeat);
   // The native engine and libtorch in fp32 (the reference every other is compared with), and libtorch's bf16
-  // where the CPU has it or --bf16 asks.
+  // where --bf16 asks.
   for (const std::string& path : models) {
     const DescriptorMatrix ref =
         time_network(o, path, NetworkEngine::Libtorch, false, cloud, keypoints, threads, front_end);
-    if (InferenceConfig{}.bf16 || o.bf16) {
+    if (o.bf16) {
       const DescriptorMatrix bf =
           time_network(o, path, NetworkEngine::Libtorch, true, cloud, keypoints, threads, front_end);
       std::printf("|   -> smallest cosine to libtorch fp32          | %9.6f |              |\n", min_cosine(bf, ref));

@@ -15,7 +15,7 @@
 namespace spherenet {
 namespace {
 
-// Exactness checks compare with PyTorch's fp32: pin fp32 (the default is bf16 on CPUs that have it).
+// Exactness checks compare with PyTorch's fp32: pin fp32 (the default, pinned here against a change of it).
 InferenceConfig fp32() {
   InferenceConfig c;
   c.bf16 = false;

@@ -78,18 +78,6 @@ ModelInfo parse_model_info(const std::string& json, const std::string& path) {
   return info;
 }
 
-bool cpu_has_fast_bf16() {
-#if defined(__x86_64__) && defined(__clang__)
-  static const bool has = __builtin_cpu_supports("avx512bf16");  // clang 14 does not know "amx-bf16"
-  return has;
-#elif defined(__x86_64__) && defined(__GNUC__)
-  static const bool has = __builtin_cpu_supports("avx512bf16") || __builtin_cpu_supports("amx-bf16");
-  return has;
-#else
-  return false;
-#endif
-}
-
 std::string bundled_model_path(const std::string& file) {
   // $SPHERENET_MODEL_DIR first (a user's own models), then the data roots of find_data_file().
   if (const char* env = std::getenv("SPHERENET_MODEL_DIR"); env != nullptr && *env != '\0') {

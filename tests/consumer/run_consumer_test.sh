@@ -35,7 +35,7 @@ grep -q "trusted: yes" "$work/example.txt"
 # another working directory and with no spherenet variables set.
 (cd "$work" && env -u SPHERENET_MODEL_DIR -u SPHERENET_DATA_DIR "$prefix/bin/spherenet_register" \
    "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --gt "$ex/T_5_6.txt" --keypoints 1000 --strict) | tee "$work/out.txt"
-# (then the engine, which depends on the CPU: "native avx2-fma", "native portable" or "libtorch bf16")
+# (then the engine, which depends on the CPU: "native avx2-fma" or "native portable")
 grep -q -F "descriptor: scnn (scnn-w8, $prefix/share/spherenet/models/spherenet_default.pt, " "$work/out.txt"
 grep -q "trusted: yes" "$work/out.txt"
 echo "install consumer (moved prefix): ok"

@@ -26,22 +26,18 @@ struct ModelInfo {
   double inference_flops_per_patch = 0.0;
 };
 
-/// True when the CPU has native bfloat16 arithmetic (AVX-512 BF16 or AMX-BF16); there bf16 inference
-/// is ~2x faster than fp32 with descriptors within cosine 0.99 (measured, README). Elsewhere bf16
-/// would be emulated and slower, so fp32 is the default.
-bool cpu_has_fast_bf16();
-
 /// Who runs the network. Native: spherenet's own fp32 kernels (AVX2 + FMA where the CPU has them) on the
 /// model file's native form, no libtorch loaded; Libtorch: the TorchScript graph (fp32 or bf16); Auto:
-/// native unless bf16 is asked for (where the CPU has bf16 matrix units libtorch's bf16 is the faster) or
-/// the file has no native form.
+/// native unless bf16 is asked for or the file has no native form.
 enum class NetworkEngine { Auto, Native, Libtorch };
 NetworkEngine parse_network_engine(const std::string& name);  ///< "auto" | "native" | "libtorch"; InputError otherwise
 std::string to_string(NetworkEngine engine);
 
 struct InferenceConfig {
   int batch_size = 256;             ///< libtorch: patches per forward call
-  bool bf16 = cpu_has_fast_bf16();  ///< network in bfloat16 (default where the CPU has it); output stays float32
+  /// Network in bfloat16 through libtorch; output stays float32. Off by default on every CPU: the native fp32
+  /// engine is as fast as libtorch's bf16 on AMX (docs/results/speed.md), loads no libtorch and is exact.
+  bool bf16 = false;
   NetworkEngine engine = NetworkEngine::Auto;
   /// bf16 only: the model file's input normalisation (log1p(x * scale)) computed here in one pass, with the
   /// same bf16 roundings as the file's own ops, instead of by libtorch's cast + multiply + log1p passes.
