@@ -34,7 +34,7 @@ NetworkEngine parse_network_engine(const std::string& name);  ///< "auto" | "nat
 std::string to_string(NetworkEngine engine);
 
 struct InferenceConfig {
-  int batch_size = 256;             ///< libtorch: patches per forward call
+  int batch_size = 256;  ///< libtorch: patches per forward call
   /// Network in bfloat16 through libtorch; output stays float32. Off by default on every CPU: the native fp32
   /// engine is as fast as libtorch's bf16 on AMX (docs/results/speed.md), loads no libtorch and is exact.
   bool bf16 = false;
