@@ -64,6 +64,7 @@ spherenet_add_module(NAME core TARGET spherenet
     src/features/fpfh.cpp src/features/pair_feature.cpp src/features/lrf.cpp src/features/model_info.cpp src/features/patch_extractor.cpp
     src/features/scnn_model.cpp src/features/model_archive.cpp src/features/describer.cpp
     src/features/native_network.cpp src/features/native_kernels.cpp src/features/native_kernels_avx2.cpp
+    src/features/native_kernels_avx512.cpp
     src/features/patch_kernels.cpp src/features/patch_kernels_avx2.cpp
     src/features/spherical_voxelizer.cpp src/features/spheroid_generator.cpp
     src/registration/compat_graph.cpp src/registration/estimator.cpp src/registration/hypothesis_verifier.cpp
@@ -83,15 +84,18 @@ add_library(spherenet::spherenet ALIAS spherenet)
 # (src/features/fpfh.cpp supplies the one non-template function it needed).
 set_source_files_properties(src/features/fpfh.cpp src/registration/pose_verifier.cpp src/registration/icp.cpp
   PROPERTIES COMPILE_DEFINITIONS PCL_NO_PRECOMPILE)
-# The native network's AVX2 + FMA kernels: only this file is compiled for them, and only CPUs that have
-# them call it (native::has_avx2_fma); everything else stays baseline x86-64 (see -march above).
+# The native network's AVX2 + FMA and AVX-512 kernels: only these files are compiled for them, and only
+# CPUs that have them call them (native::has_avx2_fma, has_avx512f); everything else stays baseline x86-64
+# (see -march above).
 if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
   set_source_files_properties(src/features/native_kernels_avx2.cpp PROPERTIES COMPILE_OPTIONS "-mavx2;-mfma")
+  set_source_files_properties(src/features/native_kernels_avx512.cpp PROPERTIES COMPILE_OPTIONS
+    "-mavx512f;-mavx2;-mfma")
   # The patch front end's AVX2 loops give the portable loops' bits: no FMA, and no contraction either.
   set_source_files_properties(src/features/patch_kernels_avx2.cpp PROPERTIES COMPILE_OPTIONS "-mavx2;-ffp-contract=off")
 else()
-  set_source_files_properties(src/features/native_kernels_avx2.cpp src/features/patch_kernels_avx2.cpp
-    PROPERTIES HEADER_FILE_ONLY ON)
+  set_source_files_properties(src/features/native_kernels_avx2.cpp src/features/native_kernels_avx512.cpp
+    src/features/patch_kernels_avx2.cpp PROPERTIES HEADER_FILE_ONLY ON)
 endif()
 # The SCNN descriptor's libtorch half, a plugin beside libspherenet that ScnnModel opens with dlopen on
 # first use (src/features/scnn_plugin.hpp): loading libtorch costs ~0.8 s, which no FPFH run or --help

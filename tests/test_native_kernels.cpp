@@ -133,6 +133,46 @@ TEST(NativeKernels, WinogradConvolutionEqualsThePortableOne) {
       }
 }
 
+// The same layer through conv_avx2 and conv_winograd_avx2 (where it fits), on the AVX2 or the AVX-512 row
+// kernels; an empty Winograd output where it does not fit.
+std::vector<float> direct_output(LayerData d, bool avx512) {
+  d.s.avx512 = avx512;
+  std::vector<float> got(d.ref.size(), -7.f);
+  conv_avx2(d.s, d.in.data(), d.w.data(), d.b.data(), got.data());
+  return got;
+}
+
+std::vector<float> winograd_output(LayerData d, bool avx512) {
+  d.s.avx512 = avx512;
+  if (!winograd_fits(d.s)) return {};
+  std::vector<float> u(winograd_weight_size(d.s)), scratch(winograd_scratch_size(d.s), 3.f);
+  winograd_weights(d.s, d.w.data(), u.data());
+  std::vector<float> got(d.ref.size(), -7.f);
+  conv_winograd_avx2(d.s, d.core.data(), u.data(), d.b.data(), got.data(), scratch.data());
+  return got;
+}
+
+// Every output is the same chain of FMAs at either width, so the bits must agree, not only the values:
+// 16, 32 and 48 output channels (the AVX-512 blocks of 1 and 2 vectors), 24 and 40 (none fits: AVX2's),
+// rows of 40, 37 and 16 cells (blocks of 10 and 12, partial blocks, rows shorter than a block).
+TEST(NativeKernels, Avx512RowKernelsGiveTheAvx2Bits) {
+  if (!has_avx512f()) GTEST_SKIP() << "this CPU has no AVX-512F: only the AVX2 row kernels run here";
+  std::mt19937 rng(11);
+  const Case cases[] = {{8, 16, 3, 3, 3, 2, 2, 1, 1},  {16, 32, 3, 3, 3, 1, 1, 1, 1}, {32, 32, 1, 3, 3, 1, 1, 2, 2},
+                        {32, 32, 1, 3, 3, 1, 1, 4, 4}, {32, 32, 1, 2, 2, 1, 1, 8, 8}, {8, 48, 2, 2, 3, 1, 2, 1, 2},
+                        {8, 24, 1, 3, 3, 1, 2, 2, 3},  {16, 40, 2, 1, 3, 1, 1, 1, 1}, {1, 16, 3, 3, 3, 2, 2, 1, 1}};
+  for (const Case& c : cases)
+    for (const int phi : {40, 37, 16})
+      for (const bool relu : {false, true}) {
+        const LayerData d = layer_data(c, phi, relu, rng, false, relu ? 10 : 5);
+        const std::vector<float> direct = direct_output(d, false), winograd = winograd_output(d, false);
+        expect_near_reference(d, direct, 1e-5f * std::sqrt(static_cast<float>(c.kr * c.kt * c.kp * c.cin)), "direct");
+        ASSERT_EQ(direct_output(d, true), direct) << "direct, cin " << c.cin << " cout " << c.cout << " phi " << phi;
+        ASSERT_EQ(winograd_output(d, true), winograd)
+            << "winograd, cin " << c.cin << " cout " << c.cout << " phi " << phi;
+      }
+}
+
 TEST(NativeKernels, WinogradTakesOnlyThreeTapLayersWithFourOutputsPerClass) {
   std::mt19937 rng(9);
   EXPECT_TRUE(winograd_fits(layer_data({8, 16, 3, 3, 3, 2, 2, 1, 1}, 40, true, rng).s));

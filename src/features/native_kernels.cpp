@@ -95,6 +95,15 @@ bool has_avx2_fma() {
 #endif
 }
 
+bool has_avx512f() {
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+  static const bool has = has_avx2_fma() && __builtin_cpu_supports("avx512f");
+  return has;
+#else
+  return false;
+#endif
+}
+
 #if !defined(__x86_64__)
 // Never called (has_avx2_fma() is false): the portable loops stand in so that other CPUs link.
 void conv_avx2(const ConvShape& s, const float* in, const float* weights, const float* bias, float* out) {
@@ -104,6 +113,7 @@ void conv_winograd_avx2(const ConvShape&, const float*, const float*, const floa
 void log1p_scaled_avx2(const float* in, float* out, std::size_t n, float scale) {
   log1p_scaled_portable(in, out, n, scale);
 }
+RowKernel row_kernel_avx512(int, int) { return nullptr; }
 #endif
 
 }  // namespace spherenet::native

@@ -1,9 +1,10 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #pragma once
-// The arithmetic of the native network (native_network.hpp), in two builds of the same loops: portable
-// C++ (native_kernels.cpp) and AVX2 + FMA (native_kernels_avx2.cpp, compiled with those instructions
-// and called only on a CPU that has them). Plain arrays only: no Eigen or std templates may be
-// instantiated in the AVX2 translation unit, or the linker could hand its copy to the portable code.
+// The arithmetic of the native network (native_network.hpp), in builds of the same loops: portable C++
+// (native_kernels.cpp), AVX2 + FMA (native_kernels_avx2.cpp) and the AVX-512 row kernels the AVX2 entry
+// points call where the CPU has AVX-512F (native_kernels_avx512.cpp); each SIMD file is compiled with its
+// instructions and called only on a CPU that has them. Plain arrays only: no Eigen or std templates may be
+// instantiated in a SIMD translation unit, or the linker could hand its copy to the portable code.
 #include <cstddef>
 
 namespace spherenet::native {
@@ -24,7 +25,23 @@ struct ConvShape {
   // conv_winograd_avx2, which takes the input unpadded).
   int phi_lo = 0, phi_in = 0;
   bool relu = false;
+  // The AVX2 entry points run their products on the AVX-512 row kernels where one fits (cout % 16 == 0,
+  // cin > 1): the same sums, 16 channels per instruction. Set only where has_avx512f().
+  bool avx512 = false;
 };
+
+/// The theta taps [begin, end) of one output row that read input rows rather than theta padding.
+struct TapRows {
+  int begin = 0, end = 0;
+};
+
+/// One output row (fixed r and theta) over all phi cells: x_row its first input cell, y_row its first
+/// output cell (native_row_kernel.hpp).
+using RowKernel = void (*)(const ConvShape&, const float* x_row, const float* weights, const float* bias, float* y_row,
+                           TapRows taps);
+/// The AVX-512 row kernel for rows of `phi_out` cells and `cout` channels; nullptr where none fits
+/// (cout % 16 != 0). Needs has_avx512f().
+RowKernel row_kernel_avx512(int cout, int phi_out);
 
 /// `weights` packed [kr][kt][kp][cin][cout], `bias` [cout].
 void conv_portable(const ConvShape& s, const float* in, const float* weights, const float* bias, float* out);
@@ -52,5 +69,7 @@ void log1p_scaled_avx2(const float* in, float* out, std::size_t n, float scale);
 
 /// Whether this CPU runs the AVX2 + FMA kernels.
 bool has_avx2_fma();
+/// Whether it also runs the AVX-512 row kernels (AVX-512F, with AVX2 + FMA).
+bool has_avx512f();
 
 }  // namespace spherenet::native

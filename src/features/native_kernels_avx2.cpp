@@ -1,12 +1,12 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // The AVX2 + FMA kernels (compiled with -mavx2 -mfma, see native_kernels.hpp for what this file must not
-// include). A convolution block keeps NP output cells x COV vectors of 8 output channels in registers
-// (NP * COV = 12 of the 16 ymm registers; the rest hold the weights of one input channel) and streams
-// every tap and input channel through them: each input value is broadcast once per block and each
-// weight vector loaded once per block, so the loop is bound by the FMA units, not by loads. A Winograd
-// layer (conv_winograd_avx2) runs its products through the same blocks; taps that read theta padding are
-// left out everywhere (their inputs are zeros).
+// include). Convolutions run the shared row kernel (native_row_kernel.hpp) on 8-lane vectors, NP output
+// cells x COV vectors with NP * COV = 12 of the 16 ymm registers (the rest hold the weights of one input
+// channel), or AVX-512's where the shape asks for it. A Winograd layer (conv_winograd_avx2) runs its
+// products through the same blocks; taps that read theta padding are left out everywhere (their inputs
+// are zeros).
 #include "features/native_kernels.hpp"
+#include "features/native_row_kernel.hpp"
 
 #include <immintrin.h>
 
@@ -15,11 +15,6 @@ namespace {
 
 using Index = std::size_t;
 constexpr Index kLanes = 8;  // floats per ymm register
-
-// The theta taps [begin, end) of one output row that read input rows rather than theta padding.
-struct TapRows {
-  int begin = 0, end = 0;
-};
 
 TapRows theta_taps(const ConvShape& s, int to) {
   const int first = to * s.st;  // the padded input row of tap 0
@@ -31,73 +26,16 @@ TapRows theta_taps(const ConvShape& s, int to) {
   return t;
 }
 
-template <int NP, int COV>
-void conv_block(const ConvShape& s, const float* x0, const float* weights, int co0, const float* bias, float* y,
-                TapRows taps) {
-  __m256 acc[NP][COV];
-#pragma GCC unroll 4
-  for (int v = 0; v < COV; ++v) {
-    const __m256 b = _mm256_loadu_ps(bias + co0 + kLanes * static_cast<Index>(v));
-#pragma GCC unroll 12
-    for (int k = 0; k < NP; ++k) acc[k][v] = b;
-  }
-  const Index cin = static_cast<Index>(s.cin), cout = static_cast<Index>(s.cout);
-  const Index row = static_cast<Index>(s.phi_size) * cin, plane = static_cast<Index>(s.theta_size) * row;
-  for (int j = 0; j < s.kr; ++j)
-    for (int a = taps.begin; a < taps.end; ++a) {
-      const float* w = weights + co0 + static_cast<Index>((j * s.kt + a) * s.kp) * cin * cout;
-      for (int b = 0; b < s.kp; ++b) {
-        const float* x = x0 + static_cast<Index>(j) * plane + static_cast<Index>(a * s.dt) * row +
-                         static_cast<Index>(b * s.dp) * cin;
-        for (Index ci = 0; ci < cin; ++ci, w += cout) {
-          __m256 wv[COV];
-#pragma GCC unroll 4
-          for (int v = 0; v < COV; ++v) wv[v] = _mm256_loadu_ps(w + kLanes * static_cast<Index>(v));
-#pragma GCC unroll 12
-          for (int k = 0; k < NP; ++k) {
-            const __m256 xk = _mm256_broadcast_ss(x + static_cast<Index>(k) * cin + ci);
-#pragma GCC unroll 4
-            for (int v = 0; v < COV; ++v) acc[k][v] = _mm256_fmadd_ps(xk, wv[v], acc[k][v]);
-          }
-        }
-      }
-    }
-  const __m256 zero = _mm256_setzero_ps();
-#pragma GCC unroll 12
-  for (int k = 0; k < NP; ++k)
-#pragma GCC unroll 4
-    for (int v = 0; v < COV; ++v)
-      _mm256_storeu_ps(y + static_cast<Index>(k) * cout + static_cast<Index>(co0 + 8 * v),
-                       s.relu ? _mm256_max_ps(acc[k][v], zero) : acc[k][v]);
-}
-
-// The last `count` (< NP) cells of a row as one block of that many: one cell at a time, each weight
-// vector would feed a single chain of dependent FMAs, several times slower. A cell's sum is the same
-// chain of FMAs in any block, so the outputs do not change.
-template <int NP, int COV>
-void conv_rest(int count, const ConvShape& s, const float* x, const float* weights, int co0, const float* bias,
-               float* y, TapRows taps) {
-  if constexpr (NP > 1) {
-    if (count == NP - 1) return conv_block<NP - 1, COV>(s, x, weights, co0, bias, y, taps);
-    conv_rest<NP - 1, COV>(count, s, x, weights, co0, bias, y, taps);
-  }
-}
-
-// One output row (fixed r and theta) over all phi cells: blocks of NP cells, then one block of the rest.
-template <int NP, int COV>
-void conv_row(const ConvShape& s, const float* x_row, const float* weights, const float* bias, float* y_row,
-              TapRows taps) {
-  const Index cin = static_cast<Index>(s.cin), cout = static_cast<Index>(s.cout);
-  for (int co0 = 0; co0 < s.cout; co0 += 8 * COV) {
-    int po = 0;
-    for (; po + NP <= s.phi_out; po += NP)
-      conv_block<NP, COV>(s, x_row + static_cast<Index>(po) * cin, weights, co0, bias,
-                          y_row + static_cast<Index>(po) * cout, taps);
-    if (po < s.phi_out)
-      conv_rest<NP, COV>(s.phi_out - po, s, x_row + static_cast<Index>(po) * cin, weights, co0, bias,
-                         y_row + static_cast<Index>(po) * cout, taps);
-  }
-}
+// The 8-lane vector of the shared row kernel (native_row_kernel.hpp).
+struct Avx2 {
+  using reg = __m256;
+  static constexpr Index lanes = kLanes;
+  static reg load(const float* p) { return _mm256_loadu_ps(p); }
+  static void store(float* p, reg v) { _mm256_storeu_ps(p, v); }
+  static reg broadcast(const float* p) { return _mm256_broadcast_ss(p); }
+  static reg fmadd(reg a, reg b, reg c) { return _mm256_fmadd_ps(a, b, c); }
+  static reg relu(reg v) { return _mm256_max_ps(v, _mm256_setzero_ps()); }
+};
 
 // An 8 x 8 transpose: r[c] holding one output channel of 8 cells becomes r[k] holding the 8 channels of cell k.
 inline void transpose8(__m256 r[8]) {
@@ -177,21 +115,24 @@ void conv_row_single_input(const ConvShape& s, const float* x_row, const float* 
     for (; po + 8 <= s.phi_out; po += 8)
       conv_block_single_input(s, x_row + po, weights, co0, bias, y_row + static_cast<Index>(po) * cout, taps);
     if (po < s.phi_out)
-      conv_rest<8, 1>(s.phi_out - po, s, x_row + po, weights, co0, bias, y_row + static_cast<Index>(po) * cout, taps);
+      conv_rest<Avx2, 8, 1>(s.phi_out - po, s, x_row + po, weights, co0, bias, y_row + static_cast<Index>(po) * cout,
+                            taps);
   }
 }
 
-using RowKernel = void (*)(const ConvShape&, const float*, const float*, const float*, float*, TapRows);
-
-// One input channel (at most 64 tap rows, live_rows' mask): its own kernel. Else the widest channel block
-// that divides cout (cout % 8 == 0), with as many cells as registers allow.
-RowKernel row_kernel(int cin, int cout, int kr, int kt) {
-  if (cin == 1 && kr * kt <= 64) return conv_row_single_input;
-  const int vectors = cout / 8;
-  if (vectors % 4 == 0) return conv_row<3, 4>;
-  if (vectors % 3 == 0) return conv_row<4, 3>;
-  if (vectors % 2 == 0) return conv_row<6, 2>;
-  return conv_row<12, 1>;
+// One input channel (at most 64 tap rows, live_rows' mask): its own kernel. Else AVX-512's where s asks for
+// it and one fits, else the widest channel block that divides cout (cout % 8 == 0), with as many cells as
+// registers allow. `prefer` (may be null) goes before the AVX2 table.
+RowKernel row_kernel(const ConvShape& s, RowKernel prefer = nullptr) {
+  if (s.cin == 1 && s.kr * s.kt <= 64) return conv_row_single_input;
+  if (s.avx512)
+    if (const RowKernel wide = row_kernel_avx512(s.cout, s.phi_out)) return wide;
+  if (prefer != nullptr) return prefer;
+  const int vectors = s.cout / 8;
+  if (vectors % 4 == 0) return conv_row<Avx2, 3, 4>;
+  if (vectors % 3 == 0) return conv_row<Avx2, 4, 3>;
+  if (vectors % 2 == 0) return conv_row<Avx2, 6, 2>;
+  return conv_row<Avx2, 12, 1>;
 }
 
 // Calls f(tile, phi) for every Winograd tile of a row in order: phi is the padded input (and output) cell of
@@ -291,7 +232,7 @@ __m256 log1p_ps(__m256 y) {
 }  // namespace
 
 void conv_avx2(const ConvShape& s, const float* in, const float* weights, const float* bias, float* out) {
-  const RowKernel kernel = row_kernel(s.cin, s.cout, s.kr, s.kt);
+  const RowKernel kernel = row_kernel(s);
   const Index cin = static_cast<Index>(s.cin), cout = static_cast<Index>(s.cout);
   for (int ro = 0; ro < s.r_out; ++ro)
     for (int to = 0; to < s.theta_out; ++to) {
@@ -317,8 +258,8 @@ void conv_winograd_avx2(const ConvShape& s, const float* in, const float* u, con
   winograd_inputs(s, in, rows, tiles, v);
   ConvShape g = s;
   g.kp = 1, g.dp = 1, g.phi_size = static_cast<int>(6 * tiles), g.phi_out = static_cast<int>(tiles), g.relu = false;
-  // Rows of 5 or 10 tiles (40 phi cells at dilation 1 or 2) fill blocks of 5 cells exactly.
-  const RowKernel kernel = tiles % 5 == 0 && s.cout % 16 == 0 ? conv_row<5, 2> : row_kernel(s.cin, s.cout, s.kr, s.kt);
+  // Rows of 5 or 10 tiles (40 phi cells at dilation 1 or 2) fill AVX2 blocks of 5 cells exactly.
+  const RowKernel kernel = row_kernel(g, tiles % 5 == 0 && s.cout % 16 == 0 ? conv_row<Avx2, 5, 2> : nullptr);
   const Index u_size = static_cast<Index>(s.kr) * static_cast<Index>(s.kt) * cin * cout;
   const Index step = static_cast<Index>(s.dp) * cout;
   for (int ro = 0; ro < s.r_out; ++ro)

@@ -149,6 +149,7 @@ void NativeNetwork::read_layers(const std::string& record, const std::string& pa
                              s.cout, static_cast<int>(taps), s.cin);
     l.bias = in.reals(static_cast<std::size_t>(s.cout));
     l.vectorised = s.cout % 8 == 0 && native::has_avx2_fma();
+    s.avx512 = l.vectorised && native::has_avx512f();
     if (l.vectorised && native::winograd_fits(s)) {
       l.winograd.resize(native::winograd_weight_size(s));
       native::winograd_weights(s, l.weights.data(), l.winograd.data());
@@ -162,7 +163,10 @@ void NativeNetwork::read_layers(const std::string& record, const std::string& pa
   if (!in.done()) in.fail("has bytes after its last layer");
 }
 
-const char* NativeNetwork::kernels() const { return native::has_avx2_fma() ? "avx2-fma" : "portable"; }
+const char* NativeNetwork::kernels() const {
+  if (native::has_avx512f()) return "avx512-fma";
+  return native::has_avx2_fma() ? "avx2-fma" : "portable";
+}
 
 namespace {
 

@@ -4,7 +4,8 @@
 // BatchNorm folded in, read from the model file's "spherenet_native.bin" record (the format is in
 // training/native_form.py, which writes it). Per patch: the input normalisation, each layer's spherical
 // padding (phi wraps around, theta gets zeros) and convolution in channels-last layout, global max, L2. On
-// AVX2 a layer that native::winograd_fits runs as conv_winograd_avx2, its weights transformed at load.
+// AVX2 a layer that native::winograd_fits runs as conv_winograd_avx2, its weights transformed at load; on
+// AVX-512F the products of the layers with 16k output channels run 16 lanes wide.
 #include <spherenet/types.hpp>
 
 #include "features/native_kernels.hpp"
@@ -27,7 +28,7 @@ class NativeNetwork {
 
   /// As ScnnModel::describe: `num_patches` grids back to back, rows L2-normalised; `threads` >= 1.
   DescriptorMatrix describe(const float* grids, int num_patches, int threads) const;
-  /// "avx2-fma" or "portable": the kernels this CPU runs.
+  /// "avx512-fma", "avx2-fma" or "portable": the kernels this CPU runs.
   const char* kernels() const;
 
  private:
