@@ -75,7 +75,7 @@ spherenet_add_module(NAME core TARGET spherenet
     src/registration/registrar.cpp src/registration/result_json.cpp src/registration/scale.cpp
     src/registration/setup.cpp src/registration/pose_error.cpp
     src/util/json.cpp src/util/npy.cpp src/util/paths.cpp src/util/png.cpp src/util/text.cpp
-    src/util/job_part.cpp src/util/threads.cpp
+    src/util/job_part.cpp src/util/threads.cpp src/util/cpu_features.cpp
   PRIVATE_LINKS spherenet_pcl_deps OpenMP::OpenMP_CXX ${CMAKE_DL_LIBS}
   ALLOWED io points features registration util)
 add_library(spherenet::spherenet ALIAS spherenet)

@@ -404,6 +404,17 @@ if grep -q '^radius = "0.300000012"$' "$tmp/run.toml" && grep -q '^keypoints = 5
 assert a["T_target_source"] == b["T_target_source"] and b["scale_reason"] == "--radius"' "$tmp/run1.json" "$tmp/run2.json"
 then pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: register --write-config / --config round trip"; fi
 check "bad preset" 2 "$reg" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" --preset street
+# Every kernel path gives the same result: SPHERENET_MAX_CPU_ISA caps the CPU's (on a CPU without AVX-512
+# or AVX2 the wider runs fall back to what it has, and still agree).
+for isa in portable avx512 avx2; do
+  SPHERENET_MAX_CPU_ISA=$isa check "register on $isa kernels" 0 "$reg" "$ex/cloud_bin_6.ply" "$ex/cloud_bin_5.ply" \
+    --keypoints 1000 --output "$tmp/isa_$isa.json"
+done
+contains "kernels capped at avx2" "native \(avx2-fma\|portable\)"
+if /usr/bin/python3 -c 'import json, sys; a, b, c = (json.load(open(f)) for f in sys.argv[1:])
+for r in (a, b, c): r.pop("times_s")
+assert a == b == c' "$tmp/isa_portable.json" "$tmp/isa_avx2.json" "$tmp/isa_avx512.json"
+then pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: register differs between kernel paths"; fi
 
 echo "cli: $pass passed, $fail failed"
 [ "$fail" -eq 0 ]

@@ -4,6 +4,7 @@
 // dilations and kernels of the bundled nets, on rows that end in a partial block and rows that do not;
 // the vectorised log1p against libm.
 #include "features/native_kernels.hpp"
+#include "util/cpu_features.hpp"
 
 #include <gtest/gtest.h>
 
@@ -197,6 +198,16 @@ TEST(NativeKernels, VectorisedLog1pMatchesLibm) {
     }
     EXPECT_EQ(b[0], 0.f);  // empty cells stay exactly zero
   }
+}
+
+TEST(NativeKernels, TheInstructionSetCapNamesOne) {
+  EXPECT_EQ(parse_isa_cap("portable"), CpuIsa::Portable);
+  EXPECT_EQ(parse_isa_cap("avx2"), CpuIsa::Avx2);
+  EXPECT_EQ(parse_isa_cap("avx512"), CpuIsa::Avx512);
+  EXPECT_EQ(parse_isa_cap(nullptr), CpuIsa::Avx512);  // unset: no cap
+  EXPECT_EQ(parse_isa_cap("AVX2"), CpuIsa::Avx512);   // unknown (names are lower case): no cap, and a warning
+  EXPECT_EQ(has_avx512f(), kernel_isa() == CpuIsa::Avx512);
+  EXPECT_EQ(has_avx2_fma(), kernel_isa() != CpuIsa::Portable);
 }
 
 }  // namespace

@@ -7,8 +7,8 @@
 #  3. the network: the native engine and libtorch fp32 on the same 5000 real patches (spherenet_microbench):
 #     time, patches/s, GFLOP/s, smallest cosine to libtorch fp32;
 #  4. whole spherenet_register processes, interleaved per pair (default, --descriptor fpfh, fixed
-#     --keypoints 5000, fixed 5000 on libtorch: the default before the native engine), RUNS rounds, medians
-#     per pair and the ratio to FPFH;
+#     --keypoints 5000, fixed 5000 on libtorch: the default before the native engine, and the default with
+#     its kernels capped at AVX2), RUNS rounds, medians per pair and the ratio to FPFH;
 #  5. one default and one fixed-5000 process's own stage times per pair.
 # usage: tools/speed_benchmark.sh [OUT_DIR=out/speed_benchmark]   (RUNS=7, PAIRS='s:t s:t' fragment ids)
 set -eu
@@ -58,13 +58,23 @@ echo
 "$build/spherenet_microbench" --cloud "$tgt" --target none --keypoints 5000 --repeat 3 | grep -E "^\|" \
   | grep -vE "spheroid generator|patch extraction|LRF"
 echo
+if grep -qw avx512f /proc/cpuinfo; then
+  echo "The same with the kernels capped at AVX2 (SPHERENET_MAX_CPU_ISA=avx2), native rows only:"
+  echo
+  SPHERENET_MAX_CPU_ISA=avx2 "$build/spherenet_microbench" --cloud "$tgt" --target none --keypoints 5000 --repeat 3 |
+    grep -E "^\|" | sed -n '1,2p;/native/,$p'
+  echo
+fi
 
 echo "## Whole process, $runs interleaved rounds per pair (medians, s)"
 echo
-variants=("" "--descriptor fpfh" "--keypoints 5000" "--keypoints 5000 --engine libtorch")
-names=("default" "fpfh" "fixed 5000" "fixed 5000, libtorch fp32")
-echo "| pair | default | fpfh | fixed 5000 | fixed 5000, libtorch fp32 | default / fpfh | its range over the rounds | fixed 5000 / fpfh | libtorch / native (fixed 5000) |"
-echo "|---|---|---|---|---|---|---|---|---|"
+variants=("" "--descriptor fpfh" "--keypoints 5000" "--keypoints 5000 --engine libtorch" "")
+names=("default" "fpfh" "fixed 5000" "fixed 5000, libtorch fp32" "default, AVX2 kernels")
+# The last variant caps the kernels at AVX2 (SPHERENET_MAX_CPU_ISA): on a CPU with AVX-512 it times the
+# path of most CPUs in the same run; elsewhere it is the default again.
+envs=("" "" "" "" "SPHERENET_MAX_CPU_ISA=avx2")
+echo "| pair | default | fpfh | fixed 5000 | fixed 5000, libtorch fp32 | default, AVX2 kernels | default / fpfh | its range over the rounds | fixed 5000 / fpfh | libtorch / native (fixed 5000) | default, AVX2 kernels / fpfh |"
+echo "|---|---|---|---|---|---|---|---|---|---|---|"
 for pair in $pairs; do
   s=${pair%:*} t=${pair#*:}
   args=("$frag/cloud_bin_$s.ply" "$frag/cloud_bin_$t.ply")
@@ -72,7 +82,7 @@ for pair in $pairs; do
   for ((r = 0; r < runs; ++r)); do
     for ((v = 0; v < ${#variants[@]}; ++v)); do
       # shellcheck disable=SC2086  # a variant is a list of flags
-      if ! /usr/bin/time -f "%e" -a -o "$out/times_${s}_${t}_$v.txt" "$reg" "${args[@]}" ${variants[$v]} \
+      if ! env ${envs[$v]} /usr/bin/time -f "%e" -a -o "$out/times_${s}_${t}_$v.txt" "$reg" "${args[@]}" ${variants[$v]} \
         >"$out/register_${s}_${t}_$v.txt" 2>&1; then
         echo "speed_benchmark: spherenet_register failed:" >&2
         tail -3 "$out/register_${s}_${t}_$v.txt" >&2
@@ -89,8 +99,8 @@ for pair in $pairs; do
   # noise moves the ratio.
   range=$(paste "$out/times_${s}_${t}_0.txt" "$out/times_${s}_${t}_1.txt" |
     awk '{r = $1 / $2; lo = NR == 1 || r < lo ? r : lo; hi = NR == 1 || r > hi ? r : hi} END {printf "%.2f-%.2f", lo, hi}')
-  echo "| $s -> $t | ${med[0]} | ${med[1]} | ${med[2]} | ${med[3]} | $(ratio "${med[0]}" "${med[1]}") | $range |" \
-    "$(ratio "${med[2]}" "${med[1]}") | $(ratio "${med[3]}" "${med[2]}") |"
+  echo "| $s -> $t | ${med[0]} | ${med[1]} | ${med[2]} | ${med[3]} | ${med[4]} | $(ratio "${med[0]}" "${med[1]}") |" \
+    "$range | $(ratio "${med[2]}" "${med[1]}") | $(ratio "${med[3]}" "${med[2]}") | $(ratio "${med[4]}" "${med[1]}") |"
 done
 echo
 echo "## Stage times of the last run of each pair (s; spherenet_register's own 'times' line)"

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // The portable kernels: the reference the AVX2 ones are tested against, and the path of CPUs without AVX2.
 #include "features/native_kernels.hpp"
+#include "util/cpu_features.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -86,23 +87,9 @@ void log1p_scaled_portable(const float* in, float* out, std::size_t n, float sca
   for (std::size_t i = 0; i < n; ++i) out[i] = std::log1p(in[i] * scale);
 }
 
-bool has_avx2_fma() {
-#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
-  static const bool has = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
-  return has;
-#else
-  return false;
-#endif
-}
+bool has_avx2_fma() { return kernel_isa() >= CpuIsa::Avx2; }
 
-bool has_avx512f() {
-#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
-  static const bool has = has_avx2_fma() && __builtin_cpu_supports("avx512f");
-  return has;
-#else
-  return false;
-#endif
-}
+bool has_avx512f() { return kernel_isa() >= CpuIsa::Avx512; }
 
 #if !defined(__x86_64__)
 // Never called (has_avx2_fma() is false): the portable loops stand in so that other CPUs link.

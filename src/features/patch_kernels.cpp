@@ -5,20 +5,16 @@
 
 #include <spherenet/points/cell_key.hpp>
 
+#include "util/cpu_features.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
 
 namespace spherenet::patch_kernels {
 
-bool has_avx2() {
-#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
-  static const bool has = __builtin_cpu_supports("avx2");
-  return has;
-#else
-  return false;
-#endif
-}
+// AVX2 (with FMA, as kernel_isa() counts it; these loops use no FMA).
+bool has_avx2() { return kernel_isa() >= CpuIsa::Avx2; }
 
 namespace {
 
