@@ -37,11 +37,14 @@ class TopK {
   TopK(Eigen::Index rows, int slots)
       : slots_(slots),
         score_(static_cast<std::size_t>(rows) * slots, kInf),
-        index_(static_cast<std::size_t>(rows) * slots, -1) {}
+        index_(static_cast<std::size_t>(rows) * slots, -1),
+        last_(static_cast<std::size_t>(rows), kInf) {}
 
   int slots() const { return slots_; }
   const float* score(Eigen::Index row) const { return score_.data() + row * slots_; }
   const int* index(Eigen::Index row) const { return index_.data() + row * slots_; }
+  /// Each row's last kept score, contiguous: an offer with a larger score changes nothing.
+  const float* last_scores() const { return last_.data(); }
 
   void offer(Eigen::Index row, float s, int idx) {
     float* sc = score_.data() + row * slots_;
@@ -56,6 +59,7 @@ class TopK {
     }
     sc[pos] = s;
     ix[pos] = idx;
+    last_[static_cast<std::size_t>(row)] = sc[last];
   }
 
   void merge(const TopK& other) {
@@ -72,6 +76,7 @@ class TopK {
   int slots_;
   std::vector<float> score_;
   std::vector<int> index_;
+  std::vector<float> last_;
 };
 
 // Nominees of both directions from one pass over A B^T: for row i of A the targets j with the smallest
@@ -80,6 +85,26 @@ class TopK {
 struct Nominees {
   TopK a_to_b, b_to_a;
 };
+
+// One row i of A against the b-rows [j0, j0 + nj) of a tile (col: their dot products with a_i). A first,
+// vectorisable pass marks the pairs whose score reaches either row's last kept one (most pairs do not);
+// only those are offered, in the order all of them were, so both lists end as they would. A list's last
+// score only falls while the pass runs on, so the mark never misses a pair that an offer would take.
+void offer_column(const float* col, Eigen::Index i, float a_norm2, const float* b_norm2, Eigen::Index j0,
+                  Eigen::Index nj, TopK& a_to_b, TopK& b_to_a, std::vector<unsigned char>& near) {
+  const float a_last = a_to_b.last_scores()[i];
+  const float* b_last = b_to_a.last_scores() + j0;
+  for (Eigen::Index j = 0; j < nj; ++j) {
+    const float two_dot = 2.f * col[j];
+    near[static_cast<std::size_t>(j)] = (b_norm2[j] - two_dot <= a_last) | (a_norm2 - two_dot <= b_last[j]);
+  }
+  for (Eigen::Index j = 0; j < nj; ++j) {
+    if (!near[static_cast<std::size_t>(j)]) continue;
+    const float two_dot = 2.f * col[j];
+    a_to_b.offer(i, b_norm2[j] - two_dot, static_cast<int>(j0 + j));
+    b_to_a.offer(j0 + j, a_norm2 - two_dot, static_cast<int>(i));
+  }
+}
 
 Nominees nominate(const DescriptorMatrix& a, const DescriptorMatrix& b, int slots, int threads) {
   const Eigen::VectorXf a_norm2 = a.rowwise().squaredNorm();
@@ -90,6 +115,7 @@ Nominees nominate(const DescriptorMatrix& a, const DescriptorMatrix& b, int slot
   {
     TopK b_local(b.rows(), slots);
     Eigen::MatrixXf dots;
+    std::vector<unsigned char> near(static_cast<std::size_t>(kColBlock));
 #pragma omp for schedule(dynamic, 1)
     for (Eigen::Index blk = 0; blk < row_blocks; ++blk) {
       const Eigen::Index i0 = blk * kRowBlock;
@@ -97,15 +123,9 @@ Nominees nominate(const DescriptorMatrix& a, const DescriptorMatrix& b, int slot
       for (Eigen::Index j0 = 0; j0 < b.rows(); j0 += kColBlock) {
         const Eigen::Index nj = std::min<Eigen::Index>(kColBlock, b.rows() - j0);
         dots.noalias() = b.middleRows(j0, nj) * a.middleRows(i0, ni).transpose();  // nj x ni, column per a-row
-        for (Eigen::Index i = 0; i < ni; ++i) {
-          const float* col = dots.col(i).data();
-          const float an = a_norm2(i0 + i);
-          for (Eigen::Index j = 0; j < nj; ++j) {
-            const float two_dot = 2.f * col[j];
-            out.a_to_b.offer(i0 + i, b_norm2(j0 + j) - two_dot, static_cast<int>(j0 + j));
-            b_local.offer(j0 + j, an - two_dot, static_cast<int>(i0 + i));
-          }
-        }
+        for (Eigen::Index i = 0; i < ni; ++i)
+          offer_column(dots.col(i).data(), i0 + i, a_norm2(i0 + i), b_norm2.data() + j0, j0, nj, out.a_to_b, b_local,
+                       near);
       }
     }
 #pragma omp critical(spherenet_matcher_merge)
