@@ -181,6 +181,13 @@ TEST(NativeKernels, WinogradTakesOnlyThreeTapLayersWithFourOutputsPerClass) {
   EXPECT_FALSE(winograd_fits(layer_data({32, 32, 1, 2, 2, 1, 1, 8, 8}, 40, true, rng).s));    // 2 taps
   EXPECT_FALSE(winograd_fits(layer_data({32, 32, 1, 3, 3, 1, 1, 4, 4}, 15, true, rng).s));    // 3 or 4 per class
   EXPECT_EQ(winograd_tiles(layer_data({32, 32, 1, 3, 3, 1, 1, 4, 4}, 40, true, rng).s), 12);  // 4 classes of 10
+  ConvShape unset = layer_data({8, 16, 3, 3, 3, 2, 2, 1, 1}, 40, true, rng).s;
+  unset.phi_in = 0;  // where the input's own phi cells are unknown it cannot read the input unpadded
+  EXPECT_FALSE(winograd_fits(unset));
+  ConvShape wide_pad = layer_data({16, 32, 1, 3, 3, 1, 1, 1, 1}, 6, true, rng).s;  // padding 1 + 1 around 6 cells
+  EXPECT_TRUE(winograd_fits(wide_pad));
+  wide_pad.phi_lo = 7, wide_pad.phi_size = 7 + 6 + 1;  // more padding before than the input has cells
+  EXPECT_FALSE(winograd_fits(wide_pad));
 }
 
 TEST(NativeKernels, VectorisedLog1pMatchesLibm) {

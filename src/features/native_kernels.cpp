@@ -43,7 +43,11 @@ void conv_portable(const ConvShape& s, const float* in, const float* weights, co
 }
 
 bool winograd_fits(const ConvShape& s) {
-  return s.kp == 3 && s.cin % 8 == 0 && s.cout % 8 == 0 && s.phi_out >= 4 * s.dp;
+  // The transform reads the unpadded input and wraps phi once: the padding on each side is at most phi_in.
+  const int phi_pad_hi = s.phi_size - s.phi_lo - s.phi_in;
+  const bool wraps_once =
+      s.phi_in > 0 && s.phi_lo >= 0 && s.phi_lo <= s.phi_in && phi_pad_hi >= 0 && phi_pad_hi <= s.phi_in;
+  return s.kp == 3 && s.cin % 8 == 0 && s.cout % 8 == 0 && s.phi_out >= 4 * s.dp && wraps_once;
 }
 
 int winograd_tiles(const ConvShape& s) {

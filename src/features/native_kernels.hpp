@@ -53,7 +53,7 @@ void conv_avx2(const ConvShape& s, const float* in, const float* weights, const 
 /// run where the direct sum has 12. The transformed weights u are [6][kr][kt][cin][cout], transformed
 /// inputs [row][6][tile][cin]; a class with n outputs has ceil(n / 4) tiles, the last one moved back to
 /// end at n (its overlap is computed twice). Outputs equal conv_portable's up to rounding (~1e-6 relative).
-bool winograd_fits(const ConvShape& s);  // kp == 3, cin and cout % 8 == 0, >= 4 outputs per class
+bool winograd_fits(const ConvShape& s);  // kp == 3, cin and cout % 8 == 0, >= 4 outputs per class, phi_in set
 int winograd_tiles(const ConvShape& s);  // tiles of one row, all classes
 std::size_t winograd_weight_size(const ConvShape& s);
 std::size_t winograd_scratch_size(const ConvShape& s);  // floats of conv_winograd_avx2's scratch
