@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // The native network's kernels: the AVX2 + FMA build against the portable one on every block shape it
-// picks (8, 16, 24, 32 and 40 output channels, and the one for a single input channel), with strides,
+// picks (8, 16, 24, 32, 40 and 48 output channels, and the one for a single input channel), and the AVX-512
+// row kernels against the AVX2 ones bit for bit where the CPU has AVX-512F, with strides,
 // dilations and kernels of the bundled nets, on rows that end in a partial block and rows that do not;
 // the vectorised log1p against libm.
 #include "features/native_kernels.hpp"
@@ -96,44 +97,6 @@ void expect_near_reference(const LayerData& d, const std::vector<float>& got, fl
         << " at " << i;
 }
 
-TEST(NativeKernels, Avx2ConvolutionEqualsThePortableOne) {
-  if (!has_avx2_fma()) GTEST_SKIP() << "this CPU has no AVX2 + FMA: only the portable kernels run here";
-  std::mt19937 rng(5);
-  const Case cases[] = {{1, 8, 3, 3, 3, 2, 2, 1, 1},   {8, 16, 3, 3, 3, 2, 2, 1, 1},  {16, 32, 3, 3, 3, 1, 1, 1, 1},
-                        {32, 32, 1, 3, 3, 1, 1, 2, 2}, {32, 32, 1, 3, 3, 1, 1, 4, 4}, {32, 32, 1, 2, 2, 1, 1, 8, 8},
-                        {5, 24, 1, 3, 3, 1, 1, 1, 1},  {3, 40, 2, 2, 3, 1, 2, 1, 2},  {1, 16, 2, 3, 2, 1, 1, 1, 2}};
-  for (const Case& c : cases)
-    for (const int phi : {40, 37})  // 37: rows that end in a partial block
-      for (const bool relu : {false, true})
-        for (const bool sparse : {false, true}) {
-          const LayerData d = layer_data(c, phi, relu, rng, sparse, sparse ? 5 : 10);
-          std::vector<float> got(d.ref.size(), -7.f);
-          conv_avx2(d.s, d.in.data(), d.w.data(), d.b.data(), got.data());
-          expect_near_reference(d, got, 1e-5f * std::sqrt(static_cast<float>(c.kr * c.kt * c.kp * c.cin)),
-                                sparse ? "direct, sparse input" : "direct");
-        }
-}
-
-// The bundled nets' 3-tap layers and others: dilations whose classes are not a multiple of 4 long (tiles
-// that overlap), a class of exactly one tile (phi 16 at dilation 4), classes of different lengths (37).
-TEST(NativeKernels, WinogradConvolutionEqualsThePortableOne) {
-  if (!has_avx2_fma()) GTEST_SKIP() << "this CPU has no AVX2 + FMA: only the portable kernels run here";
-  std::mt19937 rng(7);
-  const Case cases[] = {{8, 16, 3, 3, 3, 2, 2, 1, 1},  {16, 32, 3, 3, 3, 1, 1, 1, 1}, {32, 32, 1, 3, 3, 1, 1, 2, 2},
-                        {32, 32, 1, 3, 3, 1, 1, 4, 4}, {8, 24, 1, 3, 3, 1, 2, 2, 3},  {16, 40, 2, 1, 3, 1, 1, 1, 1}};
-  for (const Case& c : cases)
-    for (const int phi : {40, 37, 16})
-      for (const bool relu : {false, true}) {
-        const LayerData d = layer_data(c, phi, relu, rng, false, relu ? 10 : 5);
-        ASSERT_TRUE(winograd_fits(d.s));
-        std::vector<float> u(winograd_weight_size(d.s)), scratch(winograd_scratch_size(d.s), 3.f);
-        winograd_weights(d.s, d.w.data(), u.data());
-        std::vector<float> got(d.ref.size(), -7.f);
-        conv_winograd_avx2(d.s, d.core.data(), u.data(), d.b.data(), got.data(), scratch.data());
-        expect_near_reference(d, got, 2e-5f * std::sqrt(static_cast<float>(c.kr * c.kt * c.kp * c.cin)), "winograd");
-      }
-}
-
 // The same layer through conv_avx2 and conv_winograd_avx2 (where it fits), on the AVX2 or the AVX-512 row
 // kernels; an empty Winograd output where it does not fit.
 std::vector<float> direct_output(LayerData d, bool avx512) {
@@ -153,24 +116,51 @@ std::vector<float> winograd_output(LayerData d, bool avx512) {
   return got;
 }
 
-// Every output is the same chain of FMAs at either width, so the bits must agree, not only the values:
-// 16, 32 and 48 output channels (the AVX-512 blocks of 1 and 2 vectors), 24 and 40 (none fits: AVX2's),
-// rows of 40, 37 and 16 cells (blocks of 10 and 12, partial blocks, rows shorter than a block).
-TEST(NativeKernels, Avx512RowKernelsGiveTheAvx2Bits) {
-  if (!has_avx512f()) GTEST_SKIP() << "this CPU has no AVX-512F: only the AVX2 row kernels run here";
-  std::mt19937 rng(11);
+// Where the CPU has AVX-512F, both tests below also run every layer on the 16-lane row kernels: each output is
+// the same chain of FMAs at either width, so the bits must agree, not only the values (16, 32 and 48 output
+// channels take the AVX-512 blocks of 1 and 2 vectors, 24 and 40 none: AVX2's; rows of 40, 37 and 16 cells
+// give blocks of 10 and 12, partial blocks and rows shorter than a block).
+void expect_avx512_bits(const LayerData& d, const std::vector<float>& avx2, bool winograd) {
+  if (!has_avx512f()) return;
+  ASSERT_EQ(winograd ? winograd_output(d, true) : direct_output(d, true), avx2)
+      << (winograd ? "winograd" : "direct") << " on AVX-512, cin " << d.s.cin << " cout " << d.s.cout << " phi "
+      << d.s.phi_out;
+}
+
+TEST(NativeKernels, Avx2ConvolutionEqualsThePortableOne) {
+  if (!has_avx2_fma()) GTEST_SKIP() << "this CPU has no AVX2 + FMA: only the portable kernels run here";
+  std::mt19937 rng(5);
+  const Case cases[] = {{1, 8, 3, 3, 3, 2, 2, 1, 1},   {8, 16, 3, 3, 3, 2, 2, 1, 1},  {16, 32, 3, 3, 3, 1, 1, 1, 1},
+                        {32, 32, 1, 3, 3, 1, 1, 2, 2}, {32, 32, 1, 3, 3, 1, 1, 4, 4}, {32, 32, 1, 2, 2, 1, 1, 8, 8},
+                        {5, 24, 1, 3, 3, 1, 1, 1, 1},  {3, 40, 2, 2, 3, 1, 2, 1, 2},  {1, 16, 2, 3, 2, 1, 1, 1, 2},
+                        {8, 48, 2, 2, 3, 1, 2, 1, 2}};
+  for (const Case& c : cases)
+    for (const int phi : {40, 37, 16})  // 37: rows that end in a partial block
+      for (const bool relu : {false, true})
+        for (const bool sparse : {false, true}) {
+          const LayerData d = layer_data(c, phi, relu, rng, sparse, sparse ? 5 : 10);
+          const std::vector<float> got = direct_output(d, false);
+          expect_avx512_bits(d, got, false);
+          expect_near_reference(d, got, 1e-5f * std::sqrt(static_cast<float>(c.kr * c.kt * c.kp * c.cin)),
+                                sparse ? "direct, sparse input" : "direct");
+        }
+}
+
+// The bundled nets' 3-tap layers and others: dilations whose classes are not a multiple of 4 long (tiles
+// that overlap), a class of exactly one tile (phi 16 at dilation 4), classes of different lengths (37).
+TEST(NativeKernels, WinogradConvolutionEqualsThePortableOne) {
+  if (!has_avx2_fma()) GTEST_SKIP() << "this CPU has no AVX2 + FMA: only the portable kernels run here";
+  std::mt19937 rng(7);
   const Case cases[] = {{8, 16, 3, 3, 3, 2, 2, 1, 1},  {16, 32, 3, 3, 3, 1, 1, 1, 1}, {32, 32, 1, 3, 3, 1, 1, 2, 2},
-                        {32, 32, 1, 3, 3, 1, 1, 4, 4}, {32, 32, 1, 2, 2, 1, 1, 8, 8}, {8, 48, 2, 2, 3, 1, 2, 1, 2},
-                        {8, 24, 1, 3, 3, 1, 2, 2, 3},  {16, 40, 2, 1, 3, 1, 1, 1, 1}, {1, 16, 3, 3, 3, 2, 2, 1, 1}};
+                        {32, 32, 1, 3, 3, 1, 1, 4, 4}, {8, 24, 1, 3, 3, 1, 2, 2, 3},  {16, 40, 2, 1, 3, 1, 1, 1, 1}};
   for (const Case& c : cases)
     for (const int phi : {40, 37, 16})
       for (const bool relu : {false, true}) {
         const LayerData d = layer_data(c, phi, relu, rng, false, relu ? 10 : 5);
-        const std::vector<float> direct = direct_output(d, false), winograd = winograd_output(d, false);
-        expect_near_reference(d, direct, 1e-5f * std::sqrt(static_cast<float>(c.kr * c.kt * c.kp * c.cin)), "direct");
-        ASSERT_EQ(direct_output(d, true), direct) << "direct, cin " << c.cin << " cout " << c.cout << " phi " << phi;
-        ASSERT_EQ(winograd_output(d, true), winograd)
-            << "winograd, cin " << c.cin << " cout " << c.cout << " phi " << phi;
+        ASSERT_TRUE(winograd_fits(d.s));
+        const std::vector<float> got = winograd_output(d, false);
+        expect_avx512_bits(d, got, true);
+        expect_near_reference(d, got, 2e-5f * std::sqrt(static_cast<float>(c.kr * c.kt * c.kp * c.cin)), "winograd");
       }
 }
 
