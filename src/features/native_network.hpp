@@ -28,7 +28,7 @@ class NativeNetwork {
 
   /// As ScnnModel::describe: `num_patches` grids back to back, rows L2-normalised; `threads` >= 1.
   DescriptorMatrix describe(const float* grids, int num_patches, int threads) const;
-  /// "avx512-fma", "avx2-fma" or "portable": the kernels this CPU runs.
+  /// "avx512-fma" (some layer runs 16 lanes wide), "avx2-fma" or "portable": the kernels this model runs here.
   const char* kernels() const;
 
  private:
@@ -51,6 +51,7 @@ class NativeNetwork {
   float scale_ = 1.f;
   std::size_t largest_ = 0;           // floats of the largest padded input or output of a layer
   std::size_t winograd_scratch_ = 0;  // floats of the largest Winograd layer's scratch
+  bool avx512_ = false;               // some layer runs the AVX-512 row kernels
   std::vector<Layer> layers_;
 };
 
