@@ -207,5 +207,20 @@ TEST(NativeKernels, TheInstructionSetCapNamesOne) {
   EXPECT_EQ(has_avx2_fma(), kernel_isa() != CpuIsa::Portable);
 }
 
+// The one rule for which layers the AVX-512 row kernels run (the row kernel's choice and the engine's name).
+TEST(NativeKernels, Avx512RowsTakeLayersOfSixteenKChannelsOnly) {
+  std::mt19937 rng(13);
+  ConvShape s = layer_data({16, 32, 3, 3, 3, 1, 1, 1, 1}, 40, true, rng).s;
+  EXPECT_FALSE(avx512_rows(s));  // not asked for
+  s.avx512 = true;
+  EXPECT_TRUE(avx512_rows(s));
+  s.cout = 24;
+  EXPECT_FALSE(avx512_rows(s));  // no 16-lane block fits
+  ConvShape first = layer_data({1, 16, 3, 3, 3, 2, 2, 1, 1}, 40, true, rng).s;
+  first.avx512 = true;
+  EXPECT_TRUE(single_input_rows(first));
+  EXPECT_FALSE(avx512_rows(first));  // one input channel: its own kernel
+}
+
 }  // namespace
 }  // namespace spherenet::native

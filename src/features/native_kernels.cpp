@@ -50,6 +50,10 @@ bool winograd_fits(const ConvShape& s) {
   return s.kp == 3 && s.cin % 8 == 0 && s.cout % 8 == 0 && s.phi_out >= 4 * s.dp && wraps_once;
 }
 
+bool single_input_rows(const ConvShape& s) { return s.cin == 1 && s.kr * s.kt <= 64; }
+
+bool avx512_rows(const ConvShape& s) { return s.avx512 && !single_input_rows(s) && s.cout % 16 == 0; }
+
 int winograd_tiles(const ConvShape& s) {
   int tiles = 0;
   for (int c = 0; c < s.dp; ++c) tiles += ((s.phi_out - c + s.dp - 1) / s.dp + 3) / 4;

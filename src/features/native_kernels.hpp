@@ -42,6 +42,10 @@ using RowKernel = void (*)(const ConvShape&, const float* x_row, const float* we
 /// The AVX-512 row kernel for rows of `phi_out` cells and `cout` channels; nullptr where none fits
 /// (cout % 16 != 0). Needs has_avx512f().
 RowKernel row_kernel_avx512(int cout, int phi_out);
+/// Whether the AVX2 entry points run this layer's rows on their single-input kernel (one input channel, at
+/// most 64 tap rows), and whether on the AVX-512 row kernels (s.avx512, not single-input, cout % 16 == 0).
+bool single_input_rows(const ConvShape& s);
+bool avx512_rows(const ConvShape& s);
 
 /// `weights` packed [kr][kt][kp][cin][cout], `bias` [cout].
 void conv_portable(const ConvShape& s, const float* in, const float* weights, const float* bias, float* out);

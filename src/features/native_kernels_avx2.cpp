@@ -124,9 +124,8 @@ void conv_row_single_input(const ConvShape& s, const float* x_row, const float* 
 // it and one fits, else the widest channel block that divides cout (cout % 8 == 0), with as many cells as
 // registers allow. `prefer` (may be null) goes before the AVX2 table.
 RowKernel row_kernel(const ConvShape& s, RowKernel prefer = nullptr) {
-  if (s.cin == 1 && s.kr * s.kt <= 64) return conv_row_single_input;
-  if (s.avx512)
-    if (const RowKernel wide = row_kernel_avx512(s.cout, s.phi_out)) return wide;
+  if (single_input_rows(s)) return conv_row_single_input;
+  if (avx512_rows(s)) return row_kernel_avx512(s.cout, s.phi_out);
   if (prefer != nullptr) return prefer;
   const int vectors = s.cout / 8;
   if (vectors % 4 == 0) return conv_row<Avx2, 3, 4>;

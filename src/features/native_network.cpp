@@ -150,7 +150,6 @@ void NativeNetwork::read_layers(const std::string& record, const std::string& pa
     l.bias = in.reals(static_cast<std::size_t>(s.cout));
     l.vectorised = s.cout % 8 == 0 && native::has_avx2_fma();
     s.avx512 = l.vectorised && native::has_avx512f();
-    avx512_ = avx512_ || (s.avx512 && s.cin > 1 && native::row_kernel_avx512(s.cout, s.phi_out) != nullptr);
     if (l.vectorised && native::winograd_fits(s)) {
       l.winograd.resize(native::winograd_weight_size(s));
       native::winograd_weights(s, l.weights.data(), l.winograd.data());
@@ -165,7 +164,8 @@ void NativeNetwork::read_layers(const std::string& record, const std::string& pa
 }
 
 const char* NativeNetwork::kernels() const {
-  if (avx512_) return "avx512-fma";
+  const auto wide = [](const Layer& l) { return native::avx512_rows(l.shape); };
+  if (std::any_of(layers_.begin(), layers_.end(), wide)) return "avx512-fma";
   return native::has_avx2_fma() ? "avx2-fma" : "portable";
 }
 

@@ -51,7 +51,6 @@ class NativeNetwork {
   float scale_ = 1.f;
   std::size_t largest_ = 0;           // floats of the largest padded input or output of a layer
   std::size_t winograd_scratch_ = 0;  // floats of the largest Winograd layer's scratch
-  bool avx512_ = false;               // some layer runs the AVX-512 row kernels
   std::vector<Layer> layers_;
 };
 
