@@ -84,7 +84,8 @@ void declare_describe_flags(Parser& p, PipelineOptions& o) {
   p.flag("--bf16", o.bf16, "scnn: network in bfloat16 on libtorch (default: float32 on the native engine)");
   p.flag("--fp32", o.fp32, "scnn: network in float32 (the default; overrides a settings file's bf16)");
   p.choice("--engine", o.engine, {"auto", "native", "libtorch"},
-           "scnn: who runs the network: native = spherenet's fp32 kernels (AVX2 + FMA where the CPU has them), "
+           "scnn: who runs the network: native = spherenet's fp32 kernels (AVX2 + FMA, AVX-512 where the CPU has "
+           "them), "
            "no libtorch loaded; libtorch = the TorchScript graph; auto = native unless bf16");
   declare_front_end_flag(p, o.front_end);
 }

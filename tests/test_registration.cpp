@@ -339,8 +339,6 @@ TEST(Registration, GeoreferencedPairGivesTheSameResult) {
   EXPECT_EQ(far.trusted, near.trusted);
 }
 
-// Effort that adapts: a round keeps the keypoints and descriptors of the round before (the draw and the patch
-// seeds are prefix-stable), so the rounds on clouds equal the rounds on prefixes of one full describe.
 // The registrar's rounds describe each cloud through one prepared state (the spheroid generator's index):
 // rows in two calls through it equal one call without it, and another cloud's state is refused.
 TEST(Registration, ScnnDescriberGivesTheSameRowsThroughItsPreparedCloud) {
@@ -371,6 +369,8 @@ TEST(Registration, ScnnDescriberGivesTheSameRowsThroughItsPreparedCloud) {
   EXPECT_EQ(FpfhDescriber(FpfhConfig{}, 2).prepare(cloud), nullptr);  // FPFH keeps nothing between rounds
 }
 
+// Effort that adapts: a round keeps the keypoints and descriptors of the round before (the draw and the patch
+// seeds are prefix-stable), so the rounds on clouds equal the rounds on prefixes of one full describe.
 TEST(Registration, KeypointRoundsAddToTheRoundBeforeAndEqualTheRoundsOnPrefixes) {
   const std::string dir = test::source_dir() + "/examples/redkitchen";
   const Points target = load_cloud(dir + "/cloud_bin_5.ply").points;

@@ -26,7 +26,7 @@ struct ModelInfo {
   double inference_flops_per_patch = 0.0;
 };
 
-/// Who runs the network. Native: spherenet's own fp32 kernels (AVX2 + FMA where the CPU has them) on the
+/// Who runs the network. Native: spherenet's own fp32 kernels (AVX2 + FMA, and AVX-512 where the CPU has them) on the
 /// model file's native form, no libtorch loaded; Libtorch: the TorchScript graph (fp32 or bf16); Auto:
 /// native unless bf16 is asked for or the file has no native form.
 enum class NetworkEngine { Auto, Native, Libtorch };
@@ -36,7 +36,8 @@ std::string to_string(NetworkEngine engine);
 struct InferenceConfig {
   int batch_size = 256;  ///< libtorch: patches per forward call
   /// Network in bfloat16 through libtorch; output stays float32. Off by default on every CPU: the native fp32
-  /// engine is as fast as libtorch's bf16 on AMX (docs/results/speed.md), loads no libtorch and is exact.
+  /// engine loads no libtorch, is exact, and was faster than libtorch's bf16 wherever both were timed
+  /// (docs/results/speed.md).
   bool bf16 = false;
   NetworkEngine engine = NetworkEngine::Auto;
   /// bf16 only: the model file's input normalisation (log1p(x * scale)) computed here in one pass, with the
