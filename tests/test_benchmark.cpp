@@ -30,6 +30,9 @@ BenchmarkConfig mini_config(const std::string& method) {
   cfg.benchmarks = {"3DMatch", "3DLoMatch"};
   cfg.methods = {parse_method(method)};
   cfg.keypoints = {5000};
+  // A fixed 5000, as spherenet_benchmark measures without --keypoint-rounds: with the rounds, FMR and IR
+  // would be those of whichever round the verdict stopped at.
+  cfg.registrar.keypoint_rounds.clear();
   cfg.seed = 42;
   cfg.progress = false;
   return cfg;
