@@ -120,7 +120,8 @@ if grep -q '"T_target_source"' "$tmp/r.json" && [ -s "$tmp/aligned.ply" ]; then 
 # The verdict's surface evidence is in the JSON (scored: both clouds have surfaces and a sensor at the origin).
 if /usr/bin/python3 -c 'import json, sys; t = json.load(open(sys.argv[1]))["diagnostics"]["trust"]
 s = t["surface"]; assert isinstance(t["far_rival_inliers"], int)
-assert all(0.0 <= s[k] <= 1.0 for k in ("on", "tight", "free_space_share")) and s["constraint"] >= 0.0' "$tmp/r.json"
+assert all(0.0 <= s[k] <= 1.0 for k in ("on", "tight", "free_space_share")) and s["constraint"] >= 0.0
+assert s["spread"] > 0.0' "$tmp/r.json"
 then pass=$((pass + 1)); else fail=$((fail + 1)); echo "FAIL: surface evidence in the JSON"; fi
 contains "fpfh demo" "% of the surface on the other"
 # Indoors the best hypotheses are re-ranked by free space (the JSON's evidence); --free-space-top-k 0 turns it off.

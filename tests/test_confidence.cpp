@@ -119,6 +119,7 @@ TrustEvidence evidence(int inliers, double ratio, double spread, bool surfaces_a
   e.surface.on = surfaces_agree ? 0.6 : 0.1;
   e.surface.tight = surfaces_agree ? 0.9 : 0.5;
   e.surface.constraint = surfaces_agree ? 0.05 : 1e-4;
+  e.surface.spread = surfaces_agree ? 6.0 : 1.0;
   e.surface.free_space = surfaces_agree ? 0.01 : 0.2;
   return e;
 }
@@ -128,6 +129,9 @@ TEST(Confidence, BundledModelsLoadAndGrowWithTheEvidence) {
     const ConfidenceModel& m = bundled_confidence_model(descriptor);
     EXPECT_GE(m.threshold, 0.5) << descriptor;
     EXPECT_LE(m.threshold, 1.0) << descriptor;
+    // Cycles confirm results from a looser bar (the target precision's), never from below an even chance.
+    EXPECT_GE(m.corroboration_threshold, 0.5) << descriptor;
+    EXPECT_LT(m.corroboration_threshold, m.threshold) << descriptor;
     const double weak = m.probability(confidence_features(evidence(8, 0.01, 0.02, false), 0.05f));
     const double strong = m.probability(confidence_features(evidence(400, 0.3, 0.4), 0.05f));
     EXPECT_LT(weak, m.threshold) << descriptor;
@@ -137,20 +141,25 @@ TEST(Confidence, BundledModelsLoadAndGrowWithTheEvidence) {
   }
 }
 
-TEST(Confidence, InliersOnALineOrPlaneAreNeverTrusted) {
-  // The bundled models keep a minimum spread of the inliers whatever the confidence.
+TEST(Confidence, SurfacesThatAgreeOnOnePlaneAreNeverTrusted) {
+  // The bundled models keep a minimum spread of the agreeing surface whatever the confidence.
   const auto& names = confidence_feature_names();
-  const int spread_index = static_cast<int>(std::find(names.begin(), names.end(), "log_spread") - names.begin());
+  const int spread_index =
+      static_cast<int>(std::find(names.begin(), names.end(), "log_surface_spread") - names.begin());
   for (const std::string descriptor : {"scnn", "fpfh"}) {
     const ConfidenceModel& m = bundled_confidence_model(descriptor);
     double minimum = -1.0;
     for (const auto& [index, value] : m.minimums)
-      if (index == spread_index) minimum = (std::exp(value) - 1e-3) * 0.05;  // in metres at a 5 cm trust distance
+      if (index == spread_index) minimum = std::exp(value) - 1e-3;  // in trust distances
     ASSERT_GT(minimum, 0.0) << descriptor;
-    const auto features = [](double spread) { return confidence_features(evidence(400, 0.3, spread), 0.05f); };
+    const auto features = [](double spread) {
+      TrustEvidence e = evidence(400, 0.3, 0.4);
+      e.surface.spread = spread;
+      return confidence_features(e, 0.05f);
+    };
     EXPECT_TRUE(m.trusts(1.0, features(1.1 * minimum), m.threshold)) << descriptor;
     EXPECT_FALSE(m.trusts(1.0, features(0.9 * minimum), m.threshold)) << descriptor;
-    EXPECT_FALSE(m.trusts(m.threshold - 1e-9, features(0.4), m.threshold)) << descriptor;
+    EXPECT_FALSE(m.trusts(m.threshold - 1e-9, features(6.0), m.threshold)) << descriptor;
     // Nor are fewer than 10 matches, however widely they spread.
     EXPECT_TRUE(m.trusts(1.0, confidence_features(evidence(10, 0.3, 0.4), 0.05f), m.threshold)) << descriptor;
     EXPECT_FALSE(m.trusts(1.0, confidence_features(evidence(9, 0.3, 0.4), 0.05f), m.threshold)) << descriptor;
@@ -176,7 +185,8 @@ TEST(Confidence, ModelTextIsChecked) {
   f[0] = 1.5;
   EXPECT_NEAR(m.probability(f), 0.75, 1e-12);
   EXPECT_DOUBLE_EQ(m.threshold, 0.9);
-  f[2] = 0.49;  // log_spread below its minimum
+  EXPECT_DOUBLE_EQ(m.corroboration_threshold, 0.9);  // none in the file: the threshold
+  f[2] = 0.49;                                       // log_spread below its minimum
   EXPECT_FALSE(m.trusts(1.0, f, 0.9));
   f[2] = 0.5;
   EXPECT_TRUE(m.trusts(1.0, f, 0.9));
@@ -188,6 +198,11 @@ TEST(Confidence, ModelTextIsChecked) {
           "bias": 0, "threshold": 0.5}})",
       "scnn");
   ASSERT_EQ(own.used.size(), 1u);
+  EXPECT_DOUBLE_EQ(parse_confidence_model(R"({"scnn": {"features": [], "trees": [], "bias": 0, "threshold": 0.9,
+                                                        "corroboration_threshold": 0.7}})",
+                                          "scnn")
+                       .corroboration_threshold,
+                   0.7);
   EXPECT_EQ(confidence_feature_names()[static_cast<std::size_t>(own.used[0])], "surface_tight");
   EXPECT_THROW(parse_confidence_model("{", "fpfh"), InputError);
   const auto broken = [&good](const std::string& from, const std::string& to) {

@@ -244,6 +244,7 @@ TEST(SurfaceEvidence, ARightPoseIsOnTheSurfaceAndAWrongOneIsNot) {
   EXPECT_GT(right.on, 0.95);
   EXPECT_GT(right.tight, 0.95);
   EXPECT_GT(right.constraint, 0.05);  // six walls hold every direction of motion
+  EXPECT_GT(right.spread, 15.0);      // the agreement fills the room (its thinnest std is 1.15 m = 23 trust distances)
   EXPECT_GE(right.free_space, 0.0);
   EXPECT_LT(right.free_space, 0.02);
   // Off by 2.5 trust distances along x: the side walls stay on, the end walls are near but not on.
@@ -277,6 +278,7 @@ TEST(SurfaceEvidence, OnePlaneDoesNotHoldThePose) {
   EXPECT_GT(e.on, 0.95);
   EXPECT_GE(e.constraint, 0.0);
   EXPECT_LT(e.constraint, 1e-3);
+  EXPECT_LT(e.spread, 0.1);  // one plane: no extent across it
 }
 
 TEST(SurfaceEvidence, TheRegistrarJudgesOnTheCloudsSurfaces) {

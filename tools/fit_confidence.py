@@ -26,7 +26,7 @@ import numpy as np
 
 TARGET_PRECISION = 0.995
 # The threshold is set where the fitting runs reach this precision, stricter than the target, so that the
-# target still holds on data the model has not seen.
+# target still holds on data the model has not seen; and above every fitting negative pair's confidence.
 FIT_PRECISION = 0.998
 # Boosting: this many regression trees of this depth, each step shrunk by the learning rate; the L2 penalty on
 # leaf values and the least hessian weight per leaf keep leaves of a few results from deciding alone (chosen by
@@ -58,13 +58,16 @@ def features(rows, names):
 # confidence_feature_names() in src/registration/confidence.cpp, each a cf_* column of pairs.csv).
 EVIDENCE = ["log_inliers", "log_inlier_ratio", "log_spread", "flatness", "rival_margin", "free_space_share",
             "free_space_scored", "surface_on", "surface_tight", "surface_free_space", "surface_free_space_scored",
-            "log_surface_constraint"]
+            "log_surface_constraint", "log_surface_spread"]
 FEATURES = {"scnn": EVIDENCE, "fpfh": EVIDENCE}
 # Nor is a result trusted below these minimums, whatever its confidence (the library applies the same rule):
-# inliers that spread less than 2 trust distances (R / 3) in their thinnest direction, collinear or coplanar,
-# do not fix a rigid motion (R / 6 trusted wrong results and negatives in the cross-validation); nor do fewer
-# than 10 matches within the trust distance (held-out models trusted wrong poses on 4 to 8).
-MINIMUMS = {key: {"log_spread": math.log(2.0 + 1e-3), "log_inliers": math.log1p(10)} for key in ("scnn", "fpfh")}
+# surfaces that agree over less than 2 trust distances (R / 3) in their thinnest direction (one wall, one
+# floor, one thin object) do not fix a rigid motion; nor do fewer than 10 matches within the trust distance
+# (held-out models trusted wrong poses on 4 to 8). The spread is the agreeing surface's, not the matches':
+# at low overlap the matches cluster where the descriptors are distinctive, and the matches' spread held back
+# most right results there (docs/results/confidence.md).
+MINIMUMS = {key: {"log_surface_spread": math.log(2.0 + 1e-3), "log_inliers": math.log1p(10)}
+            for key in ("scnn", "fpfh")}
 
 
 def feature_names(rows, key):
@@ -156,12 +159,17 @@ def minimums_ok(rows, minimums):
     return np.array([all(float(r["cf_" + n]) >= v - 1e-12 for n, v in minimums.items()) for r in rows], dtype=bool)
 
 
-def choose_threshold(p, y):
-    """The lowest threshold whose trusted set keeps precision >= FIT_PRECISION (at least 0.5)."""
+def choose_threshold(p, y, precision_wanted):
+    """The lowest threshold whose trusted set keeps at least that precision (at least 0.5)."""
     order = np.argsort(-p)
     precision = np.cumsum(y[order]) / np.arange(1, len(p) + 1)
-    ok = np.flatnonzero(precision >= FIT_PRECISION)
+    ok = np.flatnonzero(precision >= precision_wanted)
     return max(0.5, float(p[order[ok.max()]])) if len(ok) else 1.0
+
+
+def threshold_at(p, y, ok, precision_wanted):
+    """The threshold at that precision with the minimums (ok) and without them: the stricter."""
+    return max(choose_threshold(np.where(ok, p, 0.0), y, precision_wanted), choose_threshold(p, y, precision_wanted))
 
 
 def ece(p, y, bins=10):
@@ -245,20 +253,39 @@ def fit(rows):
         m.update(fit_boosted(x, y))
         m["minimums"] = MINIMUMS[key]
         # The threshold keeps the fitting precision with the minimums and without them (the stricter of the
-        # two), so that neither part alone is what keeps a wrong result out.
-        p, right = predict(m, x), y.astype(bool)
-        m["threshold"] = max(choose_threshold(np.where(minimums_ok(sub, MINIMUMS[key]), p, 0.0), right),
-                             choose_threshold(p, right))
+        # two), so that neither part alone is what keeps a wrong result out; and no fitting negative that meets
+        # the minimums reaches it (a pair of different rooms is the wrong answer a user can least afford).
+        p, right, ok = predict(m, x), y.astype(bool), minimums_ok(sub, MINIMUMS[key])
+        m["threshold"] = threshold_at(p, right, ok, FIT_PRECISION)
+        negative = ok & np.array([r["scene"] == "negatives" for r in sub])
+        if negative.any():
+            m["threshold"] = max(m["threshold"], float(np.nextafter(p[negative].max(), 2.0)))
+        # Where more evidence must confirm a result (cycles of a multiway scene), the target precision is bar
+        # enough: the cycles, not the confidence, keep wrong and negative pairs out.
+        m["corroboration_threshold"] = min(m["threshold"], threshold_at(p, right, ok, TARGET_PRECISION))
         m["fitted_on"] = "%d converged results, %d correct" % (len(sub), int(y.sum()))
         model[key] = m
     return model
 
 
 def cross_validate(rows):
-    """Leave one fitting scene out (negatives go with the scene of their first fragment's index): each fold fits
-    on the other scenes and judges the one left out; prints the pooled precision and recall per descriptor."""
-    scenes = sorted({r["scene"] for r in rows if r["scene"] != "negatives"})
-    fold = {id(r): r["scene"] if r["scene"] != "negatives" else scenes[int(r["i"]) % len(scenes)] for r in rows}
+    """Leave one fitting scene out (negatives go with a scene of their own set, by their first fragment's index):
+    each fold fits on the other scenes and judges the one left out; prints the pooled precision and recall per
+    descriptor. A scene is named by its set (the folder above the run: spherenet_synth names the scenes of
+    every set alike) and its name."""
+    def dataset(r):
+        return r["run"].split("/")[0]
+    scenes = sorted({(dataset(r), r["scene"]) for r in rows if r["scene"] != "negatives"})
+    of_set = {}
+    for scene in scenes:
+        of_set.setdefault(scene[0], []).append(scene)
+
+    def scene_of(r):
+        if r["scene"] != "negatives":
+            return dataset(r), r["scene"]
+        own = of_set.get(dataset(r), [(dataset(r), "negatives")])
+        return own[int(r["i"]) % len(own)]
+    fold = {id(r): scene_of(r) for r in rows}
     print("\nLeave-one-scene-out cross-validation over %d fitting scenes\n" % len(scenes))
     print("| method | results | correct | trusted (wrong) | precision | recall | overlap 10-30% recall | negatives trusted "
           "| ECE |")

@@ -51,6 +51,7 @@ ConfidenceModel parse_model(const nlohmann::json& doc, const std::string& descri
   for (const auto& tree : m.at("trees")) model.trees.push_back(parse_tree(tree, model.used.size()));
   model.bias = m.at("bias").get<double>();
   model.threshold = m.at("threshold").get<double>();
+  model.corroboration_threshold = m.value("corroboration_threshold", model.threshold);
   const nlohmann::json minimums = m.value("minimums", nlohmann::json::object());
   for (const auto& [name, value] : minimums.items())
     model.minimums.emplace_back(feature_index(name), value.get<double>());
@@ -73,7 +74,8 @@ const std::array<std::string, kConfidenceFeatures>& confidence_feature_names() {
                                                                      "surface_scored",
                                                                      "surface_free_space",
                                                                      "surface_free_space_scored",
-                                                                     "log_surface_constraint"};
+                                                                     "log_surface_constraint",
+                                                                     "log_surface_spread"};
   return names;
 }
 
@@ -103,7 +105,8 @@ ConfidenceFeatures confidence_features(const TrustEvidence& e, float inlier_dist
           surface_scored,
           surface_free_scored * e.surface.free_space,
           surface_free_scored,
-          std::log(std::max(0.0, e.surface.constraint) + 1e-4)};
+          std::log(std::max(0.0, e.surface.constraint) + 1e-4),
+          std::log(std::max(0.0, e.surface.spread) + 1e-3)};
 }
 
 double ConfidenceModel::probability(const ConfidenceFeatures& f) const {

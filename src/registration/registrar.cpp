@@ -121,6 +121,10 @@ double Registrar::trust_threshold() const {
   return config_.trust.min_confidence >= 0.0 ? config_.trust.min_confidence : confidence_->threshold;
 }
 
+double Registrar::corroboration_threshold() const {
+  return config_.trust.min_confidence >= 0.0 ? config_.trust.min_confidence : confidence_->corroboration_threshold;
+}
+
 std::shared_ptr<const ScnnModel> Registrar::load_model(const RegistrarConfig& config) {
   const std::string path = config.model_path.empty() ? default_model_path() : config.model_path;
   if (path.empty())

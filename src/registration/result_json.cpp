@@ -32,6 +32,7 @@ json surface_json(const SurfaceEvidence& e) {
   return {{"on", scored(e.on)},
           {"tight", scored(e.tight)},
           {"constraint", scored(e.constraint)},
+          {"spread", scored(e.spread)},
           {"free_space_share", scored(e.free_space)}};
 }
 

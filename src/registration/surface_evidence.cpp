@@ -9,6 +9,7 @@
 #include <Eigen/Eigenvalues>
 
 #include <algorithm>
+#include <cmath>
 #include <vector>
 
 namespace spherenet {
@@ -55,7 +56,15 @@ double smallest_information(const std::vector<Eigen::Vector3d>& points, const st
       0.0, Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 6, 6>>(H, Eigen::EigenvaluesOnly).eigenvalues()(0));
 }
 
-// Sets e.on, e.tight and e.constraint from each sample's target neighbours within the near distance.
+// The smallest principal standard deviation of the points (0 for fewer than 4).
+double smallest_spread(const std::vector<Eigen::Vector3d>& points) {
+  if (points.size() < 4) return 0.0;
+  const Eigen::Matrix3d covariance = scatter_matrix(points) / static_cast<double>(points.size());
+  return std::sqrt(std::max(
+      0.0, Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(covariance, Eigen::EigenvaluesOnly).eigenvalues()(0)));
+}
+
+// Sets e.on, e.tight, e.constraint and e.spread from each sample's target neighbours within the near distance.
 void score_closeness(const Points& samples, const Points& target, const Eigen::Matrix4d& T, float d,
                      SurfaceEvidence& e) {
   const CellIndex index(target, kNearTrustDistances * d);
@@ -63,7 +72,7 @@ void score_closeness(const Points& samples, const Points& target, const Eigen::M
   const Eigen::Vector3f t = T.topRightCorner<3, 1>().cast<float>();
   std::vector<int> ids;
   std::vector<float> d2;
-  std::vector<Eigen::Vector3d> on_points, on_normals;
+  std::vector<Eigen::Vector3d> on_samples, on_points, on_normals;
   long near = 0, on = 0;
   for (const Point& s : samples) {
     const Point p = R * s + t;
@@ -72,6 +81,7 @@ void score_closeness(const Points& samples, const Points& target, const Eigen::M
     ++near;
     if (*std::min_element(d2.begin(), d2.end()) > d * d) continue;
     ++on;
+    on_samples.push_back(p.cast<double>());
     Eigen::Vector3d normal;
     if (!fit_normal(index, ids, d2, kNormalTrustDistances * d, kMinNormalPoints, normal)) continue;
     on_points.push_back(p.cast<double>());
@@ -80,6 +90,7 @@ void score_closeness(const Points& samples, const Points& target, const Eigen::M
   e.on = static_cast<double>(on) / static_cast<double>(samples.size());
   e.tight = near > 0 ? static_cast<double>(on) / static_cast<double>(near) : -1.0;
   e.constraint = smallest_information(on_points, on_normals, kLeverTrustDistances * d);
+  e.spread = smallest_spread(on_samples) / static_cast<double>(d);
 }
 
 }  // namespace

@@ -13,7 +13,7 @@
 namespace spherenet {
 
 /// The evidence features a model may use, each free of the data's scale (distances over the trust distance).
-constexpr int kConfidenceFeatures = 14;
+constexpr int kConfidenceFeatures = 15;
 using ConfidenceFeatures = std::array<double, kConfidenceFeatures>;
 /// Their names, as in the model file and the benchmark's pairs.csv (columns "cf_<name>").
 const std::array<std::string, kConfidenceFeatures>& confidence_feature_names();
@@ -37,11 +37,15 @@ struct ConfidenceModel {
   std::vector<std::vector<Node>> trees;  ///< each tree's nodes, its root first
   double bias = 0.0;
   /// A result is trusted from this confidence on: the lowest at which the fitting pairs kept at least 99.8%
-  /// precision, so that >= 99.5% holds on unseen ones.
+  /// precision, so that >= 99.5% holds on unseen ones, and above every fitting negative pair's confidence.
   double threshold = 1.0;
+  /// A looser bar for results that more evidence must confirm (cycles of a multiway scene): the lowest
+  /// confidence at which the fitting pairs kept the target precision, 99.5% (the model file's
+  /// "corroboration_threshold"; `threshold` where the file has none).
+  double corroboration_threshold = 1.0;
   /// Nor is a result trusted where one of these features is below its minimum (index, value), whatever its
-  /// confidence: e.g. inliers that spread less than R / 3 in their thinnest direction (collinear or coplanar
-  /// matches do not fix a rigid motion, whatever their number).
+  /// confidence: e.g. surfaces that agree over less than R / 3 in their thinnest direction (one wall or one
+  /// floor does not fix a rigid motion, whatever the number of matches on it).
   std::vector<std::pair<int, double>> minimums;
   double probability(const ConfidenceFeatures& features) const;
   /// `threshold` (the model's, or the user's) and the minimums applied to a result.

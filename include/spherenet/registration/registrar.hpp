@@ -150,6 +150,9 @@ class Registrar {
   const RegistrarConfig& config() const { return config_; }
   /// The confidence from which a result is trusted (TrustRule::min_confidence, or the model's threshold).
   double trust_threshold() const;
+  /// The confidence from which results that cycles confirm may be kept (ConfidenceModel::corroboration_threshold;
+  /// TrustRule::min_confidence where set).
+  double corroboration_threshold() const;
   /// The loaded model (nullptr in FPFH mode).
   const ScnnModel* model() const { return model_.get(); }
   /// The patch/voxel setting the SCNN descriptor runs at: the model's, with config.radius when set.

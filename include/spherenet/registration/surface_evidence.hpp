@@ -21,6 +21,11 @@ struct SurfaceEvidence {
   /// [n, r x n][n, r x n]^T). Near 0 when the pose can slide or turn along them (one wall, a floor, a
   /// corridor), whatever the number of matches; -1: not scored
   double constraint = -1.0;
+  /// how far the agreement reaches: the smallest principal standard deviation (in trust distances) of the
+  /// source samples on the target surface. Matches at low overlap cluster where the descriptors are
+  /// distinctive; the surfaces agree over the whole overlap, or over one wall or one object only (-1: not
+  /// scored)
+  double spread = -1.0;
   /// the pose's violating share of free space on the surfaces, both ways (free_space_share in
   /// pose_verifier.hpp); -1: not scored (no surfaces, or a viewpoint that cannot be the sensor)
   double free_space = -1.0;
