@@ -66,7 +66,7 @@ void declare(cli::Parser& p, Options& o) {
   p.expert_section("scene, expert");
   p.option("--corroboration", o.multiway.graph.corroboration_confidence, cli::between(-1.0, 2.0),
            "keep a pair the pairwise verdict held back, from this confidence on, where cycles of other pairs "
-           "confirm it (docs/multiway.md); -1: the verdict's own threshold, above 1: never");
+           "confirm it (docs/multiway.md); -1: the confidence model's corroboration threshold, above 1: never");
   p.epilog(R"(Outputs in DIR: poses.json, trajectory.log, poses_kitti.txt, pose_graph.g2o, pose_graph.json (Open3D),
 map.ply, map.png (docs/multiway.md). Under mpirun, the ranks share the describe and pair stages; rank 0 writes.
 

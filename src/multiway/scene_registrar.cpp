@@ -106,7 +106,7 @@ GraphSolution SceneRegistrar::solve_graph(const std::vector<ScanInput>& scans, s
   const int n = static_cast<int>(scans.size());
   const double radius = setup_.scale.radius;
   PoseGraphConfig graph = config_.graph;
-  if (graph.corroboration_confidence < 0.0) graph.corroboration_confidence = registrar_->trust_threshold();
+  if (graph.corroboration_confidence < 0.0) graph.corroboration_confidence = registrar_->corroboration_threshold();
   GraphSolution g = solve_pose_graph(n, std::move(edges), radius, graph);
   if (!config_.refine) return g;
   std::vector<RefinementScan> points;

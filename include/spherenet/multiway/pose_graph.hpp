@@ -60,7 +60,8 @@ struct PoseGraphConfig {
   double huber_width = 1.0;
   int max_iterations = 100;  ///< Ceres iterations per optimisation
   /// Untrusted edges from this confidence on are kept where cycles confirm them (corroboration.hpp). Negative:
-  /// solve_pose_graph corroborates none, and SceneRegistrar uses the pairwise verdict's trust threshold.
+  /// solve_pose_graph corroborates none, and SceneRegistrar uses the pairwise verdict's corroboration
+  /// threshold (Registrar::corroboration_threshold: the confidence model's at 99.5% fitting precision).
   double corroboration_confidence = -1.0;
   /// ... and from this many inliers on: cycles stand in for the inliers' spread, not for their number (the
   /// pairwise verdict's own minimum, models/confidence.json). Two wrong edges of 4 and 8 inliers that agree
