@@ -4,6 +4,7 @@
 #include <spherenet/eval/metrics.hpp>
 #include <spherenet/io/cloud_io.hpp>
 #include <spherenet/points/voxel_grid.hpp>
+#include <spherenet/registration/confidence.hpp>
 #include <spherenet/registration/registrar.hpp>
 #include <spherenet/util/random.hpp>
 
@@ -99,6 +100,22 @@ TEST(Registration, BundledExamplePairAndDeterminism) {
   EXPECT_EQ(f1.keypoints.size(), 1000u);
   EXPECT_NE(f1.keypoints[0], f2.keypoints[0]);
   EXPECT_EQ(Registrar(few).describe(source, 0).keypoints[500], f1.keypoints[500]);
+}
+
+TEST(Registration, CyclesConfirmFromTheModelsLooserBarUnlessTheUserSetsOne) {
+  // The bar for results that cycles must confirm (multiway) is the model's corroboration threshold, below its
+  // trust threshold; a threshold the user sets is both.
+  RegistrarConfig rc;
+  rc.descriptor = DescriptorKind::Fpfh;
+  const Registrar model_bars(rc);
+  const ConfidenceModel& m = bundled_confidence_model("fpfh");
+  EXPECT_EQ(model_bars.trust_threshold(), m.threshold);
+  EXPECT_EQ(model_bars.corroboration_threshold(), m.corroboration_threshold);
+  EXPECT_LT(model_bars.corroboration_threshold(), model_bars.trust_threshold());
+  rc.trust.min_confidence = 0.7;
+  const Registrar user_bar(rc);
+  EXPECT_EQ(user_bar.trust_threshold(), 0.7);
+  EXPECT_EQ(user_bar.corroboration_threshold(), 0.7);
 }
 
 TEST(Registration, UnrelatedCloudsAreNotTrusted) {

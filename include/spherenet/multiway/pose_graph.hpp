@@ -63,8 +63,8 @@ struct PoseGraphConfig {
   /// solve_pose_graph corroborates none, and SceneRegistrar uses the pairwise verdict's corroboration
   /// threshold (Registrar::corroboration_threshold: the confidence model's at 99.5% fitting precision).
   double corroboration_confidence = -1.0;
-  /// ... and from this many inliers on: cycles stand in for the inliers' spread, not for their number (the
-  /// pairwise verdict's own minimum, models/confidence.json). Two wrong edges of 4 and 8 inliers that agree
+  /// ... and from this many inliers on: cycles stand in for the stricter confidence and the surface's spread,
+  /// not for the number of inliers (the pairwise verdict's own minimum, models/confidence.json). Two wrong edges of 4 and 8 inliers that agree
   /// turned one synthetic room by 90 degrees.
   int corroboration_min_inliers = 10;
 };
