@@ -64,8 +64,8 @@ struct PoseGraphConfig {
   /// threshold (Registrar::corroboration_threshold: the confidence model's at 99.5% fitting precision).
   double corroboration_confidence = -1.0;
   /// ... and from this many inliers on: cycles stand in for the stricter confidence and the surface's spread,
-  /// not for the number of inliers (the pairwise verdict's own minimum, models/confidence.json). Two wrong edges of 4 and 8 inliers that agree
-  /// turned one synthetic room by 90 degrees.
+  /// not for the number of inliers (the pairwise verdict's own minimum, models/confidence.json). Two wrong edges of 4
+  /// and 8 inliers that agree turned one synthetic room by 90 degrees.
   int corroboration_min_inliers = 10;
 };
 
