@@ -83,6 +83,9 @@ endif()
 add_test(NAME training_unittests COMMAND ${SPHERENET_PYTHON} -m unittest discover -s training/tests -t training
          WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 set_tests_properties(training_unittests PROPERTIES ENVIRONMENT "OMP_NUM_THREADS=2" TIMEOUT 600)
+# The tools' unit tests (tools/fit_confidence.py: the thresholds' rules, a reproducible refit).
+add_test(NAME tools_unittests COMMAND ${SPHERENET_PYTHON} -m unittest discover -s tests/tools -t tests/tools
+         WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 
 # The layering check itself: a core file that includes eval must fail the build (WILL_FAIL), a clean
 # one must pass.
