@@ -15,6 +15,14 @@ Eigen::Matrix3d scatter_matrix(const std::vector<Eigen::Vector3d>& points) {
   return scatter;
 }
 
+Eigen::Vector3d principal_stds(const std::vector<Eigen::Vector3d>& points) {
+  if (points.size() < 3) return Eigen::Vector3d::Zero();
+  const Eigen::Matrix3d cov = scatter_matrix(points) / static_cast<double>(points.size());
+  const Eigen::Vector3d values =
+      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(cov, Eigen::EigenvaluesOnly).eigenvalues();
+  return values.cwiseMax(0.0).cwiseSqrt();
+}
+
 bool fit_normal(const CellIndex& index, const std::vector<int>& ids, const std::vector<float>& d2, float radius,
                 std::size_t min_points, Eigen::Vector3d& normal) {
   std::vector<Eigen::Vector3d> near;

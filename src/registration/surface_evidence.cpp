@@ -9,7 +9,6 @@
 #include <Eigen/Eigenvalues>
 
 #include <algorithm>
-#include <cmath>
 #include <vector>
 
 namespace spherenet {
@@ -56,14 +55,6 @@ double smallest_information(const std::vector<Eigen::Vector3d>& points, const st
       0.0, Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 6, 6>>(H, Eigen::EigenvaluesOnly).eigenvalues()(0));
 }
 
-// The smallest principal standard deviation of the points (0 for fewer than 4).
-double smallest_spread(const std::vector<Eigen::Vector3d>& points) {
-  if (points.size() < 4) return 0.0;
-  const Eigen::Matrix3d covariance = scatter_matrix(points) / static_cast<double>(points.size());
-  return std::sqrt(std::max(
-      0.0, Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(covariance, Eigen::EigenvaluesOnly).eigenvalues()(0)));
-}
-
 // Sets e.on, e.tight, e.constraint and e.spread from each sample's target neighbours within the near distance.
 void score_closeness(const Points& samples, const Points& target, const Eigen::Matrix4d& T, float d,
                      SurfaceEvidence& e) {
@@ -90,7 +81,8 @@ void score_closeness(const Points& samples, const Points& target, const Eigen::M
   e.on = static_cast<double>(on) / static_cast<double>(samples.size());
   e.tight = near > 0 ? static_cast<double>(on) / static_cast<double>(near) : -1.0;
   e.constraint = smallest_information(on_points, on_normals, kLeverTrustDistances * d);
-  e.spread = smallest_spread(on_samples) / static_cast<double>(d);
+  // Fewer than 4 samples on the surface span no volume: spread 0.
+  e.spread = on_samples.size() < 4 ? 0.0 : principal_stds(on_samples)(0) / static_cast<double>(d);
 }
 
 }  // namespace

@@ -15,15 +15,6 @@ namespace {
 // Least-squares rounds of the refit at the trust distance (it stops as soon as its inlier set stops growing).
 constexpr int kRefitRounds = 10;
 
-// Principal standard deviations of a point set, ascending (zeros for fewer than 3 points).
-Eigen::Vector3d principal_stds(const std::vector<Eigen::Vector3d>& points) {
-  if (points.size() < 3) return Eigen::Vector3d::Zero();
-  const Eigen::Matrix3d cov = scatter_matrix(points) / static_cast<double>(points.size());
-  const Eigen::Vector3d values =
-      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(cov, Eigen::EigenvaluesOnly).eigenvalues();
-  return values.cwiseMax(0.0).cwiseSqrt();
-}
-
 // Target keypoints of the correspondences that T maps within `distance`.
 std::vector<Eigen::Vector3d> inlier_targets(const Points& source, const Points& target,
                                             const Correspondences& correspondences, const Eigen::Matrix4d& T,

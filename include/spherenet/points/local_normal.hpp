@@ -13,6 +13,9 @@ namespace spherenet {
 /// directions, its eigenvalues / n their variances.
 Eigen::Matrix3d scatter_matrix(const std::vector<Eigen::Vector3d>& points);
 
+/// The set's principal standard deviations, ascending (zeros for fewer than 3 points).
+Eigen::Vector3d principal_stds(const std::vector<Eigen::Vector3d>& points);
+
 /// The unit normal (direction of least spread) of the points `ids` (positions in index.sorted(), with their
 /// squared distances `d2` from the query, as CellIndex::ball gives them) within `radius`; false with fewer
 /// than `min_points` of them.
