@@ -43,8 +43,8 @@ def read_runs(folders, radius):
                 if r["evaluated"] != "1":
                     continue
                 r["run"] = "/".join(os.path.normpath(folder).split(os.sep)[-2:])
-                negative = r["scene"] == "negatives"
-                r["correct"] = (not negative and r["converged"] == "1" and 0 <= float(r["rre_deg"]) < 15.0
+                r["negative"] = r["scene"] == "negatives"  # a pair of different scenes (no true transform)
+                r["correct"] = (not r["negative"] and r["converged"] == "1" and 0 <= float(r["rre_deg"]) < 15.0
                                 and 0 <= float(r["rte"]) < radius)
                 rows.append(r)
     return rows
@@ -221,10 +221,10 @@ def subsets(rows):
     def overlap(r):
         return float(r["overlap"])
     out = [("all", lambda r: True),
-           ("negatives", lambda r: r["scene"] == "negatives"),
-           ("overlap 10-30%", lambda r: r["scene"] != "negatives" and 0.1 <= overlap(r) < 0.3),
-           ("overlap >= 30%", lambda r: r["scene"] != "negatives" and overlap(r) >= 0.3)]
-    out += [(b + " pairs", lambda r, b=b: r["scene"] != "negatives" and r["benchmark"] == b)
+           ("negatives", lambda r: r["negative"]),
+           ("overlap 10-30%", lambda r: not r["negative"] and 0.1 <= overlap(r) < 0.3),
+           ("overlap >= 30%", lambda r: not r["negative"] and overlap(r) >= 0.3)]
+    out += [(b + " pairs", lambda r, b=b: not r["negative"] and r["benchmark"] == b)
             for b in ("3DMatch", "3DLoMatch")]
     runs = sorted({r["run"] for r in rows})
     if len(runs) > 1:
@@ -257,7 +257,7 @@ def fit(rows):
         # the minimums reaches it (a pair of different rooms is the wrong answer a user can least afford).
         p, right, ok = predict(m, x), y.astype(bool), minimums_ok(sub, MINIMUMS[key])
         m["threshold"] = threshold_at(p, right, ok, FIT_PRECISION)
-        negative = ok & np.array([r["scene"] == "negatives" for r in sub])
+        negative = ok & np.array([r["negative"] for r in sub])
         if negative.any():
             m["threshold"] = max(m["threshold"], float(np.nextafter(p[negative].max(), 2.0)))
         # Where more evidence must confirm a result (cycles of a multiway scene), the target precision is bar
@@ -275,13 +275,13 @@ def cross_validate(rows):
     every set alike) and its name."""
     def dataset(r):
         return r["run"].split("/")[0]
-    scenes = sorted({(dataset(r), r["scene"]) for r in rows if r["scene"] != "negatives"})
+    scenes = sorted({(dataset(r), r["scene"]) for r in rows if not r["negative"]})
     of_set = {}
     for scene in scenes:
         of_set.setdefault(scene[0], []).append(scene)
 
     def scene_of(r):
-        if r["scene"] != "negatives":
+        if not r["negative"]:
             return dataset(r), r["scene"]
         own = of_set.get(dataset(r), [(dataset(r), "negatives")])
         return own[int(r["i"]) % len(own)]
@@ -299,8 +299,8 @@ def cross_validate(rows):
         y = np.array([r["correct"] for r, _, _ in judged])
         p = np.array([q for _, q, _ in judged])
         trusted = np.array([t for _, _, t in judged])
-        low = np.array([r["scene"] != "negatives" and 0.1 <= float(r["overlap"]) < 0.3 for r, _, _ in judged])
-        negative = np.array([r["scene"] == "negatives" for r, _, _ in judged])
+        low = np.array([not r["negative"] and 0.1 <= float(r["overlap"]) < 0.3 for r, _, _ in judged])
+        negative = np.array([r["negative"] for r, _, _ in judged])
         tp, fp, pos, precision, recall = scores(trusted, y)
         print("| %s | %d | %d | %d (%d) | %s | %s | %s | %d | %.3f |" % (
             key, len(y), pos, tp + fp, fp, pct(precision), pct(recall), pct(scores(trusted & low, y & low)[4]),
