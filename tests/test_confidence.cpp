@@ -215,6 +215,9 @@ TEST(Confidence, ModelTextIsChecked) {
   EXPECT_THROW(parse_confidence_model(broken("[0, 1.0, 1, 2, 0]", "[0, 1.0, 0, 2, 0]"), "fpfh"), InputError);
   EXPECT_THROW(parse_confidence_model(broken("[0, 1.0, 1, 2, 0]", "[0, 1.0, 1, 2]"), "fpfh"), InputError);
   EXPECT_THROW(parse_confidence_model(broken("\"log_spread\"", "\"spread\""), "fpfh"), InputError);
+  EXPECT_THROW(parse_confidence_model(
+                   broken("\"threshold\": 0.9", "\"threshold\": 0.9, \"corroboration_threshold\": \"low\""), "fpfh"),
+               InputError);
 }
 
 }  // namespace
