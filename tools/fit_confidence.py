@@ -286,16 +286,18 @@ def cross_validate(rows):
         own = of_set.get(dataset(r), [(dataset(r), "negatives")])
         return own[int(r["i"]) % len(own)]
     fold = {id(r): scene_of(r) for r in rows}
+    folds = sorted(set(fold.values()))  # the scenes, and the negatives of a set without scenes as their own
     print("\nLeave-one-scene-out cross-validation over %d fitting scenes\n" % len(scenes))
     print("| method | results | correct | trusted (wrong) | precision | recall | overlap 10-30% recall | negatives trusted "
           "| ECE |")
     print("|---|---|---|---|---|---|---|---|---|")
-    for key in ("scnn", "fpfh"):
-        judged = []
-        for scene in scenes:
+    judged_by = {"scnn": [], "fpfh": []}
+    for scene in folds:
+        model = fit([r for r in rows if fold[id(r)] != scene])  # both descriptors' models, each judges its own
+        for key, judged in judged_by.items():
             held = [r for r in rows if method_key(r["method"]) == key and fold[id(r)] == scene]
-            model = fit([r for r in rows if fold[id(r)] != scene])
             judged += zip(held, *judge(held, model, key, False))
+    for key, judged in judged_by.items():
         y = np.array([r["correct"] for r, _, _ in judged])
         p = np.array([q for _, q, _ in judged])
         trusted = np.array([t for _, _, t in judged])
